@@ -1,0 +1,186 @@
+//! Command-line front end: `foton render`, `foton compare`.
+
+use crate::image::{ComponentFormat, Image, compare};
+use crate::integrator::{self, RenderOptions};
+use crate::mitsuba;
+use crate::props::{Location, Props};
+use anyhow::{Context, Result, anyhow, bail};
+use clap::{Parser, Subcommand};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// foton — a photon-mapping renderer for Mitsuba 3 scenes.
+#[derive(Parser, Debug)]
+#[command(name = "foton", version, about)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Render a Mitsuba 3 XML scene.
+    Render(RenderArgs),
+    /// Compare two EXR/PFM images: RMSE, relative MSE and the ratio of their means.
+    Compare {
+        /// The image to judge.
+        image: PathBuf,
+        /// The reference.
+        reference: PathBuf,
+    },
+}
+
+/// Arguments of `foton render`.
+#[derive(clap::Args, Debug)]
+pub struct RenderArgs {
+    /// The scene file.
+    pub scene: PathBuf,
+    /// Output image (.exr, .pfm or .png); default: the scene's name as .exr (or the film's
+    /// file_format) plus a .png beside it, in the current directory.
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+    /// Set a scene parameter, overriding its <default>: -D name=value (repeatable).
+    #[arg(short = 'D', value_name = "NAME=VALUE")]
+    pub defines: Vec<String>,
+    /// Samples per pixel (default: the scene's sampler).
+    #[arg(long)]
+    pub spp: Option<u32>,
+    /// Seed of the random numbers (default: the scene's sampler seed).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Number of threads (default: all cores).
+    #[arg(short = 't', long)]
+    pub threads: Option<usize>,
+    /// Use this integrator with its default settings instead of the scene's.
+    #[arg(long)]
+    pub integrator: Option<String>,
+    /// No progress bar or messages.
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+/// Runs the command line; returns the process exit status.
+#[must_use]
+pub fn main() -> i32 {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Render(args) => render(&args),
+        Command::Compare { image, reference } => compare_cmd(&image, &reference),
+    };
+    match result {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            1
+        }
+    }
+}
+
+/// Parses `-D name=value` pairs.
+pub fn parse_defines(defines: &[String]) -> Result<HashMap<String, String>> {
+    defines
+        .iter()
+        .map(|d| {
+            let (k, v) = d.split_once('=').ok_or_else(|| anyhow!("-D needs name=value, not '{d}'"))?;
+            if k.is_empty() || !k.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+                bail!("-D: bad parameter name '{k}'");
+            }
+            Ok((k.to_string(), v.to_string()))
+        })
+        .collect()
+}
+
+fn render(args: &RenderArgs) -> Result<()> {
+    let defines = parse_defines(&args.defines)?;
+    let t0 = Instant::now();
+    let loaded = mitsuba::load(&args.scene, &defines)?;
+    let scene = loaded.scene;
+    let props = match &args.integrator {
+        Some(name) => {
+            let loc = Location { file: Arc::new(PathBuf::from("--integrator")), line: 1, col: 1 };
+            Props::new("integrator", name, loc)
+        }
+        None => loaded.integrator,
+    };
+    let integrator = integrator::create(&props)?;
+    let spp = args.spp.unwrap_or(scene.spp);
+    if spp == 0 {
+        bail!("--spp must be at least 1");
+    }
+    let outputs = match &args.output {
+        Some(o) => vec![o.clone()],
+        None => {
+            let stem = args.scene.file_stem().map_or("render".into(), |s| s.to_string_lossy().into_owned());
+            vec![PathBuf::from(format!("{stem}.{}", scene.film.file_extension)), PathBuf::from(format!("{stem}.png"))]
+        }
+    };
+    for o in &outputs {
+        let ext = o.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+        if !["exr", "pfm", "png"].contains(&ext.as_str()) {
+            bail!("{}: unknown image type '{ext}' (use .exr, .pfm or .png)", o.display());
+        }
+    }
+    let cancel = Arc::new(AtomicBool::new(false));
+    {
+        let cancel = cancel.clone();
+        let quiet = args.quiet;
+        // A second Ctrl-C falls through to the default action only after the flag is set.
+        let _ = ctrlc::set_handler(move || {
+            if !quiet {
+                eprintln!("\ninterrupted: finishing with the passes done so far");
+            }
+            cancel.store(true, Ordering::SeqCst);
+        });
+    }
+    let opts = RenderOptions { spp, seed: args.seed.unwrap_or(scene.seed), progress: !args.quiet, cancel };
+    if !args.quiet {
+        eprintln!(
+            "loaded {} in {:.2} s: {} shapes, {} lights, {}×{} pixels, {} spp",
+            args.scene.display(),
+            t0.elapsed().as_secs_f64(),
+            scene.shapes.len(),
+            scene.lights.len(),
+            scene.film.width,
+            scene.film.height,
+            spp
+        );
+    }
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads.unwrap_or(0)).build()?;
+    let t1 = Instant::now();
+    let result = pool.install(|| integrator.render(&scene, &opts));
+    let secs = t1.elapsed().as_secs_f64();
+    for o in &outputs {
+        result.image.write(o, scene.film.component_format)?;
+    }
+    if !args.quiet {
+        let names: Vec<String> = outputs.iter().map(|o| o.display().to_string()).collect();
+        eprintln!("rendered {} spp in {secs:.2} s → {}", result.spp_done, names.join(", "));
+        if result.invalid_samples > 0 {
+            eprintln!("warning: {} samples were NaN or infinite and were dropped", result.invalid_samples);
+        }
+    }
+    if result.spp_done < spp {
+        eprintln!("stopped early at {} of {spp} spp", result.spp_done);
+    }
+    Ok(())
+}
+
+fn compare_cmd(image: &Path, reference: &Path) -> Result<()> {
+    let a = Image::read(image)?;
+    let b = Image::read(reference)?;
+    let c = compare(&a, &b).with_context(|| {
+        format!("{} is {}×{} but {} is {}×{}", image.display(), a.width, a.height, reference.display(), b.width, b.height)
+    })?;
+    println!("rmse {:.6}\nrel_mse {:.6}\nmean_ratio {:.6}", c.rmse, c.rel_mse, c.mean_ratio);
+    Ok(())
+}
+
+/// Writes an image (for tools and tests that render without the CLI).
+pub fn write_image(image: &Image, path: &Path) -> Result<()> {
+    image.write(path, ComponentFormat::Float32)
+}

@@ -1,0 +1,222 @@
+//! `hdrfilm` and its reconstruction filters: samples are splatted into blocks with the filter's
+//! weights; a pixel is Σ w L / Σ w.
+//!
+//! ```xml
+//! <film type="hdrfilm">
+//!     <integer name="width" value="256"/>      <!-- defaults 768 × 576 -->
+//!     <integer name="height" value="256"/>
+//!     <string name="pixel_format" value="rgb"/>
+//!     <string name="component_format" value="float32"/>   <!-- or float16 -->
+//!     <string name="file_format" value="openexr"/>        <!-- or pfm: the default output -->
+//!     <rfilter type="gaussian"/>               <!-- box | tent | gaussian (default) -->
+//! </film>
+//! ```
+
+use crate::image::Image;
+use crate::math::{Rgb, Vec2};
+
+/// A separable reconstruction filter.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Filter {
+    /// 1 inside the pixel (radius 0.5): each sample lands in its own pixel.
+    Box,
+    /// max(0, 1 − |x|/r).
+    Tent {
+        /// Radius in pixels (default 1).
+        radius: f32,
+    },
+    /// exp(−x²/(2σ²)) − exp(−r²/(2σ²)), clamped at 0, with r = 4σ (Mitsuba's default σ = 0.5).
+    Gaussian {
+        /// Standard deviation in pixels.
+        stddev: f32,
+    },
+}
+
+impl Filter {
+    /// Support radius in pixels.
+    #[must_use]
+    pub fn radius(&self) -> f32 {
+        match *self {
+            Filter::Box => 0.5,
+            Filter::Tent { radius } => radius,
+            Filter::Gaussian { stddev } => 4.0 * stddev,
+        }
+    }
+
+    /// The 1D filter at offset `x` (pixels).
+    #[must_use]
+    pub fn eval(&self, x: f32) -> f32 {
+        match *self {
+            Filter::Box => {
+                if x.abs() <= 0.5 {
+                    1.0
+                } else {
+                    0.0
+                }
+            }
+            Filter::Tent { radius } => (1.0 - x.abs() / radius).max(0.0),
+            Filter::Gaussian { stddev } => {
+                let alpha = -1.0 / (2.0 * stddev * stddev);
+                let r = 4.0 * stddev;
+                ((alpha * x * x).exp() - (alpha * r * r).exp()).max(0.0)
+            }
+        }
+    }
+}
+
+/// A rectangle of the image with a border of the filter's radius, accumulating Σ wL and Σ w.
+#[derive(Clone, Debug)]
+pub struct Block {
+    /// Top-left pixel of the block including the border (may be negative).
+    x0: i32,
+    y0: i32,
+    w: u32,
+    h: u32,
+    sums: Vec<[f32; 4]>,
+    filter: Filter,
+}
+
+impl Block {
+    /// A block for the pixels [x, x+w) × [y, y+h) plus the filter's border.
+    #[must_use]
+    pub fn new(x: u32, y: u32, w: u32, h: u32, filter: Filter) -> Block {
+        let border = if filter == Filter::Box { 0 } else { (filter.radius() - 0.5).ceil().max(0.0) as u32 };
+        let (bw, bh) = (w + 2 * border, h + 2 * border);
+        Block {
+            x0: x as i32 - border as i32,
+            y0: y as i32 - border as i32,
+            w: bw,
+            h: bh,
+            sums: vec![[0.0; 4]; (bw * bh) as usize],
+            filter,
+        }
+    }
+
+    /// Adds a sample of value `l` at film position `pos` (pixels).
+    pub fn put(&mut self, pos: Vec2, l: Rgb) {
+        if self.filter == Filter::Box {
+            let (px, py) = (pos.x.floor() as i32 - self.x0, pos.y.floor() as i32 - self.y0);
+            if px >= 0 && py >= 0 && (px as u32) < self.w && (py as u32) < self.h {
+                let s = &mut self.sums[(py as u32 * self.w + px as u32) as usize];
+                s[0] += l.r;
+                s[1] += l.g;
+                s[2] += l.b;
+                s[3] += 1.0;
+            }
+            return;
+        }
+        let r = self.filter.radius();
+        // Pixels whose centres (i + 0.5) lie within the radius.
+        let lo_x = ((pos.x - r - 0.5).ceil() as i32).max(self.x0);
+        let hi_x = ((pos.x + r - 0.5).floor() as i32).min(self.x0 + self.w as i32 - 1);
+        let lo_y = ((pos.y - r - 0.5).ceil() as i32).max(self.y0);
+        let hi_y = ((pos.y + r - 0.5).floor() as i32).min(self.y0 + self.h as i32 - 1);
+        for y in lo_y..=hi_y {
+            let wy = self.filter.eval(y as f32 + 0.5 - pos.y);
+            if wy == 0.0 {
+                continue;
+            }
+            for x in lo_x..=hi_x {
+                let w = wy * self.filter.eval(x as f32 + 0.5 - pos.x);
+                if w == 0.0 {
+                    continue;
+                }
+                let s = &mut self.sums[((y - self.y0) as u32 * self.w + (x - self.x0) as u32) as usize];
+                s[0] += w * l.r;
+                s[1] += w * l.g;
+                s[2] += w * l.b;
+                s[3] += w;
+            }
+        }
+    }
+}
+
+/// The whole image's accumulated sums.
+#[derive(Clone, Debug)]
+pub struct Film {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    sums: Vec<[f64; 4]>,
+}
+
+impl Film {
+    /// An empty film.
+    #[must_use]
+    pub fn new(width: u32, height: u32) -> Film {
+        Film { width, height, sums: vec![[0.0; 4]; (width * height) as usize] }
+    }
+
+    /// Adds a block's sums (the part inside the image).
+    pub fn merge(&mut self, b: &Block) {
+        for by in 0..b.h {
+            let y = b.y0 + by as i32;
+            if y < 0 || y >= self.height as i32 {
+                continue;
+            }
+            for bx in 0..b.w {
+                let x = b.x0 + bx as i32;
+                if x < 0 || x >= self.width as i32 {
+                    continue;
+                }
+                let s = b.sums[(by * b.w + bx) as usize];
+                let d = &mut self.sums[(y as u32 * self.width + x as u32) as usize];
+                for k in 0..4 {
+                    d[k] += f64::from(s[k]);
+                }
+            }
+        }
+    }
+
+    /// The image Σ w L / Σ w (black where no sample landed).
+    #[must_use]
+    pub fn develop(&self) -> Image {
+        let data = self
+            .sums
+            .iter()
+            .map(|s| {
+                if s[3] > 0.0 {
+                    Rgb::new((s[0] / s[3]) as f32, (s[1] / s[3]) as f32, (s[2] / s[3]) as f32)
+                } else {
+                    Rgb::ZERO
+                }
+            })
+            .collect();
+        Image { width: self.width, height: self.height, data }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn filters_vanish_at_their_radius() {
+        for f in [Filter::Tent { radius: 1.0 }, Filter::Gaussian { stddev: 0.5 }] {
+            assert!(f.eval(0.0) > 0.0);
+            assert!(f.eval(f.radius()).abs() < 1e-6);
+            assert_eq!(f.eval(f.radius() + 0.1), 0.0);
+        }
+    }
+
+    #[test]
+    fn constant_signal_develops_to_itself() {
+        for f in [Filter::Box, Filter::Tent { radius: 1.0 }, Filter::Gaussian { stddev: 0.5 }] {
+            let mut film = Film::new(4, 3);
+            let mut b = Block::new(0, 0, 4, 3, f);
+            let mut s = crate::sampler::Sampler::new(0, 0, 0);
+            for y in 0..3 {
+                for x in 0..4 {
+                    for _ in 0..8 {
+                        b.put(Vec2::new(x as f32, y as f32) + s.next_2d(), Rgb::splat(2.0));
+                    }
+                }
+            }
+            film.merge(&b);
+            for p in film.develop().data {
+                assert!((p.r - 2.0).abs() < 1e-5, "{f:?}: {p:?}");
+            }
+        }
+    }
+}

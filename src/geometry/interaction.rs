@@ -1,0 +1,43 @@
+//! The record of a ray hitting a surface.
+
+use super::{Ray, offset_origin};
+use crate::math::{Frame, Vec2, Vec3};
+
+/// A surface point seen along a ray.
+#[derive(Clone, Copy, Debug)]
+pub struct SurfaceInteraction {
+    /// Position.
+    pub p: Vec3,
+    /// Ray parameter of the hit.
+    pub t: f32,
+    /// Geometric normal (after `flip_normals`).
+    pub ng: Vec3,
+    /// Shading frame; its normal is the interpolated normal where the mesh has one.
+    pub frame: Frame,
+    /// Texture coordinates.
+    pub uv: Vec2,
+    /// Direction back along the ray, world space (towards the viewer).
+    pub wo: Vec3,
+    /// Index of the shape.
+    pub shape: u32,
+}
+
+impl SurfaceInteraction {
+    /// A ray leaving the surface in direction `d`, offset to the side `d` points to.
+    #[must_use]
+    pub fn spawn_ray(&self, d: Vec3) -> Ray {
+        Ray::new(offset_origin(self.p, self.ng, d), d)
+    }
+
+    /// A shadow ray towards the point `target` lying on a surface with normal `n_target`
+    /// (or `None` for a point light); it stops just before the target.
+    #[must_use]
+    pub fn spawn_ray_to(&self, target: Vec3, n_target: Option<Vec3>) -> Ray {
+        let d = target - self.p;
+        let o = offset_origin(self.p, self.ng, d);
+        let end = n_target.map_or(target, |n| offset_origin(target, n, -d));
+        let to = end - o;
+        let dist = to.length();
+        Ray { o, d: to / dist, tmax: dist * (1.0 - 1e-4) }
+    }
+}

@@ -1,0 +1,17 @@
+//! Geometry: rays, bounding boxes, shapes, the BVH and surface interactions.
+
+mod aabb;
+mod accel;
+mod bvh;
+mod interaction;
+mod ray;
+mod shape;
+mod triangle;
+
+pub use aabb::Aabb;
+pub use accel::{Accel, Hit};
+pub use bvh::Bvh;
+pub use interaction::SurfaceInteraction;
+pub use ray::{Ray, offset_origin};
+pub use shape::{AreaSample, Shape, ShapeKind, TriangleMesh};
+pub use triangle::{WatertightRay, intersect_triangle};

@@ -1,0 +1,210 @@
+//! Shapes: triangle meshes (OBJ, `rectangle`, `cube`) and the analytic `sphere` and `disk`.
+//! All are stored in world space; each primitive (a triangle, or a whole analytic shape) is one
+//! entry of the scene's BVH.
+
+use super::Aabb;
+use crate::math::{Distribution1D, Mat4, Vec2, Vec3, warp};
+
+/// A triangle mesh in world space.
+#[derive(Clone, Debug, Default)]
+pub struct TriangleMesh {
+    /// Vertex positions.
+    pub positions: Vec<Vec3>,
+    /// Vertex normals (shading normals), empty for flat shading.
+    pub normals: Vec<Vec3>,
+    /// Vertex texture coordinates, possibly empty.
+    pub uvs: Vec<Vec2>,
+    /// Triangles as vertex indices; the geometric normal is (p1 − p0) × (p2 − p0).
+    pub indices: Vec<[u32; 3]>,
+}
+
+impl TriangleMesh {
+    /// The three vertex positions of triangle `i`.
+    #[must_use]
+    #[inline]
+    pub fn triangle(&self, i: usize) -> [Vec3; 3] {
+        let [a, b, c] = self.indices[i];
+        [self.positions[a as usize], self.positions[b as usize], self.positions[c as usize]]
+    }
+
+    /// Area of triangle `i`.
+    #[must_use]
+    pub fn triangle_area(&self, i: usize) -> f32 {
+        let [p0, p1, p2] = self.triangle(i);
+        0.5 * (p1 - p0).cross(p2 - p0).length()
+    }
+
+    /// Applies an affine transform to positions (and its inverse transpose to normals).
+    pub fn transform(&mut self, m: &Mat4) {
+        for p in &mut self.positions {
+            *p = m.transform_point3(*p);
+        }
+        let nm = m.inverse().transpose();
+        for n in &mut self.normals {
+            *n = nm.transform_vector3(*n).normalize_or_zero();
+        }
+        // A mirroring transform flips the winding: restore it so the geometric normal keeps
+        // agreeing with the transformed (inverse-transpose) normal.
+        if m.determinant() < 0.0 {
+            for t in &mut self.indices {
+                t.swap(1, 2);
+            }
+        }
+    }
+
+    /// Smooth vertex normals: the angle-weighted mean of the adjacent face normals
+    /// (Thürmer & Wüthrich 1998), as Mitsuba 3 computes them for meshes without normals.
+    pub fn recompute_vertex_normals(&mut self) {
+        let mut normals = vec![Vec3::ZERO; self.positions.len()];
+        for t in &self.indices {
+            let p = t.map(|i| self.positions[i as usize]);
+            let Some(n) = (p[1] - p[0]).cross(p[2] - p[0]).try_normalize() else { continue };
+            for k in 0..3 {
+                let e1 = (p[(k + 1) % 3] - p[k]).normalize_or_zero();
+                let e2 = (p[(k + 2) % 3] - p[k]).normalize_or_zero();
+                let angle = e1.dot(e2).clamp(-1.0, 1.0).acos();
+                normals[t[k] as usize] += n * angle;
+            }
+        }
+        for n in &mut normals {
+            *n = n.normalize_or_zero();
+        }
+        self.normals = normals;
+    }
+}
+
+/// The geometry of a shape.
+#[derive(Clone, Debug)]
+pub enum ShapeKind {
+    /// A triangle mesh.
+    Mesh(TriangleMesh),
+    /// An analytic sphere.
+    Sphere {
+        /// Centre.
+        center: Vec3,
+        /// Radius.
+        radius: f32,
+    },
+    /// An analytic disk: the unit disk in local xy (normal +z) mapped by `to_world`.
+    Disk {
+        /// Local → world.
+        to_world: Mat4,
+        /// World → local.
+        to_local: Mat4,
+        /// World-space unit normal.
+        normal: Vec3,
+    },
+}
+
+/// A shape with its material, optional area light, and orientation.
+#[derive(Clone, Debug)]
+pub struct Shape {
+    /// Geometry.
+    pub kind: ShapeKind,
+    /// Index of its BSDF in the scene.
+    pub bsdf: u32,
+    /// Index of its area light in the scene, if it emits.
+    pub light: Option<u32>,
+    /// Normals point the other way (`flip_normals`).
+    pub flip_normals: bool,
+    /// Area distribution over triangles (meshes only).
+    area_dist: Option<Distribution1D>,
+    area: f32,
+}
+
+/// A point sampled on a shape's surface.
+#[derive(Clone, Copy, Debug)]
+pub struct AreaSample {
+    /// Position.
+    pub p: Vec3,
+    /// Shading normal (the side that emits for an area light).
+    pub n: Vec3,
+    /// Density per unit area.
+    pub pdf: f32,
+}
+
+impl Shape {
+    /// A shape; computes its area and, for meshes, the triangle area distribution.
+    #[must_use]
+    pub fn new(kind: ShapeKind, bsdf: u32, light: Option<u32>, flip_normals: bool) -> Shape {
+        let (area, area_dist) = match &kind {
+            ShapeKind::Mesh(m) => {
+                let areas: Vec<f32> = (0..m.indices.len()).map(|i| m.triangle_area(i)).collect();
+                let total = areas.iter().map(|&a| f64::from(a)).sum::<f64>() as f32;
+                (total, Distribution1D::new(areas))
+            }
+            ShapeKind::Sphere { radius, .. } => (4.0 * crate::math::PI * radius * radius, None),
+            ShapeKind::Disk { to_world, .. } => {
+                let (ex, ey) = (to_world.transform_vector3(Vec3::X), to_world.transform_vector3(Vec3::Y));
+                (crate::math::PI * ex.cross(ey).length(), None)
+            }
+        };
+        Shape { kind, bsdf, light, flip_normals, area_dist, area }
+    }
+
+    /// Surface area.
+    #[must_use]
+    pub fn area(&self) -> f32 {
+        self.area
+    }
+
+    /// Number of BVH primitives.
+    #[must_use]
+    pub fn prim_count(&self) -> usize {
+        match &self.kind {
+            ShapeKind::Mesh(m) => m.indices.len(),
+            _ => 1,
+        }
+    }
+
+    /// Bounds of primitive `i`.
+    #[must_use]
+    pub fn prim_bounds(&self, i: usize) -> Aabb {
+        match &self.kind {
+            ShapeKind::Mesh(m) => {
+                let [a, b, c] = m.triangle(i);
+                Aabb::from_point(a).with_point(b).with_point(c)
+            }
+            ShapeKind::Sphere { center, radius } => {
+                Aabb { min: *center - Vec3::splat(*radius), max: *center + Vec3::splat(*radius) }
+            }
+            ShapeKind::Disk { to_world, .. } => {
+                let (ex, ey) = (to_world.transform_vector3(Vec3::X), to_world.transform_vector3(Vec3::Y));
+                let half = Vec3::new(ex.x.hypot(ey.x), ex.y.hypot(ey.y), ex.z.hypot(ey.z));
+                let c = to_world.transform_point3(Vec3::ZERO);
+                Aabb { min: c - half, max: c + half }
+            }
+        }
+    }
+
+    /// Samples a point uniformly by area: `u_sel` picks the triangle, `u` the point in it.
+    #[must_use]
+    pub fn sample_area(&self, u_sel: f32, u: Vec2) -> AreaSample {
+        let pdf = 1.0 / self.area;
+        let flip = if self.flip_normals { -1.0 } else { 1.0 };
+        let (p, n) = match &self.kind {
+            ShapeKind::Mesh(m) => {
+                let i = self.area_dist.as_ref().map_or(0, |d| d.sample_reuse(u_sel).0);
+                let [p0, p1, p2] = m.triangle(i);
+                let b = warp::square_to_uniform_triangle(u);
+                let p = p0 * (1.0 - b.x - b.y) + p1 * b.x + p2 * b.y;
+                let n = if m.normals.is_empty() {
+                    (p1 - p0).cross(p2 - p0).normalize_or_zero()
+                } else {
+                    let [a, bi, c] = m.indices[i].map(|k| m.normals[k as usize]);
+                    (a * (1.0 - b.x - b.y) + bi * b.x + c * b.y).normalize_or_zero()
+                };
+                (p, n)
+            }
+            ShapeKind::Sphere { center, radius } => {
+                let n = warp::square_to_uniform_sphere(u);
+                (*center + n * *radius, n)
+            }
+            ShapeKind::Disk { to_world, normal, .. } => {
+                let d = warp::square_to_uniform_disk_concentric(u);
+                (to_world.transform_point3(Vec3::new(d.x, d.y, 0.0)), *normal)
+            }
+        };
+        AreaSample { p, n: n * flip, pdf }
+    }
+}

@@ -1,0 +1,242 @@
+//! Images in memory and on disk: OpenEXR (float RGB), PFM, and PNG (sRGB, clamped).
+
+use crate::math::Rgb;
+use anyhow::{Context, Result, bail};
+use std::io::{BufRead, BufReader, Read, Write};
+use std::path::Path;
+
+/// A linear RGB image, rows from the top.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Image {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Pixels in row-major order.
+    pub data: Vec<Rgb>,
+}
+
+/// Sample precision of an EXR file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ComponentFormat {
+    /// 16-bit half floats.
+    Float16,
+    /// 32-bit floats.
+    Float32,
+}
+
+impl Image {
+    /// The pixel at (x, y).
+    #[must_use]
+    pub fn get(&self, x: u32, y: u32) -> Rgb {
+        self.data[(y * self.width + x) as usize]
+    }
+
+    /// Mean of all pixels.
+    #[must_use]
+    pub fn mean(&self) -> Rgb {
+        let mut s = [0.0f64; 3];
+        for p in &self.data {
+            s[0] += f64::from(p.r);
+            s[1] += f64::from(p.g);
+            s[2] += f64::from(p.b);
+        }
+        let n = self.data.len().max(1) as f64;
+        Rgb::new((s[0] / n) as f32, (s[1] / n) as f32, (s[2] / n) as f32)
+    }
+
+    /// Reads an EXR or PFM file, chosen by extension.
+    pub fn read(path: &Path) -> Result<Image> {
+        match extension(path).as_str() {
+            "exr" => read_exr(path),
+            "pfm" => read_pfm(path),
+            other => bail!("{}: cannot read images of type '{other}' (use .exr or .pfm)", path.display()),
+        }
+    }
+
+    /// Writes the image; the format follows the extension (.exr, .pfm, .png).
+    pub fn write(&self, path: &Path, format: ComponentFormat) -> Result<()> {
+        match extension(path).as_str() {
+            "exr" => self.write_exr(path, format),
+            "pfm" => self.write_pfm(path),
+            "png" => self.write_png(path),
+            other => bail!("{}: unknown image type '{other}' (use .exr, .pfm or .png)", path.display()),
+        }
+        .with_context(|| format!("writing {}", path.display()))
+    }
+
+    fn write_exr(&self, path: &Path, format: ComponentFormat) -> Result<()> {
+        use exr::prelude::*;
+        let (w, h) = (self.width as usize, self.height as usize);
+        let px = |x: usize, y: usize| self.data[y * w + x];
+        match format {
+            ComponentFormat::Float32 => write_rgb_file(path, w, h, |x, y| {
+                let p = px(x, y);
+                (p.r, p.g, p.b)
+            })?,
+            ComponentFormat::Float16 => write_rgb_file(path, w, h, |x, y| {
+                let p = px(x, y);
+                (f16::from_f32(p.r), f16::from_f32(p.g), f16::from_f32(p.b))
+            })?,
+        }
+        Ok(())
+    }
+
+    fn write_pfm(&self, path: &Path) -> Result<()> {
+        let mut out = std::io::BufWriter::new(std::fs::File::create(path)?);
+        // PFM: header, then little-endian float rows from the *bottom* (negative scale = LE).
+        write!(out, "PF\n{} {}\n-1.0\n", self.width, self.height)?;
+        for y in (0..self.height).rev() {
+            for x in 0..self.width {
+                for c in self.get(x, y).to_array() {
+                    out.write_all(&c.to_le_bytes())?;
+                }
+            }
+        }
+        out.flush()?;
+        Ok(())
+    }
+
+    fn write_png(&self, path: &Path) -> Result<()> {
+        let mut buf = Vec::with_capacity(self.data.len() * 3);
+        for p in &self.data {
+            for c in p.to_array() {
+                buf.push((linear_to_srgb(c) * 255.0 + 0.5) as u8);
+            }
+        }
+        image::save_buffer(path, &buf, self.width, self.height, image::ExtendedColorType::Rgb8)?;
+        Ok(())
+    }
+}
+
+/// The sRGB transfer curve (IEC 61966-2-1) of a linear value, clamped to [0, 1].
+#[must_use]
+pub fn linear_to_srgb(c: f32) -> f32 {
+    let c = if c.is_nan() { 0.0 } else { c.clamp(0.0, 1.0) };
+    if c <= 0.003_130_8 { 12.92 * c } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 }
+}
+
+fn extension(path: &Path) -> String {
+    path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase()
+}
+
+fn read_exr(path: &Path) -> Result<Image> {
+    use exr::prelude::{read_first_rgba_layer_from_file};
+    let img = read_first_rgba_layer_from_file(
+        path,
+        |res, _| {
+            let (w, h) = (res.width(), res.height());
+            (w, vec![Rgb::ZERO; w * h])
+        },
+        |(w, data): &mut (usize, Vec<Rgb>), pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+            data[pos.y() * *w + pos.x()] = Rgb::new(r, g, b);
+        },
+    )
+    .with_context(|| format!("reading {}", path.display()))?;
+    let size = img.layer_data.size;
+    let (_, data) = img.layer_data.channel_data.pixels;
+    Ok(Image { width: size.width() as u32, height: size.height() as u32, data })
+}
+
+fn read_pfm(path: &Path) -> Result<Image> {
+    let file = std::fs::File::open(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut r = BufReader::new(file);
+    let line = |r: &mut BufReader<std::fs::File>| -> Result<String> {
+        let mut s = String::new();
+        r.read_line(&mut s)?;
+        Ok(s.trim().to_string())
+    };
+    let magic = line(&mut r)?;
+    let channels = match magic.as_str() {
+        "PF" => 3,
+        "Pf" => 1,
+        _ => bail!("{}: not a PFM file", path.display()),
+    };
+    let dims = line(&mut r)?;
+    let mut it = dims.split_whitespace().map(str::parse::<u32>);
+    let (Some(Ok(w)), Some(Ok(h))) = (it.next(), it.next()) else { bail!("{}: bad PFM size", path.display()) };
+    let scale: f32 = line(&mut r)?.parse().with_context(|| format!("{}: bad PFM scale", path.display()))?;
+    let mut bytes = Vec::new();
+    r.read_to_end(&mut bytes)?;
+    let n = (w as usize) * (h as usize) * channels;
+    if bytes.len() < n * 4 {
+        bail!("{}: PFM data is truncated", path.display());
+    }
+    let val = |i: usize| {
+        let b = [bytes[4 * i], bytes[4 * i + 1], bytes[4 * i + 2], bytes[4 * i + 3]];
+        if scale < 0.0 { f32::from_le_bytes(b) } else { f32::from_be_bytes(b) }
+    };
+    let mut data = vec![Rgb::ZERO; (w * h) as usize];
+    for y in 0..h as usize {
+        for x in 0..w as usize {
+            let i = ((h as usize - 1 - y) * w as usize + x) * channels;
+            data[y * w as usize + x] =
+                if channels == 3 { Rgb::new(val(i), val(i + 1), val(i + 2)) } else { Rgb::splat(val(i)) };
+        }
+    }
+    Ok(Image { width: w, height: h, data })
+}
+
+/// Error measures between an image and a reference of the same size.
+#[derive(Clone, Copy, Debug)]
+pub struct Comparison {
+    /// sqrt(mean over pixels and channels of (a − b)²).
+    pub rmse: f64,
+    /// mean over pixels and channels of (a − b)² / (b² + 0.01) (Rousselle et al. 2011).
+    pub rel_mse: f64,
+    /// mean(a) / mean(b), all channels together.
+    pub mean_ratio: f64,
+}
+
+/// Compares `a` against the reference `b`; `None` if the sizes differ.
+#[must_use]
+pub fn compare(a: &Image, b: &Image) -> Option<Comparison> {
+    if a.width != b.width || a.height != b.height {
+        return None;
+    }
+    let (mut se, mut rel, mut sa, mut sb) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    for (p, q) in a.data.iter().zip(&b.data) {
+        for (x, y) in p.to_array().into_iter().zip(q.to_array()) {
+            let (x, y) = (f64::from(x), f64::from(y));
+            se += (x - y) * (x - y);
+            rel += (x - y) * (x - y) / (y * y + 0.01);
+            sa += x;
+            sb += y;
+        }
+    }
+    let n = (a.data.len() * 3).max(1) as f64;
+    Some(Comparison { rmse: (se / n).sqrt(), rel_mse: rel / n, mean_ratio: if sb != 0.0 { sa / sb } else { f64::NAN } })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exr_and_pfm_round_trip() {
+        let dir = std::env::temp_dir().join(format!("foton-image-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let img = Image {
+            width: 3,
+            height: 2,
+            data: (0..6).map(|i| Rgb::new(i as f32, 0.5 * i as f32, 100.0 + i as f32)).collect(),
+        };
+        for name in ["a.exr", "a.pfm"] {
+            let p = dir.join(name);
+            img.write(&p, ComponentFormat::Float32).unwrap();
+            assert_eq!(Image::read(&p).unwrap(), img, "{name}");
+        }
+        img.write(&dir.join("a.png"), ComponentFormat::Float32).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn comparison_measures() {
+        let a = Image { width: 1, height: 1, data: vec![Rgb::splat(2.0)] };
+        let b = Image { width: 1, height: 1, data: vec![Rgb::splat(1.0)] };
+        let c = compare(&a, &b).unwrap();
+        assert!((c.rmse - 1.0).abs() < 1e-12 && (c.mean_ratio - 2.0).abs() < 1e-12);
+        assert!((c.rel_mse - 1.0 / 1.01).abs() < 1e-12);
+        assert!(compare(&a, &Image { width: 2, height: 1, data: vec![Rgb::ZERO; 2] }).is_none());
+    }
+}

@@ -1,0 +1,35 @@
+//! Integrators: the one open set in foton, chosen by name from the scene file or `--integrator`.
+//! Each is built from the `<integrator>`'s [`Props`] and rejects properties it does not know.
+
+mod path;
+mod render;
+
+pub use path::PathIntegrator;
+pub use render::{RenderOptions, RenderResult, SampleIntegrator, render_samples};
+
+use crate::props::{Props, SceneError, SceneResult};
+use crate::scene::Scene;
+
+/// A light-transport algorithm that turns a scene into an image.
+pub trait Integrator: Send + Sync {
+    /// Renders `scene`.
+    fn render(&self, scene: &Scene, opts: &RenderOptions) -> RenderResult;
+}
+
+/// The names the registry knows.
+pub const NAMES: [&str; 1] = ["path"];
+
+/// Builds the integrator that `props` names (its `plugin`), checking every property.
+pub fn create(props: &Props) -> SceneResult<Box<dyn Integrator>> {
+    let integrator: Box<dyn Integrator> = match props.plugin.as_str() {
+        "path" => Box::new(PathIntegrator::from_props(props)?),
+        other => {
+            return Err(SceneError::new(
+                &props.loc,
+                format!("unknown integrator '{other}' (foton has: {})", NAMES.join(", ")),
+            ));
+        }
+    };
+    props.finish()?;
+    Ok(integrator)
+}

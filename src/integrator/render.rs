@@ -1,0 +1,129 @@
+//! The image loop shared by the integrators that estimate radiance per camera ray: tiles in
+//! parallel, sample passes one after another, filter splatting into per-tile blocks merged in a
+//! fixed order. Sample `s` of pixel `p` draws its random numbers from (seed, p, s), so the image
+//! is bitwise identical for any thread count. An interrupted render keeps every finished pass.
+
+use crate::film::{Block, Film};
+use crate::geometry::Ray;
+use crate::image::Image;
+use crate::math::{Rgb, Vec2};
+use crate::sampler::Sampler;
+use crate::scene::Scene;
+use rayon::prelude::*;
+use std::io::IsTerminal;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+
+/// How to render.
+#[derive(Clone, Debug)]
+pub struct RenderOptions {
+    /// Samples per pixel.
+    pub spp: u32,
+    /// Seed of all random numbers.
+    pub seed: u64,
+    /// Show a progress bar on stderr (only when it is a terminal).
+    pub progress: bool,
+    /// Set to stop early (Ctrl-C); finished passes are kept.
+    pub cancel: Arc<AtomicBool>,
+}
+
+impl RenderOptions {
+    /// Options for a quiet render that runs to the end.
+    #[must_use]
+    pub fn new(spp: u32, seed: u64) -> RenderOptions {
+        RenderOptions { spp, seed, progress: false, cancel: Arc::new(AtomicBool::new(false)) }
+    }
+}
+
+/// A rendered image.
+#[derive(Clone, Debug)]
+pub struct RenderResult {
+    /// The image.
+    pub image: Image,
+    /// Samples per pixel actually taken (less than asked when interrupted).
+    pub spp_done: u32,
+    /// Samples whose estimate was NaN or infinite and was dropped.
+    pub invalid_samples: u64,
+}
+
+/// Estimates the radiance arriving along one camera ray.
+pub trait SampleIntegrator: Sync {
+    /// L(ray), drawing random numbers from `sampler`.
+    fn li(&self, scene: &Scene, ray: &Ray, sampler: &mut Sampler) -> Rgb;
+}
+
+const TILE: u32 = 32;
+
+/// Renders `scene` with `integrator` at `opts.spp` samples per pixel.
+pub fn render_samples(scene: &Scene, opts: &RenderOptions, integrator: &impl SampleIntegrator) -> RenderResult {
+    let (w, h) = (scene.film.width, scene.film.height);
+    let filter = scene.film.filter;
+    let tiles: Vec<(u32, u32, u32, u32)> = (0..h.div_ceil(TILE))
+        .flat_map(|ty| (0..w.div_ceil(TILE)).map(move |tx| (tx * TILE, ty * TILE)))
+        .map(|(x, y)| (x, y, TILE.min(w - x), TILE.min(h - y)))
+        .collect();
+    // Passes of equal size (the last may be shorter): a function of spp only.
+    let per_pass = opts.spp.div_ceil(16).max(1);
+    let passes = opts.spp.div_ceil(per_pass);
+    let bar = progress_bar(opts.progress, u64::from(passes) * tiles.len() as u64);
+    let invalid = AtomicU64::new(0);
+    let mut film = Film::new(w, h);
+    let mut spp_done = 0;
+    for pass in 0..passes {
+        let s0 = pass * per_pass;
+        let s1 = (s0 + per_pass).min(opts.spp);
+        let blocks: Vec<Option<Block>> = tiles
+            .par_iter()
+            .map(|&(x0, y0, tw, th)| {
+                if opts.cancel.load(Ordering::Relaxed) {
+                    return None;
+                }
+                let mut block = Block::new(x0, y0, tw, th, filter);
+                let mut bad = 0u64;
+                for y in y0..y0 + th {
+                    for x in x0..x0 + tw {
+                        let pixel = u64::from(y) * u64::from(w) + u64::from(x);
+                        for s in s0..s1 {
+                            let mut sampler = Sampler::new(opts.seed, pixel, u64::from(s));
+                            let pos = Vec2::new(x as f32, y as f32) + sampler.next_2d();
+                            let ray = scene.camera.ray(pos);
+                            let l = integrator.li(scene, &ray, &mut sampler);
+                            if l.is_finite() {
+                                block.put(pos, l);
+                            } else {
+                                bad += 1;
+                            }
+                        }
+                    }
+                }
+                invalid.fetch_add(bad, Ordering::Relaxed);
+                if let Some(b) = &bar {
+                    b.inc(1);
+                }
+                Some(block)
+            })
+            .collect();
+        if blocks.iter().any(Option::is_none) {
+            break;
+        }
+        for b in blocks.iter().flatten() {
+            film.merge(b);
+        }
+        spp_done = s1;
+    }
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    RenderResult { image: film.develop(), spp_done, invalid_samples: invalid.into_inner() }
+}
+
+fn progress_bar(wanted: bool, len: u64) -> Option<indicatif::ProgressBar> {
+    if !wanted || !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let bar = indicatif::ProgressBar::new(len);
+    let style = indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {percent}% ETA {eta}")
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+    bar.set_style(style);
+    Some(bar)
+}

@@ -1,0 +1,21 @@
+//! foton: a physically based photon-mapping renderer that reads Mitsuba 3 scenes.
+//!
+//! Data flows one way: scene file → [`mitsuba::load`] → [`scene::Scene`] →
+//! [`integrator::Integrator::render`] → [`image::Image`] → EXR/PFM/PNG.
+#![warn(missing_docs)]
+
+pub mod bsdf;
+pub mod camera;
+pub mod cli;
+pub mod film;
+pub mod geometry;
+pub mod image;
+pub mod integrator;
+pub mod light;
+pub mod math;
+pub mod mitsuba;
+pub mod props;
+pub mod sampler;
+pub mod scene;
+pub mod spectrum;
+mod spectrum_data;

@@ -1,0 +1,194 @@
+//! Light sources: a closed set in an enum. Area lights live on shapes; the others stand alone.
+//!
+//! ```xml
+//! <shape type="rectangle"> <emitter type="area"> <rgb name="radiance" value="20"/> </emitter> </shape>
+//! <emitter type="point"> <point name="position" x="0" y="3" z="0"/> <rgb name="intensity" value="10"/> </emitter>
+//! <emitter type="spot"> <transform name="to_world"> <lookat .../> </transform>
+//!     <rgb name="intensity" value="10"/> <float name="cutoff_angle" value="20"/> <float name="beam_width" value="15"/> </emitter>
+//! <emitter type="constant"> <rgb name="radiance" value="1"/> </emitter>
+//! ```
+//! Units as in Mitsuba: area `radiance` in W/(m² sr) leaving the front side only (power π L A);
+//! point and spot `intensity` in W/sr (point power 4π I); constant `radiance` from every
+//! direction.
+
+use crate::geometry::Shape;
+use crate::math::{INV_FOUR_PI, Mat4, PI, Rgb, Vec2, Vec3, warp};
+
+/// A light source.
+#[derive(Clone, Debug)]
+pub enum Light {
+    /// Emission from the front side of a shape.
+    Area {
+        /// The emitting shape.
+        shape: u32,
+        /// Emitted radiance.
+        radiance: Rgb,
+    },
+    /// An isotropic point light.
+    Point {
+        /// Position.
+        position: Vec3,
+        /// Radiant intensity (W/sr).
+        intensity: Rgb,
+    },
+    /// A spot light along its local +z.
+    Spot {
+        /// Local → world (rigid).
+        to_world: Mat4,
+        /// World → local.
+        to_local: Mat4,
+        /// Radiant intensity on the axis (W/sr).
+        intensity: Rgb,
+        /// Cut-off half-angle (radians).
+        cutoff: f32,
+        /// Half-angle of full intensity (radians), ≤ cutoff.
+        beam_width: f32,
+    },
+    /// Uniform radiance from all directions (an environment at infinity).
+    Constant {
+        /// Radiance.
+        radiance: Rgb,
+    },
+}
+
+/// A light sample seen from a reference point: direction, distance and incident radiance.
+#[derive(Clone, Copy, Debug)]
+pub struct LightSample {
+    /// Unit direction from the reference point to the light.
+    pub wi: Vec3,
+    /// The sampled point (for shadow rays); unused when `distance` is infinite.
+    pub p: Vec3,
+    /// Normal at the sampled point, if it lies on a surface.
+    pub n: Option<Vec3>,
+    /// Distance to the sampled point (∞ for the environment).
+    pub distance: f32,
+    /// Incident radiance (delta lights: intensity / d²).
+    pub li: Rgb,
+    /// Solid-angle density (1 for delta lights).
+    pub pdf: f32,
+    /// True for point and spot lights (no MIS possible).
+    pub is_delta: bool,
+}
+
+impl Light {
+    /// Total emitted power (W per channel); `scene_radius` is the bounding-sphere radius that
+    /// an environment light's power refers to.
+    #[must_use]
+    pub fn power(&self, shapes: &[Shape], scene_radius: f32) -> Rgb {
+        match self {
+            // Φ = π L A for a one-sided Lambertian emitter.
+            Light::Area { shape, radiance } => *radiance * (PI * shapes[*shape as usize].area()),
+            // Φ = 4π I.
+            Light::Point { intensity, .. } => *intensity * (4.0 * PI),
+            // Φ = 2π I [1 − (sin c − sin β)/(c − β)]: full intensity to β, linear falloff to c.
+            Light::Spot { intensity, cutoff, beam_width, .. } => {
+                let (c, b) = (*cutoff, *beam_width);
+                let solid = if c - b > 1e-6 {
+                    2.0 * PI * (1.0 - (c.sin() - b.sin()) / (c - b))
+                } else {
+                    2.0 * PI * (1.0 - c.cos())
+                };
+                *intensity * solid
+            }
+            // Φ = 4π² R² L: radiance L through a sphere of radius R from all directions.
+            Light::Constant { radiance } => *radiance * (4.0 * PI * PI * scene_radius * scene_radius),
+        }
+    }
+
+    /// Spot falloff for a local direction (Mitsuba's: linear in angle between β and c).
+    #[must_use]
+    pub fn spot_falloff(cos_theta: f32, cutoff: f32, beam_width: f32) -> f32 {
+        if cos_theta <= cutoff.cos() {
+            0.0
+        } else if cos_theta >= beam_width.cos() {
+            1.0
+        } else {
+            (cutoff - cos_theta.clamp(-1.0, 1.0).acos()) / (cutoff - beam_width)
+        }
+    }
+
+    /// Samples incident light at `p`: `u_sel` picks the triangle of an area light, `u` the point
+    /// or direction. `None` when the sample carries no light.
+    #[must_use]
+    pub fn sample_li(&self, shapes: &[Shape], p: Vec3, u_sel: f32, u: Vec2) -> Option<LightSample> {
+        match self {
+            Light::Area { shape, radiance } => {
+                let s = shapes[*shape as usize].sample_area(u_sel, u);
+                let to = s.p - p;
+                let d2 = to.length_squared();
+                let distance = d2.sqrt();
+                let wi = to / distance;
+                let cos_l = s.n.dot(-wi);
+                if cos_l <= 0.0 || distance == 0.0 {
+                    return None;
+                }
+                // Area density → solid angle: p_ω = p_A d² / cos θ_l.
+                let pdf = s.pdf * d2 / cos_l;
+                Some(LightSample { wi, p: s.p, n: Some(s.n), distance, li: *radiance, pdf, is_delta: false })
+            }
+            Light::Point { position, intensity } => {
+                let to = *position - p;
+                let d2 = to.length_squared();
+                let distance = d2.sqrt();
+                // E = I / d² (the cosine at the receiver is in the BSDF).
+                Some(LightSample {
+                    wi: to / distance,
+                    p: *position,
+                    n: None,
+                    distance,
+                    li: *intensity / d2,
+                    pdf: 1.0,
+                    is_delta: true,
+                })
+            }
+            Light::Spot { to_world, to_local, intensity, cutoff, beam_width } => {
+                let position = to_world.transform_point3(Vec3::ZERO);
+                let to = position - p;
+                let d2 = to.length_squared();
+                let distance = d2.sqrt();
+                let local = to_local.transform_vector3(-to / distance).normalize();
+                let falloff = Light::spot_falloff(local.z, *cutoff, *beam_width);
+                if falloff == 0.0 {
+                    return None;
+                }
+                Some(LightSample {
+                    wi: to / distance,
+                    p: position,
+                    n: None,
+                    distance,
+                    li: *intensity * (falloff / d2),
+                    pdf: 1.0,
+                    is_delta: true,
+                })
+            }
+            Light::Constant { radiance } => {
+                let wi = warp::square_to_uniform_sphere(u);
+                Some(LightSample {
+                    wi,
+                    p: p + wi,
+                    n: None,
+                    distance: f32::INFINITY,
+                    li: *radiance,
+                    pdf: INV_FOUR_PI,
+                    is_delta: false,
+                })
+            }
+        }
+    }
+
+    /// Solid-angle density with which [`Light::sample_li`] from `p` reaches the point `p_light`
+    /// with normal `n_light` (area lights) or the direction (environment).
+    #[must_use]
+    pub fn pdf_li(&self, shapes: &[Shape], p: Vec3, p_light: Vec3, n_light: Vec3) -> f32 {
+        match self {
+            Light::Area { shape, .. } => {
+                let to = p_light - p;
+                let d2 = to.length_squared();
+                let cos_l = n_light.dot(-to / d2.sqrt()).abs();
+                if cos_l == 0.0 { 0.0 } else { d2 / (cos_l * shapes[*shape as usize].area()) }
+            }
+            Light::Constant { .. } => INV_FOUR_PI,
+            Light::Point { .. } | Light::Spot { .. } => 0.0,
+        }
+    }
+}

@@ -1,0 +1,89 @@
+//! Discrete distributions: sample an index in proportion to non-negative weights.
+
+/// A piecewise-constant 1D distribution over `n` bins (an inverted CDF).
+#[derive(Clone, Debug, Default)]
+pub struct Distribution1D {
+    cdf: Vec<f32>,
+    weights: Vec<f32>,
+    total: f32,
+}
+
+impl Distribution1D {
+    /// A distribution ∝ `weights`. Returns `None` when the weights do not sum to a positive,
+    /// finite value or one of them is negative or NaN.
+    #[must_use]
+    pub fn new(weights: Vec<f32>) -> Option<Distribution1D> {
+        let mut cdf = Vec::with_capacity(weights.len());
+        let mut acc = 0.0f64;
+        for &w in &weights {
+            if !(w >= 0.0 && w.is_finite()) {
+                return None;
+            }
+            acc += f64::from(w);
+            cdf.push(acc as f32);
+        }
+        let total = acc as f32;
+        if !(total > 0.0 && total.is_finite()) {
+            return None;
+        }
+        for c in &mut cdf {
+            *c /= total;
+        }
+        Some(Distribution1D { cdf, weights, total })
+    }
+
+    /// Sum of the weights.
+    #[must_use]
+    pub fn total(&self) -> f32 {
+        self.total
+    }
+
+    /// Number of bins.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.weights.len()
+    }
+
+    /// True when there are no bins.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.weights.is_empty()
+    }
+
+    /// Probability of bin `i`.
+    #[must_use]
+    pub fn pmf(&self, i: usize) -> f32 {
+        self.weights[i] / self.total
+    }
+
+    /// Samples a bin from `u` ∈ [0,1); returns the bin and `u` rescaled to [0,1) within it.
+    #[must_use]
+    pub fn sample_reuse(&self, u: f32) -> (usize, f32) {
+        let i = self.cdf.partition_point(|&c| c <= u).min(self.cdf.len() - 1);
+        // Skip zero-weight bins that the float CDF could land on.
+        let i = (i..self.cdf.len()).find(|&j| self.weights[j] > 0.0).unwrap_or(i);
+        let lo = if i == 0 { 0.0 } else { self.cdf[i - 1] };
+        let width = self.cdf[i] - lo;
+        let rescaled = if width > 0.0 { ((u - lo) / width).clamp(0.0, 1.0 - f32::EPSILON) } else { 0.5 };
+        (i, rescaled)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn samples_follow_weights() {
+        let d = Distribution1D::new(vec![1.0, 0.0, 3.0]).unwrap();
+        assert_eq!(d.sample_reuse(0.0).0, 0);
+        assert_eq!(d.sample_reuse(0.2499).0, 0);
+        assert_eq!(d.sample_reuse(0.25).0, 2);
+        assert_eq!(d.sample_reuse(0.9999).0, 2);
+        assert!((d.pmf(2) - 0.75).abs() < 1e-6);
+        let (_, r) = d.sample_reuse(0.625);
+        assert!((r - 0.5).abs() < 1e-5);
+        assert!(Distribution1D::new(vec![0.0, 0.0]).is_none());
+        assert!(Distribution1D::new(vec![1.0, f32::NAN]).is_none());
+    }
+}

@@ -1,0 +1,37 @@
+//! Math: vectors (glam re-export), RGB colour, orthonormal frames, sampling warps.
+//!
+//! Conventions used everywhere in foton:
+//! - `f32` like Mitsuba 3's single-precision variants;
+//! - directions `wo` (towards the viewer / where light leaves) and `wi` (towards the light /
+//!   where light arrives) both point *away* from the surface;
+//! - a "local" direction is expressed in a shading [`Frame`] whose z axis is the normal.
+
+mod distribution;
+mod frame;
+mod rgb;
+pub mod warp;
+
+pub use distribution::Distribution1D;
+pub use frame::Frame;
+pub use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
+pub use rgb::Rgb;
+
+/// π as `f32`.
+pub const PI: f32 = std::f32::consts::PI;
+/// 1/π.
+pub const INV_PI: f32 = std::f32::consts::FRAC_1_PI;
+/// 1/(4π).
+pub const INV_FOUR_PI: f32 = 0.25 * std::f32::consts::FRAC_1_PI;
+
+/// Power heuristic with β = 2 (Veach 1997, eq. 9.13) for two strategies with pdfs `a`, `b`.
+#[must_use]
+pub fn power_heuristic(a: f32, b: f32) -> f32 {
+    let (a2, b2) = (a * a, b * b);
+    if a2 + b2 > 0.0 && a2.is_finite() {
+        a2 / (a2 + b2)
+    } else if a2.is_infinite() {
+        1.0
+    } else {
+        0.0
+    }
+}

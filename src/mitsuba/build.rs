@@ -1,0 +1,590 @@
+//! Stage 2b: instantiate the plugins of the element tree into a [`Scene`].
+
+use super::mesh;
+use super::values::{VALUE_TAGS, parse_value};
+use super::xml::Element;
+use super::Loaded;
+use crate::bsdf::{Bsdf, Conductor, Dielectric, Diffuse, ThinDielectric, ior};
+use crate::camera::{Camera, FovAxis};
+use crate::film::Filter;
+use crate::geometry::{Shape, ShapeKind, TriangleMesh};
+use crate::image::ComponentFormat;
+use crate::light::Light;
+use crate::math::{Mat4, Rgb, Vec3};
+use crate::props::{Location, Props, SceneError, SceneResult};
+use crate::scene::{FilmSettings, Scene};
+use crate::spectrum::SpectrumUse;
+use std::collections::HashMap;
+
+/// Object tags that the loader knows; the ones foton cannot build yet are refused by name.
+const OBJECT_TAGS: [&str; 12] =
+    ["bsdf", "shape", "emitter", "sensor", "film", "sampler", "rfilter", "integrator", "texture", "medium", "phase", "volume"];
+
+/// A plugin element split into its properties and its nested objects / references.
+struct Plugin<'a> {
+    props: Props,
+    objects: Vec<&'a Element>,
+}
+
+fn plugin<'a>(e: &'a Element) -> SceneResult<Plugin<'a>> {
+    e.check_attrs(&["type", "id", "name"])?;
+    let ty = e.required("type")?;
+    let mut props = Props::new(&e.tag, ty, e.loc.clone());
+    let mut objects = Vec::new();
+    for c in &e.children {
+        if VALUE_TAGS.contains(&c.tag.as_str()) {
+            let (name, value) = parse_value(c)?;
+            props.insert(&name, value, c.loc.clone())?;
+        } else if c.tag == "ref" || OBJECT_TAGS.contains(&c.tag.as_str()) {
+            objects.push(c);
+        } else {
+            return Err(SceneError::new(&c.loc, format!("unknown element <{}>", c.tag)));
+        }
+    }
+    Ok(Plugin { props, objects })
+}
+
+fn unexpected(parent: &Props, child: &Element) -> SceneError {
+    let what = child.attr("type").map_or(String::new(), |t| format!(" '{t}'"));
+    SceneError::new(&child.loc, format!("{} '{}' cannot contain <{}>{what}", parent.class, parent.plugin, child.tag))
+}
+
+fn unsupported(e: &Element) -> SceneError {
+    let ty = e.attr("type").unwrap_or("?");
+    SceneError::new(&e.loc, format!("{} plugin '{ty}' is not supported", e.tag))
+}
+
+/// What an `id` names.
+#[derive(Clone, Copy, Debug)]
+enum Named {
+    Bsdf(u32),
+    Shape,
+    Emitter,
+    Other,
+}
+
+#[derive(Default)]
+struct Builder<'a> {
+    ids: HashMap<String, (Named, Location)>,
+    bsdfs: Vec<Bsdf>,
+    shapes: Vec<Shape>,
+    lights: Vec<Light>,
+    /// Area emitters declared at the top level with an id, waiting for a shape to `ref` them.
+    pending_area: HashMap<String, &'a Element>,
+    default_bsdf: Option<u32>,
+    sensor: Option<(Camera, FilmSettings, u32, u64)>,
+    integrator: Option<Props>,
+}
+
+pub(super) fn build_scene(root: &Element) -> SceneResult<Loaded> {
+    let mut b = Builder::default();
+    for e in &root.children {
+        b.register_id(e)?;
+        match e.tag.as_str() {
+            "integrator" => {
+                if b.integrator.is_some() {
+                    return Err(SceneError::new(&e.loc, "a scene has one <integrator>"));
+                }
+                let p = plugin(e)?;
+                if let Some(c) = p.objects.first() {
+                    return Err(unexpected(&p.props, c));
+                }
+                b.integrator = Some(p.props);
+            }
+            "sensor" => {
+                if b.sensor.is_some() {
+                    return Err(SceneError::new(&e.loc, "foton renders one <sensor> per scene"));
+                }
+                b.sensor = Some(build_sensor(e)?);
+            }
+            "bsdf" => {
+                let i = b.add_bsdf(e)?;
+                if let Some(id) = e.attr("id") {
+                    b.ids.insert(id.to_string(), (Named::Bsdf(i), e.loc.clone()));
+                }
+            }
+            "shape" => b.add_shape(e)?,
+            "emitter" => {
+                if e.attr("type") == Some("area") {
+                    let id = e.attr("id").ok_or_else(|| {
+                        SceneError::new(&e.loc, "an area emitter outside a shape needs an id for a shape to <ref>")
+                    })?;
+                    b.pending_area.insert(id.to_string(), e);
+                } else {
+                    b.add_light(e)?;
+                }
+            }
+            "ref" => return Err(SceneError::new(&e.loc, "<ref> belongs inside an object, not directly in <scene>")),
+            t if OBJECT_TAGS.contains(&t) => return Err(unsupported(e)),
+            t => return Err(SceneError::new(&e.loc, format!("unknown element <{t}> in <scene>"))),
+        }
+    }
+    if let Some((id, e)) = b.pending_area.iter().next() {
+        return Err(SceneError::new(&e.loc, format!("area emitter '{id}' is not attached to any shape")));
+    }
+    let (camera, film, spp, seed) = match b.sensor.take() {
+        Some(s) => s,
+        None => default_sensor(&root.loc)?,
+    };
+    let integrator = b.integrator.take().unwrap_or_else(|| Props::new("integrator", "path", root.loc.clone()));
+    let scene = Scene::new(b.shapes, b.bsdfs, b.lights, camera, film, spp, seed);
+    for l in &scene.lights {
+        if let Light::Constant { .. } = l {
+            if scene.lights.iter().filter(|l| matches!(l, Light::Constant { .. })).count() > 1 {
+                return Err(SceneError::new(&root.loc, "foton supports one environment emitter per scene"));
+            }
+        }
+    }
+    Ok(Loaded { scene, integrator })
+}
+
+impl<'a> Builder<'a> {
+    /// Records an element's id; ids of all objects share one namespace.
+    fn register_id(&mut self, e: &Element) -> SceneResult<()> {
+        let Some(id) = e.attr("id") else { return Ok(()) };
+        if let Some((_, loc)) = self.ids.get(id) {
+            return Err(SceneError::new(&e.loc, format!("duplicate id '{id}' (first used at {loc})")));
+        }
+        let kind = match e.tag.as_str() {
+            "shape" => Named::Shape,
+            "emitter" => Named::Emitter,
+            _ => Named::Other,
+        };
+        self.ids.insert(id.to_string(), (kind, e.loc.clone()));
+        Ok(())
+    }
+
+    fn add_bsdf(&mut self, e: &Element) -> SceneResult<u32> {
+        let bsdf = self.bsdf(e, false)?;
+        self.bsdfs.push(bsdf);
+        Ok(self.bsdfs.len() as u32 - 1)
+    }
+
+    /// A `<bsdf>` element (or a `<ref>` to one, inside `twosided`).
+    fn bsdf(&mut self, e: &Element, inside_twosided: bool) -> SceneResult<Bsdf> {
+        if e.tag == "ref" {
+            let i = self.bsdf_ref(e)?;
+            return Ok(self.bsdfs[i as usize].clone());
+        }
+        if e.tag != "bsdf" {
+            return Err(SceneError::new(&e.loc, format!("expected a <bsdf>, found <{}>", e.tag)));
+        }
+        let p = plugin(e)?;
+        let props = &p.props;
+        let nested_ok = props.plugin == "twosided";
+        if !nested_ok {
+            if let Some(c) = p.objects.first() {
+                return Err(unexpected(props, c));
+            }
+        }
+        let bsdf = match props.plugin.as_str() {
+            "diffuse" => Bsdf::Diffuse(Diffuse { reflectance: props.get_color("reflectance", Rgb::splat(0.5), SpectrumUse::Reflectance)? }),
+            "conductor" => Bsdf::Conductor(conductor(props)?),
+            "dielectric" | "thindielectric" => {
+                let int_ior = ior_value(props, "int_ior", "bk7")?;
+                let ext_ior = ior_value(props, "ext_ior", "air")?;
+                let eta = int_ior / ext_ior;
+                let specular_reflectance = props.get_color("specular_reflectance", Rgb::ONE, SpectrumUse::Reflectance)?;
+                let specular_transmittance = props.get_color("specular_transmittance", Rgb::ONE, SpectrumUse::Reflectance)?;
+                if props.plugin == "dielectric" {
+                    Bsdf::Dielectric(Dielectric { eta, specular_reflectance, specular_transmittance })
+                } else {
+                    Bsdf::ThinDielectric(ThinDielectric { eta, specular_reflectance, specular_transmittance })
+                }
+            }
+            "twosided" => {
+                if inside_twosided {
+                    return Err(SceneError::new(&e.loc, "twosided cannot contain another twosided"));
+                }
+                let sides: Vec<Bsdf> = p.objects.iter().map(|c| self.bsdf(c, true)).collect::<SceneResult<_>>()?;
+                match <[Bsdf; 2]>::try_from(sides) {
+                    Ok(two) => Bsdf::TwoSided(Box::new(two)),
+                    Err(sides) if sides.len() == 1 => Bsdf::TwoSided(Box::new([sides[0].clone(), sides[0].clone()])),
+                    Err(sides) => {
+                        return Err(SceneError::new(&e.loc, format!("twosided needs one or two BSDFs, not {}", sides.len())));
+                    }
+                }
+            }
+            _ => return Err(unsupported(e)),
+        };
+        if let Bsdf::TwoSided(sides) = &bsdf {
+            if sides.iter().any(|s| matches!(s, Bsdf::TwoSided(_))) {
+                return Err(SceneError::new(&e.loc, "twosided cannot contain another twosided"));
+            }
+        }
+        props.finish()?;
+        Ok(bsdf)
+    }
+
+    fn bsdf_ref(&self, e: &Element) -> SceneResult<u32> {
+        e.check_attrs(&["id", "name"])?;
+        let id = e.required("id")?;
+        match self.ids.get(id) {
+            Some((Named::Bsdf(i), _)) => Ok(*i),
+            Some(_) => Err(SceneError::new(&e.loc, format!("'{id}' is not a BSDF"))),
+            None => Err(SceneError::new(&e.loc, format!("unknown id '{id}' (objects must be declared before they are referenced)"))),
+        }
+    }
+
+    fn default_bsdf(&mut self) -> u32 {
+        *self.default_bsdf.get_or_insert_with(|| {
+            self.bsdfs.push(Bsdf::Diffuse(Diffuse { reflectance: Rgb::splat(0.5) }));
+            self.bsdfs.len() as u32 - 1
+        })
+    }
+
+    fn add_shape(&mut self, e: &'a Element) -> SceneResult<()> {
+        let p = plugin(e)?;
+        let props = &p.props;
+        let mut bsdf = None;
+        let mut emitter: Option<&Element> = None;
+        for c in &p.objects {
+            match c.tag.as_str() {
+                "bsdf" => {
+                    self.register_id(c)?;
+                    let i = self.add_bsdf(c)?;
+                    if let Some(id) = c.attr("id") {
+                        self.ids.insert(id.to_string(), (Named::Bsdf(i), c.loc.clone()));
+                    }
+                    set_once(&mut bsdf, i, c, "BSDF")?;
+                }
+                "emitter" => {
+                    set_once(&mut emitter, *c, c, "emitter")?;
+                }
+                "ref" => {
+                    let id = c.required("id")?;
+                    if let Some(em) = self.pending_area.remove(id) {
+                        set_once(&mut emitter, em, c, "emitter")?;
+                    } else if matches!(self.ids.get(id), Some((Named::Emitter, _))) {
+                        return Err(SceneError::new(&c.loc, format!("emitter '{id}' is already attached to a shape")));
+                    } else {
+                        let i = self.bsdf_ref(c)?;
+                        set_once(&mut bsdf, i, c, "BSDF")?;
+                    }
+                }
+                _ => return Err(unexpected(props, c)),
+            }
+        }
+        let to_world = props.get_transform("to_world")?;
+        let flip_normals = props.get_bool("flip_normals", false)?;
+        let kind = match props.plugin.as_str() {
+            "obj" => {
+                let filename = props.get_string("filename", "")?;
+                if filename.is_empty() {
+                    return Err(SceneError::new(&e.loc, "shape 'obj' needs the string 'filename'"));
+                }
+                let face_normals = props.get_bool("face_normals", false)?;
+                let flip_tex = props.get_bool("flip_tex_coords", true)?;
+                let path = e.dir.join(&filename);
+                let mut m = mesh::read_obj(&path, flip_tex).map_err(|msg| props.error("filename", format!("{filename}: {msg}")))?;
+                if face_normals {
+                    m.normals.clear();
+                } else if m.normals.is_empty() {
+                    m.recompute_vertex_normals();
+                }
+                m.transform(&to_world);
+                mesh::validate(&m).map_err(|msg| props.error("to_world", format!("{filename}: {msg}")))?;
+                ShapeKind::Mesh(m)
+            }
+            "rectangle" | "cube" => {
+                let mut m: TriangleMesh = if props.plugin == "cube" { mesh::cube() } else { mesh::rectangle() };
+                m.transform(&to_world);
+                ShapeKind::Mesh(m)
+            }
+            "sphere" => {
+                let c = props.get_point("center", Vec3::ZERO)?;
+                let r = props.get_float("radius", 1.0)?;
+                let (center, radius) = sphere_in_world(&to_world, c, r).ok_or_else(|| {
+                    props.error("to_world", "a sphere's to_world may only translate, rotate and scale uniformly")
+                })?;
+                if !(radius > 0.0) {
+                    return Err(props.error("radius", format!("the radius must be positive, not {r}")));
+                }
+                ShapeKind::Sphere { center, radius }
+            }
+            "disk" => {
+                let normal = to_world.inverse().transpose().transform_vector3(Vec3::Z).normalize();
+                ShapeKind::Disk { to_world, to_local: to_world.inverse(), normal }
+            }
+            _ => return Err(unsupported(e)),
+        };
+        props.finish()?;
+        let bsdf = match bsdf {
+            Some(b) => b,
+            None => self.default_bsdf(),
+        };
+        let light = match emitter {
+            Some(em) => {
+                let ep = plugin(em)?;
+                if ep.props.plugin != "area" {
+                    return Err(SceneError::new(&em.loc, format!("a shape can carry an 'area' emitter, not '{}'", ep.props.plugin)));
+                }
+                if let Some(c) = ep.objects.first() {
+                    return Err(unexpected(&ep.props, c));
+                }
+                let radiance = ep.props.get_color("radiance", Rgb::ONE, SpectrumUse::Emission)?;
+                ep.props.finish()?;
+                self.lights.push(Light::Area { shape: self.shapes.len() as u32, radiance });
+                Some(self.lights.len() as u32 - 1)
+            }
+            None => None,
+        };
+        let shape = Shape::new(kind, bsdf, light, flip_normals);
+        if light.is_some() && !(shape.area() > 0.0 && shape.area().is_finite()) {
+            return Err(SceneError::new(&e.loc, "an emitting shape must have a positive, finite area"));
+        }
+        self.shapes.push(shape);
+        Ok(())
+    }
+
+    fn add_light(&mut self, e: &Element) -> SceneResult<()> {
+        let p = plugin(e)?;
+        let props = &p.props;
+        if let Some(c) = p.objects.first() {
+            return Err(unexpected(props, c));
+        }
+        let light = match props.plugin.as_str() {
+            "point" => {
+                let intensity = props.get_color("intensity", Rgb::ONE, SpectrumUse::Emission)?;
+                if props.has("position") && props.has("to_world") {
+                    return Err(props.error("position", "give either 'position' or 'to_world', not both"));
+                }
+                let position = if props.has("to_world") {
+                    props.get_transform("to_world")?.transform_point3(Vec3::ZERO)
+                } else {
+                    props.get_point("position", Vec3::ZERO)?
+                };
+                Light::Point { position, intensity }
+            }
+            "spot" => {
+                let intensity = props.get_color("intensity", Rgb::ONE, SpectrumUse::Emission)?;
+                let cutoff = props.get_float("cutoff_angle", 20.0)?;
+                let beam = props.get_float("beam_width", cutoff * 0.75)?;
+                if !(cutoff > 0.0 && cutoff <= 180.0) {
+                    return Err(props.error("cutoff_angle", format!("must lie in (0, 180] degrees, not {cutoff}")));
+                }
+                if !(beam > 0.0 && beam <= cutoff) {
+                    return Err(props.error("beam_width", format!("must lie in (0, cutoff_angle], not {beam}")));
+                }
+                let m = props.get_transform("to_world")?;
+                let to_world = rigid(&m).ok_or_else(|| props.error("to_world", "a spot light's to_world must be rigid"))?;
+                Light::Spot {
+                    to_local: to_world.inverse(),
+                    to_world,
+                    intensity,
+                    cutoff: cutoff.to_radians(),
+                    beam_width: beam.to_radians(),
+                }
+            }
+            "constant" => Light::Constant { radiance: props.get_color("radiance", Rgb::ONE, SpectrumUse::Emission)? },
+            _ => return Err(unsupported(e)),
+        };
+        props.finish()?;
+        self.lights.push(light);
+        Ok(())
+    }
+}
+
+fn set_once<T>(slot: &mut Option<T>, v: T, e: &Element, what: &str) -> SceneResult<()> {
+    if slot.is_some() {
+        return Err(SceneError::new(&e.loc, format!("a shape can have one {what}")));
+    }
+    *slot = Some(v);
+    Ok(())
+}
+
+/// `conductor`: a named material, or eta/k, never both (as in Mitsuba 3).
+fn conductor(props: &Props) -> SceneResult<Conductor> {
+    let material = props.get_string("material", "none")?;
+    let specular_reflectance = props.get_color("specular_reflectance", Rgb::ONE, SpectrumUse::Reflectance)?;
+    let (eta, k) = if props.has("eta") || props.has("k") || material == "none" {
+        if material != "none" {
+            return Err(props.error("material", "give either 'material' or eta/k, not both"));
+        }
+        // eta = 0, k = 1: a perfect mirror (Fresnel = 1 at every angle).
+        (
+            props.get_color("eta", Rgb::ZERO, SpectrumUse::Emission)?,
+            props.get_color("k", Rgb::ONE, SpectrumUse::Emission)?,
+        )
+    } else {
+        ior::conductor_ior(&material).ok_or_else(|| props.error("material", format!("unknown conductor material '{material}'")))?
+    };
+    Ok(Conductor { eta, k, specular_reflectance })
+}
+
+/// An index of refraction given as a number or a material name.
+fn ior_value(props: &Props, name: &str, default: &str) -> SceneResult<f32> {
+    let v = if props.is_string(name) {
+        let s = props.get_string(name, default)?;
+        ior::dielectric_ior(&s).ok_or_else(|| {
+            props.error(name, format!("unknown material '{s}' (known: {})", ior::dielectric_names().join(", ")))
+        })?
+    } else if props.has(name) {
+        props.get_float(name, 1.0)?
+    } else {
+        ior::dielectric_ior(default).unwrap_or(1.0)
+    };
+    if !(v > 0.0 && v.is_finite()) {
+        return Err(props.error(name, format!("an index of refraction must be positive, not {v}")));
+    }
+    Ok(v)
+}
+
+/// Decomposes translate · rotate · uniform scale applied to a sphere.
+fn sphere_in_world(m: &Mat4, c: Vec3, r: f32) -> Option<(Vec3, f32)> {
+    let cols = [m.x_axis.truncate(), m.y_axis.truncate(), m.z_axis.truncate()];
+    let s = cols[0].length();
+    let uniform = cols.iter().all(|a| (a.length() - s).abs() <= 1e-4 * s)
+        && cols[0].dot(cols[1]).abs() <= 1e-4 * s * s
+        && cols[1].dot(cols[2]).abs() <= 1e-4 * s * s
+        && cols[0].dot(cols[2]).abs() <= 1e-4 * s * s;
+    uniform.then(|| (m.transform_point3(c), r * s))
+}
+
+/// The transform if it is rigid (rotation + translation), normalised.
+fn rigid(m: &Mat4) -> Option<Mat4> {
+    let (scale, rot, t) = m.to_scale_rotation_translation();
+    ((scale - Vec3::ONE).abs().max_element() < 1e-3 && rot.is_finite()).then(|| Mat4::from_rotation_translation(rot, t))
+}
+
+fn default_sensor(loc: &Location) -> SceneResult<(Camera, FilmSettings, u32, u64)> {
+    let e = Element { tag: "sensor".into(), attrs: vec![("type".into(), "perspective".into())], children: vec![], loc: loc.clone(), dir: Default::default() };
+    build_sensor_with_fov(&e, Some(39.3077))
+}
+
+fn build_sensor(e: &Element) -> SceneResult<(Camera, FilmSettings, u32, u64)> {
+    build_sensor_with_fov(e, None)
+}
+
+fn build_sensor_with_fov(e: &Element, default_fov: Option<f32>) -> SceneResult<(Camera, FilmSettings, u32, u64)> {
+    let p = plugin(e)?;
+    let props = &p.props;
+    if props.plugin != "perspective" {
+        return Err(unsupported(e));
+    }
+    let (mut film, mut sampler) = (None, None);
+    for c in &p.objects {
+        match c.tag.as_str() {
+            "film" => set_once(&mut film, build_film(c)?, c, "film").map_err(|_| SceneError::new(&c.loc, "a sensor has one <film>"))?,
+            "sampler" => {
+                set_once(&mut sampler, build_sampler(c)?, c, "sampler").map_err(|_| SceneError::new(&c.loc, "a sensor has one <sampler>"))?;
+            }
+            _ => return Err(unexpected(props, c)),
+        }
+    }
+    let film = match film {
+        Some(f) => f,
+        None => FilmSettings { width: 768, height: 576, filter: Filter::Gaussian { stddev: 0.5 }, component_format: ComponentFormat::Float32, file_extension: "exr" },
+    };
+    let (spp, seed) = sampler.unwrap_or((4, 0));
+    let fov = match default_fov {
+        Some(f) => f,
+        None => props.get_float_required("fov")?,
+    };
+    if !(fov > 0.0 && fov < 180.0) {
+        return Err(props.error("fov", format!("must lie in (0, 180) degrees, not {fov}")));
+    }
+    let axis = match props.get_string("fov_axis", "x")?.as_str() {
+        "x" => FovAxis::X,
+        "y" => FovAxis::Y,
+        "diagonal" => FovAxis::Diagonal,
+        "smaller" => FovAxis::Smaller,
+        "larger" => FovAxis::Larger,
+        other => return Err(props.error("fov_axis", format!("unknown fov_axis '{other}' (x, y, diagonal, smaller, larger)"))),
+    };
+    let near = props.get_float("near_clip", 0.01)?;
+    let far = props.get_float("far_clip", 10_000.0)?;
+    if !(near > 0.0 && far > near) {
+        return Err(props.error("near_clip", format!("need 0 < near_clip < far_clip, not {near} and {far}")));
+    }
+    let focus = props.get_float("focus_distance", far)?;
+    if !(focus > 0.0) {
+        return Err(props.error("focus_distance", "must be positive"));
+    }
+    let to_world = props.get_transform("to_world")?;
+    props.finish()?;
+    let camera = Camera::new(to_world, fov, axis, near, far, film.width, film.height);
+    Ok((camera, film, spp, seed))
+}
+
+/// The largest image side foton accepts, and the largest pixel count.
+const MAX_SIDE: i64 = 1 << 16;
+const MAX_PIXELS: i64 = 1 << 28;
+
+fn build_film(e: &Element) -> SceneResult<FilmSettings> {
+    let p = plugin(e)?;
+    let props = &p.props;
+    if props.plugin != "hdrfilm" {
+        return Err(unsupported(e));
+    }
+    let width = props.get_int("width", 768)?;
+    let height = props.get_int("height", 576)?;
+    for (n, v) in [("width", width), ("height", height)] {
+        if !(1..=MAX_SIDE).contains(&v) {
+            return Err(props.error(n, format!("must lie in [1, {MAX_SIDE}], not {v}")));
+        }
+    }
+    if width * height > MAX_PIXELS {
+        return Err(props.error("width", format!("{width} × {height} pixels is more than the {MAX_PIXELS} foton accepts")));
+    }
+    match props.get_string("pixel_format", "rgb")?.as_str() {
+        "rgb" => {}
+        other => return Err(props.error("pixel_format", format!("pixel_format '{other}' is not supported (only 'rgb')"))),
+    }
+    let component_format = match props.get_string("component_format", "float32")?.as_str() {
+        "float32" => ComponentFormat::Float32,
+        "float16" => ComponentFormat::Float16,
+        other => return Err(props.error("component_format", format!("unknown component_format '{other}' (float16, float32)"))),
+    };
+    let file_extension = match props.get_string("file_format", "openexr")?.as_str() {
+        "openexr" | "exr" => "exr",
+        "pfm" => "pfm",
+        other => return Err(props.error("file_format", format!("unsupported file_format '{other}' (openexr, pfm)"))),
+    };
+    let mut filter = Filter::Gaussian { stddev: 0.5 };
+    for c in &p.objects {
+        if c.tag != "rfilter" {
+            return Err(unexpected(props, c));
+        }
+        let fp = plugin(c)?;
+        if let Some(x) = fp.objects.first() {
+            return Err(unexpected(&fp.props, x));
+        }
+        filter = match fp.props.plugin.as_str() {
+            "box" => Filter::Box,
+            "tent" => Filter::Tent { radius: positive(&fp.props, "radius", 1.0)? },
+            "gaussian" => Filter::Gaussian { stddev: positive(&fp.props, "stddev", 0.5)? },
+            _ => return Err(unsupported(c)),
+        };
+        fp.props.finish()?;
+    }
+    props.finish()?;
+    Ok(FilmSettings { width: width as u32, height: height as u32, filter, component_format, file_extension })
+}
+
+fn positive(props: &Props, name: &str, default: f32) -> SceneResult<f32> {
+    let v = props.get_float(name, default)?;
+    if v > 0.0 && v <= 64.0 { Ok(v) } else { Err(props.error(name, format!("must lie in (0, 64], not {v}"))) }
+}
+
+fn build_sampler(e: &Element) -> SceneResult<(u32, u64)> {
+    let p = plugin(e)?;
+    let props = &p.props;
+    if props.plugin != "independent" {
+        return Err(unsupported(e));
+    }
+    if let Some(c) = p.objects.first() {
+        return Err(unexpected(props, c));
+    }
+    let spp = props.get_int("sample_count", 4)?;
+    if !(1..=(1 << 24)).contains(&spp) {
+        return Err(props.error("sample_count", format!("must lie in [1, 16777216], not {spp}")));
+    }
+    let seed = props.get_int("seed", 0)?;
+    if seed < 0 {
+        return Err(props.error("seed", "must not be negative"));
+    }
+    props.finish()?;
+    Ok((spp as u32, seed as u64))
+}
+

@@ -1,0 +1,109 @@
+//! Mesh sources: Wavefront OBJ files and the built-in `rectangle` and `cube`.
+
+use crate::geometry::TriangleMesh;
+use crate::math::{Vec2, Vec3};
+use std::path::Path;
+
+/// Reads an OBJ file (all its objects, polygons fan-triangulated) into one mesh.
+pub fn read_obj(path: &Path, flip_tex_coords: bool) -> Result<TriangleMesh, String> {
+    let opts = tobj::LoadOptions { triangulate: true, single_index: true, ..Default::default() };
+    let (models, _) = tobj::load_obj(path, &opts).map_err(|e| format!("cannot read '{}': {e}", path.display()))?;
+    let mut mesh = TriangleMesh::default();
+    let mut all_normals = true;
+    let mut all_uvs = true;
+    for m in &models {
+        all_normals &= !m.mesh.normals.is_empty();
+        all_uvs &= !m.mesh.texcoords.is_empty();
+    }
+    for m in models {
+        let base = mesh.positions.len() as u32;
+        let mm = m.mesh;
+        mesh.positions.extend(mm.positions.chunks_exact(3).map(|p| Vec3::new(p[0], p[1], p[2])));
+        if all_normals {
+            mesh.normals.extend(mm.normals.chunks_exact(3).map(|n| Vec3::new(n[0], n[1], n[2])));
+        }
+        if all_uvs {
+            mesh.uvs.extend(mm.texcoords.chunks_exact(2).map(|t| {
+                Vec2::new(t[0], if flip_tex_coords { 1.0 - t[1] } else { t[1] })
+            }));
+        }
+        mesh.indices.extend(mm.indices.chunks_exact(3).map(|t| [base + t[0], base + t[1], base + t[2]]));
+    }
+    validate(&mesh)?;
+    Ok(mesh)
+}
+
+/// Rejects meshes with non-finite data or out-of-range indices.
+pub fn validate(mesh: &TriangleMesh) -> Result<(), String> {
+    if let Some(i) = mesh.positions.iter().position(|p| !p.is_finite()) {
+        return Err(format!("vertex {} has a non-finite position {:?}", i + 1, mesh.positions[i]));
+    }
+    if let Some(i) = mesh.normals.iter().position(|n| !n.is_finite()) {
+        return Err(format!("vertex {} has a non-finite normal", i + 1));
+    }
+    let n = mesh.positions.len() as u32;
+    if let Some(t) = mesh.indices.iter().position(|t| t.iter().any(|&i| i >= n)) {
+        return Err(format!("face {} refers to a missing vertex", t + 1));
+    }
+    if mesh.indices.is_empty() {
+        return Err("the mesh has no faces".into());
+    }
+    Ok(())
+}
+
+/// Mitsuba's `rectangle`: [−1, 1]² in the local xy plane, normal +z.
+#[must_use]
+pub fn rectangle() -> TriangleMesh {
+    TriangleMesh {
+        positions: vec![Vec3::new(-1.0, -1.0, 0.0), Vec3::new(1.0, -1.0, 0.0), Vec3::new(1.0, 1.0, 0.0), Vec3::new(-1.0, 1.0, 0.0)],
+        normals: Vec::new(),
+        uvs: vec![Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(1.0, 1.0), Vec2::new(0.0, 1.0)],
+        indices: vec![[0, 1, 2], [0, 2, 3]],
+    }
+}
+
+/// Mitsuba's `cube`: [−1, 1]³, 12 triangles with outward normals, flat faces.
+#[must_use]
+pub fn cube() -> TriangleMesh {
+    let mut mesh = TriangleMesh::default();
+    // Each face: normal axis k with sign s; two tangent axes chosen so that u × v = s e_k.
+    for k in 0..3 {
+        for s in [1.0f32, -1.0] {
+            let (a, b) = ((k + 1) % 3, (k + 2) % 3);
+            let corner = |u: f32, v: f32| {
+                let mut p = Vec3::ZERO;
+                p[k] = s;
+                p[a] = u;
+                p[b] = v * s;
+                p
+            };
+            let base = mesh.positions.len() as u32;
+            mesh.positions.extend([corner(-1.0, -1.0), corner(1.0, -1.0), corner(1.0, 1.0), corner(-1.0, 1.0)]);
+            mesh.uvs.extend([Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(1.0, 1.0), Vec2::new(0.0, 1.0)]);
+            mesh.indices.extend([[base, base + 1, base + 2], [base, base + 2, base + 3]]);
+        }
+    }
+    mesh
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn built_in_normals_point_outwards() {
+        let r = rectangle();
+        for i in 0..2 {
+            let [a, b, c] = r.triangle(i);
+            assert!((b - a).cross(c - a).normalize().abs_diff_eq(Vec3::Z, 1e-6));
+        }
+        let c = cube();
+        assert_eq!(c.indices.len(), 12);
+        for i in 0..12 {
+            let [p0, p1, p2] = c.triangle(i);
+            let n = (p1 - p0).cross(p2 - p0);
+            let centre = (p0 + p1 + p2) / 3.0;
+            assert!(n.dot(centre) > 0.0, "face {i} points inwards");
+        }
+    }
+}

@@ -1,0 +1,278 @@
+//! A typed property bag with source locations: what a scene file says about one plugin.
+//!
+//! The loader fills it; the plugin's constructor takes what it needs with the `get_*` methods
+//! and then calls [`Props::finish`], which reports every property that nobody asked for
+//! (Mitsuba's unqueried-property check, pbrt's `ReportUnused`). A getter given the wrong type
+//! is an error naming the property's own file:line:col.
+
+use crate::math::{Mat4, Rgb, Vec3};
+use crate::spectrum::{SpectrumUse, constant_spectrum_to_rgb, spectrum_to_rgb};
+use std::cell::Cell;
+use std::fmt;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// A position in a scene file (1-based line and column).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Location {
+    /// The file.
+    pub file: Arc<PathBuf>,
+    /// Line, from 1.
+    pub line: u32,
+    /// Column, from 1.
+    pub col: u32,
+}
+
+impl fmt::Display for Location {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}:{}:{}", self.file.display(), self.line, self.col)
+    }
+}
+
+/// An error in a scene description, at a location.
+#[derive(Clone, Debug, thiserror::Error)]
+#[error("{loc}: {message}")]
+pub struct SceneError {
+    /// Where.
+    pub loc: Location,
+    /// What.
+    pub message: String,
+}
+
+impl SceneError {
+    /// An error at `loc`.
+    #[must_use]
+    pub fn new(loc: &Location, message: impl Into<String>) -> SceneError {
+        SceneError { loc: loc.clone(), message: message.into() }
+    }
+}
+
+/// Result with a [`SceneError`].
+pub type SceneResult<T> = Result<T, SceneError>;
+
+/// A spectrum as written in the file, before conversion to RGB.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SpectrumValue {
+    /// `value="0.5"`.
+    Constant(f32),
+    /// `value="400:0.1, 500:0.2"` (wavelengths in nm, increasing).
+    List(Vec<f32>, Vec<f32>),
+}
+
+/// A property value.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Value {
+    /// `<integer>`.
+    Integer(i64),
+    /// `<float>`.
+    Float(f64),
+    /// `<boolean>`.
+    Boolean(bool),
+    /// `<string>`.
+    String(String),
+    /// `<rgb>`.
+    Rgb(Rgb),
+    /// `<spectrum>`.
+    Spectrum(SpectrumValue),
+    /// `<point>`.
+    Point(Vec3),
+    /// `<vector>`.
+    Vector(Vec3),
+    /// `<transform>`.
+    Transform(Mat4),
+}
+
+impl Value {
+    /// The XML tag of this kind of value.
+    #[must_use]
+    pub fn type_name(&self) -> &'static str {
+        match self {
+            Value::Integer(_) => "integer",
+            Value::Float(_) => "float",
+            Value::Boolean(_) => "boolean",
+            Value::String(_) => "string",
+            Value::Rgb(_) => "rgb",
+            Value::Spectrum(_) => "spectrum",
+            Value::Point(_) => "point",
+            Value::Vector(_) => "vector",
+            Value::Transform(_) => "transform",
+        }
+    }
+}
+
+#[derive(Debug)]
+struct Entry {
+    name: String,
+    value: Value,
+    loc: Location,
+    used: Cell<bool>,
+}
+
+/// The properties of one plugin instance, e.g. `<bsdf type="diffuse">`.
+#[derive(Debug)]
+pub struct Props {
+    /// Object class: "bsdf", "shape", "integrator", ...
+    pub class: String,
+    /// Plugin type: "diffuse", "path", ...
+    pub plugin: String,
+    /// Where the plugin was declared.
+    pub loc: Location,
+    entries: Vec<Entry>,
+}
+
+impl Props {
+    /// An empty bag for `<class type="plugin">` at `loc`.
+    #[must_use]
+    pub fn new(class: &str, plugin: &str, loc: Location) -> Props {
+        Props { class: class.into(), plugin: plugin.into(), loc, entries: Vec::new() }
+    }
+
+    /// Adds a property; a second one with the same name is an error.
+    pub fn insert(&mut self, name: &str, value: Value, loc: Location) -> SceneResult<()> {
+        if let Some(e) = self.entries.iter().find(|e| e.name == name) {
+            return Err(SceneError::new(&loc, format!("property '{name}' is already set at {}", e.loc)));
+        }
+        self.entries.push(Entry { name: name.into(), value, loc, used: Cell::new(false) });
+        Ok(())
+    }
+
+    fn take(&self, name: &str) -> Option<&Entry> {
+        let e = self.entries.iter().find(|e| e.name == name)?;
+        e.used.set(true);
+        Some(e)
+    }
+
+    fn wrong_type(&self, e: &Entry, expected: &str) -> SceneError {
+        SceneError::new(
+            &e.loc,
+            format!(
+                "property '{}' of {} '{}' must be {expected}, not {}",
+                e.name,
+                self.class,
+                self.plugin,
+                e.value.type_name()
+            ),
+        )
+    }
+
+    /// True when the property is given (does not mark it used).
+    #[must_use]
+    pub fn has(&self, name: &str) -> bool {
+        self.entries.iter().any(|e| e.name == name)
+    }
+
+    /// True when the property is given as a string (does not mark it used).
+    #[must_use]
+    pub fn is_string(&self, name: &str) -> bool {
+        self.entries.iter().any(|e| e.name == name && matches!(e.value, Value::String(_)))
+    }
+
+    /// Location of a property, or of the plugin when it is absent.
+    #[must_use]
+    pub fn loc_of(&self, name: &str) -> &Location {
+        self.entries.iter().find(|e| e.name == name).map_or(&self.loc, |e| &e.loc)
+    }
+
+    /// An error about property `name` (at its location).
+    #[must_use]
+    pub fn error(&self, name: &str, message: impl fmt::Display) -> SceneError {
+        SceneError::new(self.loc_of(name), format!("{} '{}': {message}", self.class, self.plugin))
+    }
+
+    /// An integer (`<integer>`).
+    pub fn get_int(&self, name: &str, default: i64) -> SceneResult<i64> {
+        match self.take(name) {
+            None => Ok(default),
+            Some(Entry { value: Value::Integer(v), .. }) => Ok(*v),
+            Some(e) => Err(self.wrong_type(e, "an integer")),
+        }
+    }
+
+    /// A float (`<float>`, or an `<integer>`).
+    pub fn get_float(&self, name: &str, default: f32) -> SceneResult<f32> {
+        match self.take(name) {
+            None => Ok(default),
+            Some(Entry { value: Value::Float(v), .. }) => Ok(*v as f32),
+            Some(Entry { value: Value::Integer(v), .. }) => Ok(*v as f32),
+            Some(e) => Err(self.wrong_type(e, "a float")),
+        }
+    }
+
+    /// A float that must be given.
+    pub fn get_float_required(&self, name: &str) -> SceneResult<f32> {
+        if !self.has(name) {
+            return Err(SceneError::new(&self.loc, format!("{} '{}' needs the float '{name}'", self.class, self.plugin)));
+        }
+        self.get_float(name, 0.0)
+    }
+
+    /// A boolean.
+    pub fn get_bool(&self, name: &str, default: bool) -> SceneResult<bool> {
+        match self.take(name) {
+            None => Ok(default),
+            Some(Entry { value: Value::Boolean(v), .. }) => Ok(*v),
+            Some(e) => Err(self.wrong_type(e, "a boolean")),
+        }
+    }
+
+    /// A string.
+    pub fn get_string(&self, name: &str, default: &str) -> SceneResult<String> {
+        match self.take(name) {
+            None => Ok(default.into()),
+            Some(Entry { value: Value::String(v), .. }) => Ok(v.clone()),
+            Some(e) => Err(self.wrong_type(e, "a string")),
+        }
+    }
+
+    /// A point (`<point>`; `<vector>` is refused).
+    pub fn get_point(&self, name: &str, default: Vec3) -> SceneResult<Vec3> {
+        match self.take(name) {
+            None => Ok(default),
+            Some(Entry { value: Value::Point(v), .. }) => Ok(*v),
+            Some(e) => Err(self.wrong_type(e, "a point")),
+        }
+    }
+
+    /// A transform (`<transform>`), identity by default.
+    pub fn get_transform(&self, name: &str) -> SceneResult<Mat4> {
+        match self.take(name) {
+            None => Ok(Mat4::IDENTITY),
+            Some(Entry { value: Value::Transform(m), .. }) => Ok(*m),
+            Some(e) => Err(self.wrong_type(e, "a transform")),
+        }
+    }
+
+    /// A colour from `<rgb>`, `<spectrum>` or `<float>`, converted for its use.
+    pub fn get_color(&self, name: &str, default: Rgb, usage: SpectrumUse) -> SceneResult<Rgb> {
+        let Some(e) = self.take(name) else { return Ok(default) };
+        let c = match &e.value {
+            Value::Rgb(c) => *c,
+            Value::Float(v) => Rgb::splat(*v as f32),
+            Value::Integer(v) => Rgb::splat(*v as f32),
+            Value::Spectrum(SpectrumValue::Constant(v)) => constant_spectrum_to_rgb(*v, usage),
+            Value::Spectrum(SpectrumValue::List(w, v)) => spectrum_to_rgb(w, v, usage),
+            _ => return Err(self.wrong_type(e, "a colour (rgb, spectrum or float)")),
+        };
+        if !c.is_finite() || c.r < 0.0 || c.g < 0.0 || c.b < 0.0 {
+            return Err(SceneError::new(&e.loc, format!("property '{name}' must be finite and non-negative, not {c:?}")));
+        }
+        if usage == SpectrumUse::Reflectance && c.max_component() > 1.0 {
+            return Err(SceneError::new(
+                &e.loc,
+                format!("reflectance '{name}' must lie in [0, 1], not ({}, {}, {})", c.r, c.g, c.b),
+            ));
+        }
+        Ok(c)
+    }
+
+    /// Ends the plugin's use of the bag: any property it did not query is an error.
+    pub fn finish(&self) -> SceneResult<()> {
+        match self.entries.iter().find(|e| !e.used.get()) {
+            None => Ok(()),
+            Some(e) => Err(SceneError::new(
+                &e.loc,
+                format!("unused parameter '{}' ({}) in {} '{}'", e.name, e.value.type_name(), self.class, self.plugin),
+            )),
+        }
+    }
+}

@@ -1,0 +1,109 @@
+//! The scene: shapes, materials, lights, the BVH over them, the camera and the film settings.
+//! Built by the loader (`mitsuba`), shared read-only by the integrators.
+
+use crate::bsdf::Bsdf;
+use crate::camera::Camera;
+use crate::film::Filter;
+use crate::geometry::{Aabb, Accel, Ray, Shape, SurfaceInteraction};
+use crate::image::ComponentFormat;
+use crate::light::Light;
+
+/// What the film says about the output image.
+#[derive(Clone, Debug)]
+pub struct FilmSettings {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Reconstruction filter.
+    pub filter: Filter,
+    /// Precision of EXR output.
+    pub component_format: ComponentFormat,
+    /// Default output extension ("exr" or "pfm").
+    pub file_extension: &'static str,
+}
+
+/// A renderable scene.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// Shapes; the BVH refers to them by index.
+    pub shapes: Vec<Shape>,
+    /// Materials, referenced by [`Shape::bsdf`].
+    pub bsdfs: Vec<Bsdf>,
+    /// Lights; area lights refer to their shape and back.
+    pub lights: Vec<Light>,
+    /// The environment light (`constant`), if any, as an index into `lights`.
+    pub environment: Option<u32>,
+    /// Acceleration structure over all shapes.
+    pub accel: Accel,
+    /// The camera.
+    pub camera: Camera,
+    /// The film.
+    pub film: FilmSettings,
+    /// Samples per pixel the scene asks for.
+    pub spp: u32,
+    /// Sampler seed the scene asks for.
+    pub seed: u64,
+}
+
+impl Scene {
+    /// Assembles a scene and builds its BVH.
+    #[must_use]
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        shapes: Vec<Shape>,
+        bsdfs: Vec<Bsdf>,
+        lights: Vec<Light>,
+        camera: Camera,
+        film: FilmSettings,
+        spp: u32,
+        seed: u64,
+    ) -> Scene {
+        let accel = Accel::build(&shapes);
+        let environment = lights.iter().position(|l| matches!(l, Light::Constant { .. })).map(|i| i as u32);
+        Scene { shapes, bsdfs, lights, environment, accel, camera, film, spp, seed }
+    }
+
+    /// Bounds of all geometry.
+    #[must_use]
+    pub fn bounds(&self) -> Aabb {
+        self.accel.bounds()
+    }
+
+    /// The closest surface along `ray`.
+    #[must_use]
+    pub fn intersect(&self, ray: &Ray) -> Option<SurfaceInteraction> {
+        let hit = self.accel.intersect(&self.shapes, ray)?;
+        Some(Accel::interaction(&self.shapes, ray, &hit))
+    }
+
+    /// True when something blocks `ray` before `ray.tmax`.
+    #[must_use]
+    pub fn occluded(&self, ray: &Ray) -> bool {
+        self.accel.occluded(&self.shapes, ray)
+    }
+
+    /// The BSDF at an interaction.
+    #[must_use]
+    pub fn bsdf(&self, si: &SurfaceInteraction) -> &Bsdf {
+        &self.bsdfs[self.shapes[si.shape as usize].bsdf as usize]
+    }
+
+    /// Probability that next-event estimation picks any one light (uniform choice, as Mitsuba).
+    #[must_use]
+    pub fn light_pmf(&self) -> f32 {
+        1.0 / self.lights.len() as f32
+    }
+
+    /// Picks a light for next-event estimation from `u` ∈ [0,1); returns it and `u` rescaled.
+    #[must_use]
+    pub fn pick_light(&self, u: f32) -> Option<(&Light, f32)> {
+        let n = self.lights.len();
+        if n == 0 {
+            return None;
+        }
+        let x = u * n as f32;
+        let i = (x as usize).min(n - 1);
+        Some((&self.lights[i], (x - i as f32).min(1.0 - f32::EPSILON)))
+    }
+}
