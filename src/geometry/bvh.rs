@@ -24,7 +24,7 @@ pub struct Bvh {
 }
 
 const BINS: usize = 16;
-const MAX_LEAF: usize = 4;
+const MAX_LEAF: usize = 2;
 /// Subtrees larger than this are built in parallel.
 const PARALLEL_THRESHOLD: usize = 32 * 1024;
 /// SAH cost of one traversal step relative to one primitive test.
@@ -78,15 +78,14 @@ impl Bvh {
         if self.nodes.is_empty() {
             return None;
         }
-        let inv_d = Vec3::ONE / ray.d;
-        let neg = [inv_d.x < 0.0, inv_d.y < 0.0, inv_d.z < 0.0];
-        let o = ray.o;
+        let inv_d = (Vec3::ONE / ray.d).to_array();
+        let o = ray.o.to_array();
         let mut tmax = ray.tmax;
         let mut found = None;
         let mut stack = [0u32; 64];
         let mut sp = 0usize;
         let mut node = &self.nodes[0];
-        if slab(node, o, inv_d, neg, tmax).is_none() {
+        if slab(node, o, inv_d, tmax).is_none() {
             return None;
         }
         loop {
@@ -104,8 +103,8 @@ impl Bvh {
             } else {
                 let l = node.first_or_left as usize;
                 let (a, b) = (&self.nodes[l], &self.nodes[l + 1]);
-                let ta = slab(a, o, inv_d, neg, tmax);
-                let tb = slab(b, o, inv_d, neg, tmax);
+                let ta = slab(a, o, inv_d, tmax);
+                let tb = slab(b, o, inv_d, tmax);
                 match (ta, tb) {
                     (Some(ta), Some(tb)) => {
                         let (near, far) = if ta <= tb { (l, l + 1) } else { (l + 1, l) };
@@ -165,19 +164,18 @@ impl Bvh {
     }
 }
 
-/// Ray/box slab test; the entry distance when the box is hit within (0, tmax).
+/// Ray/box slab test (Kay & Kajiya 1986); the entry distance when the box is hit within
+/// (0, tmax). Branch-free: min/max per axis, and `f32::min`/`max` drop the NaN of 0 · ∞.
 #[inline(always)]
-fn slab(n: &Node, o: Vec3, inv_d: Vec3, neg: [bool; 3], tmax: f32) -> Option<f32> {
+fn slab(n: &Node, o: [f32; 3], inv_d: [f32; 3], tmax: f32) -> Option<f32> {
     let (mut t0, mut t1) = (0.0f32, tmax);
     for k in 0..3 {
-        let (lo, hi) = if neg[k] { (n.max[k], n.min[k]) } else { (n.min[k], n.max[k]) };
-        let a = (lo - o[k]) * inv_d[k];
-        let b = (hi - o[k]) * inv_d[k];
-        // max/min ignore NaN (0 · ∞ on a slab boundary) and keep the other bound.
-        t0 = t0.max(a);
-        t1 = t1.min(b);
+        let a = (n.min[k] - o[k]) * inv_d[k];
+        let b = (n.max[k] - o[k]) * inv_d[k];
+        t0 = t0.max(a.min(b));
+        t1 = t1.min(a.max(b));
     }
-    // Conservative: the slab distances are rounded, so widen by 2 ulp-ish (pbrt's gamma(3)).
+    // Conservative: the slab distances are rounded, so widen by pbrt's γ(3).
     (t0 <= t1 * (1.0 + 2.0 * 3.0 * f32::EPSILON)).then_some(t0)
 }
 
@@ -197,7 +195,7 @@ fn build_recursive(info: &PrimInfo, prims: &mut [u32], start: usize) -> BuildNod
     let axis = cbounds.largest_axis();
     let extent = cbounds.extent()[axis];
     if n <= MAX_LEAF || extent <= 0.0 || !extent.is_finite() {
-        if n <= MAX_LEAF || n <= 16 {
+        if n <= 8 {
             return BuildNode::Leaf { bounds, start, count: n };
         }
         // Coincident centroids: split in the middle of the list.
@@ -238,7 +236,7 @@ fn build_recursive(info: &PrimInfo, prims: &mut [u32], start: usize) -> BuildNod
     }
     let leaf_cost = n as f32;
     let split_cost = TRAVERSAL_COST + best_cost / bounds.surface_area().max(f32::MIN_POSITIVE);
-    if n <= MAX_LEAF * 4 && leaf_cost <= split_cost {
+    if n <= 2 * MAX_LEAF && leaf_cost <= split_cost {
         return BuildNode::Leaf { bounds, start, count: n };
     }
     let mid = partition(prims, |p| bin_of(p) < best);
@@ -330,8 +328,7 @@ mod tests {
             // "Hit" = the box's entry distance; compare the closest with a linear scan.
             let entry = |b: &Aabb| {
                 let n = Node { min: b.min.into(), first_or_left: 0, max: b.max.into(), count: 1 };
-                let inv = Vec3::ONE / d;
-                slab(&n, o, inv, [inv.x < 0.0, inv.y < 0.0, inv.z < 0.0], f32::INFINITY)
+                slab(&n, o.to_array(), (Vec3::ONE / d).to_array(), f32::INFINITY)
             };
             let brute = boxes.iter().filter_map(entry).fold(f32::INFINITY, f32::min);
             let got = bvh

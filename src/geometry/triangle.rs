@@ -9,7 +9,7 @@ use glam::Vec3;
 /// axis of the direction, and the shear that maps the direction onto +z.
 #[derive(Clone, Copy, Debug)]
 pub struct WatertightRay {
-    o: Vec3,
+    o: [f32; 3],
     kx: usize,
     ky: usize,
     kz: usize,
@@ -22,15 +22,15 @@ impl WatertightRay {
     /// Precomputes the constants for `ray` (paper, Fig. 4, first part).
     #[must_use]
     pub fn new(ray: &Ray) -> WatertightRay {
-        let d = ray.d;
-        let kz = d.abs().max_position();
+        let d = ray.d.to_array();
+        let kz = ray.d.abs().max_position();
         let mut kx = (kz + 1) % 3;
         let mut ky = (kx + 1) % 3;
         // Swap to keep the winding when the dominant component is negative.
         if d[kz] < 0.0 {
             std::mem::swap(&mut kx, &mut ky);
         }
-        WatertightRay { o: ray.o, kx, ky, kz, sx: d[kx] / d[kz], sy: d[ky] / d[kz], sz: 1.0 / d[kz] }
+        WatertightRay { o: ray.o.to_array(), kx, ky, kz, sx: d[kx] / d[kz], sy: d[ky] / d[kz], sz: 1.0 / d[kz] }
     }
 }
 
@@ -50,9 +50,8 @@ pub struct TriangleHit {
 #[inline]
 pub fn intersect_triangle(r: &WatertightRay, p0: Vec3, p1: Vec3, p2: Vec3, tmax: f32) -> Option<TriangleHit> {
     // Vertices relative to the origin, permuted and sheared (paper, Fig. 4).
-    let a = p0 - r.o;
-    let b = p1 - r.o;
-    let c = p2 - r.o;
+    let o = Vec3::from_array(r.o);
+    let (a, b, c) = ((p0 - o).to_array(), (p1 - o).to_array(), (p2 - o).to_array());
     let ax = a[r.kx] - r.sx * a[r.kz];
     let ay = a[r.ky] - r.sy * a[r.kz];
     let bx = b[r.kx] - r.sx * b[r.kz];
