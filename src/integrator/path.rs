@@ -57,6 +57,9 @@ impl Integrator for PathIntegrator {
 impl SampleIntegrator for PathIntegrator {
     fn li(&self, scene: &Scene, camera_ray: &Ray, sampler: &mut Sampler) -> Rgb {
         let mut l = Rgb::ZERO;
+        if self.max_depth == 0 {
+            return l;
+        }
         let mut beta = Rgb::ONE;
         let mut eta = 1.0f32;
         let mut ray = *camera_ray;
