@@ -79,7 +79,10 @@ fn parse_file(path: &Path, from: Option<&Location>) -> SceneResult<Element> {
     let dir = Arc::new(path.parent().map(Path::to_path_buf).unwrap_or_default());
     let doc = roxmltree::Document::parse(&text).map_err(|e| {
         let p = e.pos();
-        SceneError { loc: Location { file: file.clone(), line: p.row, col: p.col }, message: format!("malformed XML: {e}") }
+        // roxmltree ends its message with the position, which the location already gives.
+        let text = e.to_string();
+        let text = text.strip_suffix(&format!(" at {}:{}", p.row, p.col)).unwrap_or(&text).to_string();
+        SceneError { loc: Location { file: file.clone(), line: p.row, col: p.col }, message: format!("malformed XML: {text}") }
     })?;
     Ok(convert(&doc, doc.root_element(), &file, &dir))
 }

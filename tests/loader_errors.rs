@@ -1,0 +1,143 @@
+//! Malformed scenes: each is refused with a message naming file, line and column. The messages
+//! are pinned here so that changing one is a decision, not an accident.
+
+use foton::integrator;
+use foton::mitsuba;
+use std::collections::HashMap;
+use std::path::PathBuf;
+
+/// Writes `files` into a fresh directory, loads the first one as the scene, builds its
+/// integrator, and returns the error text with the directory removed.
+fn error_of(files: &[(&str, &str)], defines: &[(&str, &str)]) -> String {
+    static N: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+    let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir: PathBuf = std::env::temp_dir().join(format!("foton-errors-{}-{n}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (name, text) in files {
+        std::fs::write(dir.join(name), text).unwrap();
+    }
+    let d: HashMap<String, String> = defines.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
+    let msg = match mitsuba::load(&dir.join(files[0].0), &d) {
+        Err(e) => e.to_string(),
+        Ok(l) => match integrator::create(&l.integrator) {
+            Err(e) => e.to_string(),
+            Ok(_) => "loaded without error".into(),
+        },
+    };
+    std::fs::remove_dir_all(&dir).unwrap();
+    msg.replace(&format!("{}/", dir.display()), "")
+}
+
+fn scene(body: &str) -> String {
+    format!("<scene version=\"3.0.0\">\n{body}\n</scene>\n")
+}
+
+#[test]
+fn malformed_xml() {
+    let e = error_of(&[("scene.xml", "<scene version=\"3.0.0\">\n  <bsdf type=\"diffuse\">\n</scene>\n")], &[]);
+    assert_eq!(e, "scene.xml:3:1: malformed XML: expected 'bsdf' tag, not 'scene'");
+}
+
+#[test]
+fn unknown_plugin() {
+    let e = error_of(&[("scene.xml", &scene("  <bsdf type=\"velvet\"/>"))], &[]);
+    assert_eq!(e, "scene.xml:2:3: bsdf plugin 'velvet' is not supported");
+}
+
+#[test]
+fn misspelled_parameter() {
+    let e = error_of(&[("scene.xml", &scene("  <bsdf type=\"diffuse\">\n    <rgb name=\"reflectanse\" value=\"0.5\"/>\n  </bsdf>"))], &[]);
+    assert_eq!(e, "scene.xml:3:5: unused parameter 'reflectanse' (rgb) in bsdf 'diffuse'");
+}
+
+#[test]
+fn wrong_type() {
+    let e = error_of(&[("scene.xml", &scene("  <shape type=\"sphere\">\n    <string name=\"radius\" value=\"big\"/>\n  </shape>"))], &[]);
+    assert_eq!(e, "scene.xml:3:5: property 'radius' of shape 'sphere' must be a float, not string");
+}
+
+#[test]
+fn unparsable_number() {
+    let e = error_of(&[("scene.xml", &scene("  <shape type=\"sphere\">\n    <float name=\"radius\" value=\"1.0.0\"/>\n  </shape>"))], &[]);
+    assert_eq!(e, "scene.xml:3:5: <float>: cannot parse '1.0.0' as a number");
+}
+
+#[test]
+fn missing_mesh_file() {
+    let e = error_of(&[("scene.xml", &scene("  <shape type=\"obj\">\n    <string name=\"filename\" value=\"nope.obj\"/>\n  </shape>"))], &[]);
+    assert!(e.starts_with("scene.xml:3:5: shape 'obj': nope.obj: cannot read '"), "{e}");
+}
+
+#[test]
+fn nan_vertex() {
+    let obj = "v 0 0 0\nv 1 0 0\nv nan 1 0\nf 1 2 3\n";
+    let e = error_of(
+        &[("scene.xml", &scene("  <shape type=\"obj\">\n    <string name=\"filename\" value=\"bad.obj\"/>\n  </shape>")), ("bad.obj", obj)],
+        &[],
+    );
+    assert_eq!(e, "scene.xml:3:5: shape 'obj': bad.obj: vertex 3 has a non-finite position Vec3(NaN, 1.0, 0.0)");
+}
+
+#[test]
+fn duplicate_id() {
+    let e = error_of(&[("scene.xml", &scene("  <bsdf type=\"diffuse\" id=\"a\"/>\n  <shape type=\"sphere\" id=\"a\"/>"))], &[]);
+    assert_eq!(e, "scene.xml:3:3: duplicate id 'a' (first used at scene.xml:2:3)");
+}
+
+#[test]
+fn unknown_reference() {
+    let e = error_of(&[("scene.xml", &scene("  <shape type=\"sphere\">\n    <ref id=\"gold\"/>\n  </shape>"))], &[]);
+    assert_eq!(e, "scene.xml:3:5: unknown id 'gold' (objects must be declared before they are referenced)");
+}
+
+#[test]
+fn undefined_variable() {
+    let e = error_of(&[("scene.xml", &scene("  <integrator type=\"path\">\n    <integer name=\"max_depth\" value=\"$depth\"/>\n  </integrator>"))], &[]);
+    assert_eq!(e, "scene.xml:3:5: '$depth' is not defined (give it with -D depth=... or a <default>)");
+}
+
+#[test]
+fn absurd_resolution() {
+    let body = "  <sensor type=\"perspective\">\n    <float name=\"fov\" value=\"40\"/>\n    <film type=\"hdrfilm\">\n      <integer name=\"width\" value=\"1000000\"/>\n    </film>\n  </sensor>";
+    let e = error_of(&[("scene.xml", &scene(body))], &[]);
+    assert_eq!(e, "scene.xml:5:7: film 'hdrfilm': must lie in [1, 65536], not 1000000");
+}
+
+#[test]
+fn unknown_integrator_parameter() {
+    let e = error_of(&[("scene.xml", &scene("  <integrator type=\"path\">\n    <integer name=\"maxdepth\" value=\"3\"/>\n  </integrator>"))], &[]);
+    assert_eq!(e, "scene.xml:3:5: unused parameter 'maxdepth' (integer) in integrator 'path'");
+}
+
+#[test]
+fn unknown_integrator() {
+    let e = error_of(&[("scene.xml", &scene("  <integrator type=\"bdpt\"/>"))], &[]);
+    assert_eq!(e, "scene.xml:2:3: unknown integrator 'bdpt' (foton has: path)");
+}
+
+#[test]
+fn unknown_element() {
+    let e = error_of(&[("scene.xml", &scene("  <bsdf type=\"diffuse\">\n    <colour name=\"reflectance\" value=\"1\"/>\n  </bsdf>"))], &[]);
+    assert_eq!(e, "scene.xml:3:5: unknown element <colour>");
+}
+
+#[test]
+fn missing_include() {
+    let e = error_of(&[("scene.xml", &scene("  <include filename=\"other.xml\"/>"))], &[]);
+    assert!(e.starts_with("scene.xml:2:3: cannot read '"), "{e}");
+}
+
+#[test]
+fn reflectance_above_one() {
+    let e = error_of(&[("scene.xml", &scene("  <bsdf type=\"diffuse\">\n    <rgb name=\"reflectance\" value=\"1.5, 0.5, 0.5\"/>\n  </bsdf>"))], &[]);
+    assert_eq!(e, "scene.xml:3:5: reflectance 'reflectance' must lie in [0, 1], not (1.5, 0.5, 0.5)");
+}
+
+#[test]
+fn defines_and_includes_work() {
+    let main = scene("  <default name=\"r\" value=\"0.25\"/>\n  <include filename=\"part.xml\"/>");
+    let part = scene("  <shape type=\"sphere\">\n    <float name=\"radius\" value=\"$r\"/>\n    <boolean name=\"bogus\" value=\"true\"/>\n  </shape>");
+    // The include is parsed, $r resolves, and the error points into the included file.
+    let e = error_of(&[("scene.xml", &main), ("part.xml", &part)], &[("r", "2")]);
+    assert_eq!(e, "part.xml:4:5: unused parameter 'bogus' (boolean) in shape 'sphere'");
+}
