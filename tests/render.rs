@@ -1,0 +1,104 @@
+//! The render loop: determinism across thread counts, interruption, and the command line.
+
+mod common;
+use common::*;
+use foton::geometry::Ray;
+use foton::integrator::{self, RenderOptions, SampleIntegrator, render_samples};
+use foton::math::Rgb;
+use foton::sampler::Sampler;
+use foton::scene::Scene;
+use std::process::Command;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+fn render_with_threads(threads: usize, spp: u32) -> foton::image::Image {
+    let loaded = load(&test_scene("cornell-spheres").join("scene.xml"), &[]);
+    let integrator = integrator::create(&loaded.integrator).unwrap();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    pool.install(|| integrator.render(&loaded.scene, &RenderOptions::new(spp, 5)).image)
+}
+
+#[test]
+fn image_is_bitwise_identical_for_any_thread_count() {
+    let one = render_with_threads(1, 3);
+    let two = render_with_threads(2, 3);
+    let five = render_with_threads(5, 3);
+    assert!(one.data.iter().zip(&two.data).all(|(a, b)| a.to_array().map(f32::to_bits) == b.to_array().map(f32::to_bits)));
+    assert!(one.data.iter().zip(&five.data).all(|(a, b)| a.to_array().map(f32::to_bits) == b.to_array().map(f32::to_bits)));
+    assert!(one.mean().mean() > 0.1);
+}
+
+/// Wraps an integrator and raises the cancel flag after `after` camera samples, as Ctrl-C would.
+struct Interrupting<'a, I> {
+    inner: &'a I,
+    calls: AtomicU64,
+    after: u64,
+    cancel: std::sync::Arc<std::sync::atomic::AtomicBool>,
+}
+
+impl<I: SampleIntegrator> SampleIntegrator for Interrupting<'_, I> {
+    fn li(&self, scene: &Scene, ray: &Ray, sampler: &mut Sampler) -> Rgb {
+        if self.calls.fetch_add(1, Ordering::Relaxed) == self.after {
+            self.cancel.store(true, Ordering::SeqCst);
+        }
+        self.inner.li(scene, ray, sampler)
+    }
+}
+
+#[test]
+fn an_interrupted_render_keeps_whole_passes() {
+    let loaded = load(&test_scene("cornell-diffuse").join("scene.xml"), &[]);
+    let path = integrator::PathIntegrator::from_props(&loaded.integrator).unwrap();
+    let opts = RenderOptions::new(64, 1);
+    let pixels = 256 * 256;
+    // 64 spp run in 16 passes of 4; stop during the third pass.
+    let wrapped = Interrupting { inner: &path, calls: AtomicU64::new(0), after: 10 * pixels, cancel: opts.cancel.clone() };
+    let r = render_samples(&loaded.scene, &opts, &wrapped);
+    assert_eq!(r.spp_done, 8, "the two finished passes are kept, the third dropped");
+    assert!(r.image.data.iter().all(|p| p.is_finite()));
+    // The same as an uninterrupted 8 spp render with the same seed: whole passes, same samples.
+    let full = render_samples(&loaded.scene, &RenderOptions::new(8, 1), &path);
+    let c = cmp(&r.image, &full.image);
+    // Equal up to float rounding (the passes group the same samples differently).
+    assert!(c.rmse < 1e-5, "the interrupted image is not the 8 spp image: rmse {}", c.rmse);
+    assert!(r.image.mean().mean() > 0.1);
+}
+
+fn foton() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_foton"))
+}
+
+#[test]
+fn cli_renders_the_shipped_scene_and_compares() {
+    let dir = std::env::temp_dir().join(format!("foton-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-box.xml");
+    let out = foton().args(["render", "-q", "--spp", "1", "-t", "2"]).arg(&scene).current_dir(&dir).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(dir.join("cornell-box.exr").is_file() && dir.join("cornell-box.png").is_file());
+    let out = foton().args(["render", "-q", "--spp", "1", "-o", "x.pfm"]).arg(&scene).current_dir(&dir).output().unwrap();
+    assert!(out.status.success());
+    let out = foton().args(["compare", "x.pfm", "cornell-box.exr"]).current_dir(&dir).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success() && text.starts_with("rmse 0.000000\nrel_mse 0.000000\nmean_ratio 1.000000"), "{text}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn cli_reports_errors_with_a_nonzero_status() {
+    let dir = std::env::temp_dir().join(format!("foton-cli-err-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("bad.xml"), "<scene version=\"3.0.0\">\n  <shape type=\"teapot\"/>\n</scene>\n").unwrap();
+    let out = foton().args(["render", "bad.xml"]).current_dir(&dir).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(String::from_utf8_lossy(&out.stderr), "error: bad.xml:2:3: shape plugin 'teapot' is not supported\n");
+    let out = foton().args(["render", "missing.xml"]).current_dir(&dir).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let tiny = "<scene version=\"3.0.0\"><sensor type=\"perspective\"><float name=\"fov\" value=\"40\"/><film type=\"hdrfilm\"><integer name=\"width\" value=\"4\"/><integer name=\"height\" value=\"2\"/></film></sensor></scene>";
+    std::fs::write(dir.join("tiny.xml"), tiny).unwrap();
+    assert!(foton().args(["render", "-q", "tiny.xml", "-o", "tiny.exr"]).current_dir(&dir).status().unwrap().success());
+    let scene = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/cornell-diffuse/ref.exr");
+    let out = foton().args(["compare", "tiny.exr"]).arg(&scene).current_dir(&dir).output().unwrap();
+    assert!(!out.status.success(), "images of different sizes");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("is 4×2 but"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
