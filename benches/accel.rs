@@ -1,1 +1,76 @@
-fn main(){}
+//! Ray throughput of the BVH: incoherent rays against (a) the Cornell box of the tests, whose
+//! paths look like a renderer's, and (b) a 1 M-triangle bumpy sphere.
+//!
+//! Run: `cargo bench --bench accel`. Throughput is reported per second of one core.
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use foton::geometry::{Accel, Ray, Shape, ShapeKind, TriangleMesh};
+use foton::math::{Vec3, warp};
+use foton::sampler::Sampler;
+use std::hint::black_box;
+use std::path::Path;
+
+/// A UV sphere of about `n` triangles with a radial bump, so that triangles differ in size.
+fn bumpy_sphere(n: usize) -> TriangleMesh {
+    let rings = ((n / 2) as f32).sqrt() as u32;
+    let segs = rings;
+    let mut m = TriangleMesh::default();
+    for i in 0..=rings {
+        let theta = std::f32::consts::PI * i as f32 / rings as f32;
+        for j in 0..segs {
+            let phi = 2.0 * std::f32::consts::PI * j as f32 / segs as f32;
+            let r = 1.0 + 0.05 * (12.0 * theta).sin() * (9.0 * phi).cos();
+            m.positions.push(r * Vec3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos()));
+        }
+    }
+    for i in 0..rings {
+        for j in 0..segs {
+            let v = |i: u32, j: u32| i * segs + (j % segs);
+            m.indices.push([v(i, j), v(i + 1, j), v(i + 1, j + 1)]);
+            m.indices.push([v(i, j), v(i + 1, j + 1), v(i, j + 1)]);
+        }
+    }
+    m
+}
+
+/// Rays from random points inside the bounds in uniformly random directions.
+fn incoherent_rays(accel: &Accel, n: usize) -> Vec<Ray> {
+    let b = accel.bounds();
+    let mut s = Sampler::new(1, 2, 3);
+    (0..n)
+        .map(|_| {
+            let u = Vec3::new(s.next_1d(), s.next_1d(), s.next_1d());
+            let o = b.min + (b.max - b.min) * (0.1 + 0.8 * u);
+            Ray::new(o, warp::square_to_uniform_sphere(s.next_2d()))
+        })
+        .collect()
+}
+
+fn bench(c: &mut Criterion) {
+    let mut group = c.benchmark_group("accel");
+    let cornell = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/cornell-diffuse/scene.xml");
+    let loaded = foton::mitsuba::load(&cornell, &Default::default()).expect("cornell-diffuse loads");
+    let scene = loaded.scene;
+    let rays = incoherent_rays(&scene.accel, 100_000);
+    group.throughput(Throughput::Elements(rays.len() as u64));
+    group.bench_function("cornell closest hit", |b| {
+        b.iter(|| rays.iter().filter(|r| scene.accel.intersect(&scene.shapes, black_box(r)).is_some()).count())
+    });
+    group.bench_function("cornell any hit", |b| {
+        b.iter(|| rays.iter().filter(|r| scene.accel.occluded(&scene.shapes, black_box(r))).count())
+    });
+    let shapes = vec![Shape::new(ShapeKind::Mesh(bumpy_sphere(1_000_000)), 0, None, false)];
+    let accel = Accel::build(&shapes);
+    let rays = incoherent_rays(&accel, 100_000);
+    group.bench_function("1M triangles closest hit", |b| {
+        b.iter(|| rays.iter().filter(|r| accel.intersect(&shapes, black_box(r)).is_some()).count())
+    });
+    group.finish();
+    let mut build = c.benchmark_group("accel build");
+    build.sample_size(10);
+    build.bench_function("1M triangles", |b| b.iter(|| Accel::build(black_box(&shapes))));
+    build.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
