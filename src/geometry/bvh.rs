@@ -1,26 +1,55 @@
-//! A binary BVH over primitive bounding boxes, built by binned SAH (Wald 2007) and stored
-//! flat: an interior node's children are adjacent. It knows nothing of primitives: traversal
-//! calls a closure for each candidate, so triangles and analytic shapes share one tree.
+//! A 4-wide BVH over primitive bounding boxes: built as a binary tree by binned SAH (Wald
+//! 2007), then collapsed so that each node holds the boxes of up to four children in SIMD
+//! layout (Dammertz et al. 2008, "Shallow bounding volume hierarchies"); one ray is tested
+//! against four boxes at once. It knows nothing of primitives: traversal calls a closure for
+//! each candidate, so triangles and analytic shapes share one tree.
 
 use super::{Aabb, Ray};
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 
-/// A node: its box, and either (first primitive, count > 0) or (left child, count = 0).
+/// Four child boxes in structure-of-arrays form. Child `i` is a leaf of `count[i] > 0`
+/// primitives starting at slot `child[i]`, an interior node `child[i]` when `count[i] == 0`,
+/// or empty when `child[i] == EMPTY` (its box is inverted, so it is never hit).
 #[derive(Clone, Copy, Debug)]
-#[repr(C)]
+#[repr(C, align(64))]
 struct Node {
-    min: [f32; 3],
-    first_or_left: u32,
-    max: [f32; 3],
-    count: u32,
+    min_x: Vec4,
+    min_y: Vec4,
+    min_z: Vec4,
+    max_x: Vec4,
+    max_y: Vec4,
+    max_z: Vec4,
+    child: [u32; 4],
+    count: [u32; 4],
+}
+
+const EMPTY: u32 = u32::MAX;
+
+impl Node {
+    fn child_box(&self, i: usize) -> Aabb {
+        Aabb {
+            min: Vec3::new(self.min_x[i], self.min_y[i], self.min_z[i]),
+            max: Vec3::new(self.max_x[i], self.max_y[i], self.max_z[i]),
+        }
+    }
 }
 
 /// The tree: nodes and the primitive order that leaves index into.
 #[derive(Clone, Debug, Default)]
 pub struct Bvh {
     nodes: Vec<Node>,
+    /// Bounds of everything.
+    bounds: Aabb,
+    /// A tree of one leaf (fewer primitives than a node can split): its primitive count.
+    root_leaf: u32,
     /// Leaf slot → original primitive index.
     pub prim_order: Vec<u32>,
+}
+
+impl Default for Aabb {
+    fn default() -> Aabb {
+        Aabb::EMPTY
+    }
 }
 
 const BINS: usize = 16;
@@ -52,16 +81,22 @@ impl Bvh {
         }
         let info = PrimInfo { bounds, centroids: &centroids };
         let root = build_recursive(&info, &mut order, 0);
-        let mut nodes = Vec::with_capacity(2 * order.len() / MAX_LEAF.max(1) + 1);
-        nodes.push(Node { min: [0.0; 3], first_or_left: 0, max: [0.0; 3], count: 0 });
-        flatten(&root, 0, &mut nodes);
-        Bvh { nodes, prim_order: order }
+        let bounds = root.bounds();
+        let mut nodes = Vec::with_capacity(order.len() / 2 + 1);
+        let root_leaf = match &root {
+            BuildNode::Leaf { count, .. } => *count as u32,
+            BuildNode::Interior { .. } => {
+                collapse(&root, &mut nodes);
+                0
+            }
+        };
+        Bvh { nodes, bounds, root_leaf, prim_order: order }
     }
 
     /// Bounds of everything in the tree.
     #[must_use]
     pub fn bounds(&self) -> Aabb {
-        self.nodes.first().map_or(Aabb::EMPTY, |n| Aabb { min: n.min.into(), max: n.max.into() })
+        self.bounds
     }
 
     /// Bytes used by the nodes and the primitive order.
@@ -75,85 +110,116 @@ impl Bvh {
     /// first hit. Returns the closest distance found below `tmax`.
     #[inline]
     pub fn traverse(&self, ray: &Ray, any_hit: bool, mut hit: impl FnMut(u32, f32) -> Option<f32>) -> Option<f32> {
-        if self.nodes.is_empty() {
-            return None;
-        }
-        let inv_d = (Vec3::ONE / ray.d).to_array();
-        let o = ray.o.to_array();
         let mut tmax = ray.tmax;
         let mut found = None;
-        let mut stack = [0u32; 64];
-        let mut sp = 0usize;
-        let mut node = &self.nodes[0];
-        if slab(node, o, inv_d, tmax).is_none() {
-            return None;
+        if self.nodes.is_empty() {
+            for slot in 0..self.root_leaf {
+                if let Some(t) = hit(slot, tmax) {
+                    tmax = t;
+                    found = Some(t);
+                    if any_hit {
+                        break;
+                    }
+                }
+            }
+            return found;
         }
-        loop {
-            if node.count > 0 {
-                let first = node.first_or_left;
-                for slot in first..first + node.count {
-                    if let Some(t) = hit(slot, tmax) {
-                        tmax = t;
-                        found = Some(t);
-                        if any_hit {
-                            return found;
+        // A zero direction component becomes tiny, so that 0 · ∞ never makes a NaN.
+        let safe = |d: f32| if d.abs() < 1e-30 { 1e-30f32.copysign(d) } else { d };
+        let inv = Vec3::new(1.0 / safe(ray.d.x), 1.0 / safe(ray.d.y), 1.0 / safe(ray.d.z));
+        let neg = [inv.x < 0.0, inv.y < 0.0, inv.z < 0.0];
+        let (ix, iy, iz) = (Vec4::splat(inv.x), Vec4::splat(inv.y), Vec4::splat(inv.z));
+        let (ox, oy, oz) = (Vec4::splat(ray.o.x * inv.x), Vec4::splat(ray.o.y * inv.y), Vec4::splat(ray.o.z * inv.z));
+        // Stack of (node or leaf child, entry distance): interior nodes only are pushed.
+        let mut stack = [(0u32, 0.0f32); 64];
+        let mut sp = 1usize;
+        while sp > 0 {
+            sp -= 1;
+            let (index, entry) = stack[sp];
+            if entry > tmax {
+                continue;
+            }
+            let node = &self.nodes[index as usize];
+            // Slab test of four boxes: t = (bound − o) / d per axis, the near plane chosen by
+            // the direction's sign (so an inverted, empty box stays empty); entry = max of nears.
+            let (nx, fx) = if neg[0] { (node.max_x, node.min_x) } else { (node.min_x, node.max_x) };
+            let (ny, fy) = if neg[1] { (node.max_y, node.min_y) } else { (node.min_y, node.max_y) };
+            let (nz, fz) = if neg[2] { (node.max_z, node.min_z) } else { (node.min_z, node.max_z) };
+            let near = (nx * ix - ox).max(ny * iy - oy).max(nz * iz - oz).max(Vec4::ZERO);
+            let far = (fx * ix - ox).min(fy * iy - oy).min(fz * iz - oz).min(Vec4::splat(tmax));
+            // Conservative: the slab distances are rounded, so widen by pbrt's γ(3).
+            let mut mask = near.cmple(far * (1.0 + 2.0 * 3.0 * f32::EPSILON)).bitmask();
+            // Visit leaves now; queue interior children, the nearest on top.
+            let mut queued = [(0u32, 0.0f32); 4];
+            let mut nq = 0;
+            while mask != 0 {
+                let i = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                let (child, count) = (node.child[i], node.count[i]);
+                if count > 0 {
+                    for slot in child..child + count {
+                        if let Some(t) = hit(slot, tmax) {
+                            tmax = t;
+                            found = Some(t);
+                            if any_hit {
+                                return found;
+                            }
                         }
                     }
-                }
-            } else {
-                let l = node.first_or_left as usize;
-                let (a, b) = (&self.nodes[l], &self.nodes[l + 1]);
-                let ta = slab(a, o, inv_d, tmax);
-                let tb = slab(b, o, inv_d, tmax);
-                match (ta, tb) {
-                    (Some(ta), Some(tb)) => {
-                        let (near, far) = if ta <= tb { (l, l + 1) } else { (l + 1, l) };
-                        stack[sp] = far as u32;
-                        sp += 1;
-                        node = &self.nodes[near];
-                        continue;
-                    }
-                    (Some(_), None) => {
-                        node = a;
-                        continue;
-                    }
-                    (None, Some(_)) => {
-                        node = b;
-                        continue;
-                    }
-                    (None, None) => {}
+                } else {
+                    queued[nq] = (child, near[i]);
+                    nq += 1;
                 }
             }
-            if sp == 0 {
-                return found;
+            // Insertion sort, farthest first, so that the nearest is popped first.
+            for a in 1..nq {
+                let mut b = a;
+                while b > 0 && queued[b - 1].1 < queued[b].1 {
+                    queued.swap(b - 1, b);
+                    b -= 1;
+                }
             }
-            sp -= 1;
-            node = &self.nodes[stack[sp] as usize];
+            for q in &queued[..nq] {
+                stack[sp] = *q;
+                sp += 1;
+            }
         }
+        found
     }
 
     /// Checks the tree's invariants: every primitive in exactly one leaf, boxes nested.
     /// For tests.
     pub fn validate(&self, bounds: &[Aabb]) -> Result<(), String> {
         let mut seen = vec![false; bounds.len()];
-        for n in &self.nodes {
-            let nb = Aabb { min: n.min.into(), max: n.max.into() };
-            if n.count > 0 {
-                for s in n.first_or_left..n.first_or_left + n.count {
-                    let p = self.prim_order[s as usize] as usize;
-                    if std::mem::replace(&mut seen[p], true) {
-                        return Err(format!("primitive {p} in two leaves"));
-                    }
-                    if nb.union(bounds[p]) != nb {
-                        return Err(format!("primitive {p} outside its leaf"));
-                    }
+        let leaf = |first: u32, count: u32, b: Aabb, seen: &mut Vec<bool>| -> Result<(), String> {
+            for s in first..first + count {
+                let p = self.prim_order[s as usize] as usize;
+                if std::mem::replace(&mut seen[p], true) {
+                    return Err(format!("primitive {p} in two leaves"));
                 }
-            } else {
-                for c in [n.first_or_left as usize, n.first_or_left as usize + 1] {
-                    let cb = Aabb { min: self.nodes[c].min.into(), max: self.nodes[c].max.into() };
-                    if nb.union(cb) != nb {
-                        return Err(format!("child {c} outside its parent"));
+                if b.union(bounds[p]) != b {
+                    return Err(format!("primitive {p} outside its leaf"));
+                }
+            }
+            Ok(())
+        };
+        if self.nodes.is_empty() {
+            leaf(0, self.root_leaf, self.bounds, &mut seen)?;
+        }
+        for (n, node) in self.nodes.iter().enumerate() {
+            for i in 0..4 {
+                let b = node.child_box(i);
+                match (node.child[i], node.count[i]) {
+                    (EMPTY, _) => {}
+                    (c, 0) => {
+                        let sub = &self.nodes[c as usize];
+                        for j in 0..4 {
+                            if sub.child[j] != EMPTY && b.union(sub.child_box(j)) != b {
+                                return Err(format!("node {c} child {j} outside its parent {n}"));
+                            }
+                        }
                     }
+                    (first, count) => leaf(first, count, b, &mut seen)?,
                 }
             }
         }
@@ -162,21 +228,6 @@ impl Bvh {
             None => Ok(()),
         }
     }
-}
-
-/// Ray/box slab test (Kay & Kajiya 1986); the entry distance when the box is hit within
-/// (0, tmax). Branch-free: min/max per axis, and `f32::min`/`max` drop the NaN of 0 · ∞.
-#[inline(always)]
-fn slab(n: &Node, o: [f32; 3], inv_d: [f32; 3], tmax: f32) -> Option<f32> {
-    let (mut t0, mut t1) = (0.0f32, tmax);
-    for k in 0..3 {
-        let a = (n.min[k] - o[k]) * inv_d[k];
-        let b = (n.max[k] - o[k]) * inv_d[k];
-        t0 = t0.max(a.min(b));
-        t1 = t1.min(a.max(b));
-    }
-    // Conservative: the slab distances are rounded, so widen by pbrt's γ(3).
-    (t0 <= t1 * (1.0 + 2.0 * 3.0 * f32::EPSILON)).then_some(t0)
 }
 
 fn bounds_of(info: &PrimInfo, prims: &[u32]) -> (Aabb, Aabb) {
@@ -265,26 +316,54 @@ fn partition(v: &mut [u32], pred: impl Fn(u32) -> bool) -> usize {
     i
 }
 
-fn flatten(node: &BuildNode, at: usize, nodes: &mut Vec<Node>) {
-    match node {
-        BuildNode::Leaf { bounds, start, count } => {
-            nodes[at] = Node {
-                min: bounds.min.into(),
-                first_or_left: *start as u32,
-                max: bounds.max.into(),
-                count: *count as u32,
-            };
-        }
-        BuildNode::Interior { bounds, children } => {
-            let left = nodes.len();
-            let blank = Node { min: [0.0; 3], first_or_left: 0, max: [0.0; 3], count: 0 };
-            nodes.push(blank);
-            nodes.push(blank);
-            nodes[at] = Node { min: bounds.min.into(), first_or_left: left as u32, max: bounds.max.into(), count: 0 };
-            flatten(&children[0], left, nodes);
-            flatten(&children[1], left + 1, nodes);
+impl BuildNode {
+    fn bounds(&self) -> Aabb {
+        match self {
+            BuildNode::Leaf { bounds, .. } | BuildNode::Interior { bounds, .. } => *bounds,
         }
     }
+}
+
+/// Writes the 4-wide node for the binary subtree `node` (an interior node) and its descendants;
+/// returns its index. Children are gathered by opening the interior child of largest surface
+/// area until there are four (the SAH's choice of what to flatten).
+fn collapse(node: &BuildNode, nodes: &mut Vec<Node>) -> u32 {
+    let mut kids: Vec<&BuildNode> = match node {
+        BuildNode::Interior { children, .. } => vec![&children[0], &children[1]],
+        BuildNode::Leaf { .. } => vec![node],
+    };
+    while kids.len() < 4 {
+        let open = kids
+            .iter()
+            .enumerate()
+            .filter(|(_, k)| matches!(k, BuildNode::Interior { .. }))
+            .max_by(|a, b| a.1.bounds().surface_area().total_cmp(&b.1.bounds().surface_area()))
+            .map(|(i, _)| i);
+        let Some(i) = open else { break };
+        let BuildNode::Interior { children, .. } = kids.swap_remove(i) else { unreachable!() };
+        kids.push(&children[0]);
+        kids.push(&children[1]);
+    }
+    let at = nodes.len();
+    let inf = Vec4::splat(f32::INFINITY);
+    nodes.push(Node { min_x: inf, min_y: inf, min_z: inf, max_x: -inf, max_y: -inf, max_z: -inf, child: [EMPTY; 4], count: [0; 4] });
+    for (i, k) in kids.iter().enumerate() {
+        let b = k.bounds();
+        let (child, count) = match k {
+            BuildNode::Leaf { start, count, .. } => (*start as u32, *count as u32),
+            BuildNode::Interior { .. } => (collapse(k, nodes), 0),
+        };
+        let n = &mut nodes[at];
+        n.min_x[i] = b.min.x;
+        n.min_y[i] = b.min.y;
+        n.min_z[i] = b.min.z;
+        n.max_x[i] = b.max.x;
+        n.max_y[i] = b.max.y;
+        n.max_z[i] = b.max.z;
+        n.child[i] = child;
+        n.count[i] = count;
+    }
+    at as u32
 }
 
 #[cfg(test)]
@@ -326,9 +405,12 @@ mod tests {
             let d = crate::math::warp::square_to_uniform_sphere(s.next_2d());
             let ray = Ray::new(o, d);
             // "Hit" = the box's entry distance; compare the closest with a linear scan.
+            // Scalar slab test: the entry distance of a box, if the ray meets it.
             let entry = |b: &Aabb| {
-                let n = Node { min: b.min.into(), first_or_left: 0, max: b.max.into(), count: 1 };
-                slab(&n, o.to_array(), (Vec3::ONE / d).to_array(), f32::INFINITY)
+                let (a, c) = ((b.min - o) / d, (b.max - o) / d);
+                let t0 = a.min(c).max_element().max(0.0);
+                let t1 = a.max(c).min_element();
+                (t0 <= t1).then_some(t0)
             };
             let brute = boxes.iter().filter_map(entry).fold(f32::INFINITY, f32::min);
             let got = bvh
