@@ -6,12 +6,12 @@ use foton::sampler::Sampler;
 
 /// An n × n grid of quads over [0,1]², each split into two triangles with alternating diagonals,
 /// lifted to a bumpy height field so that neighbouring triangles are not coplanar.
-fn height_field(n: u32) -> TriangleMesh {
+fn height_field(n: u32, bump: f32) -> TriangleMesh {
     let mut mesh = TriangleMesh::default();
     for j in 0..=n {
         for i in 0..=n {
             let (x, y) = (i as f32 / n as f32, j as f32 / n as f32);
-            let z = 0.05 * ((7.0 * x).sin() * (5.0 * y).cos());
+            let z = bump * ((7.0 * x).sin() * (5.0 * y).cos());
             mesh.positions.push(Vec3::new(x, y, z));
         }
     }
@@ -37,8 +37,15 @@ fn accel_of(mesh: TriangleMesh) -> (Vec<Shape>, Accel) {
 
 #[test]
 fn rays_through_shared_vertices_and_edges_never_slip_through() {
+    // Bumpy (no two neighbours coplanar) and flat (every box has zero thickness in z).
+    for bump in [0.05, 0.0] {
+        shared_edges_and_vertices(bump);
+    }
+}
+
+fn shared_edges_and_vertices(bump: f32) {
     let n = 64;
-    let mesh = height_field(n);
+    let mesh = height_field(n, bump);
     let positions = mesh.positions.clone();
     let edges: Vec<(Vec3, Vec3)> = mesh
         .indices
@@ -72,7 +79,7 @@ fn rays_through_shared_vertices_and_edges_never_slip_through() {
             }
         }
     }
-    eprintln!("{fired} rays at shared vertices and edges, {missed} missed");
+    eprintln!("bump {bump}: {fired} rays at shared vertices and edges, {missed} missed");
     assert_eq!(missed, 0);
 }
 

@@ -129,7 +129,7 @@ impl Bvh {
         let inv = Vec3::new(1.0 / safe(ray.d.x), 1.0 / safe(ray.d.y), 1.0 / safe(ray.d.z));
         let neg = [inv.x < 0.0, inv.y < 0.0, inv.z < 0.0];
         let (ix, iy, iz) = (Vec4::splat(inv.x), Vec4::splat(inv.y), Vec4::splat(inv.z));
-        let (ox, oy, oz) = (Vec4::splat(ray.o.x * inv.x), Vec4::splat(ray.o.y * inv.y), Vec4::splat(ray.o.z * inv.z));
+        let (ox, oy, oz) = (Vec4::splat(ray.o.x), Vec4::splat(ray.o.y), Vec4::splat(ray.o.z));
         // Stack of (node or leaf child, entry distance): interior nodes only are pushed.
         let mut stack = [(0u32, 0.0f32); 64];
         let mut sp = 1usize;
@@ -145,8 +145,10 @@ impl Bvh {
             let (nx, fx) = if neg[0] { (node.max_x, node.min_x) } else { (node.min_x, node.max_x) };
             let (ny, fy) = if neg[1] { (node.max_y, node.min_y) } else { (node.min_y, node.max_y) };
             let (nz, fz) = if neg[2] { (node.max_z, node.min_z) } else { (node.min_z, node.max_z) };
-            let near = (nx * ix - ox).max(ny * iy - oy).max(nz * iz - oz).max(Vec4::ZERO);
-            let far = (fx * ix - ox).min(fy * iy - oy).min(fz * iz - oz).min(Vec4::splat(tmax));
+            // (bound − o) · (1/d), subtracting first: b/d − o/d would cancel catastrophically
+            // where d is small and let rays slip past boxes that touch at shared vertices.
+            let near = ((nx - ox) * ix).max((ny - oy) * iy).max((nz - oz) * iz).max(Vec4::ZERO);
+            let far = ((fx - ox) * ix).min((fy - oy) * iy).min((fz - oz) * iz).min(Vec4::splat(tmax));
             // Conservative: the slab distances are rounded, so widen by pbrt's γ(3).
             let mut mask = near.cmple(far * (1.0 + 2.0 * 3.0 * f32::EPSILON)).bitmask();
             // Visit leaves now; queue interior children, the nearest on top.
