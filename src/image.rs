@@ -121,7 +121,7 @@ fn extension(path: &Path) -> String {
 }
 
 fn read_exr(path: &Path) -> Result<Image> {
-    use exr::prelude::{read_first_rgba_layer_from_file};
+    use exr::prelude::read_first_rgba_layer_from_file;
     let img = read_first_rgba_layer_from_file(
         path,
         |res, _| {

@@ -201,7 +201,10 @@ impl Props {
     /// A float that must be given.
     pub fn get_float_required(&self, name: &str) -> SceneResult<f32> {
         if !self.has(name) {
-            return Err(SceneError::new(&self.loc, format!("{} '{}' needs the float '{name}'", self.class, self.plugin)));
+            return Err(SceneError::new(
+                &self.loc,
+                format!("{} '{}' needs the float '{name}'", self.class, self.plugin),
+            ));
         }
         self.get_float(name, 0.0)
     }
@@ -254,7 +257,10 @@ impl Props {
             _ => return Err(self.wrong_type(e, "a colour (rgb, spectrum or float)")),
         };
         if !c.is_finite() || c.r < 0.0 || c.g < 0.0 || c.b < 0.0 {
-            return Err(SceneError::new(&e.loc, format!("property '{name}' must be finite and non-negative, not {c:?}")));
+            return Err(SceneError::new(
+                &e.loc,
+                format!("property '{name}' must be finite and non-negative, not {c:?}"),
+            ));
         }
         if usage == SpectrumUse::Reflectance && c.max_component() > 1.0 {
             return Err(SceneError::new(

@@ -65,9 +65,24 @@ mod tests {
 
     #[test]
     fn streams_are_reproducible_and_distinct() {
-        let a: Vec<u32> = (0..8).map({ let mut s = Sampler::new(1, 2, 3); move |_| s.next_u32() }).collect();
-        let b: Vec<u32> = (0..8).map({ let mut s = Sampler::new(1, 2, 3); move |_| s.next_u32() }).collect();
-        let c: Vec<u32> = (0..8).map({ let mut s = Sampler::new(1, 2, 4); move |_| s.next_u32() }).collect();
+        let a: Vec<u32> = (0..8)
+            .map({
+                let mut s = Sampler::new(1, 2, 3);
+                move |_| s.next_u32()
+            })
+            .collect();
+        let b: Vec<u32> = (0..8)
+            .map({
+                let mut s = Sampler::new(1, 2, 3);
+                move |_| s.next_u32()
+            })
+            .collect();
+        let c: Vec<u32> = (0..8)
+            .map({
+                let mut s = Sampler::new(1, 2, 4);
+                move |_| s.next_u32()
+            })
+            .collect();
         assert_eq!(a, b);
         assert_ne!(a, c);
     }

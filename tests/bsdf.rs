@@ -61,7 +61,10 @@ fn conductor_reflects_about_the_normal_with_fresnel_weight() {
     let wo = dir(40.0, 30.0);
     let s = b.sample(wo, 0.5, Vec2::splat(0.5), TransportMode::Radiance).unwrap();
     assert!((s.wi - Vec3::new(-wo.x, -wo.y, wo.z)).length() < 1e-6);
-    assert!(b.eval(wo, s.wi, TransportMode::Radiance).is_black() && b.pdf(wo, s.wi) == 0.0, "delta lobes are not evaluated");
+    assert!(
+        b.eval(wo, s.wi, TransportMode::Radiance).is_black() && b.pdf(wo, s.wi) == 0.0,
+        "delta lobes are not evaluated"
+    );
 }
 
 #[test]
@@ -89,7 +92,11 @@ fn dielectric_obeys_snell_and_scales_radiance_by_eta_squared() {
 
 #[test]
 fn thin_dielectric_goes_straight_through() {
-    let b = Bsdf::ThinDielectric(ThinDielectric { eta: 1.5, specular_reflectance: Rgb::ONE, specular_transmittance: Rgb::ONE });
+    let b = Bsdf::ThinDielectric(ThinDielectric {
+        eta: 1.5,
+        specular_reflectance: Rgb::ONE,
+        specular_transmittance: Rgb::ONE,
+    });
     let wo = dir(50.0, 20.0);
     let t = b.sample(wo, 0.999_999, Vec2::ZERO, TransportMode::Radiance).unwrap();
     assert!((t.wi + wo).length() < 1e-6);
@@ -120,15 +127,25 @@ fn white_furnace_per_bsdf() {
     let mirror = Bsdf::Conductor(Conductor { eta: Rgb::ZERO, k: Rgb::ONE, specular_reflectance: Rgb::ONE });
     let (eta, k) = ior::conductor_ior("Cu").unwrap();
     let copper = Bsdf::Conductor(Conductor { eta, k, specular_reflectance: Rgb::ONE });
-    let thin = Bsdf::ThinDielectric(ThinDielectric { eta: 1.5, specular_reflectance: Rgb::ONE, specular_transmittance: Rgb::ONE });
+    let thin = Bsdf::ThinDielectric(ThinDielectric {
+        eta: 1.5,
+        specular_reflectance: Rgb::ONE,
+        specular_transmittance: Rgb::ONE,
+    });
     for theta in [0.0, 30.0, 60.0, 85.0] {
         let wo = dir(theta, 20.0);
         // Lossless: exactly 1 (every weight is 1; importance mode has no η² factor).
-        for (name, b) in [("white diffuse", diffuse(1.0)), ("mirror", mirror.clone()), ("glass", Bsdf::Dielectric(glass(1.5))), ("thin glass", thin.clone())] {
+        for (name, b) in [
+            ("white diffuse", diffuse(1.0)),
+            ("mirror", mirror.clone()),
+            ("glass", Bsdf::Dielectric(glass(1.5))),
+            ("thin glass", thin.clone()),
+        ] {
             let a = albedo(&b, wo, TransportMode::Importance, n);
             assert!((a.r - 1.0).abs() < 1e-5 && (a.b - 1.0).abs() < 1e-5, "{name} at {theta}°: albedo {a:?}");
         }
-        let from_inside = albedo(&Bsdf::Dielectric(glass(1.5)), Vec3::new(wo.x, wo.y, -wo.z), TransportMode::Importance, n);
+        let from_inside =
+            albedo(&Bsdf::Dielectric(glass(1.5)), Vec3::new(wo.x, wo.y, -wo.z), TransportMode::Importance, n);
         assert!((from_inside.g - 1.0).abs() < 1e-5, "glass from inside (with total internal reflection)");
         // Lossy: strictly below 1.
         let a = albedo(&copper, wo, TransportMode::Importance, n);
@@ -164,7 +181,8 @@ fn diffuse_eval_integrates_to_its_albedo() {
 fn normal_tail(z: f64) -> f64 {
     let x = z.abs() / std::f64::consts::SQRT_2;
     let t = 1.0 / (1.0 + 0.327_591_1 * x);
-    let poly = t * (0.254_829_592 + t * (-0.284_496_736 + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
+    let poly =
+        t * (0.254_829_592 + t * (-0.284_496_736 + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
     let erfc = poly * (-x * x).exp();
     if z >= 0.0 { 0.5 * erfc } else { 1.0 - 0.5 * erfc }
 }

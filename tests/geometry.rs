@@ -104,7 +104,8 @@ fn a_closed_mesh_holds_every_ray_from_inside() {
             for j in 0..n {
                 for i in 0..n {
                     let v = |i: u32, j: u32| base + j * (n + 1) + i;
-                    mesh.indices.extend([[v(i, j), v(i + 1, j), v(i + 1, j + 1)], [v(i, j), v(i + 1, j + 1), v(i, j + 1)]]);
+                    mesh.indices
+                        .extend([[v(i, j), v(i + 1, j), v(i + 1, j + 1)], [v(i, j), v(i + 1, j + 1), v(i, j + 1)]]);
                 }
             }
         }
@@ -134,7 +135,8 @@ fn degenerate_triangles_are_harmless() {
         indices: vec![[0, 1, 2], [3, 3, 3], [0, 1, 3]],
     };
     let (shapes, accel) = accel_of(mesh);
-    let hit = accel.intersect(&shapes, &Ray::new(Vec3::new(0.2, 0.2, 1.0), Vec3::NEG_Z)).expect("hits the real triangle");
+    let hit =
+        accel.intersect(&shapes, &Ray::new(Vec3::new(0.2, 0.2, 1.0), Vec3::NEG_Z)).expect("hits the real triangle");
     assert_eq!(hit.prim, 2);
     assert!((hit.t - 1.0).abs() < 1e-6);
     assert!(accel.intersect(&shapes, &Ray::new(Vec3::new(1.5, 0.0, 1.0), Vec3::NEG_Z)).is_none());
@@ -165,6 +167,12 @@ fn analytic_sphere_and_disk() {
     let h = accel.intersect(&shapes, &Ray::new(Vec3::new(3.5, 0.5, 0.0), Vec3::NEG_Z)).unwrap();
     assert_eq!(h.shape, 1);
     assert!((h.t - 5.0).abs() < 1e-5);
-    assert!(accel.intersect(&shapes, &Ray::new(Vec3::new(3.9, 0.9, 0.0), Vec3::NEG_Z)).is_none(), "outside the unit disk");
-    assert!((shapes[0].area() - 4.0 * std::f32::consts::PI).abs() < 1e-5 && (shapes[1].area() - std::f32::consts::PI).abs() < 1e-5);
+    assert!(
+        accel.intersect(&shapes, &Ray::new(Vec3::new(3.9, 0.9, 0.0), Vec3::NEG_Z)).is_none(),
+        "outside the unit disk"
+    );
+    assert!(
+        (shapes[0].area() - 4.0 * std::f32::consts::PI).abs() < 1e-5
+            && (shapes[1].area() - std::f32::consts::PI).abs() < 1e-5
+    );
 }

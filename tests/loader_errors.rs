@@ -46,25 +46,40 @@ fn unknown_plugin() {
 
 #[test]
 fn misspelled_parameter() {
-    let e = error_of(&[("scene.xml", &scene("  <bsdf type=\"diffuse\">\n    <rgb name=\"reflectanse\" value=\"0.5\"/>\n  </bsdf>"))], &[]);
+    let e = error_of(
+        &[("scene.xml", &scene("  <bsdf type=\"diffuse\">\n    <rgb name=\"reflectanse\" value=\"0.5\"/>\n  </bsdf>"))],
+        &[],
+    );
     assert_eq!(e, "scene.xml:3:5: unused parameter 'reflectanse' (rgb) in bsdf 'diffuse'");
 }
 
 #[test]
 fn wrong_type() {
-    let e = error_of(&[("scene.xml", &scene("  <shape type=\"sphere\">\n    <string name=\"radius\" value=\"big\"/>\n  </shape>"))], &[]);
+    let e = error_of(
+        &[("scene.xml", &scene("  <shape type=\"sphere\">\n    <string name=\"radius\" value=\"big\"/>\n  </shape>"))],
+        &[],
+    );
     assert_eq!(e, "scene.xml:3:5: property 'radius' of shape 'sphere' must be a float, not string");
 }
 
 #[test]
 fn unparsable_number() {
-    let e = error_of(&[("scene.xml", &scene("  <shape type=\"sphere\">\n    <float name=\"radius\" value=\"1.0.0\"/>\n  </shape>"))], &[]);
+    let e = error_of(
+        &[("scene.xml", &scene("  <shape type=\"sphere\">\n    <float name=\"radius\" value=\"1.0.0\"/>\n  </shape>"))],
+        &[],
+    );
     assert_eq!(e, "scene.xml:3:5: <float>: cannot parse '1.0.0' as a number");
 }
 
 #[test]
 fn missing_mesh_file() {
-    let e = error_of(&[("scene.xml", &scene("  <shape type=\"obj\">\n    <string name=\"filename\" value=\"nope.obj\"/>\n  </shape>"))], &[]);
+    let e = error_of(
+        &[(
+            "scene.xml",
+            &scene("  <shape type=\"obj\">\n    <string name=\"filename\" value=\"nope.obj\"/>\n  </shape>"),
+        )],
+        &[],
+    );
     assert!(e.starts_with("scene.xml:3:5: shape 'obj': nope.obj: cannot read '"), "{e}");
 }
 
@@ -72,7 +87,13 @@ fn missing_mesh_file() {
 fn nan_vertex() {
     let obj = "v 0 0 0\nv 1 0 0\nv nan 1 0\nf 1 2 3\n";
     let e = error_of(
-        &[("scene.xml", &scene("  <shape type=\"obj\">\n    <string name=\"filename\" value=\"bad.obj\"/>\n  </shape>")), ("bad.obj", obj)],
+        &[
+            (
+                "scene.xml",
+                &scene("  <shape type=\"obj\">\n    <string name=\"filename\" value=\"bad.obj\"/>\n  </shape>"),
+            ),
+            ("bad.obj", obj),
+        ],
         &[],
     );
     assert_eq!(e, "scene.xml:3:5: shape 'obj': bad.obj: vertex 3 has a non-finite position Vec3(NaN, 1.0, 0.0)");
@@ -80,7 +101,10 @@ fn nan_vertex() {
 
 #[test]
 fn duplicate_id() {
-    let e = error_of(&[("scene.xml", &scene("  <bsdf type=\"diffuse\" id=\"a\"/>\n  <shape type=\"sphere\" id=\"a\"/>"))], &[]);
+    let e = error_of(
+        &[("scene.xml", &scene("  <bsdf type=\"diffuse\" id=\"a\"/>\n  <shape type=\"sphere\" id=\"a\"/>"))],
+        &[],
+    );
     assert_eq!(e, "scene.xml:3:3: duplicate id 'a' (first used at scene.xml:2:3)");
 }
 
@@ -92,7 +116,13 @@ fn unknown_reference() {
 
 #[test]
 fn undefined_variable() {
-    let e = error_of(&[("scene.xml", &scene("  <integrator type=\"path\">\n    <integer name=\"max_depth\" value=\"$depth\"/>\n  </integrator>"))], &[]);
+    let e = error_of(
+        &[(
+            "scene.xml",
+            &scene("  <integrator type=\"path\">\n    <integer name=\"max_depth\" value=\"$depth\"/>\n  </integrator>"),
+        )],
+        &[],
+    );
     assert_eq!(e, "scene.xml:3:5: '$depth' is not defined (give it with -D depth=... or a <default>)");
 }
 
@@ -105,7 +135,13 @@ fn absurd_resolution() {
 
 #[test]
 fn unknown_integrator_parameter() {
-    let e = error_of(&[("scene.xml", &scene("  <integrator type=\"path\">\n    <integer name=\"maxdepth\" value=\"3\"/>\n  </integrator>"))], &[]);
+    let e = error_of(
+        &[(
+            "scene.xml",
+            &scene("  <integrator type=\"path\">\n    <integer name=\"maxdepth\" value=\"3\"/>\n  </integrator>"),
+        )],
+        &[],
+    );
     assert_eq!(e, "scene.xml:3:5: unused parameter 'maxdepth' (integer) in integrator 'path'");
 }
 
@@ -117,7 +153,13 @@ fn unknown_integrator() {
 
 #[test]
 fn unknown_element() {
-    let e = error_of(&[("scene.xml", &scene("  <bsdf type=\"diffuse\">\n    <colour name=\"reflectance\" value=\"1\"/>\n  </bsdf>"))], &[]);
+    let e = error_of(
+        &[(
+            "scene.xml",
+            &scene("  <bsdf type=\"diffuse\">\n    <colour name=\"reflectance\" value=\"1\"/>\n  </bsdf>"),
+        )],
+        &[],
+    );
     assert_eq!(e, "scene.xml:3:5: unknown element <colour>");
 }
 
@@ -129,14 +171,22 @@ fn missing_include() {
 
 #[test]
 fn reflectance_above_one() {
-    let e = error_of(&[("scene.xml", &scene("  <bsdf type=\"diffuse\">\n    <rgb name=\"reflectance\" value=\"1.5, 0.5, 0.5\"/>\n  </bsdf>"))], &[]);
+    let e = error_of(
+        &[(
+            "scene.xml",
+            &scene("  <bsdf type=\"diffuse\">\n    <rgb name=\"reflectance\" value=\"1.5, 0.5, 0.5\"/>\n  </bsdf>"),
+        )],
+        &[],
+    );
     assert_eq!(e, "scene.xml:3:5: reflectance 'reflectance' must lie in [0, 1], not (1.5, 0.5, 0.5)");
 }
 
 #[test]
 fn defines_and_includes_work() {
     let main = scene("  <default name=\"r\" value=\"0.25\"/>\n  <include filename=\"part.xml\"/>");
-    let part = scene("  <shape type=\"sphere\">\n    <float name=\"radius\" value=\"$r\"/>\n    <boolean name=\"bogus\" value=\"true\"/>\n  </shape>");
+    let part = scene(
+        "  <shape type=\"sphere\">\n    <float name=\"radius\" value=\"$r\"/>\n    <boolean name=\"bogus\" value=\"true\"/>\n  </shape>",
+    );
     // The include is parsed, $r resolves, and the error points into the included file.
     let e = error_of(&[("scene.xml", &main), ("part.xml", &part)], &[("r", "2")]);
     assert_eq!(e, "part.xml:4:5: unused parameter 'bogus' (boolean) in shape 'sphere'");

@@ -8,6 +8,7 @@
 //! - σ_R²: the reference's `rmse_between_halves` h compares two independent halves, each with
 //!   twice the full image's variance, so h² = 4 σ_R² and σ_R² = h²/4.
 //! - σ_F²: render F twice with independent seeds; MSE(F₁, F₂) = 2 σ_F².
+//!
 //! With no bug, MSE(F₁, R) / (σ_F² + σ_R²) is 1 up to the fluctuation of an average over
 //! 65 536 × 3 values (a few per cent, more where fireflies dominate). The test asserts a ratio
 //! below 1.3, so a systematic error of about half the noise (b² ≥ 0.3 (σ_F² + σ_R²)) fails it;
@@ -71,7 +72,12 @@ fn check_tampered(dir: &Path, file: &str, defines: &[(&str, &str)], spp: u32, ta
 fn assert_matches(s: &Stats) {
     assert!(s.mse_ratio < 1.3, "MSE is {:.3}× what the two noise levels explain", s.mse_ratio);
     assert!(s.rel_ratio < 1.3, "relative MSE is {:.3}× what the two noise levels explain", s.rel_ratio);
-    assert!(s.mean_err.abs() < s.mean_tol, "mean differs by {:.4}% (tolerance {:.4}%)", 100.0 * s.mean_err, 100.0 * s.mean_tol);
+    assert!(
+        s.mean_err.abs() < s.mean_tol,
+        "mean differs by {:.4}% (tolerance {:.4}%)",
+        100.0 * s.mean_err,
+        100.0 * s.mean_tol
+    );
 }
 
 #[test]
@@ -117,12 +123,12 @@ fn bound_rejects_a_mirrored_image_a_missing_pi_and_a_small_bias() {
     });
     assert!(!passes(&mirrored), "a mirrored image passed");
     let over_pi = check_tampered(&dir, "scene.xml", &[], 8, |mut i| {
-        i.data.iter_mut().for_each(|p| *p = *p * (1.0 / std::f32::consts::PI));
+        i.data.iter_mut().for_each(|p| *p *= 1.0 / std::f32::consts::PI);
         i
     });
     assert!(!passes(&over_pi), "an image missing a factor of π passed");
     let biased = check_tampered(&dir, "scene.xml", &[], 8, |mut i| {
-        i.data.iter_mut().for_each(|p| *p = *p * 1.02);
+        i.data.iter_mut().for_each(|p| *p *= 1.02);
         i
     });
     assert!(!passes(&biased), "an image 2 % too bright passed");

@@ -22,8 +22,12 @@ fn image_is_bitwise_identical_for_any_thread_count() {
     let one = render_with_threads(1, 3);
     let two = render_with_threads(2, 3);
     let five = render_with_threads(5, 3);
-    assert!(one.data.iter().zip(&two.data).all(|(a, b)| a.to_array().map(f32::to_bits) == b.to_array().map(f32::to_bits)));
-    assert!(one.data.iter().zip(&five.data).all(|(a, b)| a.to_array().map(f32::to_bits) == b.to_array().map(f32::to_bits)));
+    assert!(
+        one.data.iter().zip(&two.data).all(|(a, b)| a.to_array().map(f32::to_bits) == b.to_array().map(f32::to_bits))
+    );
+    assert!(
+        one.data.iter().zip(&five.data).all(|(a, b)| a.to_array().map(f32::to_bits) == b.to_array().map(f32::to_bits))
+    );
     assert!(one.mean().mean() > 0.1);
 }
 
@@ -51,7 +55,8 @@ fn an_interrupted_render_keeps_whole_passes() {
     let opts = RenderOptions::new(64, 1);
     let pixels = 256 * 256;
     // 64 spp run in 16 passes of 4; stop during the third pass.
-    let wrapped = Interrupting { inner: &path, calls: AtomicU64::new(0), after: 10 * pixels, cancel: opts.cancel.clone() };
+    let wrapped =
+        Interrupting { inner: &path, calls: AtomicU64::new(0), after: 10 * pixels, cancel: opts.cancel.clone() };
     let r = render_samples(&loaded.scene, &opts, &wrapped);
     assert_eq!(r.spp_done, 8, "the two finished passes are kept, the third dropped");
     assert!(r.image.data.iter().all(|p| p.is_finite()));
@@ -75,7 +80,8 @@ fn cli_renders_the_shipped_scene_and_compares() {
     let out = foton().args(["render", "-q", "--spp", "1", "-t", "2"]).arg(&scene).current_dir(&dir).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(dir.join("cornell-box.exr").is_file() && dir.join("cornell-box.png").is_file());
-    let out = foton().args(["render", "-q", "--spp", "1", "-o", "x.pfm"]).arg(&scene).current_dir(&dir).output().unwrap();
+    let out =
+        foton().args(["render", "-q", "--spp", "1", "-o", "x.pfm"]).arg(&scene).current_dir(&dir).output().unwrap();
     assert!(out.status.success());
     let out = foton().args(["compare", "x.pfm", "cornell-box.exr"]).current_dir(&dir).output().unwrap();
     let text = String::from_utf8_lossy(&out.stdout);

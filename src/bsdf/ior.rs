@@ -122,7 +122,10 @@ const CONDUCTORS: &[(&str, [f32; 3], [f32; 3])] = &[
 /// Complex IOR (η, k) of a named conductor, case-sensitive as Mitsuba's file names are.
 #[must_use]
 pub fn conductor_ior(name: &str) -> Option<(Rgb, Rgb)> {
-    CONDUCTORS.iter().find(|(n, _, _)| *n == name).map(|(_, e, k)| (Rgb::new(e[0], e[1], e[2]), Rgb::new(k[0], k[1], k[2])))
+    CONDUCTORS
+        .iter()
+        .find(|(n, _, _)| *n == name)
+        .map(|(_, e, k)| (Rgb::new(e[0], e[1], e[2]), Rgb::new(k[0], k[1], k[2])))
 }
 
 #[cfg(test)]

@@ -84,8 +84,10 @@ fn flip(v: Vec3) -> Vec3 {
 }
 
 impl Bsdf {
-    /// f(wo, wi) · |cos θ_i| for the non-delta lobes.
+    /// f(wo, wi) · |cos θ_i| for the non-delta lobes. `mode` matters for lobes that refract
+    /// (none of the smooth ones yet); it is part of the signature so that every caller says it.
     #[must_use]
+    #[allow(clippy::only_used_in_recursion)]
     pub fn eval(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> Rgb {
         match self {
             Bsdf::Diffuse(b) => b.eval(wo, wi),

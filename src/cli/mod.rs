@@ -174,7 +174,15 @@ fn compare_cmd(image: &Path, reference: &Path) -> Result<()> {
     let a = Image::read(image)?;
     let b = Image::read(reference)?;
     let c = compare(&a, &b).with_context(|| {
-        format!("{} is {}×{} but {} is {}×{}", image.display(), a.width, a.height, reference.display(), b.width, b.height)
+        format!(
+            "{} is {}×{} but {} is {}×{}",
+            image.display(),
+            a.width,
+            a.height,
+            reference.display(),
+            b.width,
+            b.height
+        )
     })?;
     println!("rmse {:.6}\nrel_mse {:.6}\nmean_ratio {:.6}", c.rmse, c.rel_mse, c.mean_ratio);
     Ok(())

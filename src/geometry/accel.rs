@@ -89,7 +89,9 @@ impl Accel {
     #[must_use]
     pub fn occluded(&self, shapes: &[Shape], ray: &Ray) -> bool {
         let wr = WatertightRay::new(ray);
-        self.bvh.traverse(ray, true, |slot, tmax| self.intersect_slot(shapes, ray, &wr, slot, tmax).map(|h| h.t)).is_some()
+        self.bvh
+            .traverse(ray, true, |slot, tmax| self.intersect_slot(shapes, ray, &wr, slot, tmax).map(|h| h.t))
+            .is_some()
     }
 
     #[inline]

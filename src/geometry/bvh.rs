@@ -74,8 +74,7 @@ impl Bvh {
     #[must_use]
     pub fn build(bounds: &[Aabb]) -> Bvh {
         let centroids: Vec<Vec3> = bounds.iter().map(Aabb::center).collect();
-        let mut order: Vec<u32> =
-            (0..bounds.len() as u32).filter(|&i| !bounds[i as usize].is_empty()).collect();
+        let mut order: Vec<u32> = (0..bounds.len() as u32).filter(|&i| !bounds[i as usize].is_empty()).collect();
         if order.is_empty() {
             return Bvh::default();
         }
@@ -348,7 +347,16 @@ fn collapse(node: &BuildNode, nodes: &mut Vec<Node>) -> u32 {
     }
     let at = nodes.len();
     let inf = Vec4::splat(f32::INFINITY);
-    nodes.push(Node { min_x: inf, min_y: inf, min_z: inf, max_x: -inf, max_y: -inf, max_z: -inf, child: [EMPTY; 4], count: [0; 4] });
+    nodes.push(Node {
+        min_x: inf,
+        min_y: inf,
+        min_z: inf,
+        max_x: -inf,
+        max_y: -inf,
+        max_z: -inf,
+        child: [EMPTY; 4],
+        count: [0; 4],
+    });
     for (i, k) in kids.iter().enumerate() {
         let b = k.bounds();
         let (child, count) = match k {

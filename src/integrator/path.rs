@@ -12,10 +12,12 @@
 //! ```
 
 use super::{Integrator, RenderOptions, RenderResult, SampleIntegrator, render_samples};
+use crate::bsdf::Bsdf;
 use crate::bsdf::TransportMode;
 use crate::geometry::Ray;
+use crate::geometry::SurfaceInteraction;
 use crate::light::Light;
-use crate::math::{Rgb, power_heuristic};
+use crate::math::{Rgb, Vec3, power_heuristic};
 use crate::props::{Props, SceneResult};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
@@ -73,57 +75,35 @@ impl SampleIntegrator for PathIntegrator {
         loop {
             let Some(si) = scene.intersect(&ray) else {
                 // Escaped: the environment, weighted against the light sampler's density.
-                if let Some(env) = scene.environment {
-                    if let Light::Constant { radiance } = &scene.lights[env as usize] {
-                        if !(self.hide_emitters && depth == 0) {
-                            let w = if prev_delta { 1.0 } else { power_heuristic(prev_pdf, pmf * crate::math::INV_FOUR_PI) };
-                            l += beta * *radiance * w;
-                        }
-                    }
+                if let Some(env) = scene.environment
+                    && let Light::Constant { radiance } = &scene.lights[env as usize]
+                    && !(self.hide_emitters && depth == 0)
+                {
+                    let w = if prev_delta { 1.0 } else { power_heuristic(prev_pdf, pmf * crate::math::INV_FOUR_PI) };
+                    l += beta * *radiance * w;
                 }
                 break;
             };
-            let shape = &scene.shapes[si.shape as usize];
             // Emission seen along the ray (front side only), MIS-weighted against NEE.
-            if let Some(li) = shape.light {
-                if let Light::Area { radiance, .. } = &scene.lights[li as usize] {
-                    if si.frame.n.dot(si.wo) > 0.0 && !(self.hide_emitters && depth == 0) {
-                        let w = if prev_delta {
-                            1.0
-                        } else {
-                            let p_light = pmf * scene.lights[li as usize].pdf_li(&scene.shapes, prev_p, si.p, si.frame.n);
-                            power_heuristic(prev_pdf, p_light)
-                        };
-                        l += beta * *radiance * w;
-                    }
-                }
+            if let Some(li) = scene.shapes[si.shape as usize].light
+                && let light @ Light::Area { radiance, .. } = &scene.lights[li as usize]
+                && si.frame.n.dot(si.wo) > 0.0
+                && !(self.hide_emitters && depth == 0)
+            {
+                let w = if prev_delta {
+                    1.0
+                } else {
+                    power_heuristic(prev_pdf, pmf * light.pdf_li(&scene.shapes, prev_p, si.p, si.frame.n))
+                };
+                l += beta * *radiance * w;
             }
             if depth + 1 >= self.max_depth {
                 break;
             }
             let bsdf = scene.bsdf(&si);
             let wo = si.frame.to_local(si.wo);
-            // Next-event estimation: L_d = f cos L_e / p_light, MIS against BSDF sampling.
             if bsdf.has_smooth_lobe() {
-                if let Some((light, u)) = scene.pick_light(sampler.next_1d()) {
-                    let u2 = sampler.next_2d();
-                    if let Some(ls) = light.sample_li(&scene.shapes, si.p, u, u2) {
-                        let wi = si.frame.to_local(ls.wi);
-                        let f = bsdf.eval(wo, wi, TransportMode::Radiance);
-                        if !f.is_black() && ls.pdf > 0.0 && !ls.li.is_black() {
-                            let shadow = if ls.distance.is_finite() {
-                                si.spawn_ray_to(ls.p, ls.n)
-                            } else {
-                                si.spawn_ray(ls.wi)
-                            };
-                            if !scene.occluded(&shadow) {
-                                let p_light = pmf * ls.pdf;
-                                let w = if ls.is_delta { 1.0 } else { power_heuristic(p_light, bsdf.pdf(wo, wi)) };
-                                l += beta * f * ls.li * (w / p_light);
-                            }
-                        }
-                    }
-                }
+                l += beta * direct_light(scene, &si, bsdf, wo, sampler);
             }
             // BSDF sampling: β ← β f cos / p.
             let u_lobe = sampler.next_1d();
@@ -153,3 +133,22 @@ impl SampleIntegrator for PathIntegrator {
     }
 }
 
+/// Next-event estimation at `si`: one light sample, L_d = f cos L_e / p_light, weighted by the
+/// power heuristic against BSDF sampling (delta lights get weight 1).
+fn direct_light(scene: &Scene, si: &SurfaceInteraction, bsdf: &Bsdf, wo: Vec3, sampler: &mut Sampler) -> Rgb {
+    let Some((light, u)) = scene.pick_light(sampler.next_1d()) else { return Rgb::ZERO };
+    let u2 = sampler.next_2d();
+    let Some(ls) = light.sample_li(&scene.shapes, si.p, u, u2) else { return Rgb::ZERO };
+    let wi = si.frame.to_local(ls.wi);
+    let f = bsdf.eval(wo, wi, TransportMode::Radiance);
+    if f.is_black() || ls.pdf <= 0.0 || ls.li.is_black() {
+        return Rgb::ZERO;
+    }
+    let shadow = if ls.distance.is_finite() { si.spawn_ray_to(ls.p, ls.n) } else { si.spawn_ray(ls.wi) };
+    if scene.occluded(&shadow) {
+        return Rgb::ZERO;
+    }
+    let p_light = scene.light_pmf() * ls.pdf;
+    let w = if ls.is_delta { 1.0 } else { power_heuristic(p_light, bsdf.pdf(wo, wi)) };
+    f * ls.li * (w / p_light)
+}

@@ -1,9 +1,9 @@
 //! Stage 2b: instantiate the plugins of the element tree into a [`Scene`].
 
+use super::Loaded;
 use super::mesh;
 use super::values::{VALUE_TAGS, parse_value};
 use super::xml::Element;
-use super::Loaded;
 use crate::bsdf::{Bsdf, Conductor, Dielectric, Diffuse, ThinDielectric, ior};
 use crate::camera::{Camera, FovAxis};
 use crate::film::Filter;
@@ -17,8 +17,20 @@ use crate::spectrum::SpectrumUse;
 use std::collections::HashMap;
 
 /// Object tags that the loader knows; the ones foton cannot build yet are refused by name.
-const OBJECT_TAGS: [&str; 12] =
-    ["bsdf", "shape", "emitter", "sensor", "film", "sampler", "rfilter", "integrator", "texture", "medium", "phase", "volume"];
+const OBJECT_TAGS: [&str; 12] = [
+    "bsdf",
+    "shape",
+    "emitter",
+    "sensor",
+    "film",
+    "sampler",
+    "rfilter",
+    "integrator",
+    "texture",
+    "medium",
+    "phase",
+    "volume",
+];
 
 /// A plugin element split into its properties and its nested objects / references.
 struct Plugin<'a> {
@@ -128,12 +140,8 @@ pub(super) fn build_scene(root: &Element) -> SceneResult<Loaded> {
     };
     let integrator = b.integrator.take().unwrap_or_else(|| Props::new("integrator", "path", root.loc.clone()));
     let scene = Scene::new(b.shapes, b.bsdfs, b.lights, camera, film, spp, seed);
-    for l in &scene.lights {
-        if let Light::Constant { .. } = l {
-            if scene.lights.iter().filter(|l| matches!(l, Light::Constant { .. })).count() > 1 {
-                return Err(SceneError::new(&root.loc, "foton supports one environment emitter per scene"));
-            }
-        }
+    if scene.lights.iter().filter(|l| matches!(l, Light::Constant { .. })).count() > 1 {
+        return Err(SceneError::new(&root.loc, "foton supports one environment emitter per scene"));
     }
     Ok(Loaded { scene, integrator })
 }
@@ -172,20 +180,22 @@ impl<'a> Builder<'a> {
         let p = plugin(e)?;
         let props = &p.props;
         let nested_ok = props.plugin == "twosided";
-        if !nested_ok {
-            if let Some(c) = p.objects.first() {
-                return Err(unexpected(props, c));
-            }
+        if !nested_ok && let Some(c) = p.objects.first() {
+            return Err(unexpected(props, c));
         }
         let bsdf = match props.plugin.as_str() {
-            "diffuse" => Bsdf::Diffuse(Diffuse { reflectance: props.get_color("reflectance", Rgb::splat(0.5), SpectrumUse::Reflectance)? }),
+            "diffuse" => Bsdf::Diffuse(Diffuse {
+                reflectance: props.get_color("reflectance", Rgb::splat(0.5), SpectrumUse::Reflectance)?,
+            }),
             "conductor" => Bsdf::Conductor(conductor(props)?),
             "dielectric" | "thindielectric" => {
                 let int_ior = ior_value(props, "int_ior", "bk7")?;
                 let ext_ior = ior_value(props, "ext_ior", "air")?;
                 let eta = int_ior / ext_ior;
-                let specular_reflectance = props.get_color("specular_reflectance", Rgb::ONE, SpectrumUse::Reflectance)?;
-                let specular_transmittance = props.get_color("specular_transmittance", Rgb::ONE, SpectrumUse::Reflectance)?;
+                let specular_reflectance =
+                    props.get_color("specular_reflectance", Rgb::ONE, SpectrumUse::Reflectance)?;
+                let specular_transmittance =
+                    props.get_color("specular_transmittance", Rgb::ONE, SpectrumUse::Reflectance)?;
                 if props.plugin == "dielectric" {
                     Bsdf::Dielectric(Dielectric { eta, specular_reflectance, specular_transmittance })
                 } else {
@@ -201,16 +211,19 @@ impl<'a> Builder<'a> {
                     Ok(two) => Bsdf::TwoSided(Box::new(two)),
                     Err(sides) if sides.len() == 1 => Bsdf::TwoSided(Box::new([sides[0].clone(), sides[0].clone()])),
                     Err(sides) => {
-                        return Err(SceneError::new(&e.loc, format!("twosided needs one or two BSDFs, not {}", sides.len())));
+                        return Err(SceneError::new(
+                            &e.loc,
+                            format!("twosided needs one or two BSDFs, not {}", sides.len()),
+                        ));
                     }
                 }
             }
             _ => return Err(unsupported(e)),
         };
-        if let Bsdf::TwoSided(sides) = &bsdf {
-            if sides.iter().any(|s| matches!(s, Bsdf::TwoSided(_))) {
-                return Err(SceneError::new(&e.loc, "twosided cannot contain another twosided"));
-            }
+        if let Bsdf::TwoSided(sides) = &bsdf
+            && sides.iter().any(|s| matches!(s, Bsdf::TwoSided(_)))
+        {
+            return Err(SceneError::new(&e.loc, "twosided cannot contain another twosided"));
         }
         props.finish()?;
         Ok(bsdf)
@@ -222,7 +235,10 @@ impl<'a> Builder<'a> {
         match self.ids.get(id) {
             Some((Named::Bsdf(i), _)) => Ok(*i),
             Some(_) => Err(SceneError::new(&e.loc, format!("'{id}' is not a BSDF"))),
-            None => Err(SceneError::new(&e.loc, format!("unknown id '{id}' (objects must be declared before they are referenced)"))),
+            None => Err(SceneError::new(
+                &e.loc,
+                format!("unknown id '{id}' (objects must be declared before they are referenced)"),
+            )),
         }
     }
 
@@ -276,7 +292,8 @@ impl<'a> Builder<'a> {
                 let face_normals = props.get_bool("face_normals", false)?;
                 let flip_tex = props.get_bool("flip_tex_coords", true)?;
                 let path = e.dir.join(&filename);
-                let mut m = mesh::read_obj(&path, flip_tex).map_err(|msg| props.error("filename", format!("{filename}: {msg}")))?;
+                let mut m = mesh::read_obj(&path, flip_tex)
+                    .map_err(|msg| props.error("filename", format!("{filename}: {msg}")))?;
                 if face_normals {
                     m.normals.clear();
                 } else if m.normals.is_empty() {
@@ -297,7 +314,7 @@ impl<'a> Builder<'a> {
                 let (center, radius) = sphere_in_world(&to_world, c, r).ok_or_else(|| {
                     props.error("to_world", "a sphere's to_world may only translate, rotate and scale uniformly")
                 })?;
-                if !(radius > 0.0) {
+                if radius.is_nan() || radius <= 0.0 {
                     return Err(props.error("radius", format!("the radius must be positive, not {r}")));
                 }
                 ShapeKind::Sphere { center, radius }
@@ -317,7 +334,10 @@ impl<'a> Builder<'a> {
             Some(em) => {
                 let ep = plugin(em)?;
                 if ep.props.plugin != "area" {
-                    return Err(SceneError::new(&em.loc, format!("a shape can carry an 'area' emitter, not '{}'", ep.props.plugin)));
+                    return Err(SceneError::new(
+                        &em.loc,
+                        format!("a shape can carry an 'area' emitter, not '{}'", ep.props.plugin),
+                    ));
                 }
                 if let Some(c) = ep.objects.first() {
                     return Err(unexpected(&ep.props, c));
@@ -367,7 +387,8 @@ impl<'a> Builder<'a> {
                     return Err(props.error("beam_width", format!("must lie in (0, cutoff_angle], not {beam}")));
                 }
                 let m = props.get_transform("to_world")?;
-                let to_world = rigid(&m).ok_or_else(|| props.error("to_world", "a spot light's to_world must be rigid"))?;
+                let to_world =
+                    rigid(&m).ok_or_else(|| props.error("to_world", "a spot light's to_world must be rigid"))?;
                 Light::Spot {
                     to_local: to_world.inverse(),
                     to_world,
@@ -407,7 +428,8 @@ fn conductor(props: &Props) -> SceneResult<Conductor> {
             props.get_color("k", Rgb::ONE, SpectrumUse::Emission)?,
         )
     } else {
-        ior::conductor_ior(&material).ok_or_else(|| props.error("material", format!("unknown conductor material '{material}'")))?
+        ior::conductor_ior(&material)
+            .ok_or_else(|| props.error("material", format!("unknown conductor material '{material}'")))?
     };
     Ok(Conductor { eta, k, specular_reflectance })
 }
@@ -448,7 +470,13 @@ fn rigid(m: &Mat4) -> Option<Mat4> {
 }
 
 fn default_sensor(loc: &Location) -> SceneResult<(Camera, FilmSettings, u32, u64)> {
-    let e = Element { tag: "sensor".into(), attrs: vec![("type".into(), "perspective".into())], children: vec![], loc: loc.clone(), dir: Default::default() };
+    let e = Element {
+        tag: "sensor".into(),
+        attrs: vec![("type".into(), "perspective".into())],
+        children: vec![],
+        loc: loc.clone(),
+        dir: Default::default(),
+    };
     build_sensor_with_fov(&e, Some(39.3077))
 }
 
@@ -465,16 +493,24 @@ fn build_sensor_with_fov(e: &Element, default_fov: Option<f32>) -> SceneResult<(
     let (mut film, mut sampler) = (None, None);
     for c in &p.objects {
         match c.tag.as_str() {
-            "film" => set_once(&mut film, build_film(c)?, c, "film").map_err(|_| SceneError::new(&c.loc, "a sensor has one <film>"))?,
+            "film" => set_once(&mut film, build_film(c)?, c, "film")
+                .map_err(|_| SceneError::new(&c.loc, "a sensor has one <film>"))?,
             "sampler" => {
-                set_once(&mut sampler, build_sampler(c)?, c, "sampler").map_err(|_| SceneError::new(&c.loc, "a sensor has one <sampler>"))?;
+                set_once(&mut sampler, build_sampler(c)?, c, "sampler")
+                    .map_err(|_| SceneError::new(&c.loc, "a sensor has one <sampler>"))?;
             }
             _ => return Err(unexpected(props, c)),
         }
     }
     let film = match film {
         Some(f) => f,
-        None => FilmSettings { width: 768, height: 576, filter: Filter::Gaussian { stddev: 0.5 }, component_format: ComponentFormat::Float32, file_extension: "exr" },
+        None => FilmSettings {
+            width: 768,
+            height: 576,
+            filter: Filter::Gaussian { stddev: 0.5 },
+            component_format: ComponentFormat::Float32,
+            file_extension: "exr",
+        },
     };
     let (spp, seed) = sampler.unwrap_or((4, 0));
     let fov = match default_fov {
@@ -490,7 +526,11 @@ fn build_sensor_with_fov(e: &Element, default_fov: Option<f32>) -> SceneResult<(
         "diagonal" => FovAxis::Diagonal,
         "smaller" => FovAxis::Smaller,
         "larger" => FovAxis::Larger,
-        other => return Err(props.error("fov_axis", format!("unknown fov_axis '{other}' (x, y, diagonal, smaller, larger)"))),
+        other => {
+            return Err(
+                props.error("fov_axis", format!("unknown fov_axis '{other}' (x, y, diagonal, smaller, larger)"))
+            );
+        }
     };
     let near = props.get_float("near_clip", 0.01)?;
     let far = props.get_float("far_clip", 10_000.0)?;
@@ -498,7 +538,7 @@ fn build_sensor_with_fov(e: &Element, default_fov: Option<f32>) -> SceneResult<(
         return Err(props.error("near_clip", format!("need 0 < near_clip < far_clip, not {near} and {far}")));
     }
     let focus = props.get_float("focus_distance", far)?;
-    if !(focus > 0.0) {
+    if focus.is_nan() || focus <= 0.0 {
         return Err(props.error("focus_distance", "must be positive"));
     }
     let to_world = props.get_transform("to_world")?;
@@ -525,16 +565,24 @@ fn build_film(e: &Element) -> SceneResult<FilmSettings> {
         }
     }
     if width * height > MAX_PIXELS {
-        return Err(props.error("width", format!("{width} × {height} pixels is more than the {MAX_PIXELS} foton accepts")));
+        return Err(
+            props.error("width", format!("{width} × {height} pixels is more than the {MAX_PIXELS} foton accepts"))
+        );
     }
     match props.get_string("pixel_format", "rgb")?.as_str() {
         "rgb" => {}
-        other => return Err(props.error("pixel_format", format!("pixel_format '{other}' is not supported (only 'rgb')"))),
+        other => {
+            return Err(props.error("pixel_format", format!("pixel_format '{other}' is not supported (only 'rgb')")));
+        }
     }
     let component_format = match props.get_string("component_format", "float32")?.as_str() {
         "float32" => ComponentFormat::Float32,
         "float16" => ComponentFormat::Float16,
-        other => return Err(props.error("component_format", format!("unknown component_format '{other}' (float16, float32)"))),
+        other => {
+            return Err(
+                props.error("component_format", format!("unknown component_format '{other}' (float16, float32)"))
+            );
+        }
     };
     let file_extension = match props.get_string("file_format", "openexr")?.as_str() {
         "openexr" | "exr" => "exr",
@@ -587,4 +635,3 @@ fn build_sampler(e: &Element) -> SceneResult<(u32, u64)> {
     props.finish()?;
     Ok((spp as u32, seed as u64))
 }
-

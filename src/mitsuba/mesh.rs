@@ -23,9 +23,9 @@ pub fn read_obj(path: &Path, flip_tex_coords: bool) -> Result<TriangleMesh, Stri
             mesh.normals.extend(mm.normals.chunks_exact(3).map(|n| Vec3::new(n[0], n[1], n[2])));
         }
         if all_uvs {
-            mesh.uvs.extend(mm.texcoords.chunks_exact(2).map(|t| {
-                Vec2::new(t[0], if flip_tex_coords { 1.0 - t[1] } else { t[1] })
-            }));
+            mesh.uvs.extend(
+                mm.texcoords.chunks_exact(2).map(|t| Vec2::new(t[0], if flip_tex_coords { 1.0 - t[1] } else { t[1] })),
+            );
         }
         mesh.indices.extend(mm.indices.chunks_exact(3).map(|t| [base + t[0], base + t[1], base + t[2]]));
     }
@@ -55,7 +55,12 @@ pub fn validate(mesh: &TriangleMesh) -> Result<(), String> {
 #[must_use]
 pub fn rectangle() -> TriangleMesh {
     TriangleMesh {
-        positions: vec![Vec3::new(-1.0, -1.0, 0.0), Vec3::new(1.0, -1.0, 0.0), Vec3::new(1.0, 1.0, 0.0), Vec3::new(-1.0, 1.0, 0.0)],
+        positions: vec![
+            Vec3::new(-1.0, -1.0, 0.0),
+            Vec3::new(1.0, -1.0, 0.0),
+            Vec3::new(1.0, 1.0, 0.0),
+            Vec3::new(-1.0, 1.0, 0.0),
+        ],
         normals: Vec::new(),
         uvs: vec![Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(1.0, 1.0), Vec2::new(0.0, 1.0)],
         indices: vec![[0, 1, 2], [0, 2, 3]],

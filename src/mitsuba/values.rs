@@ -5,7 +5,8 @@ use crate::math::{Mat4, Rgb, Vec3, Vec4};
 use crate::props::{SceneError, SceneResult, SpectrumValue, Value};
 
 /// Tags that denote a value rather than an object.
-pub const VALUE_TAGS: [&str; 9] = ["integer", "float", "boolean", "string", "rgb", "spectrum", "point", "vector", "transform"];
+pub const VALUE_TAGS: [&str; 9] =
+    ["integer", "float", "boolean", "string", "rgb", "spectrum", "point", "vector", "transform"];
 
 fn bad(e: &Element, what: &str, text: &str) -> SceneError {
     SceneError::new(&e.loc, format!("<{}>: cannot parse '{text}' as {what}", e.tag))
@@ -137,7 +138,8 @@ pub fn parse_transform(e: &Element) -> SceneResult<Mat4> {
                 // Mitsuba writes matrices row by row.
                 match f.len() {
                     16 => Mat4::from_cols_array(&[
-                        f[0], f[4], f[8], f[12], f[1], f[5], f[9], f[13], f[2], f[6], f[10], f[14], f[3], f[7], f[11], f[15],
+                        f[0], f[4], f[8], f[12], f[1], f[5], f[9], f[13], f[2], f[6], f[10], f[14], f[3], f[7], f[11],
+                        f[15],
                     ]),
                     9 => Mat4::from_cols(
                         Vec4::new(f[0], f[3], f[6], 0.0),
@@ -154,7 +156,10 @@ pub fn parse_transform(e: &Element) -> SceneResult<Mat4> {
                 let target = parse_vec3(step, step.required("target")?)?;
                 let up = step.attr("up").map_or(Ok(Vec3::Y), |u| parse_vec3(step, u))?;
                 look_at(origin, target, up).ok_or_else(|| {
-                    SceneError::new(&step.loc, "<lookat>: origin equals target, or 'up' is parallel to the view direction")
+                    SceneError::new(
+                        &step.loc,
+                        "<lookat>: origin equals target, or 'up' is parallel to the view direction",
+                    )
                 })?
             }
             other => return Err(SceneError::new(&step.loc, format!("unknown transform step <{other}>"))),

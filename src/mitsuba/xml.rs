@@ -52,7 +52,8 @@ pub fn parse_scene(path: &Path, defines: &HashMap<String, String>) -> SceneResul
         return Err(SceneError::new(&root.loc, format!("the root element must be <scene>, not <{}>", root.tag)));
     }
     let version = root.required("version")?.to_string();
-    let major = parse_version(&version).ok_or_else(|| SceneError::new(&root.loc, format!("bad scene version '{version}'")))?;
+    let major =
+        parse_version(&version).ok_or_else(|| SceneError::new(&root.loc, format!("bad scene version '{version}'")))?;
     if major > 3 {
         return Err(SceneError::new(&root.loc, format!("scene version {version} is newer than 3.x")));
     }
@@ -82,7 +83,10 @@ fn parse_file(path: &Path, from: Option<&Location>) -> SceneResult<Element> {
         // roxmltree ends its message with the position, which the location already gives.
         let text = e.to_string();
         let text = text.strip_suffix(&format!(" at {}:{}", p.row, p.col)).unwrap_or(&text).to_string();
-        SceneError { loc: Location { file: file.clone(), line: p.row, col: p.col }, message: format!("malformed XML: {text}") }
+        SceneError {
+            loc: Location { file: file.clone(), line: p.row, col: p.col },
+            message: format!("malformed XML: {text}"),
+        }
     })?;
     Ok(convert(&doc, doc.root_element(), &file, &dir))
 }
@@ -99,7 +103,12 @@ fn convert(doc: &roxmltree::Document, node: roxmltree::Node, file: &Arc<PathBuf>
 }
 
 /// Processes `<default>` and `<include>` in document order and substitutes `$name`.
-fn expand(children: Vec<Element>, vars: &mut HashMap<String, String>, major: u32, depth: u32) -> SceneResult<Vec<Element>> {
+fn expand(
+    children: Vec<Element>,
+    vars: &mut HashMap<String, String>,
+    major: u32,
+    depth: u32,
+) -> SceneResult<Vec<Element>> {
     let mut out = Vec::new();
     for mut e in children {
         substitute(&mut e, vars)?;
@@ -118,7 +127,10 @@ fn expand(children: Vec<Element>, vars: &mut HashMap<String, String>, major: u32
                 let path = e.dir.join(e.required("filename")?);
                 let inc = parse_file(&path, Some(&e.loc))?;
                 if inc.tag != "scene" {
-                    return Err(SceneError::new(&inc.loc, format!("an included file must hold a <scene>, not <{}>", inc.tag)));
+                    return Err(SceneError::new(
+                        &inc.loc,
+                        format!("an included file must hold a <scene>, not <{}>", inc.tag),
+                    ));
                 }
                 let v = inc.attr("version").and_then(parse_version).unwrap_or(major);
                 out.extend(expand(inc.children, vars, v, depth + 1)?);

@@ -43,7 +43,7 @@ pub fn ref_rmse_between_halves(dir: &Path) -> f64 {
     let key = "\"rmse_between_halves\":";
     let at = text.find(key).expect("rmse_between_halves in ref.json") + key.len();
     let rest = text[at..].trim_start();
-    let end = rest.find(|c: char| c == ',' || c == '\n' || c == '}').unwrap();
+    let end = rest.find([',', '\n', '}']).unwrap();
     rest[..end].trim().parse().expect("a number")
 }
 

@@ -1,0 +1,102 @@
+//! Loads and traces a large OBJ mesh through the real loader, reporting time and peak memory.
+//!
+//! `cargo run --release --example big_mesh -- 10000000` writes a bumpy sphere of about that many
+//! triangles to a temporary OBJ file, loads it as a scene, and traces 1 M incoherent rays.
+
+use foton::geometry::Ray;
+use foton::math::{Vec3, warp};
+use foton::sampler::Sampler;
+use std::io::Write;
+use std::time::Instant;
+
+fn peak_rss_gib() -> f64 {
+    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    let kb: f64 = status
+        .lines()
+        .find(|l| l.starts_with("VmHWM:"))
+        .and_then(|l| l.split_whitespace().nth(1))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(f64::NAN);
+    kb / (1024.0 * 1024.0)
+}
+
+fn main() -> anyhow::Result<()> {
+    let n: usize = std::env::args().nth(1).map_or(Ok(10_000_000), |a| a.parse())?;
+    let dir = std::env::temp_dir().join("foton-big-mesh");
+    std::fs::create_dir_all(&dir)?;
+    let obj = dir.join("mesh.obj");
+    let t = Instant::now();
+    let rings = ((n / 2) as f64).sqrt() as u32;
+    {
+        let mut w = std::io::BufWriter::new(std::fs::File::create(&obj)?);
+        for i in 0..=rings {
+            let theta = std::f64::consts::PI * f64::from(i) / f64::from(rings);
+            for j in 0..rings {
+                let phi = 2.0 * std::f64::consts::PI * f64::from(j) / f64::from(rings);
+                let r = 1.0 + 0.05 * (12.0 * theta).sin() * (9.0 * phi).cos();
+                writeln!(
+                    w,
+                    "v {:.6} {:.6} {:.6}",
+                    r * theta.sin() * phi.cos(),
+                    r * theta.sin() * phi.sin(),
+                    r * theta.cos()
+                )?;
+            }
+        }
+        for i in 0..rings {
+            for j in 0..rings {
+                let v = |i: u32, j: u32| i * rings + (j % rings) + 1;
+                writeln!(
+                    w,
+                    "f {} {} {}\nf {} {} {}",
+                    v(i, j),
+                    v(i + 1, j),
+                    v(i + 1, j + 1),
+                    v(i, j),
+                    v(i + 1, j + 1),
+                    v(i, j + 1)
+                )?;
+            }
+        }
+    }
+    let tris = 2 * rings as usize * rings as usize;
+    println!(
+        "wrote {} ({tris} triangles, {:.0} MB) in {:.1} s",
+        obj.display(),
+        std::fs::metadata(&obj)?.len() as f64 / 1e6,
+        t.elapsed().as_secs_f64()
+    );
+    let scene_xml = dir.join("scene.xml");
+    std::fs::write(
+        &scene_xml,
+        r#"<scene version="3.0.0"><shape type="obj"><string name="filename" value="mesh.obj"/><boolean name="face_normals" value="true"/></shape></scene>"#,
+    )?;
+    let t = Instant::now();
+    let scene = foton::mitsuba::load(&scene_xml, &Default::default())?.scene;
+    println!(
+        "loaded and built the BVH in {:.1} s; BVH + primitive arrays {:.2} GiB; peak RSS so far {:.2} GiB",
+        t.elapsed().as_secs_f64(),
+        scene.accel.memory_bytes() as f64 / (1u64 << 30) as f64,
+        peak_rss_gib()
+    );
+    let mut s = Sampler::new(1, 2, 3);
+    let rays: Vec<Ray> = (0..1_000_000)
+        .map(|_| {
+            Ray::new(
+                Vec3::new(s.next_1d(), s.next_1d(), s.next_1d()) * 1.2 - Vec3::splat(0.6),
+                warp::square_to_uniform_sphere(s.next_2d()),
+            )
+        })
+        .collect();
+    let t = Instant::now();
+    let hits = rays.iter().filter(|r| scene.accel.intersect(&scene.shapes, r).is_some()).count();
+    let secs = t.elapsed().as_secs_f64();
+    println!(
+        "traced {} rays on one core in {secs:.2} s ({:.2} Mrays/s), {hits} hits; peak RSS {:.2} GiB",
+        rays.len(),
+        rays.len() as f64 / secs / 1e6,
+        peak_rss_gib()
+    );
+    std::fs::remove_dir_all(&dir)?;
+    Ok(())
+}
