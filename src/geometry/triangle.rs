@@ -24,13 +24,14 @@ impl WatertightRay {
     pub fn new(ray: &Ray) -> WatertightRay {
         let d = ray.d.to_array();
         let kz = ray.d.abs().max_position();
-        let mut kx = (kz + 1) % 3;
-        let mut ky = (kx + 1) % 3;
-        // Swap to keep the winding when the dominant component is negative.
+        // kx, ky follow kz cyclically, swapped when d[kz] < 0 to keep the winding.
+        const NEXT: [(usize, usize); 3] = [(1, 2), (2, 0), (0, 1)];
+        let (mut kx, mut ky) = NEXT[kz];
         if d[kz] < 0.0 {
             std::mem::swap(&mut kx, &mut ky);
         }
-        WatertightRay { o: ray.o.to_array(), kx, ky, kz, sx: d[kx] / d[kz], sy: d[ky] / d[kz], sz: 1.0 / d[kz] }
+        let sz = 1.0 / d[kz];
+        WatertightRay { o: ray.o.to_array(), kx, ky, kz, sx: d[kx] * sz, sy: d[ky] * sz, sz }
     }
 }
 
