@@ -16,8 +16,13 @@ use foton::mitsuba::load_str;
 use std::collections::HashMap;
 
 fn furnace_mean(name: &str, max_depth: i64, spp: u32) -> f64 {
+    furnace_mean_with(name, max_depth, spp, "")
+}
+
+/// The furnace with `max_depth` and extra integrator properties `extra`.
+fn furnace_mean_with(name: &str, max_depth: i64, spp: u32, extra: &str) -> f64 {
     let xml = std::fs::read_to_string(test_scene(name).join("scene.xml")).unwrap();
-    let xml = xml.replace(r#"name="max_depth" value="-1""#, &format!(r#"name="max_depth" value="{max_depth}""#));
+    let xml = xml.replace(r#"name="max_depth" value="-1"/>"#, &format!(r#"name="max_depth" value="{max_depth}"/>{extra}"#));
     let loaded = load_str(&xml, "scene.xml", &HashMap::new()).unwrap();
     f64::from(render(&loaded, spp, 7).mean().mean())
 }
@@ -54,4 +59,12 @@ fn max_depth_counts_segments_like_mitsuba() {
     }
     let m = furnace_mean("furnace-cube", 0, 1);
     assert_eq!(m, 0.0, "max_depth 0 renders nothing");
+}
+
+#[test]
+fn hide_emitters_removes_only_the_directly_seen_emission() {
+    // Every camera ray sees the emitter (L_e = 1); hiding it leaves 5 − 1 = 4.
+    let m = furnace_mean_with("furnace-cube", -1, 16, r#"<boolean name="hide_emitters" value="true"/>"#);
+    eprintln!("hide_emitters: {m:.5}");
+    assert!((m - 4.0).abs() < 5.0 * standard_error(16), "mean {m}, expected 4");
 }
