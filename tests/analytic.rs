@@ -22,7 +22,8 @@ fn furnace_mean(name: &str, max_depth: i64, spp: u32) -> f64 {
 /// The furnace with `max_depth` and extra integrator properties `extra`.
 fn furnace_mean_with(name: &str, max_depth: i64, spp: u32, extra: &str) -> f64 {
     let xml = std::fs::read_to_string(test_scene(name).join("scene.xml")).unwrap();
-    let xml = xml.replace(r#"name="max_depth" value="-1"/>"#, &format!(r#"name="max_depth" value="{max_depth}"/>{extra}"#));
+    let xml =
+        xml.replace(r#"name="max_depth" value="-1"/>"#, &format!(r#"name="max_depth" value="{max_depth}"/>{extra}"#));
     let loaded = load_str(&xml, "scene.xml", &HashMap::new()).unwrap();
     f64::from(render(&loaded, spp, 7).mean().mean())
 }

@@ -108,3 +108,36 @@ fn cli_reports_errors_with_a_nonzero_status() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("is 4×2 but"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn ctrl_c_stops_a_long_render_and_writes_the_finished_passes() {
+    use std::io::{BufRead, BufReader};
+    let dir = std::env::temp_dir().join(format!("foton-sigint-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-box.xml");
+    // 100 000 spp would take about an hour here.
+    let mut child = foton()
+        .args(["render", "--spp", "100000", "-o", "long.exr"])
+        .arg(&scene)
+        .current_dir(&dir)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stderr = BufReader::new(child.stderr.take().unwrap());
+    let mut line = String::new();
+    // The "loaded" line comes after the Ctrl-C handler is installed, just before rendering.
+    while stderr.read_line(&mut line).unwrap() > 0 && !line.starts_with("loaded") {
+        line.clear();
+    }
+    assert!(line.starts_with("loaded"), "no 'loaded' line");
+    let killed = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(killed.success());
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut stderr, &mut rest).unwrap();
+    let status = child.wait().unwrap();
+    assert!(status.success(), "exit status {status}: {rest}");
+    assert!(rest.contains("stopped early at"), "{rest}");
+    let image = foton::image::Image::read(&dir.join("long.exr")).unwrap();
+    assert!(image.data.iter().all(|p| p.is_finite()));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -1,6 +1,6 @@
 //! The image loop shared by the integrators that estimate radiance per camera ray: tiles in
 //! parallel, sample passes one after another, filter splatting into per-tile blocks merged in a
-//! fixed order. Sample `s` of pixel `p` draws its random numbers from (seed, p, s), so the image
+//! fixed order, one pass of at most 4 spp after another. Sample `s` of pixel `p` draws its random numbers from (seed, p, s), so the image
 //! is bitwise identical for any thread count. An interrupted render keeps every finished pass.
 
 use crate::film::{Block, Film};
@@ -53,6 +53,8 @@ pub trait SampleIntegrator: Sync {
 }
 
 const TILE: u32 = 32;
+/// Most samples per pixel in one pass.
+const MAX_PASS_SPP: u32 = 4;
 
 /// Renders `scene` with `integrator` at `opts.spp` samples per pixel.
 pub fn render_samples(scene: &Scene, opts: &RenderOptions, integrator: &impl SampleIntegrator) -> RenderResult {
@@ -62,8 +64,9 @@ pub fn render_samples(scene: &Scene, opts: &RenderOptions, integrator: &impl Sam
         .flat_map(|ty| (0..w.div_ceil(TILE)).map(move |tx| (tx * TILE, ty * TILE)))
         .map(|(x, y)| (x, y, TILE.min(w - x), TILE.min(h - y)))
         .collect();
-    // Passes of equal size (the last may be shorter): a function of spp only.
-    let per_pass = opts.spp.div_ceil(16).max(1);
+    // Passes of equal size (the last may be shorter), a function of spp only: at least 16
+    // passes for a responsive Ctrl-C, and at most 4 spp each so that long renders stop soon.
+    let per_pass = opts.spp.div_ceil(16).clamp(1, MAX_PASS_SPP);
     let passes = opts.spp.div_ceil(per_pass);
     let bar = progress_bar(opts.progress, u64::from(passes) * tiles.len() as u64);
     let invalid = AtomicU64::new(0);
