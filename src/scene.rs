@@ -74,7 +74,7 @@ impl Scene {
     #[must_use]
     pub fn intersect(&self, ray: &Ray) -> Option<SurfaceInteraction> {
         let hit = self.accel.intersect(&self.shapes, ray)?;
-        Some(Accel::interaction(&self.shapes, ray, &hit))
+        Some(self.accel.interaction(&self.shapes, ray, &hit))
     }
 
     /// True when something blocks `ray` before `ray.tmax`.

@@ -24,6 +24,8 @@ pub struct Hit {
     pub prim: u32,
     /// Barycentric weights of vertices 1 and 2 (triangles only).
     pub b: Vec2,
+    /// Leaf slot of the primitive in the BVH.
+    pub slot: u32,
 }
 
 /// BVH plus the primitive data it indexes, laid out in leaf order.
@@ -33,6 +35,8 @@ pub struct Accel {
     prims: Vec<PrimRef>,
     /// Triangle vertices by leaf slot (zero for analytic primitives): one fetch per test.
     tris: Vec<[Vec3; 3]>,
+    /// Unit geometric normals (p1 − p0) × (p2 − p0) by leaf slot, before `flip_normals`.
+    normals: Vec<Vec3>,
 }
 
 impl Accel {
@@ -56,8 +60,9 @@ impl Accel {
                 ShapeKind::Mesh(m) if r.shape & ANALYTIC == 0 => m.triangle(r.index as usize),
                 _ => [Vec3::ZERO; 3],
             })
-            .collect();
-        Accel { bvh, prims, tris }
+            .collect::<Vec<[Vec3; 3]>>();
+        let normals = tris.iter().map(|[p0, p1, p2]| (*p1 - *p0).cross(*p2 - *p0).normalize_or_zero()).collect();
+        Accel { bvh, prims, tris, normals }
     }
 
     /// Bounds of the whole scene.
@@ -69,7 +74,7 @@ impl Accel {
     /// Bytes held by the BVH and its primitive arrays.
     #[must_use]
     pub fn memory_bytes(&self) -> usize {
-        self.bvh.memory_bytes() + self.prims.len() * 8 + self.tris.len() * 36
+        self.bvh.memory_bytes() + self.prims.len() * 8 + self.tris.len() * 48
     }
 
     /// The closest hit along `ray` within (0, ray.tmax).
@@ -100,7 +105,7 @@ impl Accel {
         if r.shape & ANALYTIC == 0 {
             let [p0, p1, p2] = self.tris[slot as usize];
             let h = intersect_triangle(wr, p0, p1, p2, tmax)?;
-            return Some(Hit { t: h.t, shape: r.shape, prim: r.index, b: Vec2::new(h.b1, h.b2) });
+            return Some(Hit { t: h.t, shape: r.shape, prim: r.index, b: Vec2::new(h.b1, h.b2), slot });
         }
         let shape = (r.shape & !ANALYTIC) as usize;
         let t = match &shapes[shape].kind {
@@ -114,32 +119,31 @@ impl Accel {
             }
             ShapeKind::Mesh(_) => unreachable!("meshes are not analytic"),
         };
-        Some(Hit { t, shape: shape as u32, prim: 0, b: Vec2::ZERO })
+        Some(Hit { t, shape: shape as u32, prim: 0, b: Vec2::ZERO, slot })
     }
 
     /// The surface interaction of `hit` (positions, normals, shading frame, uv).
     #[must_use]
-    pub fn interaction(shapes: &[Shape], ray: &Ray, hit: &Hit) -> SurfaceInteraction {
+    pub fn interaction(&self, shapes: &[Shape], ray: &Ray, hit: &Hit) -> SurfaceInteraction {
         let shape = &shapes[hit.shape as usize];
         let (p, ng, ns, uv) = match &shape.kind {
             ShapeKind::Mesh(m) => {
                 let i = hit.prim as usize;
-                let [p0, p1, p2] = m.triangle(i);
+                let [p0, p1, p2] = self.tris[hit.slot as usize];
                 let (b1, b2) = (hit.b.x, hit.b.y);
                 let b0 = 1.0 - b1 - b2;
                 let p = p0 * b0 + p1 * b1 + p2 * b2;
-                let ng = (p1 - p0).cross(p2 - p0).normalize_or_zero();
-                let idx = m.indices[i];
+                let ng = self.normals[hit.slot as usize];
                 let ns = if m.normals.is_empty() {
                     ng
                 } else {
-                    let [n0, n1, n2] = idx.map(|k| m.normals[k as usize]);
+                    let [n0, n1, n2] = m.indices[i].map(|k| m.normals[k as usize]);
                     (n0 * b0 + n1 * b1 + n2 * b2).try_normalize().unwrap_or(ng)
                 };
                 let uv = if m.uvs.is_empty() {
                     Vec2::new(b1, b2)
                 } else {
-                    let [t0, t1, t2] = idx.map(|k| m.uvs[k as usize]);
+                    let [t0, t1, t2] = m.indices[i].map(|k| m.uvs[k as usize]);
                     t0 * b0 + t1 * b1 + t2 * b2
                 };
                 (p, ng, ns, uv)
