@@ -549,7 +549,7 @@ fn build_sensor_with_fov(e: &Element, default_fov: Option<f32>) -> SceneResult<(
 
 /// The largest image side foton accepts, and the largest pixel count.
 const MAX_SIDE: i64 = 1 << 16;
-const MAX_PIXELS: i64 = 1 << 28;
+const MAX_PIXELS: i64 = 1 << 26;
 
 fn build_film(e: &Element) -> SceneResult<FilmSettings> {
     let p = plugin(e)?;
