@@ -26,13 +26,12 @@ fn floor_scene(emitter: &str) -> String {
     )
 }
 
-/// The floor point seen through the centre of pixel (i, j) of the 64² image, and its radiance
-/// under a point of intensity I at `light`: L = ρ/π · I cos θ / d².
+/// The floor point (x, z) seen through the centre of pixel (i, j) of the 64² image.
 fn floor_point(i: u32, j: u32) -> (f32, f32) {
     let t = (20f32).to_radians().tan();
     let (u, v) = ((i as f32 + 0.5) / 64.0, (j as f32 + 0.5) / 64.0);
-    // Camera x points to the image's left; up = −z is the top of the image.
-    ((1.0 - 2.0 * u) * t * -1.0, (1.0 - 2.0 * v) * t * -1.0)
+    // The camera's x axis (the image's left) is world −x; its up is world −z.
+    (-(1.0 - 2.0 * u) * t, -(1.0 - 2.0 * v) * t)
 }
 
 #[test]
@@ -49,7 +48,7 @@ fn point_light_over_a_plane() {
             let (x, z) = floor_point(i, j);
             let d2 = x * x + z * z + h * h;
             let cos = h / d2.sqrt();
-            // The pixel averages over its footprint; compare with the value at its centre.
+            // L = ρ/π · I cos θ / d². The pixel averages over its footprint; compare with the value at its centre.
             let expect = 0.5 / std::f32::consts::PI * intensity * cos / d2;
             let got = img.get(i, j).g;
             worst = worst.max((got / expect - 1.0).abs());
