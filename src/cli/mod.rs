@@ -1,6 +1,6 @@
 //! Command-line front end: `foton render`, `foton compare`.
 
-use crate::image::{ComponentFormat, Image, compare};
+use crate::image::{Image, compare};
 use crate::integrator::{self, RenderOptions};
 use crate::mitsuba;
 use crate::props::{Location, Props};
@@ -186,9 +186,4 @@ fn compare_cmd(image: &Path, reference: &Path) -> Result<()> {
     })?;
     println!("rmse {:.6}\nrel_mse {:.6}\nmean_ratio {:.6}", c.rmse, c.rel_mse, c.mean_ratio);
     Ok(())
-}
-
-/// Writes an image (for tools and tests that render without the CLI).
-pub fn write_image(image: &Image, path: &Path) -> Result<()> {
-    image.write(path, ComponentFormat::Float32)
 }

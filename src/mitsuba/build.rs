@@ -131,7 +131,7 @@ pub(super) fn build_scene(root: &Element) -> SceneResult<Loaded> {
             t => return Err(SceneError::new(&e.loc, format!("unknown element <{t}> in <scene>"))),
         }
     }
-    if let Some((id, e)) = b.pending_area.iter().next() {
+    if let Some((id, e)) = b.pending_area.iter().min_by_key(|(_, e)| (e.loc.line, e.loc.col)) {
         return Err(SceneError::new(&e.loc, format!("area emitter '{id}' is not attached to any shape")));
     }
     let (camera, film, spp, seed) = match b.sensor.take() {
