@@ -1,7 +1,8 @@
-//! The image loop shared by the integrators that estimate radiance per camera ray: tiles in
-//! parallel, sample passes one after another, filter splatting into per-tile blocks merged in a
-//! fixed order, one pass of at most 4 spp after another. Sample `s` of pixel `p` draws its random numbers from (seed, p, s), so the image
-//! is bitwise identical for any thread count. An interrupted render keeps every finished pass.
+//! The image loop shared by the integrators that estimate radiance per camera ray: 32 × 32
+//! tiles in parallel, one sample pass (at most 4 spp) after another, filter splatting into
+//! per-tile blocks merged in a fixed order. Sample `s` of pixel `p` draws its random numbers
+//! from (seed, p, s), so the image is bitwise identical for any thread count. An interrupted
+//! render keeps every finished pass.
 
 use crate::film::{Block, Film};
 use crate::geometry::Ray;
