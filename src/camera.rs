@@ -42,7 +42,7 @@ pub struct Camera {
     tan_half: Vec2,
     near: f32,
     far: f32,
-    size: Vec2,
+    inv_size: Vec2,
 }
 
 impl Camera {
@@ -77,7 +77,7 @@ impl Camera {
             tan_half: Vec2::new(tan_x, tan_x / aspect),
             near,
             far,
-            size: Vec2::new(width as f32, height as f32),
+            inv_size: Vec2::new(1.0 / width as f32, 1.0 / height as f32),
         }
     }
 
@@ -85,7 +85,7 @@ impl Camera {
     /// corner), starting on the near plane and ending on the far plane.
     #[must_use]
     pub fn ray(&self, pos: Vec2) -> Ray {
-        let ndc = pos / self.size;
+        let ndc = pos * self.inv_size;
         let local = Vec3::new((1.0 - 2.0 * ndc.x) * self.tan_half.x, (1.0 - 2.0 * ndc.y) * self.tan_half.y, 1.0);
         let dl = local.normalize();
         let d = self.to_world.transform_vector3(dl).normalize();

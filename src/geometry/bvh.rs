@@ -182,8 +182,9 @@ impl Bvh {
                     nq += 1;
                 }
             }
-            // Insertion sort, farthest first, so that the nearest is popped first.
-            for a in 1..nq {
+            // Insertion sort, farthest first, so that the nearest is popped first (any hit
+            // needs no order).
+            for a in if any_hit { nq } else { 1 }..nq {
                 let mut b = a;
                 while b > 0 && queued[b - 1].1 < queued[b].1 {
                     queued.swap(b - 1, b);

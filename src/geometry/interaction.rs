@@ -38,6 +38,6 @@ impl SurfaceInteraction {
         let end = n_target.map_or(target, |n| offset_origin(target, n, -d));
         let to = end - o;
         let dist = to.length();
-        Ray { o, d: to / dist, tmax: dist * (1.0 - 1e-4) }
+        Ray { o, d: to * (1.0 / dist), tmax: dist * (1.0 - 1e-4) }
     }
 }

@@ -110,6 +110,7 @@ pub struct Shape {
     /// Area distribution over triangles (meshes only).
     area_dist: Option<Distribution1D>,
     area: f32,
+    inv_area: f32,
 }
 
 /// A point sampled on a shape's surface.
@@ -139,7 +140,7 @@ impl Shape {
                 (crate::math::PI * ex.cross(ey).length(), None)
             }
         };
-        Shape { kind, bsdf, light, flip_normals, area_dist, area }
+        Shape { kind, bsdf, light, flip_normals, area_dist, area, inv_area: 1.0 / area }
     }
 
     /// Surface area.
@@ -180,7 +181,7 @@ impl Shape {
     /// Samples a point uniformly by area: `u_sel` picks the triangle, `u` the point in it.
     #[must_use]
     pub fn sample_area(&self, u_sel: f32, u: Vec2) -> AreaSample {
-        let pdf = 1.0 / self.area;
+        let pdf = self.inv_area;
         let flip = if self.flip_normals { -1.0 } else { 1.0 };
         let (p, n) = match &self.kind {
             ShapeKind::Mesh(m) => {

@@ -117,7 +117,7 @@ impl Light {
                 let to = s.p - p;
                 let d2 = to.length_squared();
                 let distance = d2.sqrt();
-                let wi = to / distance;
+                let wi = to * (1.0 / distance);
                 let cos_l = s.n.dot(-wi);
                 if cos_l <= 0.0 || distance == 0.0 {
                     return None;
@@ -132,7 +132,7 @@ impl Light {
                 let distance = d2.sqrt();
                 // E = I / d² (the cosine at the receiver is in the BSDF).
                 Some(LightSample {
-                    wi: to / distance,
+                    wi: to * (1.0 / distance),
                     p: *position,
                     n: None,
                     distance,
@@ -146,13 +146,13 @@ impl Light {
                 let to = position - p;
                 let d2 = to.length_squared();
                 let distance = d2.sqrt();
-                let local = to_local.transform_vector3(-to / distance).normalize();
+                let local = to_local.transform_vector3(-to).normalize();
                 let falloff = Light::spot_falloff(local.z, *cutoff, *beam_width);
                 if falloff == 0.0 {
                     return None;
                 }
                 Some(LightSample {
-                    wi: to / distance,
+                    wi: to * (1.0 / distance),
                     p: position,
                     n: None,
                     distance,
@@ -184,7 +184,7 @@ impl Light {
             Light::Area { shape, .. } => {
                 let to = p_light - p;
                 let d2 = to.length_squared();
-                let cos_l = n_light.dot(-to / d2.sqrt()).abs();
+                let cos_l = n_light.dot(-to).abs() / d2.sqrt();
                 if cos_l == 0.0 { 0.0 } else { d2 / (cos_l * shapes[*shape as usize].area()) }
             }
             Light::Constant { .. } => INV_FOUR_PI,
