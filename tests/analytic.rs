@@ -32,20 +32,21 @@ fn standard_error(spp: u32) -> f64 {
     3.1 / (65_536.0 * f64::from(spp)).sqrt()
 }
 
-#[test]
-fn furnace_sphere_is_five() {
-    let m = furnace_mean("furnace", -1, 16);
-    eprintln!("furnace (analytic sphere): {m:.5}");
+fn assert_furnace_is_five(name: &str) {
+    let m = furnace_mean(name, -1, 16);
+    eprintln!("{name}: {m:.5}");
     assert!((m - 5.0).abs() < 0.01 * 5.0, "mean {m}");
     assert!((m - 5.0).abs() < 5.0 * standard_error(16), "mean {m} is more than 5 standard errors from 5");
 }
 
 #[test]
+fn furnace_sphere_is_five() {
+    assert_furnace_is_five("furnace");
+}
+
+#[test]
 fn furnace_cube_is_five() {
-    let m = furnace_mean("furnace-cube", -1, 16);
-    eprintln!("furnace-cube (mesh): {m:.5}");
-    assert!((m - 5.0).abs() < 0.01 * 5.0, "mean {m}");
-    assert!((m - 5.0).abs() < 5.0 * standard_error(16), "mean {m} is more than 5 standard errors from 5");
+    assert_furnace_is_five("furnace-cube");
 }
 
 #[test]
