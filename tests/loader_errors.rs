@@ -191,3 +191,27 @@ fn defines_and_includes_work() {
     let e = error_of(&[("scene.xml", &main), ("part.xml", &part)], &[("r", "2")]);
     assert_eq!(e, "part.xml:4:5: unused parameter 'bogus' (boolean) in shape 'sphere'");
 }
+
+/// The public scenes that need features foton does not have yet are refused by name and place.
+#[test]
+fn public_scenes_with_unsupported_features_are_refused_clearly() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/scenes");
+    if !root.is_dir() {
+        eprintln!("SKIPPED: {} is absent (public scenes are not shipped with foton)", root.display());
+        return;
+    }
+    let cases = [
+        ("bitterli-veach-mis/scene.xml", vec![("integrator", "path")], "bsdf plugin 'roughconductor' is not supported"),
+        ("mitsuba-matpreview/matpreview.xml", vec![], "emitter plugin 'envmap' is not supported"),
+        ("bitterli-cornell-box/scene_v0.6.xml", vec![], "sampler plugin 'sobol' is not supported"),
+    ];
+    for (file, defines, expect) in cases {
+        let d: HashMap<String, String> = defines.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
+        let msg = match mitsuba::load(&root.join(file), &d) {
+            Err(e) => e.to_string(),
+            Ok(l) => integrator::create(&l.integrator).err().map_or("loaded".into(), |e| e.to_string()),
+        };
+        assert!(msg.ends_with(expect), "{file}: {msg}");
+        assert!(msg.starts_with(&root.join(file).display().to_string()), "{file}: {msg}");
+    }
+}

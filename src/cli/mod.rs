@@ -3,7 +3,7 @@
 use crate::image::{Image, compare};
 use crate::integrator::{self, RenderOptions};
 use crate::mitsuba;
-use crate::props::{Location, Props};
+use crate::props::Props;
 use anyhow::{Context, Result, anyhow, bail};
 use clap::{Parser, Subcommand};
 use std::collections::HashMap;
@@ -102,8 +102,11 @@ fn render(args: &RenderArgs) -> Result<()> {
     let scene = loaded.scene;
     let props = match &args.integrator {
         Some(name) => {
-            let loc = Location { file: Arc::new(PathBuf::from("--integrator")), line: 1, col: 1 };
-            Props::new("integrator", name, loc)
+            if !integrator::NAMES.contains(&name.as_str()) {
+                bail!("--integrator: unknown integrator '{name}' (foton has: {})", integrator::NAMES.join(", "));
+            }
+            // No properties: the integrator's defaults. Errors cannot arise from an empty bag.
+            Props::new("integrator", name, loaded.integrator.loc.clone())
         }
         None => loaded.integrator,
     };
