@@ -129,6 +129,9 @@ impl Light {
             Light::Point { position, intensity } => {
                 let to = *position - p;
                 let d2 = to.length_squared();
+                if d2 == 0.0 {
+                    return None;
+                }
                 let distance = d2.sqrt();
                 // E = I / d² (the cosine at the receiver is in the BSDF).
                 Some(LightSample {
@@ -145,6 +148,9 @@ impl Light {
                 let position = to_world.transform_point3(Vec3::ZERO);
                 let to = position - p;
                 let d2 = to.length_squared();
+                if d2 == 0.0 {
+                    return None;
+                }
                 let distance = d2.sqrt();
                 let local = to_local.transform_vector3(-to).normalize();
                 let falloff = Light::spot_falloff(local.z, *cutoff, *beam_width);
@@ -190,5 +196,41 @@ impl Light {
             Light::Constant { .. } => INV_FOUR_PI,
             Light::Point { .. } | Light::Spot { .. } => 0.0,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spot_power_is_the_integral_of_its_falloff() {
+        let (cutoff, beam) = (30f32.to_radians(), 12f32.to_radians());
+        let spot = Light::Spot {
+            to_world: Mat4::IDENTITY,
+            to_local: Mat4::IDENTITY,
+            intensity: Rgb::ONE,
+            cutoff,
+            beam_width: beam,
+        };
+        // Φ/I = ∫ falloff dω = 2π ∫ falloff(θ) sin θ dθ, by the midpoint rule.
+        let n = 100_000;
+        let dtheta = cutoff / n as f32;
+        let integral: f64 = (0..n)
+            .map(|i| {
+                let theta = (i as f32 + 0.5) * dtheta;
+                f64::from(Light::spot_falloff(theta.cos(), cutoff, beam) * theta.sin() * dtheta)
+            })
+            .sum::<f64>()
+            * 2.0
+            * std::f64::consts::PI;
+        let power = f64::from(spot.power(&[], 1.0).g);
+        assert!((power / integral - 1.0).abs() < 1e-4, "{power} vs {integral}");
+        let point = Light::Point { position: Vec3::ZERO, intensity: Rgb::splat(2.0) };
+        assert!((point.power(&[], 1.0).r - 8.0 * PI).abs() < 1e-5);
+        assert!(
+            point.sample_li(&[], Vec3::ZERO, 0.5, Vec2::splat(0.5)).is_none(),
+            "no light at the light's own position"
+        );
     }
 }
