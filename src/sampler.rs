@@ -4,6 +4,13 @@
 //! The generator is PCG32 (O'Neill 2014, XSH-RR output); each (seed, pixel, sample) or
 //! (seed, photon) triple picks its own stream by hashing the triple into the initial state and
 //! the increment.
+//!
+//! ```xml
+//! <sampler type="independent">
+//!     <integer name="sample_count" value="64"/>  <!-- default 4; --spp overrides -->
+//!     <integer name="seed" value="0"/>           <!-- default 0; --seed overrides -->
+//! </sampler>
+//! ```
 
 use glam::Vec2;
 

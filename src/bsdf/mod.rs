@@ -7,6 +7,11 @@
 //! - [`Bsdf::eval`] returns f(wo, wi) · |cos θ_i| — **the cosine is included**, as in Mitsuba;
 //! - [`BsdfSample::weight`] is f · |cos θ_i| / pdf;
 //! - delta lobes (mirror, glass) are only reached by [`Bsdf::sample`]; `eval` and `pdf` give 0.
+//!
+//! `twosided` puts one BSDF on both sides (or two, front then back):
+//! ```xml
+//! <bsdf type="twosided"> <bsdf type="diffuse"/> </bsdf>
+//! ```
 
 mod conductor;
 mod dielectric;

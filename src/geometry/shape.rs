@@ -1,6 +1,20 @@
 //! Shapes: triangle meshes (OBJ, `rectangle`, `cube`) and the analytic `sphere` and `disk`.
 //! All are stored in world space; each primitive (a triangle, or a whole analytic shape) is one
 //! entry of the scene's BVH.
+//!
+//! ```xml
+//! <shape type="obj">
+//!     <string name="filename" value="meshes/bunny.obj"/>
+//!     <boolean name="face_normals" value="false"/>   <!-- default: smooth normals -->
+//!     <boolean name="flip_normals" value="false"/>
+//!     <transform name="to_world"> <scale value="2"/> </transform>
+//!     <ref id="white"/>                              <!-- or a nested <bsdf> -->
+//! </shape>
+//! <shape type="sphere"> <point name="center" x="0" y="1" z="0"/> <float name="radius" value="0.5"/> </shape>
+//! <shape type="rectangle"/>  <!-- [−1,1]² in local xy, normal +z -->
+//! <shape type="cube"/>       <!-- [−1,1]³ -->
+//! <shape type="disk"/>       <!-- unit disk in local xy, normal +z -->
+//! ```
 
 use super::Aabb;
 use crate::math::{Distribution1D, Mat4, Vec2, Vec3, warp};
