@@ -44,7 +44,7 @@ pub struct RenderArgs {
     /// file_format) plus a .png beside it, in the current directory.
     #[arg(short, long)]
     pub output: Option<PathBuf>,
-    /// Set a scene parameter, overriding its <default>: -D name=value (repeatable).
+    /// Set a scene parameter, overriding its `<default>`: -D name=value (repeatable).
     #[arg(short = 'D', value_name = "NAME=VALUE")]
     pub defines: Vec<String>,
     /// Samples per pixel (default: the scene's sampler).

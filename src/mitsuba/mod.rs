@@ -1,7 +1,7 @@
 //! The Mitsuba 3 XML loader (scene versions 3.x and 2.x; 0.x files get Mitsuba 3's renaming of
 //! camelCase parameters). A pipeline, as in Mitsuba: parse to an element tree that keeps
 //! file:line:col ([`xml`]), turn value elements into typed properties ([`values`]), then
-//! instantiate the plugins ([`build`]). Every plugin takes its properties from a [`Props`] bag
+//! instantiate the plugins (`build`). Every plugin takes its properties from a [`Props`] bag
 //! and rejects the ones it did not use; anything unsupported is an error naming its location.
 //!
 //! The loader knows no integrator: it returns the `<integrator>`'s type and properties for the
