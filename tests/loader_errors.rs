@@ -32,6 +32,11 @@ fn scene(body: &str) -> String {
     format!("<scene version=\"3.0.0\">\n{body}\n</scene>\n")
 }
 
+/// The error of a scene.xml holding `body` and nothing else.
+fn error_in(body: &str) -> String {
+    error_of(&[("scene.xml", &scene(body))], &[])
+}
+
 #[test]
 fn malformed_xml() {
     let e = error_of(&[("scene.xml", "<scene version=\"3.0.0\">\n  <bsdf type=\"diffuse\">\n</scene>\n")], &[]);
@@ -40,34 +45,25 @@ fn malformed_xml() {
 
 #[test]
 fn unknown_plugin() {
-    let e = error_of(&[("scene.xml", &scene("  <bsdf type=\"velvet\"/>"))], &[]);
+    let e = error_in("  <bsdf type=\"velvet\"/>");
     assert_eq!(e, "scene.xml:2:3: bsdf plugin 'velvet' is not supported");
 }
 
 #[test]
 fn misspelled_parameter() {
-    let e = error_of(
-        &[("scene.xml", &scene("  <bsdf type=\"diffuse\">\n    <rgb name=\"reflectanse\" value=\"0.5\"/>\n  </bsdf>"))],
-        &[],
-    );
+    let e = error_in("  <bsdf type=\"diffuse\">\n    <rgb name=\"reflectanse\" value=\"0.5\"/>\n  </bsdf>");
     assert_eq!(e, "scene.xml:3:5: unused parameter 'reflectanse' (rgb) in bsdf 'diffuse'");
 }
 
 #[test]
 fn wrong_type() {
-    let e = error_of(
-        &[("scene.xml", &scene("  <shape type=\"sphere\">\n    <string name=\"radius\" value=\"big\"/>\n  </shape>"))],
-        &[],
-    );
+    let e = error_in("  <shape type=\"sphere\">\n    <string name=\"radius\" value=\"big\"/>\n  </shape>");
     assert_eq!(e, "scene.xml:3:5: property 'radius' of shape 'sphere' must be a float, not string");
 }
 
 #[test]
 fn unparsable_number() {
-    let e = error_of(
-        &[("scene.xml", &scene("  <shape type=\"sphere\">\n    <float name=\"radius\" value=\"1.0.0\"/>\n  </shape>"))],
-        &[],
-    );
+    let e = error_in("  <shape type=\"sphere\">\n    <float name=\"radius\" value=\"1.0.0\"/>\n  </shape>");
     assert_eq!(e, "scene.xml:3:5: <float>: cannot parse '1.0.0' as a number");
 }
 
@@ -101,16 +97,13 @@ fn nan_vertex() {
 
 #[test]
 fn duplicate_id() {
-    let e = error_of(
-        &[("scene.xml", &scene("  <bsdf type=\"diffuse\" id=\"a\"/>\n  <shape type=\"sphere\" id=\"a\"/>"))],
-        &[],
-    );
+    let e = error_in("  <bsdf type=\"diffuse\" id=\"a\"/>\n  <shape type=\"sphere\" id=\"a\"/>");
     assert_eq!(e, "scene.xml:3:3: duplicate id 'a' (first used at scene.xml:2:3)");
 }
 
 #[test]
 fn unknown_reference() {
-    let e = error_of(&[("scene.xml", &scene("  <shape type=\"sphere\">\n    <ref id=\"gold\"/>\n  </shape>"))], &[]);
+    let e = error_in("  <shape type=\"sphere\">\n    <ref id=\"gold\"/>\n  </shape>");
     assert_eq!(e, "scene.xml:3:5: unknown id 'gold' (objects must be declared before they are referenced)");
 }
 
@@ -129,7 +122,7 @@ fn undefined_variable() {
 #[test]
 fn absurd_resolution() {
     let body = "  <sensor type=\"perspective\">\n    <float name=\"fov\" value=\"40\"/>\n    <film type=\"hdrfilm\">\n      <integer name=\"width\" value=\"1000000\"/>\n    </film>\n  </sensor>";
-    let e = error_of(&[("scene.xml", &scene(body))], &[]);
+    let e = error_in(body);
     assert_eq!(e, "scene.xml:5:7: film 'hdrfilm': must lie in [1, 65536], not 1000000");
 }
 
@@ -147,7 +140,7 @@ fn unknown_integrator_parameter() {
 
 #[test]
 fn unknown_integrator() {
-    let e = error_of(&[("scene.xml", &scene("  <integrator type=\"bdpt\"/>"))], &[]);
+    let e = error_in("  <integrator type=\"bdpt\"/>");
     assert_eq!(e, "scene.xml:2:3: unknown integrator 'bdpt' (foton has: path)");
 }
 
@@ -165,7 +158,7 @@ fn unknown_element() {
 
 #[test]
 fn missing_include() {
-    let e = error_of(&[("scene.xml", &scene("  <include filename=\"other.xml\"/>"))], &[]);
+    let e = error_in("  <include filename=\"other.xml\"/>");
     assert!(e.starts_with("scene.xml:2:3: cannot read '"), "{e}");
 }
 

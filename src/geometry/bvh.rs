@@ -47,12 +47,6 @@ pub struct Bvh {
     pub prim_order: Vec<u32>,
 }
 
-impl Default for Aabb {
-    fn default() -> Aabb {
-        Aabb::EMPTY
-    }
-}
-
 const BINS: usize = 16;
 /// Deepest level of the binary tree (so also of the 4-wide one): deeper nodes become leaves.
 const MAX_DEPTH: usize = 64;
@@ -343,10 +337,8 @@ impl BuildNode {
 /// returns its index. Children are gathered by opening the interior child of largest surface
 /// area until there are four (the SAH's choice of what to flatten).
 fn collapse(node: &BuildNode, nodes: &mut Vec<Node>) -> u32 {
-    let mut kids: Vec<&BuildNode> = match node {
-        BuildNode::Interior { children, .. } => vec![&children[0], &children[1]],
-        BuildNode::Leaf { .. } => vec![node],
-    };
+    let BuildNode::Interior { children, .. } = node else { unreachable!("collapse starts at interior nodes") };
+    let mut kids: Vec<&BuildNode> = vec![&children[0], &children[1]];
     while kids.len() < 4 {
         let open = kids
             .iter()
