@@ -14,6 +14,7 @@ pub mod integrator;
 pub mod light;
 pub mod math;
 pub mod mitsuba;
+pub mod photon;
 pub mod props;
 pub mod sampler;
 pub mod scene;

@@ -136,6 +136,12 @@ impl Props {
         Ok(())
     }
 
+    /// Sets a property, replacing any value it had (the command line's `-p`).
+    pub fn set(&mut self, name: &str, value: Value, loc: Location) {
+        self.entries.retain(|e| e.name != name);
+        self.entries.push(Entry { name: name.into(), value, loc, used: Cell::new(false) });
+    }
+
     fn take(&self, name: &str) -> Option<&Entry> {
         let e = self.entries.iter().find(|e| e.name == name)?;
         e.used.set(true);

@@ -152,6 +152,16 @@ impl Bsdf {
             Bsdf::TwoSided(b) => b[0].has_smooth_lobe() || b[1].has_smooth_lobe(),
         }
     }
+
+    /// True when the side that `wo` lies on has a non-delta lobe (a two-sided BSDF may be
+    /// smooth on one side only).
+    #[must_use]
+    pub fn is_smooth_at(&self, wo: Vec3) -> bool {
+        match self {
+            Bsdf::TwoSided(b) => b[usize::from(wo.z < 0.0)].has_smooth_lobe(),
+            _ => self.has_smooth_lobe(),
+        }
+    }
 }
 
 /// Mirror reflection about the local normal.

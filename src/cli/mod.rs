@@ -3,7 +3,7 @@
 use crate::image::{Image, compare};
 use crate::integrator::{self, RenderOptions};
 use crate::mitsuba;
-use crate::props::Props;
+use crate::props::{Props, Value};
 use anyhow::{Context, Result, anyhow, bail};
 use clap::{Parser, Subcommand};
 use std::collections::HashMap;
@@ -59,6 +59,14 @@ pub struct RenderArgs {
     /// Use this integrator with its default settings instead of the scene's.
     #[arg(long)]
     pub integrator: Option<String>,
+    /// Set an integrator parameter: -p name=value (repeatable); the value's type is read from
+    /// its text (true/false, integer, float, else string).
+    #[arg(short = 'p', long = "param", value_name = "NAME=VALUE")]
+    pub params: Vec<String>,
+    /// Also write each component of the image (photonmapper: direct, specular, caustic,
+    /// indirect) as NAME.COMPONENT.EXT beside each output.
+    #[arg(long)]
+    pub components: bool,
     /// No progress bar or messages.
     #[arg(short, long)]
     pub quiet: bool,
@@ -110,6 +118,15 @@ fn render(args: &RenderArgs) -> Result<()> {
         }
         None => loaded.integrator,
     };
+    let mut props = props;
+    for p in &args.params {
+        let (k, v) = p.split_once('=').ok_or_else(|| anyhow!("-p needs name=value, not '{p}'"))?;
+        if k.is_empty() {
+            bail!("-p needs a parameter name, not '{p}'");
+        }
+        let loc = props.loc.clone();
+        props.set(k, parse_param(v), loc);
+    }
     let integrator = integrator::create(&props)?;
     let spp = args.spp.unwrap_or(scene.spp);
     if spp == 0 {
@@ -140,7 +157,13 @@ fn render(args: &RenderArgs) -> Result<()> {
             cancel.store(true, Ordering::SeqCst);
         });
     }
-    let opts = RenderOptions { spp, seed: args.seed.unwrap_or(scene.seed), progress: !args.quiet, cancel };
+    let opts = RenderOptions {
+        spp,
+        seed: args.seed.unwrap_or(scene.seed),
+        progress: !args.quiet,
+        cancel,
+        components: args.components,
+    };
     if !args.quiet {
         eprintln!(
             "loaded {} in {:.2} s: {} shapes, {} lights, {}×{} pixels, {} spp",
@@ -159,8 +182,17 @@ fn render(args: &RenderArgs) -> Result<()> {
     let secs = t1.elapsed().as_secs_f64();
     for o in &outputs {
         result.image.write(o, scene.film.component_format)?;
+        for (name, image) in &result.components {
+            image.write(&component_path(o, name), scene.film.component_format)?;
+        }
+    }
+    if args.components && result.components.is_empty() {
+        eprintln!("note: this integrator has no components to write");
     }
     if !args.quiet {
+        for line in &result.log {
+            eprintln!("{line}");
+        }
         let names: Vec<String> = outputs.iter().map(|o| o.display().to_string()).collect();
         eprintln!("rendered {} spp in {secs:.2} s → {}", result.spp_done, names.join(", "));
         if result.invalid_samples > 0 {
@@ -171,6 +203,26 @@ fn render(args: &RenderArgs) -> Result<()> {
         eprintln!("stopped early at {} of {spp} spp", result.spp_done);
     }
     Ok(())
+}
+
+/// `out/cbox.exr` with component `direct` → `out/cbox.direct.exr`.
+fn component_path(o: &Path, name: &str) -> PathBuf {
+    let stem = o.file_stem().map_or("render".into(), |s| s.to_string_lossy().into_owned());
+    let ext = o.extension().map_or("exr".into(), |e| e.to_string_lossy().into_owned());
+    o.with_file_name(format!("{stem}.{name}.{ext}"))
+}
+
+/// A `-p` value: boolean, integer, float or string, by its text.
+fn parse_param(v: &str) -> Value {
+    match v {
+        "true" => Value::Boolean(true),
+        "false" => Value::Boolean(false),
+        _ => v
+            .parse::<i64>()
+            .map(Value::Integer)
+            .or_else(|_| v.parse::<f64>().map(Value::Float))
+            .unwrap_or_else(|_| Value::String(v.to_string())),
+    }
 }
 
 fn compare_cmd(image: &Path, reference: &Path) -> Result<()> {

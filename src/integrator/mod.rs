@@ -2,9 +2,11 @@
 //! Each is built from the `<integrator>`'s [`Props`] and rejects properties it does not know.
 
 mod path;
+mod photonmapper;
 mod render;
 
 pub use path::PathIntegrator;
+pub use photonmapper::{COMPONENTS, Maps, PhotonMapper, Renderer};
 pub use render::{RenderOptions, RenderResult, SampleIntegrator, render_samples};
 
 use crate::props::{Props, SceneError, SceneResult};
@@ -17,12 +19,13 @@ pub trait Integrator: Send + Sync {
 }
 
 /// The names the registry knows.
-pub const NAMES: [&str; 1] = ["path"];
+pub const NAMES: [&str; 2] = ["path", "photonmapper"];
 
 /// Builds the integrator that `props` names (its `plugin`), checking every property.
 pub fn create(props: &Props) -> SceneResult<Box<dyn Integrator>> {
     let integrator: Box<dyn Integrator> = match props.plugin.as_str() {
         "path" => Box::new(PathIntegrator::from_props(props)?),
+        "photonmapper" => Box::new(PhotonMapper::from_props(props)?),
         other => {
             return Err(SceneError::new(
                 &props.loc,

@@ -26,13 +26,15 @@ pub struct RenderOptions {
     pub progress: bool,
     /// Set to stop early (Ctrl-C); finished passes are kept.
     pub cancel: Arc<AtomicBool>,
+    /// Also develop each component of the integrator (if it has any) as an image.
+    pub components: bool,
 }
 
 impl RenderOptions {
     /// Options for a quiet render that runs to the end.
     #[must_use]
     pub fn new(spp: u32, seed: u64) -> RenderOptions {
-        RenderOptions { spp, seed, progress: false, cancel: Arc::new(AtomicBool::new(false)) }
+        RenderOptions { spp, seed, progress: false, cancel: Arc::new(AtomicBool::new(false)), components: false }
     }
 }
 
@@ -45,12 +47,27 @@ pub struct RenderResult {
     pub spp_done: u32,
     /// Samples whose estimate was NaN or infinite and was dropped.
     pub invalid_samples: u64,
+    /// The integrator's messages for the user (photon counts, timings).
+    pub log: Vec<String>,
+    /// Component images (name, image) when [`RenderOptions::components`] asked for them.
+    pub components: Vec<(&'static str, Image)>,
 }
 
 /// Estimates the radiance arriving along one camera ray.
 pub trait SampleIntegrator: Sync {
     /// L(ray), drawing random numbers from `sampler`.
     fn li(&self, scene: &Scene, ray: &Ray, sampler: &mut Sampler) -> Rgb;
+
+    /// Names of the parts L splits into (at most 4), or none.
+    fn component_names(&self) -> &'static [&'static str] {
+        &[]
+    }
+
+    /// L(ray) split into the parts that [`SampleIntegrator::component_names`] names; they sum
+    /// to [`SampleIntegrator::li`] for the same random numbers.
+    fn li_components(&self, scene: &Scene, ray: &Ray, sampler: &mut Sampler) -> [Rgb; 4] {
+        [self.li(scene, ray, sampler), Rgb::ZERO, Rgb::ZERO, Rgb::ZERO]
+    }
 }
 
 const TILE: u32 = 32;
@@ -70,19 +87,21 @@ pub fn render_samples(scene: &Scene, opts: &RenderOptions, integrator: &impl Sam
     let per_pass = opts.spp.div_ceil(16).clamp(1, MAX_PASS_SPP);
     let passes = opts.spp.div_ceil(per_pass);
     let bar = progress_bar(opts.progress, u64::from(passes) * tiles.len() as u64);
+    let names = if opts.components { integrator.component_names() } else { &[] };
     let invalid = AtomicU64::new(0);
-    let mut film = Film::new(w, h);
+    // The image and then one film per component.
+    let mut films: Vec<Film> = (0..=names.len()).map(|_| Film::new(w, h)).collect();
     let mut spp_done = 0;
     for pass in 0..passes {
         let s0 = pass * per_pass;
         let s1 = (s0 + per_pass).min(opts.spp);
-        let blocks: Vec<Option<Block>> = tiles
+        let blocks: Vec<Option<Vec<Block>>> = tiles
             .par_iter()
             .map(|&(x0, y0, tw, th)| {
                 if opts.cancel.load(Ordering::Relaxed) {
                     return None;
                 }
-                let mut block = Block::new(x0, y0, tw, th, filter);
+                let mut blocks: Vec<Block> = films.iter().map(|_| Block::new(x0, y0, tw, th, filter)).collect();
                 let mut bad = 0u64;
                 for y in y0..y0 + th {
                     for x in x0..x0 + tw {
@@ -91,11 +110,24 @@ pub fn render_samples(scene: &Scene, opts: &RenderOptions, integrator: &impl Sam
                             let mut sampler = Sampler::new(opts.seed, pixel, u64::from(s));
                             let pos = Vec2::new(x as f32, y as f32) + sampler.next_2d();
                             let ray = scene.camera.ray(pos);
-                            let l = integrator.li(scene, &ray, &mut sampler);
-                            if l.is_finite() {
-                                block.put(pos, l);
+                            if names.is_empty() {
+                                let l = integrator.li(scene, &ray, &mut sampler);
+                                if l.is_finite() {
+                                    blocks[0].put(pos, l);
+                                } else {
+                                    bad += 1;
+                                }
                             } else {
-                                bad += 1;
+                                let parts = integrator.li_components(scene, &ray, &mut sampler);
+                                let l = parts.iter().fold(Rgb::ZERO, |a, &b| a + b);
+                                if l.is_finite() {
+                                    blocks[0].put(pos, l);
+                                    for (b, &p) in blocks[1..].iter_mut().zip(&parts) {
+                                        b.put(pos, p);
+                                    }
+                                } else {
+                                    bad += 1;
+                                }
                             }
                         }
                     }
@@ -104,21 +136,30 @@ pub fn render_samples(scene: &Scene, opts: &RenderOptions, integrator: &impl Sam
                 if let Some(b) = &bar {
                     b.inc(1);
                 }
-                Some(block)
+                Some(blocks)
             })
             .collect();
         if blocks.iter().any(Option::is_none) {
             break;
         }
-        for b in blocks.iter().flatten() {
-            film.merge(b);
+        for tile in blocks.iter().flatten() {
+            for (film, b) in films.iter_mut().zip(tile) {
+                film.merge(b);
+            }
         }
         spp_done = s1;
     }
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    RenderResult { image: film.develop(), spp_done, invalid_samples: invalid.into_inner() }
+    let components = names.iter().zip(&films[1..]).map(|(&n, f)| (n, f.develop())).collect();
+    RenderResult {
+        image: films[0].develop(),
+        spp_done,
+        invalid_samples: invalid.into_inner(),
+        log: Vec::new(),
+        components,
+    }
 }
 
 fn progress_bar(wanted: bool, len: u64) -> Option<indicatif::ProgressBar> {

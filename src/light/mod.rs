@@ -12,7 +12,7 @@
 //! direction.
 
 use crate::geometry::Shape;
-use crate::math::{INV_FOUR_PI, Mat4, PI, Rgb, Vec2, Vec3, warp};
+use crate::math::{Frame, INV_FOUR_PI, Mat4, PI, Rgb, Vec2, Vec3, warp};
 
 /// A light source.
 #[derive(Clone, Debug)]
@@ -49,6 +49,20 @@ pub enum Light {
         /// Radiance.
         radiance: Rgb,
     },
+}
+
+/// A photon's start: a ray leaving a light and the flux it carries before the choice of light
+/// and the photon count divide it.
+#[derive(Clone, Copy, Debug)]
+pub struct EmissionSample {
+    /// Origin on the light (for an environment: on a disk outside the scene).
+    pub o: Vec3,
+    /// The surface normal at `o` (area lights), for offsetting the first ray.
+    pub n: Option<Vec3>,
+    /// Unit direction of travel.
+    pub d: Vec3,
+    /// L_e |cos θ| / (p_x p_ω): the photon's flux before dividing by p_light and N.
+    pub weight: Rgb,
 }
 
 /// A light sample seen from a reference point: direction, distance and incident radiance.
@@ -92,6 +106,58 @@ impl Light {
             }
             // Φ = 4π² R² L: radiance L through a sphere of radius R from all directions.
             Light::Constant { radiance } => *radiance * (4.0 * PI * PI * scene_radius * scene_radius),
+        }
+    }
+
+    /// Samples where and in which direction a photon leaves the light: `u_sel` picks an area
+    /// light's triangle, `u_pos` the point, `u_dir` the direction. Area lights emit
+    /// cosine-weighted and point lights uniformly (both exactly ∝ L_e cos, so every photon gets
+    /// the light's power), spot lights uniformly inside the cut-off cone, and the environment
+    /// from a disk of the scene's bounding sphere (`center`, `radius`) facing a uniform
+    /// direction.
+    #[must_use]
+    pub fn sample_emission(
+        &self,
+        shapes: &[Shape],
+        (center, radius): (Vec3, f32),
+        u_sel: f32,
+        u_pos: Vec2,
+        u_dir: Vec2,
+    ) -> Option<EmissionSample> {
+        match self {
+            Light::Area { shape, radiance } => {
+                let s = shapes[*shape as usize].sample_area(u_sel, u_pos);
+                // p_x = 1/A, p_ω = cos θ/π: weight = L cos θ A π / cos θ = π A L.
+                let d = Frame::from_normal(s.n).to_world(warp::square_to_cosine_hemisphere(u_dir));
+                (s.pdf > 0.0).then(|| EmissionSample { o: s.p, n: Some(s.n), d, weight: *radiance * (PI / s.pdf) })
+            }
+            // p_ω = 1/(4π): weight = 4π I.
+            Light::Point { position, intensity } => Some(EmissionSample {
+                o: *position,
+                n: None,
+                d: warp::square_to_uniform_sphere(u_dir),
+                weight: *intensity * (4.0 * PI),
+            }),
+            Light::Spot { to_world, intensity, cutoff, beam_width, .. } => {
+                // Uniform in the cone: p_ω = 1/(2π(1 − cos c)).
+                let cos_max = cutoff.cos();
+                let local = warp::square_to_uniform_cone(u_dir, cos_max);
+                let falloff = Light::spot_falloff(local.z, *cutoff, *beam_width);
+                (falloff > 0.0).then(|| EmissionSample {
+                    o: to_world.transform_point3(Vec3::ZERO),
+                    n: None,
+                    d: to_world.transform_vector3(local).normalize(),
+                    weight: *intensity * (falloff * 2.0 * PI * (1.0 - cos_max)),
+                })
+            }
+            Light::Constant { radiance } => {
+                // Towards −w from a disk of radius R facing it: p_ω = 1/(4π), p_x = 1/(πR²).
+                let w = warp::square_to_uniform_sphere(u_dir);
+                let frame = Frame::from_normal(w);
+                let disk = warp::square_to_uniform_disk_concentric(u_pos) * radius;
+                let o = center + frame.to_world(Vec3::new(disk.x, disk.y, radius));
+                Some(EmissionSample { o, n: None, d: -w, weight: *radiance * (4.0 * PI * PI * radius * radius) })
+            }
         }
     }
 

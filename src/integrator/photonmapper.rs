@@ -1,0 +1,500 @@
+//! `photonmapper`: Jensen's two-pass photon mapping (DESIGN.md §1.5). Photons are traced into a
+//! global and a caustic map; then, from the camera, radiance splits at the first smooth
+//! (diffuse) surface into
+//!
+//! - **direct**: `direct_samples` light samples, combined by MIS (power heuristic) with the
+//!   final-gather rays that happen to hit a light;
+//! - **specular**: ideal reflection and refraction are followed recursively, up to
+//!   `max_specular_depth` bounces;
+//! - **caustic**: the caustic map's radiance estimate at the visible point;
+//! - **indirect**: final gathering: `glossy_samples` BSDF-sampled rays per camera sample, each
+//!   taking the global map's estimate where it lands on a smooth surface (after at most
+//!   `max_specular_depth` specular bounces). By default the estimate there is read from
+//!   irradiance precomputed at every 4th global photon (Christensen 1999).
+//!
+//! With `final_gather` off the image is the global map's estimate at the first smooth hit: the
+//! fast, blotchy preview.
+//!
+//! ```xml
+//! <integrator type="photonmapper">
+//!     <integer name="global_photons" value="250000"/>     <!-- stored photons; 0.6: globalPhotons -->
+//!     <integer name="caustic_photons" value="250000"/>    <!-- causticPhotons -->
+//!     <integer name="lookup_size" value="120"/>           <!-- k; lookupSize -->
+//!     <float name="global_lookup_radius" value="0.05"/>   <!-- × scene radius; globalLookupRadius -->
+//!     <float name="caustic_lookup_radius" value="0.0125"/><!-- × scene radius; causticLookupRadius -->
+//!     <integer name="direct_samples" value="16"/>         <!-- directSamples -->
+//!     <integer name="glossy_samples" value="32"/>         <!-- final-gather rays; glossySamples -->
+//!     <integer name="max_depth" value="-1"/>              <!-- segments, −1 unbounded; maxDepth -->
+//!     <integer name="max_specular_depth" value="4"/>      <!-- maxSpecularDepth -->
+//!     <integer name="rr_depth" value="5"/>                <!-- photon bounces before RR; rrDepth -->
+//!     <boolean name="hide_emitters" value="false"/>       <!-- hideEmitters -->
+//!     <integer name="min_photons" value="8"/>             <!-- fewer found → 0 (foton) -->
+//!     <string name="kernel" value="box"/>                 <!-- box, cone, gaussian (foton) -->
+//!     <boolean name="precompute_irradiance" value="true"/><!-- Christensen 1999 (foton) -->
+//!     <boolean name="final_gather" value="true"/>         <!-- false: preview (foton) -->
+//! </integrator>
+//! ```
+//! Every name may also be written in Mitsuba 0.6's camelCase (`globalPhotons`, …).
+//! The scene radius is the radius of the bounding sphere of all geometry. `max_depth` counts
+//! segments from the light to the camera as Mitsuba does; photons remember their light path's
+//! length so that each lookup only takes photons whose whole path fits. With a finite
+//! `max_depth` the precomputed irradiance is not used (it sums photons of every length).
+
+use super::{Integrator, RenderOptions, RenderResult, SampleIntegrator, render_samples};
+use crate::bsdf::{Bsdf, TransportMode};
+use crate::geometry::{Ray, SurfaceInteraction};
+use crate::light::Light;
+use crate::math::{INV_FOUR_PI, Rgb, Vec3};
+use crate::photon::{self, IrradianceCache, Kernel, Lookup, Neighbours, PhotonMap, TraceSettings};
+use crate::props::{Props, SceneError, SceneResult};
+use crate::sampler::Sampler;
+use crate::scene::Scene;
+use std::cell::RefCell;
+use std::time::Instant;
+
+/// Precomputed irradiance is stored at every this-many-th global photon.
+pub const IRRADIANCE_STRIDE: usize = 4;
+
+/// The photon mapper's settings.
+#[derive(Clone, Debug)]
+pub struct PhotonMapper {
+    /// Photons to store in the global map.
+    pub global_photons: usize,
+    /// Photons to store in the caustic map.
+    pub caustic_photons: usize,
+    /// Photons per estimate (k).
+    pub lookup_size: usize,
+    /// Maximum global lookup radius, relative to the scene radius.
+    pub global_lookup_radius: f32,
+    /// Maximum caustic lookup radius, relative to the scene radius.
+    pub caustic_lookup_radius: f32,
+    /// Light samples per camera sample.
+    pub direct_samples: u32,
+    /// Final-gather rays per camera sample.
+    pub glossy_samples: u32,
+    /// Longest path in segments (`u32::MAX` unbounded).
+    pub max_depth: u32,
+    /// Most specular bounces followed from the camera or a gather ray.
+    pub max_specular_depth: u32,
+    /// Photon segments before Russian roulette starts.
+    pub rr_depth: u32,
+    /// Do not show emitters seen directly by the camera.
+    pub hide_emitters: bool,
+    /// Estimates from fewer photons are 0.
+    pub min_photons: usize,
+    /// Density-estimation kernel.
+    pub kernel: Kernel,
+    /// Read final-gather estimates from precomputed irradiance.
+    pub precompute_irradiance: bool,
+    /// Final gathering (true) or the preview (false).
+    pub final_gather: bool,
+}
+
+impl Default for PhotonMapper {
+    fn default() -> PhotonMapper {
+        PhotonMapper {
+            global_photons: 250_000,
+            caustic_photons: 250_000,
+            lookup_size: 120,
+            global_lookup_radius: 0.05,
+            caustic_lookup_radius: 0.0125,
+            direct_samples: 16,
+            glossy_samples: 32,
+            max_depth: u32::MAX,
+            max_specular_depth: 4,
+            rr_depth: 5,
+            hide_emitters: false,
+            min_photons: 8,
+            kernel: Kernel::Box,
+            precompute_irradiance: true,
+            final_gather: true,
+        }
+    }
+}
+
+/// The name a property is written with: `snake` (Mitsuba 3 style, and 0.x files after their
+/// upgrade) or Mitsuba 0.6's `camel`; both at once is an error.
+fn pick<'a>(props: &Props, snake: &'a str, camel: &'a str) -> SceneResult<&'a str> {
+    if props.has(snake) && props.has(camel) {
+        return Err(props.error(camel, format!("'{camel}' and '{snake}' are the same parameter; give one")));
+    }
+    Ok(if props.has(camel) { camel } else { snake })
+}
+
+fn count(props: &Props, snake: &str, camel: &str, default: i64, min: i64) -> SceneResult<i64> {
+    let name = pick(props, snake, camel)?;
+    let v = props.get_int(name, default)?;
+    if v < min || v > i64::from(u32::MAX) {
+        return Err(props.error(name, format!("must be between {min} and {}, not {v}", u32::MAX)));
+    }
+    Ok(v)
+}
+
+impl PhotonMapper {
+    /// Reads the parameters listed in the module docs.
+    pub fn from_props(props: &Props) -> SceneResult<PhotonMapper> {
+        let d = PhotonMapper::default();
+        let radius = |snake: &str, camel: &str, default: f32| -> SceneResult<f32> {
+            let name = pick(props, snake, camel)?;
+            let r = props.get_float(name, default)?;
+            if !(r > 0.0 && r.is_finite()) {
+                return Err(props.error(name, format!("must be positive, not {r}")));
+            }
+            Ok(r)
+        };
+        let max_depth = count(props, "max_depth", "maxDepth", -1, -1)?;
+        let kernel_name = pick(props, "kernel", "kernel")?;
+        let kernel_str = props.get_string(kernel_name, "box")?;
+        let kernel = Kernel::from_name(&kernel_str).ok_or_else(|| {
+            props.error(kernel_name, format!("unknown kernel '{kernel_str}' (use box, cone or gaussian)"))
+        })?;
+        let pm = PhotonMapper {
+            global_photons: count(props, "global_photons", "globalPhotons", d.global_photons as i64, 0)? as usize,
+            caustic_photons: count(props, "caustic_photons", "causticPhotons", d.caustic_photons as i64, 0)? as usize,
+            lookup_size: count(props, "lookup_size", "lookupSize", d.lookup_size as i64, 1)? as usize,
+            global_lookup_radius: radius("global_lookup_radius", "globalLookupRadius", d.global_lookup_radius)?,
+            caustic_lookup_radius: radius("caustic_lookup_radius", "causticLookupRadius", d.caustic_lookup_radius)?,
+            direct_samples: count(props, "direct_samples", "directSamples", i64::from(d.direct_samples), 0)? as u32,
+            glossy_samples: count(props, "glossy_samples", "glossySamples", i64::from(d.glossy_samples), 0)? as u32,
+            max_depth: if max_depth == -1 { u32::MAX } else { max_depth as u32 },
+            max_specular_depth: count(props, "max_specular_depth", "maxSpecularDepth", 4, 0)? as u32,
+            rr_depth: count(props, "rr_depth", "rrDepth", i64::from(d.rr_depth), 1)? as u32,
+            hide_emitters: props.get_bool(pick(props, "hide_emitters", "hideEmitters")?, false)?,
+            min_photons: count(props, "min_photons", "minPhotons", d.min_photons as i64, 1)? as usize,
+            kernel,
+            precompute_irradiance: props
+                .get_bool(pick(props, "precompute_irradiance", "precomputeIrradiance")?, d.precompute_irradiance)?,
+            final_gather: props.get_bool(pick(props, "final_gather", "finalGather")?, d.final_gather)?,
+        };
+        if pm.final_gather && pm.glossy_samples == 0 {
+            let name = pick(props, "glossy_samples", "glossySamples")?;
+            return Err(SceneError::new(
+                props.loc_of(name),
+                "glossy_samples must be at least 1 with final gathering (or set final_gather to false)",
+            ));
+        }
+        Ok(pm)
+    }
+
+    /// Traces and balances the photon maps for `scene`.
+    #[must_use]
+    pub fn build_maps(&self, scene: &Scene, seed: u64) -> Maps {
+        let settings = TraceSettings {
+            global: self.global_photons,
+            caustic: self.caustic_photons,
+            max_segments: self.max_depth.saturating_sub(1),
+            rr_depth: self.rr_depth,
+            seed,
+        };
+        let traced = photon::trace(scene, &settings);
+        let global_closed = traced.global.closed_early;
+        let caustic_closed = traced.caustic.closed_early;
+        let emitted = traced.emitted;
+        let (global, caustic) = rayon::join(|| PhotonMap::new(traced.global), || PhotonMap::new(traced.caustic));
+        let radius = scene.bounds().bounding_sphere().1;
+        let global_lookup = Lookup {
+            k: self.lookup_size,
+            r_max: self.global_lookup_radius * radius,
+            min_photons: self.min_photons,
+            kernel: self.kernel,
+            max_segments: u32::MAX,
+        };
+        let caustic_lookup = Lookup { r_max: self.caustic_lookup_radius * radius, ..global_lookup };
+        let irradiance = (self.precompute_irradiance && self.final_gather && self.max_depth == u32::MAX)
+            .then(|| IrradianceCache::build(&global, &global_lookup, IRRADIANCE_STRIDE));
+        Maps { global, caustic, irradiance, global_lookup, caustic_lookup, emitted, global_closed, caustic_closed }
+    }
+}
+
+/// The photon maps of one render, with their lookup settings.
+#[derive(Debug)]
+pub struct Maps {
+    /// The global map.
+    pub global: PhotonMap,
+    /// The caustic map.
+    pub caustic: PhotonMap,
+    /// Precomputed irradiance over the global map, if used.
+    pub irradiance: Option<IrradianceCache>,
+    /// Global lookups.
+    pub global_lookup: Lookup,
+    /// Caustic lookups.
+    pub caustic_lookup: Lookup,
+    /// Photons emitted in all.
+    pub emitted: u64,
+    /// The global map was closed before its target.
+    pub global_closed: bool,
+    /// The caustic map was closed before its target.
+    pub caustic_closed: bool,
+}
+
+impl Integrator for PhotonMapper {
+    fn render(&self, scene: &Scene, opts: &RenderOptions) -> RenderResult {
+        let t0 = Instant::now();
+        let maps = self.build_maps(scene, opts.seed);
+        let mut log = vec![format!(
+            "photons: {} global, {} caustic from {} emitted in {:.2} s{}",
+            maps.global.len(),
+            maps.caustic.len(),
+            maps.emitted,
+            t0.elapsed().as_secs_f64(),
+            maps.irradiance.as_ref().map_or(String::new(), |c| format!(", irradiance at {} photons", c.len())),
+        )];
+        for (closed, name, n) in
+            [(maps.global_closed, "global", maps.global.len()), (maps.caustic_closed, "caustic", maps.caustic.len())]
+        {
+            if closed && n > 0 {
+                log.push(format!("note: the {name} map was closed at {n} photons: few paths reach it"));
+            }
+        }
+        let renderer = Renderer { pm: self, maps: &maps };
+        let mut result = render_samples(scene, opts, &renderer);
+        log.append(&mut result.log);
+        result.log = log;
+        result
+    }
+}
+
+/// The four parts of the image, in the order of [`COMPONENTS`].
+pub const COMPONENTS: [&str; 4] = ["direct", "specular", "caustic", "indirect"];
+
+/// Renders from the camera with built maps.
+pub struct Renderer<'a> {
+    /// Settings.
+    pub pm: &'a PhotonMapper,
+    /// The maps.
+    pub maps: &'a Maps,
+}
+
+thread_local! {
+    static NEIGHBOURS: RefCell<Neighbours> = RefCell::new(Neighbours::default());
+}
+
+impl SampleIntegrator for Renderer<'_> {
+    fn li(&self, scene: &Scene, ray: &Ray, sampler: &mut Sampler) -> Rgb {
+        let c = self.li_components(scene, ray, sampler);
+        c[0] + c[1] + c[2] + c[3]
+    }
+
+    fn component_names(&self) -> &'static [&'static str] {
+        &COMPONENTS
+    }
+
+    fn li_components(&self, scene: &Scene, camera_ray: &Ray, sampler: &mut Sampler) -> [Rgb; 4] {
+        let mut out = [Rgb::ZERO; 4];
+        let pm = self.pm;
+        let mut beta = Rgb::ONE;
+        let mut ray = *camera_ray;
+        let mut segments = 0u32;
+        let mut specular = 0u32;
+        loop {
+            // Anything reached through a specular bounce is the specular component.
+            let slot = if specular == 0 { 0 } else { 1 };
+            let Some(si) = scene.intersect(&ray) else {
+                if !(pm.hide_emitters && segments == 0) {
+                    out[slot] += beta * environment(scene);
+                }
+                break;
+            };
+            segments += 1;
+            if !(pm.hide_emitters && segments == 1) {
+                out[slot] += beta * emitted(scene, &si);
+            }
+            if segments >= pm.max_depth {
+                break;
+            }
+            let bsdf = scene.bsdf(&si);
+            let wo = si.frame.to_local(si.wo);
+            if bsdf.is_smooth_at(wo) {
+                let parts = self.smooth_point(scene, &si, bsdf, wo, segments, sampler);
+                if specular == 0 {
+                    for (o, p) in out.iter_mut().zip(parts) {
+                        *o += beta * p;
+                    }
+                    // parts[1] is always zero: specular paths start at a specular surface.
+                } else {
+                    out[1] += beta * (parts[0] + parts[2] + parts[3]);
+                }
+                break;
+            }
+            if specular >= pm.max_specular_depth {
+                break;
+            }
+            let u_lobe = sampler.next_1d();
+            let Some(bs) = bsdf.sample(wo, u_lobe, sampler.next_2d(), TransportMode::Radiance) else { break };
+            beta *= bs.weight;
+            specular += 1;
+            ray = si.spawn_ray(si.frame.to_world(bs.wi));
+        }
+        out
+    }
+}
+
+/// Radiance of the environment for an escaping ray.
+fn environment(scene: &Scene) -> Rgb {
+    match scene.environment.map(|e| &scene.lights[e as usize]) {
+        Some(Light::Constant { radiance }) => *radiance,
+        _ => Rgb::ZERO,
+    }
+}
+
+/// Radiance emitted by the surface at `si` towards `si.wo` (front side of area lights).
+fn emitted(scene: &Scene, si: &SurfaceInteraction) -> Rgb {
+    match scene.shapes[si.shape as usize].light.map(|l| &scene.lights[l as usize]) {
+        Some(Light::Area { radiance, .. }) if si.frame.n.dot(si.wo) > 0.0 => *radiance,
+        _ => Rgb::ZERO,
+    }
+}
+
+/// The geometric normal on the side of `si.wo`.
+fn facing_normal(si: &SurfaceInteraction) -> Vec3 {
+    if si.ng.dot(si.wo) >= 0.0 { si.ng } else { -si.ng }
+}
+
+/// f_r(ω_o, ω_p) without the cosine, for a photon direction `wp` (world).
+fn f_r(bsdf: &Bsdf, si: &SurfaceInteraction, wo: Vec3, wp: Vec3) -> Rgb {
+    let wi = si.frame.to_local(wp);
+    if wi.z.abs() < 1e-6 { Rgb::ZERO } else { bsdf.eval(wo, wi, TransportMode::Radiance) * (1.0 / wi.z.abs()) }
+}
+
+impl Renderer<'_> {
+    /// [direct, 0, caustic, indirect] at a smooth surface reached after `segments` segments.
+    fn smooth_point(
+        &self,
+        scene: &Scene,
+        si: &SurfaceInteraction,
+        bsdf: &Bsdf,
+        wo: Vec3,
+        segments: u32,
+        sampler: &mut Sampler,
+    ) -> [Rgb; 4] {
+        let pm = self.pm;
+        let maps = self.maps;
+        let n = facing_normal(si);
+        let budget = pm.max_depth.saturating_sub(segments);
+        NEIGHBOURS.with_borrow_mut(|nb| {
+            if !pm.final_gather {
+                let q = Lookup { max_segments: budget, ..maps.global_lookup };
+                let l = maps.global.radiance(si.p, n, &q, nb, |wp| f_r(bsdf, si, wo, wp));
+                return [Rgb::ZERO, Rgb::ZERO, Rgb::ZERO, l];
+            }
+            let direct = self.direct(scene, si, bsdf, wo, sampler);
+            let q = Lookup { max_segments: budget, ..maps.caustic_lookup };
+            let caustic = maps.caustic.radiance(si.p, n, &q, nb, |wp| f_r(bsdf, si, wo, wp));
+            let (indirect, direct_bsdf) = self.gather(scene, si, bsdf, wo, segments, sampler, nb);
+            [direct + direct_bsdf, Rgb::ZERO, caustic, indirect]
+        })
+    }
+
+    /// Light sampling: `direct_samples` samples, each weighted by the power heuristic against
+    /// the `glossy_samples` gather rays (Veach 1997, eq. 9.13 with sample counts).
+    fn direct(&self, scene: &Scene, si: &SurfaceInteraction, bsdf: &Bsdf, wo: Vec3, sampler: &mut Sampler) -> Rgb {
+        let (n_l, n_b) = (self.pm.direct_samples as f32, self.pm.glossy_samples as f32);
+        let mut sum = Rgb::ZERO;
+        for _ in 0..self.pm.direct_samples {
+            let Some((light, u)) = scene.pick_light(sampler.next_1d()) else { return Rgb::ZERO };
+            let u2 = sampler.next_2d();
+            let Some(ls) = light.sample_li(&scene.shapes, si.p, u, u2) else { continue };
+            let wi = si.frame.to_local(ls.wi);
+            let f = bsdf.eval(wo, wi, TransportMode::Radiance);
+            if f.is_black() || ls.pdf <= 0.0 || ls.li.is_black() {
+                continue;
+            }
+            let shadow = if ls.distance.is_finite() { si.spawn_ray_to(ls.p, ls.n) } else { si.spawn_ray(ls.wi) };
+            if scene.occluded(&shadow) {
+                continue;
+            }
+            let p_l = scene.light_pmf() * ls.pdf;
+            let w = if ls.is_delta { 1.0 } else { crate::math::power_heuristic(n_l * p_l, n_b * bsdf.pdf(wo, wi)) };
+            sum += f * ls.li * (w / p_l);
+        }
+        sum * (1.0 / n_l.max(1.0))
+    }
+
+    /// Final gathering: returns (indirect, the gather rays' MIS share of direct light).
+    #[allow(clippy::too_many_arguments)]
+    fn gather(
+        &self,
+        scene: &Scene,
+        si: &SurfaceInteraction,
+        bsdf: &Bsdf,
+        wo: Vec3,
+        segments: u32,
+        sampler: &mut Sampler,
+        nb: &mut Neighbours,
+    ) -> (Rgb, Rgb) {
+        let pm = self.pm;
+        let (n_l, n_b) = (pm.direct_samples as f32, pm.glossy_samples as f32);
+        let (mut indirect, mut direct) = (Rgb::ZERO, Rgb::ZERO);
+        let pmf = scene.light_pmf();
+        for _ in 0..pm.glossy_samples {
+            let u_lobe = sampler.next_1d();
+            let Some(bs) = bsdf.sample(wo, u_lobe, sampler.next_2d(), TransportMode::Radiance) else { continue };
+            let mut beta = bs.weight;
+            let mut ray = si.spawn_ray(si.frame.to_world(bs.wi));
+            let mut seg = segments + 1;
+            let mut specular = 0u32;
+            loop {
+                let Some(y) = scene.intersect(&ray) else {
+                    // Environment light seen by the first gather segment: direct, MIS-weighted.
+                    if specular == 0 && !bs.lobe.is_specular() {
+                        let w = crate::math::power_heuristic(n_b * bs.pdf, n_l * pmf * INV_FOUR_PI);
+                        direct += beta * environment(scene) * w;
+                    }
+                    break;
+                };
+                if specular == 0
+                    && let Some(li) = scene.shapes[y.shape as usize].light
+                {
+                    let le = emitted(scene, &y);
+                    if !le.is_black() {
+                        let p_l = pmf * scene.lights[li as usize].pdf_li(&scene.shapes, si.p, y.p, y.frame.n);
+                        direct += beta * le * crate::math::power_heuristic(n_b * bs.pdf, n_l * p_l);
+                    }
+                }
+                let b = scene.bsdf(&y);
+                let wo_y = y.frame.to_local(y.wo);
+                if b.is_smooth_at(wo_y) {
+                    indirect += beta * self.global_radiance(&y, b, wo_y, pm.max_depth.saturating_sub(seg), nb);
+                    break;
+                }
+                if specular >= pm.max_specular_depth || seg + 1 >= pm.max_depth {
+                    break;
+                }
+                let u_lobe = sampler.next_1d();
+                let Some(bs2) = b.sample(wo_y, u_lobe, sampler.next_2d(), TransportMode::Radiance) else { break };
+                beta *= bs2.weight;
+                specular += 1;
+                seg += 1;
+                ray = y.spawn_ray(y.frame.to_world(bs2.wi));
+            }
+        }
+        let inv = 1.0 / n_b;
+        (indirect * inv, direct * inv)
+    }
+
+    /// The global map's radiance estimate at a gather hit `y`, from photons of at most
+    /// `max_segments` segments: from the precomputed irradiance (L = ρ/π E) where a point
+    /// nearby agrees, else by the full k-nearest estimate.
+    fn global_radiance(
+        &self,
+        y: &SurfaceInteraction,
+        bsdf: &Bsdf,
+        wo: Vec3,
+        max_segments: u32,
+        nb: &mut Neighbours,
+    ) -> Rgb {
+        if max_segments == 0 {
+            return Rgb::ZERO;
+        }
+        let n = facing_normal(y);
+        if let Some(cache) = &self.maps.irradiance
+            && let Some(e) = cache.lookup(y.p, n, nb)
+        {
+            // f_r · E, with f_r = eval(ω_o, normal) (the cosine there is 1).
+            let normal = Vec3::new(0.0, 0.0, if wo.z >= 0.0 { 1.0 } else { -1.0 });
+            return bsdf.eval(wo, normal, TransportMode::Radiance) * e;
+        }
+        let q = Lookup { max_segments, ..self.maps.global_lookup };
+        self.maps.global.radiance(y.p, n, &q, nb, |wp| f_r(bsdf, y, wo, wp))
+    }
+}

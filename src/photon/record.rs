@@ -1,0 +1,226 @@
+//! The compact photon record and the encodings it uses.
+//!
+//! A [`Photon`] takes **24 bytes** (23 used), after Jensen's 20-byte record (2001, §6.3):
+//!
+//! | field | bytes | encoding | error |
+//! |---|---|---|---|
+//! | position | 12 | three `f32` | none |
+//! | flux Φ | 4 | RGBE (Ward 1991): shared exponent, 8-bit mantissas | ≤ 2⁻⁸ of the largest channel |
+//! | incoming direction ω_p | 4 | octahedral (Cigolle et al. 2014), 16 + 16 bits | < 0.01° |
+//! | surface normal n | 2 | octahedral, 8 + 8 bits | < 1.3° |
+//! | split axis | 1 | 0, 1, 2 (3 for a leaf) | — |
+//! | segments | 1 | light-path segments to this hit, saturating at 255 | — |
+//!
+//! 10 M photons take 229 MiB.
+
+use crate::math::{Rgb, Vec3};
+
+/// A stored photon.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
+pub struct Photon {
+    /// Position.
+    pub p: [f32; 3],
+    flux: [u8; 4],
+    wi: [u16; 2],
+    n: [u8; 2],
+    /// kd-tree split axis (set when the map is balanced).
+    pub axis: u8,
+    /// Segments of the light path that ends here (1 = direct from the light).
+    pub segments: u8,
+}
+
+impl Photon {
+    /// A photon at `p` that arrived from direction `wi` (pointing away from the surface) with
+    /// flux `flux`, on a surface with normal `n` (oriented towards `wi`'s side).
+    #[must_use]
+    pub fn new(p: Vec3, wi: Vec3, n: Vec3, flux: Rgb, segments: u32) -> Photon {
+        Photon {
+            p: p.to_array(),
+            flux: rgbe_encode(flux),
+            wi: oct_encode::<u16>(wi),
+            n: oct_encode::<u8>(n),
+            axis: 3,
+            segments: segments.min(255) as u8,
+        }
+    }
+
+    /// Position.
+    #[must_use]
+    #[inline]
+    pub fn position(&self) -> Vec3 {
+        Vec3::from_array(self.p)
+    }
+
+    /// Flux Φ.
+    #[must_use]
+    #[inline]
+    pub fn flux(&self) -> Rgb {
+        rgbe_decode(self.flux)
+    }
+
+    /// Direction the photon came from (unit, away from the surface).
+    #[must_use]
+    #[inline]
+    pub fn wi(&self) -> Vec3 {
+        oct_decode(self.wi)
+    }
+
+    /// Normal of the surface it was stored on, on the side it arrived from.
+    #[must_use]
+    #[inline]
+    pub fn normal(&self) -> Vec3 {
+        oct_decode(self.n)
+    }
+}
+
+/// RGBE: the largest channel's binary exponent shared by three 8-bit mantissas (Ward 1991).
+/// Negative and non-finite channels encode as 0.
+#[must_use]
+pub fn rgbe_encode(c: Rgb) -> [u8; 4] {
+    let clean = |x: f32| if x.is_finite() && x > 0.0 { x } else { 0.0 };
+    let (r, g, b) = (clean(c.r), clean(c.g), clean(c.b));
+    let m = r.max(g).max(b);
+    if m < 1e-32 {
+        return [0; 4];
+    }
+    // m = f · 2^e with f ∈ [0.5, 1): mantissas are channel · 256 / 2^e, in [0, 256).
+    let e = m.log2().floor() as i32 + 1;
+    let scale = (-e as f32).exp2() * 256.0;
+    let q = |x: f32| ((x * scale) as u32).min(255) as u8;
+    [q(r), q(g), q(b), (e + 128).clamp(0, 255) as u8]
+}
+
+/// Inverse of [`rgbe_encode`], reconstructing at the centre of each mantissa step.
+#[must_use]
+pub fn rgbe_decode(v: [u8; 4]) -> Rgb {
+    if v[3] == 0 {
+        return Rgb::ZERO;
+    }
+    // Mantissa m stands for m · 2^(e − 8).
+    let scale = ((i32::from(v[3]) - 128 - 8) as f32).exp2();
+    let d = |m: u8| if m == 0 { 0.0 } else { (f32::from(m) + 0.5) * scale };
+    Rgb::new(d(v[0]), d(v[1]), d(v[2]))
+}
+
+/// An unsigned integer type an octahedral coordinate is quantised to.
+pub trait OctBits: Copy {
+    /// Largest code.
+    const MAX: f32;
+    /// From a code in [0, MAX].
+    fn from_f32(x: f32) -> Self;
+    /// To a code.
+    fn to_f32(self) -> f32;
+}
+
+impl OctBits for u8 {
+    const MAX: f32 = 255.0;
+    fn from_f32(x: f32) -> u8 {
+        x as u8
+    }
+    fn to_f32(self) -> f32 {
+        f32::from(self)
+    }
+}
+
+impl OctBits for u16 {
+    const MAX: f32 = 65535.0;
+    fn from_f32(x: f32) -> u16 {
+        x as u16
+    }
+    fn to_f32(self) -> f32 {
+        f32::from(self)
+    }
+}
+
+/// Octahedral map of a unit vector to [−1,1]² (Cigolle et al. 2014), rounded to `B`'s codes.
+#[must_use]
+pub fn oct_encode<B: OctBits>(v: Vec3) -> [B; 2] {
+    let l1 = v.x.abs() + v.y.abs() + v.z.abs();
+    let (mut x, mut y) = if l1 > 0.0 { (v.x / l1, v.y / l1) } else { (0.0, 0.0) };
+    if v.z < 0.0 {
+        // Fold the lower hemisphere over the diagonals.
+        let (fx, fy) = ((1.0 - y.abs()) * x.signum(), (1.0 - x.abs()) * y.signum());
+        (x, y) = (fx, fy);
+    }
+    let q = |t: f32| B::from_f32(((t.clamp(-1.0, 1.0) * 0.5 + 0.5) * B::MAX).round());
+    [q(x), q(y)]
+}
+
+/// Inverse of [`oct_encode`].
+#[must_use]
+pub fn oct_decode<B: OctBits>(c: [B; 2]) -> Vec3 {
+    let x = c[0].to_f32() / B::MAX * 2.0 - 1.0;
+    let y = c[1].to_f32() / B::MAX * 2.0 - 1.0;
+    let z = 1.0 - x.abs() - y.abs();
+    // Unfold: points with z < 0 were folded over the diagonals.
+    let t = (-z).max(0.0);
+    let v = Vec3::new(x - t * x.signum(), y - t * y.signum(), z);
+    v.normalize()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::warp::square_to_uniform_sphere;
+    use crate::sampler::Sampler;
+
+    #[test]
+    fn a_photon_takes_24_bytes() {
+        assert_eq!(std::mem::size_of::<Photon>(), 24);
+    }
+
+    #[test]
+    fn rgbe_error_is_below_one_mantissa_step_of_the_largest_channel() {
+        let mut s = Sampler::new(1, 2, 3);
+        for _ in 0..100_000 {
+            // Colours over 60 orders of magnitude, with channels of very different sizes.
+            let e = (s.next_1d() - 0.5) * 120.0;
+            let c = Rgb::new(s.next_1d(), s.next_1d() * s.next_1d(), s.next_1d().powi(8)) * e.exp2();
+            let d = rgbe_decode(rgbe_encode(c));
+            let m = c.max_component();
+            for (a, b) in [(c.r, d.r), (c.g, d.g), (c.b, d.b)] {
+                // A step is m·2⁻⁸ at most (f ≥ 0.5 → step ≤ 2m/256); centring halves it.
+                assert!((a - b).abs() <= m / 256.0 * 1.0001, "{c:?} → {d:?}");
+            }
+        }
+        assert_eq!(rgbe_decode(rgbe_encode(Rgb::ZERO)), Rgb::ZERO);
+        assert_eq!(rgbe_decode(rgbe_encode(Rgb::new(f32::NAN, -1.0, 0.0))), Rgb::ZERO);
+    }
+
+    #[test]
+    fn octahedral_error_is_bounded() {
+        let mut s = Sampler::new(4, 5, 6);
+        let (mut worst16, mut worst8) = (0f32, 0f32);
+        let mut check = |v: Vec3| {
+            let a16 = oct_decode(oct_encode::<u16>(v)).dot(v).clamp(-1.0, 1.0).acos();
+            let a8 = oct_decode(oct_encode::<u8>(v)).dot(v).clamp(-1.0, 1.0).acos();
+            worst16 = worst16.max(a16);
+            worst8 = worst8.max(a8);
+        };
+        for _ in 0..200_000 {
+            check(square_to_uniform_sphere(s.next_2d()));
+        }
+        for v in
+            [Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z, Vec3::ONE.normalize(), -Vec3::ONE.normalize()]
+        {
+            check(v);
+        }
+        // Rounding moves a point at most half a code step (1/MAX) along each axis of the
+        // octahedron; the map stretches that by at most ~2.2 on the sphere. The bounds are the
+        // ones the module docs state.
+        assert!(worst16.to_degrees() < 0.01, "16-bit: {}°", worst16.to_degrees());
+        assert!(worst8.to_degrees() < 1.3, "8-bit: {}°", worst8.to_degrees());
+    }
+
+    #[test]
+    fn a_photon_round_trips() {
+        let wi = Vec3::new(0.3, -0.5, 0.8).normalize();
+        let p = Photon::new(Vec3::new(1.0, 2.0, 3.0), wi, Vec3::Z, Rgb::new(0.5, 0.25, 0.125), 300);
+        assert_eq!(p.position(), Vec3::new(1.0, 2.0, 3.0));
+        assert!((p.wi() - wi).length() < 1e-4);
+        assert!((p.normal() - Vec3::Z).length() < 1e-6);
+        assert!((p.flux().r - 0.5).abs() < 0.5 / 256.0);
+        assert_eq!(p.segments, 255);
+    }
+}

@@ -1,0 +1,220 @@
+//! Photon tracing (DESIGN.md §1.1–1.3): photons leave the lights with equal flux, bounce by BSDF
+//! importance sampling in importance (adjoint) mode, survive by Russian roulette that keeps
+//! their flux, and are stored at every hit whose BSDF has a smooth part.
+//!
+//! Photons are traced in chunks of [`CHUNK`] in parallel; photon i draws its random numbers
+//! from (seed, i) and the chunks are joined in order, so the maps are the same for any number
+//! of threads. A map is full when it *stores* its target count; the number of photons *emitted*
+//! until then is what its estimates divide by.
+
+use super::Photon;
+use crate::bsdf::TransportMode;
+use crate::geometry::{Ray, offset_origin};
+use crate::math::{Distribution1D, Rgb};
+use crate::sampler::Sampler;
+use crate::scene::Scene;
+use rayon::prelude::*;
+
+/// Photons per parallel work item.
+pub const CHUNK: u64 = 4096;
+/// The sampler stream of photon i is (seed, `PHOTON_STREAM`, i); pixels use streams below it.
+const PHOTON_STREAM: u64 = u64::MAX;
+/// A photon path never has more segments than this (a closed box of perfect mirrors would
+/// otherwise keep a photon forever).
+pub const MAX_SEGMENTS: u32 = 1024;
+/// An unfilled map is closed early when filling it would take more than this many times the
+/// photons the first full map needed (e.g. a caustic map in a scene without glass).
+const CLOSE_FACTOR: f64 = 64.0;
+
+/// What to trace.
+#[derive(Clone, Copy, Debug)]
+pub struct TraceSettings {
+    /// Photons to store in the global map.
+    pub global: usize,
+    /// Photons to store in the caustic map.
+    pub caustic: usize,
+    /// Longest light path in segments.
+    pub max_segments: u32,
+    /// Segments after which Russian roulette may end a photon.
+    pub rr_depth: u32,
+    /// Seed of the random numbers.
+    pub seed: u64,
+}
+
+/// The photons of one map before balancing, and how many photons were emitted to get them.
+#[derive(Clone, Debug, Default)]
+pub struct TracedMap {
+    /// Stored photons; their flux is Φ · N (divide by `emitted`).
+    pub photons: Vec<Photon>,
+    /// Photons emitted while this map was filling.
+    pub emitted: u64,
+    /// True when the map was closed before reaching its target.
+    pub closed_early: bool,
+}
+
+/// The result of tracing: the global and the caustic map.
+#[derive(Clone, Debug, Default)]
+pub struct Traced {
+    /// L (S|D)* D.
+    pub global: TracedMap,
+    /// L S+ D.
+    pub caustic: TracedMap,
+    /// Photons emitted in all.
+    pub emitted: u64,
+}
+
+/// The stored photons of one chunk, with each photon's index in the chunk.
+#[derive(Default)]
+struct ChunkPhotons {
+    global: Vec<(Photon, u16)>,
+    caustic: Vec<(Photon, u16)>,
+}
+
+/// The light-selection distribution: each light with probability ∝ its power (channel mean).
+#[must_use]
+pub fn light_distribution(scene: &Scene) -> Option<Distribution1D> {
+    let radius = scene.bounds().bounding_sphere().1;
+    Distribution1D::new(scene.lights.iter().map(|l| l.power(&scene.shapes, radius).mean().max(0.0)).collect())
+}
+
+/// Traces photons until both maps hold their targets (or are closed early).
+#[must_use]
+pub fn trace(scene: &Scene, settings: &TraceSettings) -> Traced {
+    let mut out = Traced::default();
+    let Some(dist) = light_distribution(scene) else { return out };
+    let targets = [settings.global, settings.caustic];
+    let mut full = [targets[0] == 0, targets[1] == 0];
+    let mut first_full: Option<u64> = None;
+    let hard_cap = (targets.iter().max().copied().unwrap_or(0) as u64).saturating_mul(100).max(CHUNK);
+    let mut batch = 16 * CHUNK;
+    while !(full[0] && full[1]) && out.emitted < hard_cap {
+        let start = out.emitted;
+        let chunks: Vec<ChunkPhotons> = (0..batch / CHUNK)
+            .into_par_iter()
+            .map(|c| trace_chunk(scene, &dist, settings, start + c * CHUNK))
+            .collect();
+        for (c, chunk) in chunks.into_iter().enumerate() {
+            let base = start + c as u64 * CHUNK;
+            let maps = [(&mut out.global, chunk.global), (&mut out.caustic, chunk.caustic)];
+            for (m, (map, photons)) in maps.into_iter().enumerate() {
+                if full[m] {
+                    continue;
+                }
+                for (photon, j) in photons {
+                    map.photons.push(photon);
+                    if map.photons.len() == targets[m] {
+                        map.emitted = base + u64::from(j) + 1;
+                        full[m] = true;
+                        first_full.get_or_insert(map.emitted);
+                        break;
+                    }
+                }
+            }
+        }
+        out.emitted = start + batch;
+        // Close a map whose fill rate says it would need far more photons than the other.
+        for (m, map) in [&mut out.global, &mut out.caustic].into_iter().enumerate() {
+            if full[m] {
+                continue;
+            }
+            map.emitted = out.emitted;
+            let need = targets[m] as f64 * out.emitted as f64 / map.photons.len().max(1) as f64;
+            let rate_zero = map.photons.is_empty();
+            if let Some(f) = first_full
+                && (rate_zero || need > CLOSE_FACTOR * f as f64)
+            {
+                full[m] = true;
+                map.closed_early = true;
+            }
+        }
+        // The next batch: what the slower map still needs at its rate so far, within limits.
+        let need = [&out.global, &out.caustic]
+            .iter()
+            .enumerate()
+            .filter(|(m, _)| !full[*m])
+            .map(|(m, map)| {
+                let left = (targets[m] - map.photons.len()) as f64;
+                (left * out.emitted as f64 / map.photons.len().max(1) as f64 * 1.1) as u64
+            })
+            .max()
+            .unwrap_or(0);
+        batch = need.clamp(16 * CHUNK, 1024 * CHUNK).div_ceil(CHUNK) * CHUNK;
+    }
+    for (m, map) in [&mut out.global, &mut out.caustic].into_iter().enumerate() {
+        if !full[m] {
+            map.closed_early = true;
+            map.emitted = out.emitted;
+        }
+    }
+    out
+}
+
+fn trace_chunk(scene: &Scene, dist: &Distribution1D, settings: &TraceSettings, first: u64) -> ChunkPhotons {
+    let mut out = ChunkPhotons::default();
+    let sphere = scene.bounds().bounding_sphere();
+    for j in 0..CHUNK {
+        let mut sampler = Sampler::new(settings.seed, PHOTON_STREAM, first + j);
+        trace_photon(scene, dist, sphere, settings, &mut sampler, |photon, caustic| {
+            out.global.push((photon, j as u16));
+            if caustic {
+                out.caustic.push((photon, j as u16));
+            }
+        });
+    }
+    out
+}
+
+/// Traces one photon, calling `store(photon, is_caustic)` at each smooth hit.
+pub fn trace_photon(
+    scene: &Scene,
+    dist: &Distribution1D,
+    sphere: (crate::math::Vec3, f32),
+    settings: &TraceSettings,
+    sampler: &mut Sampler,
+    mut store: impl FnMut(Photon, bool),
+) {
+    // Light ∝ power, then a point and a direction: Φ = L_e |cos θ| / (p_light p_x p_ω) (× N).
+    let (li, u_sel) = dist.sample_reuse(sampler.next_1d());
+    let light = &scene.lights[li];
+    let u_pos = sampler.next_2d();
+    let Some(e) = light.sample_emission(&scene.shapes, sphere, u_sel, u_pos, sampler.next_2d()) else { return };
+    let mut flux: Rgb = e.weight * (1.0 / dist.pmf(li));
+    let o = e.n.map_or(e.o, |n| offset_origin(e.o, n, e.d));
+    let mut ray = Ray::new(o, e.d);
+    // True while every bounce so far was specular (L S* so far).
+    let mut specular_only = true;
+    let mut segments = 0u32;
+    let max_segments = settings.max_segments.min(MAX_SEGMENTS);
+    while segments < max_segments {
+        let Some(si) = scene.intersect(&ray) else { return };
+        segments += 1;
+        let bsdf = scene.bsdf(&si);
+        let wo = si.frame.to_local(si.wo);
+        if bsdf.is_smooth_at(wo) {
+            let n = if si.ng.dot(si.wo) >= 0.0 { si.ng } else { -si.ng };
+            // Global: L (S|D)* D; caustic: L S+ D.
+            store(Photon::new(si.p, si.wo, n, flux, segments), segments > 1 && specular_only);
+        }
+        if segments >= max_segments {
+            return;
+        }
+        let u_lobe = sampler.next_1d();
+        let Some(bs) = bsdf.sample(wo, u_lobe, sampler.next_2d(), TransportMode::Importance) else { return };
+        let f_new = flux * bs.weight;
+        specular_only &= bs.lobe.is_specular();
+        // Russian roulette: q = min(1, max F′ / max F), F ← F′/q keeps the flux.
+        let (m_old, m_new) = (flux.max_component(), f_new.max_component());
+        if m_new <= 0.0 || !m_new.is_finite() {
+            return;
+        }
+        flux = f_new;
+        if segments >= settings.rr_depth {
+            let q = (m_new / m_old).min(1.0);
+            if sampler.next_1d() >= q {
+                return;
+            }
+            flux = f_new * (1.0 / q);
+        }
+        ray = si.spawn_ray(si.frame.to_world(bs.wi));
+    }
+}
