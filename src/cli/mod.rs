@@ -67,6 +67,10 @@ pub struct RenderArgs {
     /// indirect) as NAME.COMPONENT.EXT beside each output.
     #[arg(long)]
     pub components: bool,
+    /// Stop after this many seconds (photon tracing included), keeping the finished passes:
+    /// for equal-time comparisons, with a large --spp.
+    #[arg(long, value_name = "SECONDS")]
+    pub time_limit: Option<f64>,
     /// No progress bar or messages.
     #[arg(short, long)]
     pub quiet: bool,
@@ -154,6 +158,16 @@ fn render(args: &RenderArgs) -> Result<()> {
             if !quiet {
                 eprintln!("\ninterrupted: finishing with the passes done so far");
             }
+            cancel.store(true, Ordering::SeqCst);
+        });
+    }
+    if let Some(t) = args.time_limit {
+        if !(t > 0.0 && t < 1e9) {
+            bail!("--time-limit must be a positive number of seconds, not {t}");
+        }
+        let cancel = cancel.clone();
+        std::thread::spawn(move || {
+            std::thread::sleep(std::time::Duration::from_secs_f64(t));
             cancel.store(true, Ordering::SeqCst);
         });
     }
