@@ -37,6 +37,8 @@ pub enum FovAxis {
 #[derive(Clone, Debug)]
 pub struct Camera {
     to_world: Mat4,
+    /// Inverse of `to_world`, for [`Camera::project`].
+    from_world: Mat4,
     origin: Vec3,
     /// tan of the half field of view along x and y.
     tan_half: Vec2,
@@ -73,6 +75,7 @@ impl Camera {
         };
         Camera {
             origin: to_world.transform_point3(Vec3::ZERO),
+            from_world: to_world.inverse(),
             to_world,
             tan_half: Vec2::new(tan_x, tan_x / aspect),
             near,
@@ -93,5 +96,72 @@ impl Camera {
         let inv_z = 1.0 / dl.z;
         let (near_t, far_t) = (self.near * inv_z, self.far * inv_z);
         Ray { o: self.origin + d * near_t, d, tmax: far_t - near_t }
+    }
+
+    /// The film position (pixels; (0,0) is the top-left corner) at which the point `p` is seen:
+    /// the inverse of [`Camera::ray`]. `None` when `p` lies outside the image, behind the camera,
+    /// or in front of the near or beyond the far clip plane.
+    #[must_use]
+    pub fn project(&self, p: Vec3) -> Option<Vec2> {
+        // The direction to p in camera space; `ray` maps local (x, y, 1) to world directions.
+        let v = self.from_world.transform_vector3(p - self.origin);
+        if v.z.is_nan() || v.z <= 0.0 {
+            return None;
+        }
+        // Clip distances are measured along the optical axis: depth = |p − o| cos θ.
+        let dist = self.to_world.transform_vector3(v).length();
+        let depth = dist * v.z / v.length();
+        // A little slack so that the ends of `ray`'s segment project despite rounding.
+        if !(self.near * (1.0 - 1e-3)..=self.far * (1.0 + 1e-3)).contains(&depth) {
+            return None;
+        }
+        // Invert local = ((1 − 2 ndc) tan_half, 1) after dividing by z.
+        let ndc = Vec2::new(0.5 * (1.0 - v.x / (v.z * self.tan_half.x)), 0.5 * (1.0 - v.y / (v.z * self.tan_half.y)));
+        let pos = ndc / self.inv_size;
+        let size = Vec2::ONE / self.inv_size;
+        (pos.x >= 0.0 && pos.y >= 0.0 && pos.x < size.x && pos.y < size.y).then_some(pos)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn camera(axis: FovAxis, w: u32, h: u32) -> Camera {
+        // Mitsuba's look-at frame: columns (left, up, dir, origin).
+        let (origin, dir) = (Vec3::new(0.3, 1.0, 3.9), Vec3::new(-0.3, -0.2, -3.9).normalize());
+        let left = Vec3::Y.cross(dir).normalize();
+        let up = dir.cross(left);
+        let to_world = Mat4::from_cols(left.extend(0.0), up.extend(0.0), dir.extend(0.0), origin.extend(1.0));
+        Camera::new(to_world, 39.3, axis, 0.01, 100.0, w, h)
+    }
+
+    #[test]
+    fn project_inverts_ray() {
+        for (axis, w, h) in [(FovAxis::X, 256, 256), (FovAxis::Y, 320, 200), (FovAxis::Diagonal, 100, 300)] {
+            let cam = camera(axis, w, h);
+            for pos in [Vec2::new(0.5, 0.5), Vec2::new(w as f32 * 0.5, h as f32 * 0.5), Vec2::new(w as f32 - 0.7, 3.25)]
+            {
+                let ray = cam.ray(pos);
+                // Near the camera, p − origin has lost digits: a looser tolerance at t = 0.
+                for (t, tol) in [(0.0, 0.05), (0.5, 2e-3), (3.0, 2e-3), (0.9 * ray.tmax, 2e-3)] {
+                    let q = cam.project(ray.at(t)).unwrap_or_else(|| panic!("{axis:?} {pos} t={t}: not projected"));
+                    assert!((q - pos).length() < tol, "{axis:?} t={t}: {q} != {pos}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn project_rejects_points_outside_the_view() {
+        let cam = camera(FovAxis::X, 64, 48);
+        let ray = cam.ray(Vec2::new(10.0, 10.0));
+        // Behind the camera, before the near plane, beyond the far plane.
+        assert!(cam.project(ray.o - ray.d * 1.0).is_none());
+        assert!(cam.project(ray.o - ray.d * 0.005).is_none());
+        assert!(cam.project(ray.at(ray.tmax + 1.0)).is_none());
+        // Outside the image: the ray through a film position beyond the right edge.
+        let outside = cam.ray(Vec2::new(70.0, 10.0));
+        assert!(cam.project(outside.at(1.0)).is_none());
     }
 }

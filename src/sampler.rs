@@ -5,6 +5,10 @@
 //! (seed, photon) triple picks its own stream by hashing the triple into the initial state and
 //! the increment.
 //!
+//! One difference from Mitsuba's `independent`: the position of a sample inside its pixel is
+//! stratified over a ⌊√spp⌋² grid (see `integrator::render`), which is still unbiased and
+//! makes the edges of bright emitters far less noisy; every other dimension is independent.
+//!
 //! ```xml
 //! <sampler type="independent">
 //!     <integer name="sample_count" value="64"/>  <!-- default 4; --spp overrides -->

@@ -1,11 +1,12 @@
-//! Command-line front end: `foton render`, `foton compare`.
+//! Command-line front end: `foton render`, `foton photons`, `foton compare`.
 
 use crate::image::{Image, compare};
-use crate::integrator::{self, RenderOptions};
+use crate::integrator::{self, PhotonMapper, RenderOptions};
 use crate::mitsuba;
+use crate::photon::view::{self, MapChoice, ViewOptions};
 use crate::props::{Props, Value};
 use anyhow::{Context, Result, anyhow, bail};
-use clap::{Parser, Subcommand};
+use clap::{Parser, Subcommand, ValueEnum};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -26,6 +27,9 @@ pub struct Cli {
 pub enum Command {
     /// Render a Mitsuba 3 XML scene.
     Render(RenderArgs),
+    /// Draw the photon mapper's stored photons as dots over a dim picture of the scene
+    /// (caustic photons cyan, global photons orange), like Jensen's photon-map figures.
+    Photons(PhotonsArgs),
     /// Compare two EXR/PFM images: RMSE, relative MSE and the ratio of their means.
     Compare {
         /// The image to judge.
@@ -76,12 +80,74 @@ pub struct RenderArgs {
     pub quiet: bool,
 }
 
+/// Arguments of `foton photons`.
+#[derive(clap::Args, Debug)]
+pub struct PhotonsArgs {
+    /// The scene file.
+    pub scene: PathBuf,
+    /// Output image (.png, .exr or .pfm); default: the scene's name plus .photons.png, in the
+    /// current directory.
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+    /// Set a scene parameter, overriding its `<default>`: -D name=value (repeatable).
+    #[arg(short = 'D', value_name = "NAME=VALUE")]
+    pub defines: Vec<String>,
+    /// Set a photonmapper parameter, e.g. -p global_photons=20000 (repeatable). The settings
+    /// are the scene's own when its integrator is a photonmapper, else the defaults.
+    #[arg(short = 'p', long = "param", value_name = "NAME=VALUE")]
+    pub params: Vec<String>,
+    /// Seed of the photon tracing (default: the scene's sampler seed).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Number of threads (default: all cores).
+    #[arg(short = 't', long)]
+    pub threads: Option<usize>,
+    /// Which photon map to draw.
+    #[arg(long, value_enum, default_value_t = MapArg::Both)]
+    pub map: MapArg,
+    /// Side of each photon's square dot, in pixels.
+    #[arg(long, default_value_t = 1, value_name = "PIXELS")]
+    pub dot_size: u32,
+    /// Brightness of the scene under the dots, from 0 (black) to 1.
+    #[arg(long, default_value_t = ViewOptions::default().background, value_name = "BRIGHTNESS")]
+    pub background: f32,
+    /// Opacity of one photon's dot, in (0, 1]: overlapping dots add up towards full colour
+    /// (default: 0.6 √(pixels / photons drawn), within [0.1, 1]).
+    #[arg(long)]
+    pub opacity: Option<f32>,
+    /// No messages.
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+/// The photon maps `foton photons` can draw.
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MapArg {
+    /// The global map.
+    Global,
+    /// The caustic map.
+    Caustic,
+    /// Both maps.
+    Both,
+}
+
+impl From<MapArg> for MapChoice {
+    fn from(m: MapArg) -> MapChoice {
+        match m {
+            MapArg::Global => MapChoice::Global,
+            MapArg::Caustic => MapChoice::Caustic,
+            MapArg::Both => MapChoice::Both,
+        }
+    }
+}
+
 /// Runs the command line; returns the process exit status.
 #[must_use]
 pub fn main() -> i32 {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(args) => render(&args),
+        Command::Photons(args) => photons(&args),
         Command::Compare { image, reference } => compare_cmd(&image, &reference),
     };
     match result {
@@ -123,14 +189,7 @@ fn render(args: &RenderArgs) -> Result<()> {
         None => loaded.integrator,
     };
     let mut props = props;
-    for p in &args.params {
-        let (k, v) = p.split_once('=').ok_or_else(|| anyhow!("-p needs name=value, not '{p}'"))?;
-        if k.is_empty() {
-            bail!("-p needs a parameter name, not '{p}'");
-        }
-        let loc = props.loc.clone();
-        props.set(k, parse_param(v), loc);
-    }
+    apply_params(&mut props, &args.params)?;
     let integrator = integrator::create(&props)?;
     let spp = args.spp.unwrap_or(scene.spp);
     if spp == 0 {
@@ -215,6 +274,91 @@ fn render(args: &RenderArgs) -> Result<()> {
     }
     if result.spp_done < spp {
         eprintln!("stopped early at {} of {spp} spp", result.spp_done);
+    }
+    Ok(())
+}
+
+/// Applies `-p name=value` pairs to an integrator's properties.
+fn apply_params(props: &mut Props, params: &[String]) -> Result<()> {
+    for p in params {
+        let (k, v) = p.split_once('=').ok_or_else(|| anyhow!("-p needs name=value, not '{p}'"))?;
+        if k.is_empty() {
+            bail!("-p needs a parameter name, not '{p}'");
+        }
+        let loc = props.loc.clone();
+        props.set(k, parse_param(v), loc);
+    }
+    Ok(())
+}
+
+fn photons(args: &PhotonsArgs) -> Result<()> {
+    let defines = parse_defines(&args.defines)?;
+    let output = match &args.output {
+        Some(o) => o.clone(),
+        None => {
+            let stem = args.scene.file_stem().map_or("render".into(), |s| s.to_string_lossy().into_owned());
+            PathBuf::from(format!("{stem}.photons.png"))
+        }
+    };
+    let ext = output.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    if !["exr", "pfm", "png"].contains(&ext.as_str()) {
+        bail!("{}: unknown image type '{ext}' (use .png, .exr or .pfm)", output.display());
+    }
+    let opts = ViewOptions {
+        maps: args.map.into(),
+        dot_size: args.dot_size,
+        background: args.background,
+        opacity: args.opacity,
+    };
+    opts.validate().map_err(|e| anyhow!("--dot-size, --background or --opacity: {e}"))?;
+    let t0 = Instant::now();
+    let loaded = mitsuba::load(&args.scene, &defines)?;
+    let scene = loaded.scene;
+    let mut props = if loaded.integrator.plugin == "photonmapper" {
+        loaded.integrator
+    } else {
+        Props::new("integrator", "photonmapper", loaded.integrator.loc.clone())
+    };
+    apply_params(&mut props, &args.params)?;
+    let mut pm = PhotonMapper::from_props(&props)?;
+    props.finish()?;
+    // Only the photons are drawn: no irradiance to precompute.
+    pm.precompute_irradiance = false;
+    let seed = args.seed.unwrap_or(scene.seed);
+    if !args.quiet {
+        eprintln!(
+            "loaded {} in {:.2} s; tracing {} global and {} caustic photons",
+            args.scene.display(),
+            t0.elapsed().as_secs_f64(),
+            pm.global_photons,
+            pm.caustic_photons
+        );
+    }
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads.unwrap_or(0)).build()?;
+    let t1 = Instant::now();
+    let (maps, view) = pool.install(|| {
+        let maps = pm.build_maps(&scene, seed);
+        let view = view::draw_photons(&scene, &maps, &opts);
+        (maps, view)
+    });
+    let view = view?;
+    view.image.write(&output, scene.film.component_format)?;
+    if !args.quiet {
+        let line = |name: &str, colour: &str, drawn: usize, stored: usize, shown: bool| {
+            if shown {
+                format!("{drawn} of {stored} {name} photons ({colour})")
+            } else {
+                format!("no {name} photons (of {stored})")
+            }
+        };
+        eprintln!(
+            "drew {} and {} visible from the camera (dot opacity {:.2}) in {:.2} s → {}",
+            line("global", "orange", view.global_drawn, maps.global.len(), opts.maps.global()),
+            line("caustic", "cyan", view.caustic_drawn, maps.caustic.len(), opts.maps.caustic()),
+            view.opacity,
+            t1.elapsed().as_secs_f64(),
+            output.display()
+        );
     }
     Ok(())
 }

@@ -108,7 +108,8 @@ pub fn render_samples(scene: &Scene, opts: &RenderOptions, integrator: &impl Sam
                         let pixel = u64::from(y) * u64::from(w) + u64::from(x);
                         for s in s0..s1 {
                             let mut sampler = Sampler::new(opts.seed, pixel, u64::from(s));
-                            let pos = Vec2::new(x as f32, y as f32) + sampler.next_2d();
+                            let jitter = pixel_jitter(opts.seed, pixel, s, opts.spp, sampler.next_2d());
+                            let pos = Vec2::new(x as f32, y as f32) + jitter;
                             let ray = scene.camera.ray(pos);
                             if names.is_empty() {
                                 let l = integrator.li(scene, &ray, &mut sampler);
@@ -160,6 +161,22 @@ pub fn render_samples(scene: &Scene, opts: &RenderOptions, integrator: &impl Sam
         log: Vec::new(),
         components,
     }
+}
+
+/// Where sample `s` of `spp` falls in its pixel: the first g² samples (g = ⌊√spp⌋) take the
+/// cells of a g × g grid, starting at a random cell of each pixel, jittered by `u`; the rest
+/// are uniform. Each sample is uniform over the pixel on its own (the start cell is uniform),
+/// so the estimate stays unbiased, and partial coverage of a pixel (an emitter's edge) is far
+/// less noisy than with independent positions.
+fn pixel_jitter(seed: u64, pixel: u64, s: u32, spp: u32, u: Vec2) -> Vec2 {
+    let g = spp.isqrt();
+    let n = g * g;
+    if s >= n || g <= 1 {
+        return u;
+    }
+    let start = (crate::sampler::mix64(seed ^ crate::sampler::mix64(pixel ^ 0x5eed)) % u64::from(n)) as u32;
+    let cell = (s + start) % n;
+    (Vec2::new((cell % g) as f32, (cell / g) as f32) + u) * (1.0 / g as f32)
 }
 
 fn progress_bar(wanted: bool, len: u64) -> Option<indicatif::ProgressBar> {

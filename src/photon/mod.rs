@@ -21,6 +21,7 @@ pub mod kdtree;
 pub mod kernel;
 pub mod record;
 pub mod trace;
+pub mod view;
 
 pub use irradiance::IrradianceCache;
 pub use kdtree::{KdPoint, KdTree};

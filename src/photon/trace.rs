@@ -127,17 +127,18 @@ pub fn trace(scene: &Scene, settings: &TraceSettings) -> Traced {
                 map.closed_early = true;
             }
         }
-        // The next batch: what the slower map still needs at its rate so far, within limits.
+        // The next batch: what the slower of the maps that are filling still needs at its rate
+        // so far (doubling while none has a photon yet), within limits.
         let need = [&out.global, &out.caustic]
             .iter()
             .enumerate()
-            .filter(|(m, _)| !full[*m])
+            .filter(|(m, map)| !full[*m] && !map.photons.is_empty())
             .map(|(m, map)| {
                 let left = (targets[m] - map.photons.len()) as f64;
-                (left * out.emitted as f64 / map.photons.len().max(1) as f64 * 1.1) as u64
+                (left * out.emitted as f64 / map.photons.len() as f64 * 1.1) as u64
             })
             .max()
-            .unwrap_or(0);
+            .unwrap_or(2 * batch);
         batch = need.clamp(16 * CHUNK, 1024 * CHUNK).div_ceil(CHUNK) * CHUNK;
     }
     for (m, map) in [&mut out.global, &mut out.caustic].into_iter().enumerate() {

@@ -1,0 +1,354 @@
+//! The photon mapper: emission, tracing, the radiance estimate, and whole renders against
+//! analytic answers and Mitsuba 3 references.
+//!
+//! ## Bounds against path-traced references
+//! A photon map is biased (its estimates blur), so the noise-only bound of `reference.rs`
+//! does not apply. Per value, E[MSE(F, R)] = σ_F² + σ_R² + b² (b: the bias). σ_R² = h²/4 from
+//! the reference's `rmse_between_halves` h, σ_F² = MSE(F₁, F₂)/2 from two seeds, so
+//! b² ≈ MSE(F₁, R) − σ_F² − σ_R². The tests assert the issue's targets (RMSE, mean) and that
+//! b² shrinks when the photon count grows (consistency).
+
+mod common;
+use common::*;
+use foton::image::Image;
+use foton::integrator::{self, RenderOptions};
+use foton::math::{Rgb, Vec2, Vec3};
+use foton::mitsuba::{Loaded, load_str};
+use foton::photon::trace::light_distribution;
+use foton::photon::{Kernel, Lookup, Neighbours, Photon, PhotonMap, TraceSettings, TracedMap, trace};
+use foton::props::{Props, Value};
+use foton::sampler::Sampler;
+use std::collections::HashMap;
+
+/// Renders with `photonmapper` and the given parameters.
+fn render_pm(loaded: &Loaded, params: &[(&str, Value)], spp: u32, seed: u64) -> Image {
+    let mut props = Props::new("integrator", "photonmapper", loaded.integrator.loc.clone());
+    for (k, v) in params {
+        props.set(k, v.clone(), loaded.integrator.loc.clone());
+    }
+    let integrator = integrator::create(&props).unwrap_or_else(|e| panic!("{e}"));
+    integrator.render(&loaded.scene, &RenderOptions::new(spp, seed)).image
+}
+
+fn scene_with(body: &str) -> Loaded {
+    let xml = format!(
+        r#"<scene version="3.0.0">
+    <sensor type="perspective"> <float name="fov" value="40"/> <film type="hdrfilm"> <integer name="width" value="8"/>
+        <integer name="height" value="8"/> </film> </sensor>
+{body}
+</scene>"#
+    );
+    load_str(&xml, "scene.xml", &HashMap::new()).unwrap_or_else(|e| panic!("{e}"))
+}
+
+const LIGHTS: &str = r#"
+    <shape type="rectangle"> <bsdf type="diffuse"/>
+        <transform name="to_world"> <scale x="2" y="0.5" z="1"/> <translate z="3"/> </transform>
+        <emitter type="area"> <rgb name="radiance" value="2, 3, 4"/> </emitter> </shape>
+    <emitter type="point"> <point name="position" x="0" y="1" z="0"/> <rgb name="intensity" value="5, 1, 1"/> </emitter>
+    <emitter type="spot"> <rgb name="intensity" value="7"/> <float name="cutoff_angle" value="30"/>
+        <float name="beam_width" value="10"/> </emitter>
+    <emitter type="constant"> <rgb name="radiance" value="0.1, 0.2, 0.3"/> </emitter>
+    <shape type="sphere"> <float name="radius" value="0.5"/> </shape>
+"#;
+
+/// Σ Φ over N emitted photons of the lights in `body`, per channel, with the standard errors.
+fn emitted_flux(loaded: &Loaded, n: u64) -> ([f64; 3], [f64; 3], Vec<Rgb>) {
+    let scene = &loaded.scene;
+    let dist = light_distribution(scene).expect("lights");
+    let sphere = scene.bounds().bounding_sphere();
+    let (mut sum, mut sum2) = ([0.0f64; 3], [0.0f64; 3]);
+    let mut each = Vec::new();
+    for i in 0..n {
+        let mut s = Sampler::new(9, 0, i);
+        let (li, u_sel) = dist.sample_reuse(s.next_1d());
+        let (u_pos, u_dir) = (s.next_2d(), s.next_2d());
+        let phi = scene.lights[li]
+            .sample_emission(&scene.shapes, sphere, u_sel, u_pos, u_dir)
+            .map_or(Rgb::ZERO, |e| e.weight * (1.0 / (dist.pmf(li) * n as f32)));
+        for (c, v) in phi.to_array().into_iter().enumerate() {
+            sum[c] += f64::from(v);
+            sum2[c] += f64::from(v) * f64::from(v);
+        }
+        each.push(phi);
+    }
+    // se of a sum of n iid terms: √(n Var) = √(Σx² − (Σx)²/n).
+    let se = [0, 1, 2].map(|c| (sum2[c] - sum[c] * sum[c] / n as f64).max(0.0).sqrt());
+    (sum, se, each)
+}
+
+fn total_power(loaded: &Loaded) -> Rgb {
+    let scene = &loaded.scene;
+    let r = scene.bounds().bounding_sphere().1;
+    scene.lights.iter().fold(Rgb::ZERO, |a, l| a + l.power(&scene.shapes, r))
+}
+
+#[test]
+fn emitted_flux_sums_to_the_light_power() {
+    let loaded = scene_with(LIGHTS);
+    let (sum, se, _) = emitted_flux(&loaded, 200_000);
+    let power = total_power(&loaded).to_array();
+    for c in 0..3 {
+        let p = f64::from(power[c]);
+        eprintln!("channel {c}: Σ Φ = {:.4} ± {:.4}, power {p:.4}", sum[c], se[c]);
+        assert!((sum[c] - p).abs() <= 4.0 * se[c] + 1e-4 * p, "channel {c}: {} vs {p}", sum[c]);
+    }
+}
+
+#[test]
+fn ideal_sampling_gives_every_photon_the_same_flux() {
+    // Area and point lights of one colour: p ∝ L_e cos exactly, so Φ = Φ_total / N each.
+    let loaded = scene_with(
+        r#"<shape type="rectangle"> <emitter type="area"> <rgb name="radiance" value="2"/> </emitter> </shape>
+           <shape type="rectangle"> <transform name="to_world"> <scale value="3"/> <translate z="2"/> </transform>
+               <emitter type="area"> <rgb name="radiance" value="0.5"/> </emitter> </shape>
+           <emitter type="point"> <rgb name="intensity" value="4"/> </emitter>"#,
+    );
+    let n = 10_000;
+    let (_, _, each) = emitted_flux(&loaded, n);
+    let expected = total_power(&loaded).g / n as f32;
+    for phi in each {
+        assert!((phi.g / expected - 1.0).abs() < 1e-5, "{phi:?} vs {expected}");
+    }
+}
+
+fn settings(global: usize, caustic: usize, rr_depth: u32) -> TraceSettings {
+    TraceSettings { global, caustic, max_segments: 1024, rr_depth, seed: 3 }
+}
+
+#[test]
+fn direct_photons_carry_the_light_power_in_a_closed_box() {
+    // Every photon leaving the furnace cube's walls hits a wall: Σ Φ of first hits = power.
+    let loaded = load(&test_scene("furnace-cube/scene.xml"), &[]);
+    let traced = trace(&loaded.scene, &settings(100_000, 0, 5));
+    let direct: f64 =
+        traced.global.photons.iter().filter(|p| p.segments == 1).map(|p| f64::from(p.flux().g)).sum::<f64>()
+            / traced.global.emitted as f64;
+    let power = f64::from(total_power(&loaded).g);
+    // RGBE rounds each (equal) flux by at most half a step: 2⁻⁹ relative.
+    assert!((direct / power - 1.0).abs() < 2e-3, "{direct} vs {power}");
+    assert!(traced.caustic.photons.is_empty(), "no specular surface, no caustic photon");
+}
+
+#[test]
+fn russian_roulette_keeps_the_flux_of_surviving_photons() {
+    // From the first bounce on, q = max F′ / max F < 1 on the grey walls: max F stays Φ/N·N.
+    let loaded = load(&test_scene("cornell-diffuse/scene.xml"), &[]);
+    let traced = trace(&loaded.scene, &settings(50_000, 0, 1));
+    let first = traced.global.photons[0].flux().max_component();
+    let mut bounced = 0;
+    for p in &traced.global.photons {
+        let m = p.flux().max_component();
+        assert!((m / first - 1.0).abs() < 2.0 / 256.0, "max flux {m} vs {first} at {} segments", p.segments);
+        bounced += usize::from(p.segments > 1);
+    }
+    assert!(bounced > 10_000, "{bounced} photons after a bounce");
+}
+
+#[test]
+fn photon_maps_do_not_depend_on_the_thread_count() {
+    let loaded = load(&test_scene("cornell-spheres/scene.xml"), &[]);
+    let run = |threads| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| trace(&loaded.scene, &settings(30_000, 20_000, 5)))
+    };
+    let (a, b) = (run(1), run(3));
+    assert_eq!(a.global.photons, b.global.photons);
+    assert_eq!(a.caustic.photons, b.caustic.photons);
+    assert_eq!((a.global.emitted, a.caustic.emitted), (b.global.emitted, b.caustic.emitted));
+    assert_eq!(a.global.photons.len(), 30_000, "photon counts are stored photons");
+    assert_eq!(a.caustic.photons.len(), 20_000);
+    assert!(a.caustic.emitted > a.global.emitted, "caustic photons are rarer");
+}
+
+/// `n` photons of flux 1 spread uniformly over the square [−1, 1]² in z = 0, N = 1 emitted.
+fn uniform_plane(n: u64) -> PhotonMap {
+    let photons = (0..n)
+        .map(|i| {
+            let mut s = Sampler::new(5, 1, i);
+            let u = s.next_2d() * 2.0 - Vec2::ONE;
+            Photon::new(Vec3::new(u.x, u.y, 0.0), Vec3::Z, Vec3::Z, Rgb::ONE, 1)
+        })
+        .collect();
+    PhotonMap::new(TracedMap { photons, emitted: 1, closed_early: false })
+}
+
+/// Mean and standard error of the irradiance estimate at `m` query points spread over
+/// [−0.5, 0.5]² (a grid, so that their disks do not overlap much).
+fn estimate_stats(map: &PhotonMap, q: &Lookup, m: usize) -> (f64, f64) {
+    let side = (m as f64).sqrt() as usize;
+    let mut nb = Neighbours::default();
+    let v: Vec<f64> = (0..side * side)
+        .map(|i| {
+            let (x, y) = ((i % side) as f32 + 0.5, (i / side) as f32 + 0.5);
+            let p = Vec3::new(x / side as f32 - 0.5, y / side as f32 - 0.5, 0.0);
+            f64::from(map.irradiance(p, Vec3::Z, q, &mut nb).g)
+        })
+        .collect();
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    (mean, (var / n).sqrt())
+}
+
+#[test]
+fn every_kernel_estimates_a_uniform_density_without_bias() {
+    let n = 400_000;
+    let map = uniform_plane(n);
+    let density = n as f64 / 4.0;
+    for kernel in [Kernel::Box, Kernel::Cone(1.0), Kernel::Gaussian] {
+        // k-nearest (the radius binds at the k-th photon), then fixed radius (r_max binds).
+        for (k, r_max) in [(50, 1.0), (100_000, 0.02)] {
+            let q = Lookup { k, r_max, min_photons: 8, kernel, max_segments: u32::MAX };
+            let (mean, se) = estimate_stats(&map, &q, 900);
+            eprintln!("{kernel:?} k={k} r_max={r_max}: {mean:.1} ± {se:.1} vs {density}");
+            assert!((mean / density - 1.0).abs() < 4.0 * se / density, "{kernel:?} k={k}: {mean} vs {density}");
+            assert!(se / density < 0.01, "the test resolves a 4 % bias");
+        }
+    }
+}
+
+#[test]
+fn keeping_the_kth_photon_would_bias_the_estimate_by_k_over_k_minus_1() {
+    // Negative control for the test above: with the k-th photon in the sum, the mean is
+    // k/(k − 1) of the density, which the same statistics detect.
+    let n = 400_000;
+    let map = uniform_plane(n);
+    let k = 10;
+    let q = Lookup { k, r_max: 1.0, min_photons: 1, kernel: Kernel::Box, max_segments: u32::MAX };
+    let (mean, se) = estimate_stats(&map, &q, 900);
+    let with_kth = mean * k as f64 / (k as f64 - 1.0);
+    let density = n as f64 / 4.0;
+    assert!((with_kth / density - 1.0).abs() > 4.0 * se / density * k as f64 / (k as f64 - 1.0));
+}
+
+#[test]
+fn photons_from_the_other_side_of_a_wall_are_not_used() {
+    // Photons on both faces of a thin wall at z = 0 (normals ±z): a query on the +z side sees
+    // only the +z photons; photons arriving from behind are skipped too.
+    let mut photons = Vec::new();
+    for i in 0..20_000u64 {
+        let mut s = Sampler::new(6, 2, i);
+        let u = s.next_2d() * 2.0 - Vec2::ONE;
+        let p = Vec3::new(u.x, u.y, 0.0);
+        photons.push(Photon::new(p, Vec3::Z, Vec3::Z, Rgb::ONE, 1));
+        photons.push(Photon::new(p, -Vec3::Z, -Vec3::Z, Rgb::splat(100.0), 1));
+    }
+    let map = PhotonMap::new(TracedMap { photons, emitted: 1, closed_early: false });
+    let q = Lookup { k: 50, r_max: 1.0, min_photons: 8, kernel: Kernel::Box, max_segments: u32::MAX };
+    let mut nb = Neighbours::default();
+    let front = map.irradiance(Vec3::ZERO, Vec3::Z, &q, &mut nb);
+    let density = 20_000.0 / 4.0;
+    assert!((front.g / density - 1.0).abs() < 0.5, "{front:?} vs {density}: only the unit-flux side counts");
+    let back = map.irradiance(Vec3::ZERO, -Vec3::Z, &q, &mut nb);
+    assert!(back.g > 50.0 * density, "the other side sees its own photons");
+    // Below min_photons: zero.
+    let strict = Lookup { min_photons: 51, ..q };
+    assert_eq!(map.irradiance(Vec3::ZERO, Vec3::Z, &strict, &mut nb), Rgb::ZERO);
+}
+
+#[test]
+fn furnaces_are_within_2_percent_of_5() {
+    for name in ["furnace", "furnace-cube"] {
+        let loaded = load(&test_scene(&format!("{name}/scene.xml")), &[]);
+        let img = render_pm(&loaded, &[], 2, 1);
+        let mean = img.mean().mean();
+        eprintln!("{name}: mean {mean:.4}");
+        assert!((mean / 5.0 - 1.0).abs() < 0.02, "{name}: {mean}");
+    }
+}
+
+/// (MSE against the reference, σ_F², σ_R²) for two photonmapper renders with seeds 1 and 2.
+fn error_parts(dir: &std::path::Path, params: &[(&str, Value)], spp: u32) -> (Image, f64, f64, f64) {
+    let loaded = load(&dir.join("scene.xml"), &[]);
+    let f1 = render_pm(&loaded, params, spp, 1);
+    let f2 = render_pm(&loaded, params, spp, 2);
+    let r = reference(dir);
+    let h = ref_rmse_between_halves(dir);
+    let mse = cmp(&f1, &r).rmse.powi(2);
+    let var_f = cmp(&f1, &f2).rmse.powi(2) / 2.0;
+    (f1, mse, var_f, h * h / 4.0)
+}
+
+#[test]
+fn cornell_spheres_meets_the_targets_at_the_default_settings() {
+    // The issue's targets at 16 spp: RMSE ≤ 0.096 (Mitsuba 0.6's photonmapper with the same
+    // defaults) and the mean within 3 %.
+    let dir = test_scene("cornell-spheres");
+    let loaded = load(&dir.join("scene.xml"), &[]);
+    let f = render_pm(&loaded, &[], 16, 1);
+    let r = reference(&dir);
+    let c = cmp(&f, &r);
+    eprintln!("cornell-spheres: rmse {:.4}, rel_mse {:.5}, mean ratio {:.4}", c.rmse, c.rel_mse, c.mean_ratio);
+    assert!(c.rmse <= 0.096, "rmse {}", c.rmse);
+    assert!((c.mean_ratio - 1.0).abs() <= 0.03, "mean ratio {}", c.mean_ratio);
+    // The relative MSE, bounded by what the measured RMSE allows for the image's brightness.
+    assert!(c.rel_mse < 0.006, "rel_mse {}", c.rel_mse);
+}
+
+#[test]
+fn the_bias_shrinks_with_more_photons() {
+    // b² = MSE − σ_F² − σ_R² (module docs), at 1× and 4× the photons, in the preview where the
+    // map's estimate is seen directly. (Final gathering averages the map's blur over many
+    // gather rays; at test spp its bias is far below the noise.)
+    for (name, gather) in [("cornell-diffuse", false), ("cornell-spheres", false)] {
+        let dir = test_scene(name);
+        let b2 = |n: i64| {
+            let params = [
+                ("global_photons", Value::Integer(n)),
+                ("caustic_photons", Value::Integer(n)),
+                ("final_gather", Value::Boolean(gather)),
+                ("glossy_samples", Value::Integer(8)),
+                ("direct_samples", Value::Integer(2)),
+                // A maximum radius that never binds: the k-th photon sets it, so that more
+                // photons mean smaller disks.
+                ("global_lookup_radius", Value::Float(1.0)),
+                ("caustic_lookup_radius", Value::Float(1.0)),
+            ];
+            let (_, mse, var_f, var_r) = error_parts(&dir, &params, 4);
+            eprintln!("{name} gather={gather} {n} photons: mse {mse:.6} = σ_F² {var_f:.6} + σ_R² {var_r:.6} + b²");
+            (mse, mse - var_f - var_r)
+        };
+        let ((mse1, b1), (mse4, b4)) = (b2(10_000), b2(40_000));
+        eprintln!("{name} gather={gather}: b² {b1:.6} → {b4:.6}");
+        assert!(mse4 < mse1, "{name}: MSE {mse1} → {mse4}");
+        assert!(b4 < b1, "{name}: b² {b1} → {b4}");
+    }
+}
+
+/// Σ over pixels (and channels) of `img` where the reference exceeds `threshold`, and in all.
+fn energy(img: &Image, r: &Image, threshold: f32) -> (f64, f64) {
+    let (mut inside, mut all) = (0.0, 0.0);
+    for (p, q) in img.data.iter().zip(&r.data) {
+        let v = f64::from(p.r + p.g + p.b);
+        all += v;
+        if q.mean() > threshold {
+            inside += v;
+        }
+    }
+    (inside, all)
+}
+
+#[test]
+fn the_caustic_behind_glass_matches_light_tracing() {
+    // The reference was light traced (exact here: the camera sees only the floor). Energy in
+    // the caustic (pixels brighter than 3× the reference's median) and in the whole image
+    // within 5 %. A path tracer finds no caustic at all: a point light behind glass is reached
+    // only by a delta chain that BSDF sampling at the floor cannot hit.
+    let dir = test_scene("caustic-point-floor");
+    let loaded = load(&dir.join("scene.xml"), &[]);
+    let r = reference(&dir);
+    let mut values: Vec<f32> = r.data.iter().map(|p| p.mean()).collect();
+    values.sort_by(f32::total_cmp);
+    let threshold = 3.0 * values[values.len() / 2];
+    let (ref_in, ref_all) = energy(&r, &r, threshold);
+    let f = render_pm(&loaded, &[], 4, 1);
+    let (f_in, f_all) = energy(&f, &r, threshold);
+    eprintln!("caustic: {:.4} of the reference's energy inside, {:.4} in all", f_in / ref_in, f_all / ref_all);
+    assert!((f_in / ref_in - 1.0).abs() < 0.05, "inside {f_in} vs {ref_in}");
+    assert!((f_all / ref_all - 1.0).abs() < 0.05, "all {f_all} vs {ref_all}");
+    let p = render(&loaded, 4, 1);
+    let (p_in, _) = energy(&p, &r, threshold);
+    eprintln!("path: {:.4} of the caustic's energy", p_in / ref_in);
+    assert!(p_in < 0.5 * ref_in, "the path tracer should miss the caustic: {p_in} vs {ref_in}");
+}
