@@ -5,9 +5,10 @@
 //! (seed, photon) triple picks its own stream by hashing the triple into the initial state and
 //! the increment.
 //!
-//! One difference from Mitsuba's `independent`: the position of a sample inside its pixel is
-//! stratified over a ⌊√spp⌋² grid (see `integrator::render`), which is still unbiased and
-//! makes the edges of bright emitters far less noisy; every other dimension is independent.
+//! One difference from Mitsuba's `independent`: the position of a sample inside its pixel
+//! follows a randomly shifted Sobol (0,2)-sequence (see `integrator::render`), which is still
+//! unbiased and makes the edges of bright emitters far less noisy; every other dimension is
+//! independent.
 //!
 //! ```xml
 //! <sampler type="independent">

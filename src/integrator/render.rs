@@ -8,7 +8,7 @@ use crate::film::{Block, Film};
 use crate::geometry::Ray;
 use crate::image::Image;
 use crate::math::{Rgb, Vec2};
-use crate::sampler::Sampler;
+use crate::sampler::{Sampler, mix64};
 use crate::scene::Scene;
 use rayon::prelude::*;
 use std::io::IsTerminal;
@@ -108,8 +108,7 @@ pub fn render_samples(scene: &Scene, opts: &RenderOptions, integrator: &impl Sam
                         let pixel = u64::from(y) * u64::from(w) + u64::from(x);
                         for s in s0..s1 {
                             let mut sampler = Sampler::new(opts.seed, pixel, u64::from(s));
-                            let jitter = pixel_jitter(opts.seed, pixel, s, opts.spp, sampler.next_2d());
-                            let pos = Vec2::new(x as f32, y as f32) + jitter;
+                            let pos = Vec2::new(x as f32, y as f32) + pixel_jitter(opts.seed, pixel, s);
                             let ray = scene.camera.ray(pos);
                             if names.is_empty() {
                                 let l = integrator.li(scene, &ray, &mut sampler);
@@ -163,20 +162,26 @@ pub fn render_samples(scene: &Scene, opts: &RenderOptions, integrator: &impl Sam
     }
 }
 
-/// Where sample `s` of `spp` falls in its pixel: the first g² samples (g = ⌊√spp⌋) take the
-/// cells of a g × g grid, starting at a random cell of each pixel, jittered by `u`; the rest
-/// are uniform. Each sample is uniform over the pixel on its own (the start cell is uniform),
-/// so the estimate stays unbiased, and partial coverage of a pixel (an emitter's edge) is far
-/// less noisy than with independent positions.
-fn pixel_jitter(seed: u64, pixel: u64, s: u32, spp: u32, u: Vec2) -> Vec2 {
-    let g = spp.isqrt();
-    let n = g * g;
-    if s >= n || g <= 1 {
-        return u;
+/// Where sample `s` falls in its pixel: point s of the first two dimensions of the Sobol
+/// sequence (a (0,2)-sequence: every prefix of 2^m points puts one point in each of 2^m equal
+/// boxes of any shape 2^a × 2^b), with a random digital shift (XOR) per pixel. Each sample is
+/// then uniform over the pixel on its own, so the estimate stays unbiased, while the partial
+/// coverage of a pixel (an emitter's edge) is far less noisy than with independent positions,
+/// for any spp and for a render stopped after any pass.
+fn pixel_jitter(seed: u64, pixel: u64, s: u32) -> Vec2 {
+    // Dimension 1: van der Corput (bit reversal); dimension 2: Sobol's matrix v_{k+1} = v_k ^ (v_k >> 1).
+    let x = s.reverse_bits();
+    let (mut y, mut v, mut i) = (0u32, 1u32 << 31, s);
+    while i != 0 {
+        if i & 1 != 0 {
+            y ^= v;
+        }
+        i >>= 1;
+        v ^= v >> 1;
     }
-    let start = (crate::sampler::mix64(seed ^ crate::sampler::mix64(pixel ^ 0x5eed)) % u64::from(n)) as u32;
-    let cell = (s + start) % n;
-    (Vec2::new((cell % g) as f32, (cell / g) as f32) + u) * (1.0 / g as f32)
+    let key = mix64(seed ^ mix64(pixel ^ 0x5eed_0f_b1e5));
+    let to_unit = |b: u32| (b >> 8) as f32 * (1.0 / 16_777_216.0);
+    Vec2::new(to_unit(x ^ key as u32), to_unit(y ^ (key >> 32) as u32))
 }
 
 fn progress_bar(wanted: bool, len: u64) -> Option<indicatif::ProgressBar> {

@@ -155,7 +155,7 @@ fn trace_chunk(scene: &Scene, dist: &Distribution1D, settings: &TraceSettings, f
     let sphere = scene.bounds().bounding_sphere();
     for j in 0..CHUNK {
         let mut sampler = Sampler::new(settings.seed, PHOTON_STREAM, first + j);
-        trace_photon(scene, dist, sphere, settings, &mut sampler, |photon, caustic| {
+        let _rays = trace_photon(scene, dist, sphere, settings, &mut sampler, |photon, caustic| {
             out.global.push((photon, j as u16));
             if caustic {
                 out.caustic.push((photon, j as u16));
@@ -165,7 +165,8 @@ fn trace_chunk(scene: &Scene, dist: &Distribution1D, settings: &TraceSettings, f
     out
 }
 
-/// Traces one photon, calling `store(photon, is_caustic)` at each smooth hit.
+/// Traces one photon, calling `store(photon, is_caustic)` at each smooth hit; returns the
+/// number of rays cast.
 pub fn trace_photon(
     scene: &Scene,
     dist: &Distribution1D,
@@ -173,12 +174,12 @@ pub fn trace_photon(
     settings: &TraceSettings,
     sampler: &mut Sampler,
     mut store: impl FnMut(Photon, bool),
-) {
+) -> u32 {
     // Light ∝ power, then a point and a direction: Φ = L_e |cos θ| / (p_light p_x p_ω) (× N).
     let (li, u_sel) = dist.sample_reuse(sampler.next_1d());
     let light = &scene.lights[li];
     let u_pos = sampler.next_2d();
-    let Some(e) = light.sample_emission(&scene.shapes, sphere, u_sel, u_pos, sampler.next_2d()) else { return };
+    let Some(e) = light.sample_emission(&scene.shapes, sphere, u_sel, u_pos, sampler.next_2d()) else { return 0 };
     let mut flux: Rgb = e.weight * (1.0 / dist.pmf(li));
     let o = e.n.map_or(e.o, |n| offset_origin(e.o, n, e.d));
     let mut ray = Ray::new(o, e.d);
@@ -187,7 +188,7 @@ pub fn trace_photon(
     let mut segments = 0u32;
     let max_segments = settings.max_segments.min(MAX_SEGMENTS);
     while segments < max_segments {
-        let Some(si) = scene.intersect(&ray) else { return };
+        let Some(si) = scene.intersect(&ray) else { return segments + 1 };
         segments += 1;
         let bsdf = scene.bsdf(&si);
         let wo = si.frame.to_local(si.wo);
@@ -197,25 +198,26 @@ pub fn trace_photon(
             store(Photon::new(si.p, si.wo, n, flux, segments), segments > 1 && specular_only);
         }
         if segments >= max_segments {
-            return;
+            return segments;
         }
         let u_lobe = sampler.next_1d();
-        let Some(bs) = bsdf.sample(wo, u_lobe, sampler.next_2d(), TransportMode::Importance) else { return };
+        let Some(bs) = bsdf.sample(wo, u_lobe, sampler.next_2d(), TransportMode::Importance) else { return segments };
         let f_new = flux * bs.weight;
         specular_only &= bs.lobe.is_specular();
         // Russian roulette: q = min(1, max F′ / max F), F ← F′/q keeps the flux.
         let (m_old, m_new) = (flux.max_component(), f_new.max_component());
         if m_new <= 0.0 || !m_new.is_finite() {
-            return;
+            return segments;
         }
         flux = f_new;
         if segments >= settings.rr_depth {
             let q = (m_new / m_old).min(1.0);
             if sampler.next_1d() >= q {
-                return;
+                return segments;
             }
             flux = f_new * (1.0 / q);
         }
         ray = si.spawn_ray(si.frame.to_world(bs.wi));
     }
+    segments
 }
