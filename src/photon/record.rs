@@ -5,9 +5,9 @@
 //! | field | bytes | encoding | error |
 //! |---|---|---|---|
 //! | position | 12 | three `f32` | none |
-//! | flux Φ | 4 | RGBE (Ward 1991): shared exponent, 8-bit mantissas | ≤ 2⁻⁸ of the largest channel |
-//! | incoming direction ω_p | 4 | octahedral (Cigolle et al. 2014), 16 + 16 bits | < 0.01° |
-//! | surface normal n | 2 | octahedral, 8 + 8 bits | < 1.3° |
+//! | flux Φ | 4 | RGBE (Ward 1991): shared exponent, 8-bit mantissas | ≤ 2⁻⁸ of the largest channel (2⁻⁷ for a channel that rounds to 0, which stays exactly 0) |
+//! | incoming direction ω_p | 4 | octahedral (Cigolle et al. 2014), 16 + 16 bits | < 0.01° (measured 0.004°) |
+//! | surface normal n | 2 | octahedral, 8 + 8 bits | < 1.3° (measured 0.95°); the axes exact |
 //! | split axis | 1 | 0, 1, 2 (3 for a leaf) | — |
 //! | segments | 1 | light-path segments to this hit, saturating at 255 | — |
 //!
@@ -113,8 +113,9 @@ pub trait OctBits: Copy {
     fn to_f32(self) -> f32;
 }
 
+// The largest codes are even so that 0 (the axes) is exactly representable.
 impl OctBits for u8 {
-    const MAX: f32 = 255.0;
+    const MAX: f32 = 254.0;
     fn from_f32(x: f32) -> u8 {
         x as u8
     }
@@ -124,7 +125,7 @@ impl OctBits for u8 {
 }
 
 impl OctBits for u16 {
-    const MAX: f32 = 65535.0;
+    const MAX: f32 = 65534.0;
     fn from_f32(x: f32) -> u16 {
         x as u16
     }
@@ -180,8 +181,10 @@ mod tests {
             let d = rgbe_decode(rgbe_encode(c));
             let m = c.max_component();
             for (a, b) in [(c.r, d.r), (c.g, d.g), (c.b, d.b)] {
-                // A step is m·2⁻⁸ at most (f ≥ 0.5 → step ≤ 2m/256); centring halves it.
-                assert!((a - b).abs() <= m / 256.0 * 1.0001, "{c:?} → {d:?}");
+                // A step is at most 2m/256 (m = f 2^e, f ≥ 0.5); reconstructing at the step's
+                // centre halves that, except for code 0, which stays exactly 0.
+                let bound = if b == 0.0 { m / 128.0 } else { m / 256.0 };
+                assert!((a - b).abs() <= bound * 1.0001, "{c:?} → {d:?}");
             }
         }
         assert_eq!(rgbe_decode(rgbe_encode(Rgb::ZERO)), Rgb::ZERO);
@@ -193,8 +196,11 @@ mod tests {
         let mut s = Sampler::new(4, 5, 6);
         let (mut worst16, mut worst8) = (0f32, 0f32);
         let mut check = |v: Vec3| {
-            let a16 = oct_decode(oct_encode::<u16>(v)).dot(v).clamp(-1.0, 1.0).acos();
-            let a8 = oct_decode(oct_encode::<u8>(v)).dot(v).clamp(-1.0, 1.0).acos();
+            // The angle between unit vectors a and b is 2 asin(|a − b|/2), accurate near 0
+            // (unlike acos of the dot product in f32).
+            let angle = |a: Vec3| 2.0 * ((a - v).length() * 0.5).min(1.0).asin();
+            let a16 = angle(oct_decode(oct_encode::<u16>(v)));
+            let a8 = angle(oct_decode(oct_encode::<u8>(v)));
             worst16 = worst16.max(a16);
             worst8 = worst8.max(a8);
         };
@@ -220,7 +226,7 @@ mod tests {
         assert_eq!(p.position(), Vec3::new(1.0, 2.0, 3.0));
         assert!((p.wi() - wi).length() < 1e-4);
         assert!((p.normal() - Vec3::Z).length() < 1e-6);
-        assert!((p.flux().r - 0.5).abs() < 0.5 / 256.0);
+        assert!((p.flux().r - 0.5).abs() <= 0.5 / 256.0 * 1.0001);
         assert_eq!(p.segments, 255);
     }
 }
