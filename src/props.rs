@@ -185,6 +185,11 @@ impl Props {
         SceneError::new(self.loc_of(name), format!("{} '{}': {message}", self.class, self.plugin))
     }
 
+    /// An error about the value of property `name`, naming it: "… 'name' must be …".
+    pub fn invalid(&self, name: &str, message: impl fmt::Display) -> SceneError {
+        self.error(name, format!("'{name}' {message}"))
+    }
+
     /// An integer (`<integer>`).
     pub fn get_int(&self, name: &str, default: i64) -> SceneResult<i64> {
         match self.take(name) {

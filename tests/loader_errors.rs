@@ -123,7 +123,7 @@ fn undefined_variable() {
 fn absurd_resolution() {
     let body = "  <sensor type=\"perspective\">\n    <float name=\"fov\" value=\"40\"/>\n    <film type=\"hdrfilm\">\n      <integer name=\"width\" value=\"1000000\"/>\n    </film>\n  </sensor>";
     let e = error_in(body);
-    assert_eq!(e, "scene.xml:5:7: film 'hdrfilm': must lie in [1, 65536], not 1000000");
+    assert_eq!(e, "scene.xml:5:7: film 'hdrfilm': 'width' must lie in [1, 65536], not 1000000");
 }
 
 #[test]
@@ -141,7 +141,41 @@ fn unknown_integrator_parameter() {
 #[test]
 fn unknown_integrator() {
     let e = error_in("  <integrator type=\"bdpt\"/>");
-    assert_eq!(e, "scene.xml:2:3: unknown integrator 'bdpt' (foton has: path)");
+    assert_eq!(e, "scene.xml:2:3: unknown integrator 'bdpt' (foton has: path, photonmapper)");
+}
+
+#[test]
+fn photonmapper_parameters_are_checked() {
+    let e = error_in(
+        "  <integrator type=\"photonmapper\">\n    <string name=\"kernel\" value=\"epanechnikov\"/>\n  </integrator>",
+    );
+    assert_eq!(
+        e,
+        "scene.xml:3:5: integrator 'photonmapper': unknown kernel 'epanechnikov' (use box, cone or gaussian)"
+    );
+    let e = error_in(
+        "  <integrator type=\"photonmapper\">\n    <integer name=\"globalPhotons\" value=\"10\"/>\n    \
+         <integer name=\"global_photons\" value=\"10\"/>\n  </integrator>",
+    );
+    assert_eq!(
+        e,
+        "scene.xml:3:5: integrator 'photonmapper': 'globalPhotons' and 'global_photons' are the same parameter; give one"
+    );
+    let e = error_in(
+        "  <integrator type=\"photonmapper\">\n    <integer name=\"glossySamples\" value=\"0\"/>\n  </integrator>",
+    );
+    assert_eq!(
+        e,
+        "scene.xml:3:5: glossy_samples must be at least 1 with final gathering (or set final_gather to false)"
+    );
+    let e = error_in(
+        "  <integrator type=\"photonmapper\">\n    <float name=\"globalLookupRadius\" value=\"-1\"/>\n  </integrator>",
+    );
+    assert_eq!(e, "scene.xml:3:5: integrator 'photonmapper': 'globalLookupRadius' must be positive, not -1");
+    let e = error_in(
+        "  <integrator type=\"photonmapper\">\n    <integer name=\"volumePhotons\" value=\"10\"/>\n  </integrator>",
+    );
+    assert_eq!(e, "scene.xml:3:5: unused parameter 'volumePhotons' (integer) in integrator 'photonmapper'");
 }
 
 #[test]

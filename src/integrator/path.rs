@@ -40,10 +40,10 @@ impl PathIntegrator {
         let rr_depth = props.get_int("rr_depth", 5)?;
         let hide_emitters = props.get_bool("hide_emitters", false)?;
         if max_depth < -1 {
-            return Err(props.error("max_depth", format!("must be −1 (unbounded) or ≥ 0, not {max_depth}")));
+            return Err(props.invalid("max_depth", format!("must be −1 (unbounded) or ≥ 0, not {max_depth}")));
         }
         if !(1..=i64::from(u32::MAX)).contains(&rr_depth) {
-            return Err(props.error("rr_depth", format!("must be positive, not {rr_depth}")));
+            return Err(props.invalid("rr_depth", format!("must be positive, not {rr_depth}")));
         }
         let max_depth = if max_depth == -1 { u32::MAX } else { max_depth.min(i64::from(u32::MAX)) as u32 };
         Ok(PathIntegrator { max_depth, rr_depth: rr_depth as u32, hide_emitters })

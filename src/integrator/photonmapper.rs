@@ -125,7 +125,7 @@ fn count(props: &Props, snake: &str, camel: &str, default: i64, min: i64) -> Sce
     let name = pick(props, snake, camel)?;
     let v = props.get_int(name, default)?;
     if v < min || v > i64::from(u32::MAX) {
-        return Err(props.error(name, format!("must be between {min} and {}, not {v}", u32::MAX)));
+        return Err(props.invalid(name, format!("must be between {min} and {}, not {v}", u32::MAX)));
     }
     Ok(v)
 }
@@ -138,15 +138,14 @@ impl PhotonMapper {
             let name = pick(props, snake, camel)?;
             let r = props.get_float(name, default)?;
             if !(r > 0.0 && r.is_finite()) {
-                return Err(props.error(name, format!("must be positive, not {r}")));
+                return Err(props.invalid(name, format!("must be positive, not {r}")));
             }
             Ok(r)
         };
         let max_depth = count(props, "max_depth", "maxDepth", -1, -1)?;
-        let kernel_name = pick(props, "kernel", "kernel")?;
-        let kernel_str = props.get_string(kernel_name, "box")?;
+        let kernel_str = props.get_string("kernel", "box")?;
         let kernel = Kernel::from_name(&kernel_str).ok_or_else(|| {
-            props.error(kernel_name, format!("unknown kernel '{kernel_str}' (use box, cone or gaussian)"))
+            props.error("kernel", format!("unknown kernel '{kernel_str}' (use box, cone or gaussian)"))
         })?;
         let pm = PhotonMapper {
             global_photons: count(props, "global_photons", "globalPhotons", d.global_photons as i64, 0)? as usize,

@@ -381,10 +381,10 @@ impl<'a> Builder<'a> {
                 let cutoff = props.get_float("cutoff_angle", 20.0)?;
                 let beam = props.get_float("beam_width", cutoff * 0.75)?;
                 if !(cutoff > 0.0 && cutoff <= 180.0) {
-                    return Err(props.error("cutoff_angle", format!("must lie in (0, 180] degrees, not {cutoff}")));
+                    return Err(props.invalid("cutoff_angle", format!("must lie in (0, 180] degrees, not {cutoff}")));
                 }
                 if !(beam > 0.0 && beam <= cutoff) {
-                    return Err(props.error("beam_width", format!("must lie in (0, cutoff_angle], not {beam}")));
+                    return Err(props.invalid("beam_width", format!("must lie in (0, cutoff_angle], not {beam}")));
                 }
                 let m = props.get_transform("to_world")?;
                 let to_world =
@@ -518,7 +518,7 @@ fn build_sensor_with_fov(e: &Element, default_fov: Option<f32>) -> SceneResult<(
         None => props.get_float_required("fov")?,
     };
     if !(fov > 0.0 && fov < 180.0) {
-        return Err(props.error("fov", format!("must lie in (0, 180) degrees, not {fov}")));
+        return Err(props.invalid("fov", format!("must lie in (0, 180) degrees, not {fov}")));
     }
     let axis = match props.get_string("fov_axis", "x")?.as_str() {
         "x" => FovAxis::X,
@@ -539,7 +539,7 @@ fn build_sensor_with_fov(e: &Element, default_fov: Option<f32>) -> SceneResult<(
     }
     let focus = props.get_float("focus_distance", far)?;
     if focus.is_nan() || focus <= 0.0 {
-        return Err(props.error("focus_distance", "must be positive"));
+        return Err(props.invalid("focus_distance", "must be positive"));
     }
     let to_world = props.get_transform("to_world")?;
     props.finish()?;
@@ -561,7 +561,7 @@ fn build_film(e: &Element) -> SceneResult<FilmSettings> {
     let height = props.get_int("height", 576)?;
     for (n, v) in [("width", width), ("height", height)] {
         if !(1..=MAX_SIDE).contains(&v) {
-            return Err(props.error(n, format!("must lie in [1, {MAX_SIDE}], not {v}")));
+            return Err(props.invalid(n, format!("must lie in [1, {MAX_SIDE}], not {v}")));
         }
     }
     if width * height > MAX_PIXELS {
@@ -612,7 +612,7 @@ fn build_film(e: &Element) -> SceneResult<FilmSettings> {
 
 fn positive(props: &Props, name: &str, default: f32) -> SceneResult<f32> {
     let v = props.get_float(name, default)?;
-    if v > 0.0 && v <= 64.0 { Ok(v) } else { Err(props.error(name, format!("must lie in (0, 64], not {v}"))) }
+    if v > 0.0 && v <= 64.0 { Ok(v) } else { Err(props.invalid(name, format!("must lie in (0, 64], not {v}"))) }
 }
 
 fn build_sampler(e: &Element) -> SceneResult<(u32, u64)> {
@@ -626,11 +626,11 @@ fn build_sampler(e: &Element) -> SceneResult<(u32, u64)> {
     }
     let spp = props.get_int("sample_count", 4)?;
     if !(1..=(1 << 24)).contains(&spp) {
-        return Err(props.error("sample_count", format!("must lie in [1, 16777216], not {spp}")));
+        return Err(props.invalid("sample_count", format!("must lie in [1, 16777216], not {spp}")));
     }
     let seed = props.get_int("seed", 0)?;
     if seed < 0 {
-        return Err(props.error("seed", "must not be negative"));
+        return Err(props.invalid("seed", "must not be negative"));
     }
     props.finish()?;
     Ok((spp as u32, seed as u64))

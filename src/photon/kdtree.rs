@@ -12,7 +12,7 @@
 //! maximum radius).
 
 use crate::math::Vec3;
-use std::cmp::Ordering;
+use rayon::prelude::*;
 
 /// A point the tree can hold: a position and room for the split axis.
 pub trait KdPoint: Copy + Send + Sync {
@@ -39,15 +39,31 @@ impl KdPoint for super::Photon {
     }
 }
 
+/// The part of a node that queries read: its position and split axis, 16 bytes, so that four
+/// share a cache line (the payload `T` is read only for points inside the search radius).
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(C, align(16))]
+struct Node {
+    p: [f32; 3],
+    axis: u32,
+}
+
 /// A left-balanced kd-tree.
 #[derive(Clone, Debug)]
 pub struct KdTree<T> {
-    /// Nodes in heap order; index 0 is unused (a copy of the root), node i at `nodes[i]`.
-    nodes: Vec<T>,
+    /// Positions and split axes in heap order; node i at `nodes[i]`, index 0 unused.
+    nodes: Vec<Node>,
+    /// The points in the same order; index 0 is a copy of the root.
+    items: Vec<T>,
 }
 
 /// Subtrees at least this large are built in parallel.
 const PARALLEL_MIN: usize = 1 << 14;
+
+/// Subtrees of at most this many levels are searched by scanning all their nodes, level by
+/// level (each level of a subtree is contiguous in heap order), instead of by descending. At
+/// least 2, so that every node descended through has both children.
+const SCAN_LEVELS: u32 = 3;
 
 /// Size of the left subtree of a complete, left-balanced tree of `n` nodes.
 #[must_use]
@@ -62,41 +78,62 @@ pub fn left_size(n: usize) -> usize {
     (full - 1) / 2 + (n - full).min(half)
 }
 
+/// A far subtree still to visit: its root, the squared distance from the query to its cell
+/// (`rd`), and the squared per-axis distances to the cell that make up `rd`.
+#[derive(Clone, Copy, Default)]
+struct Pending {
+    node: u32,
+    rd: f32,
+    off2: [f32; 3],
+}
+
 impl<T: KdPoint> KdTree<T> {
     /// Balances `points` into a tree.
+    ///
+    /// # Panics
+    /// With `u32::MAX` points or more (heap indices are `u32`).
     #[must_use]
-    pub fn build(mut points: Vec<T>) -> KdTree<T> {
-        let Some(&first) = points.first() else { return KdTree { nodes: Vec::new() } };
+    pub fn build(points: Vec<T>) -> KdTree<T> {
+        let n = points.len();
+        if n == 0 {
+            return KdTree { nodes: Vec::new(), items: Vec::new() };
+        }
+        assert!(n < u32::MAX as usize, "too many points for a kd-tree: {n}");
+        let mut points = points;
+        let t0 = std::time::Instant::now();
         split(&mut points);
-        let mut nodes = vec![first; points.len() + 1];
-        to_heap(&points, &mut nodes, 1);
-        nodes[0] = nodes[1];
-        KdTree { nodes }
+        let t1 = std::time::Instant::now();
+        // In-order → heap order: node h is the point at in-order position `in_order(h, n)`.
+        let items: Vec<T> = (0..=n).into_par_iter().map(|h| points[in_order(h.max(1), n)]).collect();
+        drop(points);
+        let nodes: Vec<Node> = items.par_iter().map(|t| Node { p: t.pos(), axis: u32::from(t.axis()) }).collect();
+        if std::env::var_os("KDT_TIME").is_some() { eprintln!("TIMING split {:?} heap {:?}", t1 - t0, t1.elapsed()); }
+        KdTree { nodes, items }
     }
 
     /// Number of points.
     #[must_use]
     pub fn len(&self) -> usize {
-        self.nodes.len().saturating_sub(1)
+        self.items.len().saturating_sub(1)
     }
 
     /// True when the tree holds no point.
     #[must_use]
     pub fn is_empty(&self) -> bool {
-        self.nodes.len() <= 1
+        self.items.len() <= 1
     }
 
     /// The points in heap order (node i at index i − 1).
     #[must_use]
     pub fn points(&self) -> &[T] {
-        self.nodes.get(1..).unwrap_or(&[])
+        self.items.get(1..).unwrap_or(&[])
     }
 
     /// The node with heap index `i` (from 1).
     #[must_use]
     #[inline]
     pub fn node(&self, i: u32) -> &T {
-        &self.nodes[i as usize]
+        &self.items[i as usize]
     }
 
     /// The (up to) `k` nearest points to `x` within distance √`r2_max` that `accept` admits,
@@ -109,46 +146,62 @@ impl<T: KdPoint> KdTree<T> {
         if n == 0 || k == 0 {
             return r2_max;
         }
+        out.reserve(k);
+        // Both of length n + 1, so that the compiler can drop most bounds checks.
+        let nodes = &self.nodes[..=n];
+        let items = &self.items[..=n];
         let x = x.to_array();
         let mut r2 = r2_max;
-        // Far subtrees still to visit, with the squared distance to their splitting plane.
-        let mut stack: [(u32, f32); 64] = [(0, 0.0); 64];
+        // Offers node j to the heap.
+        let mut visit = |j: usize, r2: f32| -> f32 {
+            let p = nodes[j].p;
+            let d2 = (p[0] - x[0]).powi(2) + (p[1] - x[1]).powi(2) + (p[2] - x[2]).powi(2);
+            if d2 < r2 && accept(&items[j]) { heap_insert(out, k, d2, j as u32, r2) } else { r2 }
+        };
+        // Nodes above this index have subtrees of at most SCAN_LEVELS levels (i·2^L > n).
+        let scan_from = n >> SCAN_LEVELS;
+        // Far subtrees still to visit; their depths increase up the stack, so 32 suffice.
+        let mut stack = [Pending::default(); 32];
         let mut top = 0usize;
-        let mut i = 1usize;
+        let (mut i, mut rd, mut off2) = (1usize, 0.0f32, [0.0f32; 3]);
         loop {
-            // Walk down from node i, nearer child first, pushing the farther one.
-            loop {
-                let node = &self.nodes[i];
-                let p = node.pos();
-                let d2 = (p[0] - x[0]).powi(2) + (p[1] - x[1]).powi(2) + (p[2] - x[2]).powi(2);
-                if d2 < r2 && accept(node) {
-                    r2 = heap_insert(out, k, d2, i as u32, r2);
-                }
-                let left = 2 * i;
-                if left > n {
-                    break;
-                }
-                let axis = node.axis() as usize;
-                let delta = x[axis] - p[axis];
-                let (near, far) = if delta < 0.0 { (left, left + 1) } else { (left + 1, left) };
-                if far <= n && delta * delta < r2 {
-                    stack[top] = (far as u32, delta * delta);
+            // Walk down from node i, nearer child first, pushing the farther one. The cell of
+            // the nearer child is as far from x as its parent's; the farther one's is as far,
+            // with the distance along the split axis replaced by that to the plane (Arya &
+            // Mount 1993): rd' = rd − off²[a] + δ².
+            while i <= scan_from {
+                r2 = visit(i, r2);
+                let node = nodes[i];
+                let a = node.axis as usize % 3;
+                let delta = x[a] - node.p[a];
+                let (near, far) = if delta < 0.0 { (2 * i, 2 * i + 1) } else { (2 * i + 1, 2 * i) };
+                let rd_far = rd - off2[a] + delta * delta;
+                if rd_far < r2 {
+                    let mut o = off2;
+                    o[a] = delta * delta;
+                    stack[top] = Pending { node: far as u32, rd: rd_far, off2: o };
                     top += 1;
-                }
-                if near > n {
-                    break;
                 }
                 i = near;
             }
-            // Next far subtree that the current radius still reaches.
+            // A small subtree: every node of each of its levels, which are runs in the array.
+            let (mut lo, mut width) = (i, 1usize);
+            while lo <= n {
+                for j in lo..(lo + width).min(n + 1) {
+                    r2 = visit(j, r2);
+                }
+                lo *= 2;
+                width *= 2;
+            }
+            // Next far subtree whose cell the current radius still reaches.
             loop {
                 if top == 0 {
                     return r2;
                 }
                 top -= 1;
-                let (j, plane2) = stack[top];
-                if plane2 < r2 {
-                    i = j as usize;
+                let e = stack[top];
+                if e.rd < r2 {
+                    (i, rd, off2) = (e.node as usize, e.rd, e.off2);
                     break;
                 }
             }
@@ -165,15 +218,17 @@ fn heap_insert(h: &mut Vec<(f32, u32)>, k: usize, d2: f32, i: u32, r2: f32) -> f
         let mut c = h.len() - 1;
         while c > 0 {
             let parent = (c - 1) / 2;
-            if h[parent].0 >= h[c].0 {
+            if h[parent].0 >= d2 {
                 break;
             }
-            h.swap(parent, c);
+            h[c] = h[parent];
             c = parent;
         }
+        h[c] = (d2, i);
         return if h.len() == k { h[0].0 } else { r2 };
     }
     // Replace the farthest and sift down.
+    let h = h.as_mut_slice();
     let len = h.len();
     let mut c = 0;
     loop {
@@ -194,7 +249,7 @@ fn heap_insert(h: &mut Vec<(f32, u32)>, k: usize, d2: f32, i: u32, r2: f32) -> f
 }
 
 /// Partitions `pts` recursively so that each subtree's root sits at its in-order position
-/// (index `left_size(len)` of its slice), with its split axis set.
+/// (index `left_size(len)` of its slice), with its split axis set (3 for a leaf).
 fn split<T: KdPoint>(pts: &mut [T]) {
     let n = pts.len();
     if n <= 1 {
@@ -203,13 +258,13 @@ fn split<T: KdPoint>(pts: &mut [T]) {
         }
         return;
     }
-    // Axis of largest extent.
-    let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
-    for p in pts.iter() {
-        let q = p.pos();
+    // Axis of largest extent. (`if` rather than f32::min/max: plain minss/maxss, no NaN logic.)
+    let (mut lo, mut hi) = (pts[0].pos(), pts[0].pos());
+    for q in pts.iter() {
+        let q = q.pos();
         for a in 0..3 {
-            lo[a] = lo[a].min(q[a]);
-            hi[a] = hi[a].max(q[a]);
+            lo[a] = if q[a] < lo[a] { q[a] } else { lo[a] };
+            hi[a] = if q[a] > hi[a] { q[a] } else { hi[a] };
         }
     }
     let ext = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
@@ -221,7 +276,12 @@ fn split<T: KdPoint>(pts: &mut [T]) {
         2
     };
     let m = left_size(n);
-    pts.select_nth_unstable_by(m, |a, b| a.pos()[axis].partial_cmp(&b.pos()[axis]).unwrap_or(Ordering::Equal));
+    // Median selection, with the axis a constant in each instance of the comparison.
+    match axis {
+        0 => select::<T, 0>(pts, m),
+        1 => select::<T, 1>(pts, m),
+        _ => select::<T, 2>(pts, m),
+    }
     pts[m].set_axis(axis as u8);
     let (left, rest) = pts.split_at_mut(m);
     let right = &mut rest[1..];
@@ -233,15 +293,28 @@ fn split<T: KdPoint>(pts: &mut [T]) {
     }
 }
 
-/// Writes the in-order subtree `pts` into `heap` with its root at heap index `i`.
-fn to_heap<T: KdPoint>(pts: &[T], heap: &mut [T], i: usize) {
-    if pts.is_empty() {
-        return;
+/// Puts the m-th smallest on axis `A` at index m, the smaller (or equal) before, the larger after.
+fn select<T: KdPoint, const A: usize>(pts: &mut [T], m: usize) {
+    pts.select_nth_unstable_by(m, |a, b| a.pos()[A].total_cmp(&b.pos()[A]));
+}
+
+/// In-order position (from 0) of heap node `h` (from 1) of a left-balanced tree of `n` nodes.
+#[must_use]
+fn in_order(h: usize, n: usize) -> usize {
+    // The last level, `last`, holds the `rest` nodes beyond the full levels above it.
+    let last = usize::BITS - 1 - n.leading_zeros();
+    let rest = n + 1 - (1 << last);
+    let d = usize::BITS - 1 - h.leading_zeros();
+    let j = h - (1 << d);
+    if d == last {
+        // After j nodes of the last level and the j nodes between them.
+        return 2 * j;
     }
-    let m = left_size(pts.len());
-    heap[i] = pts[m];
-    to_heap(&pts[..m], heap, 2 * i);
-    to_heap(&pts[m + 1..], heap, 2 * i + 1);
+    // In the full tree of `last` levels, node (d, j) follows (2j + 1)·2^(last−1−d) − 1 nodes;
+    // below it, the last level would have (2j + 1)·2^(last−1−d) slots before it, of which the
+    // first `rest` are filled.
+    let before = (2 * j + 1) << (last - 1 - d);
+    before - 1 + before.min(rest)
 }
 
 #[cfg(test)]
@@ -256,6 +329,27 @@ mod tests {
         }
         for n in 1..2000 {
             assert_eq!(left_size(n), count(2, n), "n = {n}");
+        }
+    }
+
+    #[test]
+    fn in_order_positions_match_the_recursive_layout() {
+        // In-order position of each heap node, from the recursive definition (root of a slice
+        // of `len` at `start + left_size(len)`).
+        fn walk(start: usize, len: usize, h: usize, pos: &mut [usize]) {
+            if len > 0 {
+                let m = left_size(len);
+                pos[h] = start + m;
+                walk(start, m, 2 * h, pos);
+                walk(start + m + 1, len - m - 1, 2 * h + 1, pos);
+            }
+        }
+        for n in 1..2000 {
+            let mut pos = vec![0; n + 1];
+            walk(0, n, 1, &mut pos);
+            for h in 1..=n {
+                assert_eq!(in_order(h, n), pos[h], "n = {n}, h = {h}");
+            }
         }
     }
 }
