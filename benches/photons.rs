@@ -24,7 +24,7 @@ fn bench(c: &mut Criterion) {
     let rays_per_batch: u64 = (0..n)
         .map(|i| {
             let mut s = Sampler::new(1, u64::MAX, i);
-            u64::from(trace_photon(&scene, &dist, sphere, &settings, &mut s, |_, _| {}))
+            u64::from(trace_photon(&scene, &dist, sphere, &settings, true, &mut s, |_, _| {}))
         })
         .sum();
     eprintln!("{n} photons cast {rays_per_batch} rays ({:.2} per photon)", rays_per_batch as f64 / n as f64);
@@ -34,7 +34,7 @@ fn bench(c: &mut Criterion) {
             let mut stored = 0usize;
             for i in 0..n {
                 let mut s = Sampler::new(1, u64::MAX, i);
-                trace_photon(&scene, &dist, sphere, &settings, &mut s, |p, _| stored += black_box(p).segments as usize);
+                trace_photon(&scene, &dist, sphere, &settings, true, &mut s, |p, _| stored += black_box(p).segments as usize);
             }
             stored
         })

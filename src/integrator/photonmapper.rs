@@ -185,11 +185,14 @@ impl PhotonMapper {
             rr_depth: self.rr_depth,
             seed,
         };
+        let t0 = Instant::now();
         let traced = photon::trace(scene, &settings);
+        let t_trace = t0.elapsed().as_secs_f64();
         let global_closed = traced.global.closed_early;
         let caustic_closed = traced.caustic.closed_early;
         let emitted = traced.emitted;
         let (global, caustic) = rayon::join(|| PhotonMap::new(traced.global), || PhotonMap::new(traced.caustic));
+        let t_balance = t0.elapsed().as_secs_f64() - t_trace;
         let radius = scene.bounds().bounding_sphere().1;
         let global_lookup = Lookup {
             k: self.lookup_size,
@@ -201,7 +204,8 @@ impl PhotonMapper {
         let caustic_lookup = Lookup { r_max: self.caustic_lookup_radius * radius, ..global_lookup };
         let irradiance = (self.precompute_irradiance && self.final_gather && self.max_depth == u32::MAX)
             .then(|| IrradianceCache::build(&global, &global_lookup, IRRADIANCE_STRIDE));
-        Maps { global, caustic, irradiance, global_lookup, caustic_lookup, emitted, global_closed, caustic_closed }
+        let seconds = [t_trace, t_balance, t0.elapsed().as_secs_f64() - t_trace - t_balance];
+        Maps { global, caustic, irradiance, global_lookup, caustic_lookup, emitted, global_closed, caustic_closed, seconds }
     }
 }
 
@@ -224,6 +228,8 @@ pub struct Maps {
     pub global_closed: bool,
     /// The caustic map was closed before its target.
     pub caustic_closed: bool,
+    /// Seconds spent tracing, balancing and precomputing irradiance.
+    pub seconds: [f64; 3],
 }
 
 impl Integrator for PhotonMapper {
@@ -231,11 +237,14 @@ impl Integrator for PhotonMapper {
         let t0 = Instant::now();
         let maps = self.build_maps(scene, opts.seed);
         let mut log = vec![format!(
-            "photons: {} global, {} caustic from {} emitted in {:.2} s{}",
+            "photons: {} global, {} caustic from {} emitted in {:.2} s (trace {:.2}, balance {:.2}, irradiance {:.2}){}",
             maps.global.len(),
             maps.caustic.len(),
             maps.emitted,
             t0.elapsed().as_secs_f64(),
+            maps.seconds[0],
+            maps.seconds[1],
+            maps.seconds[2],
             maps.irradiance.as_ref().map_or(String::new(), |c| format!(", irradiance at {} photons", c.len())),
         )];
         for (closed, name, n) in

@@ -22,9 +22,10 @@ const PHOTON_STREAM: u64 = u64::MAX;
 /// A photon path never has more segments than this (a closed box of perfect mirrors would
 /// otherwise keep a photon forever).
 pub const MAX_SEGMENTS: u32 = 1024;
-/// An unfilled map is closed early when filling it would take more than this many times the
-/// photons the first full map needed (e.g. a caustic map in a scene without glass).
-const CLOSE_FACTOR: f64 = 64.0;
+/// A map that stores fewer photons than this per photon emitted is closed early, at the count
+/// it has (e.g. the caustic map of a scene without glass); its estimates stay unbiased, only
+/// noisier.
+pub const MIN_STORE_RATE: f64 = 0.01;
 
 /// What to trace.
 #[derive(Clone, Copy, Debug)]
@@ -84,14 +85,13 @@ pub fn trace(scene: &Scene, settings: &TraceSettings) -> Traced {
     let Some(dist) = light_distribution(scene) else { return out };
     let targets = [settings.global, settings.caustic];
     let mut full = [targets[0] == 0, targets[1] == 0];
-    let mut first_full: Option<u64> = None;
     let hard_cap = (targets.iter().max().copied().unwrap_or(0) as u64).saturating_mul(100).max(CHUNK);
     let mut batch = 16 * CHUNK;
     while !(full[0] && full[1]) && out.emitted < hard_cap {
         let start = out.emitted;
         let chunks: Vec<ChunkPhotons> = (0..batch / CHUNK)
             .into_par_iter()
-            .map(|c| trace_chunk(scene, &dist, settings, start + c * CHUNK))
+            .map(|c| trace_chunk(scene, &dist, settings, start + c * CHUNK, !full[0]))
             .collect();
         for (c, chunk) in chunks.into_iter().enumerate() {
             let base = start + c as u64 * CHUNK;
@@ -105,30 +105,26 @@ pub fn trace(scene: &Scene, settings: &TraceSettings) -> Traced {
                     if map.photons.len() == targets[m] {
                         map.emitted = base + u64::from(j) + 1;
                         full[m] = true;
-                        first_full.get_or_insert(map.emitted);
                         break;
                     }
                 }
             }
         }
         out.emitted = start + batch;
-        // Close a map whose fill rate says it would need far more photons than the other.
+        // Close a map that fills too slowly.
         for (m, map) in [&mut out.global, &mut out.caustic].into_iter().enumerate() {
             if full[m] {
                 continue;
             }
             map.emitted = out.emitted;
-            let need = targets[m] as f64 * out.emitted as f64 / map.photons.len().max(1) as f64;
-            let rate_zero = map.photons.is_empty();
-            if let Some(f) = first_full
-                && (rate_zero || need > CLOSE_FACTOR * f as f64)
-            {
+            if (map.photons.len() as f64) < MIN_STORE_RATE * out.emitted as f64 {
                 full[m] = true;
                 map.closed_early = true;
             }
         }
-        // The next batch: what the slower of the maps that are filling still needs at its rate
-        // so far (doubling while none has a photon yet), within limits.
+        // The next batch: what the faster-filling map still needs at its rate so far (so that
+        // the caustic-only phase starts as soon as the global map is full; doubling while no
+        // filling map has a photon yet), within limits.
         let need = [&out.global, &out.caustic]
             .iter()
             .enumerate()
@@ -137,7 +133,7 @@ pub fn trace(scene: &Scene, settings: &TraceSettings) -> Traced {
                 let left = (targets[m] - map.photons.len()) as f64;
                 (left * out.emitted as f64 / map.photons.len() as f64 * 1.1) as u64
             })
-            .max()
+            .min()
             .unwrap_or(2 * batch);
         batch = need.clamp(16 * CHUNK, 1024 * CHUNK).div_ceil(CHUNK) * CHUNK;
     }
@@ -150,13 +146,22 @@ pub fn trace(scene: &Scene, settings: &TraceSettings) -> Traced {
     out
 }
 
-fn trace_chunk(scene: &Scene, dist: &Distribution1D, settings: &TraceSettings, first: u64) -> ChunkPhotons {
+/// Traces photons `first..first + CHUNK`; with `global` false only caustic paths are followed.
+fn trace_chunk(
+    scene: &Scene,
+    dist: &Distribution1D,
+    settings: &TraceSettings,
+    first: u64,
+    global: bool,
+) -> ChunkPhotons {
     let mut out = ChunkPhotons::default();
     let sphere = scene.bounds().bounding_sphere();
     for j in 0..CHUNK {
         let mut sampler = Sampler::new(settings.seed, PHOTON_STREAM, first + j);
-        let _rays = trace_photon(scene, dist, sphere, settings, &mut sampler, |photon, caustic| {
-            out.global.push((photon, j as u16));
+        let _rays = trace_photon(scene, dist, sphere, settings, global, &mut sampler, |photon, caustic| {
+            if global {
+                out.global.push((photon, j as u16));
+            }
             if caustic {
                 out.caustic.push((photon, j as u16));
             }
@@ -166,12 +171,14 @@ fn trace_chunk(scene: &Scene, dist: &Distribution1D, settings: &TraceSettings, f
 }
 
 /// Traces one photon, calling `store(photon, is_caustic)` at each smooth hit; returns the
-/// number of rays cast.
+/// number of rays cast. With `global` false the photon ends at its first smooth hit, after
+/// which it can no longer be a caustic photon (L S+ D).
 pub fn trace_photon(
     scene: &Scene,
     dist: &Distribution1D,
     sphere: (crate::math::Vec3, f32),
     settings: &TraceSettings,
+    global: bool,
     sampler: &mut Sampler,
     mut store: impl FnMut(Photon, bool),
 ) -> u32 {
@@ -196,6 +203,9 @@ pub fn trace_photon(
             let n = if si.ng.dot(si.wo) >= 0.0 { si.ng } else { -si.ng };
             // Global: L (S|D)* D; caustic: L S+ D.
             store(Photon::new(si.p, si.wo, n, flux, segments), segments > 1 && specular_only);
+            if !global {
+                return segments;
+            }
         }
         if segments >= max_segments {
             return segments;
