@@ -352,3 +352,62 @@ fn the_caustic_behind_glass_matches_light_tracing() {
     eprintln!("path: {:.4} of the caustic's energy", p_in / ref_in);
     assert!(p_in < 0.5 * ref_in, "the path tracer should miss the caustic: {p_in} vs {ref_in}");
 }
+
+#[test]
+fn components_add_up_to_the_image() {
+    let loaded = load(&test_scene("cornell-spheres/scene.xml"), &[]);
+    let mut props = Props::new("integrator", "photonmapper", loaded.integrator.loc.clone());
+    for (k, v) in
+        [("global_photons", 20_000), ("caustic_photons", 20_000), ("glossy_samples", 4), ("direct_samples", 2)]
+    {
+        props.set(k, Value::Integer(v), loaded.integrator.loc.clone());
+    }
+    let integrator = integrator::create(&props).unwrap();
+    let opts = RenderOptions { components: true, ..RenderOptions::new(2, 7) };
+    let result = integrator.render(&loaded.scene, &opts);
+    let names: Vec<&str> = result.components.iter().map(|(n, _)| *n).collect();
+    assert_eq!(names, ["direct", "specular", "caustic", "indirect"]);
+    for (i, p) in result.image.data.iter().enumerate() {
+        let sum = result.components.iter().fold(Rgb::ZERO, |a, (_, c)| a + c.data[i]);
+        assert!((sum - *p).max_component().abs() <= 1e-4 * (1.0 + p.max_component()), "pixel {i}: {sum:?} vs {p:?}");
+    }
+    // Each part is there: the chrome and glass spheres show the specular part, the floor the
+    // caustic, the ceiling (lit only by the walls) the indirect part.
+    for (name, c) in &result.components {
+        assert!(c.mean().mean() > 1e-3, "{name} is empty");
+    }
+    // Without the flag, the same image and no components.
+    let plain = integrator.render(&loaded.scene, &RenderOptions::new(2, 7));
+    assert!(plain.components.is_empty());
+    assert_eq!(plain.image.data, result.image.data);
+}
+
+#[test]
+fn the_command_line_writes_components_and_takes_parameters() {
+    let dir = std::env::temp_dir().join(format!("foton-pm-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("cs.exr");
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_foton"))
+        .args(["render", "-q", "--integrator", "photonmapper", "--spp", "1", "--components"])
+        .args(["-p", "global_photons=5000", "-p", "caustic_photons=5000", "-p", "glossy_samples=2"])
+        .arg(test_scene("cornell-spheres/scene.xml"))
+        .arg("-o")
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    for c in ["direct", "specular", "caustic", "indirect"] {
+        assert!(dir.join(format!("cs.{c}.exr")).is_file(), "{c}");
+    }
+    let bad = std::process::Command::new(env!("CARGO_BIN_EXE_foton"))
+        .args(["render", "-q", "--integrator", "photonmapper", "--spp", "1", "-p", "global_fotons=5"])
+        .arg(test_scene("cornell-spheres/scene.xml"))
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(err.contains("unused parameter 'global_fotons'"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
