@@ -1,5 +1,5 @@
 //! The image loop shared by the integrators that estimate radiance per camera ray: 32 × 32
-//! tiles in parallel, one sample pass (at most 4 spp) after another, filter splatting into
+//! tiles in parallel, one pass of one sample per pixel after another, filter splatting into
 //! per-tile blocks merged in a fixed order. Sample `s` of pixel `p` draws its random numbers
 //! from (seed, p, s), so the image is bitwise identical for any thread count. An interrupted
 //! render keeps every finished pass.
@@ -71,8 +71,6 @@ pub trait SampleIntegrator: Sync {
 }
 
 const TILE: u32 = 32;
-/// Most samples per pixel in one pass.
-const MAX_PASS_SPP: u32 = 4;
 
 /// Renders `scene` with `integrator` at `opts.spp` samples per pixel.
 pub fn render_samples(scene: &Scene, opts: &RenderOptions, integrator: &impl SampleIntegrator) -> RenderResult {
@@ -82,10 +80,9 @@ pub fn render_samples(scene: &Scene, opts: &RenderOptions, integrator: &impl Sam
         .flat_map(|ty| (0..w.div_ceil(TILE)).map(move |tx| (tx * TILE, ty * TILE)))
         .map(|(x, y)| (x, y, TILE.min(w - x), TILE.min(h - y)))
         .collect();
-    // Passes of equal size (the last may be shorter), a function of spp only: at least 16
-    // passes for a responsive Ctrl-C, and at most 4 spp each so that long renders stop soon.
-    let per_pass = opts.spp.div_ceil(16).clamp(1, MAX_PASS_SPP);
-    let passes = opts.spp.div_ceil(per_pass);
+    // One sample per pixel per pass: a render stopped by Ctrl-C or --time-limit loses at most
+    // one pass, and cheap passes cost only a merge of the tiles.
+    let passes = opts.spp;
     let bar = progress_bar(opts.progress, u64::from(passes) * tiles.len() as u64);
     let names = if opts.components { integrator.component_names() } else { &[] };
     let invalid = AtomicU64::new(0);
@@ -93,8 +90,7 @@ pub fn render_samples(scene: &Scene, opts: &RenderOptions, integrator: &impl Sam
     let mut films: Vec<Film> = (0..=names.len()).map(|_| Film::new(w, h)).collect();
     let mut spp_done = 0;
     for pass in 0..passes {
-        let s0 = pass * per_pass;
-        let s1 = (s0 + per_pass).min(opts.spp);
+        let (s0, s1) = (pass, pass + 1);
         let blocks: Vec<Option<Vec<Block>>> = tiles
             .par_iter()
             .map(|&(x0, y0, tw, th)| {
