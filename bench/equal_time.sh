@@ -22,7 +22,7 @@ for scene in $scenes; do
         for integrator in path photonmapper; do
             img="$out/$scene-$integrator-$t.exr"
             log=$("$foton" render "tests/scenes/$scene/scene.xml" --integrator "$integrator" --spp 1000000 \
-                --time-limit "$t" -o "$img" 2>&1)
+                --time-limit "$t" -o "$img" -o "${img%.exr}.png" 2>&1)
             spp=$(echo "$log" | sed -n 's/^rendered \([0-9]*\) spp.*/\1/p')
             rmse[$integrator]=$("$foton" compare "$img" "tests/scenes/$scene/ref.exr" | awk '/^rmse/ {print $2}')
             row="$row $spp | ${rmse[$integrator]} |"

@@ -34,7 +34,9 @@ fn bench(c: &mut Criterion) {
             let mut stored = 0usize;
             for i in 0..n {
                 let mut s = Sampler::new(1, u64::MAX, i);
-                trace_photon(&scene, &dist, sphere, &settings, true, &mut s, |p, _| stored += black_box(p).segments as usize);
+                trace_photon(&scene, &dist, sphere, &settings, true, &mut s, |p, _| {
+                    stored += black_box(p).segments as usize
+                });
             }
             stored
         })

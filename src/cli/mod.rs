@@ -44,10 +44,11 @@ pub enum Command {
 pub struct RenderArgs {
     /// The scene file.
     pub scene: PathBuf,
-    /// Output image (.exr, .pfm or .png); default: the scene's name as .exr (or the film's
-    /// file_format) plus a .png beside it, in the current directory.
+    /// Output image (.exr, .pfm or .png; repeatable, e.g. -o a.exr -o a.png); default: the
+    /// scene's name as .exr (or the film's file_format) plus a .png beside it, in the current
+    /// directory.
     #[arg(short, long)]
-    pub output: Option<PathBuf>,
+    pub output: Vec<PathBuf>,
     /// Set a scene parameter, overriding its `<default>`: -D name=value (repeatable).
     #[arg(short = 'D', value_name = "NAME=VALUE")]
     pub defines: Vec<String>,
@@ -195,12 +196,11 @@ fn render(args: &RenderArgs) -> Result<()> {
     if spp == 0 {
         bail!("--spp must be at least 1");
     }
-    let outputs = match &args.output {
-        Some(o) => vec![o.clone()],
-        None => {
-            let stem = args.scene.file_stem().map_or("render".into(), |s| s.to_string_lossy().into_owned());
-            vec![PathBuf::from(format!("{stem}.{}", scene.film.file_extension)), PathBuf::from(format!("{stem}.png"))]
-        }
+    let outputs = if args.output.is_empty() {
+        let stem = args.scene.file_stem().map_or("render".into(), |s| s.to_string_lossy().into_owned());
+        vec![PathBuf::from(format!("{stem}.{}", scene.film.file_extension)), PathBuf::from(format!("{stem}.png"))]
+    } else {
+        args.output.clone()
     };
     for o in &outputs {
         let ext = o.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();

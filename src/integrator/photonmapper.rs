@@ -205,7 +205,17 @@ impl PhotonMapper {
         let irradiance = (self.precompute_irradiance && self.final_gather && self.max_depth == u32::MAX)
             .then(|| IrradianceCache::build(&global, &global_lookup, IRRADIANCE_STRIDE));
         let seconds = [t_trace, t_balance, t0.elapsed().as_secs_f64() - t_trace - t_balance];
-        Maps { global, caustic, irradiance, global_lookup, caustic_lookup, emitted, global_closed, caustic_closed, seconds }
+        Maps {
+            global,
+            caustic,
+            irradiance,
+            global_lookup,
+            caustic_lookup,
+            emitted,
+            global_closed,
+            caustic_closed,
+            seconds,
+        }
     }
 }
 

@@ -175,7 +175,7 @@ fn pixel_jitter(seed: u64, pixel: u64, s: u32) -> Vec2 {
         i >>= 1;
         v ^= v >> 1;
     }
-    let key = mix64(seed ^ mix64(pixel ^ 0x5eed_0f_b1e5));
+    let key = mix64(seed ^ mix64(pixel ^ 0x005e_ed0f_b1e5));
     let to_unit = |b: u32| (b >> 8) as f32 * (1.0 / 16_777_216.0);
     Vec2::new(to_unit(x ^ key as u32), to_unit(y ^ (key >> 32) as u32))
 }

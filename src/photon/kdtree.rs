@@ -4,12 +4,19 @@
 //! Building: the points are split at the median on the axis of largest extent, recursively,
 //! with `select_nth_unstable` (linear-time selection, no full sorts) and the two halves built in
 //! parallel. The median index is chosen so that the tree is complete and left-balanced. The
-//! recursion leaves the points in *in-order* sequence, from which one linear pass writes the
-//! heap order.
+//! recursion leaves the points in *in-order* sequence; heap node h is then gathered, in
+//! parallel, from its in-order position, which has a closed form (`in_order`).
+//!
+//! Storage: besides the points in heap order, the tree keeps their positions and split axes in
+//! a second heap-order array of 16-byte nodes, which is all that a query walks; a point itself
+//! is read only when it lies inside the search radius (for `accept`). That costs 16 bytes per
+//! point; with the two query changes below it made k-NN queries on 1 M surface points 1.8–1.9×
+//! as fast (BENCHMARKS.md).
 //!
 //! Querying: [`KdTree::knn`] keeps the k nearest points found so far in a max-heap and prunes
-//! every subtree whose splitting plane lies farther than the current k-th distance (or the
-//! maximum radius).
+//! every subtree whose cell lies farther than the current k-th distance (or the maximum
+//! radius), the cell distance kept incrementally (Arya & Mount 1993). Subtrees of the last few
+//! levels are scanned whole, level by level, as each level of a subtree is a contiguous run.
 
 use crate::math::Vec3;
 use rayon::prelude::*;
@@ -63,7 +70,7 @@ const PARALLEL_MIN: usize = 1 << 14;
 /// Subtrees of at most this many levels are searched by scanning all their nodes, level by
 /// level (each level of a subtree is contiguous in heap order), instead of by descending. At
 /// least 2, so that every node descended through has both children.
-const SCAN_LEVELS: u32 = 3;
+const SCAN_LEVELS: u32 = 4;
 
 /// Size of the left subtree of a complete, left-balanced tree of `n` nodes.
 #[must_use]
@@ -93,21 +100,18 @@ impl<T: KdPoint> KdTree<T> {
     /// # Panics
     /// With `u32::MAX` points or more (heap indices are `u32`).
     #[must_use]
-    pub fn build(points: Vec<T>) -> KdTree<T> {
+    pub fn build(mut points: Vec<T>) -> KdTree<T> {
         let n = points.len();
         if n == 0 {
             return KdTree { nodes: Vec::new(), items: Vec::new() };
         }
         assert!(n < u32::MAX as usize, "too many points for a kd-tree: {n}");
-        let mut points = points;
-        let t0 = std::time::Instant::now();
         split(&mut points);
-        let t1 = std::time::Instant::now();
-        // In-order → heap order: node h is the point at in-order position `in_order(h, n)`.
+        // In-order → heap order: node h is the point at in-order position `in_order(h, n)`
+        // (and the unused index 0 a copy of the root).
         let items: Vec<T> = (0..=n).into_par_iter().map(|h| points[in_order(h.max(1), n)]).collect();
         drop(points);
         let nodes: Vec<Node> = items.par_iter().map(|t| Node { p: t.pos(), axis: u32::from(t.axis()) }).collect();
-        if std::env::var_os("KDT_TIME").is_some() { eprintln!("TIMING split {:?} heap {:?}", t1 - t0, t1.elapsed()); }
         KdTree { nodes, items }
     }
 
@@ -172,6 +176,7 @@ impl<T: KdPoint> KdTree<T> {
             while i <= scan_from {
                 r2 = visit(i, r2);
                 let node = nodes[i];
+                // Below 3 at an inner node; `% 3` spares the bounds checks.
                 let a = node.axis as usize % 3;
                 let delta = x[a] - node.p[a];
                 let (near, far) = if delta < 0.0 { (2 * i, 2 * i + 1) } else { (2 * i + 1, 2 * i) };
@@ -347,8 +352,8 @@ mod tests {
         for n in 1..2000 {
             let mut pos = vec![0; n + 1];
             walk(0, n, 1, &mut pos);
-            for h in 1..=n {
-                assert_eq!(in_order(h, n), pos[h], "n = {n}, h = {h}");
+            for (h, &p) in pos.iter().enumerate().skip(1) {
+                assert_eq!(in_order(h, n), p, "n = {n}, h = {h}");
             }
         }
     }

@@ -1,0 +1,347 @@
+//! The photon kd-tree against brute force: every query's k nearest distances must equal those
+//! of a full sort (as multisets, so that ties may pick any of the tied points), the result must
+//! be a max-heap, and the tree itself must be a valid left-balanced kd-tree.
+
+use foton::math::{Rgb, Vec3};
+use foton::photon::{KdPoint, KdTree, Photon};
+use foton::sampler::Sampler;
+
+/// A test point: a position, the split axis the tree sets, and an id.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct P {
+    p: [f32; 3],
+    axis: u8,
+    id: u32,
+}
+
+impl KdPoint for P {
+    fn pos(&self) -> [f32; 3] {
+        self.p
+    }
+    fn axis(&self) -> u8 {
+        self.axis
+    }
+    fn set_axis(&mut self, axis: u8) {
+        self.axis = axis;
+    }
+}
+
+fn points(ps: impl IntoIterator<Item = [f32; 3]>) -> Vec<P> {
+    ps.into_iter().enumerate().map(|(i, p)| P { p, axis: 255, id: i as u32 }).collect()
+}
+
+/// Squared distance, summed in the same order as the tree does.
+fn d2(a: [f32; 3], b: [f32; 3]) -> f32 {
+    (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)
+}
+
+fn uniform(s: &mut Sampler) -> [f32; 3] {
+    [s.next_1d(), s.next_1d(), s.next_1d()]
+}
+
+/// Runs one query on the tree and checks it against brute force over `pts`.
+fn check(tree: &KdTree<P>, pts: &[P], x: [f32; 3], k: usize, r2_max: f32, accept: impl Fn(&P) -> bool + Copy) {
+    let mut out = vec![(-1.0, 12345)]; // stale content must be cleared
+    let r2 = tree.knn(Vec3::from_array(x), k, r2_max, accept, &mut out);
+
+    // Brute force: every accepted point strictly inside the radius, nearest first, k of them.
+    let mut want: Vec<f32> = pts.iter().filter(|p| accept(p)).map(|p| d2(p.p, x)).filter(|&d| d < r2_max).collect();
+    want.sort_by(f32::total_cmp);
+    want.truncate(k);
+
+    let ctx = format!("x = {x:?}, k = {k}, r2_max = {r2_max}, n = {}", pts.len());
+    let mut got: Vec<f32> = out.iter().map(|e| e.0).collect();
+    got.sort_by(f32::total_cmp);
+    assert_eq!(got, want, "distances differ: {ctx}");
+
+    // Each entry names a distinct accepted node at the distance it reports.
+    let mut seen = std::collections::HashSet::new();
+    for &(d, i) in &out {
+        assert!(i >= 1 && i as usize <= tree.len(), "heap index {i} out of range: {ctx}");
+        assert!(seen.insert(i), "node {i} twice: {ctx}");
+        let node = tree.node(i);
+        assert!(accept(node), "rejected node returned: {ctx}");
+        assert_eq!(d, d2(node.p, x), "wrong distance for node {i}: {ctx}");
+    }
+
+    // A max-heap on distance: no child farther than its parent.
+    for c in 1..out.len() {
+        assert!(out[(c - 1) / 2].0 >= out[c].0, "not a max-heap at {c}: {ctx}");
+    }
+
+    // The k-th distance when k were found, else the maximum radius.
+    if out.len() == k && k > 0 {
+        assert_eq!(r2, out[0].0, "return value is not the k-th distance: {ctx}");
+    } else {
+        assert_eq!(r2, r2_max, "return value is not r2_max: {ctx}");
+    }
+}
+
+/// Checks the kd-tree property, heap layout and that the tree holds exactly `pts`.
+fn check_tree(tree: &KdTree<P>, pts: &[P]) {
+    let n = tree.len();
+    assert_eq!(n, pts.len());
+    assert_eq!(tree.is_empty(), n == 0);
+    assert_eq!(tree.points().len(), n);
+    for i in 1..=n {
+        assert_eq!(tree.points()[i - 1], *tree.node(i as u32), "points() is not in heap order");
+    }
+    // Same points (by id, with their positions).
+    let mut ids: Vec<(u32, [u32; 3])> = tree.points().iter().map(|p| (p.id, p.p.map(f32::to_bits))).collect();
+    let mut want: Vec<(u32, [u32; 3])> = pts.iter().map(|p| (p.id, p.p.map(f32::to_bits))).collect();
+    ids.sort_unstable();
+    want.sort_unstable();
+    assert_eq!(ids, want, "the tree does not hold the input points");
+
+    // Every node of the subtree at heap index i, visited with `f`.
+    fn subtree(n: usize, i: usize, f: &mut impl FnMut(usize)) {
+        if i <= n {
+            f(i);
+            subtree(n, 2 * i, f);
+            subtree(n, 2 * i + 1, f);
+        }
+    }
+    for i in 1..=n {
+        let node = tree.node(i as u32);
+        if 2 * i > n {
+            assert_eq!(node.axis(), 3, "leaf {i} has split axis {}", node.axis());
+            continue;
+        }
+        let a = node.axis() as usize;
+        assert!(a < 3, "inner node {i} has split axis {a}");
+        let v = node.p[a];
+        subtree(n, 2 * i, &mut |j| {
+            assert!(tree.node(j as u32).p[a] <= v, "left descendant {j} of {i} above the plane");
+        });
+        subtree(n, 2 * i + 1, &mut |j| {
+            assert!(tree.node(j as u32).p[a] >= v, "right descendant {j} of {i} below the plane");
+        });
+    }
+}
+
+fn all(_: &P) -> bool {
+    true
+}
+
+#[test]
+fn random_points_in_a_cube() {
+    let mut s = Sampler::new(1, 0, 0);
+    let pts = points((0..20_000).map(|_| uniform(&mut s)));
+    let tree = KdTree::build(pts.clone());
+    check_tree(&tree, &pts);
+    for q in 0..300 {
+        // Queries inside, and some outside, the cube.
+        let u = uniform(&mut s);
+        let x = if q % 10 == 0 { u.map(|c| c * 3.0 - 1.0) } else { u };
+        for k in [1, 8, 50, 100] {
+            check(&tree, &pts, x, k, f32::INFINITY, all);
+            check(&tree, &pts, x, k, 0.002, all);
+        }
+    }
+}
+
+#[test]
+fn points_on_a_few_planes() {
+    // Photons on the walls of a box: one coordinate exactly 0 or 1, plus an oblique plane.
+    let mut s = Sampler::new(2, 0, 0);
+    let wall = |s: &mut Sampler| {
+        let (u, v, w) = (s.next_1d(), s.next_1d(), s.next_u32() % 4);
+        match w {
+            0 => [0.0, u, v],
+            1 => [u, 1.0, v],
+            2 => [u, v, 0.0],
+            _ => [u, v, 1.0 - 0.5 * u],
+        }
+    };
+    let pts = points((0..30_000).map(|_| wall(&mut s)));
+    let tree = KdTree::build(pts.clone());
+    check_tree(&tree, &pts);
+    for _ in 0..300 {
+        let x = wall(&mut s);
+        for (k, r2) in [(50, f32::INFINITY), (100, f32::INFINITY), (50, 1e-3), (20, 1e-4)] {
+            check(&tree, &pts, x, k, r2, all);
+        }
+    }
+}
+
+#[test]
+fn many_duplicate_points() {
+    // 5000 points at only 23 positions: ties everywhere, including on the splitting planes.
+    let mut s = Sampler::new(3, 0, 0);
+    let spots: Vec<[f32; 3]> = (0..23).map(|_| uniform(&mut s).map(|c| (c * 4.0).floor() * 0.25)).collect();
+    let pts = points((0..5000).map(|_| spots[(s.next_u32() % 23) as usize]));
+    let tree = KdTree::build(pts.clone());
+    check_tree(&tree, &pts);
+    for q in 0..200 {
+        let x = if q % 2 == 0 { spots[q % 23] } else { uniform(&mut s) };
+        for k in [1, 50, 300, 1000] {
+            check(&tree, &pts, x, k, f32::INFINITY, all);
+            check(&tree, &pts, x, k, 0.07, all);
+        }
+    }
+    // All points at one spot.
+    let same = points(std::iter::repeat_n([0.5, 0.5, 0.5], 1000));
+    let tree = KdTree::build(same.clone());
+    check_tree(&tree, &same);
+    check(&tree, &same, [0.5, 0.5, 0.5], 50, f32::INFINITY, all);
+    check(&tree, &same, [0.5, 0.5, 0.5], 50, 0.0, all);
+    check(&tree, &same, [0.6, 0.5, 0.5], 2000, 0.02, all);
+}
+
+#[test]
+fn collinear_points() {
+    let mut s = Sampler::new(4, 0, 0);
+    // On an axis, and on an oblique line, with repeats.
+    let axis_line = points((0..3000).map(|i| [0.0, (i % 1000) as f32 * 1e-3, 0.0]));
+    let oblique = points((0..3000).map(|_| {
+        let t = s.next_1d();
+        [t, 2.0 * t, -t]
+    }));
+    for pts in [axis_line, oblique] {
+        let tree = KdTree::build(pts.clone());
+        check_tree(&tree, &pts);
+        for _ in 0..200 {
+            let t = s.next_1d();
+            let x = [t, 2.0 * t, -t];
+            for k in [1, 10, 100] {
+                check(&tree, &pts, x, k, f32::INFINITY, all);
+                check(&tree, &pts, x, k, 0.01, all);
+            }
+        }
+    }
+}
+
+#[test]
+fn every_small_tree_shape() {
+    // Each size from 1 to 70 gives a different left-balanced shape; k from 1 past n.
+    let mut s = Sampler::new(5, 0, 0);
+    for n in 1..=70 {
+        let pts = points((0..n).map(|_| uniform(&mut s)));
+        let tree = KdTree::build(pts.clone());
+        check_tree(&tree, &pts);
+        for _ in 0..20 {
+            let x = uniform(&mut s);
+            for k in [1, 2, 3, n / 2 + 1, n, n + 1] {
+                check(&tree, &pts, x, k, f32::INFINITY, all);
+                check(&tree, &pts, x, k, 0.1, all);
+            }
+        }
+    }
+}
+
+#[test]
+fn k_larger_than_n_returns_every_point_and_r2_max() {
+    let mut s = Sampler::new(6, 0, 0);
+    let pts = points((0..37).map(|_| uniform(&mut s)));
+    let tree = KdTree::build(pts.clone());
+    let mut out = Vec::new();
+    let r2 = tree.knn(Vec3::splat(0.5), 100, 9.0, |_| true, &mut out);
+    assert_eq!(out.len(), 37);
+    assert_eq!(r2, 9.0);
+    check(&tree, &pts, [0.5; 3], 100, 9.0, all);
+    check(&tree, &pts, [0.5; 3], 100, f32::INFINITY, all);
+}
+
+#[test]
+fn an_empty_tree() {
+    let tree: KdTree<P> = KdTree::build(Vec::new());
+    assert_eq!(tree.len(), 0);
+    assert!(tree.is_empty());
+    assert!(tree.points().is_empty());
+    let mut out = vec![(1.0, 1)];
+    assert_eq!(tree.knn(Vec3::ZERO, 10, 4.0, |_| true, &mut out), 4.0);
+    assert!(out.is_empty());
+    check(&tree, &[], [0.0; 3], 10, f32::INFINITY, all);
+}
+
+#[test]
+fn a_single_point_and_k_zero() {
+    let pts = points([[1.0, 2.0, 3.0]]);
+    let tree = KdTree::build(pts.clone());
+    check_tree(&tree, &pts);
+    check(&tree, &pts, [0.0; 3], 1, f32::INFINITY, all);
+    check(&tree, &pts, [0.0; 3], 5, 100.0, all);
+    let mut out = vec![(1.0, 1)];
+    assert_eq!(tree.knn(Vec3::ZERO, 0, 100.0, |_| true, &mut out), 100.0);
+    assert!(out.is_empty());
+}
+
+#[test]
+fn a_radius_that_excludes_everything() {
+    let mut s = Sampler::new(7, 0, 0);
+    let pts = points((0..5000).map(|_| uniform(&mut s)));
+    let tree = KdTree::build(pts.clone());
+    let mut out = Vec::new();
+    // The nearest point to (5, 5, 5) is more than 4 away (16 squared).
+    let r2 = tree.knn(Vec3::splat(5.0), 50, 16.0, |_| true, &mut out);
+    assert!(out.is_empty());
+    assert_eq!(r2, 16.0);
+    // A zero radius excludes even a point at distance 0 (the radius is exclusive).
+    let r2 = tree.knn(Vec3::from_array(pts[17].p), 50, 0.0, |_| true, &mut out);
+    assert!(out.is_empty());
+    assert_eq!(r2, 0.0);
+    for _ in 0..50 {
+        check(&tree, &pts, uniform(&mut s).map(|c| c + 3.0), 10, 1.0, all);
+    }
+}
+
+#[test]
+fn the_accept_predicate_filters() {
+    let mut s = Sampler::new(8, 0, 0);
+    let pts = points((0..20_000).map(|_| uniform(&mut s)));
+    let tree = KdTree::build(pts.clone());
+    let even = |p: &P| p.id.is_multiple_of(2);
+    let rare = |p: &P| p.id.is_multiple_of(97);
+    let none = |_: &P| false;
+    for _ in 0..200 {
+        let x = uniform(&mut s);
+        for k in [1, 50, 100] {
+            check(&tree, &pts, x, k, f32::INFINITY, even);
+            check(&tree, &pts, x, k, 0.01, even);
+            check(&tree, &pts, x, k, f32::INFINITY, rare);
+            check(&tree, &pts, x, k, 0.05, rare);
+        }
+        check(&tree, &pts, x, 10, f32::INFINITY, none);
+    }
+}
+
+#[test]
+fn a_parallel_build_of_a_large_tree() {
+    // Large enough for the parallel split; the tree must be valid and match brute force.
+    let mut s = Sampler::new(9, 0, 0);
+    let pts = points((0..200_000).map(|i| {
+        let u = uniform(&mut s);
+        // Half on a plane, half in the volume.
+        if i % 2 == 0 { [u[0], 0.25, u[2]] } else { u }
+    }));
+    let tree = KdTree::build(pts.clone());
+    check_tree(&tree, &pts);
+    for _ in 0..40 {
+        let x = uniform(&mut s);
+        check(&tree, &pts, x, 100, f32::INFINITY, all);
+        check(&tree, &pts, [x[0], 0.25, x[2]], 50, 1e-4, all);
+    }
+}
+
+#[test]
+fn photons_are_kd_points() {
+    // The renderer's own record: positions and split axes survive the build.
+    let mut s = Sampler::new(10, 0, 0);
+    let ph: Vec<Photon> =
+        (0..2000).map(|_| Photon::new(Vec3::from_array(uniform(&mut s)), Vec3::Z, Vec3::Z, Rgb::ONE, 1)).collect();
+    let tree = KdTree::build(ph.clone());
+    assert_eq!(tree.len(), ph.len());
+    let x = Vec3::splat(0.5);
+    let mut out = Vec::new();
+    let r2 = tree.knn(x, 20, f32::INFINITY, |_| true, &mut out);
+    let mut want: Vec<f32> = ph.iter().map(|p| d2(p.p, x.to_array())).collect();
+    want.sort_by(f32::total_cmp);
+    let mut got: Vec<f32> = out.iter().map(|e| e.0).collect();
+    got.sort_by(f32::total_cmp);
+    assert_eq!(got, want[..20]);
+    assert_eq!(r2, want[19]);
+    for i in 1..=tree.len() as u32 {
+        let a = tree.node(i).axis();
+        assert_eq!(a == 3, 2 * i as usize > tree.len(), "node {i}: axis {a}");
+    }
+}
