@@ -270,20 +270,45 @@ fn error_parts(dir: &std::path::Path, params: &[(&str, Value)], spp: u32) -> (Im
     (f1, mse, var_f, h * h / 4.0)
 }
 
+/// Relative-MSE allowance for the photon maps' bias at the default settings, on top of the
+/// noise: a blur bias of 3 % over a tenth of the image (edges and corners) gives
+/// 0.1 · 0.03² ≈ 1e-4 in relative terms; the allowance is ten times that.
+const BIAS_REL_MSE: f64 = 1e-3;
+
+/// Renders `name` at the default settings and 16 spp with two seeds; checks the relative MSE
+/// against noise + [`BIAS_REL_MSE`] (the noise parts as in `reference.rs`) and returns the
+/// comparison of the first render.
+fn default_render_against_reference(name: &str) -> foton::image::Comparison {
+    let dir = test_scene(name);
+    let loaded = load(&dir.join("scene.xml"), &[]);
+    let f1 = render_pm(&loaded, &[], 16, 1);
+    let f2 = render_pm(&loaded, &[], 16, 2);
+    let r = reference(&dir);
+    let h = ref_rmse_between_halves(&dir);
+    let (var_ref, var_f) = (h * h / 4.0, cmp(&f1, &f2).rmse.powi(2) / 2.0);
+    let noise_rel = rel_mse_against(&f1, &f2, &r) / 2.0 * (1.0 + var_ref / var_f);
+    let c = cmp(&f1, &r);
+    eprintln!(
+        "{name}: rmse {:.4}, rel_mse {:.5} (noise {noise_rel:.5} + bias allowance {BIAS_REL_MSE}), mean ratio {:.4}",
+        c.rmse, c.rel_mse, c.mean_ratio
+    );
+    assert!(c.rel_mse <= noise_rel + BIAS_REL_MSE, "{name}: rel_mse {} vs noise {noise_rel}", c.rel_mse);
+    c
+}
+
 #[test]
 fn cornell_spheres_meets_the_targets_at_the_default_settings() {
     // The targets at 16 spp: RMSE ≤ 0.096 (Mitsuba 0.6's photonmapper with the same
     // defaults) and the mean within 3 %.
-    let dir = test_scene("cornell-spheres");
-    let loaded = load(&dir.join("scene.xml"), &[]);
-    let f = render_pm(&loaded, &[], 16, 1);
-    let r = reference(&dir);
-    let c = cmp(&f, &r);
-    eprintln!("cornell-spheres: rmse {:.4}, rel_mse {:.5}, mean ratio {:.4}", c.rmse, c.rel_mse, c.mean_ratio);
+    let c = default_render_against_reference("cornell-spheres");
     assert!(c.rmse <= 0.096, "rmse {}", c.rmse);
     assert!((c.mean_ratio - 1.0).abs() <= 0.03, "mean ratio {}", c.mean_ratio);
-    // The relative MSE, bounded by what the measured RMSE allows for the image's brightness.
-    assert!(c.rel_mse < 0.006, "rel_mse {}", c.rel_mse);
+}
+
+#[test]
+fn cornell_diffuse_matches_its_reference() {
+    let c = default_render_against_reference("cornell-diffuse");
+    assert!((c.mean_ratio - 1.0).abs() <= 0.03, "mean ratio {}", c.mean_ratio);
 }
 
 #[test]

@@ -13,7 +13,7 @@
 //!   irradiance precomputed at every 4th global photon (Christensen 1999).
 //!
 //! With `final_gather` off the image is the global map's estimate at the first smooth hit: the
-//! fast, blotchy preview.
+//! fast, blotchy preview (its `indirect` component then holds the whole estimate).
 //!
 //! ```xml
 //! <integrator type="photonmapper">
@@ -300,6 +300,9 @@ impl SampleIntegrator for Renderer<'_> {
     fn li_components(&self, scene: &Scene, camera_ray: &Ray, sampler: &mut Sampler) -> [Rgb; 4] {
         let mut out = [Rgb::ZERO; 4];
         let pm = self.pm;
+        if pm.max_depth == 0 {
+            return out;
+        }
         let mut beta = Rgb::ONE;
         let mut ray = *camera_ray;
         let mut segments = 0u32;

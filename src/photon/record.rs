@@ -11,7 +11,9 @@
 //! | split axis | 1 | 0, 1, 2 (3 for a leaf) | — |
 //! | segments | 1 | light-path segments to this hit, saturating at 255 | — |
 //!
-//! 10 M photons take 229 MiB.
+//! 10 M records take 229 MiB. In a balanced map the kd-tree keeps a 16-byte copy of each
+//! position and split axis beside the records (what its queries walk), so a photon map takes
+//! 40 bytes per photon: 381 MiB for 10 M photons.
 
 use crate::math::{Rgb, Vec3};
 
@@ -84,9 +86,11 @@ pub fn rgbe_encode(c: Rgb) -> [u8; 4] {
     if m < 1e-32 {
         return [0; 4];
     }
-    // m = f · 2^e with f ∈ [0.5, 1): mantissas are channel · 256 / 2^e, in [0, 256).
-    let e = m.log2().floor() as i32 + 1;
-    let scale = (-e as f32).exp2() * 256.0;
+    // m = f · 2^e with f ∈ [0.5, 1): mantissas are channel · 256 / 2^e, in [0, 256). For a
+    // normal float, e is its biased exponent − 126, read from the bits (m ≥ 1e-32 is normal).
+    let e = ((m.to_bits() >> 23) & 0xff) as i32 - 126;
+    // 2^(8 − e), built from its bits (the exponent stays within the normal range here).
+    let scale = f32::from_bits(((127 + 8 - e).clamp(1, 254) as u32) << 23);
     let q = |x: f32| ((x * scale) as u32).min(255) as u8;
     [q(r), q(g), q(b), (e + 128).clamp(0, 255) as u8]
 }
@@ -144,7 +148,8 @@ pub fn oct_encode<B: OctBits>(v: Vec3) -> [B; 2] {
         let (fx, fy) = ((1.0 - y.abs()) * x.signum(), (1.0 - x.abs()) * y.signum());
         (x, y) = (fx, fy);
     }
-    let q = |t: f32| B::from_f32(((t.clamp(-1.0, 1.0) * 0.5 + 0.5) * B::MAX).round());
+    // Round to the nearest code (the value is ≥ 0, so + 0.5 and truncation round).
+    let q = |t: f32| B::from_f32((t.clamp(-1.0, 1.0) * 0.5 + 0.5) * B::MAX + 0.5);
     [q(x), q(y)]
 }
 
