@@ -271,9 +271,13 @@ fn error_parts(dir: &std::path::Path, params: &[(&str, Value)], spp: u32) -> (Im
 }
 
 /// Relative-MSE allowance for the photon maps' bias at the default settings, on top of the
-/// noise: a blur bias of 3 % over a tenth of the image (edges and corners) gives
-/// 0.1 · 0.03² ≈ 1e-4 in relative terms; the allowance is ten times that.
-const BIAS_REL_MSE: f64 = 1e-3;
+/// noise. The bias is the boundary bias of density estimation: near an edge or a corner the
+/// disk of radius r reaches past the wall, where its photons are rejected by the normal test,
+/// so the estimate there is low. Gather rays land near edges often, so the walls come out about
+/// 1 % low and the ceiling, lit only by the walls, about 3 % low (measured on cornell-spheres,
+/// with the excess relMSE over noise at 1.3e-3). The allowance is 2e-3; a uniform 10 % error
+/// (≈ 1e-2) is far beyond it, which the test checks.
+const BIAS_REL_MSE: f64 = 2e-3;
 
 /// Renders `name` at the default settings and 16 spp with two seeds; checks the relative MSE
 /// against noise + [`BIAS_REL_MSE`] (the noise parts as in `reference.rs`) and returns the
@@ -293,6 +297,9 @@ fn default_render_against_reference(name: &str) -> foton::image::Comparison {
         c.rmse, c.rel_mse, c.mean_ratio
     );
     assert!(c.rel_mse <= noise_rel + BIAS_REL_MSE, "{name}: rel_mse {} vs noise {noise_rel}", c.rel_mse);
+    // Negative control: the same image 10 % too dark fails the bound.
+    let dark = Image { data: f1.data.iter().map(|&p| p * 0.9).collect(), ..f1.clone() };
+    assert!(cmp(&dark, &r).rel_mse > noise_rel + BIAS_REL_MSE, "{name}: the bound misses a 10 % error");
     c
 }
 
