@@ -54,17 +54,21 @@ fn an_interrupted_render_keeps_whole_passes() {
     let path = integrator::PathIntegrator::from_props(&loaded.integrator).unwrap();
     let opts = RenderOptions::new(64, 1);
     let pixels = 256 * 256;
-    // 64 spp run in 16 passes of 4; stop during the third pass.
-    let wrapped =
-        Interrupting { inner: &path, calls: AtomicU64::new(0), after: 10 * pixels, cancel: opts.cancel.clone() };
+    // 64 spp run in 64 passes of one sample per pixel; stop during the eleventh pass.
+    let wrapped = Interrupting {
+        inner: &path,
+        calls: AtomicU64::new(0),
+        after: 10 * pixels + pixels / 2,
+        cancel: opts.cancel.clone(),
+    };
     let r = render_samples(&loaded.scene, &opts, &wrapped);
-    assert_eq!(r.spp_done, 8, "the two finished passes are kept, the third dropped");
+    assert_eq!(r.spp_done, 10, "the ten finished passes are kept, the eleventh dropped");
     assert!(r.image.data.iter().all(|p| p.is_finite()));
-    // The same as an uninterrupted 8 spp render with the same seed: whole passes, same samples.
-    let full = render_samples(&loaded.scene, &RenderOptions::new(8, 1), &path);
+    // The same as an uninterrupted 10 spp render with the same seed: whole passes, same samples.
+    let full = render_samples(&loaded.scene, &RenderOptions::new(10, 1), &path);
     let c = cmp(&r.image, &full.image);
     // Equal up to float rounding (the passes group the same samples differently).
-    assert!(c.rmse < 1e-5, "the interrupted image is not the 8 spp image: rmse {}", c.rmse);
+    assert!(c.rmse < 1e-5, "the interrupted image is not the 10 spp image: rmse {}", c.rmse);
     assert!(r.image.mean().mean() > 0.1);
 }
 
