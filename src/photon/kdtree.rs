@@ -150,7 +150,7 @@ impl<T: KdPoint> KdTree<T> {
         if n == 0 || k == 0 {
             return r2_max;
         }
-        out.reserve(k);
+        out.reserve(k.min(n));
         // Both of length n + 1, so that the compiler can drop most bounds checks.
         let nodes = &self.nodes[..=n];
         let items = &self.items[..=n];
