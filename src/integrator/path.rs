@@ -103,7 +103,7 @@ impl SampleIntegrator for PathIntegrator {
             let bsdf = scene.bsdf(&si);
             let wo = si.frame.to_local(si.wo);
             if bsdf.has_smooth_lobe() {
-                l += beta * direct_light(scene, &si, bsdf, wo, sampler);
+                l += beta * direct_light(scene, &si, bsdf, wo, sampler, (1.0, 1.0));
             }
             // BSDF sampling: β ← β f cos / p.
             let u_lobe = sampler.next_1d();
@@ -134,8 +134,17 @@ impl SampleIntegrator for PathIntegrator {
 }
 
 /// Next-event estimation at `si`: one light sample, L_d = f cos L_e / p_light, weighted by the
-/// power heuristic against BSDF sampling (delta lights get weight 1).
-fn direct_light(scene: &Scene, si: &SurfaceInteraction, bsdf: &Bsdf, wo: Vec3, sampler: &mut Sampler) -> Rgb {
+/// power heuristic against BSDF sampling (delta lights get weight 1). `(n_l, n_b)` are the
+/// numbers of light and BSDF samples taken at this point (Veach 1997, eq. 9.13 with counts):
+/// (1, 1) for the path tracer.
+pub(super) fn direct_light(
+    scene: &Scene,
+    si: &SurfaceInteraction,
+    bsdf: &Bsdf,
+    wo: Vec3,
+    sampler: &mut Sampler,
+    (n_l, n_b): (f32, f32),
+) -> Rgb {
     let Some((light, u)) = scene.pick_light(sampler.next_1d()) else { return Rgb::ZERO };
     let u2 = sampler.next_2d();
     let Some(ls) = light.sample_li(&scene.shapes, si.p, u, u2) else { return Rgb::ZERO };
@@ -149,6 +158,6 @@ fn direct_light(scene: &Scene, si: &SurfaceInteraction, bsdf: &Bsdf, wo: Vec3, s
         return Rgb::ZERO;
     }
     let p_light = scene.light_pmf() * ls.pdf;
-    let w = if ls.is_delta { 1.0 } else { power_heuristic(p_light, bsdf.pdf(wo, wi)) };
+    let w = if ls.is_delta { 1.0 } else { power_heuristic(n_l * p_light, n_b * bsdf.pdf(wo, wi)) };
     f * ls.li * (w / p_light)
 }

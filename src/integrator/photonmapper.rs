@@ -40,6 +40,7 @@
 //! length so that each lookup only takes photons whose whole path fits. With a finite
 //! `max_depth` the precomputed irradiance is not used (it sums photons of every length).
 
+use super::path::direct_light;
 use super::{Integrator, RenderOptions, RenderResult, SampleIntegrator, render_samples};
 use crate::bsdf::{Bsdf, TransportMode};
 use crate::geometry::{Ray, SurfaceInteraction};
@@ -409,26 +410,12 @@ impl Renderer<'_> {
     /// Light sampling: `direct_samples` samples, each weighted by the power heuristic against
     /// the `glossy_samples` gather rays (Veach 1997, eq. 9.13 with sample counts).
     fn direct(&self, scene: &Scene, si: &SurfaceInteraction, bsdf: &Bsdf, wo: Vec3, sampler: &mut Sampler) -> Rgb {
-        let (n_l, n_b) = (self.pm.direct_samples as f32, self.pm.glossy_samples as f32);
+        let counts = (self.pm.direct_samples as f32, self.pm.glossy_samples as f32);
         let mut sum = Rgb::ZERO;
         for _ in 0..self.pm.direct_samples {
-            let Some((light, u)) = scene.pick_light(sampler.next_1d()) else { return Rgb::ZERO };
-            let u2 = sampler.next_2d();
-            let Some(ls) = light.sample_li(&scene.shapes, si.p, u, u2) else { continue };
-            let wi = si.frame.to_local(ls.wi);
-            let f = bsdf.eval(wo, wi, TransportMode::Radiance);
-            if f.is_black() || ls.pdf <= 0.0 || ls.li.is_black() {
-                continue;
-            }
-            let shadow = if ls.distance.is_finite() { si.spawn_ray_to(ls.p, ls.n) } else { si.spawn_ray(ls.wi) };
-            if scene.occluded(&shadow) {
-                continue;
-            }
-            let p_l = scene.light_pmf() * ls.pdf;
-            let w = if ls.is_delta { 1.0 } else { crate::math::power_heuristic(n_l * p_l, n_b * bsdf.pdf(wo, wi)) };
-            sum += f * ls.li * (w / p_l);
+            sum += direct_light(scene, si, bsdf, wo, sampler, counts);
         }
-        sum * (1.0 / n_l.max(1.0))
+        sum * (1.0 / counts.0.max(1.0))
     }
 
     /// Final gathering: returns (indirect, the gather rays' MIS share of direct light).
