@@ -56,8 +56,7 @@ pub struct Lookup {
     pub max_segments: u32,
 }
 
-/// The photons an estimate uses: their heap indices, the radius², and whether the k-th photon
-/// (which set the radius) is to be left out.
+/// The photons an estimate found, reused between lookups to avoid allocating.
 #[derive(Debug, Default)]
 pub struct Neighbours {
     /// (squared distance, heap index), a max-heap on distance.
@@ -96,8 +95,9 @@ impl PhotonMap {
     }
 
     /// Finds the photons for an estimate at `x` on a surface with normal `n` (on the side the
-    /// query looks from); returns the squared radius and how many of `nb.found` (from index
-    /// `skip` = 1 when the k-th is left out) to sum, or `None` below `min_photons`.
+    /// query looks from) into `nb.found`; returns the squared radius r² and `skip`, the number
+    /// of leading entries to leave out of the sum (1 when the k-th photon, at the heap's root,
+    /// set the radius), or `None` below `min_photons`.
     pub fn gather(&self, x: Vec3, n: Vec3, q: &Lookup, nb: &mut Neighbours) -> Option<(f32, usize)> {
         let accept = |p: &Photon| {
             u32::from(p.segments) <= q.max_segments && p.normal().dot(n) >= NORMAL_COS_MIN && p.wi().dot(n) > 0.0
