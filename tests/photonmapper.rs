@@ -443,3 +443,24 @@ fn the_command_line_writes_components_and_takes_parameters() {
     assert!(err.contains("unused parameter 'global_fotons'"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn mitsuba_0_6_parameter_names_are_read() {
+    // A 0.6 file is upgraded to snake_case on load; a 3.x file may use either spelling.
+    for version in ["0.6.0", "3.0.0"] {
+        let xml = format!(
+            r#"<scene version="{version}">
+    <integrator type="photonmapper"> <integer name="globalPhotons" value="1234"/>
+        <integer name="causticPhotons" value="0"/> <float name="globalLookupRadius" value="0.2"/>
+        <integer name="maxSpecularDepth" value="2"/> </integrator>
+    <sensor type="perspective"> <float name="fov" value="40"/> <film type="hdrfilm">
+        <integer name="width" value="8"/> <integer name="height" value="8"/> </film> </sensor>
+</scene>"#
+        );
+        let loaded = load_str(&xml, "scene.xml", &HashMap::new()).unwrap_or_else(|e| panic!("{e}"));
+        let pm = foton::integrator::PhotonMapper::from_props(&loaded.integrator).unwrap();
+        loaded.integrator.finish().unwrap();
+        assert_eq!((pm.global_photons, pm.caustic_photons, pm.max_specular_depth), (1234, 0, 2), "{version}");
+        assert!((pm.global_lookup_radius - 0.2).abs() < 1e-6);
+    }
+}
