@@ -23,6 +23,12 @@ pub struct SurfaceInteraction {
 }
 
 impl SurfaceInteraction {
+    /// The geometric normal on the side of `wo` (where the ray came from).
+    #[must_use]
+    pub fn facing_normal(&self) -> Vec3 {
+        if self.ng.dot(self.wo) >= 0.0 { self.ng } else { -self.ng }
+    }
+
     /// A ray leaving the surface in direction `d`, offset to the side `d` points to.
     #[must_use]
     pub fn spawn_ray(&self, d: Vec3) -> Ray {

@@ -45,7 +45,7 @@ use super::{Integrator, RenderOptions, RenderResult, SampleIntegrator, render_sa
 use crate::bsdf::{Bsdf, TransportMode};
 use crate::geometry::{Ray, SurfaceInteraction};
 use crate::light::Light;
-use crate::math::{INV_FOUR_PI, Rgb, Vec3};
+use crate::math::{INV_FOUR_PI, Rgb, Vec3, power_heuristic};
 use crate::photon::{self, IrradianceCache, Kernel, Lookup, Neighbours, PhotonMap, TraceSettings};
 use crate::props::{Props, SceneError, SceneResult};
 use crate::sampler::Sampler;
@@ -367,11 +367,6 @@ fn emitted(scene: &Scene, si: &SurfaceInteraction) -> Rgb {
     }
 }
 
-/// The geometric normal on the side of `si.wo`.
-fn facing_normal(si: &SurfaceInteraction) -> Vec3 {
-    if si.ng.dot(si.wo) >= 0.0 { si.ng } else { -si.ng }
-}
-
 /// f_r(ω_o, ω_p) without the cosine, for a photon direction `wp` (world).
 fn f_r(bsdf: &Bsdf, si: &SurfaceInteraction, wo: Vec3, wp: Vec3) -> Rgb {
     let wi = si.frame.to_local(wp);
@@ -391,7 +386,7 @@ impl Renderer<'_> {
     ) -> [Rgb; 4] {
         let pm = self.pm;
         let maps = self.maps;
-        let n = facing_normal(si);
+        let n = si.facing_normal();
         let budget = pm.max_depth.saturating_sub(segments);
         NEIGHBOURS.with_borrow_mut(|nb| {
             if !pm.final_gather {
@@ -445,7 +440,7 @@ impl Renderer<'_> {
                 let Some(y) = scene.intersect(&ray) else {
                     // Environment light seen by the first gather segment: direct, MIS-weighted.
                     if specular == 0 && !bs.lobe.is_specular() {
-                        let w = crate::math::power_heuristic(n_b * bs.pdf, n_l * pmf * INV_FOUR_PI);
+                        let w = power_heuristic(n_b * bs.pdf, n_l * pmf * INV_FOUR_PI);
                         direct += beta * environment(scene) * w;
                     }
                     break;
@@ -456,7 +451,7 @@ impl Renderer<'_> {
                     let le = emitted(scene, &y);
                     if !le.is_black() {
                         let p_l = pmf * scene.lights[li as usize].pdf_li(&scene.shapes, si.p, y.p, y.frame.n);
-                        direct += beta * le * crate::math::power_heuristic(n_b * bs.pdf, n_l * p_l);
+                        direct += beta * le * power_heuristic(n_b * bs.pdf, n_l * p_l);
                     }
                 }
                 let b = scene.bsdf(&y);
@@ -494,7 +489,7 @@ impl Renderer<'_> {
         if max_segments == 0 {
             return Rgb::ZERO;
         }
-        let n = facing_normal(y);
+        let n = y.facing_normal();
         if let Some(cache) = &self.maps.irradiance
             && let Some(e) = cache.lookup(y.p, n, nb)
         {

@@ -94,11 +94,11 @@ impl PhotonMap {
         &self.tree
     }
 
-    /// Finds the photons for an estimate at `x` on a surface with normal `n` (on the side the
+    /// Finds the photons for an estimate at `x` (Jensen's `locate_photons`) on a surface with normal `n` (on the side the
     /// query looks from) into `nb.found`; returns the squared radius r² and `skip`, the number
     /// of leading entries to leave out of the sum (1 when the k-th photon, at the heap's root,
     /// set the radius), or `None` below `min_photons`.
-    pub fn gather(&self, x: Vec3, n: Vec3, q: &Lookup, nb: &mut Neighbours) -> Option<(f32, usize)> {
+    pub fn locate(&self, x: Vec3, n: Vec3, q: &Lookup, nb: &mut Neighbours) -> Option<(f32, usize)> {
         let accept = |p: &Photon| {
             u32::from(p.segments) <= q.max_segments && p.normal().dot(n) >= NORMAL_COS_MIN && p.wi().dot(n) > 0.0
         };
@@ -115,7 +115,7 @@ impl PhotonMap {
     /// L(x, ω_o) by the estimate of the module docs; `f(ω_p)` is f_r(x, ω_o, ω_p) for a world
     /// direction ω_p.
     pub fn radiance(&self, x: Vec3, n: Vec3, q: &Lookup, nb: &mut Neighbours, f: impl Fn(Vec3) -> Rgb) -> Rgb {
-        let Some((r2, skip)) = self.gather(x, n, q, nb) else { return Rgb::ZERO };
+        let Some((r2, skip)) = self.locate(x, n, q, nb) else { return Rgb::ZERO };
         let mut sum = Rgb::ZERO;
         let inv_r = 1.0 / r2.sqrt();
         for &(d2, i) in &nb.found[skip..] {

@@ -158,7 +158,7 @@ fn trace_chunk(
     let sphere = scene.bounds().bounding_sphere();
     for j in 0..CHUNK {
         let mut sampler = Sampler::new(settings.seed, PHOTON_STREAM, first + j);
-        let _rays = trace_photon(scene, dist, sphere, settings, global, &mut sampler, |photon, caustic| {
+        trace_photon(scene, dist, sphere, settings, global, &mut sampler, |photon, caustic| {
             if global {
                 out.global.push((photon, j as u16));
             }
@@ -200,9 +200,11 @@ pub fn trace_photon(
         let bsdf = scene.bsdf(&si);
         let wo = si.frame.to_local(si.wo);
         if bsdf.is_smooth_at(wo) {
-            let n = if si.ng.dot(si.wo) >= 0.0 { si.ng } else { -si.ng };
-            // Global: L (S|D)* D; caustic: L S+ D.
-            store(Photon::new(si.p, si.wo, n, flux, segments), segments > 1 && specular_only);
+            // Global: L (S|D)* D; caustic: L S+ D. (Encoded only when some map takes it.)
+            let caustic = segments > 1 && specular_only;
+            if global || caustic {
+                store(Photon::new(si.p, si.wo, si.facing_normal(), flux, segments), caustic);
+            }
             if !global {
                 return segments;
             }
