@@ -21,24 +21,54 @@ pub fn uniform_sphere_pdf() -> f32 {
 /// Concentric map of the unit square onto the unit disk (Shirley & Chiu 1997), area-preserving.
 #[must_use]
 pub fn square_to_uniform_disk_concentric(u: Vec2) -> Vec2 {
+    let (r, cos_phi, sin_phi) = concentric_polar(u);
+    Vec2::new(r * cos_phi, r * sin_phi)
+}
+
+/// The concentric map in polar form: (r, cos φ, sin φ), r signed (the point is r (cos φ, sin φ)).
+#[inline]
+fn concentric_polar(u: Vec2) -> (f32, f32, f32) {
     let a = 2.0 * u - Vec2::ONE;
     if a.x == 0.0 && a.y == 0.0 {
-        return Vec2::ZERO;
+        return (0.0, 1.0, 0.0);
     }
-    let (r, phi) = if a.x.abs() > a.y.abs() {
-        (a.x, (PI / 4.0) * (a.y / a.x))
-    } else {
-        (a.y, PI / 2.0 - (PI / 4.0) * (a.x / a.y))
-    };
-    Vec2::new(r * phi.cos(), r * phi.sin())
+    // The wedge |y| < |x| maps to (r, φ) = (x, π/4 · y/x), the other to (y, π/2 − π/4 · x/y);
+    // cos(π/2 − θ) = sin θ and sin(π/2 − θ) = cos θ, so one small-angle sin/cos serves both.
+    // (Branch-free: which wedge a sample falls in is a coin toss.)
+    let wedge_x = a.x.abs() > a.y.abs();
+    let (r, other) = (select(wedge_x, a.x, a.y), select(wedge_x, a.y, a.x));
+    let (s, c) = sin_cos_quarter(PI / 4.0 * (other / r));
+    (r, select(wedge_x, c, s), select(wedge_x, s, c))
+}
+
+/// (sin θ, cos θ) for |θ| ≤ π/4: polynomials of degree 7 and 8 whose coefficients beyond the
+/// Taylor series' first two were fitted to minimise the largest error on [0, π/4] (Lawson's
+/// iteration), within 10⁻⁷ in f32 there. Shorter and quicker than libm's `sincosf`, which must
+/// reduce any angle: this sits on the critical path of every diffuse bounce.
+#[must_use]
+#[inline]
+pub fn sin_cos_quarter(theta: f32) -> (f32, f32) {
+    let x2 = theta * theta;
+    let sin = theta + theta * x2 * (-1.666_665_1e-1 + x2 * (8.331_978_7e-3 + x2 * -1.949_563_6e-4));
+    let cos = 1.0 - 0.5 * x2 + x2 * x2 * (4.166_664_7e-2 + x2 * (-1.388_736_8e-3 + x2 * 2.443_845_1e-5));
+    (sin, cos)
+}
+
+/// `if c { a } else { b }` without a branch, for conditions that are unpredictable.
+#[must_use]
+#[inline]
+pub fn select(c: bool, a: f32, b: f32) -> f32 {
+    let mask = 0u32.wrapping_sub(u32::from(c));
+    f32::from_bits((a.to_bits() & mask) | (b.to_bits() & !mask))
 }
 
 /// Cosine-weighted direction on the +z hemisphere (Malley's method); density cos θ / π.
 #[must_use]
 pub fn square_to_cosine_hemisphere(u: Vec2) -> Vec3 {
-    let d = square_to_uniform_disk_concentric(u);
-    let z = (1.0 - d.length_squared()).max(0.0).sqrt();
-    Vec3::new(d.x, d.y, z)
+    let (r, cos_phi, sin_phi) = concentric_polar(u);
+    // z from r, not from the disk point, so that the square root need not wait for φ.
+    let z = (1.0 - r * r).max(0.0).sqrt();
+    Vec3::new(r * cos_phi, r * sin_phi, z)
 }
 
 /// Density of [`square_to_cosine_hemisphere`] for a local direction `v`.
@@ -78,6 +108,38 @@ mod tests {
                 assert!(square_to_uniform_disk_concentric(u).length() <= 1.0 + 1e-6);
                 let b = square_to_uniform_triangle(u);
                 assert!(b.x >= 0.0 && b.y >= 0.0 && b.x + b.y <= 1.0 + 1e-6);
+            }
+        }
+    }
+
+    #[test]
+    fn small_angle_sin_cos_is_within_an_ulp_of_one() {
+        let mut worst = 0f64;
+        for i in -100_000..=100_000 {
+            let theta = (PI / 4.0) * (i as f32 / 100_000.0);
+            let (s, c) = sin_cos_quarter(theta);
+            let t = f64::from(theta);
+            worst = worst.max((f64::from(s) - t.sin()).abs()).max((f64::from(c) - t.cos()).abs());
+        }
+        // An ulp of f32 at 1 is 2⁻²³ ≈ 1.2·10⁻⁷.
+        assert!(worst < f64::from(f32::EPSILON), "worst error {worst:e}");
+    }
+
+    #[test]
+    fn concentric_map_matches_its_polar_form() {
+        // Shirley & Chiu's map written with libm's sin and cos, in f64.
+        let polar = |u: Vec2| {
+            let (x, y) = (2.0 * f64::from(u.x) - 1.0, 2.0 * f64::from(u.y) - 1.0);
+            let q = std::f64::consts::FRAC_PI_4;
+            let (r, phi) = if x.abs() > y.abs() { (x, q * (y / x)) } else { (y, 2.0 * q - q * (x / y)) };
+            (r * phi.cos(), r * phi.sin())
+        };
+        for i in 0..200 {
+            for j in 0..200 {
+                let u = Vec2::new((i as f32 + 0.37) / 200.0, (j as f32 + 0.61) / 200.0);
+                let d = square_to_uniform_disk_concentric(u);
+                let (x, y) = polar(u);
+                assert!((f64::from(d.x) - x).abs() < 1e-6 && (f64::from(d.y) - y).abs() < 1e-6, "{u:?}");
             }
         }
     }

@@ -80,9 +80,11 @@ impl Photon {
 /// Negative and non-finite channels encode as 0.
 #[must_use]
 pub fn rgbe_encode(c: Rgb) -> [u8; 4] {
-    let clean = |x: f32| if x.is_finite() && x > 0.0 { x } else { 0.0 };
+    // (Comparisons are false for NaN; `if` rather than f32::max: no NaN logic.)
+    let clean = |x: f32| if x > 0.0 && x < f32::INFINITY { x } else { 0.0 };
     let (r, g, b) = (clean(c.r), clean(c.g), clean(c.b));
-    let m = r.max(g).max(b);
+    let m = if r > g { r } else { g };
+    let m = if b > m { b } else { m };
     if m < 1e-32 {
         return [0; 4];
     }
@@ -91,7 +93,7 @@ pub fn rgbe_encode(c: Rgb) -> [u8; 4] {
     let e = ((m.to_bits() >> 23) & 0xff) as i32 - 126;
     // 2^(8 − e), built from its bits (the exponent stays within the normal range here).
     let scale = f32::from_bits(((127 + 8 - e).clamp(1, 254) as u32) << 23);
-    let q = |x: f32| ((x * scale) as u32).min(255) as u8;
+    let q = |x: f32| (x * scale) as u8;
     [q(r), q(g), q(b), (e + 128).clamp(0, 255) as u8]
 }
 
@@ -111,17 +113,26 @@ pub fn rgbe_decode(v: [u8; 4]) -> Rgb {
 pub trait OctBits: Copy {
     /// Largest code.
     const MAX: f32;
-    /// From a code in [0, MAX].
-    fn from_f32(x: f32) -> Self;
+    /// The nearest code to `x` ∈ [0, MAX] (a value a little outside rounds to 0 or MAX).
+    fn round(x: f32) -> Self;
     /// To a code.
     fn to_f32(self) -> f32;
+}
+
+/// round(x) for x < 2²² (negative and NaN give 0): after adding 2²³ the sum's mantissa bits are
+/// the integer, rounded to nearest (ties to even) by the addition itself. Cheaper than a
+/// saturating float-to-integer cast.
+#[inline]
+fn round_small(x: f32) -> u32 {
+    ((x.max(0.0) + 8_388_608.0).to_bits()) & 0x7f_ffff
 }
 
 // The largest codes are even so that 0 (the axes) is exactly representable.
 impl OctBits for u8 {
     const MAX: f32 = 254.0;
-    fn from_f32(x: f32) -> u8 {
-        x as u8
+    #[inline]
+    fn round(x: f32) -> u8 {
+        round_small(x).min(254) as u8
     }
     fn to_f32(self) -> f32 {
         f32::from(self)
@@ -130,8 +141,9 @@ impl OctBits for u8 {
 
 impl OctBits for u16 {
     const MAX: f32 = 65534.0;
-    fn from_f32(x: f32) -> u16 {
-        x as u16
+    #[inline]
+    fn round(x: f32) -> u16 {
+        round_small(x).min(65534) as u16
     }
     fn to_f32(self) -> f32 {
         f32::from(self)
@@ -139,18 +151,18 @@ impl OctBits for u16 {
 }
 
 /// Octahedral map of a unit vector to [−1,1]² (Cigolle et al. 2014), rounded to `B`'s codes.
+/// Branch-free: photon directions fall on either hemisphere at random. (`v` is a unit vector;
+/// a zero vector gets some code, never a panic.)
 #[must_use]
 pub fn oct_encode<B: OctBits>(v: Vec3) -> [B; 2] {
-    let l1 = v.x.abs() + v.y.abs() + v.z.abs();
-    let (mut x, mut y) = if l1 > 0.0 { (v.x / l1, v.y / l1) } else { (0.0, 0.0) };
-    if v.z < 0.0 {
-        // Fold the lower hemisphere over the diagonals.
-        let (fx, fy) = ((1.0 - y.abs()) * x.signum(), (1.0 - x.abs()) * y.signum());
-        (x, y) = (fx, fy);
-    }
-    // Round to the nearest code (the value is ≥ 0, so + 0.5 and truncation round).
-    let q = |t: f32| B::from_f32((t.clamp(-1.0, 1.0) * 0.5 + 0.5) * B::MAX + 0.5);
-    [q(x), q(y)]
+    // Project onto the octahedron |x| + |y| + |z| = 1.
+    let inv_l1 = 1.0 / (v.x.abs() + v.y.abs() + v.z.abs());
+    let (x, y) = (v.x * inv_l1, v.y * inv_l1);
+    // The lower hemisphere folds over the diagonals: (x, y) → ((1 − |y|) sgn x, (1 − |x|) sgn y).
+    let lower = v.z < 0.0;
+    let fx = if lower { (1.0 - y.abs()).copysign(x) } else { x };
+    let fy = if lower { (1.0 - x.abs()).copysign(y) } else { y };
+    [B::round((fx * 0.5 + 0.5) * B::MAX), B::round((fy * 0.5 + 0.5) * B::MAX)]
 }
 
 /// Inverse of [`oct_encode`].
