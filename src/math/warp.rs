@@ -49,7 +49,7 @@ fn concentric_polar(u: Vec2) -> (f32, f32, f32) {
 #[inline]
 pub fn sin_cos_quarter(theta: f32) -> (f32, f32) {
     let x2 = theta * theta;
-    let sin = theta + theta * x2 * (-1.666_665_1e-1 + x2 * (8.331_978_7e-3 + x2 * -1.949_563_6e-4));
+    let sin = theta + theta * x2 * (-1.666_665_1e-1 + x2 * (8.331_979e-3 + x2 * -1.949_563_6e-4));
     let cos = 1.0 - 0.5 * x2 + x2 * x2 * (4.166_664_7e-2 + x2 * (-1.388_736_8e-3 + x2 * 2.443_845_1e-5));
     (sin, cos)
 }
