@@ -101,6 +101,36 @@ fn check_tree(tree: &KdTree<P>, pts: &[P]) {
             subtree(n, 2 * i + 1, f);
         }
     }
+    // Each inner node splits on the axis of largest extent of its subtree's points (the first
+    // of equal extents); returns the subtree's bounding box.
+    fn widest_axes(tree: &KdTree<P>, n: usize, i: usize) -> ([f32; 3], [f32; 3]) {
+        let p = tree.node(i as u32).p;
+        let (mut lo, mut hi) = (p, p);
+        for c in [2 * i, 2 * i + 1] {
+            if c <= n {
+                let (l, h) = widest_axes(tree, n, c);
+                for a in 0..3 {
+                    lo[a] = lo[a].min(l[a]);
+                    hi[a] = hi[a].max(h[a]);
+                }
+            }
+        }
+        if 2 * i <= n {
+            let e = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
+            let want = if e[0] >= e[1] && e[0] >= e[2] {
+                0
+            } else if e[1] >= e[2] {
+                1
+            } else {
+                2
+            };
+            assert_eq!(tree.node(i as u32).axis(), want, "node {i} does not split its widest axis (extents {e:?})");
+        }
+        (lo, hi)
+    }
+    if n > 0 {
+        widest_axes(tree, n, 1);
+    }
     for i in 1..=n {
         let node = tree.node(i as u32);
         if 2 * i > n {

@@ -1,11 +1,15 @@
 //! A left-balanced kd-tree in one flat array (Jensen 2001, §6.4): node i (from 1) has its
 //! children at 2i and 2i + 1, so no pointers are stored; each node keeps its split axis.
 //!
-//! Building: the points are split at the median on the axis of largest extent, recursively,
-//! with `select_nth_unstable` (linear-time selection, no full sorts) and the two halves built in
-//! parallel. The median index is chosen so that the tree is complete and left-balanced. The
-//! recursion leaves the points in *in-order* sequence; heap node h is then gathered, in
-//! parallel, from its in-order position, which has a closed form (`in_order`).
+//! Building: the points are split at the median on the axis of largest extent of the node's
+//! points, recursively, with `select_nth_unstable` (linear-time selection, no full sorts) and
+//! the two halves built in parallel. The median index is chosen so that the tree is complete
+//! and left-balanced. Each node measures its children's bounding boxes right after its
+//! selection, in one pass with four independent min/max accumulators (the single-accumulator
+//! loop was a long dependency chain), and hands them down. The recursion leaves the points in
+//! *in-order* sequence; heap node h is then gathered, in parallel, from its in-order position,
+//! which has a closed form (`in_order`). On one thread the build still takes about 1.5× as long
+//! as the `kd-tree` crate's, which cycles axes without measuring (BENCHMARKS.md).
 //!
 //! Storage: besides the points in heap order, the tree keeps their positions and split axes in
 //! a second heap-order array of 16-byte nodes, which is all that a query walks; a point itself
@@ -106,7 +110,8 @@ impl<T: KdPoint> KdTree<T> {
             return KdTree { nodes: Vec::new(), items: Vec::new() };
         }
         assert!(n < u32::MAX as usize, "too many points for a kd-tree: {n}");
-        split(&mut points);
+        let bounds = Bounds::of(&points);
+        split(&mut points, bounds);
         // In-order → heap order: node h is the point at in-order position `in_order(h, n)`
         // (and the unused index 0 a copy of the root).
         let items: Vec<T> = (0..=n).into_par_iter().map(|h| points[in_order(h.max(1), n)]).collect();
@@ -253,9 +258,72 @@ fn heap_insert(h: &mut Vec<(f32, u32)>, k: usize, d2: f32, i: u32, r2: f32) -> f
     h[0].0
 }
 
-/// Partitions `pts` recursively so that each subtree's root sits at its in-order position
-/// (index `left_size(len)` of its slice), with its split axis set (3 for a leaf).
-fn split<T: KdPoint>(pts: &mut [T]) {
+/// The bounding box of some points; lane 3 repeats z (four lanes make the loops SIMD-friendly).
+#[derive(Clone, Copy)]
+struct Bounds {
+    lo: [f32; 4],
+    hi: [f32; 4],
+}
+
+impl Bounds {
+    const EMPTY: Bounds = Bounds { lo: [f32::INFINITY; 4], hi: [f32::NEG_INFINITY; 4] };
+
+    /// Grows the box to hold `p`. (`if` rather than f32::min/max: plain minps/maxps, no NaN
+    /// logic; positions are finite.)
+    #[inline]
+    fn add(&mut self, p: [f32; 4]) {
+        for ((lo, hi), &x) in self.lo.iter_mut().zip(&mut self.hi).zip(&p) {
+            *lo = if x < *lo { x } else { *lo };
+            *hi = if x > *hi { x } else { *hi };
+        }
+    }
+
+    /// The box of `pts`, with four independent accumulators so that the min/max chains overlap.
+    fn of<T: KdPoint>(pts: &[T]) -> Bounds {
+        let lanes = |t: &T| {
+            let p = t.pos();
+            [p[0], p[1], p[2], p[2]]
+        };
+        let mut acc = [Bounds::EMPTY; 4];
+        let mut chunks = pts.chunks_exact(4);
+        for c in &mut chunks {
+            for j in 0..4 {
+                acc[j].add(lanes(&c[j]));
+            }
+        }
+        for k in chunks.remainder() {
+            acc[0].add(lanes(k));
+        }
+        let [a, b, c, d] = acc;
+        a.union(&b).union(&c.union(&d))
+    }
+
+    /// The box holding both (an empty box holds nothing: its corners are ±∞).
+    fn union(mut self, o: &Bounds) -> Bounds {
+        for ((lo, hi), (&olo, &ohi)) in self.lo.iter_mut().zip(&mut self.hi).zip(o.lo.iter().zip(&o.hi)) {
+            *lo = if olo < *lo { olo } else { *lo };
+            *hi = if ohi > *hi { ohi } else { *hi };
+        }
+        self
+    }
+
+    /// The axis of largest extent (the first of equals).
+    fn widest(&self) -> usize {
+        let e = [self.hi[0] - self.lo[0], self.hi[1] - self.lo[1], self.hi[2] - self.lo[2]];
+        if e[0] >= e[1] && e[0] >= e[2] {
+            0
+        } else if e[1] >= e[2] {
+            1
+        } else {
+            2
+        }
+    }
+}
+
+/// Partitions `pts` (whose box is `bounds`) recursively so that each subtree's root sits at
+/// its in-order position (index `left_size(len)` of its slice), with its split axis set (3 for
+/// a leaf).
+fn split<T: KdPoint>(pts: &mut [T], bounds: Bounds) {
     let n = pts.len();
     if n <= 1 {
         if let Some(p) = pts.first_mut() {
@@ -263,23 +331,7 @@ fn split<T: KdPoint>(pts: &mut [T]) {
         }
         return;
     }
-    // Axis of largest extent. (`if` rather than f32::min/max: plain minss/maxss, no NaN logic.)
-    let (mut lo, mut hi) = (pts[0].pos(), pts[0].pos());
-    for q in pts.iter() {
-        let q = q.pos();
-        for a in 0..3 {
-            lo[a] = if q[a] < lo[a] { q[a] } else { lo[a] };
-            hi[a] = if q[a] > hi[a] { q[a] } else { hi[a] };
-        }
-    }
-    let ext = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
-    let axis = if ext[0] >= ext[1] && ext[0] >= ext[2] {
-        0
-    } else if ext[1] >= ext[2] {
-        1
-    } else {
-        2
-    };
+    let axis = bounds.widest();
     let m = left_size(n);
     // Median selection, with the axis a constant in each instance of the comparison.
     match axis {
@@ -290,17 +342,29 @@ fn split<T: KdPoint>(pts: &mut [T]) {
     pts[m].set_axis(axis as u8);
     let (left, rest) = pts.split_at_mut(m);
     let right = &mut rest[1..];
+    let (lb, rb) = (Bounds::of(left), Bounds::of(right));
     if n >= PARALLEL_MIN {
-        rayon::join(|| split(left), || split(right));
+        rayon::join(|| split(left, lb), || split(right, rb));
     } else {
-        split(left);
-        split(right);
+        split(left, lb);
+        split(right, rb);
     }
 }
 
-/// Puts the m-th smallest on axis `A` at index m, the smaller (or equal) before, the larger after.
+/// Puts the m-th smallest on axis `A` at index m, the smaller (or equal) before, the larger
+/// after. (A plain three-way comparison, a little faster than `total_cmp`: positions are finite,
+/// as photons and irradiance points come from ray hits.)
 fn select<T: KdPoint, const A: usize>(pts: &mut [T], m: usize) {
-    pts.select_nth_unstable_by(m, |a, b| a.pos()[A].total_cmp(&b.pos()[A]));
+    pts.select_nth_unstable_by(m, |a, b| {
+        let (a, b) = (a.pos()[A], b.pos()[A]);
+        if a < b {
+            std::cmp::Ordering::Less
+        } else if b < a {
+            std::cmp::Ordering::Greater
+        } else {
+            std::cmp::Ordering::Equal
+        }
+    });
 }
 
 /// In-order position (from 0) of heap node `h` (from 1) of a left-balanced tree of `n` nodes.
