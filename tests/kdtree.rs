@@ -285,6 +285,25 @@ fn an_empty_tree() {
 }
 
 #[test]
+fn points_with_non_finite_coordinates_are_left_out() {
+    let mut s = Sampler::new(3, 1, 4);
+    let mut all_pts: Vec<[f32; 3]> = (0..5000).map(|_| uniform(&mut s)).collect();
+    for (i, bad) in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY].into_iter().enumerate() {
+        for j in 0..50 {
+            all_pts[(i * 1000 + j * 7) % 5000][j % 3] = bad;
+        }
+    }
+    let pts = points(all_pts);
+    let tree = KdTree::build(pts.clone());
+    let finite: Vec<P> = pts.into_iter().filter(|p| p.p.iter().all(|x| x.is_finite())).collect();
+    assert_eq!(tree.len(), finite.len());
+    check_tree(&tree, &finite);
+    for _ in 0..50 {
+        check(&tree, &finite, uniform(&mut s), 20, f32::INFINITY, all);
+    }
+}
+
+#[test]
 fn a_single_point_and_k_zero() {
     let pts = points([[1.0, 2.0, 3.0]]);
     let tree = KdTree::build(pts.clone());

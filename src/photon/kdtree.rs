@@ -99,12 +99,14 @@ struct Pending {
 }
 
 impl<T: KdPoint> KdTree<T> {
-    /// Balances `points` into a tree.
+    /// Balances `points` into a tree. Points with a non-finite coordinate are left out (the
+    /// selection's comparison assumes finite positions).
     ///
     /// # Panics
     /// With `u32::MAX` points or more (heap indices are `u32`).
     #[must_use]
     pub fn build(mut points: Vec<T>) -> KdTree<T> {
+        points.retain(|p| p.pos().iter().all(|x| x.is_finite()));
         let n = points.len();
         if n == 0 {
             return KdTree { nodes: Vec::new(), items: Vec::new() };
