@@ -41,9 +41,9 @@ fn concentric_polar(u: Vec2) -> (f32, f32, f32) {
     (r, select(wedge_x, c, s), select(wedge_x, s, c))
 }
 
-/// (sin θ, cos θ) for |θ| ≤ π/4: polynomials of degree 7 and 8 whose coefficients beyond the
-/// Taylor series' first two were fitted to minimise the largest error on [0, π/4] (Lawson's
-/// iteration), within 10⁻⁷ in f32 there. Shorter and quicker than libm's `sincosf`, which must
+/// (sin θ, cos θ) for |θ| ≤ π/4: polynomials of degree 7 and 8 that keep the Taylor series'
+/// θ and 1 − θ²/2 and whose other coefficients were fitted to minimise the largest error on
+/// [0, π/4] (Lawson's iteration); within 10⁻⁷ in f32 there. Shorter and quicker than libm's `sincosf`, which must
 /// reduce any angle: this sits on the critical path of every diffuse bounce.
 #[must_use]
 #[inline]
