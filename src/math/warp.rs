@@ -47,7 +47,7 @@ fn concentric_polar(u: Vec2) -> (f32, f32, f32) {
 /// reduce any angle: this sits on the critical path of every diffuse bounce.
 #[must_use]
 #[inline]
-pub fn sin_cos_quarter(theta: f32) -> (f32, f32) {
+fn sin_cos_quarter(theta: f32) -> (f32, f32) {
     let x2 = theta * theta;
     let sin = theta + theta * x2 * (-1.666_665_1e-1 + x2 * (8.331_979e-3 + x2 * -1.949_563_6e-4));
     let cos = 1.0 - 0.5 * x2 + x2 * x2 * (4.166_664_7e-2 + x2 * (-1.388_736_8e-3 + x2 * 2.443_845_1e-5));
@@ -57,7 +57,7 @@ pub fn sin_cos_quarter(theta: f32) -> (f32, f32) {
 /// `if c { a } else { b }` without a branch, for conditions that are unpredictable.
 #[must_use]
 #[inline]
-pub fn select(c: bool, a: f32, b: f32) -> f32 {
+fn select(c: bool, a: f32, b: f32) -> f32 {
     let mask = 0u32.wrapping_sub(u32::from(c));
     f32::from_bits((a.to_bits() & mask) | (b.to_bits() & !mask))
 }
