@@ -2,7 +2,7 @@
 
 use super::triangle::{WatertightRay, intersect_triangle};
 use super::{Aabb, Bvh, Ray, Shape, ShapeKind, SurfaceInteraction};
-use crate::math::{Frame, PI, Vec2, Vec3};
+use crate::math::{Frame, Vec2, Vec3};
 
 /// Marks an analytic primitive in [`PrimRef::shape`].
 const ANALYTIC: u32 = 1 << 31;
@@ -122,11 +122,11 @@ impl Accel {
         Some(Hit { t, shape: shape as u32, prim: 0, b: Vec2::ZERO, slot })
     }
 
-    /// The surface interaction of `hit` (positions, normals, shading frame, uv).
+    /// The surface interaction of `hit` (position, normals, shading frame).
     #[must_use]
     pub fn interaction(&self, shapes: &[Shape], ray: &Ray, hit: &Hit) -> SurfaceInteraction {
         let shape = &shapes[hit.shape as usize];
-        let (p, ng, ns, uv) = match &shape.kind {
+        let (p, ng, ns) = match &shape.kind {
             ShapeKind::Mesh(m) => {
                 let i = hit.prim as usize;
                 let [p0, p1, p2] = self.tris[hit.slot as usize];
@@ -140,27 +140,15 @@ impl Accel {
                     let [n0, n1, n2] = m.indices[i].map(|k| m.normals[k as usize]);
                     (n0 * b0 + n1 * b1 + n2 * b2).try_normalize().unwrap_or(ng)
                 };
-                let uv = if m.uvs.is_empty() {
-                    Vec2::new(b1, b2)
-                } else {
-                    let [t0, t1, t2] = m.indices[i].map(|k| m.uvs[k as usize]);
-                    t0 * b0 + t1 * b1 + t2 * b2
-                };
-                (p, ng, ns, uv)
+                (p, ng, ns)
             }
             ShapeKind::Sphere { center, radius } => {
                 let n = (ray.at(hit.t) - *center).normalize_or_zero();
                 // Re-project onto the sphere to cancel the error of o + t d.
                 let p = *center + n * *radius;
-                let uv = Vec2::new((n.y.atan2(n.x) / (2.0 * PI)).rem_euclid(1.0), n.z.clamp(-1.0, 1.0).acos() / PI);
-                (p, n, n, uv)
+                (p, n, n)
             }
-            ShapeKind::Disk { to_local, normal, .. } => {
-                let p = ray.at(hit.t);
-                let l = to_local.transform_point3(p);
-                let uv = Vec2::new(l.x.hypot(l.y), (l.y.atan2(l.x) / (2.0 * PI)).rem_euclid(1.0));
-                (p, *normal, *normal, uv)
-            }
+            ShapeKind::Disk { normal, .. } => (ray.at(hit.t), *normal, *normal),
         };
         let flip = if shape.flip_normals { -1.0 } else { 1.0 };
         SurfaceInteraction {
@@ -168,7 +156,6 @@ impl Accel {
             t: hit.t,
             ng: ng * flip,
             frame: Frame::from_normal(ns * flip),
-            uv,
             wo: -ray.d,
             shape: hit.shape,
         }

@@ -1,7 +1,7 @@
 //! The record of a ray hitting a surface.
 
 use super::{Ray, offset_origin};
-use crate::math::{Frame, Vec2, Vec3};
+use crate::math::{Frame, Vec3};
 
 /// A surface point seen along a ray.
 #[derive(Clone, Copy, Debug)]
@@ -14,8 +14,6 @@ pub struct SurfaceInteraction {
     pub ng: Vec3,
     /// Shading frame; its normal is the interpolated normal where the mesh has one.
     pub frame: Frame,
-    /// Texture coordinates.
-    pub uv: Vec2,
     /// Direction back along the ray, world space (towards the viewer).
     pub wo: Vec3,
     /// Index of the shape.
