@@ -59,9 +59,9 @@ impl Distribution1D {
     /// Samples a bin from `u` ∈ [0,1); returns the bin and `u` rescaled to [0,1) within it.
     #[must_use]
     pub fn sample_reuse(&self, u: f32) -> (usize, f32) {
+        // The first bin whose CDF exceeds u. A zero-weight bin has the CDF of the bin before
+        // it (or 0), so it is never chosen for u ∈ [0, 1); the last CDF is exactly 1.
         let i = self.cdf.partition_point(|&c| c <= u).min(self.cdf.len() - 1);
-        // Skip zero-weight bins that the float CDF could land on.
-        let i = (i..self.cdf.len()).find(|&j| self.weights[j] > 0.0).unwrap_or(i);
         let lo = if i == 0 { 0.0 } else { self.cdf[i - 1] };
         let width = self.cdf[i] - lo;
         let rescaled = if width > 0.0 { ((u - lo) / width).clamp(0.0, 1.0 - f32::EPSILON) } else { 0.5 };
@@ -85,5 +85,17 @@ mod tests {
         assert!((r - 0.5).abs() < 1e-5);
         assert!(Distribution1D::new(vec![0.0, 0.0]).is_none());
         assert!(Distribution1D::new(vec![1.0, f32::NAN]).is_none());
+    }
+
+    #[test]
+    fn zero_weight_bins_are_never_chosen() {
+        // Zero bins first, between, and last, beside weights 2^24 apart in size.
+        let d = Distribution1D::new(vec![0.0, 1e-7, 0.0, 0.0, 1.0, 3e-8, 0.0, 2.0, 0.0]).unwrap();
+        let last = 1.0 - f32::EPSILON / 2.0;
+        for u in (0..=1u32 << 16).map(|k| k as f32 / 65_536.0).chain([last, 1e-8, 1e-7 / 3.0]) {
+            let (i, r) = d.sample_reuse(u.min(last));
+            assert!(d.pmf(i) > 0.0, "u = {u} chose the zero-weight bin {i}");
+            assert!((0.0..1.0).contains(&r), "u = {u}: rescaled {r}");
+        }
     }
 }
