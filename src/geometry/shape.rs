@@ -199,7 +199,7 @@ impl Shape {
         let flip = if self.flip_normals { -1.0 } else { 1.0 };
         let (p, n) = match &self.kind {
             ShapeKind::Mesh(m) => {
-                let i = self.area_dist.as_ref().map_or(0, |d| d.sample_reuse(u_sel).0);
+                let i = self.area_dist.as_ref().map_or(0, |d| d.sample(u_sel));
                 let [p0, p1, p2] = m.triangle(i);
                 let b = warp::square_to_uniform_triangle(u);
                 let p = p0 * (1.0 - b.x - b.y) + p1 * b.x + p2 * b.y;

@@ -56,12 +56,19 @@ impl Distribution1D {
         self.weights[i] / self.total
     }
 
+    /// Samples a bin from `u` ∈ [0,1).
+    #[must_use]
+    #[inline]
+    pub fn sample(&self, u: f32) -> usize {
+        // The first bin whose CDF exceeds u. A zero-weight bin has the CDF of the bin before
+        // it (or 0), so it is never chosen for u ∈ [0, 1); the last CDF is exactly 1.
+        self.cdf.partition_point(|&c| c <= u).min(self.cdf.len() - 1)
+    }
+
     /// Samples a bin from `u` ∈ [0,1); returns the bin and `u` rescaled to [0,1) within it.
     #[must_use]
     pub fn sample_reuse(&self, u: f32) -> (usize, f32) {
-        // The first bin whose CDF exceeds u. A zero-weight bin has the CDF of the bin before
-        // it (or 0), so it is never chosen for u ∈ [0, 1); the last CDF is exactly 1.
-        let i = self.cdf.partition_point(|&c| c <= u).min(self.cdf.len() - 1);
+        let i = self.sample(u);
         let lo = if i == 0 { 0.0 } else { self.cdf[i - 1] };
         let width = self.cdf[i] - lo;
         let rescaled = if width > 0.0 { ((u - lo) / width).clamp(0.0, 1.0 - f32::EPSILON) } else { 0.5 };
