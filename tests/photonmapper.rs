@@ -146,6 +146,43 @@ fn russian_roulette_keeps_the_flux_of_surviving_photons() {
 }
 
 #[test]
+fn photons_leave_shading_normals_by_the_adjoint_bsdf() {
+    // The floor of `shading-normals` (ρ = 0.5, geometric normal n_g = +y) has its shading
+    // normal n_s tilted by α = 35°. A photon that arrives from ω_i leaves in ω ~ cos_s/π with
+    // weight ρ |ω_i·n_s| |ω·n_g| / (|ω_i·n_g| |ω·n_s|) (the adjoint BSDF, Veach 1997, eq. 5.19),
+    // and ends where ω is below n_g. Its expected outgoing flux per unit Φ is therefore
+    // ρ |ω_i·n_s| / (π |ω_i·n_g|) ∫_{H_s ∩ H_g} cos_g dω = ρ (1 + cos α)/2 · |ω_i·n_s| / |ω_i·n_g|.
+    // Everything it reflects is stored on the black box around it, after 2 segments.
+    let loaded = load(&test_scene("shading-normals/scene.xml"), &[]);
+    let traced = trace(&loaded.scene, &settings(300_000, 0, 1000));
+    let (alpha, rho) = (35f64.to_radians(), 0.5);
+    let ns = [alpha.sin(), alpha.cos(), 0.0];
+    let (mut expected, mut var_expected, mut got, mut var_got, mut uncorrected) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for p in &traced.global.photons {
+        let phi = f64::from(p.flux().g);
+        if p.segments == 1 && p.position().y.abs() < 1e-4 {
+            let w = p.wi().as_dvec3();
+            let cos_s = w.x * ns[0] + w.y * ns[1];
+            if cos_s > 0.0 {
+                let x = phi * rho * (1.0 + alpha.cos()) / 2.0 * cos_s / w.y;
+                expected += x;
+                var_expected += x * x;
+                // What the plain BSDF weight ρ (no correction, no side test) would send out.
+                uncorrected += phi * rho;
+            }
+        } else if p.segments == 2 {
+            got += phi;
+            var_got += phi * phi;
+        }
+    }
+    // Each emitted photon adds at most one term to each sum: Var(Σ) ≤ Σ x², and the standard
+    // deviation of the difference is at most the sum of the two.
+    let sigma = var_expected.sqrt() + var_got.sqrt();
+    assert!((got - expected).abs() < 4.0 * sigma, "reflected {got} vs {expected} (σ {sigma})");
+    assert!((uncorrected - expected).abs() > 20.0 * sigma, "the test cannot tell: {uncorrected} vs {expected}");
+}
+
+#[test]
 fn photon_maps_do_not_depend_on_the_thread_count() {
     let loaded = load(&test_scene("cornell-spheres/scene.xml"), &[]);
     let run = |threads| {

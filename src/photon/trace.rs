@@ -1,6 +1,9 @@
 //! Photon tracing (DESIGN.md §1.1–1.3): photons leave the lights with equal flux, bounce by BSDF
 //! importance sampling in importance (adjoint) mode, survive by Russian roulette that keeps
-//! their flux, and are stored at every hit whose BSDF has a smooth part.
+//! their flux, and are stored at every hit whose BSDF has a smooth part. Where a mesh's
+//! shading normal differs from its geometric one, the adjoint BSDF carries Veach's correction
+//! factor and directions on opposite sides of the two normals end the photon (as in Mitsuba
+//! 0.6's particle tracer), so that photons carry what the radiance transport of `path` does.
 //!
 //! Photons are traced in chunks of [`CHUNK`] in parallel; photon i draws its random numbers
 //! from (seed, i) and the chunks are joined in order, so the maps are the same for any number
@@ -214,7 +217,18 @@ pub fn trace_photon(
         }
         let u_lobe = sampler.next_1d();
         let Some(bs) = bsdf.sample(wo, u_lobe, sampler.next_2d(), TransportMode::Importance) else { return segments };
-        let f_new = flux * bs.weight;
+        let wi = si.frame.to_world(bs.wi);
+        let mut f_new = flux * bs.weight;
+        if si.frame.n != si.ng {
+            // Shading normals: the adjoint BSDF is f · |wo·ns| |wi·ng| / (|wo·ng| |wi·ns|)
+            // (Veach 1997, eq. 5.19); directions on opposite sides of the two normals would
+            // leak light through the surface, so they end the photon (Mitsuba 0.6 does both).
+            let (wo_ng, wi_ng) = (si.wo.dot(si.ng), wi.dot(si.ng));
+            if wo_ng * wo.z <= 0.0 || wi_ng * bs.wi.z <= 0.0 {
+                return segments;
+            }
+            f_new = f_new * ((wo.z * wi_ng) / (wo_ng * bs.wi.z)).abs();
+        }
         specular_only &= bs.lobe.is_specular();
         // Russian roulette: q = min(1, max F′ / max F), F ← F′/q keeps the flux.
         let (m_old, m_new) = (flux.max_component(), f_new.max_component());
@@ -229,7 +243,7 @@ pub fn trace_photon(
             }
             flux = f_new * (1.0 / q);
         }
-        ray = si.spawn_ray(si.frame.to_world(bs.wi));
+        ray = si.spawn_ray(wi);
     }
     segments
 }
