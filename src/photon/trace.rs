@@ -227,7 +227,7 @@ pub fn trace_photon(
             if wo_ng * wo.z <= 0.0 || wi_ng * bs.wi.z <= 0.0 {
                 return segments;
             }
-            f_new = f_new * ((wo.z * wi_ng) / (wo_ng * bs.wi.z)).abs();
+            f_new *= ((wo.z * wi_ng) / (wo_ng * bs.wi.z)).abs();
         }
         specular_only &= bs.lobe.is_specular();
         // Russian roulette: q = min(1, max F′ / max F), F ← F′/q keeps the flux.
