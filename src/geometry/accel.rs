@@ -1,6 +1,7 @@
 //! The scene's acceleration structure: one BVH over every triangle and analytic shape.
 
-use super::triangle::{WatertightRay, intersect_triangle};
+use super::bvh::PADDING;
+use super::triangle::{Triangle4, WatertightRay, intersect_triangle4};
 use super::{Aabb, Bvh, Ray, Shape, ShapeKind, SurfaceInteraction};
 use crate::math::{Frame, Vec2, Vec3};
 
@@ -28,13 +29,21 @@ pub struct Hit {
     pub slot: u32,
 }
 
+/// Primitives per packet: the leaves of the BVH start at multiples of this many slots, and
+/// their triangles are tested four at a time.
+const PACKET: usize = 4;
+
 /// BVH plus the primitive data it indexes, laid out in leaf order.
 #[derive(Clone, Debug, Default)]
 pub struct Accel {
     bvh: Bvh,
+    /// Primitive by leaf slot (padding slots hold none).
     prims: Vec<PrimRef>,
-    /// Triangle vertices by leaf slot (zero for analytic primitives): one fetch per test.
-    tris: Vec<[Vec3; 3]>,
+    /// Triangle vertices by leaf slot, in packets: slot s is lane s % 4 of packet s / 4 (lanes of
+    /// analytic primitives and padding hold no triangle).
+    tris: Vec<Triangle4>,
+    /// Per packet, its lanes that hold analytic primitives (bit i for lane i).
+    analytic: Vec<u8>,
     /// Unit geometric normals (p1 − p0) × (p2 − p0) by leaf slot, before `flip_normals`.
     normals: Vec<Vec3>,
 }
@@ -52,17 +61,26 @@ impl Accel {
                 bounds.push(shape.prim_bounds(i));
             }
         }
-        let bvh = Bvh::build(&bounds);
-        let prims: Vec<PrimRef> = bvh.prim_order.iter().map(|&i| refs[i as usize]).collect();
-        let tris = prims
-            .iter()
-            .map(|r| match &shapes[(r.shape & !ANALYTIC) as usize].kind {
-                ShapeKind::Mesh(m) if r.shape & ANALYTIC == 0 => m.triangle(r.index as usize),
-                _ => [Vec3::ZERO; 3],
-            })
-            .collect::<Vec<[Vec3; 3]>>();
-        let normals = tris.iter().map(|[p0, p1, p2]| (*p1 - *p0).cross(*p2 - *p0).normalize_or_zero()).collect();
-        Accel { bvh, prims, tris, normals }
+        let mut bvh = Bvh::build(&bounds);
+        bvh.align_leaves(PACKET as u32);
+        let padding = PrimRef { shape: u32::MAX, index: 0 };
+        let prims: Vec<PrimRef> =
+            bvh.prim_order.iter().map(|&i| if i == PADDING { padding } else { refs[i as usize] }).collect();
+        let mut tris = vec![Triangle4::EMPTY; prims.len() / PACKET];
+        let mut analytic = vec![0u8; tris.len()];
+        let mut normals = vec![Vec3::ZERO; prims.len()];
+        for (slot, r) in prims.iter().enumerate().filter(|(_, r)| r.shape != u32::MAX) {
+            let (k, lane) = (slot / PACKET, slot % PACKET);
+            match &shapes[(r.shape & !ANALYTIC) as usize].kind {
+                ShapeKind::Mesh(m) if r.shape & ANALYTIC == 0 => {
+                    let [p0, p1, p2] = m.triangle(r.index as usize);
+                    tris[k].set(lane, [p0, p1, p2]);
+                    normals[slot] = (p1 - p0).cross(p2 - p0).normalize_or_zero();
+                }
+                _ => analytic[k] |= 1 << lane,
+            }
+        }
+        Accel { bvh, prims, tris, analytic, normals }
     }
 
     /// Bounds of the whole scene.
@@ -74,7 +92,10 @@ impl Accel {
     /// Bytes held by the BVH and its primitive arrays.
     #[must_use]
     pub fn memory_bytes(&self) -> usize {
-        self.bvh.memory_bytes() + self.prims.len() * 8 + self.tris.len() * 48
+        self.bvh.memory_bytes()
+            + self.prims.len() * size_of::<PrimRef>()
+            + self.tris.len() * (size_of::<Triangle4>() + 1)
+            + self.normals.len() * size_of::<Vec3>()
     }
 
     /// The closest hit along `ray` within (0, ray.tmax).
@@ -82,8 +103,8 @@ impl Accel {
     pub fn intersect(&self, shapes: &[Shape], ray: &Ray) -> Option<Hit> {
         let wr = WatertightRay::new(ray);
         let mut best: Option<Hit> = None;
-        self.bvh.traverse(ray, false, |slot, tmax| {
-            let h = self.intersect_slot(shapes, ray, &wr, slot, tmax)?;
+        self.bvh.traverse(ray, false, |first, count, tmax| {
+            let h = self.intersect_leaf(shapes, ray, &wr, (first, count), tmax, false)?;
             best = Some(h);
             Some(h.t)
         });
@@ -95,19 +116,66 @@ impl Accel {
     pub fn occluded(&self, shapes: &[Shape], ray: &Ray) -> bool {
         let wr = WatertightRay::new(ray);
         self.bvh
-            .traverse(ray, true, |slot, tmax| self.intersect_slot(shapes, ray, &wr, slot, tmax).map(|h| h.t))
+            .traverse(ray, true, |first, count, tmax| {
+                self.intersect_leaf(shapes, ray, &wr, (first, count), tmax, true).map(|h| h.t)
+            })
             .is_some()
     }
 
+    /// The closest hit below `tmax` in the leaf of slots `first..first + count` (with
+    /// `any_hit`, the first one found): its triangles four at a time, then its analytic shapes.
     #[inline]
-    fn intersect_slot(&self, shapes: &[Shape], ray: &Ray, wr: &WatertightRay, slot: u32, tmax: f32) -> Option<Hit> {
-        let r = self.prims[slot as usize];
-        if r.shape & ANALYTIC == 0 {
-            let [p0, p1, p2] = self.tris[slot as usize];
-            let h = intersect_triangle(wr, p0, p1, p2, tmax)?;
-            return Some(Hit { t: h.t, shape: r.shape, prim: r.index, b: Vec2::new(h.b1, h.b2), slot });
+    fn intersect_leaf(
+        &self,
+        shapes: &[Shape],
+        ray: &Ray,
+        wr: &WatertightRay,
+        (first, count): (u32, u32),
+        mut tmax: f32,
+        any_hit: bool,
+    ) -> Option<Hit> {
+        let mut best = None;
+        for k in first as usize / PACKET..(first + count).div_ceil(PACKET as u32) as usize {
+            let h = intersect_triangle4(wr, &self.tris[k], tmax);
+            if h.mask != 0 {
+                // The nearest lane; of equals the lowest, i.e. the first slot, as one at a time.
+                let mut lane = h.mask.trailing_zeros() as usize;
+                let mut rest = h.mask & (h.mask - 1);
+                while rest != 0 {
+                    let i = rest.trailing_zeros() as usize;
+                    rest &= rest - 1;
+                    if h.t[i] < h.t[lane] {
+                        lane = i;
+                    }
+                }
+                let slot = k * PACKET + lane;
+                let r = self.prims[slot];
+                tmax = h.t[lane];
+                let b = Vec2::new(h.b1[lane], h.b2[lane]);
+                best = Some(Hit { t: tmax, shape: r.shape, prim: r.index, b, slot: slot as u32 });
+                if any_hit {
+                    return best;
+                }
+            }
+            let mut lanes = self.analytic[k];
+            while lanes != 0 {
+                let slot = k * PACKET + lanes.trailing_zeros() as usize;
+                lanes &= lanes - 1;
+                if let Some(h) = self.intersect_analytic(shapes, ray, slot, tmax) {
+                    tmax = h.t;
+                    best = Some(h);
+                    if any_hit {
+                        return best;
+                    }
+                }
+            }
         }
-        let shape = (r.shape & !ANALYTIC) as usize;
+        best
+    }
+
+    /// The hit below `tmax` on the analytic shape in `slot`.
+    fn intersect_analytic(&self, shapes: &[Shape], ray: &Ray, slot: usize, tmax: f32) -> Option<Hit> {
+        let shape = (self.prims[slot].shape & !ANALYTIC) as usize;
         let t = match &shapes[shape].kind {
             ShapeKind::Sphere { center, radius } => intersect_sphere(ray, *center, *radius, tmax)?,
             ShapeKind::Disk { to_local, .. } => {
@@ -119,7 +187,7 @@ impl Accel {
             }
             ShapeKind::Mesh(_) => unreachable!("meshes are not analytic"),
         };
-        Some(Hit { t, shape: shape as u32, prim: 0, b: Vec2::ZERO, slot })
+        Some(Hit { t, shape: shape as u32, prim: 0, b: Vec2::ZERO, slot: slot as u32 })
     }
 
     /// The surface interaction of `hit` (position, normals, shading frame).
@@ -129,7 +197,8 @@ impl Accel {
         let (p, ng, ns) = match &shape.kind {
             ShapeKind::Mesh(m) => {
                 let i = hit.prim as usize;
-                let [p0, p1, p2] = self.tris[hit.slot as usize];
+                let slot = hit.slot as usize;
+                let [p0, p1, p2] = self.tris[slot / PACKET].get(slot % PACKET);
                 let (b1, b2) = (hit.b.x, hit.b.y);
                 let b0 = 1.0 - b1 - b2;
                 let p = p0 * b0 + p1 * b1 + p2 * b2;

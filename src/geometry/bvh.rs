@@ -2,7 +2,9 @@
 //! 2007), then collapsed so that each node holds the boxes of up to four children in SIMD
 //! layout (Dammertz et al. 2008, "Shallow bounding volume hierarchies"); one ray is tested
 //! against four boxes at once. It knows nothing of primitives: traversal calls a closure for
-//! each candidate, so triangles and analytic shapes share one tree.
+//! each leaf it reaches, so triangles and analytic shapes share one tree. Leaves can be moved
+//! to slots that are multiples of four ([`Bvh::align_leaves`]), so that `Accel` stores and
+//! tests their triangles four at a time.
 
 use super::{Aabb, Ray};
 use glam::{Vec3, Vec4};
@@ -25,6 +27,8 @@ struct Node {
 }
 
 const EMPTY: u32 = u32::MAX;
+/// A slot of `prim_order` that holds no primitive (see [`Bvh::align_leaves`]).
+pub const PADDING: u32 = u32::MAX;
 
 impl Node {
     fn child_box(&self, i: usize) -> Aabb {
@@ -52,7 +56,11 @@ const BINS: usize = 16;
 const MAX_DEPTH: usize = 64;
 /// Traversal stack size: 3 pushes per level plus the root.
 const STACK: usize = 3 * MAX_DEPTH + 2;
-const MAX_LEAF: usize = 2;
+/// Nodes of at most this many primitives become leaves; the SAH may make leaves of up to twice
+/// as many. 3 rather than 2 since leaves are tested four triangles at a time: +4 % rays/s on
+/// the 1 M-triangle mesh, the same on the Cornell box; 4 gave +15 % and −5 %
+/// (`cargo bench --bench accel`).
+const MAX_LEAF: usize = 3;
 /// Subtrees larger than this are built in parallel.
 const PARALLEL_THRESHOLD: usize = 32 * 1024;
 /// SAH cost of one traversal step relative to one primitive test.
@@ -103,24 +111,16 @@ impl Bvh {
         self.nodes.len() * std::mem::size_of::<Node>() + self.prim_order.len() * 4
     }
 
-    /// Visits leaf primitives near to far: `hit(slot, tmax)` returns a closer distance if the
-    /// primitive in `slot` (an index into `prim_order`) is hit. With `any_hit`, stops at the
-    /// first hit. Returns the closest distance found below `tmax`.
+    /// Visits leaves near to far: `hit(first, count, tmax)` returns the closest distance below
+    /// `tmax` at which one of the primitives in slots `first..first + count` (indices into
+    /// `prim_order`) is hit. With `any_hit`, stops at the first hit. Returns the closest
+    /// distance found below `ray.tmax`.
     #[inline]
-    pub fn traverse(&self, ray: &Ray, any_hit: bool, mut hit: impl FnMut(u32, f32) -> Option<f32>) -> Option<f32> {
+    pub fn traverse(&self, ray: &Ray, any_hit: bool, mut hit: impl FnMut(u32, u32, f32) -> Option<f32>) -> Option<f32> {
         let mut tmax = ray.tmax;
         let mut found = None;
         if self.nodes.is_empty() {
-            for slot in 0..self.root_leaf {
-                if let Some(t) = hit(slot, tmax) {
-                    tmax = t;
-                    found = Some(t);
-                    if any_hit {
-                        break;
-                    }
-                }
-            }
-            return found;
+            return if self.root_leaf > 0 { hit(0, self.root_leaf, tmax) } else { None };
         }
         // A zero direction component becomes tiny, so that 0 · ∞ never makes a NaN.
         let safe = |d: f32| if d.abs() < 1e-30 { 1e-30f32.copysign(d) } else { d };
@@ -162,13 +162,11 @@ impl Bvh {
                 mask &= mask - 1;
                 let (child, count) = (node.child[i], node.count[i]);
                 if count > 0 {
-                    for slot in child..child + count {
-                        if let Some(t) = hit(slot, tmax) {
-                            tmax = t;
-                            found = Some(t);
-                            if any_hit {
-                                return found;
-                            }
+                    if let Some(t) = hit(child, count, tmax) {
+                        tmax = t;
+                        found = Some(t);
+                        if any_hit {
+                            return found;
                         }
                     }
                 } else {
@@ -193,6 +191,34 @@ impl Bvh {
         found
     }
 
+    /// Moves every leaf to a first slot that is a multiple of `align`, so that a leaf's
+    /// primitives can be stored in packets of `align`. The slots in between are padding:
+    /// `prim_order` holds [`PADDING`] there. Leaf counts do not change.
+    pub fn align_leaves(&mut self, align: u32) {
+        // Leaves in slot order (they tile the slots in the order the build wrote them).
+        let mut leaves: Vec<(u32, usize, usize)> = Vec::new();
+        for (n, node) in self.nodes.iter().enumerate() {
+            for i in 0..4 {
+                if node.child[i] != EMPTY && node.count[i] > 0 {
+                    leaves.push((node.child[i], n, i));
+                }
+            }
+        }
+        leaves.sort_unstable();
+        let mut order = Vec::with_capacity(self.prim_order.len() + leaves.len() * (align as usize - 1));
+        for &(first, n, i) in &leaves {
+            let count = self.nodes[n].count[i];
+            order.resize(order.len().next_multiple_of(align as usize), PADDING);
+            self.nodes[n].child[i] = order.len() as u32;
+            order.extend_from_slice(&self.prim_order[first as usize..(first + count) as usize]);
+        }
+        if self.nodes.is_empty() {
+            order.clone_from(&self.prim_order);
+        }
+        order.resize(order.len().next_multiple_of(align as usize), PADDING);
+        self.prim_order = order;
+    }
+
     /// Checks the tree's invariants: every primitive in exactly one leaf, boxes nested.
     /// For tests.
     pub fn validate(&self, bounds: &[Aabb]) -> Result<(), String> {
@@ -200,6 +226,9 @@ impl Bvh {
         let leaf = |first: u32, count: u32, b: Aabb, seen: &mut Vec<bool>| -> Result<(), String> {
             for s in first..first + count {
                 let p = self.prim_order[s as usize] as usize;
+                if p == PADDING as usize {
+                    return Err(format!("padding in the leaf at slot {first}"));
+                }
                 if std::mem::replace(&mut seen[p], true) {
                     return Err(format!("primitive {p} in two leaves"));
                 }
@@ -407,14 +436,27 @@ mod tests {
             vec![Aabb::EMPTY; 3],
             vec![],
         ] {
-            Bvh::build(&boxes).validate(&boxes).unwrap();
+            let mut bvh = Bvh::build(&boxes);
+            bvh.validate(&boxes).unwrap();
+            // Aligned to packets of 4: still valid, every leaf starts at a multiple of 4.
+            bvh.align_leaves(4);
+            bvh.validate(&boxes).unwrap();
+            assert_eq!(bvh.prim_order.len() % 4, 0);
+            for node in &bvh.nodes {
+                for i in 0..4 {
+                    if node.child[i] != EMPTY && node.count[i] > 0 {
+                        assert_eq!(node.child[i] % 4, 0, "leaf at slot {}", node.child[i]);
+                    }
+                }
+            }
         }
     }
 
     #[test]
     fn traversal_finds_the_same_boxes_as_brute_force() {
         let boxes = random_boxes(500, 3);
-        let bvh = Bvh::build(&boxes);
+        let mut bvh = Bvh::build(&boxes);
+        bvh.align_leaves(4);
         let mut s = Sampler::new(9, 0, 0);
         for _ in 0..200 {
             let o = Vec3::new(s.next_1d(), s.next_1d(), s.next_1d()) * 12.0 - Vec3::ONE;
@@ -430,8 +472,11 @@ mod tests {
             };
             let brute = boxes.iter().filter_map(entry).fold(f32::INFINITY, f32::min);
             let got = bvh
-                .traverse(&ray, false, |slot, tmax| {
-                    entry(&boxes[bvh.prim_order[slot as usize] as usize]).filter(|&t| t < tmax)
+                .traverse(&ray, false, |first, count, tmax| {
+                    (first..first + count)
+                        .filter_map(|slot| entry(&boxes[bvh.prim_order[slot as usize] as usize]))
+                        .filter(|&t| t < tmax)
+                        .reduce(f32::min)
                 })
                 .unwrap_or(f32::INFINITY);
             assert_eq!(got, brute);

@@ -1,9 +1,10 @@
 //! Watertight ray/triangle intersection (Woop, Benthin, Wald 2013, "Watertight Ray/Triangle
 //! Intersection", JCGT 2(1)). Rays through a shared edge or vertex hit at least one of the
-//! triangles sharing it: no ray slips through a mesh.
+//! triangles sharing it: no ray slips through a mesh. [`intersect_triangle4`] runs the same
+//! arithmetic on four triangles at once in SIMD lanes, bitwise equal lane for lane.
 
 use super::Ray;
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 
 /// The per-ray constants of the watertight test: the permutation that makes z the dominant
 /// axis of the direction, and the shear that maps the direction onto +z.
@@ -98,9 +99,158 @@ pub fn intersect_triangle(r: &WatertightRay, p0: Vec3, p1: Vec3, p2: Vec3, tmax:
     Some(TriangleHit { t, b1: v * inv_det, b2: w * inv_det })
 }
 
+/// Four triangles in structure-of-arrays form: `p0[axis]` holds the four first vertices'
+/// coordinates on `axis`. A lane that holds no triangle has NaN vertices, which no ray hits.
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(16))]
+pub struct Triangle4 {
+    /// First vertices.
+    pub p0: [Vec4; 3],
+    /// Second vertices.
+    pub p1: [Vec4; 3],
+    /// Third vertices.
+    pub p2: [Vec4; 3],
+}
+
+impl Triangle4 {
+    /// Four lanes that hold no triangle.
+    pub const EMPTY: Triangle4 = Triangle4 { p0: [Vec4::NAN; 3], p1: [Vec4::NAN; 3], p2: [Vec4::NAN; 3] };
+
+    /// Puts triangle (p0, p1, p2) in `lane`.
+    pub fn set(&mut self, lane: usize, [p0, p1, p2]: [Vec3; 3]) {
+        for axis in 0..3 {
+            self.p0[axis][lane] = p0[axis];
+            self.p1[axis][lane] = p1[axis];
+            self.p2[axis][lane] = p2[axis];
+        }
+    }
+
+    /// The triangle in `lane`.
+    #[must_use]
+    pub fn get(&self, lane: usize) -> [Vec3; 3] {
+        let at = |p: &[Vec4; 3]| Vec3::new(p[0][lane], p[1][lane], p[2][lane]);
+        [at(&self.p0), at(&self.p1), at(&self.p2)]
+    }
+}
+
+/// The hits of a ray on four triangles: which lanes hit (bit i for lane i), and per lane the
+/// ray parameter and the barycentrics of p1 and p2.
+#[derive(Clone, Copy, Debug)]
+pub struct TriangleHit4 {
+    /// Lanes hit.
+    pub mask: u32,
+    /// Ray parameters.
+    pub t: Vec4,
+    /// Barycentric weights of vertex 1.
+    pub b1: Vec4,
+    /// Barycentric weights of vertex 2.
+    pub b2: Vec4,
+}
+
+/// [`intersect_triangle`] on four triangles at once, lane for lane the same arithmetic, so
+/// each lane's result is bitwise that of the one-triangle test.
+#[must_use]
+#[inline]
+pub fn intersect_triangle4(r: &WatertightRay, tri: &Triangle4, tmax: f32) -> TriangleHit4 {
+    let (kx, ky, kz) = (r.kx, r.ky, r.kz);
+    let (ox, oy, oz) = (Vec4::splat(r.o[kx]), Vec4::splat(r.o[ky]), Vec4::splat(r.o[kz]));
+    let (sx, sy, sz) = (Vec4::splat(r.sx), Vec4::splat(r.sy), Vec4::splat(r.sz));
+    // Vertices relative to the origin, permuted and sheared (paper, Fig. 4).
+    let rel = |p: &[Vec4; 3]| (p[kx] - ox, p[ky] - oy, p[kz] - oz);
+    let ((a0, a1, a2), (b0, b1, b2), (c0, c1, c2)) = (rel(&tri.p0), rel(&tri.p1), rel(&tri.p2));
+    let (ax, ay) = (a0 - sx * a2, a1 - sy * a2);
+    let (bx, by) = (b0 - sx * b2, b1 - sy * b2);
+    let (cx, cy) = (c0 - sx * c2, c1 - sy * c2);
+    // Scaled barycentrics: 2D edge functions.
+    let mut u = cx * by - cy * bx;
+    let mut v = ax * cy - ay * cx;
+    let mut w = bx * ay - by * ax;
+    // An edge function exactly zero: redo that lane in double precision (paper, section 3.3).
+    let zero = u.cmpeq(Vec4::ZERO) | v.cmpeq(Vec4::ZERO) | w.cmpeq(Vec4::ZERO);
+    if zero.any() {
+        let (mut ua, mut va, mut wa) = (u.to_array(), v.to_array(), w.to_array());
+        for i in (0..4).filter(|&i| zero.bitmask() & (1 << i) != 0) {
+            let d = |x: Vec4| f64::from(x[i]);
+            let (axd, ayd, bxd, byd, cxd, cyd) = (d(ax), d(ay), d(bx), d(by), d(cx), d(cy));
+            ua[i] = (cxd * byd - cyd * bxd) as f32;
+            va[i] = (axd * cyd - ayd * cxd) as f32;
+            wa[i] = (bxd * ayd - byd * axd) as f32;
+        }
+        (u, v, w) = (Vec4::from_array(ua), Vec4::from_array(va), Vec4::from_array(wa));
+    }
+    let z = Vec4::ZERO;
+    let mixed = (u.cmplt(z) | v.cmplt(z) | w.cmplt(z)) & (u.cmpgt(z) | v.cmpgt(z) | w.cmpgt(z));
+    let det = u + v + w;
+    // Scaled hit distance T = Σ (barycentric · z), compared against det · tmax without division.
+    let t_scaled = u * (sz * a2) + v * (sz * b2) + w * (sz * c2);
+    let det_tmax = det * Vec4::splat(tmax);
+    let neg = det.cmplt(z);
+    let out_neg = t_scaled.cmpge(z) | t_scaled.cmplt(det_tmax);
+    let out_pos = t_scaled.cmple(z) | t_scaled.cmpgt(det_tmax);
+    let out = (neg & out_neg) | (!neg & out_pos);
+    let inv_det = Vec4::ONE / det;
+    let t = t_scaled * inv_det;
+    let hit = !(mixed | det.cmpeq(z) | out) & t.cmpgt(z) & t.cmplt(Vec4::splat(tmax));
+    TriangleHit4 { mask: hit.bitmask(), t, b1: v * inv_det, b2: w * inv_det }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sampler::Sampler;
+
+    #[test]
+    fn four_at_a_time_is_bitwise_one_at_a_time() {
+        // Random triangles on a small integer grid (so that rays through grid points meet
+        // vertices and edges exactly, where the edge functions are 0 and the f64 path runs),
+        // degenerate ones, and empty lanes; rays from random points at random grid points.
+        let mut s = Sampler::new(5, 0, 0);
+        let grid = |s: &mut Sampler| Vec3::new((s.next_1d() * 4.0).floor(), (s.next_1d() * 4.0).floor(), 0.0);
+        let (mut hits, mut zero_lanes) = (0, 0);
+        for case in 0..20_000 {
+            let mut tri = Triangle4::EMPTY;
+            let mut ones = [None; 4];
+            for (lane, one) in ones.iter_mut().enumerate() {
+                if case % 7 == lane {
+                    continue; // an empty lane
+                }
+                let mut t = [grid(&mut s), grid(&mut s), grid(&mut s)];
+                if case % 2 == 1 {
+                    for p in &mut t {
+                        p.z = (s.next_1d() * 2.0).floor();
+                    }
+                }
+                tri.set(lane, t);
+                *one = Some(t);
+            }
+            // Even cases: flat triangles at z = 0 and a vertical ray through a grid point or an
+            // edge midpoint, where the edge functions are exactly 0. Odd: anything.
+            let ray = if case % 2 == 0 {
+                let target = (grid(&mut s) + grid(&mut s)) * 0.5;
+                Ray::new(target + Vec3::new(0.0, 0.0, 3.0), Vec3::NEG_Z)
+            } else {
+                let target = grid(&mut s) + Vec3::new(0.0, 0.0, s.next_1d());
+                let o = Vec3::new(s.next_1d() * 8.0 - 2.0, s.next_1d() * 8.0 - 2.0, 3.0 + s.next_1d());
+                Ray::new(o, (target - o).normalize())
+            };
+            let wr = WatertightRay::new(&ray);
+            let tmax = if case % 3 == 0 { f32::INFINITY } else { 3.0 + s.next_1d() * 2.0 };
+            let four = intersect_triangle4(&wr, &tri, tmax);
+            for (lane, t) in ones.iter().enumerate() {
+                let one = t.and_then(|[a, b, c]| intersect_triangle(&wr, a, b, c, tmax));
+                assert_eq!(four.mask & (1 << lane) != 0, one.is_some(), "case {case}, lane {lane}");
+                if let Some(h) = one {
+                    hits += 1;
+                    let bits = |x: f32| x.to_bits();
+                    assert_eq!(bits(four.t[lane]), bits(h.t), "case {case}, lane {lane}: t");
+                    assert_eq!(bits(four.b1[lane]), bits(h.b1), "case {case}, lane {lane}: b1");
+                    assert_eq!(bits(four.b2[lane]), bits(h.b2), "case {case}, lane {lane}: b2");
+                    zero_lanes += usize::from(h.b1 == 0.0 || h.b2 == 0.0 || h.b1 + h.b2 == 1.0);
+                }
+            }
+        }
+        assert!(hits > 5_000 && zero_lanes > 1_000, "{hits} hits, {zero_lanes} on edges: too few to test");
+    }
 
     #[test]
     fn hits_inside_and_misses_outside() {
