@@ -193,29 +193,27 @@ impl Bvh {
 
     /// Moves every leaf to a first slot that is a multiple of `align`, so that a leaf's
     /// primitives can be stored in packets of `align`. The slots in between are padding:
-    /// `prim_order` holds [`PADDING`] there. Leaf counts do not change.
+    /// `prim_order` holds [`PADDING`] there. Leaf counts do not change; leaves follow the order
+    /// of their nodes.
     pub fn align_leaves(&mut self, align: u32) {
-        // Leaves in slot order (they tile the slots in the order the build wrote them).
-        let mut leaves: Vec<(u32, usize, usize)> = Vec::new();
-        for (n, node) in self.nodes.iter().enumerate() {
-            for i in 0..4 {
-                if node.child[i] != EMPTY && node.count[i] > 0 {
-                    leaves.push((node.child[i], n, i));
-                }
-            }
-        }
-        leaves.sort_unstable();
-        let mut order = Vec::with_capacity(self.prim_order.len() + leaves.len() * (align as usize - 1));
-        for &(first, n, i) in &leaves {
-            let count = self.nodes[n].count[i];
-            order.resize(order.len().next_multiple_of(align as usize), PADDING);
-            self.nodes[n].child[i] = order.len() as u32;
-            order.extend_from_slice(&self.prim_order[first as usize..(first + count) as usize]);
-        }
+        let align = align as usize;
+        let mut order = Vec::with_capacity(self.prim_order.len() + self.nodes.len() * 4 * (align - 1));
         if self.nodes.is_empty() {
             order.clone_from(&self.prim_order);
         }
-        order.resize(order.len().next_multiple_of(align as usize), PADDING);
+        // Leaves in node order (near their parents in memory), each from a multiple of `align`.
+        for node in &mut self.nodes {
+            for i in 0..4 {
+                let (first, count) = (node.child[i] as usize, node.count[i] as usize);
+                if node.child[i] == EMPTY || count == 0 {
+                    continue;
+                }
+                order.resize(order.len().next_multiple_of(align), PADDING);
+                node.child[i] = order.len() as u32;
+                order.extend_from_slice(&self.prim_order[first..first + count]);
+            }
+        }
+        order.resize(order.len().next_multiple_of(align), PADDING);
         self.prim_order = order;
     }
 
