@@ -29,8 +29,8 @@ pub struct Hit {
     pub slot: u32,
 }
 
-/// Primitives per packet: the leaves of the BVH start at multiples of this many slots, and
-/// their triangles are tested four at a time.
+/// Primitives per packet: no leaf of the BVH straddles a multiple of this many slots (unless it
+/// is larger), and its triangles are tested four at a time.
 const PACKET: usize = 4;
 
 /// BVH plus the primitive data it indexes, laid out in leaf order.
@@ -62,7 +62,7 @@ impl Accel {
             }
         }
         let mut bvh = Bvh::build(&bounds);
-        bvh.align_leaves(PACKET as u32);
+        bvh.pack_leaves(PACKET as u32);
         let padding = PrimRef { shape: u32::MAX, index: 0 };
         let prims: Vec<PrimRef> =
             bvh.prim_order.iter().map(|&i| if i == PADDING { padding } else { refs[i as usize] }).collect();
@@ -135,8 +135,14 @@ impl Accel {
         any_hit: bool,
     ) -> Option<Hit> {
         let mut best = None;
-        for k in first as usize / PACKET..(first + count).div_ceil(PACKET as u32) as usize {
-            let h = intersect_triangle4(wr, &self.tris[k], tmax);
+        let (first, end) = (first as usize, (first + count) as usize);
+        for k in first / PACKET..end.div_ceil(PACKET) {
+            // The lanes of this packet that belong to the leaf.
+            let lo = first.saturating_sub(k * PACKET);
+            let hi = (end - k * PACKET).min(PACKET);
+            let leaf_lanes = (1u32 << hi) - (1 << lo);
+            let mut h = intersect_triangle4(wr, &self.tris[k], tmax);
+            h.mask &= leaf_lanes;
             if h.mask != 0 {
                 // The nearest lane; of equals the lowest, i.e. the first slot, as one at a time.
                 let mut lane = h.mask.trailing_zeros() as usize;
@@ -157,7 +163,7 @@ impl Accel {
                     return best;
                 }
             }
-            let mut lanes = self.analytic[k];
+            let mut lanes = u32::from(self.analytic[k]) & leaf_lanes;
             while lanes != 0 {
                 let slot = k * PACKET + lanes.trailing_zeros() as usize;
                 lanes &= lanes - 1;

@@ -2,9 +2,9 @@
 //! 2007), then collapsed so that each node holds the boxes of up to four children in SIMD
 //! layout (Dammertz et al. 2008, "Shallow bounding volume hierarchies"); one ray is tested
 //! against four boxes at once. It knows nothing of primitives: traversal calls a closure for
-//! each leaf it reaches, so triangles and analytic shapes share one tree. Leaves can be moved
-//! to slots that are multiples of four ([`Bvh::align_leaves`]), so that `Accel` stores and
-//! tests their triangles four at a time.
+//! each leaf it reaches, so triangles and analytic shapes share one tree. Leaves can be packed
+//! so that none straddles a multiple of four slots ([`Bvh::pack_leaves`]), and `Accel` stores
+//! and tests their triangles four at a time.
 
 use super::{Aabb, Ray};
 use glam::{Vec3, Vec4};
@@ -27,7 +27,7 @@ struct Node {
 }
 
 const EMPTY: u32 = u32::MAX;
-/// A slot of `prim_order` that holds no primitive (see [`Bvh::align_leaves`]).
+/// A slot of `prim_order` that holds no primitive (see [`Bvh::pack_leaves`]).
 pub const PADDING: u32 = u32::MAX;
 
 impl Node {
@@ -191,29 +191,32 @@ impl Bvh {
         found
     }
 
-    /// Moves every leaf to a first slot that is a multiple of `align`, so that a leaf's
-    /// primitives can be stored in packets of `align`. The slots in between are padding:
-    /// `prim_order` holds [`PADDING`] there. Leaf counts do not change; leaves follow the order
-    /// of their nodes.
-    pub fn align_leaves(&mut self, align: u32) {
-        let align = align as usize;
-        let mut order = Vec::with_capacity(self.prim_order.len() + self.nodes.len() * 4 * (align - 1));
+    /// Renumbers the slots so that no leaf of at most `packet` primitives straddles a multiple
+    /// of `packet` (larger leaves start at one), so that a leaf's primitives can be stored and
+    /// tested in packets of `packet`. Leaves fill each packet in node order (near their parents
+    /// in memory) while they fit; the slots left over are padding, where `prim_order` holds
+    /// [`PADDING`]. Leaf counts do not change.
+    pub fn pack_leaves(&mut self, packet: u32) {
+        let packet = packet as usize;
+        let mut order = Vec::with_capacity(self.prim_order.len() + self.prim_order.len() / 2);
         if self.nodes.is_empty() {
             order.clone_from(&self.prim_order);
         }
-        // Leaves in node order (near their parents in memory), each from a multiple of `align`.
         for node in &mut self.nodes {
             for i in 0..4 {
                 let (first, count) = (node.child[i] as usize, node.count[i] as usize);
                 if node.child[i] == EMPTY || count == 0 {
                     continue;
                 }
-                order.resize(order.len().next_multiple_of(align), PADDING);
+                let used = order.len() % packet;
+                if used > 0 && (count > packet || used + count > packet) {
+                    order.resize(order.len().next_multiple_of(packet), PADDING);
+                }
                 node.child[i] = order.len() as u32;
                 order.extend_from_slice(&self.prim_order[first..first + count]);
             }
         }
-        order.resize(order.len().next_multiple_of(align), PADDING);
+        order.resize(order.len().next_multiple_of(packet), PADDING);
         self.prim_order = order;
     }
 
@@ -436,14 +439,16 @@ mod tests {
         ] {
             let mut bvh = Bvh::build(&boxes);
             bvh.validate(&boxes).unwrap();
-            // Aligned to packets of 4: still valid, every leaf starts at a multiple of 4.
-            bvh.align_leaves(4);
+            // Packed for packets of 4: still valid, and no leaf of ≤ 4 straddles a packet.
+            bvh.pack_leaves(4);
             bvh.validate(&boxes).unwrap();
             assert_eq!(bvh.prim_order.len() % 4, 0);
             for node in &bvh.nodes {
                 for i in 0..4 {
-                    if node.child[i] != EMPTY && node.count[i] > 0 {
-                        assert_eq!(node.child[i] % 4, 0, "leaf at slot {}", node.child[i]);
+                    let (first, count) = (node.child[i], node.count[i]);
+                    if first != EMPTY && count > 0 {
+                        let straddles = first / 4 != (first + count - 1) / 4;
+                        assert!(!straddles || (count > 4 && first % 4 == 0), "leaf {first}+{count}");
                     }
                 }
             }
@@ -454,7 +459,7 @@ mod tests {
     fn traversal_finds_the_same_boxes_as_brute_force() {
         let boxes = random_boxes(500, 3);
         let mut bvh = Bvh::build(&boxes);
-        bvh.align_leaves(4);
+        bvh.pack_leaves(4);
         let mut s = Sampler::new(9, 0, 0);
         for _ in 0..200 {
             let o = Vec3::new(s.next_1d(), s.next_1d(), s.next_1d()) * 12.0 - Vec3::ONE;
