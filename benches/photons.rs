@@ -2,7 +2,8 @@
 //!
 //! Run: `cargo bench --bench photons`. Both run on one core. "rays" of photon tracing are the
 //! rays it casts (one per segment, plus the last one that escapes); the ratio of the two rates
-//! is the share of a photon's time spent outside ray casting (emission, BSDF sampling, storage).
+//! is the share of a photon's time that its rays would take as plain rays. The rest goes to
+//! emission, BSDF sampling, storage, and each ray waiting on the previous hit.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use foton::geometry::Ray;
