@@ -58,8 +58,8 @@ const MAX_DEPTH: usize = 64;
 const STACK: usize = 3 * MAX_DEPTH + 2;
 /// Nodes of at most this many primitives become leaves; the SAH may make leaves of up to twice
 /// as many. 3 rather than 2 since leaves are tested four triangles at a time: +4 % rays/s on
-/// the 1 M-triangle mesh, the same on the Cornell box; 4 gave +15 % and −5 %
-/// (`cargo bench --bench accel`).
+/// the 1 M-triangle mesh, the same on the Cornell box; 4 gave +15 % on the mesh and −5 % on the
+/// box (`cargo bench --bench accel`).
 const MAX_LEAF: usize = 3;
 /// Subtrees larger than this are built in parallel.
 const PARALLEL_THRESHOLD: usize = 32 * 1024;
