@@ -2,7 +2,8 @@
 //! lying on surfaces: the six faces of the unit box plus a sphere inside it, like a Cornell box.
 //!
 //! Run: `cargo bench --bench kdtree`. Queries run on one thread, so their throughput is per
-//! core; builds are timed on one thread and, where the crate can, on rayon's pool.
+//! core; builds are timed on one thread and, where the crate can, on rayon's pool. kd-tree also
+//! builds over foton's 24-byte photons, to separate the algorithms from the payload.
 //! `KDTREE_SKIP_10M=1` leaves out the 10 M-point case (which takes a few minutes).
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
@@ -110,6 +111,12 @@ fn bench_size(c: &mut Criterion, n: usize, label: &str) {
     });
     b.bench_function("kd-tree 1 thread", |bch| {
         bch.iter_batched(|| pts.clone(), kd_tree::KdTree::<[f32; 3]>::build_by_ordered_float, BatchSize::LargeInput)
+    });
+    // The same 24-byte photons that foton's tree holds, so that only the algorithms differ.
+    b.bench_function("kd-tree 1 thread, foton's photons", |bch| {
+        let by_axis =
+            |x: &Photon, y: &Photon, k: usize| x.p[k].partial_cmp(&y.p[k]).unwrap_or(std::cmp::Ordering::Equal);
+        bch.iter_batched(|| ph.clone(), |v| kd_tree::KdTree3::build_by(v, by_axis), BatchSize::LargeInput)
     });
     b.bench_function("kd-tree rayon", |bch| {
         bch.iter_batched(|| pts.clone(), kd_tree::KdTree::<[f32; 3]>::par_build_by_ordered_float, BatchSize::LargeInput)
