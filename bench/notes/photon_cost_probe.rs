@@ -219,7 +219,7 @@ fn main() {
             runs,
         );
         // Dependent, through the hit point: next ray from si.p with the recorded direction.
-        let (t_dep_p, _) = best(
+        let (t_dep_p, replayed) = best(
             || {
                 let mut c = 0u64;
                 let mut k = 0usize;
@@ -307,29 +307,7 @@ fn main() {
             line += &format!(" {} {:.2}", if batched { "batched" } else { "raw-only" }, c as f64 / t / 1e6);
         }
         eprintln!("{line}");
-        eprintln!(
-            "replayed rays: {}",
-            best(
-                || {
-                    let mut c = 0u64;
-                    let mut k = 0usize;
-                    for (first, segs) in &starts {
-                        let mut ray = *first;
-                        for _ in 0..*segs {
-                            c += 1;
-                            let Some(si) = scene.intersect(&ray) else { break };
-                            let d = si.frame.to_world(locals[k]);
-                            k += 1;
-                            ray = si.spawn_ray(d);
-                        }
-                        c += 1;
-                    }
-                    c
-                },
-                1
-            )
-            .1
-        );
+        eprintln!("replayed rays: {replayed}");
         eprintln!(
             "round {round}: Mrays/s trace {:.2} plain {:.2} dep-t {:.2} dep-p {:.2} dep-p+bsdf {:.2}",
             nr / t_trace / 1e6,
