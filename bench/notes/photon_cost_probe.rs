@@ -218,52 +218,33 @@ fn main() {
             },
             runs,
         );
-        // Dependent, through the hit point: next ray from si.p with the recorded direction.
-        let (t_dep_p, replayed) = best(
-            || {
-                let mut c = 0u64;
-                let mut k = 0usize;
-                for (first, segs) in &starts {
-                    let mut ray = *first;
-                    for _ in 0..*segs {
-                        c += 1;
-                        let Some(si) = scene.intersect(&ray) else { break };
-                        let d = si.frame.to_world(locals[k]);
-                        k += 1;
-                        ray = si.spawn_ray(d);
-                    }
+        // Dependent, through the hit point: next ray from si.p with the recorded direction;
+        // `with_bsdf` adds the BSDF lookup, `to_local` and the smooth-lobe test.
+        let replay = |with_bsdf: bool| {
+            let mut c = 0u64;
+            let mut k = 0usize;
+            for (first, segs) in &starts {
+                let mut ray = *first;
+                for _ in 0..*segs {
                     c += 1;
-                    black_box(scene.intersect(&ray));
-                }
-                c
-            },
-            runs,
-        );
-        // Same plus bsdf lookup and to_local and is_smooth_at.
-        let (t_dep_b, _) = best(
-            || {
-                let mut c = 0u64;
-                let mut k = 0usize;
-                for (first, segs) in &starts {
-                    let mut ray = *first;
-                    for _ in 0..*segs {
-                        c += 1;
-                        let Some(si) = scene.intersect(&ray) else { break };
-                        let bsdf = scene.bsdf(&si);
+                    let Some(si) = scene.intersect(&ray) else { break };
+                    if with_bsdf {
                         let wo = si.frame.to_local(si.wo);
-                        if bsdf.is_smooth_at(wo) {
+                        if scene.bsdf(&si).is_smooth_at(wo) {
                             black_box(wo);
                         }
-                        let d = si.frame.to_world(locals[k]);
-                        k += 1;
-                        ray = si.spawn_ray(d);
                     }
-                    black_box(scene.intersect(&ray));
+                    let d = si.frame.to_world(locals[k]);
+                    k += 1;
+                    ray = si.spawn_ray(d);
                 }
-                c
-            },
-            runs,
-        );
+                c += 1;
+                black_box(scene.intersect(&ray));
+            }
+            c
+        };
+        let (t_dep_p, replayed) = best(|| replay(false), runs);
+        let (t_dep_b, _) = best(|| replay(true), runs);
         let mut line = String::new();
         macro_rules! v {
             ($e:expr, $name:expr) => {{

@@ -33,6 +33,9 @@ pub struct Hit {
 /// is larger), and its triangles are tested four at a time.
 const PACKET: usize = 4;
 
+/// The primitive of a padding slot (between leaves, see `Bvh::pack_leaves`): none.
+const NO_PRIM: PrimRef = PrimRef { shape: u32::MAX, index: 0 };
+
 /// BVH plus the primitive data it indexes, laid out in leaf order.
 #[derive(Clone, Debug, Default)]
 pub struct Accel {
@@ -63,13 +66,12 @@ impl Accel {
         }
         let mut bvh = Bvh::build(&bounds);
         bvh.pack_leaves(PACKET as u32);
-        let padding = PrimRef { shape: u32::MAX, index: 0 };
         let prims: Vec<PrimRef> =
-            bvh.prim_order.iter().map(|&i| if i == PADDING { padding } else { refs[i as usize] }).collect();
+            bvh.prim_order.iter().map(|&i| if i == PADDING { NO_PRIM } else { refs[i as usize] }).collect();
         let mut tris = vec![Triangle4::EMPTY; prims.len() / PACKET];
         let mut analytic = vec![0u8; tris.len()];
         let mut normals = vec![Vec3::ZERO; prims.len()];
-        for (slot, r) in prims.iter().enumerate().filter(|(_, r)| r.shape != u32::MAX) {
+        for (slot, r) in prims.iter().enumerate().filter(|(_, r)| r.shape != NO_PRIM.shape) {
             let (k, lane) = (slot / PACKET, slot % PACKET);
             match &shapes[(r.shape & !ANALYTIC) as usize].kind {
                 ShapeKind::Mesh(m) if r.shape & ANALYTIC == 0 => {
@@ -94,7 +96,8 @@ impl Accel {
     pub fn memory_bytes(&self) -> usize {
         self.bvh.memory_bytes()
             + self.prims.len() * size_of::<PrimRef>()
-            + self.tris.len() * (size_of::<Triangle4>() + 1)
+            + self.tris.len() * size_of::<Triangle4>()
+            + self.analytic.len()
             + self.normals.len() * size_of::<Vec3>()
     }
 

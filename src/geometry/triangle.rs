@@ -1,7 +1,8 @@
 //! Watertight ray/triangle intersection (Woop, Benthin, Wald 2013, "Watertight Ray/Triangle
 //! Intersection", JCGT 2(1)). Rays through a shared edge or vertex hit at least one of the
-//! triangles sharing it: no ray slips through a mesh. [`intersect_triangle4`] runs the same
-//! arithmetic on four triangles at once in SIMD lanes, bitwise equal lane for lane.
+//! triangles sharing it: no ray slips through a mesh. The renderer uses [`intersect_triangle4`],
+//! which runs the same arithmetic on four triangles at once in SIMD lanes; the one-triangle
+//! [`intersect_triangle`] is the readable form, and the reference it is tested to equal bitwise.
 
 use super::Ray;
 use glam::{Vec3, Vec4};

@@ -9,7 +9,8 @@
 //! loop was a long dependency chain), and hands them down. The recursion leaves the points in
 //! *in-order* sequence; heap node h is then gathered, in parallel, from its in-order position,
 //! which has a closed form (`in_order`). On one thread the build still takes about 1.5× as long
-//! as the `kd-tree` crate's, which cycles axes without measuring (BENCHMARKS.md).
+//! as the `kd-tree` crate's on bare points, 1.4× on the same photons; kd-tree cycles axes
+//! without measuring them (BENCHMARKS.md).
 //!
 //! Storage: besides the points in heap order, the tree keeps their positions and split axes in
 //! a second heap-order array of 16-byte nodes, which is all that a query walks; a point itself
