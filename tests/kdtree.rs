@@ -1,6 +1,7 @@
 //! The photon kd-tree against brute force: every query's k nearest distances must equal those
 //! of a full sort (as multisets, so that ties may pick any of the tied points), the result must
-//! be a max-heap, and the tree itself must be a valid left-balanced kd-tree.
+//! be a max-heap, and the tree itself must be a valid left-balanced kd-tree
+//! above its buckets.
 
 use foton::math::{Rgb, Vec3};
 use foton::photon::{KdPoint, KdTree, Photon};
@@ -101,7 +102,7 @@ fn check_tree(tree: &KdTree<P>, pts: &[P]) {
             subtree(n, 2 * i + 1, f);
         }
     }
-    // Each inner node splits on the axis of largest extent of its subtree's points (the first
+    // Each split node splits on the axis of largest extent of its subtree's points (the first
     // of equal extents); returns the subtree's bounding box.
     fn widest_axes(tree: &KdTree<P>, n: usize, i: usize) -> ([f32; 3], [f32; 3]) {
         let p = tree.node(i as u32).p;
@@ -115,7 +116,7 @@ fn check_tree(tree: &KdTree<P>, pts: &[P]) {
                 }
             }
         }
-        if 2 * i <= n {
+        if tree.is_split(i as u32) {
             let e = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
             let want = if e[0] >= e[1] && e[0] >= e[2] {
                 0
@@ -133,12 +134,15 @@ fn check_tree(tree: &KdTree<P>, pts: &[P]) {
     }
     for i in 1..=n {
         let node = tree.node(i as u32);
-        if 2 * i > n {
-            assert_eq!(node.axis(), 3, "leaf {i} has split axis {}", node.axis());
+        if !tree.is_split(i as u32) {
+            // In a bucket (which queries scan whole), so in no particular order.
+            assert_eq!(node.axis(), 3, "bucket node {i} has split axis {}", node.axis());
             continue;
         }
+        // A split node has at least the 4 levels of a bucket below it (SCAN_LEVELS = 4).
+        assert!(16 * i <= n, "split node {i} of {n} is too deep");
         let a = node.axis() as usize;
-        assert!(a < 3, "inner node {i} has split axis {a}");
+        assert!(a < 3, "split node {i} has split axis {a}");
         let v = node.p[a];
         subtree(n, 2 * i, &mut |j| {
             assert!(tree.node(j as u32).p[a] <= v, "left descendant {j} of {i} above the plane");
@@ -391,6 +395,6 @@ fn photons_are_kd_points() {
     assert_eq!(r2, want[19]);
     for i in 1..=tree.len() as u32 {
         let a = tree.node(i).axis();
-        assert_eq!(a == 3, 2 * i as usize > tree.len(), "node {i}: axis {a}");
+        assert_eq!(a == 3, !tree.is_split(i), "node {i}: axis {a}");
     }
 }

@@ -8,9 +8,14 @@
 //! selection, in one pass with four independent min/max accumulators (the single-accumulator
 //! loop was a long dependency chain), and hands them down. The recursion leaves the points in
 //! *in-order* sequence; heap node h is then gathered, in parallel, from its in-order position,
-//! which has a closed form (`in_order`). On one thread the build still takes about 1.5× as long
-//! as the `kd-tree` crate's on bare points, 1.4× on the same photons; kd-tree cycles axes
-//! without measuring them (BENCHMARKS.md).
+//! which has a closed form (`in_order`).
+//!
+//! Buckets: queries scan the subtrees of the last `SCAN_LEVELS` levels whole instead of
+//! descending into them (below), so the build does not split them: a node deeper than that
+//! gets its subtree's points in whatever order the selection above left them, and split axis
+//! 3. That saves the four levels where nodes are smallest and selection costs the most per
+//! point. On one thread the build takes about 1.2× as long as the `kd-tree` crate's on the
+//! same photons; kd-tree cycles axes without measuring them (BENCHMARKS.md).
 //!
 //! Storage: besides the points in heap order, the tree keeps their positions and split axes in
 //! a second heap-order array of 16-byte nodes, which is all that a query walks; a point itself
@@ -114,7 +119,7 @@ impl<T: KdPoint> KdTree<T> {
         }
         assert!(n < u32::MAX as usize, "too many points for a kd-tree: {n}");
         let bounds = Bounds::of(&points);
-        split(&mut points, bounds);
+        split(&mut points, bounds, 1, n >> SCAN_LEVELS);
         // In-order → heap order: node h is the point at in-order position `in_order(h, n)`
         // (and the unused index 0 a copy of the root).
         let items: Vec<T> = (0..=n).into_par_iter().map(|h| points[in_order(h.max(1), n)]).collect();
@@ -139,6 +144,14 @@ impl<T: KdPoint> KdTree<T> {
     #[must_use]
     pub fn points(&self) -> &[T] {
         self.items.get(1..).unwrap_or(&[])
+    }
+
+    /// Whether node `i` splits its subtree by a plane that queries descend through. The other
+    /// nodes lie in buckets: subtrees of at most `SCAN_LEVELS` levels that queries scan whole,
+    /// whose points are in no particular order (split axis 3).
+    #[must_use]
+    pub fn is_split(&self, i: u32) -> bool {
+        i as usize <= self.len() >> SCAN_LEVELS
     }
 
     /// The node with heap index `i` (from 1).
@@ -323,15 +336,14 @@ impl Bounds {
     }
 }
 
-/// Partitions `pts` (whose box is `bounds`) recursively so that each subtree's root sits at
-/// its in-order position (index `left_size(len)` of its slice), with its split axis set (3 for
-/// a leaf).
-fn split<T: KdPoint>(pts: &mut [T], bounds: Bounds) {
+/// Partitions `pts` (whose box is `bounds`), the subtree of heap node `h`, recursively so
+/// that each subtree's root sits at its in-order position (index `left_size(len)` of its
+/// slice), with its split axis set. Subtrees of nodes past `scan_from` are buckets: queries
+/// scan them whole, so their points stay in any order, every axis 3.
+fn split<T: KdPoint>(pts: &mut [T], bounds: Bounds, h: usize, scan_from: usize) {
     let n = pts.len();
-    if n <= 1 {
-        if let Some(p) = pts.first_mut() {
-            p.set_axis(3);
-        }
+    if h > scan_from {
+        pts.iter_mut().for_each(|p| p.set_axis(3));
         return;
     }
     let axis = bounds.widest();
@@ -345,12 +357,14 @@ fn split<T: KdPoint>(pts: &mut [T], bounds: Bounds) {
     pts[m].set_axis(axis as u8);
     let (left, rest) = pts.split_at_mut(m);
     let right = &mut rest[1..];
-    let (lb, rb) = (Bounds::of(left), Bounds::of(right));
+    // A bucket needs no box.
+    let of = |pts: &[T], h: usize| if h > scan_from { Bounds::EMPTY } else { Bounds::of(pts) };
+    let (lb, rb) = (of(left, 2 * h), of(right, 2 * h + 1));
     if n >= PARALLEL_MIN {
-        rayon::join(|| split(left, lb), || split(right, rb));
+        rayon::join(|| split(left, lb, 2 * h, scan_from), || split(right, rb, 2 * h + 1, scan_from));
     } else {
-        split(left, lb);
-        split(right, rb);
+        split(left, lb, 2 * h, scan_from);
+        split(right, rb, 2 * h + 1, scan_from);
     }
 }
 
