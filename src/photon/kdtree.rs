@@ -119,10 +119,20 @@ impl<T: KdPoint> KdTree<T> {
         }
         assert!(n < u32::MAX as usize, "too many points for a kd-tree: {n}");
         let bounds = Bounds::of(&points);
-        split(&mut points, bounds, 1, n >> SCAN_LEVELS);
+        let scan_from = n >> SCAN_LEVELS;
+        split(&mut points, bounds, 1, scan_from);
         // In-order → heap order: node h is the point at in-order position `in_order(h, n)`
-        // (and the unused index 0 a copy of the root).
-        let items: Vec<T> = (0..=n).into_par_iter().map(|h| points[in_order(h.max(1), n)]).collect();
+        // (and the unused index 0 a copy of the root); bucket nodes get axis 3.
+        let items: Vec<T> = (0..=n)
+            .into_par_iter()
+            .map(|h| {
+                let mut t = points[in_order(h.max(1), n)];
+                if h > scan_from {
+                    t.set_axis(3);
+                }
+                t
+            })
+            .collect();
         drop(points);
         let nodes: Vec<Node> = items.par_iter().map(|t| Node { p: t.pos(), axis: u32::from(t.axis()) }).collect();
         KdTree { nodes, items }
@@ -339,11 +349,10 @@ impl Bounds {
 /// Partitions `pts` (whose box is `bounds`), the subtree of heap node `h`, recursively so
 /// that each subtree's root sits at its in-order position (index `left_size(len)` of its
 /// slice), with its split axis set. Subtrees of nodes past `scan_from` are buckets: queries
-/// scan them whole, so their points stay in any order, every axis 3.
+/// scan them whole, so their points stay in any order (their axes are set to 3 later).
 fn split<T: KdPoint>(pts: &mut [T], bounds: Bounds, h: usize, scan_from: usize) {
     let n = pts.len();
     if h > scan_from {
-        pts.iter_mut().for_each(|p| p.set_axis(3));
         return;
     }
     let axis = bounds.widest();
