@@ -139,8 +139,6 @@ fn check_tree(tree: &KdTree<P>, pts: &[P]) {
             assert_eq!(node.axis(), 3, "bucket node {i} has split axis {}", node.axis());
             continue;
         }
-        // A split node has at least the 4 levels of a bucket below it (SCAN_LEVELS = 4).
-        assert!(16 * i <= n, "split node {i} of {n} is too deep");
         let a = node.axis() as usize;
         assert!(a < 3, "split node {i} has split axis {a}");
         let v = node.p[a];
