@@ -5,13 +5,16 @@
 //! core; builds are timed on one thread and, where the crate can, on rayon's pool. kd-tree also
 //! builds over foton's 24-byte photons, to separate the algorithms from the payload.
 //! `KDTREE_SKIP_10M=1` leaves out the 10 M-point case (which takes a few minutes).
+//! `KDTREE_TURNS=5 cargo bench --bench kdtree` skips criterion and times the two 1-thread
+//! builds on 1 M photons in turns instead (see [`turns`]), for the build goal on a noisy machine.
 
-use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
+use criterion::{BatchSize, Criterion, Throughput, criterion_group};
 use foton::math::{Rgb, Vec3, warp};
 use foton::photon::{KdTree, Photon};
 use foton::sampler::Sampler;
 use std::hint::black_box;
 use std::num::NonZero;
+use std::time::Instant;
 
 /// Queries per timed batch.
 const QUERIES: usize = 10_000;
@@ -42,6 +45,11 @@ fn surface_points(n: usize, stream: u64) -> Vec<[f32; 3]> {
 
 fn photons(pts: &[[f32; 3]]) -> Vec<Photon> {
     pts.iter().map(|&p| Photon::new(Vec3::from_array(p), Vec3::Z, Vec3::Z, Rgb::ONE, 1)).collect()
+}
+
+/// kd-tree's comparison for photons, on axis `k`.
+fn by_axis(x: &Photon, y: &Photon, k: usize) -> std::cmp::Ordering {
+    x.p[k].partial_cmp(&y.p[k]).unwrap_or(std::cmp::Ordering::Equal)
 }
 
 fn one_thread() -> rayon::ThreadPool {
@@ -114,8 +122,6 @@ fn bench_size(c: &mut Criterion, n: usize, label: &str) {
     });
     // The same 24-byte photons that foton's tree holds, so that only the algorithms differ.
     b.bench_function("kd-tree 1 thread, foton's photons", |bch| {
-        let by_axis =
-            |x: &Photon, y: &Photon, k: usize| x.p[k].partial_cmp(&y.p[k]).unwrap_or(std::cmp::Ordering::Equal);
         bch.iter_batched(|| ph.clone(), |v| kd_tree::KdTree3::build_by(v, by_axis), BatchSize::LargeInput)
     });
     b.bench_function("kd-tree rayon", |bch| {
@@ -131,5 +137,39 @@ fn bench(c: &mut Criterion) {
     }
 }
 
+/// `rounds` rounds on 1 M points, each timing foton's build and kd-tree's on the same photons
+/// in turns, 10 apiece on one thread, and printing the minimum of each. Builds in turns in one
+/// process share the machine's load, which criterion's groups, run minutes apart, do not on a
+/// shared VM.
+fn turns(rounds: usize) {
+    let ph = photons(&surface_points(1_000_000, 1));
+    let pool = one_thread();
+    for r in 1..=rounds {
+        let (mut foton, mut kdt) = (f64::INFINITY, f64::INFINITY);
+        for _ in 0..10 {
+            let v = ph.clone();
+            let t = Instant::now();
+            let tree = pool.install(|| KdTree::build(v));
+            foton = foton.min(t.elapsed().as_secs_f64());
+            drop(black_box(tree));
+            let v = ph.clone();
+            let t = Instant::now();
+            let tree = kd_tree::KdTree3::build_by(v, by_axis);
+            kdt = kdt.min(t.elapsed().as_secs_f64());
+            drop(black_box(tree));
+        }
+        println!("round {r}: foton {foton:.4} s, kd-tree on the same photons {kdt:.4} s, ratio {:.2}", foton / kdt);
+    }
+}
+
 criterion_group!(benches, bench);
-criterion_main!(benches);
+
+fn main() {
+    match std::env::var("KDTREE_TURNS") {
+        Ok(r) => turns(r.parse().expect("KDTREE_TURNS is a number of rounds")),
+        Err(_) => {
+            benches();
+            Criterion::default().configure_from_args().final_summary();
+        }
+    }
+}
