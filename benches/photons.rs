@@ -4,58 +4,118 @@
 //! rays it casts (one per segment, plus the last one that escapes); the ratio of the two rates
 //! is the share of a photon's time that its rays would take as plain rays. The rest goes to
 //! emission, BSDF sampling, storage, and each ray waiting on the previous hit.
+//! `PHOTONS_TURNS=5 cargo bench --bench photons` skips criterion and times the two in turns
+//! instead (see [`turns`]), which keeps the ratio steady on a shared machine.
 
-use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use criterion::{Criterion, Throughput, criterion_group};
 use foton::geometry::Ray;
-use foton::math::{Vec3, warp};
+use foton::math::{Distribution1D, Vec3, warp};
 use foton::photon::TraceSettings;
 use foton::photon::trace::{light_distribution, trace_photon};
 use foton::sampler::Sampler;
 use std::hint::black_box;
 use std::path::Path;
+use std::time::Instant;
 
-fn bench(c: &mut Criterion) {
-    let mut group = c.benchmark_group("photons");
+/// Photons traced per batch.
+const PHOTONS: u64 = 20_000;
+
+/// The scene, its light distribution and the settings both measurements use.
+struct Setup {
+    scene: foton::scene::Scene,
+    dist: Distribution1D,
+    settings: TraceSettings,
+    /// Rays that `PHOTONS` photons cast.
+    rays_per_batch: u64,
+    /// As many incoherent rays from inside the box.
+    rays: Vec<Ray>,
+}
+
+fn setup() -> Setup {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/cornell-spheres/scene.xml");
     let scene = foton::mitsuba::load(&path, &Default::default()).expect("cornell-spheres loads").scene;
     let dist = light_distribution(&scene).expect("a light");
-    let sphere = scene.bounds().bounding_sphere();
     let settings = TraceSettings { global: 0, caustic: 0, max_segments: 1024, rr_depth: 5, seed: 1 };
-    let n = 20_000u64;
-    let rays_per_batch: u64 = (0..n)
+    let sphere = scene.bounds().bounding_sphere();
+    let rays_per_batch: u64 = (0..PHOTONS)
         .map(|i| {
             let mut s = Sampler::new(1, u64::MAX, i);
             u64::from(trace_photon(&scene, &dist, sphere, &settings, true, &mut s, |_, _| {}))
         })
         .sum();
-    eprintln!("{n} photons cast {rays_per_batch} rays ({:.2} per photon)", rays_per_batch as f64 / n as f64);
-    group.throughput(Throughput::Elements(rays_per_batch));
-    group.bench_function("cornell-spheres photon tracing (rays)", |b| {
-        b.iter(|| {
-            let mut stored = 0usize;
-            for i in 0..n {
-                let mut s = Sampler::new(1, u64::MAX, i);
-                trace_photon(&scene, &dist, sphere, &settings, true, &mut s, |p, _| {
-                    stored += black_box(p).segments as usize
-                });
-            }
-            stored
-        })
-    });
+    eprintln!(
+        "{PHOTONS} photons cast {rays_per_batch} rays ({:.2} per photon)",
+        rays_per_batch as f64 / PHOTONS as f64
+    );
     // Incoherent rays from inside the box, with the surface interaction photon tracing needs.
     let b = scene.bounds();
     let mut s = Sampler::new(1, 2, 3);
-    let rays: Vec<Ray> = (0..rays_per_batch)
+    let rays = (0..rays_per_batch)
         .map(|_| {
             let u = Vec3::new(s.next_1d(), s.next_1d(), s.next_1d());
             Ray::new(b.min + (b.max - b.min) * (0.1 + 0.8 * u), warp::square_to_uniform_sphere(s.next_2d()))
         })
         .collect();
-    group.bench_function("cornell-spheres closest hit + interaction (rays)", |bch| {
-        bch.iter(|| rays.iter().filter(|r| scene.intersect(black_box(r)).is_some()).count())
-    });
+    Setup { scene, dist, settings, rays_per_batch, rays }
+}
+
+/// One batch of photon tracing; returns a sum of the stored photons' segments.
+fn trace_batch(st: &Setup) -> usize {
+    let sphere = st.scene.bounds().bounding_sphere();
+    let mut stored = 0usize;
+    for i in 0..PHOTONS {
+        let mut s = Sampler::new(1, u64::MAX, i);
+        trace_photon(&st.scene, &st.dist, sphere, &st.settings, true, &mut s, |p, _| {
+            stored += black_box(p).segments as usize
+        });
+    }
+    stored
+}
+
+/// One batch of plain rays; returns how many hit.
+fn ray_batch(st: &Setup) -> usize {
+    st.rays.iter().filter(|r| st.scene.intersect(black_box(r)).is_some()).count()
+}
+
+fn bench(c: &mut Criterion) {
+    let st = setup();
+    let mut group = c.benchmark_group("photons");
+    group.throughput(Throughput::Elements(st.rays_per_batch));
+    group.bench_function("cornell-spheres photon tracing (rays)", |b| b.iter(|| trace_batch(&st)));
+    group.bench_function("cornell-spheres closest hit + interaction (rays)", |b| b.iter(|| ray_batch(&st)));
     group.finish();
 }
 
+/// `rounds` rounds, each timing 20 batches of photon tracing and 20 of plain rays in turns and
+/// printing the best rate of each and their ratio: in turns, both see the same machine load.
+fn turns(rounds: usize) {
+    let st = setup();
+    let rate = |f: &dyn Fn(&Setup) -> usize| {
+        let t = Instant::now();
+        black_box(f(&st));
+        st.rays_per_batch as f64 / t.elapsed().as_secs_f64() * 1e-6
+    };
+    for r in 1..=rounds {
+        let (mut photons, mut rays) = (0.0f64, 0.0f64);
+        for _ in 0..20 {
+            photons = photons.max(rate(&trace_batch));
+            rays = rays.max(rate(&ray_batch));
+        }
+        println!(
+            "round {r}: photon tracing {photons:.2} Mrays/s, plain rays {rays:.2} Mrays/s, ratio {:.1} %",
+            100.0 * photons / rays
+        );
+    }
+}
+
 criterion_group!(benches, bench);
-criterion_main!(benches);
+
+fn main() {
+    match std::env::var("PHOTONS_TURNS") {
+        Ok(r) => turns(r.parse().expect("PHOTONS_TURNS is a number of rounds")),
+        Err(_) => {
+            benches();
+            Criterion::default().configure_from_args().final_summary();
+        }
+    }
+}
