@@ -24,6 +24,8 @@ const PHOTONS: u64 = 20_000;
 struct Setup {
     scene: foton::scene::Scene,
     dist: Distribution1D,
+    /// The scene's bounding sphere, which emission from infinite lights needs.
+    sphere: (Vec3, f32),
     settings: TraceSettings,
     /// Rays that `PHOTONS` photons cast.
     rays_per_batch: u64,
@@ -56,16 +58,15 @@ fn setup() -> Setup {
             Ray::new(b.min + (b.max - b.min) * (0.1 + 0.8 * u), warp::square_to_uniform_sphere(s.next_2d()))
         })
         .collect();
-    Setup { scene, dist, settings, rays_per_batch, rays }
+    Setup { scene, dist, sphere, settings, rays_per_batch, rays }
 }
 
 /// One batch of photon tracing; returns a sum of the stored photons' segments.
 fn trace_batch(st: &Setup) -> usize {
-    let sphere = st.scene.bounds().bounding_sphere();
     let mut stored = 0usize;
     for i in 0..PHOTONS {
         let mut s = Sampler::new(1, u64::MAX, i);
-        trace_photon(&st.scene, &st.dist, sphere, &st.settings, true, &mut s, |p, _| {
+        trace_photon(&st.scene, &st.dist, st.sphere, &st.settings, true, &mut s, |p, _| {
             stored += black_box(p).segments as usize
         });
     }

@@ -82,6 +82,12 @@ const PARALLEL_MIN: usize = 1 << 14;
 /// least 2, so that every node descended through has both children.
 const SCAN_LEVELS: u32 = 4;
 
+/// The last heap index of a split node in a tree of `n`: past it, subtrees have at most
+/// `SCAN_LEVELS` levels (i·2^L > n), which queries scan and the build leaves unsplit.
+fn scan_from(n: usize) -> usize {
+    n >> SCAN_LEVELS
+}
+
 /// Size of the left subtree of a complete, left-balanced tree of `n` nodes.
 #[must_use]
 pub fn left_size(n: usize) -> usize {
@@ -119,7 +125,7 @@ impl<T: KdPoint> KdTree<T> {
         }
         assert!(n < u32::MAX as usize, "too many points for a kd-tree: {n}");
         let bounds = Bounds::of(&points);
-        let scan_from = n >> SCAN_LEVELS;
+        let scan_from = scan_from(n);
         split(&mut points, bounds, 1, scan_from);
         // In-order → heap order: node h is the point at in-order position `in_order(h, n)`
         // (and the unused index 0 a copy of the root); bucket nodes get axis 3.
@@ -161,7 +167,7 @@ impl<T: KdPoint> KdTree<T> {
     /// whose points are in no particular order (split axis 3).
     #[must_use]
     pub fn is_split(&self, i: u32) -> bool {
-        i as usize <= self.len() >> SCAN_LEVELS
+        i as usize <= scan_from(self.len())
     }
 
     /// The node with heap index `i` (from 1).
@@ -193,8 +199,8 @@ impl<T: KdPoint> KdTree<T> {
             let d2 = (p[0] - x[0]).powi(2) + (p[1] - x[1]).powi(2) + (p[2] - x[2]).powi(2);
             if d2 < r2 && accept(&items[j]) { heap_insert(out, k, d2, j as u32, r2) } else { r2 }
         };
-        // Nodes above this index have subtrees of at most SCAN_LEVELS levels (i·2^L > n).
-        let scan_from = n >> SCAN_LEVELS;
+        // Nodes past this index are scanned whole.
+        let scan_from = scan_from(n);
         // Far subtrees still to visit; their depths increase up the stack, so 32 suffice.
         let mut stack = [Pending::default(); 32];
         let mut top = 0usize;
