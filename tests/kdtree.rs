@@ -7,11 +7,10 @@ use foton::math::{Rgb, Vec3};
 use foton::photon::{KdPoint, KdTree, Photon};
 use foton::sampler::Sampler;
 
-/// A test point: a position, the split axis the tree sets, and an id.
+/// A test point: a position and an id.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct P {
     p: [f32; 3],
-    axis: u8,
     id: u32,
 }
 
@@ -19,16 +18,10 @@ impl KdPoint for P {
     fn pos(&self) -> [f32; 3] {
         self.p
     }
-    fn axis(&self) -> u8 {
-        self.axis
-    }
-    fn set_axis(&mut self, axis: u8) {
-        self.axis = axis;
-    }
 }
 
 fn points(ps: impl IntoIterator<Item = [f32; 3]>) -> Vec<P> {
-    ps.into_iter().enumerate().map(|(i, p)| P { p, axis: 255, id: i as u32 }).collect()
+    ps.into_iter().enumerate().map(|(i, p)| P { p, id: i as u32 }).collect()
 }
 
 /// Squared distance, summed in the same order as the tree does.
@@ -84,9 +77,17 @@ fn check_tree(tree: &KdTree<P>, pts: &[P]) {
     assert_eq!(n, pts.len());
     assert_eq!(tree.is_empty(), n == 0);
     assert_eq!(tree.points().len(), n);
-    for i in 1..=n {
-        assert_eq!(tree.points()[i - 1], *tree.node(i as u32), "points() is not in heap order");
+    // points() is the in-order: a left-to-right walk of the heap meets positions 0, 1, 2, …
+    fn walk(tree: &KdTree<P>, i: usize, next: &mut usize) {
+        if i <= tree.len() {
+            walk(tree, 2 * i, next);
+            assert_eq!(tree.position(i as u32), *next, "node {i} is not at its in-order position");
+            assert!(std::ptr::eq(tree.node(i as u32), &tree.points()[*next]));
+            *next += 1;
+            walk(tree, 2 * i + 1, next);
+        }
     }
+    walk(tree, 1, &mut 0);
     // Same points (by id, with their positions).
     let mut ids: Vec<(u32, [u32; 3])> = tree.points().iter().map(|p| (p.id, p.p.map(f32::to_bits))).collect();
     let mut want: Vec<(u32, [u32; 3])> = pts.iter().map(|p| (p.id, p.p.map(f32::to_bits))).collect();
@@ -125,7 +126,7 @@ fn check_tree(tree: &KdTree<P>, pts: &[P]) {
             } else {
                 2
             };
-            assert_eq!(tree.node(i as u32).axis(), want, "node {i} does not split its widest axis (extents {e:?})");
+            assert_eq!(tree.axis(i as u32), want, "node {i} does not split its widest axis (extents {e:?})");
         }
         (lo, hi)
     }
@@ -136,10 +137,10 @@ fn check_tree(tree: &KdTree<P>, pts: &[P]) {
         let node = tree.node(i as u32);
         if !tree.is_split(i as u32) {
             // In a bucket (which queries scan whole), so in no particular order.
-            assert_eq!(node.axis(), 3, "bucket node {i} has split axis {}", node.axis());
+            assert_eq!(tree.axis(i as u32), 3, "bucket node {i} has split axis {}", tree.axis(i as u32));
             continue;
         }
-        let a = node.axis() as usize;
+        let a = usize::from(tree.axis(i as u32));
         assert!(a < 3, "split node {i} has split axis {a}");
         let v = node.p[a];
         subtree(n, 2 * i, &mut |j| {
@@ -376,7 +377,7 @@ fn a_parallel_build_of_a_large_tree() {
 
 #[test]
 fn photons_are_kd_points() {
-    // The renderer's own record: positions and split axes survive the build.
+    // The renderer's own record: positions survive the build, and the split axes are set.
     let mut s = Sampler::new(10, 0, 0);
     let ph: Vec<Photon> =
         (0..2000).map(|_| Photon::new(Vec3::from_array(uniform(&mut s)), Vec3::Z, Vec3::Z, Rgb::ONE, 1)).collect();
@@ -392,7 +393,7 @@ fn photons_are_kd_points() {
     assert_eq!(got, want[..20]);
     assert_eq!(r2, want[19]);
     for i in 1..=tree.len() as u32 {
-        let a = tree.node(i).axis();
+        let a = tree.axis(i);
         assert_eq!(a == 3, !tree.is_split(i), "node {i}: axis {a}");
     }
 }

@@ -172,6 +172,14 @@ fn photonmapper_parameters_are_checked() {
         "  <integrator type=\"photonmapper\">\n    <float name=\"globalLookupRadius\" value=\"-1\"/>\n  </integrator>",
     );
     assert_eq!(e, "scene.xml:3:5: integrator 'photonmapper': 'globalLookupRadius' must be positive, not -1");
+    // A map holds at most a kd-tree's worth of photons (2^30 − 1).
+    let e = error_in(
+        "  <integrator type=\"photonmapper\">\n    <integer name=\"causticPhotons\" value=\"2000000000\"/>\n  </integrator>",
+    );
+    assert_eq!(
+        e,
+        "scene.xml:3:5: integrator 'photonmapper': 'causticPhotons' must be between 0 and 1073741823, not 2000000000"
+    );
     let e = error_in(
         "  <integrator type=\"photonmapper\">\n    <integer name=\"volumePhotons\" value=\"10\"/>\n  </integrator>",
     );

@@ -46,6 +46,7 @@ use crate::bsdf::{Bsdf, TransportMode};
 use crate::geometry::{Ray, SurfaceInteraction};
 use crate::light::Light;
 use crate::math::{INV_FOUR_PI, Rgb, Vec3, power_heuristic};
+use crate::photon::kdtree::MAX_POINTS;
 use crate::photon::{self, IrradianceCache, Kernel, Lookup, Neighbours, PhotonMap, TraceSettings};
 use crate::props::{Props, SceneError, SceneResult};
 use crate::sampler::Sampler;
@@ -123,10 +124,14 @@ fn pick<'a>(props: &Props, snake: &'a str, camel: &'a str) -> SceneResult<&'a st
 }
 
 fn count(props: &Props, snake: &str, camel: &str, default: i64, min: i64) -> SceneResult<i64> {
+    count_to(props, snake, camel, default, min, i64::from(u32::MAX))
+}
+
+fn count_to(props: &Props, snake: &str, camel: &str, default: i64, min: i64, max: i64) -> SceneResult<i64> {
     let name = pick(props, snake, camel)?;
     let v = props.get_int(name, default)?;
-    if v < min || v > i64::from(u32::MAX) {
-        return Err(props.invalid(name, format!("must be between {min} and {}, not {v}", u32::MAX)));
+    if v < min || v > max {
+        return Err(props.invalid(name, format!("must be between {min} and {max}, not {v}")));
     }
     Ok(v)
 }
@@ -143,14 +148,18 @@ impl PhotonMapper {
             }
             Ok(r)
         };
+        // A map holds at most a kd-tree's worth.
+        let photons = |snake: &str, camel: &str, default: usize| -> SceneResult<usize> {
+            Ok(count_to(props, snake, camel, default as i64, 0, MAX_POINTS as i64)? as usize)
+        };
         let max_depth = count(props, "max_depth", "maxDepth", -1, -1)?;
         let kernel_str = props.get_string("kernel", "box")?;
         let kernel = Kernel::from_name(&kernel_str).ok_or_else(|| {
             props.error("kernel", format!("unknown kernel '{kernel_str}' (use box, cone or gaussian)"))
         })?;
         let pm = PhotonMapper {
-            global_photons: count(props, "global_photons", "globalPhotons", d.global_photons as i64, 0)? as usize,
-            caustic_photons: count(props, "caustic_photons", "causticPhotons", d.caustic_photons as i64, 0)? as usize,
+            global_photons: photons("global_photons", "globalPhotons", d.global_photons)?,
+            caustic_photons: photons("caustic_photons", "causticPhotons", d.caustic_photons)?,
             lookup_size: count(props, "lookup_size", "lookupSize", d.lookup_size as i64, 1)? as usize,
             global_lookup_radius: radius("global_lookup_radius", "globalLookupRadius", d.global_lookup_radius)?,
             caustic_lookup_radius: radius("caustic_lookup_radius", "causticLookupRadius", d.caustic_lookup_radius)?,

@@ -8,28 +8,19 @@ use super::{KdPoint, KdTree, Lookup, NORMAL_COS_MIN, Neighbours, PhotonMap};
 use crate::math::{Rgb, Vec3};
 use rayon::prelude::*;
 
-/// A point with precomputed irradiance: 20 bytes.
+/// A point with precomputed irradiance: 20 bytes (18 used).
 #[derive(Clone, Copy, Debug)]
 #[repr(C)]
 pub struct IrradiancePoint {
     p: [f32; 3],
     e: [u8; 4],
     n: [u8; 2],
-    axis: u8,
 }
 
 impl KdPoint for IrradiancePoint {
     #[inline]
     fn pos(&self) -> [f32; 3] {
         self.p
-    }
-    #[inline]
-    fn axis(&self) -> u8 {
-        self.axis
-    }
-    #[inline]
-    fn set_axis(&mut self, axis: u8) {
-        self.axis = axis;
     }
 }
 
@@ -41,7 +32,7 @@ pub struct IrradianceCache {
 }
 
 impl IrradianceCache {
-    /// Estimates E at photons 0, stride, 2·stride, … of `map` (in its heap order) with `q`.
+    /// Estimates E at photons 0, stride, 2·stride, … of `map` (in its kd-tree's in-order) with `q`.
     #[must_use]
     pub fn build(map: &PhotonMap, q: &Lookup, stride: usize) -> IrradianceCache {
         let photons = map.tree().points();
@@ -51,7 +42,7 @@ impl IrradianceCache {
             .map_init(Neighbours::default, |nb, ph| {
                 let (x, n) = (ph.position(), ph.normal());
                 let e = map.irradiance(x, n, q, nb);
-                IrradiancePoint { p: ph.p, e: rgbe_encode(e), n: oct_encode::<u8>(n), axis: 3 }
+                IrradiancePoint { p: ph.p, e: rgbe_encode(e), n: oct_encode::<u8>(n) }
             })
             .collect();
         IrradianceCache { tree: KdTree::build(points), r_max: q.r_max }

@@ -7,8 +7,8 @@
 //! and left-balanced. Each node measures its children's bounding boxes right after its
 //! selection, in one pass with four independent min/max accumulators (the single-accumulator
 //! loop was a long dependency chain), and hands them down. The recursion leaves the points in
-//! *in-order* sequence; heap node h is then gathered, in parallel, from its in-order position,
-//! which has a closed form (`in_order`).
+//! *in-order* sequence, where they stay; the nodes that queries walk are gathered into heap
+//! order, in parallel, from their in-order positions, which have a closed form ([`InOrder`]).
 //!
 //! Buckets: queries scan the subtrees of the last `SCAN_LEVELS` levels whole instead of
 //! descending into them (below), so the build does not split them: a node deeper than that
@@ -17,11 +17,12 @@
 //! point. On one thread the build takes about 1.2× as long as the `kd-tree` crate's on the
 //! same photons; kd-tree cycles axes without measuring them (BENCHMARKS.md).
 //!
-//! Storage: besides the points in heap order, the tree keeps their positions and split axes in
-//! a second heap-order array of 16-byte nodes, which is all that a query walks; a point itself
-//! is read only when it lies inside the search radius (for `accept`). That costs 16 bytes per
-//! point; with the two query changes below it made k-NN queries on 1 M surface points 1.8–1.9×
-//! as fast (BENCHMARKS.md).
+//! Storage: besides the points in in-order, the tree keeps their positions, split axes
+//! ([`KdTree::axis`]) and in-order positions in a heap-order array of 16-byte nodes, which is all that a query walks;
+//! a point itself is read only when it lies inside the search radius (for `accept`). That
+//! costs 16 bytes per point; with the two query changes below it made k-NN queries on 1 M
+//! surface points 1.8–1.9× as fast (BENCHMARKS.md). Leaving the points where the build put
+//! them, instead of copying them to heap order too, saves writing a fresh 24 MB per 1 M photons.
 //!
 //! Querying: [`KdTree::knn`] keeps the k nearest points found so far in a max-heap and prunes
 //! every subtree whose cell lies farther than the current k-th distance (or the maximum
@@ -30,15 +31,12 @@
 
 use crate::math::Vec3;
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicU8, Ordering};
 
-/// A point the tree can hold: a position and room for the split axis.
+/// A point the tree can hold.
 pub trait KdPoint: Copy + Send + Sync {
     /// The position.
     fn pos(&self) -> [f32; 3];
-    /// The split axis stored at this node (3 for a leaf).
-    fn axis(&self) -> u8;
-    /// Sets the split axis.
-    fn set_axis(&mut self, axis: u8);
 }
 
 impl KdPoint for super::Photon {
@@ -46,33 +44,42 @@ impl KdPoint for super::Photon {
     fn pos(&self) -> [f32; 3] {
         self.p
     }
-    #[inline]
-    fn axis(&self) -> u8 {
-        self.axis
-    }
-    #[inline]
-    fn set_axis(&mut self, axis: u8) {
-        self.axis = axis;
-    }
 }
 
-/// The part of a node that queries read: its position and split axis, 16 bytes, so that four
-/// share a cache line (the payload `T` is read only for points inside the search radius).
+/// The part of a node that queries read, 16 bytes, so that four share a cache line: the
+/// position, and the split axis (low 2 bits; 3 in a bucket) with the point's index in the
+/// in-order array above them (the payload `T` is read only for points inside the search radius).
 #[derive(Clone, Copy, Debug, Default)]
 #[repr(C, align(16))]
 struct Node {
     p: [f32; 3],
-    axis: u32,
+    meta: u32,
+}
+
+impl Node {
+    #[inline]
+    fn axis(self) -> usize {
+        (self.meta & 3) as usize
+    }
+
+    #[inline]
+    fn item(self) -> usize {
+        (self.meta >> 2) as usize
+    }
 }
 
 /// A left-balanced kd-tree.
 #[derive(Clone, Debug)]
 pub struct KdTree<T> {
-    /// Positions and split axes in heap order; node i at `nodes[i]`, index 0 unused.
+    /// Positions, split axes and in-order positions in heap order; node i at `nodes[i]`, index
+    /// 0 unused (a copy of the root).
     nodes: Vec<Node>,
-    /// The points in the same order; index 0 is a copy of the root.
+    /// The points in in-order (each split node after its left subtree, before its right).
     items: Vec<T>,
 }
+
+/// The most points a tree holds: in-order positions take 30 bits of a node.
+pub const MAX_POINTS: usize = (1 << 30) - 1;
 
 /// Subtrees at least this large are built in parallel.
 const PARALLEL_MIN: usize = 1 << 14;
@@ -115,7 +122,7 @@ impl<T: KdPoint> KdTree<T> {
     /// selection's comparison assumes finite positions).
     ///
     /// # Panics
-    /// With `u32::MAX` points or more (heap indices are `u32`).
+    /// With more than [`MAX_POINTS`] points.
     #[must_use]
     pub fn build(mut points: Vec<T>) -> KdTree<T> {
         points.retain(|p| p.pos().iter().all(|x| x.is_finite()));
@@ -123,43 +130,56 @@ impl<T: KdPoint> KdTree<T> {
         if n == 0 {
             return KdTree { nodes: Vec::new(), items: Vec::new() };
         }
-        assert!(n < u32::MAX as usize, "too many points for a kd-tree: {n}");
-        let bounds = Bounds::of(&points);
+        assert!(n <= MAX_POINTS, "too many points for a kd-tree: {n} (at most {MAX_POINTS})");
         let scan_from = scan_from(n);
-        split(&mut points, bounds, 1, scan_from);
-        // In-order → heap order: node h is the point at in-order position `in_order(h, n)`
-        // (and the unused index 0 a copy of the root); bucket nodes get axis 3.
-        let items: Vec<T> = (0..=n)
+        // The split nodes' axes, by heap index (the recursion's halves write disjoint entries).
+        let axes: Vec<AtomicU8> = (0..=scan_from).map(|_| AtomicU8::new(3)).collect();
+        let bounds = Bounds::of(&points);
+        split(&mut points, bounds, 1, scan_from, &axes);
+        // Heap node h is the point at in-order position `order.of(h)` (the unused index 0 a copy
+        // of the root); bucket nodes have axis 3.
+        let order = InOrder::new(n);
+        let nodes: Vec<Node> = (0..=n)
             .into_par_iter()
             .map(|h| {
-                let mut t = points[in_order(h.max(1), n)];
-                if h > scan_from {
-                    t.set_axis(3);
-                }
-                t
+                let h = h.max(1);
+                let i = order.of(h);
+                let axis = axes.get(h).map_or(3, |a| a.load(Ordering::Relaxed));
+                Node { p: points[i].pos(), meta: (i as u32) << 2 | u32::from(axis) }
             })
             .collect();
-        drop(points);
-        let nodes: Vec<Node> = items.par_iter().map(|t| Node { p: t.pos(), axis: u32::from(t.axis()) }).collect();
-        KdTree { nodes, items }
+        KdTree { nodes, items: points }
     }
 
     /// Number of points.
     #[must_use]
     pub fn len(&self) -> usize {
-        self.items.len().saturating_sub(1)
+        self.items.len()
     }
 
     /// True when the tree holds no point.
     #[must_use]
     pub fn is_empty(&self) -> bool {
-        self.items.len() <= 1
+        self.items.is_empty()
     }
 
-    /// The points in heap order (node i at index i − 1).
+    /// The points in the tree's in-order: node i at index [`KdTree::position`]`(i)`.
     #[must_use]
     pub fn points(&self) -> &[T] {
-        self.items.get(1..).unwrap_or(&[])
+        &self.items
+    }
+
+    /// The index in [`KdTree::points`] of the node with heap index `i` (from 1).
+    #[must_use]
+    #[inline]
+    pub fn position(&self, i: u32) -> usize {
+        self.nodes[i as usize].item()
+    }
+
+    /// The split axis of node `i`: 0, 1 or 2 where [`KdTree::is_split`], else 3.
+    #[must_use]
+    pub fn axis(&self, i: u32) -> u8 {
+        self.nodes[i as usize].axis() as u8
     }
 
     /// Whether node `i` splits its subtree by a plane that queries descend through. The other
@@ -174,7 +194,7 @@ impl<T: KdPoint> KdTree<T> {
     #[must_use]
     #[inline]
     pub fn node(&self, i: u32) -> &T {
-        &self.items[i as usize]
+        &self.items[self.position(i)]
     }
 
     /// The (up to) `k` nearest points to `x` within distance √`r2_max` that `accept` admits,
@@ -188,16 +208,17 @@ impl<T: KdPoint> KdTree<T> {
             return r2_max;
         }
         out.reserve(k.min(n));
-        // Both of length n + 1, so that the compiler can drop most bounds checks.
+        // n + 1 nodes, so that the compiler can drop most bounds checks.
         let nodes = &self.nodes[..=n];
-        let items = &self.items[..=n];
+        let items = &self.items[..];
         let x = x.to_array();
         let mut r2 = r2_max;
         // Offers node j to the heap.
         let mut visit = |j: usize, r2: f32| -> f32 {
-            let p = nodes[j].p;
+            let node = nodes[j];
+            let p = node.p;
             let d2 = (p[0] - x[0]).powi(2) + (p[1] - x[1]).powi(2) + (p[2] - x[2]).powi(2);
-            if d2 < r2 && accept(&items[j]) { heap_insert(out, k, d2, j as u32, r2) } else { r2 }
+            if d2 < r2 && accept(&items[node.item()]) { heap_insert(out, k, d2, j as u32, r2) } else { r2 }
         };
         // Nodes past this index are scanned whole.
         let scan_from = scan_from(n);
@@ -214,7 +235,7 @@ impl<T: KdPoint> KdTree<T> {
                 r2 = visit(i, r2);
                 let node = nodes[i];
                 // Below 3 at an inner node; `% 3` spares the bounds checks.
-                let a = node.axis as usize % 3;
+                let a = node.axis() % 3;
                 let delta = x[a] - node.p[a];
                 let (near, far) = if delta < 0.0 { (2 * i, 2 * i + 1) } else { (2 * i + 1, 2 * i) };
                 let rd_far = rd - off2[a] + delta * delta;
@@ -352,11 +373,11 @@ impl Bounds {
     }
 }
 
-/// Partitions `pts` (whose box is `bounds`), the subtree of heap node `h`, recursively so
-/// that each subtree's root sits at its in-order position (index `left_size(len)` of its
-/// slice), with its split axis set. Subtrees of nodes past `scan_from` are buckets: queries
-/// scan them whole, so their points stay in any order (their axes are set to 3 later).
-fn split<T: KdPoint>(pts: &mut [T], bounds: Bounds, h: usize, scan_from: usize) {
+/// Partitions `pts` (whose box is `bounds`), the subtree of heap node `h`,
+/// recursively so that each subtree's root sits at its in-order position (index
+/// `left_size(len)` of its slice), its split axis in `axes[h]`. Subtrees of nodes past
+/// `scan_from` are buckets: queries scan them whole, so their points stay in any order.
+fn split<T: KdPoint>(pts: &mut [T], bounds: Bounds, h: usize, scan_from: usize, axes: &[AtomicU8]) {
     let n = pts.len();
     if h > scan_from {
         return;
@@ -369,17 +390,17 @@ fn split<T: KdPoint>(pts: &mut [T], bounds: Bounds, h: usize, scan_from: usize) 
         1 => select::<T, 1>(pts, m),
         _ => select::<T, 2>(pts, m),
     }
-    pts[m].set_axis(axis as u8);
+    axes[h].store(axis as u8, Ordering::Relaxed);
     let (left, rest) = pts.split_at_mut(m);
     let right = &mut rest[1..];
     // A bucket needs no box.
     let of = |pts: &[T], h: usize| if h > scan_from { Bounds::EMPTY } else { Bounds::of(pts) };
     let (lb, rb) = (of(left, 2 * h), of(right, 2 * h + 1));
     if n >= PARALLEL_MIN {
-        rayon::join(|| split(left, lb, 2 * h, scan_from), || split(right, rb, 2 * h + 1, scan_from));
+        rayon::join(|| split(left, lb, 2 * h, scan_from, axes), || split(right, rb, 2 * h + 1, scan_from, axes));
     } else {
-        split(left, lb, 2 * h, scan_from);
-        split(right, rb, 2 * h + 1, scan_from);
+        split(left, lb, 2 * h, scan_from, axes);
+        split(right, rb, 2 * h + 1, scan_from, axes);
     }
 }
 
@@ -399,23 +420,35 @@ fn select<T: KdPoint, const A: usize>(pts: &mut [T], m: usize) {
     });
 }
 
-/// In-order position (from 0) of heap node `h` (from 1) of a left-balanced tree of `n` nodes.
-#[must_use]
-fn in_order(h: usize, n: usize) -> usize {
-    // The last level, `last`, holds the `rest` nodes beyond the full levels above it.
-    let last = usize::BITS - 1 - n.leading_zeros();
-    let rest = n + 1 - (1 << last);
-    let d = usize::BITS - 1 - h.leading_zeros();
-    let j = h - (1 << d);
-    if d == last {
-        // After j nodes of the last level and the j nodes between them.
-        return 2 * j;
+/// In-order positions (from 0) of the heap nodes (from 1) of a left-balanced tree of `n` nodes.
+#[derive(Clone, Copy, Debug)]
+struct InOrder {
+    /// The last level.
+    last: u32,
+    /// The nodes of the last level.
+    rest: usize,
+}
+
+impl InOrder {
+    fn new(n: usize) -> InOrder {
+        let last = usize::BITS - 1 - n.leading_zeros();
+        InOrder { last, rest: n + 1 - (1 << last) }
     }
-    // In the full tree of `last` levels, node (d, j) follows (2j + 1)·2^(last−1−d) − 1 nodes;
-    // below it, the last level would have (2j + 1)·2^(last−1−d) slots before it, of which the
-    // first `rest` are filled.
-    let before = (2 * j + 1) << (last - 1 - d);
-    before - 1 + before.min(rest)
+
+    /// The in-order position of heap node `h`.
+    fn of(self, h: usize) -> usize {
+        let d = usize::BITS - 1 - h.leading_zeros();
+        let j = h - (1 << d);
+        if d == self.last {
+            // After j nodes of the last level and the j nodes between them.
+            return 2 * j;
+        }
+        // In the full tree of `last` levels, node (d, j) follows (2j + 1)·2^(last−1−d) − 1
+        // nodes; below it, the last level would have (2j + 1)·2^(last−1−d) slots before it, of
+        // which the first `rest` are filled.
+        let before = (2 * j + 1) << (self.last - 1 - d);
+        before - 1 + before.min(self.rest)
+    }
 }
 
 #[cfg(test)]
@@ -449,7 +482,7 @@ mod tests {
             let mut pos = vec![0; n + 1];
             walk(0, n, 1, &mut pos);
             for (h, &p) in pos.iter().enumerate().skip(1) {
-                assert_eq!(in_order(h, n), p, "n = {n}, h = {h}");
+                assert_eq!(InOrder::new(n).of(h), p, "n = {n}, h = {h}");
             }
         }
     }

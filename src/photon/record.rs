@@ -1,6 +1,6 @@
 //! The compact photon record and the encodings it uses.
 //!
-//! A [`Photon`] takes **24 bytes** (23 used), after Jensen's 20-byte record (2001, §6.3):
+//! A [`Photon`] takes **24 bytes** (22 used), after Jensen's 20-byte record (2001, §6.3):
 //!
 //! | field | bytes | encoding | error |
 //! |---|---|---|---|
@@ -8,11 +8,10 @@
 //! | flux Φ | 4 | RGBE (Ward 1991): shared exponent, 8-bit mantissas | ≤ 2⁻⁸ of the largest channel (2⁻⁷ for a channel that rounds to 0, which stays exactly 0) |
 //! | incoming direction ω_p | 4 | octahedral (Cigolle et al. 2014), 16 + 16 bits | < 0.01° (measured 0.004°) |
 //! | surface normal n | 2 | octahedral, 8 + 8 bits | < 1.3° (measured 0.95°); the axes exact |
-//! | split axis | 1 | 0, 1, 2 (3 for a leaf) | — |
 //! | segments | 1 | light-path segments to this hit, saturating at 255 | — |
 //!
-//! 10 M records take 229 MiB. In a balanced map the kd-tree keeps a 16-byte copy of each
-//! position and split axis beside the records (what its queries walk), so a photon map takes
+//! 10 M records take 229 MiB. In a balanced map the kd-tree keeps a 16-byte node per photon
+//! beside the records: its position, split axis and index (what queries walk), so a map takes
 //! 40 bytes per photon: 381 MiB for 10 M photons.
 
 use crate::math::{Rgb, Vec3};
@@ -26,8 +25,6 @@ pub struct Photon {
     flux: [u8; 4],
     wi: [u16; 2],
     n: [u8; 2],
-    /// kd-tree split axis (set when the map is balanced).
-    pub axis: u8,
     /// Segments of the light path that ends here (1 = direct from the light).
     pub segments: u8,
 }
@@ -42,7 +39,6 @@ impl Photon {
             flux: rgbe_encode(flux),
             wi: oct_encode::<u16>(wi),
             n: oct_encode::<u8>(n),
-            axis: 3,
             segments: segments.min(255) as u8,
         }
     }
