@@ -14,7 +14,7 @@
 //! beside the records: its position, split axis and index (what queries walk), so a map takes
 //! 40 bytes per photon: 381 MiB for 10 M photons.
 
-use crate::math::{Rgb, Vec3};
+use crate::math::{Rgb, Vec3, Vec4};
 
 /// A stored photon.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -34,13 +34,8 @@ impl Photon {
     /// flux `flux`, on a surface with normal `n` (oriented towards `wi`'s side).
     #[must_use]
     pub fn new(p: Vec3, wi: Vec3, n: Vec3, flux: Rgb, segments: u32) -> Photon {
-        Photon {
-            p: p.to_array(),
-            flux: rgbe_encode(flux),
-            wi: oct_encode::<u16>(wi),
-            n: oct_encode::<u8>(n),
-            segments: segments.min(255) as u8,
-        }
+        let (oct16, oct8) = oct_encode_pair(wi, n);
+        Photon { p: p.to_array(), flux: rgbe_encode(flux), wi: oct16, n: oct8, segments: segments.min(255) as u8 }
     }
 
     /// Position.
@@ -161,6 +156,26 @@ pub fn oct_encode<B: OctBits>(v: Vec3) -> [B; 2] {
     [B::round((fx * 0.5 + 0.5) * B::MAX), B::round((fy * 0.5 + 0.5) * B::MAX)]
 }
 
+/// [`oct_encode`] of `a` to 16-bit and of `b` to 8-bit codes at once, in the four lanes of one
+/// SIMD vector, with the same operations in the same order: the codes are bitwise the same.
+#[must_use]
+pub fn oct_encode_pair(a: Vec3, b: Vec3) -> ([u16; 2], [u8; 2]) {
+    use glam::Vec4Swizzles;
+    let xy = Vec4::new(a.x, a.y, b.x, b.y);
+    let z = Vec4::new(a.z, a.z, b.z, b.z);
+    // Onto the octahedron: (x, y) / (|x| + |y| + |z|), each lane summing as `oct_encode` does.
+    let l1 = xy.abs() + xy.abs().yxwz() + z.abs();
+    let xy = xy * (Vec4::ONE / l1);
+    // The lower hemisphere folds over the diagonals.
+    let folded = (Vec4::ONE - xy.abs().yxwz()).copysign(xy);
+    let f = Vec4::select(z.cmplt(Vec4::ZERO), folded, xy);
+    let codes = (f * 0.5 + 0.5)
+        * Vec4::new(<u16 as OctBits>::MAX, <u16 as OctBits>::MAX, <u8 as OctBits>::MAX, <u8 as OctBits>::MAX);
+    // round_small, lane by lane: NaN and negatives to 0 (maxps gives its second operand for NaN).
+    let r = (codes.max(Vec4::ZERO) + 8_388_608.0).to_array().map(|x| x.to_bits() & 0x7f_ffff);
+    ([r[0].min(65534) as u16, r[1].min(65534) as u16], [r[2].min(254) as u8, r[3].min(254) as u8])
+}
+
 /// Inverse of [`oct_encode`].
 #[must_use]
 pub fn oct_decode<B: OctBits>(c: [B; 2]) -> Vec3 {
@@ -241,5 +256,24 @@ mod tests {
         assert!((p.normal() - Vec3::Z).length() < 1e-6);
         assert!((p.flux().r - 0.5).abs() <= 0.5 / 256.0 * 1.0001);
         assert_eq!(p.segments, 255);
+    }
+
+    #[test]
+    fn the_simd_pair_encodes_bitwise_as_one_at_a_time() {
+        let mut s = Sampler::new(4, 5, 6);
+        // Random unit vectors, then the axes, the diagonals and vectors with zero or tiny
+        // components (the folds' edges), with both signs of zero.
+        let mut vs: Vec<Vec3> = (0..200_000).map(|_| square_to_uniform_sphere(s.next_2d())).collect();
+        for x in [-1.0f32, -0.0, 0.0, 1e-30, -1e-30, 0.5, -0.5, 1.0] {
+            for y in [-1.0f32, -0.0, 0.0, 1e-30, 0.5, 1.0] {
+                for z in [-1.0f32, -0.0, 0.0, 1e-30, -0.5, 1.0] {
+                    vs.push(Vec3::new(x, y, z).normalize_or_zero());
+                }
+            }
+        }
+        for w in vs.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            assert_eq!(oct_encode_pair(a, b), (oct_encode::<u16>(a), oct_encode::<u8>(b)), "{a:?} {b:?}");
+        }
     }
 }
