@@ -48,14 +48,14 @@ fn check(tree: &KdTree<P>, pts: &[P], x: [f32; 3], k: usize, r2_max: f32, accept
     got.sort_by(f32::total_cmp);
     assert_eq!(got, want, "distances differ: {ctx}");
 
-    // Each entry names a distinct accepted node at the distance it reports.
+    // Each entry names a distinct accepted point at the distance it reports.
     let mut seen = std::collections::HashSet::new();
     for &(d, i) in &out {
-        assert!(i >= 1 && i as usize <= tree.len(), "heap index {i} out of range: {ctx}");
-        assert!(seen.insert(i), "node {i} twice: {ctx}");
-        let node = tree.node(i);
-        assert!(accept(node), "rejected node returned: {ctx}");
-        assert_eq!(d, d2(node.p, x), "wrong distance for node {i}: {ctx}");
+        assert!((i as usize) < tree.len(), "point index {i} out of range: {ctx}");
+        assert!(seen.insert(i), "point {i} twice: {ctx}");
+        let node = tree.point(i);
+        assert!(accept(node), "rejected point returned: {ctx}");
+        assert_eq!(d, d2(node.p, x), "wrong distance for point {i}: {ctx}");
     }
 
     // A max-heap on distance: no child farther than its parent.

@@ -22,6 +22,12 @@ impl KdPoint for IrradiancePoint {
     fn pos(&self) -> [f32; 3] {
         self.p
     }
+
+    /// The position and the irradiance's four bytes behind it: one 16-byte load.
+    #[inline]
+    fn pos4(&self) -> [f32; 4] {
+        [self.p[0], self.p[1], self.p[2], f32::from_bits(u32::from_ne_bytes(self.e))]
+    }
 }
 
 /// Irradiance precomputed at every `stride`-th photon of a global map.
@@ -65,6 +71,6 @@ impl IrradianceCache {
         let accept = |p: &IrradiancePoint| oct_decode(p.n).dot(n) >= NORMAL_COS_MIN;
         self.tree.knn(x, 1, self.r_max * self.r_max, accept, &mut nb.found);
         let &(_, i) = nb.found.first()?;
-        Some(rgbe_decode(self.tree.node(i).e))
+        Some(rgbe_decode(self.tree.point(i).e))
     }
 }

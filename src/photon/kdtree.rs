@@ -1,92 +1,74 @@
 //! A left-balanced kd-tree in one flat array (Jensen 2001, §6.4): node i (from 1) has its
-//! children at 2i and 2i + 1, so no pointers are stored; each node keeps its split axis.
+//! children at 2i and 2i + 1, so no pointers are stored. The array holds the points in the
+//! tree's *in-order* (each node after its left subtree and before its right), where heap node
+//! i sits at a position with a closed form ([`InOrder`]); Jensen stores them in heap order
+//! instead. This layout is what the median splits leave behind, so the build writes no second
+//! array, and each subtree is a contiguous run. The split axes of the split nodes (a sixteenth
+//! of them, below) are kept in a byte array by heap index.
 //!
 //! Building: the points are split at the median on the axis of largest extent of the node's
 //! points, recursively, with `select_nth_unstable` (linear-time selection, no full sorts) and
 //! the two halves built in parallel. The median index is chosen so that the tree is complete
-//! and left-balanced. Each node measures its children's bounding boxes right after its
-//! selection, in one pass with four independent min/max accumulators (the single-accumulator
-//! loop was a long dependency chain), and hands them down. The recursion leaves the points in
-//! *in-order* sequence, where they stay; the nodes that queries walk are gathered into heap
-//! order, in parallel, from their in-order positions, which have a closed form ([`InOrder`]).
+//! and left-balanced, which leaves each subtree's root at its in-order position. Each node
+//! measures its children's bounding boxes right after its selection, in one pass with four
+//! independent min/max accumulators (the single-accumulator loop was a long dependency chain),
+//! and hands them down.
 //!
 //! Buckets: queries scan the subtrees of the last `SCAN_LEVELS` levels whole instead of
 //! descending into them (below), so the build does not split them: a node deeper than that
 //! gets its subtree's points in whatever order the selection above left them, and split axis
 //! 3. That saves the four levels where nodes are smallest and selection costs the most per
-//! point. On one thread the build takes about 1.2× as long as the `kd-tree` crate's on the
-//! same photons; kd-tree cycles axes without measuring them (BENCHMARKS.md).
+//! point. On one thread the build takes 0.91–0.98 of the `kd-tree` crate's time on the same
+//! 1 M photons (kd-tree cycles axes without measuring them), but 1.1× at 10 M, where every
+//! level's box pass is one more trip through memory (BENCHMARKS.md).
 //!
-//! Storage: besides the points in in-order, the tree keeps their positions, split axes
-//! ([`KdTree::axis`]) and in-order positions in a heap-order array of 16-byte nodes, which is all that a query walks;
-//! a point itself is read only when it lies inside the search radius (for `accept`). That
-//! costs 16 bytes per point; with the two query changes below it made k-NN queries on 1 M
-//! surface points 1.8–1.9× as fast (BENCHMARKS.md). Leaving the points where the build put
-//! them, instead of copying them to heap order too, saves writing a fresh 24 MB per 1 M photons.
+//! Storage: the points themselves and one byte per split node, so a photon map takes about
+//! 24 bytes per photon. (Until the fifth session a heap-order array of 16-byte nodes, the
+//! positions and axes, stood beside the points for queries to walk; walking the in-order points
+//! is as fast, since a bucket is now one run instead of four.)
 //!
 //! Querying: [`KdTree::knn`] keeps the k nearest points found so far in a max-heap and prunes
 //! every subtree whose cell lies farther than the current k-th distance (or the maximum
 //! radius), the cell distance kept incrementally (Arya & Mount 1993). Subtrees of the last few
-//! levels are scanned whole, level by level, as each level of a subtree is a contiguous run.
+//! levels are scanned whole, as runs of the in-order.
 
 use crate::math::Vec3;
-use rayon::prelude::*;
 use std::sync::atomic::{AtomicU8, Ordering};
 
 /// A point the tree can hold.
 pub trait KdPoint: Copy + Send + Sync {
     /// The position.
     fn pos(&self) -> [f32; 3];
-}
 
-impl KdPoint for super::Photon {
+    /// The position in lanes 0–2, lane 3 anything (the build ignores it). A point whose
+    /// position is followed by four more bytes returns those, so that it loads in one piece.
     #[inline]
-    fn pos(&self) -> [f32; 3] {
-        self.p
-    }
-}
-
-/// The part of a node that queries read, 16 bytes, so that four share a cache line: the
-/// position, and the split axis (low 2 bits; 3 in a bucket) with the point's index in the
-/// in-order array above them (the payload `T` is read only for points inside the search radius).
-#[derive(Clone, Copy, Debug, Default)]
-#[repr(C, align(16))]
-struct Node {
-    p: [f32; 3],
-    meta: u32,
-}
-
-impl Node {
-    #[inline]
-    fn axis(self) -> usize {
-        (self.meta & 3) as usize
-    }
-
-    #[inline]
-    fn item(self) -> usize {
-        (self.meta >> 2) as usize
+    fn pos4(&self) -> [f32; 4] {
+        let p = self.pos();
+        [p[0], p[1], p[2], p[2]]
     }
 }
 
 /// A left-balanced kd-tree.
 #[derive(Clone, Debug)]
 pub struct KdTree<T> {
-    /// Positions, split axes and in-order positions in heap order; node i at `nodes[i]`, index
-    /// 0 unused (a copy of the root).
-    nodes: Vec<Node>,
     /// The points in in-order (each split node after its left subtree, before its right).
     items: Vec<T>,
+    /// Split axes of the split nodes by heap index (index 0 unused).
+    axes: Vec<u8>,
+    /// Heap index → in-order position.
+    order: InOrder,
 }
 
-/// The most points a tree holds: in-order positions take 30 bits of a node.
+/// The most points a tree holds (queries name points by `u32`; 2³⁰ photons would take 24 GiB).
 pub const MAX_POINTS: usize = (1 << 30) - 1;
 
 /// Subtrees at least this large are built in parallel.
 const PARALLEL_MIN: usize = 1 << 14;
 
-/// Subtrees of at most this many levels are searched by scanning all their nodes, level by
-/// level (each level of a subtree is contiguous in heap order), instead of by descending. At
-/// least 2, so that every node descended through has both children.
+/// Subtrees of at most this many levels are searched by scanning all their nodes (a run of the
+/// in-order), instead of by descending. At least 2, so that every node descended through has
+/// both children.
 const SCAN_LEVELS: u32 = 4;
 
 /// The last heap index of a split node in a tree of `n`: past it, subtrees have at most
@@ -125,30 +107,24 @@ impl<T: KdPoint> KdTree<T> {
     /// With more than [`MAX_POINTS`] points.
     #[must_use]
     pub fn build(mut points: Vec<T>) -> KdTree<T> {
-        points.retain(|p| p.pos().iter().all(|x| x.is_finite()));
+        // The box, and in the same pass whether every coordinate is finite (0 · x is NaN for an
+        // infinite or NaN x, and a NaN sum stays NaN); only then the non-finite points go.
+        let (mut bounds, finite) = Bounds::of_finite(&points);
+        if !finite {
+            points.retain(|p| p.pos().iter().all(|x| x.is_finite()));
+            bounds = Bounds::of(&points);
+        }
         let n = points.len();
         if n == 0 {
-            return KdTree { nodes: Vec::new(), items: Vec::new() };
+            return KdTree { items: Vec::new(), axes: Vec::new(), order: InOrder::new(1) };
         }
         assert!(n <= MAX_POINTS, "too many points for a kd-tree: {n} (at most {MAX_POINTS})");
         let scan_from = scan_from(n);
         // The split nodes' axes, by heap index (the recursion's halves write disjoint entries).
         let axes: Vec<AtomicU8> = (0..=scan_from).map(|_| AtomicU8::new(3)).collect();
-        let bounds = Bounds::of(&points);
         split(&mut points, bounds, 1, scan_from, &axes);
-        // Heap node h is the point at in-order position `order.of(h)` (the unused index 0 a copy
-        // of the root); bucket nodes have axis 3.
-        let order = InOrder::new(n);
-        let nodes: Vec<Node> = (0..=n)
-            .into_par_iter()
-            .map(|h| {
-                let h = h.max(1);
-                let i = order.of(h);
-                let axis = axes.get(h).map_or(3, |a| a.load(Ordering::Relaxed));
-                Node { p: points[i].pos(), meta: (i as u32) << 2 | u32::from(axis) }
-            })
-            .collect();
-        KdTree { nodes, items: points }
+        let axes = axes.into_iter().map(AtomicU8::into_inner).collect();
+        KdTree { items: points, axes, order: InOrder::new(n) }
     }
 
     /// Number of points.
@@ -169,17 +145,24 @@ impl<T: KdPoint> KdTree<T> {
         &self.items
     }
 
+    /// Point `i` of [`KdTree::points`] (as [`KdTree::knn`] names them).
+    #[must_use]
+    #[inline]
+    pub fn point(&self, i: u32) -> &T {
+        &self.items[i as usize]
+    }
+
     /// The index in [`KdTree::points`] of the node with heap index `i` (from 1).
     #[must_use]
     #[inline]
     pub fn position(&self, i: u32) -> usize {
-        self.nodes[i as usize].item()
+        self.order.of(i as usize)
     }
 
     /// The split axis of node `i`: 0, 1 or 2 where [`KdTree::is_split`], else 3.
     #[must_use]
     pub fn axis(&self, i: u32) -> u8 {
-        self.nodes[i as usize].axis() as u8
+        self.axes.get(i as usize).copied().unwrap_or(3)
     }
 
     /// Whether node `i` splits its subtree by a plane that queries descend through. The other
@@ -198,9 +181,9 @@ impl<T: KdPoint> KdTree<T> {
     }
 
     /// The (up to) `k` nearest points to `x` within distance √`r2_max` that `accept` admits,
-    /// into `out` as (squared distance, heap index), arranged as a max-heap on distance (the
-    /// farthest first). Returns the squared distance of the farthest, or `r2_max` when fewer
-    /// than `k` were found.
+    /// into `out` as (squared distance, index in [`KdTree::points`]), arranged as a max-heap on
+    /// distance (the farthest first). Returns the squared distance of the farthest, or `r2_max`
+    /// when fewer than `k` were found.
     pub fn knn(&self, x: Vec3, k: usize, r2_max: f32, accept: impl Fn(&T) -> bool, out: &mut Vec<(f32, u32)>) -> f32 {
         out.clear();
         let n = self.len();
@@ -208,20 +191,18 @@ impl<T: KdPoint> KdTree<T> {
             return r2_max;
         }
         out.reserve(k.min(n));
-        // n + 1 nodes, so that the compiler can drop most bounds checks.
-        let nodes = &self.nodes[..=n];
-        let items = &self.items[..];
+        let (items, order) = (&self.items[..], self.order);
         let x = x.to_array();
         let mut r2 = r2_max;
-        // Offers node j to the heap.
+        // Offers point j (in-order) to the heap.
         let mut visit = |j: usize, r2: f32| -> f32 {
-            let node = nodes[j];
-            let p = node.p;
+            let p = items[j].pos();
             let d2 = (p[0] - x[0]).powi(2) + (p[1] - x[1]).powi(2) + (p[2] - x[2]).powi(2);
-            if d2 < r2 && accept(&items[node.item()]) { heap_insert(out, k, d2, j as u32, r2) } else { r2 }
+            if d2 < r2 && accept(&items[j]) { heap_insert(out, k, d2, j as u32, r2) } else { r2 }
         };
         // Nodes past this index are scanned whole.
         let scan_from = scan_from(n);
+        let axes = &self.axes[..=scan_from];
         // Far subtrees still to visit; their depths increase up the stack, so 32 suffice.
         let mut stack = [Pending::default(); 32];
         let mut top = 0usize;
@@ -232,11 +213,11 @@ impl<T: KdPoint> KdTree<T> {
             // with the distance along the split axis replaced by that to the plane (Arya &
             // Mount 1993): rd' = rd − off²[a] + δ².
             while i <= scan_from {
-                r2 = visit(i, r2);
-                let node = nodes[i];
-                // Below 3 at an inner node; `% 3` spares the bounds checks.
-                let a = node.axis() % 3;
-                let delta = x[a] - node.p[a];
+                let j = order.of(i);
+                r2 = visit(j, r2);
+                // Below 3 at a split node; `% 3` spares the bounds checks.
+                let a = usize::from(axes[i]) % 3;
+                let delta = x[a] - items[j].pos()[a];
                 let (near, far) = if delta < 0.0 { (2 * i, 2 * i + 1) } else { (2 * i + 1, 2 * i) };
                 let rd_far = rd - off2[a] + delta * delta;
                 if rd_far < r2 {
@@ -247,14 +228,17 @@ impl<T: KdPoint> KdTree<T> {
                 }
                 i = near;
             }
-            // A small subtree: every node of each of its levels, which are runs in the array.
-            let (mut lo, mut width) = (i, 1usize);
-            while lo <= n {
-                for j in lo..(lo + width).min(n + 1) {
-                    r2 = visit(j, r2);
-                }
-                lo *= 2;
-                width *= 2;
+            // A bucket: its points are a run of the in-order, from its leftmost node to its
+            // rightmost.
+            let (mut first, mut last) = (i, i);
+            while 2 * first <= n {
+                first *= 2;
+            }
+            while 2 * last < n {
+                last = 2 * last + 1;
+            }
+            for j in order.of(first)..=order.of(last) {
+                r2 = visit(j, r2);
             }
             // Next far subtree whose cell the current radius still reaches.
             loop {
@@ -311,7 +295,8 @@ fn heap_insert(h: &mut Vec<(f32, u32)>, k: usize, d2: f32, i: u32, r2: f32) -> f
     h[0].0
 }
 
-/// The bounding box of some points; lane 3 repeats z (four lanes make the loops SIMD-friendly).
+/// The bounding box of some points in lanes 0–2; lane 3 means nothing (four lanes make the
+/// loops SIMD-friendly).
 #[derive(Clone, Copy)]
 struct Bounds {
     lo: [f32; 4],
@@ -333,10 +318,7 @@ impl Bounds {
 
     /// The box of `pts`, with four independent accumulators so that the min/max chains overlap.
     fn of<T: KdPoint>(pts: &[T]) -> Bounds {
-        let lanes = |t: &T| {
-            let p = t.pos();
-            [p[0], p[1], p[2], p[2]]
-        };
+        let lanes = T::pos4;
         let mut acc = [Bounds::EMPTY; 4];
         let mut chunks = pts.chunks_exact(4);
         for c in &mut chunks {
@@ -349,6 +331,33 @@ impl Bounds {
         }
         let [a, b, c, d] = acc;
         a.union(&b).union(&c.union(&d))
+    }
+
+    /// [`Bounds::of`], and whether all coordinates are finite.
+    fn of_finite<T: KdPoint>(pts: &[T]) -> (Bounds, bool) {
+        let lanes = |t: &T| {
+            let p = t.pos();
+            [p[0], p[1], p[2], p[2]]
+        };
+        let mut acc = [Bounds::EMPTY; 4];
+        let mut zero = [0.0f32; 4];
+        let mut add = |a: &mut Bounds, p: [f32; 4]| {
+            a.add(p);
+            for (z, x) in zero.iter_mut().zip(p) {
+                *z += 0.0 * x;
+            }
+        };
+        let mut chunks = pts.chunks_exact(4);
+        for c in &mut chunks {
+            for j in 0..4 {
+                add(&mut acc[j], lanes(&c[j]));
+            }
+        }
+        for k in chunks.remainder() {
+            add(&mut acc[0], lanes(k));
+        }
+        let [a, b, c, d] = acc;
+        (a.union(&b).union(&c.union(&d)), zero.iter().all(|z| *z == 0.0))
     }
 
     /// The box holding both (an empty box holds nothing: its corners are ±∞).

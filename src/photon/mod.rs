@@ -119,7 +119,7 @@ impl PhotonMap {
         let mut sum = Rgb::ZERO;
         let inv_r = 1.0 / r2.sqrt();
         for &(d2, i) in &nb.found[skip..] {
-            let p = self.tree.node(i);
+            let p = self.tree.point(i);
             let w = if q.kernel == Kernel::Box { 1.0 } else { q.kernel.weight(d2.sqrt() * inv_r) };
             sum += f(p.wi()) * p.flux() * w;
         }

@@ -10,9 +10,8 @@
 //! | surface normal n | 2 | octahedral, 8 + 8 bits | < 1.3° (measured 0.95°); the axes exact |
 //! | segments | 1 | light-path segments to this hit, saturating at 255 | — |
 //!
-//! 10 M records take 229 MiB. In a balanced map the kd-tree keeps a 16-byte node per photon
-//! beside the records: its position, split axis and index (what queries walk), so a map takes
-//! 40 bytes per photon: 381 MiB for 10 M photons.
+//! 10 M records take 229 MiB. A balanced map adds one byte per split node of its kd-tree (a
+//! sixteenth of the photons) for the split axes: 230 MiB for 10 M photons.
 
 use crate::math::{Rgb, Vec3, Vec4};
 
@@ -27,6 +26,19 @@ pub struct Photon {
     n: [u8; 2],
     /// Segments of the light path that ends here (1 = direct from the light).
     pub segments: u8,
+}
+
+impl super::KdPoint for Photon {
+    #[inline]
+    fn pos(&self) -> [f32; 3] {
+        self.p
+    }
+
+    /// The position and the flux's four bytes behind it: one 16-byte load.
+    #[inline]
+    fn pos4(&self) -> [f32; 4] {
+        [self.p[0], self.p[1], self.p[2], f32::from_bits(u32::from_ne_bytes(self.flux))]
+    }
 }
 
 impl Photon {
@@ -197,6 +209,13 @@ mod tests {
     #[test]
     fn a_photon_takes_24_bytes() {
         assert_eq!(std::mem::size_of::<Photon>(), 24);
+    }
+
+    #[test]
+    fn the_four_lane_position_starts_with_the_position() {
+        use crate::photon::KdPoint;
+        let p = Photon::new(Vec3::new(1.5, -2.0, 3.25), Vec3::Z, Vec3::Z, Rgb::new(1.0, 2.0, 3.0), 2);
+        assert_eq!(p.pos4()[..3], p.pos());
     }
 
     #[test]
