@@ -4,6 +4,7 @@
 //! above its buckets.
 
 use foton::math::{Rgb, Vec3};
+use foton::photon::kdtree::NARROW_MIN;
 use foton::photon::{KdPoint, KdTree, Photon};
 use foton::sampler::Sampler;
 
@@ -103,35 +104,55 @@ fn check_tree(tree: &KdTree<P>, pts: &[P]) {
             subtree(n, 2 * i + 1, f);
         }
     }
-    // Each split node splits on the axis of largest extent of its subtree's points (the first
-    // of equal extents); returns the subtree's bounding box.
-    fn widest_axes(tree: &KdTree<P>, n: usize, i: usize) -> ([f32; 3], [f32; 3]) {
+    // The subtree of each node: its points' bounding box and their number, bottom-up.
+    let mut tight = vec![([0.0f32; 3], [0.0f32; 3], 0usize); n + 1];
+    for i in (1..=n).rev() {
         let p = tree.node(i as u32).p;
-        let (mut lo, mut hi) = (p, p);
+        let (mut lo, mut hi, mut size) = (p, p, 1);
         for c in [2 * i, 2 * i + 1] {
             if c <= n {
-                let (l, h) = widest_axes(tree, n, c);
+                let (l, h, s) = tight[c];
                 for a in 0..3 {
                     lo[a] = lo[a].min(l[a]);
                     hi[a] = hi[a].max(h[a]);
                 }
+                size += s;
             }
         }
-        if tree.is_split(i as u32) {
-            let e = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
-            let want = if e[0] >= e[1] && e[0] >= e[2] {
-                0
-            } else if e[1] >= e[2] {
-                1
-            } else {
-                2
-            };
-            assert_eq!(tree.axis(i as u32), want, "node {i} does not split its widest axis (extents {e:?})");
+        tight[i] = (lo, hi, size);
+    }
+    // Each split node splits on the axis of largest extent (the first of equal extents) of its
+    // box: the root's and a subtree's of at most NARROW_MIN points are their points' boxes; a
+    // larger subtree's is its parent's box cut by the parent's splitting plane.
+    fn widest_axes(tree: &KdTree<P>, tight: &[([f32; 3], [f32; 3], usize)], i: usize, (lo, hi): ([f32; 3], [f32; 3])) {
+        if !tree.is_split(i as u32) {
+            return;
         }
-        (lo, hi)
+        let e = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
+        let want: usize = if e[0] >= e[1] && e[0] >= e[2] {
+            0
+        } else if e[1] >= e[2] {
+            1
+        } else {
+            2
+        };
+        assert_eq!(usize::from(tree.axis(i as u32)), want, "node {i} does not split its widest axis (extents {e:?})");
+        let plane = tree.node(i as u32).p[want];
+        for (c, side) in [(2 * i, 0), (2 * i + 1, 1)] {
+            let (mut clo, mut chi, size) = tight[c];
+            if size > NARROW_MIN {
+                (clo, chi) = (lo, hi);
+                if side == 0 {
+                    chi[want] = plane;
+                } else {
+                    clo[want] = plane;
+                }
+            }
+            widest_axes(tree, tight, c, (clo, chi));
+        }
     }
     if n > 0 {
-        widest_axes(tree, n, 1);
+        widest_axes(tree, &tight, 1, (tight[1].0, tight[1].1));
     }
     for i in 1..=n {
         let node = tree.node(i as u32);
@@ -372,6 +393,30 @@ fn a_parallel_build_of_a_large_tree() {
         let x = uniform(&mut s);
         check(&tree, &pts, x, 100, f32::INFINITY, all);
         check(&tree, &pts, [x[0], 0.25, x[2]], 50, 1e-4, all);
+    }
+}
+
+#[test]
+fn a_tree_large_enough_for_cut_boxes() {
+    // Children of more than NARROW_MIN points take their parent's box cut by the plane. Here
+    // the root splits x ∈ [0, 1.6] near 0.8, and the points with x < 0.9 lie within y < 0.2, so
+    // its left child splits along y by its cut box (extents 0.8, 1, 0.9) but would split along
+    // z by its own (0.8, 0.2, 0.9).
+    let mut s = Sampler::new(11, 0, 0);
+    let pts = points((0..2 * NARROW_MIN + 5000).map(|i| {
+        let u = uniform(&mut s);
+        let x = 1.6 * u[0];
+        let y = if x < 0.9 { 0.2 * u[1] } else { u[1] };
+        // Half on the plane z = 0.45, half in the volume.
+        [x, y, if i % 2 == 0 { 0.45 } else { 0.9 * u[2] }]
+    }));
+    let tree = KdTree::build(pts.clone());
+    assert_eq!((tree.axis(1), tree.axis(2)), (0, 1), "the root's left child does not use its cut box");
+    check_tree(&tree, &pts);
+    for _ in 0..20 {
+        let x = uniform(&mut s);
+        check(&tree, &pts, x, 100, f32::INFINITY, all);
+        check(&tree, &pts, [x[0], x[1], 0.45], 50, 1e-4, all);
     }
 }
 

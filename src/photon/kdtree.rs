@@ -12,15 +12,15 @@
 //! and left-balanced, which leaves each subtree's root at its in-order position. Each node
 //! measures its children's bounding boxes right after its selection, in one pass with four
 //! independent min/max accumulators (the single-accumulator loop was a long dependency chain),
-//! and hands them down.
+//! and hands them down; a child of more than [`NARROW_MIN`] points gets its parent's box cut by
+//! the splitting plane instead, as in Jensen's balancing.
 //!
 //! Buckets: queries scan the subtrees of the last `SCAN_LEVELS` levels whole instead of
 //! descending into them (below), so the build does not split them: a node deeper than that
 //! gets its subtree's points in whatever order the selection above left them, and split axis
 //! 3. That saves the four levels where nodes are smallest and selection costs the most per
-//! point. On one thread the build takes 0.91–0.98 of the `kd-tree` crate's time on the same
-//! 1 M photons (kd-tree cycles axes without measuring them), but 1.1× at 10 M, where every
-//! level's box pass is one more trip through memory (BENCHMARKS.md).
+//! point. On one thread the build takes about 0.9 of the `kd-tree` crate's time on the same
+//! photons, 1 M or 10 M of them (kd-tree cycles axes without measuring them; BENCHMARKS.md).
 //!
 //! Storage: the points themselves and one byte per split node, so a photon map takes about
 //! 24 bytes per photon. (Until the fifth session a heap-order array of 16-byte nodes, the
@@ -62,6 +62,13 @@ pub struct KdTree<T> {
 
 /// The most points a tree holds (queries name points by `u32`; 2³⁰ photons would take 24 GiB).
 pub const MAX_POINTS: usize = (1 << 30) - 1;
+
+/// A child of more points than this chooses its split axis from its parent's box cut by the
+/// splitting plane (Jensen's balancing), not from its own: near the root of a large tree the
+/// two hardly differ, and measuring it is one more pass through memory per level that misses
+/// every cache (BENCHMARKS.md). Smaller children measure their points, which keeps the splits
+/// of points on planes from running along a plane's normal.
+pub const NARROW_MIN: usize = 1 << 18;
 
 /// Subtrees at least this large are built in parallel.
 const PARALLEL_MIN: usize = 1 << 14;
@@ -360,6 +367,14 @@ impl Bounds {
         (a.union(&b).union(&c.union(&d)), zero.iter().all(|z| *z == 0.0))
     }
 
+    /// The two halves of this box on either side of the plane at `x` on `axis`.
+    fn cut(self, axis: usize, x: f32) -> (Bounds, Bounds) {
+        let (mut left, mut right) = (self, self);
+        left.hi[axis] = x;
+        right.lo[axis] = x;
+        (left, right)
+    }
+
     /// The box holding both (an empty box holds nothing: its corners are ±∞).
     fn union(mut self, o: &Bounds) -> Bounds {
         for ((lo, hi), (&olo, &ohi)) in self.lo.iter_mut().zip(&mut self.hi).zip(o.lo.iter().zip(&o.hi)) {
@@ -400,11 +415,22 @@ fn split<T: KdPoint>(pts: &mut [T], bounds: Bounds, h: usize, scan_from: usize, 
         _ => select::<T, 2>(pts, m),
     }
     axes[h].store(axis as u8, Ordering::Relaxed);
+    let plane = pts[m].pos()[axis];
     let (left, rest) = pts.split_at_mut(m);
     let right = &mut rest[1..];
-    // A bucket needs no box.
-    let of = |pts: &[T], h: usize| if h > scan_from { Bounds::EMPTY } else { Bounds::of(pts) };
-    let (lb, rb) = (of(left, 2 * h), of(right, 2 * h + 1));
+    // A bucket needs no box; a child of more than NARROW_MIN points takes this box cut by the
+    // splitting plane (Jensen's rule), a smaller one its own.
+    let (cut_left, cut_right) = bounds.cut(axis, plane);
+    let of = |pts: &[T], h: usize, cut: Bounds| {
+        if h > scan_from {
+            Bounds::EMPTY
+        } else if pts.len() > NARROW_MIN {
+            cut
+        } else {
+            Bounds::of(pts)
+        }
+    };
+    let (lb, rb) = (of(left, 2 * h, cut_left), of(right, 2 * h + 1, cut_right));
     if n >= PARALLEL_MIN {
         rayon::join(|| split(left, lb, 2 * h, scan_from, axes), || split(right, rb, 2 * h + 1, scan_from, axes));
     } else {
