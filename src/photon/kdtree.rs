@@ -114,8 +114,8 @@ impl<T: KdPoint> KdTree<T> {
     /// With more than [`MAX_POINTS`] points.
     #[must_use]
     pub fn build(mut points: Vec<T>) -> KdTree<T> {
-        // The box, and in the same pass whether every coordinate is finite (0 · x is NaN for an
-        // infinite or NaN x, and a NaN sum stays NaN); only then the non-finite points go.
+        // The box, and in the same pass whether every coordinate is finite; only if not do the
+        // non-finite points go.
         let (mut bounds, finite) = Bounds::of_finite(&points);
         if !finite {
             points.retain(|p| p.pos().iter().all(|x| x.is_finite()));
@@ -325,34 +325,32 @@ impl Bounds {
 
     /// The box of `pts`, with four independent accumulators so that the min/max chains overlap.
     fn of<T: KdPoint>(pts: &[T]) -> Bounds {
-        let lanes = T::pos4;
-        let mut acc = [Bounds::EMPTY; 4];
-        let mut chunks = pts.chunks_exact(4);
-        for c in &mut chunks {
-            for j in 0..4 {
-                acc[j].add(lanes(&c[j]));
-            }
-        }
-        for k in chunks.remainder() {
-            acc[0].add(lanes(k));
-        }
-        let [a, b, c, d] = acc;
-        a.union(&b).union(&c.union(&d))
+        Bounds::accumulate(pts, T::pos4, |_| {})
     }
 
-    /// [`Bounds::of`], and whether all coordinates are finite.
+    /// [`Bounds::of`], and whether all coordinates are finite: 0 · x is NaN for an infinite or
+    /// NaN x, and a sum with a NaN stays NaN.
     fn of_finite<T: KdPoint>(pts: &[T]) -> (Bounds, bool) {
+        let mut zero = [0.0f32; 4];
         let lanes = |t: &T| {
             let p = t.pos();
             [p[0], p[1], p[2], p[2]]
         };
-        let mut acc = [Bounds::EMPTY; 4];
-        let mut zero = [0.0f32; 4];
-        let mut add = |a: &mut Bounds, p: [f32; 4]| {
-            a.add(p);
+        let b = Bounds::accumulate(pts, lanes, |p| {
             for (z, x) in zero.iter_mut().zip(p) {
                 *z += 0.0 * x;
             }
+        });
+        (b, zero.iter().all(|z| *z == 0.0))
+    }
+
+    /// The box of `lanes` of each point, each also handed to `each`.
+    #[inline]
+    fn accumulate<T>(pts: &[T], lanes: impl Fn(&T) -> [f32; 4], mut each: impl FnMut([f32; 4])) -> Bounds {
+        let mut acc = [Bounds::EMPTY; 4];
+        let mut add = |a: &mut Bounds, p: [f32; 4]| {
+            a.add(p);
+            each(p);
         };
         let mut chunks = pts.chunks_exact(4);
         for c in &mut chunks {
@@ -364,7 +362,7 @@ impl Bounds {
             add(&mut acc[0], lanes(k));
         }
         let [a, b, c, d] = acc;
-        (a.union(&b).union(&c.union(&d)), zero.iter().all(|z| *z == 0.0))
+        a.union(&b).union(&c.union(&d))
     }
 
     /// The two halves of this box on either side of the plane at `x` on `axis`.
