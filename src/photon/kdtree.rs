@@ -23,9 +23,8 @@
 //! photons, 1 M or 10 M of them (kd-tree cycles axes without measuring them; BENCHMARKS.md).
 //!
 //! Storage: the points themselves and one byte per split node, so a photon map takes about
-//! 24 bytes per photon. (Until the fifth session a heap-order array of 16-byte nodes, the
-//! positions and axes, stood beside the points for queries to walk; walking the in-order points
-//! is as fast, since a bucket is now one run instead of four.)
+//! 24 bytes per photon. Queries walk the points directly: a bucket is one run of the array, and
+//! a separate heap-order array of positions made them no faster (BENCHMARKS.md).
 //!
 //! Querying: [`KdTree::knn`] keeps the k nearest points found so far in a max-heap and prunes
 //! every subtree whose cell lies farther than the current k-th distance (or the maximum
