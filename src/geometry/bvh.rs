@@ -195,7 +195,7 @@ impl Bvh {
     /// of `packet` (larger leaves start at one), so that a leaf's primitives can be stored and
     /// tested in packets of `packet`. Leaves fill each packet in node order (near their parents
     /// in memory) while they fit; the slots left over are padding, where `prim_order` holds
-    /// [`PADDING`]. Leaf counts do not change.
+    /// `PADDING`. Leaf counts do not change.
     pub fn pack_leaves(&mut self, packet: u32) {
         let packet = packet as usize;
         let mut order = Vec::with_capacity(self.prim_order.len() + self.prim_order.len() / 2);

@@ -1,7 +1,7 @@
 //! A left-balanced kd-tree in one flat array (Jensen 2001, §6.4): node i (from 1) has its
 //! children at 2i and 2i + 1, so no pointers are stored. The array holds the points in the
 //! tree's *in-order* (each node after its left subtree and before its right), where heap node
-//! i sits at a position with a closed form ([`InOrder`]); Jensen stores them in heap order
+//! i sits at a position with a closed form (`InOrder`); Jensen stores them in heap order
 //! instead. This layout is what the median splits leave behind, so the build writes no second
 //! array, and each subtree is a contiguous run. The split axes of the split nodes (a sixteenth
 //! of them, below) are kept in a byte array by heap index.
