@@ -9,9 +9,9 @@ use crate::math::{Frame, Vec2, Vec3};
 const ANALYTIC: u32 = 1 << 31;
 
 #[derive(Clone, Copy, Debug)]
-struct PrimRef {
-    shape: u32,
-    index: u32,
+pub(super) struct PrimRef {
+    pub(super) shape: u32,
+    pub(super) index: u32,
 }
 
 /// A closest hit: which primitive, where along the ray, and its barycentrics.
@@ -31,7 +31,7 @@ pub struct Hit {
 
 /// Primitives per packet: no leaf of the BVH straddles a multiple of this many slots (unless it
 /// is larger), and its triangles are tested four at a time.
-const PACKET: usize = 4;
+pub(super) const PACKET: usize = 4;
 
 /// The primitive of a padding slot (between leaves, see `Bvh::pack_leaves`): none.
 const NO_PRIM: PrimRef = PrimRef { shape: u32::MAX, index: 0 };
@@ -39,14 +39,14 @@ const NO_PRIM: PrimRef = PrimRef { shape: u32::MAX, index: 0 };
 /// BVH plus the primitive data it indexes, laid out in leaf order.
 #[derive(Clone, Debug, Default)]
 pub struct Accel {
-    bvh: Bvh,
+    pub(super) bvh: Bvh,
     /// Primitive by leaf slot (padding slots hold none).
-    prims: Vec<PrimRef>,
+    pub(super) prims: Vec<PrimRef>,
     /// Triangle vertices by leaf slot, in packets: slot s is lane s % 4 of packet s / 4 (lanes of
     /// analytic primitives and padding hold no triangle).
-    tris: Vec<Triangle4>,
+    pub(super) tris: Vec<Triangle4>,
     /// Per packet, its lanes that hold analytic primitives (bit i for lane i).
-    analytic: Vec<u8>,
+    pub(super) analytic: Vec<u8>,
     /// Unit geometric normals (p1 − p0) × (p2 − p0) by leaf slot, before `flip_normals`.
     normals: Vec<Vec3>,
 }
@@ -183,7 +183,7 @@ impl Accel {
     }
 
     /// The hit below `tmax` on the analytic shape in `slot`.
-    fn intersect_analytic(&self, shapes: &[Shape], ray: &Ray, slot: usize, tmax: f32) -> Option<Hit> {
+    pub(super) fn intersect_analytic(&self, shapes: &[Shape], ray: &Ray, slot: usize, tmax: f32) -> Option<Hit> {
         let shape = (self.prims[slot].shape & !ANALYTIC) as usize;
         let t = match &shapes[shape].kind {
             ShapeKind::Sphere { center, radius } => intersect_sphere(ray, *center, *radius, tmax)?,

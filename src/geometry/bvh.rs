@@ -15,18 +15,19 @@ use std::mem::MaybeUninit;
 /// or empty when `child[i] == EMPTY` (its box is inverted, so it is never hit).
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
-struct Node {
-    min_x: Vec4,
-    min_y: Vec4,
-    min_z: Vec4,
-    max_x: Vec4,
-    max_y: Vec4,
-    max_z: Vec4,
-    child: [u32; 4],
-    count: [u32; 4],
+pub(super) struct Node {
+    pub(super) min_x: Vec4,
+    pub(super) min_y: Vec4,
+    pub(super) min_z: Vec4,
+    pub(super) max_x: Vec4,
+    pub(super) max_y: Vec4,
+    pub(super) max_z: Vec4,
+    pub(super) child: [u32; 4],
+    pub(super) count: [u32; 4],
 }
 
-const EMPTY: u32 = u32::MAX;
+/// The `child` of an empty slot of a [`Node`].
+pub(super) const EMPTY: u32 = u32::MAX;
 /// A slot of `prim_order` that holds no primitive (see [`Bvh::pack_leaves`]).
 pub const PADDING: u32 = u32::MAX;
 
@@ -55,7 +56,7 @@ const BINS: usize = 16;
 /// Deepest level of the binary tree (so also of the 4-wide one): deeper nodes become leaves.
 const MAX_DEPTH: usize = 64;
 /// Traversal stack size: 3 pushes per level plus the root.
-const STACK: usize = 3 * MAX_DEPTH + 2;
+pub(super) const STACK: usize = 3 * MAX_DEPTH + 2;
 /// Nodes of at most this many primitives become leaves; the SAH may make leaves of up to twice
 /// as many. 3 rather than 2 since leaves are tested four triangles at a time: +4 % rays/s on
 /// the 1 M-triangle mesh, the same on the Cornell box; 4 gave +15 % on the mesh and −5 % on the
@@ -105,6 +106,12 @@ impl Bvh {
         self.bounds
     }
 
+    /// The 4-wide nodes (root first; none for a tree of one leaf) and the primitive count of
+    /// a tree of one leaf.
+    pub(super) fn nodes(&self) -> (&[Node], u32) {
+        (&self.nodes, self.root_leaf)
+    }
+
     /// Bytes used by the nodes and the primitive order.
     #[must_use]
     pub fn memory_bytes(&self) -> usize {
@@ -122,9 +129,7 @@ impl Bvh {
         if self.nodes.is_empty() {
             return if self.root_leaf > 0 { hit(0, self.root_leaf, tmax) } else { None };
         }
-        // A zero direction component becomes tiny, so that 0 · ∞ never makes a NaN.
-        let safe = |d: f32| if d.abs() < 1e-30 { 1e-30f32.copysign(d) } else { d };
-        let inv = Vec3::new(1.0 / safe(ray.d.x), 1.0 / safe(ray.d.y), 1.0 / safe(ray.d.z));
+        let inv = safe_inverse(ray.d);
         let neg = [inv.x < 0.0, inv.y < 0.0, inv.z < 0.0];
         let (ix, iy, iz) = (Vec4::splat(inv.x), Vec4::splat(inv.y), Vec4::splat(inv.z));
         let (ox, oy, oz) = (Vec4::splat(ray.o.x), Vec4::splat(ray.o.y), Vec4::splat(ray.o.z));
@@ -264,6 +269,13 @@ impl Bvh {
             None => Ok(()),
         }
     }
+}
+
+/// 1/d per component, a zero component first made tiny, so that 0 · ∞ never makes a NaN in
+/// the slab test.
+pub(super) fn safe_inverse(d: Vec3) -> Vec3 {
+    let safe = |d: f32| if d.abs() < 1e-30 { 1e-30f32.copysign(d) } else { d };
+    Vec3::new(1.0 / safe(d.x), 1.0 / safe(d.y), 1.0 / safe(d.z))
 }
 
 fn bounds_of(info: &PrimInfo, prims: &[u32]) -> (Aabb, Aabb) {

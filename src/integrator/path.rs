@@ -14,8 +14,8 @@
 use super::{Integrator, RenderOptions, RenderResult, SampleIntegrator, render_samples};
 use crate::bsdf::Bsdf;
 use crate::bsdf::TransportMode;
-use crate::geometry::Ray;
 use crate::geometry::SurfaceInteraction;
+use crate::geometry::{LANES, Ray};
 use crate::light::Light;
 use crate::math::{Rgb, Vec3, power_heuristic};
 use crate::props::{Props, SceneResult};
@@ -56,80 +56,193 @@ impl Integrator for PathIntegrator {
     }
 }
 
+/// One path in flight: what the loop of [`PathIntegrator::bounce`] carries from one segment to
+/// the next.
+#[derive(Clone, Copy, Debug)]
+struct PathState {
+    /// The next segment's ray.
+    ray: Ray,
+    /// Radiance gathered so far.
+    l: Rgb,
+    /// Throughput β.
+    beta: Rgb,
+    /// Product of the relative IORs crossed (for Russian roulette).
+    eta: f32,
+    /// Segments traced so far minus one: 0 at the first hit.
+    depth: u32,
+    /// The previous bounce: its pdf, whether it was a delta lobe, and where it started.
+    prev_pdf: f32,
+    prev_delta: bool,
+    prev_p: Vec3,
+}
+
+impl PathState {
+    fn new(camera_ray: &Ray) -> PathState {
+        PathState {
+            ray: *camera_ray,
+            l: Rgb::ZERO,
+            beta: Rgb::ONE,
+            eta: 1.0,
+            depth: 0,
+            prev_pdf: 1.0,
+            prev_delta: true,
+            prev_p: camera_ray.o,
+        }
+    }
+}
+
+/// A shadow ray of next-event estimation and what it adds to L when nothing blocks it.
+#[derive(Clone, Copy, Debug)]
+struct Shadow {
+    ray: Ray,
+    l: Rgb,
+}
+
+impl PathIntegrator {
+    /// Processes the end `si` of the path's current segment: emission seen there, one light
+    /// sample (returned as a shadow ray whose contribution the caller adds if it is
+    /// unblocked), BSDF sampling of the next segment and Russian roulette. Returns whether the
+    /// path goes on. The scalar loop of `li` and the packet loop of `li_batch` both run it, in
+    /// the same order of random numbers.
+    fn bounce(
+        &self,
+        scene: &Scene,
+        st: &mut PathState,
+        si: Option<&SurfaceInteraction>,
+        sampler: &mut Sampler,
+    ) -> (bool, Option<Shadow>) {
+        let pmf = scene.light_pmf();
+        let Some(si) = si else {
+            // Escaped: the environment, weighted against the light sampler's density.
+            if let Some(env) = scene.environment
+                && let Light::Constant { radiance } = &scene.lights[env as usize]
+                && !(self.hide_emitters && st.depth == 0)
+            {
+                let w = if st.prev_delta { 1.0 } else { power_heuristic(st.prev_pdf, pmf * crate::math::INV_FOUR_PI) };
+                st.l += st.beta * *radiance * w;
+            }
+            return (false, None);
+        };
+        // Emission seen along the ray (front side only), MIS-weighted against NEE.
+        if let Some(li) = scene.shapes[si.shape as usize].light
+            && let light @ Light::Area { radiance, .. } = &scene.lights[li as usize]
+            && si.frame.n.dot(si.wo) > 0.0
+            && !(self.hide_emitters && st.depth == 0)
+        {
+            let w = if st.prev_delta {
+                1.0
+            } else {
+                power_heuristic(st.prev_pdf, pmf * light.pdf_li(&scene.shapes, st.prev_p, si.p, si.frame.n))
+            };
+            st.l += st.beta * *radiance * w;
+        }
+        if st.depth + 1 >= self.max_depth {
+            return (false, None);
+        }
+        let bsdf = scene.bsdf(si);
+        let wo = si.frame.to_local(si.wo);
+        let shadow = if bsdf.has_smooth_lobe() {
+            light_sample(scene, si, bsdf, wo, sampler, (1.0, 1.0)).map(|(ray, l)| Shadow { ray, l: st.beta * l })
+        } else {
+            None
+        };
+        // BSDF sampling: β ← β f cos / p.
+        let u_lobe = sampler.next_1d();
+        let Some(bs) = bsdf.sample(wo, u_lobe, sampler.next_2d(), TransportMode::Radiance) else {
+            return (false, shadow);
+        };
+        let wi = si.frame.to_world(bs.wi);
+        st.beta *= bs.weight;
+        st.eta *= bs.eta;
+        st.prev_pdf = bs.pdf;
+        st.prev_delta = bs.lobe.is_specular();
+        st.prev_p = si.p;
+        st.ray = si.spawn_ray(wi);
+        st.depth += 1;
+        // Russian roulette: continue with q = min(max β · η², 0.95), as Mitsuba.
+        let beta_max = st.beta.max_component();
+        if beta_max <= 0.0 {
+            return (false, shadow);
+        }
+        if st.depth >= self.rr_depth {
+            let q = (beta_max * st.eta * st.eta).min(0.95);
+            if sampler.next_1d() >= q {
+                return (false, shadow);
+            }
+            st.beta *= 1.0 / q;
+        }
+        (true, shadow)
+    }
+}
+
 impl SampleIntegrator for PathIntegrator {
     fn li(&self, scene: &Scene, camera_ray: &Ray, sampler: &mut Sampler) -> Rgb {
-        let mut l = Rgb::ZERO;
+        let mut st = PathState::new(camera_ray);
         if self.max_depth == 0 {
-            return l;
+            return st.l;
         }
-        let mut beta = Rgb::ONE;
-        let mut eta = 1.0f32;
-        let mut ray = *camera_ray;
-        // Segments traced so far minus one: 0 at the first hit.
-        let mut depth = 0u32;
-        // The previous bounce: its pdf, whether it was a delta lobe, and where it started.
-        let mut prev_pdf = 1.0f32;
-        let mut prev_delta = true;
-        let mut prev_p = ray.o;
-        let pmf = scene.light_pmf();
         loop {
-            let Some(si) = scene.intersect(&ray) else {
-                // Escaped: the environment, weighted against the light sampler's density.
-                if let Some(env) = scene.environment
-                    && let Light::Constant { radiance } = &scene.lights[env as usize]
-                    && !(self.hide_emitters && depth == 0)
-                {
-                    let w = if prev_delta { 1.0 } else { power_heuristic(prev_pdf, pmf * crate::math::INV_FOUR_PI) };
-                    l += beta * *radiance * w;
-                }
-                break;
-            };
-            // Emission seen along the ray (front side only), MIS-weighted against NEE.
-            if let Some(li) = scene.shapes[si.shape as usize].light
-                && let light @ Light::Area { radiance, .. } = &scene.lights[li as usize]
-                && si.frame.n.dot(si.wo) > 0.0
-                && !(self.hide_emitters && depth == 0)
+            let si = scene.intersect(&st.ray);
+            let (alive, shadow) = self.bounce(scene, &mut st, si.as_ref(), sampler);
+            if let Some(s) = shadow
+                && !scene.occluded(&s.ray)
             {
-                let w = if prev_delta {
-                    1.0
-                } else {
-                    power_heuristic(prev_pdf, pmf * light.pdf_li(&scene.shapes, prev_p, si.p, si.frame.n))
-                };
-                l += beta * *radiance * w;
+                st.l += s.l;
             }
-            if depth + 1 >= self.max_depth {
-                break;
-            }
-            let bsdf = scene.bsdf(&si);
-            let wo = si.frame.to_local(si.wo);
-            if bsdf.has_smooth_lobe() {
-                l += beta * direct_light(scene, &si, bsdf, wo, sampler, (1.0, 1.0));
-            }
-            // BSDF sampling: β ← β f cos / p.
-            let u_lobe = sampler.next_1d();
-            let Some(bs) = bsdf.sample(wo, u_lobe, sampler.next_2d(), TransportMode::Radiance) else { break };
-            let wi = si.frame.to_world(bs.wi);
-            beta *= bs.weight;
-            eta *= bs.eta;
-            prev_pdf = bs.pdf;
-            prev_delta = bs.lobe.is_specular();
-            prev_p = si.p;
-            ray = si.spawn_ray(wi);
-            depth += 1;
-            // Russian roulette: continue with q = min(max β · η², 0.95), as Mitsuba.
-            let beta_max = beta.max_component();
-            if beta_max <= 0.0 {
-                break;
-            }
-            if depth >= self.rr_depth {
-                let q = (beta_max * eta * eta).min(0.95);
-                if sampler.next_1d() >= q {
-                    break;
-                }
-                beta *= 1.0 / q;
+            if !alive {
+                return st.l;
             }
         }
-        l
+    }
+
+    /// The paths of all `rays` advance together, one segment at a time: the rays of the paths
+    /// still alive are traced in packets of [`LANES`], then each path takes its bounce, then
+    /// their shadow rays are traced in packets. The same estimator as `li`, with the same
+    /// random numbers; packets shine on camera rays and shadow rays, which are coherent.
+    fn li_batch(&self, scene: &Scene, rays: &[Ray], samplers: &mut [Sampler], out: &mut [Rgb]) {
+        let mut paths: Vec<PathState> = rays.iter().map(PathState::new).collect();
+        let mut alive: Vec<u32> = if self.max_depth == 0 { Vec::new() } else { (0..rays.len() as u32).collect() };
+        let mut shadows: Vec<(u32, Shadow)> = Vec::new();
+        let mut next = Vec::with_capacity(alive.len());
+        let mut packet = [Ray::new(Vec3::ZERO, Vec3::Z); LANES];
+        let mut hits = [None; LANES];
+        while !alive.is_empty() {
+            next.clear();
+            shadows.clear();
+            for group in alive.chunks(LANES) {
+                for (r, &i) in packet.iter_mut().zip(group) {
+                    *r = paths[i as usize].ray;
+                }
+                let n = group.len();
+                scene.accel.intersect_packet(&scene.shapes, &packet[..n], &mut hits[..n]);
+                for ((&i, hit), ray) in group.iter().zip(&hits).zip(&packet) {
+                    let si = hit.as_ref().map(|h| scene.accel.interaction(&scene.shapes, ray, h));
+                    let (more, shadow) =
+                        self.bounce(scene, &mut paths[i as usize], si.as_ref(), &mut samplers[i as usize]);
+                    if let Some(s) = shadow {
+                        shadows.push((i, s));
+                    }
+                    if more {
+                        next.push(i);
+                    }
+                }
+            }
+            for group in shadows.chunks(LANES) {
+                for (r, (_, s)) in packet.iter_mut().zip(group) {
+                    *r = s.ray;
+                }
+                let blocked = scene.accel.occluded_packet(&scene.shapes, &packet[..group.len()]);
+                for (k, (i, s)) in group.iter().enumerate() {
+                    if blocked & (1 << k) == 0 {
+                        paths[*i as usize].l += s.l;
+                    }
+                }
+            }
+            std::mem::swap(&mut alive, &mut next);
+        }
+        for (o, p) in out.iter_mut().zip(&paths) {
+            *o = p.l;
+        }
     }
 }
 
@@ -143,21 +256,33 @@ pub(super) fn direct_light(
     bsdf: &Bsdf,
     wo: Vec3,
     sampler: &mut Sampler,
-    (n_l, n_b): (f32, f32),
+    counts: (f32, f32),
 ) -> Rgb {
-    let Some((light, u)) = scene.pick_light(sampler.next_1d()) else { return Rgb::ZERO };
+    match light_sample(scene, si, bsdf, wo, sampler, counts) {
+        Some((shadow, l)) if !scene.occluded(&shadow) => l,
+        _ => Rgb::ZERO,
+    }
+}
+
+/// The light sample of [`direct_light`]: its shadow ray and what it adds when unblocked.
+fn light_sample(
+    scene: &Scene,
+    si: &SurfaceInteraction,
+    bsdf: &Bsdf,
+    wo: Vec3,
+    sampler: &mut Sampler,
+    (n_l, n_b): (f32, f32),
+) -> Option<(Ray, Rgb)> {
+    let (light, u) = scene.pick_light(sampler.next_1d())?;
     let u2 = sampler.next_2d();
-    let Some(ls) = light.sample_li(&scene.shapes, si.p, u, u2) else { return Rgb::ZERO };
+    let ls = light.sample_li(&scene.shapes, si.p, u, u2)?;
     let wi = si.frame.to_local(ls.wi);
     let f = bsdf.eval(wo, wi, TransportMode::Radiance);
     if f.is_black() || ls.pdf <= 0.0 || ls.li.is_black() {
-        return Rgb::ZERO;
+        return None;
     }
     let shadow = if ls.distance.is_finite() { si.spawn_ray_to(ls.p, ls.n) } else { si.spawn_ray(ls.wi) };
-    if scene.occluded(&shadow) {
-        return Rgb::ZERO;
-    }
     let p_light = scene.light_pmf() * ls.pdf;
     let w = if ls.is_delta { 1.0 } else { power_heuristic(n_l * p_light, n_b * bsdf.pdf(wo, wi)) };
-    f * ls.li * (w / p_light)
+    Some((shadow, f * ls.li * (w / p_light)))
 }

@@ -58,6 +58,15 @@ pub trait SampleIntegrator: Sync {
     /// L(ray), drawing random numbers from `sampler`.
     fn li(&self, scene: &Scene, ray: &Ray, sampler: &mut Sampler) -> Rgb;
 
+    /// L for each of `rays`, ray i drawing from `samplers[i]`, into `out[i]`: the same
+    /// estimates as [`SampleIntegrator::li`] (the default calls it), for integrators that
+    /// trace many paths at once.
+    fn li_batch(&self, scene: &Scene, rays: &[Ray], samplers: &mut [Sampler], out: &mut [Rgb]) {
+        for ((ray, sampler), o) in rays.iter().zip(samplers).zip(out) {
+            *o = self.li(scene, ray, sampler);
+        }
+    }
+
     /// Names of the parts L splits into (at most 4), or none.
     fn component_names(&self) -> &'static [&'static str] {
         &[]
@@ -99,31 +108,52 @@ pub fn render_samples(scene: &Scene, opts: &RenderOptions, integrator: &impl Sam
                 }
                 let mut blocks: Vec<Block> = films.iter().map(|_| Block::new(x0, y0, tw, th, filter)).collect();
                 let mut bad = 0u64;
-                for y in y0..y0 + th {
+                if names.is_empty() {
+                    // The tile's samples as one batch, in 4 × 4 blocks of pixels so that
+                    // neighbouring rays travel together; splatted in row order as below.
+                    let mut order: Vec<(u32, u32)> =
+                        (y0..y0 + th).flat_map(|y| (x0..x0 + tw).map(move |x| (x, y))).collect();
+                    order.sort_by_key(|&(x, y)| ((y - y0) / 4, (x - x0) / 4, y % 4, x % 4));
+                    let mut pos = Vec::with_capacity(order.len());
+                    let mut rays = Vec::with_capacity(order.len());
+                    let mut samplers = Vec::with_capacity(order.len());
+                    for &(x, y) in &order {
+                        let pixel = u64::from(y) * u64::from(w) + u64::from(x);
+                        samplers.push(Sampler::new(opts.seed, pixel, u64::from(s0)));
+                        let p = Vec2::new(x as f32, y as f32) + pixel_jitter(opts.seed, pixel, s0);
+                        rays.push(scene.camera.ray(p));
+                        pos.push(p);
+                    }
+                    let mut l = vec![Rgb::ZERO; order.len()];
+                    integrator.li_batch(scene, &rays, &mut samplers, &mut l);
+                    let mut at = vec![0usize; order.len()];
+                    for (k, &(x, y)) in order.iter().enumerate() {
+                        at[((y - y0) * tw + (x - x0)) as usize] = k;
+                    }
+                    for &k in &at {
+                        if l[k].is_finite() {
+                            blocks[0].put(pos[k], l[k]);
+                        } else {
+                            bad += 1;
+                        }
+                    }
+                }
+                for y in (y0..y0 + th).filter(|_| !names.is_empty()) {
                     for x in x0..x0 + tw {
                         let pixel = u64::from(y) * u64::from(w) + u64::from(x);
                         for s in s0..s1 {
                             let mut sampler = Sampler::new(opts.seed, pixel, u64::from(s));
                             let pos = Vec2::new(x as f32, y as f32) + pixel_jitter(opts.seed, pixel, s);
                             let ray = scene.camera.ray(pos);
-                            if names.is_empty() {
-                                let l = integrator.li(scene, &ray, &mut sampler);
-                                if l.is_finite() {
-                                    blocks[0].put(pos, l);
-                                } else {
-                                    bad += 1;
+                            let parts = integrator.li_components(scene, &ray, &mut sampler);
+                            let l = parts.iter().fold(Rgb::ZERO, |a, &b| a + b);
+                            if l.is_finite() {
+                                blocks[0].put(pos, l);
+                                for (b, &p) in blocks[1..].iter_mut().zip(&parts) {
+                                    b.put(pos, p);
                                 }
                             } else {
-                                let parts = integrator.li_components(scene, &ray, &mut sampler);
-                                let l = parts.iter().fold(Rgb::ZERO, |a, &b| a + b);
-                                if l.is_finite() {
-                                    blocks[0].put(pos, l);
-                                    for (b, &p) in blocks[1..].iter_mut().zip(&parts) {
-                                        b.put(pos, p);
-                                    }
-                                } else {
-                                    bad += 1;
-                                }
+                                bad += 1;
                             }
                         }
                     }

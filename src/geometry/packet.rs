@@ -1,0 +1,392 @@
+//! Ray packets: up to [`LANES`] rays traced through the BVH together, one ray per SIMD lane
+//! (AVX-512 where the CPU has it, checked at run time). Every node and triangle is tested
+//! against all the packet's rays at once, so the fixed work of a ray query (its set-up, the
+//! node loads, the branches) is shared among them: this is the packet traversal of Wald et al.
+//! 2001 ("Interactive rendering with coherent ray tracing"), which pays off even for
+//! incoherent rays when the tree is small enough that they visit the same nodes.
+//!
+//! Each lane gives the closest hit of its ray: the same distance as [`Accel::intersect`], with
+//! the same watertight triangle test lane for lane. Only where a ray meets two primitives at
+//! exactly the same distance (an edge shared by two triangles) may the packet report the other
+//! one, since it visits leaves in another order. Without AVX-512 the packet functions trace the
+//! rays one at a time.
+
+use super::accel::{Hit, PACKET};
+use super::{Accel, Ray, Shape};
+
+/// Rays per packet.
+pub const LANES: usize = 16;
+
+impl Accel {
+    /// The closest hit of each of `rays` (at most [`LANES`]) within (0, tmax), into `hits`.
+    pub fn intersect_packet(&self, shapes: &[Shape], rays: &[Ray], hits: &mut [Option<Hit>]) {
+        assert!(rays.len() <= LANES && hits.len() == rays.len(), "a packet holds at most {LANES} rays");
+        #[cfg(target_arch = "x86_64")]
+        if avx512::available() {
+            // SAFETY: the CPU has the features that `avx512::intersect` is compiled for.
+            unsafe { avx512::intersect(self, shapes, rays, hits) };
+            return;
+        }
+        for (ray, hit) in rays.iter().zip(hits) {
+            *hit = self.intersect(shapes, ray);
+        }
+    }
+
+    /// Which of `rays` (at most [`LANES`]) are blocked within (0, tmax): bit i for ray i.
+    #[must_use]
+    pub fn occluded_packet(&self, shapes: &[Shape], rays: &[Ray]) -> u32 {
+        assert!(rays.len() <= LANES, "a packet holds at most {LANES} rays");
+        #[cfg(target_arch = "x86_64")]
+        if avx512::available() {
+            // SAFETY: as above.
+            return unsafe { avx512::occluded(self, shapes, rays) };
+        }
+        self.occluded_one_at_a_time(shapes, rays)
+    }
+
+    /// [`Accel::occluded_packet`] without SIMD (the fallback, and the reference for tests).
+    #[must_use]
+    pub fn occluded_one_at_a_time(&self, shapes: &[Shape], rays: &[Ray]) -> u32 {
+        rays.iter().enumerate().filter(|(_, r)| self.occluded(shapes, r)).fold(0, |m, (i, _)| m | 1 << i)
+    }
+}
+
+/// True when packets run on AVX-512 here (otherwise they trace one ray at a time).
+#[must_use]
+pub fn simd_packets() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return avx512::available();
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx512 {
+    use super::super::bvh::{EMPTY, STACK, safe_inverse};
+    use super::super::{Accel, Ray, Shape, WatertightRay};
+    use super::{Hit, LANES, PACKET};
+    use crate::math::Vec2;
+    use std::arch::x86_64::*;
+
+    /// AVX-512 F is all the kernels use.
+    pub(super) fn available() -> bool {
+        is_x86_feature_detected!("avx512f")
+    }
+
+    /// The packet's rays in structure-of-arrays form, with the constants of the slab test and
+    /// of the watertight triangle test (see `triangle.rs`) per lane.
+    struct Packet {
+        o: [__m512; 3],
+        /// 1/d, with zero components made tiny as in `Bvh::traverse`.
+        inv: [__m512; 3],
+        /// The permutation kx, ky, kz: the lanes where it is 1, and where it is 2 (else 0).
+        k1: [__mmask16; 3],
+        k2: [__mmask16; 3],
+        /// The shear d[kx]/d[kz], d[ky]/d[kz] and 1/d[kz].
+        s: [__m512; 3],
+        /// The closest distance so far (ray.tmax at first).
+        tmax: __m512,
+        /// Lanes that hold a ray.
+        lanes: __mmask16,
+    }
+
+    /// The per-lane record of the closest hit so far.
+    struct Best {
+        t: [f32; LANES],
+        b1: [f32; LANES],
+        b2: [f32; LANES],
+        /// Leaf slot of the hit primitive, or u32::MAX.
+        slot: [u32; LANES],
+        /// The shape index of a hit on an analytic shape, u32::MAX for a triangle.
+        analytic: [u32; LANES],
+    }
+
+    impl Best {
+        fn none() -> Best {
+            Best { t: [0.0; LANES], b1: [0.0; LANES], b2: [0.0; LANES], slot: [u32::MAX; LANES], analytic: [0; LANES] }
+        }
+    }
+
+    /// The packet of `rays` (1 to 16).
+    #[target_feature(enable = "avx512f")]
+    fn packet(rays: &[Ray]) -> Packet {
+        let mut a = [[0.0f32; LANES]; 10];
+        let mut k = [[0u32; LANES]; 3];
+        for l in 0..LANES {
+            // Missing lanes repeat the first ray; they are masked off.
+            let r = rays.get(l).unwrap_or(&rays[0]);
+            let (kx, ky, kz, sx, sy, sz) = WatertightRay::new(r).constants();
+            let inv = safe_inverse(r.d);
+            let v = [r.o.x, r.o.y, r.o.z, inv.x, inv.y, inv.z, sx, sy, sz, r.tmax];
+            for (c, x) in v.into_iter().enumerate() {
+                a[c][l] = x;
+            }
+            for (j, kj) in [kx, ky, kz].into_iter().enumerate() {
+                k[j][l] = kj as u32;
+            }
+        }
+        // SAFETY: each array holds 16 floats (or u32s); unaligned loads.
+        let load = |x: &[f32; LANES]| unsafe { _mm512_loadu_ps(x.as_ptr()) };
+        let kload = |x: &[u32; LANES]| unsafe { _mm512_loadu_si512(x.as_ptr().cast()) };
+        let lanes = if rays.len() >= LANES { 0xffff } else { (1u16 << rays.len()) - 1 };
+        let kmask = |j: usize, v: i32| _mm512_cmpeq_epi32_mask(kload(&k[j]), _mm512_set1_epi32(v));
+        Packet {
+            o: [load(&a[0]), load(&a[1]), load(&a[2])],
+            inv: [load(&a[3]), load(&a[4]), load(&a[5])],
+            k1: [kmask(0, 1), kmask(1, 1), kmask(2, 1)],
+            k2: [kmask(0, 2), kmask(1, 2), kmask(2, 2)],
+            s: [load(&a[6]), load(&a[7]), load(&a[8])],
+            tmax: load(&a[9]),
+            lanes,
+        }
+    }
+
+    /// Lanes of `p` (within `mask`) whose ray meets the box within (0, tmax), and each lane's
+    /// entry distance: the slab test of `Bvh::traverse`, widened by γ(3) in the same way.
+    #[target_feature(enable = "avx512f")]
+    fn box_mask(p: &Packet, min: [f32; 3], max: [f32; 3], mask: __mmask16) -> (__mmask16, __m512) {
+        let mut near = _mm512_setzero_ps();
+        let mut far = p.tmax;
+        for a in 0..3 {
+            // (bound − o) · (1/d) for both planes; the nearer is the entry.
+            let t0 = _mm512_mul_ps(_mm512_sub_ps(_mm512_set1_ps(min[a]), p.o[a]), p.inv[a]);
+            let t1 = _mm512_mul_ps(_mm512_sub_ps(_mm512_set1_ps(max[a]), p.o[a]), p.inv[a]);
+            near = _mm512_max_ps(near, _mm512_min_ps(t0, t1));
+            far = _mm512_min_ps(far, _mm512_max_ps(t0, t1));
+        }
+        let widened = _mm512_mul_ps(far, _mm512_set1_ps(1.0 + 2.0 * 3.0 * f32::EPSILON));
+        (_mm512_mask_cmp_ps_mask::<_CMP_LE_OQ>(mask, near, widened), near)
+    }
+
+    /// Per lane, component k ∈ {0, 1, 2} of (x, y, z), where `k1`/`k2` mark the lanes of 1 and 2.
+    #[target_feature(enable = "avx512f")]
+    fn select(v: [__m512; 3], k1: __mmask16, k2: __mmask16) -> __m512 {
+        _mm512_mask_blend_ps(k2, _mm512_mask_blend_ps(k1, v[0], v[1]), v[2])
+    }
+
+    /// The watertight test of one triangle against the lanes `mask`, lane for lane the
+    /// arithmetic of `intersect_triangle` (Woop et al. 2013); hits closer than the lane's
+    /// current tmax update `best` and `p.tmax`; returns those lanes.
+    #[target_feature(enable = "avx512f")]
+    fn triangle(p: &mut Packet, best: &mut Best, tri: [crate::math::Vec3; 3], slot: u32, mask: __mmask16) -> __mmask16 {
+        // Vertices relative to the origin, permuted and sheared (paper, Fig. 4).
+        let rel = |v: crate::math::Vec3| {
+            let r = [
+                _mm512_sub_ps(_mm512_set1_ps(v.x), p.o[0]),
+                _mm512_sub_ps(_mm512_set1_ps(v.y), p.o[1]),
+                _mm512_sub_ps(_mm512_set1_ps(v.z), p.o[2]),
+            ];
+            let (x, y, z) = (select(r, p.k1[0], p.k2[0]), select(r, p.k1[1], p.k2[1]), select(r, p.k1[2], p.k2[2]));
+            (_mm512_sub_ps(x, _mm512_mul_ps(p.s[0], z)), _mm512_sub_ps(y, _mm512_mul_ps(p.s[1], z)), z)
+        };
+        let ((ax, ay, az), (bx, by, bz), (cx, cy, cz)) = (rel(tri[0]), rel(tri[1]), rel(tri[2]));
+        // Scaled barycentrics: 2D edge functions.
+        let edge = |a, b, c, d| _mm512_sub_ps(_mm512_mul_ps(a, b), _mm512_mul_ps(c, d));
+        let (mut u, mut v, mut w) = (edge(cx, by, cy, bx), edge(ax, cy, ay, cx), edge(bx, ay, by, ax));
+        let zero = _mm512_setzero_ps();
+        let is_zero = |x| _mm512_mask_cmp_ps_mask::<_CMP_EQ_OQ>(mask, x, zero);
+        let zeros = is_zero(u) | is_zero(v) | is_zero(w);
+        if zeros != 0 {
+            // An edge function exactly zero: redo that lane in double precision (section 3.3).
+            let arr = |x: __m512| {
+                let mut a = [0.0f32; LANES];
+                // SAFETY: 16 floats.
+                unsafe { _mm512_storeu_ps(a.as_mut_ptr(), x) };
+                a
+            };
+            let (axa, aya, bxa, bya, cxa, cya) = (arr(ax), arr(ay), arr(bx), arr(by), arr(cx), arr(cy));
+            let (mut ua, mut va, mut wa) = (arr(u), arr(v), arr(w));
+            for l in (0..LANES).filter(|&l| zeros & (1 << l) != 0) {
+                let d = |x: &[f32; LANES]| f64::from(x[l]);
+                let (axd, ayd, bxd, byd, cxd, cyd) = (d(&axa), d(&aya), d(&bxa), d(&bya), d(&cxa), d(&cya));
+                ua[l] = (cxd * byd - cyd * bxd) as f32;
+                va[l] = (axd * cyd - ayd * cxd) as f32;
+                wa[l] = (bxd * ayd - byd * axd) as f32;
+            }
+            // SAFETY: 16 floats each.
+            unsafe {
+                (u, v, w) = (_mm512_loadu_ps(ua.as_ptr()), _mm512_loadu_ps(va.as_ptr()), _mm512_loadu_ps(wa.as_ptr()));
+            }
+        }
+        let lt = |x| _mm512_cmp_ps_mask::<_CMP_LT_OQ>(x, zero);
+        let gt = |x| _mm512_cmp_ps_mask::<_CMP_GT_OQ>(x, zero);
+        let mixed = (lt(u) | lt(v) | lt(w)) & (gt(u) | gt(v) | gt(w));
+        let det = _mm512_add_ps(_mm512_add_ps(u, v), w);
+        // Scaled hit distance T = Σ (barycentric · z), compared against det · tmax without division.
+        let sz = p.s[2];
+        let t_scaled = _mm512_add_ps(
+            _mm512_add_ps(_mm512_mul_ps(u, _mm512_mul_ps(sz, az)), _mm512_mul_ps(v, _mm512_mul_ps(sz, bz))),
+            _mm512_mul_ps(w, _mm512_mul_ps(sz, cz)),
+        );
+        let det_tmax = _mm512_mul_ps(det, p.tmax);
+        let neg = lt(det);
+        let out_neg =
+            _mm512_cmp_ps_mask::<_CMP_GE_OQ>(t_scaled, zero) | _mm512_cmp_ps_mask::<_CMP_LT_OQ>(t_scaled, det_tmax);
+        let out_pos =
+            _mm512_cmp_ps_mask::<_CMP_LE_OQ>(t_scaled, zero) | _mm512_cmp_ps_mask::<_CMP_GT_OQ>(t_scaled, det_tmax);
+        let out = (neg & out_neg) | (!neg & out_pos);
+        let det_zero = _mm512_cmp_ps_mask::<_CMP_EQ_OQ>(det, zero);
+        let inv_det = _mm512_div_ps(_mm512_set1_ps(1.0), det);
+        let t = _mm512_mul_ps(t_scaled, inv_det);
+        let inside = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(t, zero) & _mm512_cmp_ps_mask::<_CMP_LT_OQ>(t, p.tmax);
+        let hit = mask & !(mixed | det_zero | out) & inside;
+        if hit == 0 {
+            return 0;
+        }
+        p.tmax = _mm512_mask_blend_ps(hit, p.tmax, t);
+        let (b1, b2) = (_mm512_mul_ps(v, inv_det), _mm512_mul_ps(w, inv_det));
+        // SAFETY: 16 lanes each; masked stores write only the hit lanes.
+        unsafe {
+            _mm512_mask_storeu_ps(best.t.as_mut_ptr(), hit, t);
+            _mm512_mask_storeu_ps(best.b1.as_mut_ptr(), hit, b1);
+            _mm512_mask_storeu_ps(best.b2.as_mut_ptr(), hit, b2);
+            _mm512_mask_storeu_epi32(best.slot.as_mut_ptr().cast(), hit, _mm512_set1_epi32(slot as i32));
+            _mm512_mask_storeu_epi32(best.analytic.as_mut_ptr().cast(), hit, _mm512_set1_epi32(-1));
+        }
+        hit
+    }
+
+    /// Tests the leaf of slots `first..first + count` against the lanes `mask`; returns the
+    /// lanes that hit something in it.
+    #[target_feature(enable = "avx512f")]
+    fn leaf(
+        accel: &Accel,
+        shapes: &[Shape],
+        rays: &[Ray],
+        p: &mut Packet,
+        best: &mut Best,
+        (first, count): (u32, u32),
+        mask: __mmask16,
+    ) -> __mmask16 {
+        let mut hits = 0;
+        for slot in first..first + count {
+            let (k, lane) = (slot as usize / PACKET, slot as usize % PACKET);
+            if accel.analytic[k] & (1 << lane) == 0 {
+                hits |= triangle(p, best, accel.tris[k].get(lane), slot, mask);
+                continue;
+            }
+            // Analytic shapes, lane by lane.
+            let mut tmax = [0.0f32; LANES];
+            // SAFETY: 16 floats.
+            unsafe { _mm512_storeu_ps(tmax.as_mut_ptr(), p.tmax) };
+            let mut m = mask;
+            while m != 0 {
+                let l = m.trailing_zeros() as usize;
+                m &= m - 1;
+                if let Some(h) = accel.intersect_analytic(shapes, &rays[l], slot as usize, tmax[l]) {
+                    (tmax[l], best.t[l], best.slot[l], best.analytic[l]) = (h.t, h.t, slot, h.shape);
+                    hits |= 1 << l;
+                }
+            }
+            // SAFETY: 16 floats.
+            p.tmax = unsafe { _mm512_loadu_ps(tmax.as_ptr()) };
+        }
+        hits
+    }
+
+    /// Packet traversal: a stack of (node, lanes that entered it); each popped node tests its
+    /// four children against those lanes, visits the leaves they reach at once and pushes
+    /// the interior children, the nearest (by its lanes' nearest entry) on top. Any hit
+    /// retires the lanes that found one.
+    #[target_feature(enable = "avx512f")]
+    fn traverse(accel: &Accel, shapes: &[Shape], rays: &[Ray], p: &mut Packet, best: &mut Best, any_hit: bool) -> u16 {
+        let (nodes, root_leaf) = accel.bvh.nodes();
+        let mut live = p.lanes;
+        if nodes.is_empty() {
+            if root_leaf > 0 {
+                return leaf(accel, shapes, rays, p, best, (0, root_leaf), live);
+            }
+            return 0;
+        }
+        let mut done = 0u16;
+        let mut stack = [(0u32, 0u16); STACK];
+        stack[0] = (0, live);
+        let mut sp = 1usize;
+        while sp > 0 {
+            sp -= 1;
+            let (index, entered) = stack[sp];
+            let lanes = entered & live;
+            if lanes == 0 {
+                continue;
+            }
+            let node = &nodes[index as usize];
+            let mut queued = [(0u32, 0u16, 0.0f32); 4];
+            let mut nq = 0;
+            for i in 0..4 {
+                if node.child[i] == EMPTY {
+                    break;
+                }
+                let min = [node.min_x[i], node.min_y[i], node.min_z[i]];
+                let max = [node.max_x[i], node.max_y[i], node.max_z[i]];
+                let (m, near) = box_mask(p, min, max, lanes & live);
+                if m == 0 {
+                    continue;
+                }
+                if node.count[i] > 0 {
+                    let hit = leaf(accel, shapes, rays, p, best, (node.child[i], node.count[i]), m);
+                    if any_hit && hit != 0 {
+                        done |= hit;
+                        live &= !hit;
+                        if live == 0 {
+                            return done;
+                        }
+                    }
+                } else {
+                    // The nearest entry among the child's lanes orders the stack.
+                    queued[nq] = (node.child[i], m, _mm512_mask_reduce_min_ps(m, near));
+                    nq += 1;
+                }
+            }
+            // Insertion sort, farthest first, so that the nearest is popped first.
+            for a in if any_hit { nq } else { 1 }..nq {
+                let mut b = a;
+                while b > 0 && queued[b - 1].2 < queued[b].2 {
+                    queued.swap(b - 1, b);
+                    b -= 1;
+                }
+            }
+            for &(child, m, _) in &queued[..nq] {
+                stack[sp] = (child, m);
+                sp += 1;
+            }
+        }
+        if any_hit { done } else { 0 }
+    }
+
+    /// See [`Accel::intersect_packet`].
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn intersect(accel: &Accel, shapes: &[Shape], rays: &[Ray], hits: &mut [Option<Hit>]) {
+        if rays.is_empty() {
+            return;
+        }
+        let mut p = packet(rays);
+        let mut best = Best::none();
+        traverse(accel, shapes, rays, &mut p, &mut best, false);
+        for (l, hit) in hits.iter_mut().enumerate() {
+            let slot = best.slot[l];
+            *hit = (slot != u32::MAX).then(|| {
+                let r = accel.prims[slot as usize];
+                let shape = if best.analytic[l] == u32::MAX { r.shape } else { best.analytic[l] };
+                let is_triangle = best.analytic[l] == u32::MAX;
+                Hit {
+                    t: best.t[l],
+                    shape,
+                    prim: if is_triangle { r.index } else { 0 },
+                    b: if is_triangle { Vec2::new(best.b1[l], best.b2[l]) } else { Vec2::ZERO },
+                    slot,
+                }
+            });
+        }
+    }
+
+    /// See [`Accel::occluded_packet`].
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn occluded(accel: &Accel, shapes: &[Shape], rays: &[Ray]) -> u32 {
+        if rays.is_empty() {
+            return 0;
+        }
+        let mut p = packet(rays);
+        let mut best = Best::none();
+        u32::from(traverse(accel, shapes, rays, &mut p, &mut best, true))
+    }
+}

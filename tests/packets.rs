@@ -1,0 +1,188 @@
+//! Ray packets: every lane gives the answer of its ray traced alone, and the path tracer that
+//! traces its paths in packets gives the estimates of the one that traces them one by one.
+
+mod common;
+use common::*;
+use foton::geometry::{Accel, Hit, LANES, Ray, Shape, ShapeKind, TriangleMesh, simd_packets};
+use foton::integrator::{PathIntegrator, SampleIntegrator};
+use foton::math::{Rgb, Vec2, Vec3, warp};
+use foton::sampler::Sampler;
+
+/// Incoherent rays from inside `accel`'s bounds; a third of them end at a random tmax.
+fn random_rays(accel: &Accel, n: usize, seed: u64) -> Vec<Ray> {
+    let b = accel.bounds();
+    let mut s = Sampler::new(seed, 0, 0);
+    (0..n)
+        .map(|_| {
+            let u = Vec3::new(s.next_1d(), s.next_1d(), s.next_1d());
+            let mut ray =
+                Ray::new(b.min + (b.max - b.min) * (0.05 + 0.9 * u), warp::square_to_uniform_sphere(s.next_2d()));
+            if s.next_1d() < 0.3 {
+                ray.tmax = s.next_1d() * (b.max - b.min).length();
+            }
+            ray
+        })
+        .collect()
+}
+
+/// Traces `rays` in packets of 1, 2, … LANES rays (cycling) and checks each lane against the
+/// ray traced alone: the same hit or miss at bitwise the same distance, and the same answer to
+/// "is it blocked". Returns how many hits were on another primitive at that same distance (a
+/// tie, e.g. at an edge two triangles share).
+fn check_packets(shapes: &[Shape], accel: &Accel, rays: &[Ray]) -> usize {
+    let (mut start, mut size, mut ties) = (0, 1, 0);
+    while start < rays.len() {
+        let group = &rays[start..(start + size).min(rays.len())];
+        let mut hits = vec![None::<Hit>; group.len()];
+        accel.intersect_packet(shapes, group, &mut hits);
+        for (k, (ray, hit)) in group.iter().zip(&hits).enumerate() {
+            let one = accel.intersect(shapes, ray);
+            match (one, hit) {
+                (None, None) => {}
+                (Some(a), Some(b)) => {
+                    assert_eq!(a.t.to_bits(), b.t.to_bits(), "ray {}: t {} alone, {} in a packet", start + k, a.t, b.t);
+                    ties += usize::from(a.slot != b.slot);
+                    if a.slot == b.slot {
+                        assert_eq!((a.shape, a.prim, a.b), (b.shape, b.prim, b.b), "ray {}", start + k);
+                    }
+                }
+                (a, b) => panic!("ray {}: {a:?} alone, {b:?} in a packet", start + k),
+            }
+        }
+        assert_eq!(
+            accel.occluded_packet(shapes, group),
+            accel.occluded_one_at_a_time(shapes, group),
+            "shadow rays {start}..{}",
+            start + group.len()
+        );
+        start += group.len();
+        size = size % LANES + 1;
+    }
+    ties
+}
+
+#[test]
+fn every_lane_finds_the_hit_of_its_ray_alone() {
+    eprintln!("packets on AVX-512: {}", simd_packets());
+    // Meshes and analytic spheres (cornell-spheres), boxes of many triangles (cornell-diffuse).
+    for name in ["cornell-spheres", "cornell-diffuse"] {
+        let scene = load(&test_scene(name).join("scene.xml"), &[]).scene;
+        let rays = random_rays(&scene.accel, 40_000, 1);
+        let ties = check_packets(&scene.shapes, &scene.accel, &rays);
+        eprintln!("{name}: {ties} of {} hits on another primitive at the same distance", rays.len());
+        assert!(ties < rays.len() / 200, "{ties} ties: too many to be ties");
+    }
+}
+
+#[test]
+fn packets_on_a_tree_of_one_leaf_and_on_a_large_mesh() {
+    // Two triangles: the tree is a single leaf.
+    let quad = TriangleMesh {
+        positions: vec![Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y],
+        indices: vec![[0, 1, 2], [0, 2, 3]],
+        ..Default::default()
+    };
+    // A bumpy sphere of 20 000 triangles, whose rays start inside and outside.
+    let rings = 100u32;
+    let mut sphere = TriangleMesh::default();
+    for i in 0..=rings {
+        let theta = std::f32::consts::PI * i as f32 / rings as f32;
+        for j in 0..rings {
+            let phi = 2.0 * std::f32::consts::PI * j as f32 / rings as f32;
+            let r = 1.0 + 0.05 * (12.0 * theta).sin() * (9.0 * phi).cos();
+            sphere.positions.push(r * Vec3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos()));
+        }
+    }
+    for i in 0..rings {
+        for j in 0..rings {
+            let v = |i: u32, j: u32| i * rings + (j % rings);
+            sphere.indices.push([v(i, j), v(i + 1, j), v(i + 1, j + 1)]);
+            sphere.indices.push([v(i, j), v(i + 1, j + 1), v(i, j + 1)]);
+        }
+    }
+    for (mesh, scale) in [(quad, 3.0), (sphere, 1.5)] {
+        let shapes = vec![Shape::new(ShapeKind::Mesh(mesh), 0, None, false)];
+        let accel = Accel::build(&shapes);
+        let mut rays = random_rays(&accel, 20_000, 2);
+        for r in &mut rays {
+            r.o *= scale;
+        }
+        let ties = check_packets(&shapes, &accel, &rays);
+        assert!(ties < rays.len() / 200, "{ties} ties");
+    }
+}
+
+#[test]
+fn packets_are_watertight_at_shared_edges() {
+    // A flat 32 × 32 grid of quads; rays aimed at its vertices and edge midpoints from above,
+    // sixteen to a packet: none may slip through.
+    let n = 32u32;
+    let mut mesh = TriangleMesh::default();
+    for j in 0..=n {
+        for i in 0..=n {
+            mesh.positions.push(Vec3::new(i as f32 / n as f32, j as f32 / n as f32, 0.0));
+        }
+    }
+    let v = |i: u32, j: u32| j * (n + 1) + i;
+    for j in 0..n {
+        for i in 0..n {
+            mesh.indices.extend([[v(i, j), v(i + 1, j), v(i + 1, j + 1)], [v(i, j), v(i + 1, j + 1), v(i, j + 1)]]);
+        }
+    }
+    let shapes = vec![Shape::new(ShapeKind::Mesh(mesh), 0, None, false)];
+    let accel = Accel::build(&shapes);
+    let mut s = Sampler::new(3, 0, 0);
+    let mut rays = Vec::new();
+    for j in 1..2 * n {
+        for i in 1..2 * n {
+            let target = Vec3::new(i as f32 / (2 * n) as f32, j as f32 / (2 * n) as f32, 0.0);
+            let d = warp::square_to_uniform_cone(s.next_2d(), 0.5);
+            rays.push(Ray::new(target + d * 2.0, -d));
+        }
+    }
+    let mut missed = 0;
+    for group in rays.chunks(LANES) {
+        let mut hits = vec![None; group.len()];
+        accel.intersect_packet(&shapes, group, &mut hits);
+        missed += hits.iter().filter(|h| h.is_none()).count();
+        missed += (accel.occluded_packet(&shapes, group) ^ ((1u32 << group.len()) - 1)).count_ones() as usize;
+    }
+    assert_eq!(missed, 0, "{missed} of {} rays slipped through shared edges or vertices", rays.len());
+}
+
+#[test]
+fn the_path_tracer_in_packets_gives_the_estimates_of_one_path_at_a_time() {
+    // The same camera rays and random numbers through `li` and `li_batch`: the same
+    // estimator, so bitwise the same radiance except where a tie between two primitives at the
+    // same distance (see above) shades the other one.
+    for name in ["cornell-spheres", "cornell-diffuse"] {
+        let loaded = load(&test_scene(name).join("scene.xml"), &[]);
+        let scene = &loaded.scene;
+        let path = PathIntegrator::from_props(&loaded.integrator).unwrap();
+        let (w, h) = (scene.film.width, scene.film.height);
+        let mut rays = Vec::new();
+        let mut samplers = Vec::new();
+        for y in (0..h).step_by(4) {
+            for x in (0..w).step_by(4) {
+                let pixel = u64::from(y) * u64::from(w) + u64::from(x);
+                rays.push(scene.camera.ray(Vec2::new(x as f32 + 0.5, y as f32 + 0.5)));
+                samplers.push(Sampler::new(9, pixel, 0));
+            }
+        }
+        let alone: Vec<Rgb> = rays.iter().zip(samplers.clone()).map(|(r, mut s)| path.li(scene, r, &mut s)).collect();
+        let mut batch = vec![Rgb::ZERO; rays.len()];
+        path.li_batch(scene, &rays, &mut samplers, &mut batch);
+        let differ = alone
+            .iter()
+            .zip(&batch)
+            .filter(|(a, b)| a.to_array().map(f32::to_bits) != b.to_array().map(f32::to_bits))
+            .count();
+        let (sa, sb) = (
+            alone.iter().map(|l| f64::from(l.mean())).sum::<f64>(),
+            batch.iter().map(|l| f64::from(l.mean())).sum::<f64>(),
+        );
+        eprintln!("{name}: {differ} of {} estimates differ; sums {sa} and {sb}", rays.len());
+        assert!(differ * 200 < rays.len(), "{differ} estimates differ");
+        assert!(sa > 0.0 && (sa - sb).abs() < 1e-3 * sa);
+    }
+}
