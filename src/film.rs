@@ -74,6 +74,8 @@ pub struct Block {
     h: u32,
     sums: Vec<[f32; 4]>,
     filter: Filter,
+    /// The filter's weights of one sample's columns (scratch for `put`).
+    wx: Vec<f32>,
 }
 
 impl Block {
@@ -89,6 +91,7 @@ impl Block {
             h: bh,
             sums: vec![[0.0; 4]; (bw * bh) as usize],
             filter,
+            wx: Vec::new(),
         }
     }
 
@@ -111,13 +114,16 @@ impl Block {
         let hi_x = ((pos.x + r - 0.5).floor() as i32).min(self.x0 + self.w as i32 - 1);
         let lo_y = ((pos.y - r - 0.5).ceil() as i32).max(self.y0);
         let hi_y = ((pos.y + r - 0.5).floor() as i32).min(self.y0 + self.h as i32 - 1);
+        // The filter is separable: each column's weight once, then one product per pixel.
+        self.wx.clear();
+        self.wx.extend((lo_x..=hi_x).map(|x| self.filter.eval(x as f32 + 0.5 - pos.x)));
         for y in lo_y..=hi_y {
             let wy = self.filter.eval(y as f32 + 0.5 - pos.y);
             if wy == 0.0 {
                 continue;
             }
-            for x in lo_x..=hi_x {
-                let w = wy * self.filter.eval(x as f32 + 0.5 - pos.x);
+            for (x, &wx) in (lo_x..=hi_x).zip(&self.wx) {
+                let w = wy * wx;
                 if w == 0.0 {
                     continue;
                 }

@@ -111,9 +111,11 @@ pub fn render_samples(scene: &Scene, opts: &RenderOptions, integrator: &impl Sam
                 if names.is_empty() {
                     // The tile's samples as one batch, in 4 × 4 blocks of pixels so that
                     // neighbouring rays travel together; splatted in row order as below.
-                    let mut order: Vec<(u32, u32)> =
-                        (y0..y0 + th).flat_map(|y| (x0..x0 + tw).map(move |x| (x, y))).collect();
-                    order.sort_by_key(|&(x, y)| ((y - y0) / 4, (x - x0) / 4, y % 4, x % 4));
+                    let blocks_of_4 = |lo: u32, n: u32| (lo..lo + n).step_by(4).map(move |b| b..(b + 4).min(lo + n));
+                    let order: Vec<(u32, u32)> = blocks_of_4(y0, th)
+                        .flat_map(|ys| blocks_of_4(x0, tw).map(move |xs| (ys.clone(), xs)))
+                        .flat_map(|(ys, xs)| ys.flat_map(move |y| xs.clone().map(move |x| (x, y))))
+                        .collect();
                     let mut pos = Vec::with_capacity(order.len());
                     let mut rays = Vec::with_capacity(order.len());
                     let mut samplers = Vec::with_capacity(order.len());
