@@ -123,6 +123,9 @@ pub struct Shape {
     pub flip_normals: bool,
     /// Area distribution over triangles (meshes only).
     area_dist: Option<Distribution1D>,
+    /// For an emitting mesh without vertex normals: each triangle's vertices and unit normal,
+    /// side by side, so that sampling a point needs neither the index buffer nor a square root.
+    emitter_triangles: Vec<[Vec3; 4]>,
     area: f32,
     inv_area: f32,
 }
@@ -154,7 +157,16 @@ impl Shape {
                 (crate::math::PI * ex.cross(ey).length(), None)
             }
         };
-        Shape { kind, bsdf, light, flip_normals, area_dist, area, inv_area: 1.0 / area }
+        let emitter_triangles = match &kind {
+            ShapeKind::Mesh(m) if light.is_some() && m.normals.is_empty() => (0..m.indices.len())
+                .map(|i| {
+                    let [p0, p1, p2] = m.triangle(i);
+                    [p0, p1, p2, (p1 - p0).cross(p2 - p0).normalize_or_zero()]
+                })
+                .collect(),
+            _ => Vec::new(),
+        };
+        Shape { kind, bsdf, light, flip_normals, area_dist, emitter_triangles, area, inv_area: 1.0 / area }
     }
 
     /// Surface area.
@@ -198,6 +210,12 @@ impl Shape {
         let pdf = self.inv_area;
         let flip = if self.flip_normals { -1.0 } else { 1.0 };
         let (p, n) = match &self.kind {
+            ShapeKind::Mesh(_) if !self.emitter_triangles.is_empty() => {
+                let i = self.area_dist.as_ref().map_or(0, |d| d.sample(u_sel));
+                let [p0, p1, p2, n] = self.emitter_triangles[i];
+                let b = warp::square_to_uniform_triangle(u);
+                (p0 * (1.0 - b.x - b.y) + p1 * b.x + p2 * b.y, n)
+            }
             ShapeKind::Mesh(m) => {
                 let i = self.area_dist.as_ref().map_or(0, |d| d.sample(u_sel));
                 let [p0, p1, p2] = m.triangle(i);
