@@ -98,19 +98,15 @@ struct Shadow {
     l: Rgb,
 }
 
+/// Paths whose bounces run phase by phase in `li_batch`: each phase is a loop over this many
+/// independent paths, so the processor overlaps their long chains of dependent arithmetic.
+const GROUP: usize = 64;
+
 impl PathIntegrator {
-    /// Processes the end `si` of the path's current segment: emission seen there, one light
-    /// sample (returned as a shadow ray whose contribution the caller adds if it is
-    /// unblocked), BSDF sampling of the next segment and Russian roulette. Returns whether the
-    /// path goes on. The scalar loop of `li` and the packet loop of `li_batch` both run it, in
-    /// the same order of random numbers.
-    fn bounce(
-        &self,
-        scene: &Scene,
-        st: &mut PathState,
-        si: Option<&SurfaceInteraction>,
-        sampler: &mut Sampler,
-    ) -> (bool, Option<Shadow>) {
+    /// The path's current segment ends at `si` (`None`: it escaped): adds the emission seen
+    /// there (or the environment's), MIS-weighted against next-event estimation. Returns
+    /// whether the path scatters at `si`.
+    fn arrive(&self, scene: &Scene, st: &mut PathState, si: Option<&SurfaceInteraction>) -> bool {
         let pmf = scene.light_pmf();
         let Some(si) = si else {
             // Escaped: the environment, weighted against the light sampler's density.
@@ -121,7 +117,7 @@ impl PathIntegrator {
                 let w = if st.prev_delta { 1.0 } else { power_heuristic(st.prev_pdf, pmf * crate::math::INV_FOUR_PI) };
                 st.l += st.beta * *radiance * w;
             }
-            return (false, None);
+            return false;
         };
         // Emission seen along the ray (front side only), MIS-weighted against NEE.
         if let Some(li) = scene.shapes[si.shape as usize].light
@@ -136,21 +132,28 @@ impl PathIntegrator {
             };
             st.l += st.beta * *radiance * w;
         }
-        if st.depth + 1 >= self.max_depth {
-            return (false, None);
+        st.depth + 1 < self.max_depth
+    }
+
+    /// Next-event estimation at `si`: one light sample, as a shadow ray and what it adds to L
+    /// when nothing blocks it.
+    fn next_event(scene: &Scene, st: &PathState, si: &SurfaceInteraction, sampler: &mut Sampler) -> Option<Shadow> {
+        let bsdf = scene.bsdf(si);
+        if !bsdf.has_smooth_lobe() {
+            return None;
         }
+        let wo = si.frame.to_local(si.wo);
+        light_sample(scene, si, bsdf, wo, sampler, (1.0, 1.0)).map(|(ray, l)| Shadow { ray, l: st.beta * l })
+    }
+
+    /// BSDF sampling of the next segment from `si`, and Russian roulette. Returns whether the
+    /// path goes on.
+    fn scatter(&self, scene: &Scene, st: &mut PathState, si: &SurfaceInteraction, sampler: &mut Sampler) -> bool {
         let bsdf = scene.bsdf(si);
         let wo = si.frame.to_local(si.wo);
-        let shadow = if bsdf.has_smooth_lobe() {
-            light_sample(scene, si, bsdf, wo, sampler, (1.0, 1.0)).map(|(ray, l)| Shadow { ray, l: st.beta * l })
-        } else {
-            None
-        };
         // BSDF sampling: β ← β f cos / p.
         let u_lobe = sampler.next_1d();
-        let Some(bs) = bsdf.sample(wo, u_lobe, sampler.next_2d(), TransportMode::Radiance) else {
-            return (false, shadow);
-        };
+        let Some(bs) = bsdf.sample(wo, u_lobe, sampler.next_2d(), TransportMode::Radiance) else { return false };
         let wi = si.frame.to_world(bs.wi);
         st.beta *= bs.weight;
         st.eta *= bs.eta;
@@ -162,16 +165,16 @@ impl PathIntegrator {
         // Russian roulette: continue with q = min(max β · η², 0.95), as Mitsuba.
         let beta_max = st.beta.max_component();
         if beta_max <= 0.0 {
-            return (false, shadow);
+            return false;
         }
         if st.depth >= self.rr_depth {
             let q = (beta_max * st.eta * st.eta).min(0.95);
             if sampler.next_1d() >= q {
-                return (false, shadow);
+                return false;
             }
             st.beta *= 1.0 / q;
         }
-        (true, shadow)
+        true
     }
 }
 
@@ -183,58 +186,75 @@ impl SampleIntegrator for PathIntegrator {
         }
         loop {
             let si = scene.intersect(&st.ray);
-            let (alive, shadow) = self.bounce(scene, &mut st, si.as_ref(), sampler);
-            if let Some(s) = shadow
+            if !self.arrive(scene, &mut st, si.as_ref()) {
+                return st.l;
+            }
+            let Some(si) = si else { return st.l };
+            if let Some(s) = Self::next_event(scene, &st, &si, sampler)
                 && !scene.occluded(&s.ray)
             {
                 st.l += s.l;
             }
-            if !alive {
+            if !self.scatter(scene, &mut st, &si, sampler) {
                 return st.l;
             }
         }
     }
 
-    /// The paths of all `rays` advance together, one segment at a time: the rays of the paths
-    /// still alive are traced in packets of [`LANES`], then each path takes its bounce, then
-    /// their shadow rays are traced in packets. The same estimator as `li`, with the same
-    /// random numbers; packets shine on camera rays and shadow rays, which are coherent.
+    /// The paths of all `rays` advance together, one segment at a time, in groups of
+    /// [`GROUP`]: their rays are traced in packets of [`LANES`]; then each step of the bounce
+    /// (arrival, next-event estimation, scattering) runs for the whole group before the next;
+    /// then the group's shadow rays are traced in packets. The same estimator as `li`, with
+    /// the same random numbers in the same order for each path.
     fn li_batch(&self, scene: &Scene, rays: &[Ray], samplers: &mut [Sampler], out: &mut [Rgb]) {
         let mut paths: Vec<PathState> = rays.iter().map(PathState::new).collect();
         let mut alive: Vec<u32> = if self.max_depth == 0 { Vec::new() } else { (0..rays.len() as u32).collect() };
-        let mut shadows: Vec<(u32, Shadow)> = Vec::new();
         let mut next = Vec::with_capacity(alive.len());
         let mut packet = [Ray::new(Vec3::ZERO, Vec3::Z); LANES];
-        let mut hits = [None; LANES];
+        let mut hits = [None; GROUP];
+        let mut scattering: Vec<(u32, SurfaceInteraction)> = Vec::with_capacity(GROUP);
+        let mut shadows: Vec<(u32, Shadow)> = Vec::with_capacity(GROUP);
         while !alive.is_empty() {
             next.clear();
-            shadows.clear();
-            for group in alive.chunks(LANES) {
-                for (r, &i) in packet.iter_mut().zip(group) {
-                    *r = paths[i as usize].ray;
-                }
-                let n = group.len();
-                scene.accel.intersect_packet(&scene.shapes, &packet[..n], &mut hits[..n]);
-                for ((&i, hit), ray) in group.iter().zip(&hits).zip(&packet) {
-                    let si = hit.as_ref().map(|h| scene.accel.interaction(&scene.shapes, ray, h));
-                    let (more, shadow) =
-                        self.bounce(scene, &mut paths[i as usize], si.as_ref(), &mut samplers[i as usize]);
-                    if let Some(s) = shadow {
-                        shadows.push((i, s));
+            for group in alive.chunks(GROUP) {
+                for (part, hits) in group.chunks(LANES).zip(hits.chunks_mut(LANES)) {
+                    for (r, &i) in packet.iter_mut().zip(part) {
+                        *r = paths[i as usize].ray;
                     }
-                    if more {
-                        next.push(i);
+                    let n = part.len();
+                    scene.accel.intersect_packet(&scene.shapes, &packet[..n], &mut hits[..n]);
+                }
+                scattering.clear();
+                for (&i, hit) in group.iter().zip(&hits) {
+                    let st = &mut paths[i as usize];
+                    let si = hit.as_ref().map(|h| scene.accel.interaction(&scene.shapes, &st.ray, h));
+                    if self.arrive(scene, st, si.as_ref())
+                        && let Some(si) = si
+                    {
+                        scattering.push((i, si));
                     }
                 }
-            }
-            for group in shadows.chunks(LANES) {
-                for (r, (_, s)) in packet.iter_mut().zip(group) {
-                    *r = s.ray;
+                shadows.clear();
+                for (i, si) in &scattering {
+                    let (st, sampler) = (&paths[*i as usize], &mut samplers[*i as usize]);
+                    if let Some(s) = Self::next_event(scene, st, si, sampler) {
+                        shadows.push((*i, s));
+                    }
                 }
-                let blocked = scene.accel.occluded_packet(&scene.shapes, &packet[..group.len()]);
-                for (k, (i, s)) in group.iter().enumerate() {
-                    if blocked & (1 << k) == 0 {
-                        paths[*i as usize].l += s.l;
+                for (i, si) in &scattering {
+                    if self.scatter(scene, &mut paths[*i as usize], si, &mut samplers[*i as usize]) {
+                        next.push(*i);
+                    }
+                }
+                for part in shadows.chunks(LANES) {
+                    for (r, (_, s)) in packet.iter_mut().zip(part) {
+                        *r = s.ray;
+                    }
+                    let blocked = scene.accel.occluded_packet(&scene.shapes, &packet[..part.len()]);
+                    for (k, (i, s)) in part.iter().enumerate() {
+                        if blocked & (1 << k) == 0 {
+                            paths[*i as usize].l += s.l;
+                        }
                     }
                 }
             }
