@@ -207,13 +207,44 @@ impl SampleIntegrator for PathIntegrator {
     /// then the group's shadow rays are traced in packets. The same estimator as `li`, with
     /// the same random numbers in the same order for each path.
     fn li_batch(&self, scene: &Scene, rays: &[Ray], samplers: &mut [Sampler], out: &mut [Rgb]) {
-        let mut paths: Vec<PathState> = rays.iter().map(PathState::new).collect();
-        let mut alive: Vec<u32> = if self.max_depth == 0 { Vec::new() } else { (0..rays.len() as u32).collect() };
-        let mut next = Vec::with_capacity(alive.len());
+        // The buffers live on in the thread: allocating them per tile and pass made the kernel
+        // map and zero fresh pages all the time (a tenth of the render in system time).
+        thread_local! {
+            static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::default();
+        }
+        SCRATCH.with_borrow_mut(|scratch| self.trace_batch(scene, rays, samplers, out, scratch));
+    }
+}
+
+/// The reusable buffers of [`PathIntegrator::trace_batch`].
+#[derive(Default)]
+struct Scratch {
+    paths: Vec<PathState>,
+    alive: Vec<u32>,
+    next: Vec<u32>,
+    scattering: Vec<(u32, SurfaceInteraction)>,
+    shadows: Vec<(u32, Shadow)>,
+}
+
+impl PathIntegrator {
+    /// [`SampleIntegrator::li_batch`] with its buffers.
+    fn trace_batch(
+        &self,
+        scene: &Scene,
+        rays: &[Ray],
+        samplers: &mut [Sampler],
+        out: &mut [Rgb],
+        scratch: &mut Scratch,
+    ) {
+        let Scratch { paths, alive, next, scattering, shadows } = scratch;
+        paths.clear();
+        paths.extend(rays.iter().map(PathState::new));
+        alive.clear();
+        if self.max_depth > 0 {
+            alive.extend(0..rays.len() as u32);
+        }
         let mut packet = [Ray::new(Vec3::ZERO, Vec3::Z); LANES];
         let mut hits = [None; GROUP];
-        let mut scattering: Vec<(u32, SurfaceInteraction)> = Vec::with_capacity(GROUP);
-        let mut shadows: Vec<(u32, Shadow)> = Vec::with_capacity(GROUP);
         while !alive.is_empty() {
             next.clear();
             for group in alive.chunks(GROUP) {
@@ -235,13 +266,13 @@ impl SampleIntegrator for PathIntegrator {
                     }
                 }
                 shadows.clear();
-                for (i, si) in &scattering {
+                for (i, si) in scattering.iter() {
                     let (st, sampler) = (&paths[*i as usize], &mut samplers[*i as usize]);
                     if let Some(s) = Self::next_event(scene, st, si, sampler) {
                         shadows.push((*i, s));
                     }
                 }
-                for (i, si) in &scattering {
+                for (i, si) in scattering.iter() {
                     if self.scatter(scene, &mut paths[*i as usize], si, &mut samplers[*i as usize]) {
                         next.push(*i);
                     }
@@ -258,9 +289,9 @@ impl SampleIntegrator for PathIntegrator {
                     }
                 }
             }
-            std::mem::swap(&mut alive, &mut next);
+            std::mem::swap(alive, next);
         }
-        for (o, p) in out.iter_mut().zip(&paths) {
+        for (o, p) in out.iter_mut().zip(paths.iter()) {
             *o = p.l;
         }
     }

@@ -81,6 +81,18 @@ pub trait SampleIntegrator: Sync {
 
 const TILE: u32 = 32;
 
+/// The per-thread buffers of a tile's batch of samples (in the batch's order, and the
+/// position in the batch of each pixel in row order).
+#[derive(Default)]
+struct TileScratch {
+    order: Vec<(u32, u32)>,
+    pos: Vec<Vec2>,
+    rays: Vec<Ray>,
+    samplers: Vec<Sampler>,
+    l: Vec<Rgb>,
+    at: Vec<usize>,
+}
+
 /// Renders `scene` with `integrator` at `opts.spp` samples per pixel.
 pub fn render_samples(scene: &Scene, opts: &RenderOptions, integrator: &impl SampleIntegrator) -> RenderResult {
     let (w, h) = (scene.film.width, scene.film.height);
@@ -102,7 +114,7 @@ pub fn render_samples(scene: &Scene, opts: &RenderOptions, integrator: &impl Sam
         let (s0, s1) = (pass, pass + 1);
         let blocks: Vec<Option<Vec<Block>>> = tiles
             .par_iter()
-            .map(|&(x0, y0, tw, th)| {
+            .map_init(TileScratch::default, |scratch, &(x0, y0, tw, th)| {
                 if opts.cancel.load(Ordering::Relaxed) {
                     return None;
                 }
@@ -112,27 +124,32 @@ pub fn render_samples(scene: &Scene, opts: &RenderOptions, integrator: &impl Sam
                     // The tile's samples as one batch, in 4 × 4 blocks of pixels so that
                     // neighbouring rays travel together; splatted in row order as below.
                     let blocks_of_4 = |lo: u32, n: u32| (lo..lo + n).step_by(4).map(move |b| b..(b + 4).min(lo + n));
-                    let order: Vec<(u32, u32)> = blocks_of_4(y0, th)
-                        .flat_map(|ys| blocks_of_4(x0, tw).map(move |xs| (ys.clone(), xs)))
-                        .flat_map(|(ys, xs)| ys.flat_map(move |y| xs.clone().map(move |x| (x, y))))
-                        .collect();
-                    let mut pos = Vec::with_capacity(order.len());
-                    let mut rays = Vec::with_capacity(order.len());
-                    let mut samplers = Vec::with_capacity(order.len());
-                    for &(x, y) in &order {
+                    let TileScratch { order, pos, rays, samplers, l, at } = scratch;
+                    order.clear();
+                    order.extend(
+                        blocks_of_4(y0, th)
+                            .flat_map(|ys| blocks_of_4(x0, tw).map(move |xs| (ys.clone(), xs)))
+                            .flat_map(|(ys, xs)| ys.flat_map(move |y| xs.clone().map(move |x| (x, y)))),
+                    );
+                    pos.clear();
+                    rays.clear();
+                    samplers.clear();
+                    for &(x, y) in order.iter() {
                         let pixel = u64::from(y) * u64::from(w) + u64::from(x);
                         samplers.push(Sampler::new(opts.seed, pixel, u64::from(s0)));
                         let p = Vec2::new(x as f32, y as f32) + pixel_jitter(opts.seed, pixel, s0);
                         rays.push(scene.camera.ray(p));
                         pos.push(p);
                     }
-                    let mut l = vec![Rgb::ZERO; order.len()];
-                    integrator.li_batch(scene, &rays, &mut samplers, &mut l);
-                    let mut at = vec![0usize; order.len()];
+                    l.clear();
+                    l.resize(order.len(), Rgb::ZERO);
+                    integrator.li_batch(scene, rays, samplers, l);
+                    at.clear();
+                    at.resize(order.len(), 0);
                     for (k, &(x, y)) in order.iter().enumerate() {
                         at[((y - y0) * tw + (x - x0)) as usize] = k;
                     }
-                    for &k in &at {
+                    for &k in at.iter() {
                         if l[k].is_finite() {
                             blocks[0].put(pos[k], l[k]);
                         } else {
