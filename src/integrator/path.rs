@@ -3,6 +3,10 @@
 //! counted as Mitsuba counts it: `max_depth` = number of path segments (1 = emitters seen
 //! directly, 2 = direct light, −1 = unbounded).
 //!
+//! A tile's paths advance together (`li_batch`): one segment for all of them, rays and shadow
+//! rays in packets, which pays on camera and shadow rays, whose neighbours go the same way.
+//! The batch and the one-path loop run the same steps with the same random numbers.
+//!
 //! ```xml
 //! <integrator type="path">
 //!     <integer name="max_depth" value="-1"/>       <!-- default −1 -->
@@ -202,7 +206,7 @@ impl SampleIntegrator for PathIntegrator {
     }
 
     /// The paths of all `rays` advance together, one segment at a time, in groups of
-    /// [`GROUP`]: their rays are traced in packets of [`LANES`]; then each step of the bounce
+    /// `GROUP` (64): their rays are traced in packets of [`LANES`]; then each step of the bounce
     /// (arrival, next-event estimation, scattering) runs for the whole group before the next;
     /// then the group's shadow rays are traced in packets. The same estimator as `li`, with
     /// the same random numbers in the same order for each path.

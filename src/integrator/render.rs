@@ -1,8 +1,9 @@
 //! The image loop shared by the integrators that estimate radiance per camera ray: 32 × 32
 //! tiles in parallel, one pass of one sample per pixel after another, filter splatting into
-//! per-tile blocks merged in a fixed order. Sample `s` of pixel `p` draws its random numbers
-//! from (seed, p, s), so the image is bitwise identical for any thread count. An interrupted
-//! render keeps every finished pass.
+//! per-tile blocks merged in a fixed order. A tile's samples of one pass go to the integrator
+//! as one batch ([`SampleIntegrator::li_batch`]), in 4 × 4 blocks of pixels. Sample `s` of
+//! pixel `p` draws its random numbers from (seed, p, s), so the image is bitwise identical for
+//! any thread count. An interrupted render keeps every finished pass.
 
 use crate::film::{Block, Film};
 use crate::geometry::Ray;
