@@ -112,7 +112,6 @@ pub fn render_samples(scene: &Scene, opts: &RenderOptions, integrator: &impl Sam
     let mut films: Vec<Film> = (0..=names.len()).map(|_| Film::new(w, h)).collect();
     let mut spp_done = 0;
     for pass in 0..passes {
-        let (s0, s1) = (pass, pass + 1);
         let blocks: Vec<Option<Vec<Block>>> = tiles
             .par_iter()
             .map_init(TileScratch::default, |scratch, &(x0, y0, tw, th)| {
@@ -120,64 +119,12 @@ pub fn render_samples(scene: &Scene, opts: &RenderOptions, integrator: &impl Sam
                     return None;
                 }
                 let mut blocks: Vec<Block> = films.iter().map(|_| Block::new(x0, y0, tw, th, filter)).collect();
-                let mut bad = 0u64;
-                if names.is_empty() {
-                    // The tile's samples as one batch, in 4 × 4 blocks of pixels so that
-                    // neighbouring rays travel together; splatted in row order as below.
-                    let blocks_of_4 = |lo: u32, n: u32| (lo..lo + n).step_by(4).map(move |b| b..(b + 4).min(lo + n));
-                    let TileScratch { order, pos, rays, samplers, l, at } = scratch;
-                    order.clear();
-                    order.extend(
-                        blocks_of_4(y0, th)
-                            .flat_map(|ys| blocks_of_4(x0, tw).map(move |xs| (ys.clone(), xs)))
-                            .flat_map(|(ys, xs)| ys.flat_map(move |y| xs.clone().map(move |x| (x, y)))),
-                    );
-                    pos.clear();
-                    rays.clear();
-                    samplers.clear();
-                    for &(x, y) in order.iter() {
-                        let pixel = u64::from(y) * u64::from(w) + u64::from(x);
-                        samplers.push(Sampler::new(opts.seed, pixel, u64::from(s0)));
-                        let p = Vec2::new(x as f32, y as f32) + pixel_jitter(opts.seed, pixel, s0);
-                        rays.push(scene.camera.ray(p));
-                        pos.push(p);
-                    }
-                    l.clear();
-                    l.resize(order.len(), Rgb::ZERO);
-                    integrator.li_batch(scene, rays, samplers, l);
-                    at.clear();
-                    at.resize(order.len(), 0);
-                    for (k, &(x, y)) in order.iter().enumerate() {
-                        at[((y - y0) * tw + (x - x0)) as usize] = k;
-                    }
-                    for &k in at.iter() {
-                        if l[k].is_finite() {
-                            blocks[0].put(pos[k], l[k]);
-                        } else {
-                            bad += 1;
-                        }
-                    }
-                }
-                for y in (y0..y0 + th).filter(|_| !names.is_empty()) {
-                    for x in x0..x0 + tw {
-                        let pixel = u64::from(y) * u64::from(w) + u64::from(x);
-                        for s in s0..s1 {
-                            let mut sampler = Sampler::new(opts.seed, pixel, u64::from(s));
-                            let pos = Vec2::new(x as f32, y as f32) + pixel_jitter(opts.seed, pixel, s);
-                            let ray = scene.camera.ray(pos);
-                            let parts = integrator.li_components(scene, &ray, &mut sampler);
-                            let l = parts.iter().fold(Rgb::ZERO, |a, &b| a + b);
-                            if l.is_finite() {
-                                blocks[0].put(pos, l);
-                                for (b, &p) in blocks[1..].iter_mut().zip(&parts) {
-                                    b.put(pos, p);
-                                }
-                            } else {
-                                bad += 1;
-                            }
-                        }
-                    }
-                }
+                let tile = Tile { x0, y0, w: tw, h: th, sample: pass };
+                let bad = if names.is_empty() {
+                    batch_tile(scene, opts, integrator, &tile, scratch, &mut blocks[0])
+                } else {
+                    component_tile(scene, opts, integrator, &tile, &mut blocks)
+                };
                 invalid.fetch_add(bad, Ordering::Relaxed);
                 if let Some(b) = &bar {
                     b.inc(1);
@@ -193,7 +140,7 @@ pub fn render_samples(scene: &Scene, opts: &RenderOptions, integrator: &impl Sam
                 film.merge(b);
             }
         }
-        spp_done = s1;
+        spp_done = pass + 1;
     }
     if let Some(b) = bar {
         b.finish_and_clear();
@@ -206,6 +153,96 @@ pub fn render_samples(scene: &Scene, opts: &RenderOptions, integrator: &impl Sam
         log: Vec::new(),
         components,
     }
+}
+
+/// One pass over one tile: its pixels and the sample index they take.
+struct Tile {
+    x0: u32,
+    y0: u32,
+    w: u32,
+    h: u32,
+    sample: u32,
+}
+
+/// The camera ray of `tile.sample` at pixel (x, y), its film position and its sampler.
+fn camera_sample(scene: &Scene, opts: &RenderOptions, tile: &Tile, (x, y): (u32, u32)) -> (Ray, Vec2, Sampler) {
+    let pixel = u64::from(y) * u64::from(scene.film.width) + u64::from(x);
+    let pos = Vec2::new(x as f32, y as f32) + pixel_jitter(opts.seed, pixel, tile.sample);
+    (scene.camera.ray(pos), pos, Sampler::new(opts.seed, pixel, u64::from(tile.sample)))
+}
+
+/// Renders a tile's samples as one batch, in 4 × 4 blocks of pixels so that neighbouring rays
+/// travel together, and splats them in row order; returns how many were not finite.
+fn batch_tile(
+    scene: &Scene,
+    opts: &RenderOptions,
+    integrator: &impl SampleIntegrator,
+    tile: &Tile,
+    scratch: &mut TileScratch,
+    block: &mut Block,
+) -> u64 {
+    let blocks_of_4 = |lo: u32, n: u32| (lo..lo + n).step_by(4).map(move |b| b..(b + 4).min(lo + n));
+    let TileScratch { order, pos, rays, samplers, l, at } = scratch;
+    order.clear();
+    order.extend(
+        blocks_of_4(tile.y0, tile.h)
+            .flat_map(|ys| blocks_of_4(tile.x0, tile.w).map(move |xs| (ys.clone(), xs)))
+            .flat_map(|(ys, xs)| ys.flat_map(move |y| xs.clone().map(move |x| (x, y)))),
+    );
+    pos.clear();
+    rays.clear();
+    samplers.clear();
+    for &xy in order.iter() {
+        let (ray, p, sampler) = camera_sample(scene, opts, tile, xy);
+        rays.push(ray);
+        pos.push(p);
+        samplers.push(sampler);
+    }
+    l.clear();
+    l.resize(order.len(), Rgb::ZERO);
+    integrator.li_batch(scene, rays, samplers, l);
+    at.clear();
+    at.resize(order.len(), 0);
+    for (k, &(x, y)) in order.iter().enumerate() {
+        at[((y - tile.y0) * tile.w + (x - tile.x0)) as usize] = k;
+    }
+    let mut bad = 0;
+    for &k in at.iter() {
+        if l[k].is_finite() {
+            block.put(pos[k], l[k]);
+        } else {
+            bad += 1;
+        }
+    }
+    bad
+}
+
+/// Renders a tile's samples one by one, split into the integrator's components (the image in
+/// `blocks[0]`, then one block per component); returns how many were not finite.
+fn component_tile(
+    scene: &Scene,
+    opts: &RenderOptions,
+    integrator: &impl SampleIntegrator,
+    tile: &Tile,
+    blocks: &mut [Block],
+) -> u64 {
+    let mut bad = 0;
+    for y in tile.y0..tile.y0 + tile.h {
+        for x in tile.x0..tile.x0 + tile.w {
+            let (ray, pos, mut sampler) = camera_sample(scene, opts, tile, (x, y));
+            let parts = integrator.li_components(scene, &ray, &mut sampler);
+            let l = parts.iter().fold(Rgb::ZERO, |a, &b| a + b);
+            if l.is_finite() {
+                blocks[0].put(pos, l);
+                for (b, &p) in blocks[1..].iter_mut().zip(&parts) {
+                    b.put(pos, p);
+                }
+            } else {
+                bad += 1;
+            }
+        }
+    }
+    bad
 }
 
 /// Where sample `s` falls in its pixel: point s of the first two dimensions of the Sobol
