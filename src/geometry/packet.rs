@@ -2,8 +2,10 @@
 //! (AVX-512 where the CPU has it, checked at run time). Every node and triangle is tested
 //! against all the packet's rays at once, so the fixed work of a ray query (its set-up, the
 //! node loads, the branches) is shared among them: this is the packet traversal of Wald et al.
-//! 2001 ("Interactive rendering with coherent ray tracing"), which pays off even for
-//! incoherent rays when the tree is small enough that they visit the same nodes.
+//! 2001 ("Interactive rendering with coherent ray tracing"). It pays most for coherent rays
+//! (camera rays, shadow rays towards a small light), and even for incoherent ones when the
+//! tree is small enough that they visit the same nodes; on a large mesh incoherent packets
+//! are a few per cent slower than single rays (`BENCHMARKS.md`).
 //!
 //! Each lane gives the closest hit of its ray: the same distance as [`Accel::intersect`], with
 //! the same watertight triangle test lane for lane. Only where a ray meets two primitives at
