@@ -67,7 +67,24 @@ fn every_lane_finds_the_hit_of_its_ray_alone() {
     // Meshes and analytic spheres (cornell-spheres), boxes of many triangles (cornell-diffuse).
     for name in ["cornell-spheres", "cornell-diffuse"] {
         let scene = load(&test_scene(name).join("scene.xml"), &[]).scene;
-        let rays = random_rays(&scene.accel, 40_000, 1);
+        let mut rays = random_rays(&scene.accel, 40_000, 1);
+        // Directions along the axes and diagonals, with ±0 components: ties for the dominant
+        // axis of the watertight test and zero slopes in the slab test.
+        let c = std::f32::consts::FRAC_1_SQRT_2;
+        let awkward = [
+            Vec3::X,
+            -Vec3::Y,
+            Vec3::new(0.0, -0.0, 1.0),
+            Vec3::new(-0.0, 0.0, -1.0),
+            Vec3::new(c, -c, 0.0),
+            Vec3::new(-c, 0.0, c),
+            Vec3::new(0.0, c, c),
+            Vec3::splat(1.0 / 3f32.sqrt()),
+            Vec3::new(-1.0, 1.0, -1.0) / 3f32.sqrt(),
+        ];
+        for (k, r) in rays.iter_mut().enumerate().step_by(3) {
+            r.d = awkward[k % awkward.len()];
+        }
         let ties = check_packets(&scene.shapes, &scene.accel, &rays);
         eprintln!("{name}: {ties} of {} hits on another primitive at the same distance", rays.len());
         assert!(ties < rays.len() / 200, "{ties} ties: too many to be ties");

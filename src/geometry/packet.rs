@@ -64,8 +64,8 @@ pub fn simd_packets() -> bool {
 
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
-    use super::super::bvh::{EMPTY, STACK, safe_inverse};
-    use super::super::{Accel, Ray, Shape, WatertightRay};
+    use super::super::bvh::{EMPTY, STACK};
+    use super::super::{Accel, Ray, Shape};
     use super::{Hit, LANES, PACKET};
     use crate::math::Vec2;
     use std::arch::x86_64::*;
@@ -109,38 +109,53 @@ mod avx512 {
         }
     }
 
-    /// The packet of `rays` (1 to 16).
+    /// The packet of `rays` (1 to 16), gathered straight from the rays; each lane's constants
+    /// are those of `safe_inverse` and `WatertightRay::new`, computed lane-parallel with the
+    /// same operations.
     #[target_feature(enable = "avx512f")]
     fn packet(rays: &[Ray]) -> Packet {
-        let mut a = [[0.0f32; LANES]; 10];
-        let mut k = [[0u32; LANES]; 3];
-        for l in 0..LANES {
-            // Missing lanes repeat the first ray; they are masked off.
-            let r = rays.get(l).unwrap_or(&rays[0]);
-            let (kx, ky, kz, sx, sy, sz) = WatertightRay::new(r).constants();
-            let inv = safe_inverse(r.d);
-            let v = [r.o.x, r.o.y, r.o.z, inv.x, inv.y, inv.z, sx, sy, sz, r.tmax];
-            for (c, x) in v.into_iter().enumerate() {
-                a[c][l] = x;
-            }
-            for (j, kj) in [kx, ky, kz].into_iter().enumerate() {
-                k[j][l] = kj as u32;
-            }
-        }
-        // SAFETY: each array holds 16 floats (or u32s); unaligned loads.
-        let load = |x: &[f32; LANES]| unsafe { _mm512_loadu_ps(x.as_ptr()) };
-        let kload = |x: &[u32; LANES]| unsafe { _mm512_loadu_si512(x.as_ptr().cast()) };
         let lanes = if rays.len() >= LANES { 0xffff } else { (1u16 << rays.len()) - 1 };
-        let kmask = |j: usize, v: i32| _mm512_cmpeq_epi32_mask(kload(&k[j]), _mm512_set1_epi32(v));
-        Packet {
-            o: [load(&a[0]), load(&a[1]), load(&a[2])],
-            inv: [load(&a[3]), load(&a[4]), load(&a[5])],
-            k1: [kmask(0, 1), kmask(1, 1), kmask(2, 1)],
-            k2: [kmask(0, 2), kmask(1, 2), kmask(2, 2)],
-            s: [load(&a[6]), load(&a[7]), load(&a[8])],
-            tmax: load(&a[9]),
-            lanes,
-        }
+        // Lane l reads ray l's float at `offset` bytes; missing lanes keep ray 0's.
+        let stride = (size_of::<Ray>() / 4) as i32;
+        let index = _mm512_mullo_epi32(
+            _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15),
+            _mm512_set1_epi32(stride),
+        );
+        let base = rays.as_ptr().cast::<f32>();
+        let field = |offset: usize| {
+            // SAFETY: `offset` is that of an f32 inside `Ray`; the masked lanes read rays
+            // 0..rays.len() only.
+            unsafe {
+                let at = base.byte_add(offset);
+                _mm512_mask_i32gather_ps::<4>(_mm512_set1_ps(*at), lanes, index, at)
+            }
+        };
+        let (o, d, t) = (std::mem::offset_of!(Ray, o), std::mem::offset_of!(Ray, d), std::mem::offset_of!(Ray, tmax));
+        let o = [field(o), field(o + 4), field(o + 8)];
+        let d = [field(d), field(d + 4), field(d + 8)];
+        // 1/d, a zero component made tiny with its sign (`safe_inverse`).
+        let one = _mm512_set1_ps(1.0);
+        let inv = d.map(|x| {
+            let tiny = _mm512_cmp_ps_mask::<_CMP_LT_OQ>(_mm512_abs_ps(x), _mm512_set1_ps(1e-30));
+            let sign = _mm512_and_si512(_mm512_castps_si512(x), _mm512_set1_epi32(i32::MIN));
+            let signed = _mm512_castsi512_ps(_mm512_or_si512(_mm512_castps_si512(_mm512_set1_ps(1e-30)), sign));
+            _mm512_div_ps(one, _mm512_mask_blend_ps(tiny, x, signed))
+        });
+        // kz: the first axis of largest |d| (`Vec3::max_position`).
+        let a = d.map(|x| _mm512_abs_ps(x));
+        let y_wins = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(a[1], a[0]);
+        let z_wins = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(a[2], _mm512_mask_blend_ps(y_wins, a[0], a[1]));
+        let (kz1, kz2) = (y_wins & !z_wins, z_wins);
+        let kz0 = !(kz1 | kz2);
+        // kx, ky follow kz cyclically ((1, 2), (2, 0), (0, 1)), swapped where d[kz] < 0.
+        let dz = select(d, kz1, kz2);
+        let neg = _mm512_cmp_ps_mask::<_CMP_LT_OQ>(dz, _mm512_setzero_ps());
+        let (kx1, kx2, ky1, ky2) = (kz0, kz1, kz2, kz0);
+        let swap = |keep: __mmask16, other: __mmask16| (neg & other) | (!neg & keep);
+        let (kx1, kx2, ky1, ky2) = (swap(kx1, ky1), swap(kx2, ky2), swap(ky1, kx1), swap(ky2, kx2));
+        let sz = _mm512_div_ps(one, dz);
+        let s = [_mm512_mul_ps(select(d, kx1, kx2), sz), _mm512_mul_ps(select(d, ky1, ky2), sz), sz];
+        Packet { o, inv, k1: [kx1, ky1, kz1], k2: [kx2, ky2, kz2], s, tmax: field(t), lanes }
     }
 
     /// Lanes of `p` (within `mask`) whose ray meets the box within (0, tmax), and each lane's
