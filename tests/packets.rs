@@ -100,23 +100,7 @@ fn packets_on_a_tree_of_one_leaf_and_on_a_large_mesh() {
         ..Default::default()
     };
     // A bumpy sphere of 20 000 triangles, whose rays start inside and outside.
-    let rings = 100u32;
-    let mut sphere = TriangleMesh::default();
-    for i in 0..=rings {
-        let theta = std::f32::consts::PI * i as f32 / rings as f32;
-        for j in 0..rings {
-            let phi = 2.0 * std::f32::consts::PI * j as f32 / rings as f32;
-            let r = 1.0 + 0.05 * (12.0 * theta).sin() * (9.0 * phi).cos();
-            sphere.positions.push(r * Vec3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos()));
-        }
-    }
-    for i in 0..rings {
-        for j in 0..rings {
-            let v = |i: u32, j: u32| i * rings + (j % rings);
-            sphere.indices.push([v(i, j), v(i + 1, j), v(i + 1, j + 1)]);
-            sphere.indices.push([v(i, j), v(i + 1, j + 1), v(i, j + 1)]);
-        }
-    }
+    let sphere = meshes::bumpy_sphere(20_000);
     for (mesh, scale) in [(quad, 3.0), (sphere, 1.5)] {
         let shapes = vec![Shape::new(ShapeKind::Mesh(mesh), 0, None, false)];
         let accel = Accel::build(&shapes);

@@ -3,6 +3,8 @@
 //! reference images.
 #![allow(dead_code)]
 
+pub mod meshes;
+
 use foton::image::{Comparison, Image, compare};
 use foton::integrator::{self, RenderOptions};
 use foton::mitsuba::{self, Loaded};
