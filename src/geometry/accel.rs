@@ -6,7 +6,7 @@ use super::{Aabb, Bvh, Ray, Shape, ShapeKind, SurfaceInteraction};
 use crate::math::{Frame, Vec2, Vec3};
 
 /// Marks an analytic primitive in [`PrimRef::shape`].
-const ANALYTIC: u32 = 1 << 31;
+pub(super) const ANALYTIC: u32 = 1 << 31;
 
 #[derive(Clone, Copy, Debug)]
 pub(super) struct PrimRef {

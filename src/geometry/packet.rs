@@ -13,7 +13,7 @@
 //! one, since it visits leaves in another order. Without AVX-512 the packet functions trace the
 //! rays one at a time.
 
-use super::accel::{Hit, PACKET};
+use super::accel::{ANALYTIC, Hit, PACKET};
 use super::{Accel, Ray, Shape};
 
 /// Rays per packet.
@@ -66,7 +66,7 @@ pub fn simd_packets() -> bool {
 mod avx512 {
     use super::super::bvh::{EMPTY, STACK};
     use super::super::{Accel, Ray, Shape};
-    use super::{Hit, LANES, PACKET};
+    use super::{ANALYTIC, Hit, LANES, PACKET};
     use crate::math::Vec2;
     use std::arch::x86_64::*;
 
@@ -99,13 +99,11 @@ mod avx512 {
         b2: [f32; LANES],
         /// Leaf slot of the hit primitive, or u32::MAX.
         slot: [u32; LANES],
-        /// The shape index of a hit on an analytic shape, u32::MAX for a triangle.
-        analytic: [u32; LANES],
     }
 
     impl Best {
         fn none() -> Best {
-            Best { t: [0.0; LANES], b1: [0.0; LANES], b2: [0.0; LANES], slot: [u32::MAX; LANES], analytic: [0; LANES] }
+            Best { t: [0.0; LANES], b1: [0.0; LANES], b2: [0.0; LANES], slot: [u32::MAX; LANES] }
         }
     }
 
@@ -258,7 +256,6 @@ mod avx512 {
             _mm512_mask_storeu_ps(best.b1.as_mut_ptr(), hit, b1);
             _mm512_mask_storeu_ps(best.b2.as_mut_ptr(), hit, b2);
             _mm512_mask_storeu_epi32(best.slot.as_mut_ptr().cast(), hit, _mm512_set1_epi32(slot as i32));
-            _mm512_mask_storeu_epi32(best.analytic.as_mut_ptr().cast(), hit, _mm512_set1_epi32(-1));
         }
         hit
     }
@@ -291,7 +288,7 @@ mod avx512 {
                 let l = m.trailing_zeros() as usize;
                 m &= m - 1;
                 if let Some(h) = accel.intersect_analytic(shapes, &rays[l], slot as usize, tmax[l]) {
-                    (tmax[l], best.t[l], best.slot[l], best.analytic[l]) = (h.t, h.t, slot, h.shape);
+                    (tmax[l], best.t[l], best.slot[l]) = (h.t, h.t, slot);
                     hits |= 1 << l;
                 }
             }
@@ -383,11 +380,11 @@ mod avx512 {
             let slot = best.slot[l];
             *hit = (slot != u32::MAX).then(|| {
                 let r = accel.prims[slot as usize];
-                let shape = if best.analytic[l] == u32::MAX { r.shape } else { best.analytic[l] };
-                let is_triangle = best.analytic[l] == u32::MAX;
+                // Slots of analytic shapes carry the tag in their primitive's shape index.
+                let is_triangle = r.shape & ANALYTIC == 0;
                 Hit {
                     t: best.t[l],
-                    shape,
+                    shape: r.shape & !ANALYTIC,
                     prim: if is_triangle { r.index } else { 0 },
                     b: if is_triangle { Vec2::new(best.b1[l], best.b2[l]) } else { Vec2::ZERO },
                     slot,

@@ -35,12 +35,6 @@ impl WatertightRay {
         let sz = 1.0 / d[kz];
         WatertightRay { o: ray.o.to_array(), kx, ky, kz, sx: d[kx] * sz, sy: d[ky] * sz, sz }
     }
-
-    /// The permutation and the shear: (kx, ky, kz, sx, sy, sz).
-    #[must_use]
-    pub fn constants(&self) -> (usize, usize, usize, f32, f32, f32) {
-        (self.kx, self.ky, self.kz, self.sx, self.sy, self.sz)
-    }
 }
 
 /// A hit on a triangle: the ray parameter and the barycentrics of p1 and p2.
