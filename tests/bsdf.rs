@@ -1,7 +1,7 @@
 //! BSDFs: closed forms, sampling against the pdf by a χ² test, and energy (white furnace).
 
 use foton::bsdf::fresnel::fresnel_dielectric;
-use foton::bsdf::{Bsdf, Conductor, Dielectric, Diffuse, Lobe, ThinDielectric, TransportMode, ior};
+use foton::bsdf::{Bsdf, Conductor, Dielectric, Diffuse, DiffuseSides, Lobe, ThinDielectric, TransportMode, ior};
 use foton::math::{INV_PI, PI, Rgb, Vec2, Vec3};
 use foton::sampler::Sampler;
 
@@ -45,6 +45,39 @@ fn twosided_uses_the_back_bsdf_from_below() {
     assert!((back - 0.6 * INV_PI * wi.z).abs() < 1e-6);
     let s = b.sample(flip(wo), 0.3, Vec2::new(0.3, 0.7), TransportMode::Radiance).unwrap();
     assert!(s.wi.z < 0.0, "sampled on the side of wo");
+}
+
+#[test]
+fn diffuse_sides_are_bitwise_the_bsdf_they_come_from() {
+    // The batched path tracer's Lambertian lanes evaluate `DiffuseSides`: the same numbers as
+    // the BSDF, bit for bit, on both sides, at grazing angles and for directions in the plane.
+    let bits = |c: Rgb| c.to_array().map(f32::to_bits);
+    let bsdfs = [diffuse(0.3), Bsdf::TwoSided(Box::new([diffuse(0.2), diffuse(0.6)]))];
+    assert!(
+        DiffuseSides::of(&Bsdf::TwoSided(Box::new([
+            diffuse(0.2),
+            Bsdf::Conductor(Conductor { eta: Rgb::ZERO, k: Rgb::ONE, specular_reflectance: Rgb::ONE })
+        ])))
+        .is_none()
+    );
+    let mut sampler = Sampler::new(3, 0, 0);
+    for b in &bsdfs {
+        let sides = DiffuseSides::of(b).expect("Lambertian on every side");
+        for i in 0..2000 {
+            let (theta_o, theta_i) = (i as f32 * 0.09 % 180.0, i as f32 * 0.37 % 180.0);
+            let (wo, wi) = (dir(theta_o, i as f32 * 1.3), dir(theta_i, i as f32 * 2.9));
+            let side = sides.side(wo);
+            assert_eq!(bits(side.eval(wo, wi)), bits(b.eval(wo, wi, TransportMode::Radiance)));
+            assert_eq!(side.pdf(wo, wi).to_bits(), b.pdf(wo, wi).to_bits());
+            let u = sampler.next_2d();
+            let (mine, theirs) = (side.sample(wo, u), b.sample(wo, 0.5, u, TransportMode::Radiance));
+            assert_eq!(mine.is_some(), theirs.is_some());
+            if let (Some(m), Some(t)) = (mine, theirs) {
+                assert_eq!(m.wi.to_array().map(f32::to_bits), t.wi.to_array().map(f32::to_bits));
+                assert_eq!((bits(m.weight), m.pdf.to_bits()), (bits(t.weight), t.pdf.to_bits()));
+            }
+        }
+    }
 }
 
 #[test]

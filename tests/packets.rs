@@ -156,7 +156,10 @@ fn the_path_tracer_in_packets_gives_the_estimates_of_one_path_at_a_time() {
     // The same camera rays and random numbers through `li` and `li_batch`: the same
     // estimator, so bitwise the same radiance except where a tie between two primitives at the
     // same distance (see above) shades the other one.
-    for name in ["cornell-spheres", "cornell-diffuse"] {
+    // Between them the scenes have Lambertian bounces lit by flat emitting meshes (with flipped
+    // normals in furnace-cube) and by a point light (sampled one path at a time beside the
+    // lanes of `integrator::lanes`), and glass and mirrors (no lanes at all).
+    for name in ["cornell-spheres", "cornell-diffuse", "furnace-cube", "caustic-point-floor"] {
         let loaded = load(&test_scene(name).join("scene.xml"), &[]);
         let scene = &loaded.scene;
         let path = PathIntegrator::from_props(&loaded.integrator).unwrap();

@@ -10,14 +10,15 @@ use super::{BsdfSample, Lobe};
 use crate::math::{INV_PI, Rgb, Vec2, Vec3, warp};
 
 /// Lambertian BRDF f = ρ/π.
-#[derive(Clone, Debug)]
+#[derive(Clone, Copy, Debug)]
 pub struct Diffuse {
     /// Albedo ρ.
     pub reflectance: Rgb,
 }
 
 impl Diffuse {
-    pub(super) fn eval(&self, wo: Vec3, wi: Vec3) -> Rgb {
+    #[inline(always)]
+    pub(crate) fn eval(&self, wo: Vec3, wi: Vec3) -> Rgb {
         if wo.z <= 0.0 || wi.z <= 0.0 {
             return Rgb::ZERO;
         }
@@ -25,11 +26,13 @@ impl Diffuse {
         self.reflectance * (INV_PI * wi.z)
     }
 
-    pub(super) fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+    #[inline(always)]
+    pub(crate) fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
         if wo.z <= 0.0 { 0.0 } else { warp::cosine_hemisphere_pdf(wi) }
     }
 
-    pub(super) fn sample(&self, wo: Vec3, u: Vec2) -> Option<BsdfSample> {
+    #[inline(always)]
+    pub(crate) fn sample(&self, wo: Vec3, u: Vec2) -> Option<BsdfSample> {
         if wo.z <= 0.0 {
             return None;
         }

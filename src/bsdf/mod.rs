@@ -84,6 +84,7 @@ pub enum Bsdf {
 }
 
 /// Flips a local direction to the other side of the surface.
+#[inline(always)]
 fn flip(v: Vec3) -> Vec3 {
     Vec3::new(v.x, v.y, -v.z)
 }
@@ -161,6 +162,86 @@ impl Bsdf {
             Bsdf::TwoSided(b) => b[usize::from(wo.z < 0.0)].has_smooth_lobe(),
             _ => self.has_smooth_lobe(),
         }
+    }
+}
+
+/// A BSDF that is Lambertian on each side that reflects: `diffuse`, or `twosided` with a
+/// `diffuse` on both sides. The batched path tracer evaluates it for many paths at once, in
+/// branch-free form but with the arithmetic of [`Bsdf`], so the results are bitwise the same.
+#[derive(Clone, Copy, Debug)]
+pub struct DiffuseSides {
+    /// Albedo seen from the front (z > 0).
+    pub front: Rgb,
+    /// Albedo seen from the back, where `two_sided`.
+    pub back: Rgb,
+    /// `twosided`: the back reflects with `back` (else it is black).
+    pub two_sided: bool,
+}
+
+impl DiffuseSides {
+    /// The Lambertian sides of `bsdf`, if it has no other lobes.
+    #[must_use]
+    pub fn of(bsdf: &Bsdf) -> Option<DiffuseSides> {
+        match bsdf {
+            Bsdf::Diffuse(d) => Some(DiffuseSides { front: d.reflectance, back: Rgb::ZERO, two_sided: false }),
+            Bsdf::TwoSided(b) => match &**b {
+                [Bsdf::Diffuse(f), Bsdf::Diffuse(k)] => {
+                    Some(DiffuseSides { front: f.reflectance, back: k.reflectance, two_sided: true })
+                }
+                _ => None,
+            },
+            _ => None,
+        }
+    }
+
+    /// The side of the surface that `wo` (local) sees, as [`Bsdf::TwoSided`] picks it.
+    #[must_use]
+    #[inline(always)]
+    pub fn side(&self, wo: Vec3) -> DiffuseSide {
+        let front = wo.z >= 0.0; // as `Bsdf::TwoSided` decides (NaN: the back)
+        let back = self.two_sided && !front;
+        DiffuseSide { lobe: Diffuse { reflectance: if back { self.back } else { self.front } }, back }
+    }
+}
+
+/// The Lambertian lobe of a [`DiffuseSides`] towards one `wo`, and whether directions are
+/// flipped to reach it (the back of a two-sided BSDF). Its methods are those of [`Bsdf`] for
+/// that `wo`.
+#[derive(Clone, Copy, Debug)]
+pub struct DiffuseSide {
+    /// The lobe.
+    pub lobe: Diffuse,
+    /// Directions are mirrored to the front (`flip`) before the lobe sees them.
+    pub back: bool,
+}
+
+impl DiffuseSide {
+    #[inline(always)]
+    fn orient(&self, v: Vec3) -> Vec3 {
+        Vec3::new(v.x, v.y, if self.back { -v.z } else { v.z })
+    }
+
+    /// [`Bsdf::eval`].
+    #[must_use]
+    #[inline(always)]
+    pub fn eval(&self, wo: Vec3, wi: Vec3) -> Rgb {
+        self.lobe.eval(self.orient(wo), self.orient(wi))
+    }
+
+    /// [`Bsdf::pdf`].
+    #[must_use]
+    #[inline(always)]
+    pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+        self.lobe.pdf(self.orient(wo), self.orient(wi))
+    }
+
+    /// [`Bsdf::sample`] (a Lambertian lobe takes no `u_lobe`).
+    #[must_use]
+    #[inline(always)]
+    pub fn sample(&self, wo: Vec3, u: Vec2) -> Option<BsdfSample> {
+        let mut s = self.lobe.sample(self.orient(wo), u)?;
+        s.wi = self.orient(s.wi);
+        Some(s)
     }
 }
 

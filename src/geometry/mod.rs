@@ -14,6 +14,6 @@ pub use accel::{Accel, Hit};
 pub use bvh::Bvh;
 pub use interaction::SurfaceInteraction;
 pub use packet::{LANES, simd_packets};
-pub use ray::{Ray, offset_origin};
-pub use shape::{AreaSample, Shape, ShapeKind, TriangleMesh};
+pub use ray::{RAY_EPSILON, Ray, offset_origin};
+pub use shape::{AreaSample, EmitterTriangle, Shape, ShapeKind, TriangleMesh};
 pub use triangle::{WatertightRay, intersect_triangle};

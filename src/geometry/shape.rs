@@ -141,6 +141,29 @@ pub struct AreaSample {
     pub pdf: f32,
 }
 
+/// One triangle of an emitting mesh, as [`Shape::sample_area`] samples it: vertices and unit
+/// normal, the normal's sign (`flip_normals`) and the density of the whole shape's area.
+#[derive(Clone, Copy, Debug)]
+pub struct EmitterTriangle {
+    /// p0, p1, p2 and the unit normal of (p1 − p0) × (p2 − p0).
+    pub v: [Vec3; 4],
+    /// −1 where the shape flips its normals, else 1.
+    pub sign: f32,
+    /// 1 / the shape's area.
+    pub pdf: f32,
+}
+
+impl EmitterTriangle {
+    /// A point uniform in the triangle.
+    #[must_use]
+    #[inline(always)]
+    pub fn sample(&self, u: Vec2) -> AreaSample {
+        let [p0, p1, p2, n] = self.v;
+        let b = warp::square_to_uniform_triangle(u);
+        AreaSample { p: p0 * (1.0 - b.x - b.y) + p1 * b.x + p2 * b.y, n: n * self.sign, pdf: self.pdf }
+    }
+}
+
 impl Shape {
     /// A shape; computes its area and, for meshes, the triangle area distribution.
     #[must_use]
@@ -210,12 +233,7 @@ impl Shape {
         let pdf = self.inv_area;
         let flip = if self.flip_normals { -1.0 } else { 1.0 };
         let (p, n) = match &self.kind {
-            ShapeKind::Mesh(_) if !self.emitter_triangles.is_empty() => {
-                let i = self.area_dist.as_ref().map_or(0, |d| d.sample(u_sel));
-                let [p0, p1, p2, n] = self.emitter_triangles[i];
-                let b = warp::square_to_uniform_triangle(u);
-                (p0 * (1.0 - b.x - b.y) + p1 * b.x + p2 * b.y, n)
-            }
+            ShapeKind::Mesh(_) if let Some(tri) = self.emitter_triangle(u_sel) => return tri.sample(u),
             ShapeKind::Mesh(m) => {
                 let i = self.area_dist.as_ref().map_or(0, |d| d.sample(u_sel));
                 let [p0, p1, p2] = m.triangle(i);
@@ -239,5 +257,18 @@ impl Shape {
             }
         };
         AreaSample { p, n: n * flip, pdf }
+    }
+
+    /// The triangle that [`Shape::sample_area`] picks with `u_sel` on an emitting mesh without
+    /// vertex normals (`None` for other shapes).
+    #[must_use]
+    #[inline]
+    pub fn emitter_triangle(&self, u_sel: f32) -> Option<EmitterTriangle> {
+        if self.emitter_triangles.is_empty() {
+            return None;
+        }
+        let i = self.area_dist.as_ref().map_or(0, |d| d.sample(u_sel));
+        let sign = if self.flip_normals { -1.0 } else { 1.0 };
+        Some(EmitterTriangle { v: self.emitter_triangles[i], sign, pdf: self.inv_area })
     }
 }

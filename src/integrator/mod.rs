@@ -1,6 +1,7 @@
 //! Integrators: the one open set in foton, chosen by name from the scene file or `--integrator`.
 //! Each is built from the `<integrator>`'s [`Props`] and rejects properties it does not know.
 
+mod lanes;
 mod path;
 mod photonmapper;
 mod render;

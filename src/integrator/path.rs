@@ -15,13 +15,14 @@
 //! </integrator>
 //! ```
 
+use super::lanes::{Bounce, Lanes};
 use super::{Integrator, RenderOptions, RenderResult, SampleIntegrator, render_samples};
-use crate::bsdf::Bsdf;
 use crate::bsdf::TransportMode;
+use crate::bsdf::{Bsdf, DiffuseSides};
 use crate::geometry::SurfaceInteraction;
-use crate::geometry::{LANES, Ray};
-use crate::light::Light;
-use crate::math::{Rgb, Vec3, power_heuristic};
+use crate::geometry::{EmitterTriangle, LANES, Ray};
+use crate::light::{Light, LightSample};
+use crate::math::{Rgb, Vec2, Vec3, power_heuristic};
 use crate::props::{Props, SceneResult};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
@@ -166,6 +167,11 @@ impl PathIntegrator {
         st.prev_p = si.p;
         st.ray = si.spawn_ray(wi);
         st.depth += 1;
+        self.roulette(st, sampler)
+    }
+
+    /// Russian roulette after a bounce; returns whether the path goes on.
+    fn roulette(&self, st: &mut PathState, sampler: &mut Sampler) -> bool {
         // Russian roulette: continue with q = min(max β · η², 0.95), as Mitsuba.
         let beta_max = st.beta.max_component();
         if beta_max <= 0.0 {
@@ -179,6 +185,40 @@ impl PathIntegrator {
             st.beta *= 1.0 / q;
         }
         true
+    }
+}
+
+impl PathIntegrator {
+    /// A Lambertian bounce at `si` for [`Lanes`]: its random numbers, drawn in the order in
+    /// which `next_event` and `scatter` draw them, and its light. Where the light sample does
+    /// not land on a flat emitting mesh, next-event estimation is done here, one path at a
+    /// time, and returned as `Some(shadow ray, if any)`; the lanes then only sample the BSDF.
+    fn diffuse_bounce(
+        scene: &Scene,
+        st: &PathState,
+        si: SurfaceInteraction,
+        sides: DiffuseSides,
+        sampler: &mut Sampler,
+    ) -> (Bounce, Option<Option<Shadow>>) {
+        let Some((light, u_sel)) = scene.pick_light(sampler.next_1d()) else { unreachable!("lanes need a light") };
+        let u_light = sampler.next_2d();
+        let _u_lobe = sampler.next_1d(); // a Lambertian BSDF has one lobe to choose
+        let u_bsdf = sampler.next_2d();
+        let tri = match light {
+            Light::Area { shape, radiance } => {
+                scene.shapes[*shape as usize].emitter_triangle(u_sel).map(|t| (t, *radiance))
+            }
+            _ => None,
+        };
+        let side = sides.side(si.frame.to_local(si.wo));
+        let done = tri.is_none().then(|| {
+            let wo = si.frame.to_local(si.wo);
+            let sample = light_sample_on(scene, &si, scene.bsdf(&si), wo, light, (u_sel, u_light), (1.0, 1.0));
+            sample.map(|(ray, l)| Shadow { ray, l: st.beta * l })
+        });
+        let unlit = (EmitterTriangle { v: [Vec3::ZERO; 4], sign: 1.0, pdf: 0.0 }, Rgb::ZERO);
+        let (light, radiance) = tri.unwrap_or(unlit);
+        (Bounce { si, side, beta: st.beta, light, radiance, u_light, u_bsdf }, done)
     }
 }
 
@@ -227,6 +267,9 @@ struct Scratch {
     alive: Vec<u32>,
     next: Vec<u32>,
     scattering: Vec<(u32, SurfaceInteraction)>,
+    /// The bounces in `lanes`: path, surface point, and whether the lane's light sample counts.
+    diffuse: Vec<(u32, SurfaceInteraction, bool)>,
+    lanes: Lanes<{ GROUP / 16 }>,
     shadows: Vec<(u32, Shadow)>,
 }
 
@@ -240,7 +283,9 @@ impl PathIntegrator {
         out: &mut [Rgb],
         scratch: &mut Scratch,
     ) {
-        let Scratch { paths, alive, next, scattering, shadows } = scratch;
+        let Scratch { paths, alive, next, scattering, diffuse, lanes, shadows } = scratch;
+        // Lambertian bounces go to `lanes`, whose light samples need a light to pick.
+        let lanes_on = !scene.lights.is_empty() && super::lanes::available();
         paths.clear();
         paths.extend(rays.iter().map(PathState::new));
         alive.clear();
@@ -260,16 +305,48 @@ impl PathIntegrator {
                     scene.accel.intersect_packet(&scene.shapes, &packet[..n], &mut hits[..n]);
                 }
                 scattering.clear();
+                diffuse.clear();
+                shadows.clear();
                 for (&i, hit) in group.iter().zip(&hits) {
                     let st = &mut paths[i as usize];
                     let si = hit.as_ref().map(|h| scene.accel.interaction(&scene.shapes, &st.ray, h));
-                    if self.arrive(scene, st, si.as_ref())
-                        && let Some(si) = si
-                    {
-                        scattering.push((i, si));
+                    if !self.arrive(scene, st, si.as_ref()) {
+                        continue;
+                    }
+                    let Some(si) = si else { continue };
+                    match DiffuseSides::of(scene.bsdf(&si)) {
+                        Some(sides) if lanes_on => {
+                            let (bounce, done) = Self::diffuse_bounce(scene, st, si, sides, &mut samplers[i as usize]);
+                            lanes.set(diffuse.len(), &bounce);
+                            if let Some(shadow) = done {
+                                shadows.extend(shadow.map(|s| (i, s)));
+                            }
+                            let lit = done.is_none();
+                            diffuse.push((i, si, lit));
+                        }
+                        _ => scattering.push((i, si)),
                     }
                 }
-                shadows.clear();
+                lanes.run(diffuse.len(), scene.light_pmf());
+                for (j, (i, si, lit)) in diffuse.iter().enumerate() {
+                    let out = lanes.outcome(j);
+                    if *lit && let Some((ray, l)) = out.shadow {
+                        shadows.push((*i, Shadow { ray, l }));
+                    }
+                    let (st, sampler) = (&mut paths[*i as usize], &mut samplers[*i as usize]);
+                    if let Some((ray, beta, pdf)) = out.next {
+                        // As `scatter` does for a Lambertian sample (η = 1, not a delta lobe).
+                        st.beta = beta;
+                        st.prev_pdf = pdf;
+                        st.prev_delta = false;
+                        st.prev_p = si.p;
+                        st.ray = ray;
+                        st.depth += 1;
+                        if self.roulette(st, sampler) {
+                            next.push(*i);
+                        }
+                    }
+                }
                 for (i, si) in scattering.iter() {
                     let (st, sampler) = (&paths[*i as usize], &mut samplers[*i as usize]);
                     if let Some(s) = Self::next_event(scene, st, si, sampler) {
@@ -326,18 +403,46 @@ fn light_sample(
     bsdf: &Bsdf,
     wo: Vec3,
     sampler: &mut Sampler,
-    (n_l, n_b): (f32, f32),
+    counts: (f32, f32),
 ) -> Option<(Ray, Rgb)> {
     let (light, u) = scene.pick_light(sampler.next_1d())?;
     let u2 = sampler.next_2d();
-    let ls = light.sample_li(&scene.shapes, si.p, u, u2)?;
+    light_sample_on(scene, si, bsdf, wo, light, (u, u2), counts)
+}
+
+/// [`light_sample`] once the light is chosen: `u` picks the point or direction on it.
+fn light_sample_on(
+    scene: &Scene,
+    si: &SurfaceInteraction,
+    bsdf: &Bsdf,
+    wo: Vec3,
+    light: &Light,
+    (u_sel, u): (f32, Vec2),
+    counts: (f32, f32),
+) -> Option<(Ray, Rgb)> {
+    let ls = light.sample_li(&scene.shapes, si.p, u_sel, u)?;
     let wi = si.frame.to_local(ls.wi);
     let f = bsdf.eval(wo, wi, TransportMode::Radiance);
+    weigh_light_sample(scene.light_pmf(), si, &ls, f, bsdf.pdf(wo, wi), counts)
+}
+
+/// The shadow ray of the light sample `ls` at `si` and what it adds when unblocked:
+/// f L_e / p_light weighted by the power heuristic (`pmf`: the probability of the light,
+/// `f` and `bsdf_pdf`: the BSDF's value and density in its direction).
+#[inline(always)]
+pub(super) fn weigh_light_sample(
+    pmf: f32,
+    si: &SurfaceInteraction,
+    ls: &LightSample,
+    f: Rgb,
+    bsdf_pdf: f32,
+    (n_l, n_b): (f32, f32),
+) -> Option<(Ray, Rgb)> {
     if f.is_black() || ls.pdf <= 0.0 || ls.li.is_black() {
         return None;
     }
     let shadow = if ls.distance.is_finite() { si.spawn_ray_to(ls.p, ls.n) } else { si.spawn_ray(ls.wi) };
-    let p_light = scene.light_pmf() * ls.pdf;
-    let w = if ls.is_delta { 1.0 } else { power_heuristic(n_l * p_light, n_b * bsdf.pdf(wo, wi)) };
+    let p_light = pmf * ls.pdf;
+    let w = if ls.is_delta { 1.0 } else { power_heuristic(n_l * p_light, n_b * bsdf_pdf) };
     Some((shadow, f * ls.li * (w / p_light)))
 }

@@ -11,7 +11,7 @@
 //! point and spot `intensity` in W/sr (point power 4π I); constant `radiance` from every
 //! direction.
 
-use crate::geometry::Shape;
+use crate::geometry::{AreaSample, Shape};
 use crate::math::{Frame, INV_FOUR_PI, Mat4, PI, Rgb, Vec2, Vec3, warp};
 
 /// A light source.
@@ -178,20 +178,7 @@ impl Light {
     #[must_use]
     pub fn sample_li(&self, shapes: &[Shape], p: Vec3, u_sel: f32, u: Vec2) -> Option<LightSample> {
         match self {
-            Light::Area { shape, radiance } => {
-                let s = shapes[*shape as usize].sample_area(u_sel, u);
-                let to = s.p - p;
-                let d2 = to.length_squared();
-                let distance = d2.sqrt();
-                let wi = to * (1.0 / distance);
-                let cos_l = s.n.dot(-wi);
-                if cos_l <= 0.0 || distance == 0.0 {
-                    return None;
-                }
-                // Area density → solid angle: p_ω = p_A d² / cos θ_l.
-                let pdf = s.pdf * d2 / cos_l;
-                Some(LightSample { wi, p: s.p, n: Some(s.n), distance, li: *radiance, pdf, is_delta: false })
-            }
+            Light::Area { shape, radiance } => area_li(shapes[*shape as usize].sample_area(u_sel, u), p, *radiance),
             Light::Point { position, intensity } => {
                 let to = *position - p;
                 let d2 = to.length_squared();
@@ -263,6 +250,24 @@ impl Light {
             Light::Point { .. } | Light::Spot { .. } => 0.0,
         }
     }
+}
+
+/// The incident light at `p` from the point `s` of an area light of radiance `radiance`
+/// (`None` when `p` sees its back).
+#[must_use]
+#[inline(always)]
+pub fn area_li(s: AreaSample, p: Vec3, radiance: Rgb) -> Option<LightSample> {
+    let to = s.p - p;
+    let d2 = to.length_squared();
+    let distance = d2.sqrt();
+    let wi = to * (1.0 / distance);
+    let cos_l = s.n.dot(-wi);
+    if cos_l <= 0.0 || distance == 0.0 {
+        return None;
+    }
+    // Area density → solid angle: p_ω = p_A d² / cos θ_l.
+    let pdf = s.pdf * d2 / cos_l;
+    Some(LightSample { wi, p: s.p, n: Some(s.n), distance, li: radiance, pdf, is_delta: false })
 }
 
 #[cfg(test)]

@@ -1,0 +1,486 @@
+//! Lambertian bounces of many paths at once. Where a batched path ([`super::path`]) stands on a
+//! diffuse surface and its light sample falls on a flat emitting mesh, next-event estimation
+//! and BSDF sampling are the same few dozen multiplications, square roots and comparisons for
+//! every path: this module runs them over a group's paths in structure-of-arrays form, 16
+//! lanes per loop, which the compiler turns into one SIMD instruction per operation (AVX-512
+//! where the CPU has it, checked at run time). Each lane calls the scalar functions that the
+//! one-path loop calls, so the results are bitwise the same; only the branches become selects.
+
+use crate::bsdf::DiffuseSide;
+use crate::geometry::{EmitterTriangle, Ray, SurfaceInteraction};
+use crate::math::{Rgb, Vec2, Vec3};
+
+/// Lanes per loop: one AVX-512 register of `f32`.
+const W: usize = 16;
+
+/// Three components of `W` vectors or colours.
+#[derive(Clone, Copy, Default)]
+struct V3 {
+    x: [f32; W],
+    y: [f32; W],
+    z: [f32; W],
+}
+
+impl V3 {
+    #[inline(always)]
+    fn get(&self, k: usize) -> Vec3 {
+        Vec3::new(self.x[k], self.y[k], self.z[k])
+    }
+    #[inline(always)]
+    fn set(&mut self, k: usize, v: Vec3) {
+        (self.x[k], self.y[k], self.z[k]) = (v.x, v.y, v.z);
+    }
+    #[inline(always)]
+    fn rgb(&self, k: usize) -> Rgb {
+        Rgb::new(self.x[k], self.y[k], self.z[k])
+    }
+    #[inline(always)]
+    fn set_rgb(&mut self, k: usize, c: Rgb) {
+        (self.x[k], self.y[k], self.z[k]) = (c.r, c.g, c.b);
+    }
+}
+
+/// One diffuse bounce of a path, its inputs and results: what [`Lanes::set`] fills and
+/// [`Lanes::run`] computes.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Bounce {
+    /// The surface point (only `p`, `ng`, `frame` and `wo` are used).
+    pub si: SurfaceInteraction,
+    /// Its BSDF's side towards `wo`.
+    pub side: DiffuseSide,
+    /// The path's throughput β.
+    pub beta: Rgb,
+    /// The light sample's triangle and the radiance of its light.
+    pub light: EmitterTriangle,
+    pub radiance: Rgb,
+    /// The random numbers of the light sample's point and of the BSDF sample.
+    pub u_light: Vec2,
+    pub u_bsdf: Vec2,
+}
+
+/// What a bounce gives: the shadow ray and what it adds to L when unblocked (if the light
+/// sample counts), and the next ray and throughput (if the BSDF sample does).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Outcome {
+    pub shadow: Option<(Ray, Rgb)>,
+    pub next: Option<(Ray, Rgb, f32)>,
+}
+
+/// `W` bounces in structure-of-arrays form; masks hold lane k in bit k.
+#[derive(Clone, Copy, Default)]
+struct Chunk {
+    // Inputs.
+    p: V3,
+    ng: V3,
+    s: V3,
+    t: V3,
+    n: V3,
+    wo: V3,
+    albedo: V3,
+    back: u16,
+    beta: V3,
+    tri: [V3; 4],
+    sign: [f32; W],
+    tri_pdf: [f32; W],
+    radiance: V3,
+    u_light: [[f32; W]; 2],
+    u_bsdf: [[f32; W]; 2],
+    // Results.
+    shadow_ok: u16,
+    shadow_o: V3,
+    shadow_d: V3,
+    shadow_tmax: [f32; W],
+    shadow_l: V3,
+    next_ok: u16,
+    next_o: V3,
+    next_d: V3,
+    next_beta: V3,
+    next_pdf: [f32; W],
+}
+
+/// Up to `N` × 16 diffuse bounces, computed together.
+pub(super) struct Lanes<const N: usize> {
+    chunks: Box<[Chunk; N]>,
+}
+
+impl<const N: usize> Default for Lanes<N> {
+    fn default() -> Self {
+        Lanes { chunks: Box::new([Chunk::default(); N]) }
+    }
+}
+
+/// True when [`Lanes::run`] can run here (it needs AVX-512).
+#[must_use]
+pub(super) fn available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return is_x86_feature_detected!("avx512f");
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
+impl<const N: usize> Lanes<N> {
+    /// Puts `b` into lane `j`.
+    pub fn set(&mut self, j: usize, b: &Bounce) {
+        let (c, k) = (&mut self.chunks[j / W], j % W);
+        c.p.set(k, b.si.p);
+        c.ng.set(k, b.si.ng);
+        c.s.set(k, b.si.frame.s);
+        c.t.set(k, b.si.frame.t);
+        c.n.set(k, b.si.frame.n);
+        c.wo.set(k, b.si.wo);
+        c.albedo.set_rgb(k, b.side.lobe.reflectance);
+        c.back = (c.back & !(1 << k)) | u16::from(b.side.back) << k;
+        c.beta.set_rgb(k, b.beta);
+        for (tri, v) in c.tri.iter_mut().zip(b.light.v) {
+            tri.set(k, v);
+        }
+        c.sign[k] = b.light.sign;
+        c.tri_pdf[k] = b.light.pdf;
+        c.radiance.set_rgb(k, b.radiance);
+        [c.u_light[0][k], c.u_light[1][k]] = b.u_light.to_array();
+        [c.u_bsdf[0][k], c.u_bsdf[1][k]] = b.u_bsdf.to_array();
+    }
+
+    /// The outcome of lane `j` after [`Lanes::run`].
+    #[must_use]
+    pub fn outcome(&self, j: usize) -> Outcome {
+        let (c, k) = (&self.chunks[j / W], j % W);
+        let ray = |o: &V3, d: &V3, tmax| Ray { o: o.get(k), d: d.get(k), tmax };
+        let shadow =
+            (c.shadow_ok >> k & 1 != 0).then(|| (ray(&c.shadow_o, &c.shadow_d, c.shadow_tmax[k]), c.shadow_l.rgb(k)));
+        let next = (c.next_ok >> k & 1 != 0)
+            .then(|| (ray(&c.next_o, &c.next_d, f32::INFINITY), c.next_beta.rgb(k), c.next_pdf[k]));
+        Outcome { shadow, next }
+    }
+
+    /// Computes the first `n` lanes: `pmf` is the probability of picking the sampled light.
+    ///
+    /// # Panics
+    /// Where [`available`] is false.
+    pub fn run(&mut self, n: usize, pmf: f32) {
+        assert!(available(), "Lanes::run needs AVX-512");
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: the CPU has the features that `avx512::run` is compiled for.
+        unsafe {
+            avx512::run(&mut self.chunks[..n.div_ceil(W)], pmf);
+        }
+    }
+}
+
+/// The kernels: each line is the scalar code's arithmetic on 16 lanes, in the same order, so
+/// that every lane's result is bitwise that of the scalar functions named in the comments.
+#[cfg(target_arch = "x86_64")]
+mod avx512 {
+    use super::{Chunk, V3, W};
+    use crate::geometry::RAY_EPSILON;
+    use crate::math::warp::{COS_QUARTER, SIN_QUARTER};
+    use crate::math::{INV_PI, PI};
+    use std::arch::x86_64::*;
+    use std::ops::{Add, BitAnd, Div, Mul, Neg, Not, Sub};
+
+    // The wrappers below run AVX-512 instructions: they are only used under `run`, which is
+    // compiled for AVX-512 and called only where the CPU has it.
+
+    /// 16 `f32` lanes.
+    #[derive(Clone, Copy)]
+    struct F(__m512);
+
+    /// 16 lane flags.
+    #[derive(Clone, Copy)]
+    struct M(__mmask16);
+
+    macro_rules! binary {
+        ($trait:ident, $method:ident, $intrinsic:ident) => {
+            impl $trait for F {
+                type Output = F;
+                #[inline(always)]
+                fn $method(self, o: F) -> F {
+                    // SAFETY: see above.
+                    F(unsafe { $intrinsic(self.0, o.0) })
+                }
+            }
+        };
+    }
+    binary!(Add, add, _mm512_add_ps);
+    binary!(Sub, sub, _mm512_sub_ps);
+    binary!(Mul, mul, _mm512_mul_ps);
+    binary!(Div, div, _mm512_div_ps);
+
+    impl Neg for F {
+        type Output = F;
+        #[inline(always)]
+        fn neg(self) -> F {
+            // SAFETY: see above. Flips the sign bit, as scalar negation does.
+            F(unsafe {
+                _mm512_castsi512_ps(_mm512_xor_si512(_mm512_castps_si512(self.0), _mm512_set1_epi32(i32::MIN)))
+            })
+        }
+    }
+
+    impl BitAnd for M {
+        type Output = M;
+        #[inline(always)]
+        fn bitand(self, o: M) -> M {
+            M(self.0 & o.0)
+        }
+    }
+
+    impl Not for M {
+        type Output = M;
+        #[inline(always)]
+        fn not(self) -> M {
+            M(!self.0)
+        }
+    }
+
+    macro_rules! compare {
+        ($method:ident, $predicate:ident) => {
+            #[inline(always)]
+            fn $method(self, o: F) -> M {
+                // SAFETY: see above.
+                M(unsafe { _mm512_cmp_ps_mask::<$predicate>(self.0, o.0) })
+            }
+        };
+    }
+
+    impl F {
+        #[inline(always)]
+        fn splat(x: f32) -> F {
+            // SAFETY: see above.
+            F(unsafe { _mm512_set1_ps(x) })
+        }
+        #[inline(always)]
+        fn load(a: &[f32; W]) -> F {
+            // SAFETY: see above; `a` holds 16 floats.
+            F(unsafe { _mm512_loadu_ps(a.as_ptr()) })
+        }
+        #[inline(always)]
+        fn store(self, a: &mut [f32; W]) {
+            // SAFETY: see above; `a` holds 16 floats.
+            unsafe { _mm512_storeu_ps(a.as_mut_ptr(), self.0) }
+        }
+        #[inline(always)]
+        fn sqrt(self) -> F {
+            // SAFETY: see above.
+            F(unsafe { _mm512_sqrt_ps(self.0) })
+        }
+        #[inline(always)]
+        fn abs(self) -> F {
+            // SAFETY: see above.
+            F(unsafe {
+                _mm512_castsi512_ps(_mm512_and_si512(_mm512_castps_si512(self.0), _mm512_set1_epi32(i32::MAX)))
+            })
+        }
+        /// `f32::max`: the other operand where one is NaN.
+        #[inline(always)]
+        fn max_num(self, o: F) -> F {
+            // SAFETY: see above. `max_ps` gives `o` where either is NaN; keep `self` where `o` is.
+            F(unsafe { _mm512_mask_mov_ps(_mm512_max_ps(self.0, o.0), o.is_nan().0, self.0) })
+        }
+        compare!(eq, _CMP_EQ_OQ);
+        compare!(gt, _CMP_GT_OQ);
+        compare!(le, _CMP_LE_OQ);
+        compare!(ge, _CMP_GE_OQ);
+        compare!(lt, _CMP_LT_OQ);
+        #[inline(always)]
+        fn is_nan(self) -> M {
+            // SAFETY: see above.
+            M(unsafe { _mm512_cmp_ps_mask::<_CMP_UNORD_Q>(self.0, self.0) })
+        }
+        /// `f32::is_finite`: |x| < ∞.
+        #[inline(always)]
+        fn is_finite(self) -> M {
+            self.abs().lt(F::splat(f32::INFINITY))
+        }
+        /// `f32::is_infinite`: |x| = ∞.
+        #[inline(always)]
+        fn is_infinite(self) -> M {
+            self.abs().eq(F::splat(f32::INFINITY))
+        }
+    }
+
+    /// `if m { a } else { b }` per lane.
+    #[inline(always)]
+    fn select(m: M, a: F, b: F) -> F {
+        // SAFETY: see above.
+        F(unsafe { _mm512_mask_blend_ps(m.0, b.0, a.0) })
+    }
+
+    /// 16 vectors or colours.
+    #[derive(Clone, Copy)]
+    struct V {
+        x: F,
+        y: F,
+        z: F,
+    }
+
+    impl V {
+        #[inline(always)]
+        fn load(v: &V3) -> V {
+            V { x: F::load(&v.x), y: F::load(&v.y), z: F::load(&v.z) }
+        }
+        #[inline(always)]
+        fn store(self, v: &mut V3) {
+            self.x.store(&mut v.x);
+            self.y.store(&mut v.y);
+            self.z.store(&mut v.z);
+        }
+        #[inline(always)]
+        fn dot(self, o: V) -> F {
+            self.x * o.x + self.y * o.y + self.z * o.z
+        }
+        #[inline(always)]
+        fn scale(self, s: F) -> V {
+            V { x: self.x * s, y: self.y * s, z: self.z * s }
+        }
+        #[inline(always)]
+        fn mul(self, o: V) -> V {
+            V { x: self.x * o.x, y: self.y * o.y, z: self.z * o.z }
+        }
+        #[inline(always)]
+        fn add(self, o: V) -> V {
+            V { x: self.x + o.x, y: self.y + o.y, z: self.z + o.z }
+        }
+        #[inline(always)]
+        fn sub(self, o: V) -> V {
+            V { x: self.x - o.x, y: self.y - o.y, z: self.z - o.z }
+        }
+        #[inline(always)]
+        fn neg(self) -> V {
+            V { x: -self.x, y: -self.y, z: -self.z }
+        }
+        #[inline(always)]
+        fn select(m: M, a: V, b: V) -> V {
+            V { x: select(m, a.x, b.x), y: select(m, a.y, b.y), z: select(m, a.z, b.z) }
+        }
+        /// `Rgb::is_black`.
+        #[inline(always)]
+        fn is_black(self) -> M {
+            let zero = F::splat(0.0);
+            self.x.eq(zero) & self.y.eq(zero) & self.z.eq(zero)
+        }
+    }
+
+    /// `Frame::to_local`.
+    #[inline(always)]
+    fn to_local(v: V, frame: &[V; 3]) -> V {
+        V { x: v.dot(frame[0]), y: v.dot(frame[1]), z: v.dot(frame[2]) }
+    }
+
+    /// `offset_origin`.
+    #[inline(always)]
+    fn offset_origin(p: V, n: V, d: V) -> V {
+        let max = |a: F, b: F| select(a.gt(b), a, b);
+        let scale = F::splat(RAY_EPSILON) * (F::splat(1.0) + max(max(p.x.abs(), p.y.abs()), p.z.abs()));
+        let offset = n.scale(scale);
+        V::select(n.dot(d).ge(F::splat(0.0)), p.add(offset), p.sub(offset))
+    }
+
+    /// `power_heuristic`.
+    #[inline(always)]
+    fn power_heuristic(a: F, b: F) -> F {
+        let (a2, b2) = (a * a, b * b);
+        let fallback = select(a2.is_infinite(), F::splat(1.0), F::splat(0.0));
+        select((a2 + b2).gt(F::splat(0.0)) & a2.is_finite(), a2 / (a2 + b2), fallback)
+    }
+
+    /// Next-event estimation and BSDF sampling of every lane of every chunk.
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn run(chunks: &mut [Chunk], pmf: f32) {
+        for c in chunks {
+            light(c, pmf);
+            bsdf(c);
+        }
+    }
+
+    /// `path::light_sample` on an emitting triangle, with the Lambertian side of the BSDF.
+    #[inline(always)]
+    fn light(c: &mut Chunk, pmf: f32) {
+        let (zero, one) = (F::splat(0.0), F::splat(1.0));
+        let (p, ng, wo) = (V::load(&c.p), V::load(&c.ng), V::load(&c.wo));
+        let frame = [V::load(&c.s), V::load(&c.t), V::load(&c.n)];
+        let wo_l = to_local(wo, &frame);
+        // EmitterTriangle::sample: b = (1 − √(1 − u₁), u₂ √(1 − u₁)).
+        let (u1, u2) = (F::load(&c.u_light[0]), F::load(&c.u_light[1]));
+        let root = (one - u1).sqrt();
+        let (b1, b2) = (one - root, u2 * root);
+        let [p0, p1, p2, tri_n] = [0, 1, 2, 3].map(|v| V::load(&c.tri[v]));
+        let lp = p0.scale(one - b1 - b2).add(p1.scale(b1)).add(p2.scale(b2));
+        let ln = tri_n.scale(F::load(&c.sign));
+        // area_li: direction, distance and solid-angle density.
+        let to = lp.sub(p);
+        let d2 = to.dot(to);
+        let distance = d2.sqrt();
+        let wi = to.scale(one / distance);
+        let cos_l = ln.dot(wi.neg());
+        let mut ok = !(cos_l.le(zero)) & !(distance.eq(zero));
+        let pdf_light = F::load(&c.tri_pdf) * d2 / cos_l;
+        // DiffuseSide::eval and ::pdf in the direction wi.
+        let wi_l = to_local(wi, &frame);
+        let back = M(c.back);
+        let (zo, zi) = (select(back, -wo_l.z, wo_l.z), select(back, -wi_l.z, wi_l.z));
+        let lit = !(zo.le(zero)) & !(zi.le(zero));
+        let albedo = V::load(&c.albedo);
+        let f = V::select(lit, albedo.scale(F::splat(INV_PI) * zi), V { x: zero, y: zero, z: zero });
+        let bsdf_pdf = select(!(zo.le(zero)) & zi.gt(zero), zi * F::splat(INV_PI), zero);
+        // weigh_light_sample.
+        let radiance = V::load(&c.radiance);
+        ok = ok & !f.is_black() & !(pdf_light.le(zero)) & !radiance.is_black();
+        // spawn_ray_to(lp, ln), or spawn_ray(wi) where the distance is infinite.
+        let d = lp.sub(p);
+        let o = offset_origin(p, ng, d);
+        let end = offset_origin(lp, ln, d.neg());
+        let span = end.sub(o);
+        let dist = span.dot(span).sqrt();
+        let finite = distance.is_finite();
+        let shadow_o = V::select(finite, o, offset_origin(p, ng, wi));
+        let shadow_d = V::select(finite, span.scale(one / dist), wi);
+        let tmax = select(finite, dist * F::splat(1.0 - 1e-4), F::splat(f32::INFINITY));
+        let p_light = F::splat(pmf) * pdf_light;
+        let w = power_heuristic(p_light, bsdf_pdf);
+        let l = f.mul(radiance).scale(w / p_light);
+        c.shadow_ok = ok.0;
+        shadow_o.store(&mut c.shadow_o);
+        shadow_d.store(&mut c.shadow_d);
+        tmax.store(&mut c.shadow_tmax);
+        V::load(&c.beta).mul(l).store(&mut c.shadow_l);
+    }
+
+    /// `DiffuseSide::sample` (the concentric map and Malley's method of `warp`), then the ray.
+    #[inline(always)]
+    fn bsdf(c: &mut Chunk) {
+        let (zero, one) = (F::splat(0.0), F::splat(1.0));
+        let (p, ng, wo) = (V::load(&c.p), V::load(&c.ng), V::load(&c.wo));
+        let frame = [V::load(&c.s), V::load(&c.t), V::load(&c.n)];
+        let back = M(c.back);
+        let wo_l = to_local(wo, &frame);
+        let front_lit = !(select(back, -wo_l.z, wo_l.z).le(zero));
+        // concentric_polar: a = 2u − 1, the wedge |a_x| > |a_y| or the other.
+        let two = F::splat(2.0);
+        let (ax, ay) = (two * F::load(&c.u_bsdf[0]) - one, two * F::load(&c.u_bsdf[1]) - one);
+        let centre = ax.eq(zero) & ay.eq(zero);
+        let wedge = ax.abs().gt(ay.abs());
+        let (r, other) = (select(wedge, ax, ay), select(wedge, ay, ax));
+        // sin_cos_quarter(π/4 · other / r).
+        let theta = F::splat(PI / 4.0) * (other / r);
+        let ([s1, s2, s3], [c1, c2, c3]) = (SIN_QUARTER.map(F::splat), COS_QUARTER.map(F::splat));
+        let x2 = theta * theta;
+        let sin = theta + theta * x2 * (s1 + x2 * (s2 + x2 * s3));
+        let cos = one - F::splat(0.5) * x2 + x2 * x2 * (c1 + x2 * (c2 + x2 * c3));
+        let r = select(centre, zero, r);
+        let cos_phi = select(centre, one, select(wedge, cos, sin));
+        let sin_phi = select(centre, zero, select(wedge, sin, cos));
+        // square_to_cosine_hemisphere and its pdf.
+        let z = (one - r * r).max_num(zero).sqrt();
+        let pdf = select(z.gt(zero), z * F::splat(INV_PI), zero);
+        let ok = front_lit & !(pdf.le(zero));
+        let wi = V { x: r * cos_phi, y: r * sin_phi, z: select(back, -z, z) };
+        // Frame::to_world and spawn_ray.
+        let d = frame[0].scale(wi.x).add(frame[1].scale(wi.y)).add(frame[2].scale(wi.z));
+        c.next_ok = ok.0;
+        offset_origin(p, ng, d).store(&mut c.next_o);
+        d.store(&mut c.next_d);
+        V::load(&c.beta).mul(V::load(&c.albedo)).store(&mut c.next_beta);
+        pdf.store(&mut c.next_pdf);
+    }
+}
