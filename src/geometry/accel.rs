@@ -199,6 +199,21 @@ impl Accel {
         Some(Hit { t, shape: shape as u32, prim: 0, b: Vec2::ZERO, slot: slot as u32 })
     }
 
+    /// The vertices and geometric normal (before `flip_normals`) of the triangle of `hit`, as
+    /// [`Accel::interaction`] takes them, where it lies on a mesh without vertex normals (whose
+    /// shading normal is the geometric one); `None` for other hits.
+    #[must_use]
+    #[inline]
+    pub fn flat_triangle(&self, shapes: &[Shape], hit: &Hit) -> Option<([Vec3; 3], Vec3)> {
+        match &shapes[hit.shape as usize].kind {
+            ShapeKind::Mesh(m) if m.normals.is_empty() => {
+                let slot = hit.slot as usize;
+                Some((self.tris[slot / PACKET].get(slot % PACKET), self.normals[slot]))
+            }
+            _ => None,
+        }
+    }
+
     /// The surface interaction of `hit` (position, normals, shading frame).
     #[must_use]
     pub fn interaction(&self, shapes: &[Shape], ray: &Ray, hit: &Hit) -> SurfaceInteraction {

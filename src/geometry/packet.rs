@@ -65,9 +65,10 @@ pub fn simd_packets() -> bool {
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
     use super::super::bvh::{EMPTY, STACK};
+    use super::super::triangle::Triangle4;
     use super::super::{Accel, Ray, Shape};
     use super::{ANALYTIC, Hit, LANES, PACKET};
-    use crate::math::Vec2;
+    use crate::math::{Vec2, Vec3, Vec4};
     use std::arch::x86_64::*;
 
     /// AVX-512 F is all the kernels use.
@@ -260,6 +261,17 @@ mod avx512 {
         hit
     }
 
+    /// The triangle in `lane` of `t`, read one float at a time: left to itself, the compiler
+    /// gathers the nine floats into a vector and spills it to the stack to broadcast them,
+    /// which stalls the triangle test on the gather.
+    #[inline(always)]
+    fn vertices(t: &Triangle4, lane: usize) -> [Vec3; 3] {
+        // SAFETY: reads of floats inside `t`.
+        let read = |c: &Vec4| unsafe { std::ptr::read_volatile(&c.as_ref()[lane]) };
+        let at = |p: &[Vec4; 3]| Vec3::new(read(&p[0]), read(&p[1]), read(&p[2]));
+        [at(&t.p0), at(&t.p1), at(&t.p2)]
+    }
+
     /// Tests the leaf of slots `first..first + count` against the lanes `mask`; returns the
     /// lanes that hit something in it.
     #[target_feature(enable = "avx512f")]
@@ -276,7 +288,7 @@ mod avx512 {
         for slot in first..first + count {
             let (k, lane) = (slot as usize / PACKET, slot as usize % PACKET);
             if accel.analytic[k] & (1 << lane) == 0 {
-                hits |= triangle(p, best, accel.tris[k].get(lane), slot, mask);
+                hits |= triangle(p, best, vertices(&accel.tris[k], lane), slot, mask);
                 continue;
             }
             // Analytic shapes, lane by lane.

@@ -1,16 +1,17 @@
-//! Lambertian bounces of many paths at once. Where a batched path ([`super::path`]) stands on a
-//! diffuse surface and its light sample falls on a flat emitting mesh, next-event estimation
-//! and BSDF sampling are the same few dozen multiplications, square roots and comparisons for
-//! every path: this module runs them over a group's paths in structure-of-arrays form, 16
-//! lanes per loop, which the compiler turns into one SIMD instruction per operation (AVX-512
-//! where the CPU has it, checked at run time). Each lane calls the scalar functions that the
-//! one-path loop calls, so the results are bitwise the same; only the branches become selects.
+//! Lambertian bounces of many paths at once. Where a batched path ([`super::path`]) hits a
+//! flat Lambertian triangle, its arrival (the emission seen there, weighted by MIS), its
+//! next-event estimation when the light sample falls on a flat emitting mesh, and its BSDF
+//! sample are the same few dozen multiplications, square roots and comparisons for every path:
+//! this module runs them over a group's paths in structure-of-arrays form, 16 lanes per AVX-512
+//! instruction (where the CPU has it, checked at run time). Each kernel is the arithmetic of
+//! the scalar functions named in its comments in the same order, so every lane's result is
+//! bitwise that of the one-path loop; only the branches become selects.
 
-use crate::bsdf::DiffuseSide;
-use crate::geometry::{EmitterTriangle, Ray, SurfaceInteraction};
+use crate::bsdf::DiffuseSides;
+use crate::geometry::{EmitterTriangle, Ray};
 use crate::math::{Rgb, Vec2, Vec3};
 
-/// Lanes per loop: one AVX-512 register of `f32`.
+/// Lanes per kernel call: one AVX-512 register of `f32`.
 const W: usize = 16;
 
 /// Three components of `W` vectors or colours.
@@ -40,52 +41,96 @@ impl V3 {
     }
 }
 
-/// One diffuse bounce of a path, its inputs and results: what [`Lanes::set`] fills and
-/// [`Lanes::run`] computes.
+/// Sets or clears bit `k` of `mask`.
+#[inline(always)]
+fn set_bit(mask: &mut u16, k: usize, on: bool) {
+    *mask = (*mask & !(1 << k)) | u16::from(on) << k;
+}
+
+/// A path's arrival on a flat Lambertian triangle: what `Accel::interaction` and
+/// `PathIntegrator::arrive` read.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Arrival {
+    /// The ray's direction.
+    pub d: Vec3,
+    /// The hit's barycentrics of vertices 1 and 2.
+    pub b: Vec2,
+    /// The triangle and its unit geometric normal before `flip_normals`.
+    pub tri: [Vec3; 3],
+    pub ng: Vec3,
+    /// −1 where the shape flips its normals, else 1.
+    pub sign: f32,
+    /// The shape's BSDF.
+    pub sides: DiffuseSides,
+    /// The radiance and area of the shape's area light, where the path is to see it (not for
+    /// camera rays with `hide_emitters`).
+    pub emitter: Option<(Rgb, f32)>,
+    /// The path: throughput, and its previous bounce's pdf, kind and point.
+    pub beta: Rgb,
+    pub prev_pdf: f32,
+    pub prev_delta: bool,
+    pub prev_p: Vec3,
+}
+
+/// What a path that goes on from its arrival draws for next-event estimation and BSDF
+/// sampling; `light` is the emitting triangle picked (`None`: the light sample is not taken in
+/// the lanes).
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Bounce {
-    /// The surface point (only `p`, `ng`, `frame` and `wo` are used).
-    pub si: SurfaceInteraction,
-    /// Its BSDF's side towards `wo`.
-    pub side: DiffuseSide,
-    /// The path's throughput β.
-    pub beta: Rgb,
-    /// The light sample's triangle and the radiance of its light.
-    pub light: EmitterTriangle,
-    pub radiance: Rgb,
-    /// The random numbers of the light sample's point and of the BSDF sample.
+    pub light: Option<(EmitterTriangle, Rgb)>,
     pub u_light: Vec2,
     pub u_bsdf: Vec2,
 }
 
-/// What a bounce gives: the shadow ray and what it adds to L when unblocked (if the light
-/// sample counts), and the next ray and throughput (if the BSDF sample does).
+/// What a lane gives: the emission it adds to L (MIS-weighted, times β) if it saw any, the
+/// surface point, and, where a [`Bounce`] was set, the shadow ray with what it adds to L when
+/// unblocked (if the light sample counts) and the next ray, throughput and pdf (if the BSDF
+/// sample does).
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Outcome {
+    pub emitted: Option<Rgb>,
+    pub p: Vec3,
     pub shadow: Option<(Ray, Rgb)>,
     pub next: Option<(Ray, Rgb, f32)>,
 }
 
-/// `W` bounces in structure-of-arrays form; masks hold lane k in bit k.
+/// `W` lanes in structure-of-arrays form; masks hold lane k in bit k.
 #[derive(Clone, Copy, Default)]
 struct Chunk {
-    // Inputs.
-    p: V3,
+    // Arrival.
+    d: V3,
+    b: [[f32; W]; 2],
+    tri: [V3; 3],
     ng: V3,
+    sign: [f32; W],
+    front: V3,
+    back: V3,
+    two_sided: u16,
+    emits: u16,
+    emitted_radiance: V3,
+    area: [f32; W],
+    beta: V3,
+    prev_pdf: [f32; W],
+    prev_delta: u16,
+    prev_p: V3,
+    // Bounce.
+    lit: u16,
+    light: [V3; 4],
+    light_sign: [f32; W],
+    light_pdf: [f32; W],
+    radiance: V3,
+    u_light: [[f32; W]; 2],
+    u_bsdf: [[f32; W]; 2],
+    // The surface point, from the arrival kernel to the others.
+    p: V3,
+    ngf: V3,
     s: V3,
     t: V3,
     n: V3,
     wo: V3,
-    albedo: V3,
-    back: u16,
-    beta: V3,
-    tri: [V3; 4],
-    sign: [f32; W],
-    tri_pdf: [f32; W],
-    radiance: V3,
-    u_light: [[f32; W]; 2],
-    u_bsdf: [[f32; W]; 2],
     // Results.
+    emitted: u16,
+    le: V3,
     shadow_ok: u16,
     shadow_o: V3,
     shadow_d: V3,
@@ -98,7 +143,7 @@ struct Chunk {
     next_pdf: [f32; W],
 }
 
-/// Up to `N` × 16 diffuse bounces, computed together.
+/// Up to `N` × 16 lanes, computed together.
 pub(super) struct Lanes<const N: usize> {
     chunks: Box<[Chunk; N]>,
 }
@@ -119,41 +164,65 @@ pub(super) fn available() -> bool {
 }
 
 impl<const N: usize> Lanes<N> {
-    /// Puts `b` into lane `j`.
-    pub fn set(&mut self, j: usize, b: &Bounce) {
+    /// Puts the arrival `a` into lane `j`.
+    #[inline]
+    pub fn arrive(&mut self, j: usize, a: &Arrival) {
         let (c, k) = (&mut self.chunks[j / W], j % W);
-        c.p.set(k, b.si.p);
-        c.ng.set(k, b.si.ng);
-        c.s.set(k, b.si.frame.s);
-        c.t.set(k, b.si.frame.t);
-        c.n.set(k, b.si.frame.n);
-        c.wo.set(k, b.si.wo);
-        c.albedo.set_rgb(k, b.side.lobe.reflectance);
-        c.back = (c.back & !(1 << k)) | u16::from(b.side.back) << k;
-        c.beta.set_rgb(k, b.beta);
-        for (tri, v) in c.tri.iter_mut().zip(b.light.v) {
+        c.d.set(k, a.d);
+        [c.b[0][k], c.b[1][k]] = a.b.to_array();
+        for (tri, v) in c.tri.iter_mut().zip(a.tri) {
             tri.set(k, v);
         }
-        c.sign[k] = b.light.sign;
-        c.tri_pdf[k] = b.light.pdf;
-        c.radiance.set_rgb(k, b.radiance);
+        c.ng.set(k, a.ng);
+        c.sign[k] = a.sign;
+        c.front.set_rgb(k, a.sides.front);
+        c.back.set_rgb(k, a.sides.back);
+        set_bit(&mut c.two_sided, k, a.sides.two_sided);
+        set_bit(&mut c.emits, k, a.emitter.is_some());
+        let (radiance, area) = a.emitter.unwrap_or((Rgb::ZERO, 1.0));
+        c.emitted_radiance.set_rgb(k, radiance);
+        c.area[k] = area;
+        c.beta.set_rgb(k, a.beta);
+        c.prev_pdf[k] = a.prev_pdf;
+        set_bit(&mut c.prev_delta, k, a.prev_delta);
+        c.prev_p.set(k, a.prev_p);
+    }
+
+    /// Puts the bounce `b` into lane `j` (after its arrival).
+    #[inline]
+    pub fn bounce(&mut self, j: usize, b: &Bounce) {
+        let (c, k) = (&mut self.chunks[j / W], j % W);
+        set_bit(&mut c.lit, k, b.light.is_some());
+        let (tri, radiance) =
+            b.light.unwrap_or((EmitterTriangle { v: [Vec3::ZERO; 4], sign: 1.0, pdf: 0.0 }, Rgb::ZERO));
+        for (light, v) in c.light.iter_mut().zip(tri.v) {
+            light.set(k, v);
+        }
+        c.light_sign[k] = tri.sign;
+        c.light_pdf[k] = tri.pdf;
+        c.radiance.set_rgb(k, radiance);
         [c.u_light[0][k], c.u_light[1][k]] = b.u_light.to_array();
         [c.u_bsdf[0][k], c.u_bsdf[1][k]] = b.u_bsdf.to_array();
     }
 
-    /// The outcome of lane `j` after [`Lanes::run`].
+    /// The outcome of lane `j` after [`Lanes::run`]; `shadow` and `next` only mean something
+    /// where [`Lanes::bounce`] was called.
     #[must_use]
+    #[inline]
     pub fn outcome(&self, j: usize) -> Outcome {
         let (c, k) = (&self.chunks[j / W], j % W);
+        let on = |mask: u16| mask >> k & 1 != 0;
         let ray = |o: &V3, d: &V3, tmax| Ray { o: o.get(k), d: d.get(k), tmax };
-        let shadow =
-            (c.shadow_ok >> k & 1 != 0).then(|| (ray(&c.shadow_o, &c.shadow_d, c.shadow_tmax[k]), c.shadow_l.rgb(k)));
-        let next = (c.next_ok >> k & 1 != 0)
-            .then(|| (ray(&c.next_o, &c.next_d, f32::INFINITY), c.next_beta.rgb(k), c.next_pdf[k]));
-        Outcome { shadow, next }
+        Outcome {
+            emitted: on(c.emitted).then(|| c.le.rgb(k)),
+            p: c.p.get(k),
+            shadow: on(c.shadow_ok & c.lit)
+                .then(|| (ray(&c.shadow_o, &c.shadow_d, c.shadow_tmax[k]), c.shadow_l.rgb(k))),
+            next: on(c.next_ok).then(|| (ray(&c.next_o, &c.next_d, f32::INFINITY), c.next_beta.rgb(k), c.next_pdf[k])),
+        }
     }
 
-    /// Computes the first `n` lanes: `pmf` is the probability of picking the sampled light.
+    /// Computes the first `n` lanes: `pmf` is the probability of picking any one light.
     ///
     /// # Panics
     /// Where [`available`] is false.
@@ -384,29 +453,95 @@ mod avx512 {
         select((a2 + b2).gt(F::splat(0.0)) & a2.is_finite(), a2 / (a2 + b2), fallback)
     }
 
-    /// Next-event estimation and BSDF sampling of every lane of every chunk.
+    /// `Frame::from_normal` (Duff et al. 2017).
+    #[inline(always)]
+    fn frame_from_normal(n: V) -> [V; 3] {
+        // SAFETY (copysign(1, n.z)): see above.
+        let sign = F(unsafe {
+            _mm512_castsi512_ps(_mm512_or_si512(
+                _mm512_and_si512(_mm512_castps_si512(n.z.0), _mm512_set1_epi32(i32::MIN)),
+                _mm512_castps_si512(_mm512_set1_ps(1.0)),
+            ))
+        });
+        let a = F::splat(-1.0) / (sign + n.z);
+        let b = n.x * n.y * a;
+        let s = V { x: F::splat(1.0) + sign * n.x * n.x * a, y: sign * b, z: -sign * n.x };
+        let t = V { x: b, y: sign + n.y * n.y * a, z: -n.y };
+        [s, t, n]
+    }
+
+    /// The surface point, its frame and the side of the BSDF that `wo` sees, as the arrival
+    /// kernel left them.
+    struct Point {
+        p: V,
+        ng: V,
+        frame: [V; 3],
+        wo_l: V,
+        back: M,
+        albedo: V,
+    }
+
+    /// The point of the chunk's lanes; `DiffuseSides::side` for `wo`.
+    #[inline(always)]
+    fn point(c: &Chunk) -> Point {
+        let (p, ng, wo) = (V::load(&c.p), V::load(&c.ngf), V::load(&c.wo));
+        let frame = [V::load(&c.s), V::load(&c.t), V::load(&c.n)];
+        let wo_l = to_local(wo, &frame);
+        let back = M(c.two_sided) & !(wo_l.z.ge(F::splat(0.0)));
+        let albedo = V::select(back, V::load(&c.back), V::load(&c.front));
+        Point { p, ng, frame, wo_l, back, albedo }
+    }
+
+    /// Arrival, next-event estimation and BSDF sampling of every lane of every chunk.
     #[target_feature(enable = "avx512f")]
     pub(super) fn run(chunks: &mut [Chunk], pmf: f32) {
         for c in chunks {
-            light(c, pmf);
-            bsdf(c);
+            arrive(c, pmf);
+            let at = point(c);
+            light(c, &at, pmf);
+            bsdf(c, &at);
         }
+    }
+
+    /// `Accel::interaction` on a flat triangle, then `PathIntegrator::arrive`: the emission
+    /// seen, weighted by the power heuristic against light sampling (`Light::pdf_li`).
+    #[inline(always)]
+    fn arrive(c: &mut Chunk, pmf: f32) {
+        let (zero, one) = (F::splat(0.0), F::splat(1.0));
+        let (b1, b2) = (F::load(&c.b[0]), F::load(&c.b[1]));
+        let [p0, p1, p2] = [0, 1, 2].map(|v| V::load(&c.tri[v]));
+        let p = p0.scale(one - b1 - b2).add(p1.scale(b1)).add(p2.scale(b2));
+        let ng = V::load(&c.ng).scale(F::load(&c.sign));
+        let [s, t, n] = frame_from_normal(ng);
+        let wo = V::load(&c.d).neg();
+        // pdf_li from the previous bounce's point: d² / (|cos θ_l| A).
+        let to = p.sub(V::load(&c.prev_p));
+        let d2 = to.dot(to);
+        let cos_l = n.dot(to.neg()).abs() / d2.sqrt();
+        let pdf_li = select(cos_l.eq(zero), zero, d2 / (cos_l * F::load(&c.area)));
+        let w = select(M(c.prev_delta), one, power_heuristic(F::load(&c.prev_pdf), F::splat(pmf) * pdf_li));
+        c.emitted = (M(c.emits) & n.dot(wo).gt(zero)).0;
+        V::load(&c.beta).mul(V::load(&c.emitted_radiance)).scale(w).store(&mut c.le);
+        p.store(&mut c.p);
+        ng.store(&mut c.ngf);
+        s.store(&mut c.s);
+        t.store(&mut c.t);
+        n.store(&mut c.n);
+        wo.store(&mut c.wo);
     }
 
     /// `path::light_sample` on an emitting triangle, with the Lambertian side of the BSDF.
     #[inline(always)]
-    fn light(c: &mut Chunk, pmf: f32) {
+    fn light(c: &mut Chunk, at: &Point, pmf: f32) {
         let (zero, one) = (F::splat(0.0), F::splat(1.0));
-        let (p, ng, wo) = (V::load(&c.p), V::load(&c.ng), V::load(&c.wo));
-        let frame = [V::load(&c.s), V::load(&c.t), V::load(&c.n)];
-        let wo_l = to_local(wo, &frame);
+        let Point { p, ng, ref frame, wo_l, back, albedo, .. } = *at;
         // EmitterTriangle::sample: b = (1 − √(1 − u₁), u₂ √(1 − u₁)).
         let (u1, u2) = (F::load(&c.u_light[0]), F::load(&c.u_light[1]));
         let root = (one - u1).sqrt();
         let (b1, b2) = (one - root, u2 * root);
-        let [p0, p1, p2, tri_n] = [0, 1, 2, 3].map(|v| V::load(&c.tri[v]));
+        let [p0, p1, p2, tri_n] = [0, 1, 2, 3].map(|v| V::load(&c.light[v]));
         let lp = p0.scale(one - b1 - b2).add(p1.scale(b1)).add(p2.scale(b2));
-        let ln = tri_n.scale(F::load(&c.sign));
+        let ln = tri_n.scale(F::load(&c.light_sign));
         // area_li: direction, distance and solid-angle density.
         let to = lp.sub(p);
         let d2 = to.dot(to);
@@ -414,13 +549,11 @@ mod avx512 {
         let wi = to.scale(one / distance);
         let cos_l = ln.dot(wi.neg());
         let mut ok = !(cos_l.le(zero)) & !(distance.eq(zero));
-        let pdf_light = F::load(&c.tri_pdf) * d2 / cos_l;
+        let pdf_light = F::load(&c.light_pdf) * d2 / cos_l;
         // DiffuseSide::eval and ::pdf in the direction wi.
-        let wi_l = to_local(wi, &frame);
-        let back = M(c.back);
+        let wi_l = to_local(wi, frame);
         let (zo, zi) = (select(back, -wo_l.z, wo_l.z), select(back, -wi_l.z, wi_l.z));
         let lit = !(zo.le(zero)) & !(zi.le(zero));
-        let albedo = V::load(&c.albedo);
         let f = V::select(lit, albedo.scale(F::splat(INV_PI) * zi), V { x: zero, y: zero, z: zero });
         let bsdf_pdf = select(!(zo.le(zero)) & zi.gt(zero), zi * F::splat(INV_PI), zero);
         // weigh_light_sample.
@@ -448,12 +581,9 @@ mod avx512 {
 
     /// `DiffuseSide::sample` (the concentric map and Malley's method of `warp`), then the ray.
     #[inline(always)]
-    fn bsdf(c: &mut Chunk) {
+    fn bsdf(c: &mut Chunk, at: &Point) {
         let (zero, one) = (F::splat(0.0), F::splat(1.0));
-        let (p, ng, wo) = (V::load(&c.p), V::load(&c.ng), V::load(&c.wo));
-        let frame = [V::load(&c.s), V::load(&c.t), V::load(&c.n)];
-        let back = M(c.back);
-        let wo_l = to_local(wo, &frame);
+        let Point { p, ng, ref frame, wo_l, back, albedo, .. } = *at;
         let front_lit = !(select(back, -wo_l.z, wo_l.z).le(zero));
         // concentric_polar: a = 2u − 1, the wedge |a_x| > |a_y| or the other.
         let two = F::splat(2.0);
@@ -480,7 +610,7 @@ mod avx512 {
         c.next_ok = ok.0;
         offset_origin(p, ng, d).store(&mut c.next_o);
         d.store(&mut c.next_d);
-        V::load(&c.beta).mul(V::load(&c.albedo)).store(&mut c.next_beta);
+        V::load(&c.beta).mul(albedo).store(&mut c.next_beta);
         pdf.store(&mut c.next_pdf);
     }
 }

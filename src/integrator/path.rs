@@ -15,12 +15,12 @@
 //! </integrator>
 //! ```
 
-use super::lanes::{Bounce, Lanes};
+use super::lanes::{Arrival, Bounce, Lanes};
 use super::{Integrator, RenderOptions, RenderResult, SampleIntegrator, render_samples};
 use crate::bsdf::TransportMode;
 use crate::bsdf::{Bsdf, DiffuseSides};
 use crate::geometry::SurfaceInteraction;
-use crate::geometry::{EmitterTriangle, LANES, Ray};
+use crate::geometry::{Hit, LANES, Ray};
 use crate::light::{Light, LightSample};
 use crate::math::{Rgb, Vec2, Vec3, power_heuristic};
 use crate::props::{Props, SceneResult};
@@ -189,17 +189,40 @@ impl PathIntegrator {
 }
 
 impl PathIntegrator {
-    /// A Lambertian bounce at `si` for [`Lanes`]: its random numbers, drawn in the order in
-    /// which `next_event` and `scatter` draw them, and its light. Where the light sample does
-    /// not land on a flat emitting mesh, next-event estimation is done here, one path at a
-    /// time, and returned as `Some(shadow ray, if any)`; the lanes then only sample the BSDF.
-    fn diffuse_bounce(
-        scene: &Scene,
-        st: &PathState,
-        si: SurfaceInteraction,
-        sides: DiffuseSides,
-        sampler: &mut Sampler,
-    ) -> (Bounce, Option<Option<Shadow>>) {
+    /// The path `st` arriving at `hit` on a flat Lambertian triangle, for [`Lanes`]; `None`
+    /// where the hit is another kind of surface.
+    fn lambertian_arrival(&self, scene: &Scene, st: &PathState, hit: &Hit) -> Option<Arrival> {
+        let (tri, ng) = scene.accel.flat_triangle(&scene.shapes, hit)?;
+        let shape = &scene.shapes[hit.shape as usize];
+        let sides = DiffuseSides::of(&scene.bsdfs[shape.bsdf as usize])?;
+        // As `arrive`: the shape's area light, unless hidden from the camera.
+        let emitter = match shape.light.map(|li| &scene.lights[li as usize]) {
+            Some(Light::Area { radiance, .. }) if !(self.hide_emitters && st.depth == 0) => {
+                Some((*radiance, shape.area()))
+            }
+            _ => None,
+        };
+        let sign = if shape.flip_normals { -1.0 } else { 1.0 };
+        Some(Arrival {
+            d: st.ray.d,
+            b: hit.b,
+            tri,
+            ng,
+            sign,
+            sides,
+            emitter,
+            beta: st.beta,
+            prev_pdf: st.prev_pdf,
+            prev_delta: st.prev_delta,
+            prev_p: st.prev_p,
+        })
+    }
+
+    /// The random numbers of a Lambertian bounce at `hit` for [`Lanes`], drawn in the order
+    /// in which `next_event` and `scatter` draw them, and its light. Where the light sample
+    /// does not land on a flat emitting mesh, next-event estimation is done here, one path at
+    /// a time, and its shadow ray (if any) is the second result.
+    fn lambertian_bounce(scene: &Scene, st: &PathState, hit: &Hit, sampler: &mut Sampler) -> (Bounce, Option<Shadow>) {
         let Some((light, u_sel)) = scene.pick_light(sampler.next_1d()) else { unreachable!("lanes need a light") };
         let u_light = sampler.next_2d();
         let _u_lobe = sampler.next_1d(); // a Lambertian BSDF has one lobe to choose
@@ -210,15 +233,15 @@ impl PathIntegrator {
             }
             _ => None,
         };
-        let side = sides.side(si.frame.to_local(si.wo));
-        let done = tri.is_none().then(|| {
+        let shadow = if tri.is_none() {
+            let si = scene.accel.interaction(&scene.shapes, &st.ray, hit);
             let wo = si.frame.to_local(si.wo);
             let sample = light_sample_on(scene, &si, scene.bsdf(&si), wo, light, (u_sel, u_light), (1.0, 1.0));
             sample.map(|(ray, l)| Shadow { ray, l: st.beta * l })
-        });
-        let unlit = (EmitterTriangle { v: [Vec3::ZERO; 4], sign: 1.0, pdf: 0.0 }, Rgb::ZERO);
-        let (light, radiance) = tri.unwrap_or(unlit);
-        (Bounce { si, side, beta: st.beta, light, radiance, u_light, u_bsdf }, done)
+        } else {
+            None
+        };
+        (Bounce { light: tri, u_light, u_bsdf }, shadow)
     }
 }
 
@@ -267,8 +290,8 @@ struct Scratch {
     alive: Vec<u32>,
     next: Vec<u32>,
     scattering: Vec<(u32, SurfaceInteraction)>,
-    /// The bounces in `lanes`: path, surface point, and whether the lane's light sample counts.
-    diffuse: Vec<(u32, SurfaceInteraction, bool)>,
+    /// The paths in `lanes`, and whether each goes on after its arrival.
+    diffuse: Vec<(u32, bool)>,
     lanes: Lanes<{ GROUP / 16 }>,
     shadows: Vec<(u32, Shadow)>,
 }
@@ -309,41 +332,52 @@ impl PathIntegrator {
                 shadows.clear();
                 for (&i, hit) in group.iter().zip(&hits) {
                     let st = &mut paths[i as usize];
-                    let si = hit.as_ref().map(|h| scene.accel.interaction(&scene.shapes, &st.ray, h));
-                    if !self.arrive(scene, st, si.as_ref()) {
+                    if lanes_on
+                        && let Some(h) = hit
+                        && let Some(arrival) = self.lambertian_arrival(scene, st, h)
+                    {
+                        let j = diffuse.len();
+                        lanes.arrive(j, &arrival);
+                        // As `arrive`: the path scatters if it may have another segment.
+                        let goes_on = st.depth + 1 < self.max_depth;
+                        if goes_on {
+                            let (bounce, shadow) = Self::lambertian_bounce(scene, st, h, &mut samplers[i as usize]);
+                            lanes.bounce(j, &bounce);
+                            shadows.extend(shadow.map(|s| (i, s)));
+                        }
+                        diffuse.push((i, goes_on));
                         continue;
                     }
-                    let Some(si) = si else { continue };
-                    match DiffuseSides::of(scene.bsdf(&si)) {
-                        Some(sides) if lanes_on => {
-                            let (bounce, done) = Self::diffuse_bounce(scene, st, si, sides, &mut samplers[i as usize]);
-                            lanes.set(diffuse.len(), &bounce);
-                            if let Some(shadow) = done {
-                                shadows.extend(shadow.map(|s| (i, s)));
-                            }
-                            let lit = done.is_none();
-                            diffuse.push((i, si, lit));
-                        }
-                        _ => scattering.push((i, si)),
+                    let si = hit.as_ref().map(|h| scene.accel.interaction(&scene.shapes, &st.ray, h));
+                    if self.arrive(scene, st, si.as_ref())
+                        && let Some(si) = si
+                    {
+                        scattering.push((i, si));
                     }
                 }
                 lanes.run(diffuse.len(), scene.light_pmf());
-                for (j, (i, si, lit)) in diffuse.iter().enumerate() {
+                for (j, &(i, goes_on)) in diffuse.iter().enumerate() {
                     let out = lanes.outcome(j);
-                    if *lit && let Some((ray, l)) = out.shadow {
-                        shadows.push((*i, Shadow { ray, l }));
+                    let (st, sampler) = (&mut paths[i as usize], &mut samplers[i as usize]);
+                    if let Some(le) = out.emitted {
+                        st.l += le;
                     }
-                    let (st, sampler) = (&mut paths[*i as usize], &mut samplers[*i as usize]);
+                    if !goes_on {
+                        continue;
+                    }
+                    if let Some((ray, l)) = out.shadow {
+                        shadows.push((i, Shadow { ray, l }));
+                    }
                     if let Some((ray, beta, pdf)) = out.next {
                         // As `scatter` does for a Lambertian sample (η = 1, not a delta lobe).
                         st.beta = beta;
                         st.prev_pdf = pdf;
                         st.prev_delta = false;
-                        st.prev_p = si.p;
+                        st.prev_p = out.p;
                         st.ray = ray;
                         st.depth += 1;
                         if self.roulette(st, sampler) {
-                            next.push(*i);
+                            next.push(i);
                         }
                     }
                 }
