@@ -151,42 +151,55 @@ fn packets_are_watertight_at_shared_edges() {
     assert_eq!(missed, 0, "{missed} of {} rays slipped through shared edges or vertices", rays.len());
 }
 
+/// `li` and `li_batch` on the same camera rays (every 4th pixel) and random numbers: how many
+/// estimates differ in any bit, and the sums of both.
+fn batch_against_alone(scene: &foton::scene::Scene, path: &PathIntegrator) -> (usize, usize, f64, f64) {
+    let (w, h) = (scene.film.width, scene.film.height);
+    let mut rays = Vec::new();
+    let mut samplers = Vec::new();
+    for y in (0..h).step_by(4) {
+        for x in (0..w).step_by(4) {
+            let pixel = u64::from(y) * u64::from(w) + u64::from(x);
+            rays.push(scene.camera.ray(Vec2::new(x as f32 + 0.5, y as f32 + 0.5)));
+            samplers.push(Sampler::new(9, pixel, 0));
+        }
+    }
+    let alone: Vec<Rgb> = rays.iter().zip(samplers.clone()).map(|(r, mut s)| path.li(scene, r, &mut s)).collect();
+    let mut batch = vec![Rgb::ZERO; rays.len()];
+    path.li_batch(scene, &rays, &mut samplers, &mut batch);
+    let differ = alone
+        .iter()
+        .zip(&batch)
+        .filter(|(a, b)| a.to_array().map(f32::to_bits) != b.to_array().map(f32::to_bits))
+        .count();
+    let sum = |l: &[Rgb]| l.iter().map(|l| f64::from(l.mean())).sum::<f64>();
+    (differ, rays.len(), sum(&alone), sum(&batch))
+}
+
 #[test]
 fn the_path_tracer_in_packets_gives_the_estimates_of_one_path_at_a_time() {
-    // The same camera rays and random numbers through `li` and `li_batch`: the same
-    // estimator, so bitwise the same radiance except where a tie between two primitives at the
-    // same distance (see above) shades the other one.
-    // Between them the scenes have Lambertian bounces lit by flat emitting meshes (with flipped
-    // normals in furnace-cube) and by a point light (sampled one path at a time beside the
-    // lanes of `integrator::lanes`), and glass and mirrors (no lanes at all).
-    for name in ["cornell-spheres", "cornell-diffuse", "furnace-cube", "caustic-point-floor"] {
-        let loaded = load(&test_scene(name).join("scene.xml"), &[]);
-        let scene = &loaded.scene;
-        let path = PathIntegrator::from_props(&loaded.integrator).unwrap();
-        let (w, h) = (scene.film.width, scene.film.height);
-        let mut rays = Vec::new();
-        let mut samplers = Vec::new();
-        for y in (0..h).step_by(4) {
-            for x in (0..w).step_by(4) {
-                let pixel = u64::from(y) * u64::from(w) + u64::from(x);
-                rays.push(scene.camera.ray(Vec2::new(x as f32 + 0.5, y as f32 + 0.5)));
-                samplers.push(Sampler::new(9, pixel, 0));
-            }
-        }
-        let alone: Vec<Rgb> = rays.iter().zip(samplers.clone()).map(|(r, mut s)| path.li(scene, r, &mut s)).collect();
-        let mut batch = vec![Rgb::ZERO; rays.len()];
-        path.li_batch(scene, &rays, &mut samplers, &mut batch);
-        let differ = alone
-            .iter()
-            .zip(&batch)
-            .filter(|(a, b)| a.to_array().map(f32::to_bits) != b.to_array().map(f32::to_bits))
-            .count();
-        let (sa, sb) = (
-            alone.iter().map(|l| f64::from(l.mean())).sum::<f64>(),
-            batch.iter().map(|l| f64::from(l.mean())).sum::<f64>(),
-        );
-        eprintln!("{name}: {differ} of {} estimates differ; sums {sa} and {sb}", rays.len());
-        assert!(differ * 200 < rays.len(), "{differ} estimates differ");
-        assert!(sa > 0.0 && (sa - sb).abs() < 1e-3 * sa);
+    // The same estimator, so bitwise the same radiance except where a tie between two
+    // primitives at the same distance (see above) shades the other one. Between them the
+    // scenes have Lambertian bounces (in the lanes of `integrator::lanes`) on flat meshes and
+    // on meshes with vertex normals (shading-normals; mitsuba-cbox, whose light has them too),
+    // lit by emitting meshes (with flipped normals in furnace-cube) and by point lights
+    // (sampled one path at a time beside the lanes), and glass and mirrors (no lanes at all).
+    let mut scenes: Vec<_> =
+        ["cornell-spheres", "cornell-diffuse", "furnace-cube", "caustic-point-floor", "shading-normals"]
+            .map(|name| (name, test_scene(name).join("scene.xml")))
+            .into();
+    scenes.extend(shared_scene("mitsuba-cbox").map(|dir| ("mitsuba-cbox", dir.join("cbox.xml"))));
+    for (name, file) in scenes {
+        let loaded = load(&file, &[]);
+        // shading-normals is a photonmapper scene: the path tracer with its defaults there.
+        let path = if loaded.integrator.plugin == "path" {
+            PathIntegrator::from_props(&loaded.integrator).unwrap()
+        } else {
+            PathIntegrator { max_depth: u32::MAX, rr_depth: 5, hide_emitters: false }
+        };
+        let (differ, n, sa, sb) = batch_against_alone(&loaded.scene, &path);
+        eprintln!("{name}: {differ} of {n} estimates differ; sums {sa} and {sb}");
+        assert!(differ * 200 < n, "{name}: {differ} estimates differ");
+        assert!(sa > 0.0 && (sa - sb).abs() < 1e-3 * sa, "{name}");
     }
 }

@@ -199,19 +199,16 @@ impl Accel {
         Some(Hit { t, shape: shape as u32, prim: 0, b: Vec2::ZERO, slot: slot as u32 })
     }
 
-    /// The vertices and geometric normal (before `flip_normals`) of the triangle of `hit`, as
-    /// [`Accel::interaction`] takes them, where it lies on a mesh without vertex normals (whose
-    /// shading normal is the geometric one); `None` for other hits.
+    /// The vertices, the geometric normal (before `flip_normals`) and the vertex normals (if
+    /// the mesh has them) of the triangle of `hit`, as [`Accel::interaction`] takes them;
+    /// `None` for analytic shapes.
     #[must_use]
     #[inline]
-    pub fn flat_triangle(&self, shapes: &[Shape], hit: &Hit) -> Option<([Vec3; 3], Vec3)> {
-        match &shapes[hit.shape as usize].kind {
-            ShapeKind::Mesh(m) if m.normals.is_empty() => {
-                let slot = hit.slot as usize;
-                Some((self.tris[slot / PACKET].get(slot % PACKET), self.normals[slot]))
-            }
-            _ => None,
-        }
+    pub fn mesh_triangle(&self, shapes: &[Shape], hit: &Hit) -> Option<([Vec3; 3], Vec3, Option<[Vec3; 3]>)> {
+        let ShapeKind::Mesh(m) = &shapes[hit.shape as usize].kind else { return None };
+        let slot = hit.slot as usize;
+        let normals = (!m.normals.is_empty()).then(|| m.indices[hit.prim as usize].map(|k| m.normals[k as usize]));
+        Some((self.tris[slot / PACKET].get(slot % PACKET), self.normals[slot], normals))
     }
 
     /// The surface interaction of `hit` (position, normals, shading frame).

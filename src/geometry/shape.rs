@@ -123,9 +123,10 @@ pub struct Shape {
     pub flip_normals: bool,
     /// Area distribution over triangles (meshes only).
     area_dist: Option<Distribution1D>,
-    /// For an emitting mesh without vertex normals: each triangle's vertices and unit normal,
-    /// side by side, so that sampling a point needs neither the index buffer nor a square root.
+    /// For an emitting mesh: each triangle's vertices and unit normal side by side, and its
+    /// vertex normals where the mesh has them, so that sampling a point needs no index buffer.
     emitter_triangles: Vec<[Vec3; 4]>,
+    emitter_normals: Vec<[Vec3; 3]>,
     area: f32,
     inv_area: f32,
 }
@@ -142,11 +143,14 @@ pub struct AreaSample {
 }
 
 /// One triangle of an emitting mesh, as [`Shape::sample_area`] samples it: vertices and unit
-/// normal, the normal's sign (`flip_normals`) and the density of the whole shape's area.
+/// normal (or vertex normals), the normal's sign (`flip_normals`) and the density of the whole
+/// shape's area.
 #[derive(Clone, Copy, Debug)]
 pub struct EmitterTriangle {
     /// p0, p1, p2 and the unit normal of (p1 − p0) × (p2 − p0).
     pub v: [Vec3; 4],
+    /// The vertex normals, which are interpolated where the mesh has them.
+    pub normals: Option<[Vec3; 3]>,
     /// −1 where the shape flips its normals, else 1.
     pub sign: f32,
     /// 1 / the shape's area.
@@ -160,6 +164,10 @@ impl EmitterTriangle {
     pub fn sample(&self, u: Vec2) -> AreaSample {
         let [p0, p1, p2, n] = self.v;
         let b = warp::square_to_uniform_triangle(u);
+        let n = match self.normals {
+            Some([a, bi, c]) => (a * (1.0 - b.x - b.y) + bi * b.x + c * b.y).normalize_or_zero(),
+            None => n,
+        };
         AreaSample { p: p0 * (1.0 - b.x - b.y) + p1 * b.x + p2 * b.y, n: n * self.sign, pdf: self.pdf }
     }
 }
@@ -180,16 +188,24 @@ impl Shape {
                 (crate::math::PI * ex.cross(ey).length(), None)
             }
         };
-        let emitter_triangles = match &kind {
-            ShapeKind::Mesh(m) if light.is_some() && m.normals.is_empty() => (0..m.indices.len())
-                .map(|i| {
-                    let [p0, p1, p2] = m.triangle(i);
-                    [p0, p1, p2, (p1 - p0).cross(p2 - p0).normalize_or_zero()]
-                })
-                .collect(),
-            _ => Vec::new(),
+        let (emitter_triangles, emitter_normals) = match &kind {
+            ShapeKind::Mesh(m) if light.is_some() => (
+                (0..m.indices.len())
+                    .map(|i| {
+                        let [p0, p1, p2] = m.triangle(i);
+                        [p0, p1, p2, (p1 - p0).cross(p2 - p0).normalize_or_zero()]
+                    })
+                    .collect(),
+                if m.normals.is_empty() {
+                    Vec::new()
+                } else {
+                    m.indices.iter().map(|t| t.map(|k| m.normals[k as usize])).collect()
+                },
+            ),
+            _ => (Vec::new(), Vec::new()),
         };
-        Shape { kind, bsdf, light, flip_normals, area_dist, emitter_triangles, area, inv_area: 1.0 / area }
+        let inv_area = 1.0 / area;
+        Shape { kind, bsdf, light, flip_normals, area_dist, emitter_triangles, emitter_normals, area, inv_area }
     }
 
     /// Surface area.
@@ -259,8 +275,8 @@ impl Shape {
         AreaSample { p, n: n * flip, pdf }
     }
 
-    /// The triangle that [`Shape::sample_area`] picks with `u_sel` on an emitting mesh without
-    /// vertex normals (`None` for other shapes).
+    /// The triangle that [`Shape::sample_area`] picks with `u_sel` on an emitting mesh
+    /// (`None` for other shapes).
     #[must_use]
     #[inline]
     pub fn emitter_triangle(&self, u_sel: f32) -> Option<EmitterTriangle> {
@@ -269,6 +285,7 @@ impl Shape {
         }
         let i = self.area_dist.as_ref().map_or(0, |d| d.sample(u_sel));
         let sign = if self.flip_normals { -1.0 } else { 1.0 };
-        Some(EmitterTriangle { v: self.emitter_triangles[i], sign, pdf: self.inv_area })
+        let normals = self.emitter_normals.get(i).copied();
+        Some(EmitterTriangle { v: self.emitter_triangles[i], normals, sign, pdf: self.inv_area })
     }
 }

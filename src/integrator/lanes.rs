@@ -1,6 +1,6 @@
 //! Lambertian bounces of many paths at once. Where a batched path ([`super::path`]) hits a
-//! flat Lambertian triangle, its arrival (the emission seen there, weighted by MIS), its
-//! next-event estimation when the light sample falls on a flat emitting mesh, and its BSDF
+//! Lambertian triangle, its arrival (the emission seen there, weighted by MIS), its
+//! next-event estimation when the light sample falls on an emitting mesh, and its BSDF
 //! sample are the same few dozen multiplications, square roots and comparisons for every path:
 //! this module runs them over a group's paths in structure-of-arrays form, 16 lanes per AVX-512
 //! instruction (where the CPU has it, checked at run time). Each kernel is the arithmetic of
@@ -47,7 +47,7 @@ fn set_bit(mask: &mut u16, k: usize, on: bool) {
     *mask = (*mask & !(1 << k)) | u16::from(on) << k;
 }
 
-/// A path's arrival on a flat Lambertian triangle: what `Accel::interaction` and
+/// A path's arrival on a Lambertian triangle: what `Accel::interaction` and
 /// `PathIntegrator::arrive` read.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Arrival {
@@ -55,9 +55,11 @@ pub(super) struct Arrival {
     pub d: Vec3,
     /// The hit's barycentrics of vertices 1 and 2.
     pub b: Vec2,
-    /// The triangle and its unit geometric normal before `flip_normals`.
+    /// The triangle, its unit geometric normal before `flip_normals`, and its vertex normals
+    /// where the mesh has them.
     pub tri: [Vec3; 3],
     pub ng: Vec3,
+    pub normals: Option<[Vec3; 3]>,
     /// −1 where the shape flips its normals, else 1.
     pub sign: f32,
     /// The shape's BSDF.
@@ -102,6 +104,8 @@ struct Chunk {
     b: [[f32; W]; 2],
     tri: [V3; 3],
     ng: V3,
+    smooth: u16,
+    normals: [V3; 3],
     sign: [f32; W],
     front: V3,
     back: V3,
@@ -116,6 +120,8 @@ struct Chunk {
     // Bounce.
     lit: u16,
     light: [V3; 4],
+    light_smooth: u16,
+    light_normals: [V3; 3],
     light_sign: [f32; W],
     light_pdf: [f32; W],
     radiance: V3,
@@ -174,6 +180,10 @@ impl<const N: usize> Lanes<N> {
             tri.set(k, v);
         }
         c.ng.set(k, a.ng);
+        set_bit(&mut c.smooth, k, a.normals.is_some());
+        for (normal, v) in c.normals.iter_mut().zip(a.normals.unwrap_or([Vec3::ZERO; 3])) {
+            normal.set(k, v);
+        }
         c.sign[k] = a.sign;
         c.front.set_rgb(k, a.sides.front);
         c.back.set_rgb(k, a.sides.back);
@@ -193,10 +203,14 @@ impl<const N: usize> Lanes<N> {
     pub fn bounce(&mut self, j: usize, b: &Bounce) {
         let (c, k) = (&mut self.chunks[j / W], j % W);
         set_bit(&mut c.lit, k, b.light.is_some());
-        let (tri, radiance) =
-            b.light.unwrap_or((EmitterTriangle { v: [Vec3::ZERO; 4], sign: 1.0, pdf: 0.0 }, Rgb::ZERO));
+        let unlit = EmitterTriangle { v: [Vec3::ZERO; 4], normals: None, sign: 1.0, pdf: 0.0 };
+        let (tri, radiance) = b.light.unwrap_or((unlit, Rgb::ZERO));
         for (light, v) in c.light.iter_mut().zip(tri.v) {
             light.set(k, v);
+        }
+        set_bit(&mut c.light_smooth, k, tri.normals.is_some());
+        for (normal, v) in c.light_normals.iter_mut().zip(tri.normals.unwrap_or([Vec3::ZERO; 3])) {
+            normal.set(k, v);
         }
         c.light_sign[k] = tri.sign;
         c.light_pdf[k] = tri.pdf;
@@ -453,6 +467,13 @@ mod avx512 {
         select((a2 + b2).gt(F::splat(0.0)) & a2.is_finite(), a2 / (a2 + b2), fallback)
     }
 
+    /// `Vec3::normalize_or`: v/|v|, or `fallback` where 1/|v| is not a positive number.
+    #[inline(always)]
+    fn normalize_or(v: V, fallback: V) -> V {
+        let rcp = F::splat(1.0) / v.dot(v).sqrt();
+        V::select(rcp.is_finite() & rcp.gt(F::splat(0.0)), v.scale(rcp), fallback)
+    }
+
     /// `Frame::from_normal` (Duff et al. 2017).
     #[inline(always)]
     fn frame_from_normal(n: V) -> [V; 3] {
@@ -503,7 +524,7 @@ mod avx512 {
         }
     }
 
-    /// `Accel::interaction` on a flat triangle, then `PathIntegrator::arrive`: the emission
+    /// `Accel::interaction` on a triangle, then `PathIntegrator::arrive`: the emission
     /// seen, weighted by the power heuristic against light sampling (`Light::pdf_li`).
     #[inline(always)]
     fn arrive(c: &mut Chunk, pmf: f32) {
@@ -511,8 +532,13 @@ mod avx512 {
         let (b1, b2) = (F::load(&c.b[0]), F::load(&c.b[1]));
         let [p0, p1, p2] = [0, 1, 2].map(|v| V::load(&c.tri[v]));
         let p = p0.scale(one - b1 - b2).add(p1.scale(b1)).add(p2.scale(b2));
-        let ng = V::load(&c.ng).scale(F::load(&c.sign));
-        let [s, t, n] = frame_from_normal(ng);
+        // The shading normal: the vertex normals interpolated, where the mesh has them.
+        let ng = V::load(&c.ng);
+        let [n0, n1, n2] = [0, 1, 2].map(|v| V::load(&c.normals[v]));
+        let ns =
+            V::select(M(c.smooth), normalize_or(n0.scale(one - b1 - b2).add(n1.scale(b1)).add(n2.scale(b2)), ng), ng);
+        let sign = F::load(&c.sign);
+        let (ng, [s, t, n]) = (ng.scale(sign), frame_from_normal(ns.scale(sign)));
         let wo = V::load(&c.d).neg();
         // pdf_li from the previous bounce's point: d² / (|cos θ_l| A).
         let to = p.sub(V::load(&c.prev_p));
@@ -541,7 +567,10 @@ mod avx512 {
         let (b1, b2) = (one - root, u2 * root);
         let [p0, p1, p2, tri_n] = [0, 1, 2, 3].map(|v| V::load(&c.light[v]));
         let lp = p0.scale(one - b1 - b2).add(p1.scale(b1)).add(p2.scale(b2));
-        let ln = tri_n.scale(F::load(&c.light_sign));
+        let [n0, n1, n2] = [0, 1, 2].map(|v| V::load(&c.light_normals[v]));
+        let smooth_n =
+            normalize_or(n0.scale(one - b1 - b2).add(n1.scale(b1)).add(n2.scale(b2)), V { x: zero, y: zero, z: zero });
+        let ln = V::select(M(c.light_smooth), smooth_n, tri_n).scale(F::load(&c.light_sign));
         // area_li: direction, distance and solid-angle density.
         let to = lp.sub(p);
         let d2 = to.dot(to);

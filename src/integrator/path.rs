@@ -189,10 +189,10 @@ impl PathIntegrator {
 }
 
 impl PathIntegrator {
-    /// The path `st` arriving at `hit` on a flat Lambertian triangle, for [`Lanes`]; `None`
-    /// where the hit is another kind of surface.
+    /// The path `st` arriving at `hit` on a Lambertian triangle, for [`Lanes`]; `None` where
+    /// the hit is another kind of surface.
     fn lambertian_arrival(&self, scene: &Scene, st: &PathState, hit: &Hit) -> Option<Arrival> {
-        let (tri, ng) = scene.accel.flat_triangle(&scene.shapes, hit)?;
+        let (tri, ng, normals) = scene.accel.mesh_triangle(&scene.shapes, hit)?;
         let shape = &scene.shapes[hit.shape as usize];
         let sides = DiffuseSides::of(&scene.bsdfs[shape.bsdf as usize])?;
         // As `arrive`: the shape's area light, unless hidden from the camera.
@@ -208,6 +208,7 @@ impl PathIntegrator {
             b: hit.b,
             tri,
             ng,
+            normals,
             sign,
             sides,
             emitter,
@@ -220,7 +221,7 @@ impl PathIntegrator {
 
     /// The random numbers of a Lambertian bounce at `hit` for [`Lanes`], drawn in the order
     /// in which `next_event` and `scatter` draw them, and its light. Where the light sample
-    /// does not land on a flat emitting mesh, next-event estimation is done here, one path at
+    /// does not land on an emitting mesh, next-event estimation is done here, one path at
     /// a time, and its shadow ray (if any) is the second result.
     fn lambertian_bounce(scene: &Scene, st: &PathState, hit: &Hit, sampler: &mut Sampler) -> (Bounce, Option<Shadow>) {
         let Some((light, u_sel)) = scene.pick_light(sampler.next_1d()) else { unreachable!("lanes need a light") };
