@@ -1,17 +1,19 @@
 //! Photon tracing throughput against the BVH's own ray rate on the same scene.
 //!
-//! Run: `cargo bench --bench photons`. Both run on one core. "rays" of photon tracing are the
-//! rays it casts (one per segment, plus the last one that escapes); the ratio of the two rates
-//! is the share of a photon's time that its rays would take as plain rays. The rest goes to
-//! emission, BSDF sampling, storage, and each ray waiting on the previous hit.
-//! `PHOTONS_TURNS=5 cargo bench --bench photons` skips criterion and times the two in turns
+//! Run: `cargo bench --bench photons`. All run on one core. "rays" of photon tracing are the
+//! rays it casts (one per segment, plus the last one that escapes); the ratio of the rates is
+//! the share of a photon's time that its rays would take as plain rays. The rest goes to
+//! emission, BSDF sampling and storage. Photon tracing casts its rays in packets of 16
+//! (`Accel::intersect_packet`), so the plain rays are timed both one at a time
+//! (`Scene::intersect`) and in packets of 16 with their interactions.
+//! `PHOTONS_TURNS=5 cargo bench --bench photons` skips criterion and times the three in turns
 //! instead (see [`turns`]), which keeps the ratio steady on a shared machine.
 
 use criterion::{Criterion, Throughput, criterion_group};
-use foton::geometry::Ray;
+use foton::geometry::{LANES, Ray};
 use foton::math::{Distribution1D, Vec3, warp};
 use foton::photon::TraceSettings;
-use foton::photon::trace::{light_distribution, trace_photon};
+use foton::photon::trace::{light_distribution, trace_photons};
 use foton::sampler::Sampler;
 use std::hint::black_box;
 use std::path::Path;
@@ -24,8 +26,6 @@ const PHOTONS: u64 = 20_000;
 struct Setup {
     scene: foton::scene::Scene,
     dist: Distribution1D,
-    /// The scene's bounding sphere, which emission from infinite lights needs.
-    sphere: (Vec3, f32),
     settings: TraceSettings,
     /// Rays that `PHOTONS` photons cast.
     rays_per_batch: u64,
@@ -38,13 +38,7 @@ fn setup() -> Setup {
     let scene = foton::mitsuba::load(&path, &Default::default()).expect("cornell-spheres loads").scene;
     let dist = light_distribution(&scene).expect("a light");
     let settings = TraceSettings { global: 0, caustic: 0, max_segments: 1024, rr_depth: 5, seed: 1 };
-    let sphere = scene.bounds().bounding_sphere();
-    let rays_per_batch: u64 = (0..PHOTONS)
-        .map(|i| {
-            let mut s = Sampler::new(1, u64::MAX, i);
-            u64::from(trace_photon(&scene, &dist, sphere, &settings, true, &mut s, |_, _| {}))
-        })
-        .sum();
+    let rays_per_batch = trace_photons(&scene, &dist, &settings, true, 0..PHOTONS, |_, _, _| {});
     eprintln!(
         "{PHOTONS} photons cast {rays_per_batch} rays ({:.2} per photon)",
         rays_per_batch as f64 / PHOTONS as f64
@@ -58,24 +52,35 @@ fn setup() -> Setup {
             Ray::new(b.min + (b.max - b.min) * (0.1 + 0.8 * u), warp::square_to_uniform_sphere(s.next_2d()))
         })
         .collect();
-    Setup { scene, dist, sphere, settings, rays_per_batch, rays }
+    Setup { scene, dist, settings, rays_per_batch, rays }
 }
 
 /// One batch of photon tracing; returns a sum of the stored photons' segments.
 fn trace_batch(st: &Setup) -> usize {
     let mut stored = 0usize;
-    for i in 0..PHOTONS {
-        let mut s = Sampler::new(1, u64::MAX, i);
-        trace_photon(&st.scene, &st.dist, st.sphere, &st.settings, true, &mut s, |p, _| {
-            stored += black_box(p).segments as usize
-        });
-    }
+    trace_photons(&st.scene, &st.dist, &st.settings, true, 0..PHOTONS, |p, _, _| {
+        stored += black_box(p).segments as usize
+    });
     stored
 }
 
-/// One batch of plain rays; returns how many hit.
+/// One batch of plain rays, one at a time; returns how many hit.
 fn ray_batch(st: &Setup) -> usize {
     st.rays.iter().filter(|r| st.scene.intersect(black_box(r)).is_some()).count()
+}
+
+/// One batch of plain rays in packets of 16, each hit with its interaction; returns how many hit.
+fn packet_batch(st: &Setup) -> usize {
+    let (accel, shapes) = (&st.scene.accel, &st.scene.shapes);
+    let mut hits = [None; LANES];
+    let mut found = 0;
+    for rays in st.rays.chunks(LANES) {
+        accel.intersect_packet(shapes, black_box(rays), &mut hits[..rays.len()]);
+        for (ray, hit) in rays.iter().zip(&hits) {
+            found += usize::from(hit.as_ref().map(|h| black_box(accel.interaction(shapes, ray, h))).is_some());
+        }
+    }
+    found
 }
 
 fn bench(c: &mut Criterion) {
@@ -84,6 +89,7 @@ fn bench(c: &mut Criterion) {
     group.throughput(Throughput::Elements(st.rays_per_batch));
     group.bench_function("cornell-spheres photon tracing (rays)", |b| b.iter(|| trace_batch(&st)));
     group.bench_function("cornell-spheres closest hit + interaction (rays)", |b| b.iter(|| ray_batch(&st)));
+    group.bench_function("cornell-spheres closest hit + interaction, packets (rays)", |b| b.iter(|| packet_batch(&st)));
     group.finish();
 }
 
@@ -97,14 +103,17 @@ fn turns(rounds: usize) {
         st.rays_per_batch as f64 / t.elapsed().as_secs_f64() * 1e-6
     };
     for r in 1..=rounds {
-        let (mut photons, mut rays) = (0.0f64, 0.0f64);
+        let (mut photons, mut rays, mut packets) = (0.0f64, 0.0f64, 0.0f64);
         for _ in 0..20 {
             photons = photons.max(rate(&trace_batch));
             rays = rays.max(rate(&ray_batch));
+            packets = packets.max(rate(&packet_batch));
         }
         println!(
-            "round {r}: photon tracing {photons:.2} Mrays/s, plain rays {rays:.2} Mrays/s, ratio {:.1} %",
-            100.0 * photons / rays
+            "round {r}: photon tracing {photons:.2} Mrays/s; plain rays {rays:.2} Mrays/s one at a time \
+             ({:.1} %), {packets:.2} in packets ({:.1} %)",
+            100.0 * photons / rays,
+            100.0 * photons / packets
         );
     }
 }

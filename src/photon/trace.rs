@@ -12,8 +12,8 @@
 
 use super::Photon;
 use crate::bsdf::TransportMode;
-use crate::geometry::{Ray, offset_origin};
-use crate::math::{Distribution1D, Rgb};
+use crate::geometry::{LANES, Ray, SurfaceInteraction, offset_origin};
+use crate::math::{Distribution1D, Rgb, Vec3};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
 use rayon::prelude::*;
@@ -158,92 +158,154 @@ fn trace_chunk(
     global: bool,
 ) -> ChunkPhotons {
     let mut out = ChunkPhotons::default();
-    let sphere = scene.bounds().bounding_sphere();
-    for j in 0..CHUNK {
-        let mut sampler = Sampler::new(settings.seed, PHOTON_STREAM, first + j);
-        trace_photon(scene, dist, sphere, settings, global, &mut sampler, |photon, caustic| {
-            if global {
-                out.global.push((photon, j as u16));
-            }
-            if caustic {
-                out.caustic.push((photon, j as u16));
-            }
-        });
-    }
+    trace_photons(scene, dist, settings, global, first..first + CHUNK, |photon, caustic, j| {
+        let j = (j - first) as u16;
+        if global {
+            out.global.push((photon, j));
+        }
+        if caustic {
+            out.caustic.push((photon, j));
+        }
+    });
+    // The photons came in the order in which their paths advanced together: put each map in
+    // the order of one photon after another (each photon's in the order of its segments).
+    out.global.sort_by_key(|&(_, j)| j);
+    out.caustic.sort_by_key(|&(_, j)| j);
     out
 }
 
-/// Traces one photon, calling `store(photon, is_caustic)` at each smooth hit; returns the
-/// number of rays cast. With `global` false the photon ends at its first smooth hit, after
-/// which it can no longer be a caustic photon (L S+ D).
-pub fn trace_photon(
+/// A photon in flight.
+#[derive(Clone, Copy, Debug)]
+struct PhotonPath {
+    /// The next segment.
+    ray: Ray,
+    /// Flux Φ (× N).
+    flux: Rgb,
+    /// True while every bounce so far was specular (L S* so far).
+    specular_only: bool,
+    /// Segments that ended at a surface.
+    segments: u32,
+}
+
+/// Photons `photons` (indices of their random-number streams): their rays advance together,
+/// 16 at a time through the BVH ([`crate::geometry::Accel::intersect_packet`]), each photon
+/// bouncing with its own random numbers, so each traces the path it traces alone.
+/// `store(photon, is_caustic, i)` is called at each smooth hit of photon i, in the order in
+/// which the paths advance. Returns the number of rays cast.
+pub fn trace_photons(
     scene: &Scene,
     dist: &Distribution1D,
-    sphere: (crate::math::Vec3, f32),
     settings: &TraceSettings,
     global: bool,
-    sampler: &mut Sampler,
-    mut store: impl FnMut(Photon, bool),
-) -> u32 {
-    // Light ∝ power, then a point and a direction: Φ = L_e |cos θ| / (p_light p_x p_ω) (× N).
+    photons: std::ops::Range<u64>,
+    mut store: impl FnMut(Photon, bool, u64),
+) -> u64 {
+    let sphere = scene.bounds().bounding_sphere();
+    let max_segments = settings.max_segments.min(MAX_SEGMENTS);
+    let mut alive: Vec<(u64, PhotonPath, Sampler)> = Vec::new();
+    if max_segments > 0 {
+        for i in photons {
+            let mut sampler = Sampler::new(settings.seed, PHOTON_STREAM, i);
+            alive.extend(emit(scene, dist, sphere, &mut sampler).map(|p| (i, p, sampler)));
+        }
+    }
+    let mut rays = 0;
+    let mut packet = [Ray::new(Vec3::ZERO, Vec3::Z); LANES];
+    let mut hits = [None; LANES];
+    while !alive.is_empty() {
+        let mut next = 0;
+        for part in (0..alive.len()).step_by(LANES) {
+            let n = (alive.len() - part).min(LANES);
+            for (r, (_, p, _)) in packet.iter_mut().zip(&alive[part..part + n]) {
+                *r = p.ray;
+            }
+            scene.accel.intersect_packet(&scene.shapes, &packet[..n], &mut hits[..n]);
+            rays += n as u64;
+            for (k, hit) in hits[..n].iter().enumerate() {
+                let (i, mut p, mut sampler) = alive[part + k].clone();
+                let Some(hit) = hit else { continue };
+                let si = scene.accel.interaction(&scene.shapes, &p.ray, hit);
+                if bounce(scene, settings, global, &mut p, &si, &mut sampler, |photon, caustic| {
+                    store(photon, caustic, i)
+                }) {
+                    alive[next] = (i, p, sampler);
+                    next += 1;
+                }
+            }
+        }
+        alive.truncate(next);
+    }
+    rays
+}
+
+/// A photon's start: light ∝ power, then a point and a direction, with the flux
+/// Φ = L_e |cos θ| / (p_light p_x p_ω) (× N).
+fn emit(scene: &Scene, dist: &Distribution1D, sphere: (Vec3, f32), sampler: &mut Sampler) -> Option<PhotonPath> {
     let (li, u_sel) = dist.sample_reuse(sampler.next_1d());
     let light = &scene.lights[li];
     let u_pos = sampler.next_2d();
-    let Some(e) = light.sample_emission(&scene.shapes, sphere, u_sel, u_pos, sampler.next_2d()) else { return 0 };
-    let mut flux: Rgb = e.weight * (1.0 / dist.pmf(li));
+    let e = light.sample_emission(&scene.shapes, sphere, u_sel, u_pos, sampler.next_2d())?;
     let o = e.n.map_or(e.o, |n| offset_origin(e.o, n, e.d));
-    let mut ray = Ray::new(o, e.d);
-    // True while every bounce so far was specular (L S* so far).
-    let mut specular_only = true;
-    let mut segments = 0u32;
-    let max_segments = settings.max_segments.min(MAX_SEGMENTS);
-    while segments < max_segments {
-        let Some(si) = scene.intersect(&ray) else { return segments + 1 };
-        segments += 1;
-        let bsdf = scene.bsdf(&si);
-        let wo = si.frame.to_local(si.wo);
-        if bsdf.is_smooth_at(wo) {
-            // Global: L (S|D)* D; caustic: L S+ D. (Encoded only when some map takes it.)
-            let caustic = segments > 1 && specular_only;
-            if global || caustic {
-                store(Photon::new(si.p, si.wo, si.facing_normal(), flux, segments), caustic);
-            }
-            if !global {
-                return segments;
-            }
+    Some(PhotonPath { ray: Ray::new(o, e.d), flux: e.weight * (1.0 / dist.pmf(li)), specular_only: true, segments: 0 })
+}
+
+/// The photon's segment ended at `si`: stores it there (`store(photon, is_caustic)`) if the
+/// BSDF is smooth, then samples the next segment. Returns whether the photon goes on. With
+/// `global` false the photon ends at its first smooth hit, after which it can no longer be a
+/// caustic photon (L S+ D).
+fn bounce(
+    scene: &Scene,
+    settings: &TraceSettings,
+    global: bool,
+    p: &mut PhotonPath,
+    si: &SurfaceInteraction,
+    sampler: &mut Sampler,
+    mut store: impl FnMut(Photon, bool),
+) -> bool {
+    p.segments += 1;
+    let bsdf = scene.bsdf(si);
+    let wo = si.frame.to_local(si.wo);
+    if bsdf.is_smooth_at(wo) {
+        // Global: L (S|D)* D; caustic: L S+ D. (Encoded only when some map takes it.)
+        let caustic = p.segments > 1 && p.specular_only;
+        if global || caustic {
+            store(Photon::new(si.p, si.wo, si.facing_normal(), p.flux, p.segments), caustic);
         }
-        if segments >= max_segments {
-            return segments;
+        if !global {
+            return false;
         }
-        let u_lobe = sampler.next_1d();
-        let Some(bs) = bsdf.sample(wo, u_lobe, sampler.next_2d(), TransportMode::Importance) else { return segments };
-        let wi = si.frame.to_world(bs.wi);
-        let mut f_new = flux * bs.weight;
-        if si.frame.n != si.ng {
-            // Shading normals: the adjoint BSDF is f · |wo·ns| |wi·ng| / (|wo·ng| |wi·ns|)
-            // (Veach 1997, eq. 5.19); directions on opposite sides of the two normals would
-            // leak light through the surface, so they end the photon (Mitsuba 0.6 does both).
-            let (wo_ng, wi_ng) = (si.wo.dot(si.ng), wi.dot(si.ng));
-            if wo_ng * wo.z <= 0.0 || wi_ng * bs.wi.z <= 0.0 {
-                return segments;
-            }
-            f_new *= ((wo.z * wi_ng) / (wo_ng * bs.wi.z)).abs();
-        }
-        specular_only &= bs.lobe.is_specular();
-        // Russian roulette: q = min(1, max F′ / max F), F ← F′/q keeps the flux.
-        let (m_old, m_new) = (flux.max_component(), f_new.max_component());
-        if m_new <= 0.0 || !m_new.is_finite() {
-            return segments;
-        }
-        flux = f_new;
-        if segments >= settings.rr_depth {
-            let q = (m_new / m_old).min(1.0);
-            if sampler.next_1d() >= q {
-                return segments;
-            }
-            flux = f_new * (1.0 / q);
-        }
-        ray = si.spawn_ray(wi);
     }
-    segments
+    if p.segments >= settings.max_segments.min(MAX_SEGMENTS) {
+        return false;
+    }
+    let u_lobe = sampler.next_1d();
+    let Some(bs) = bsdf.sample(wo, u_lobe, sampler.next_2d(), TransportMode::Importance) else { return false };
+    let wi = si.frame.to_world(bs.wi);
+    let mut f_new = p.flux * bs.weight;
+    if si.frame.n != si.ng {
+        // Shading normals: the adjoint BSDF is f · |wo·ns| |wi·ng| / (|wo·ng| |wi·ns|)
+        // (Veach 1997, eq. 5.19); directions on opposite sides of the two normals would
+        // leak light through the surface, so they end the photon (Mitsuba 0.6 does both).
+        let (wo_ng, wi_ng) = (si.wo.dot(si.ng), wi.dot(si.ng));
+        if wo_ng * wo.z <= 0.0 || wi_ng * bs.wi.z <= 0.0 {
+            return false;
+        }
+        f_new *= ((wo.z * wi_ng) / (wo_ng * bs.wi.z)).abs();
+    }
+    p.specular_only &= bs.lobe.is_specular();
+    // Russian roulette: q = min(1, max F′ / max F), F ← F′/q keeps the flux.
+    let (m_old, m_new) = (p.flux.max_component(), f_new.max_component());
+    if m_new <= 0.0 || !m_new.is_finite() {
+        return false;
+    }
+    p.flux = f_new;
+    if p.segments >= settings.rr_depth {
+        let q = (m_new / m_old).min(1.0);
+        if sampler.next_1d() >= q {
+            return false;
+        }
+        p.flux = f_new * (1.0 / q);
+    }
+    p.ray = si.spawn_ray(wi);
+    true
 }
