@@ -464,8 +464,7 @@ fn light_sample_on(
 /// The shadow ray of the light sample `ls` at `si` and what it adds when unblocked:
 /// f L_e / p_light weighted by the power heuristic (`pmf`: the probability of the light,
 /// `f` and `bsdf_pdf`: the BSDF's value and density in its direction).
-#[inline(always)]
-pub(super) fn weigh_light_sample(
+fn weigh_light_sample(
     pmf: f32,
     si: &SurfaceInteraction,
     ls: &LightSample,
