@@ -34,7 +34,8 @@ pub fn mix64(mut z: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-const PCG_MULT: u64 = 6_364_136_223_846_793_005;
+/// The PCG32 multiplier.
+pub(crate) const PCG_MULT: u64 = 6_364_136_223_846_793_005;
 
 impl Sampler {
     /// A generator for one (seed, stream, index) triple, e.g. (seed, pixel, sample index).
@@ -47,6 +48,19 @@ impl Sampler {
         s.state = s.state.wrapping_add(h2);
         s.next_u32();
         s
+    }
+
+    /// The generator's state and increment, for code that advances it elsewhere (the SIMD
+    /// lanes of the path tracer), and back.
+    #[must_use]
+    pub(crate) fn to_raw(&self) -> (u64, u64) {
+        (self.state, self.inc)
+    }
+
+    /// See [`Sampler::to_raw`].
+    #[must_use]
+    pub(crate) fn from_raw((state, inc): (u64, u64)) -> Sampler {
+        Sampler { state, inc }
     }
 
     /// The next 32 random bits.

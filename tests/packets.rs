@@ -182,7 +182,8 @@ fn the_path_tracer_in_packets_gives_the_estimates_of_one_path_at_a_time() {
     // primitives at the same distance (see above) shades the other one. Between them the
     // scenes have Lambertian bounces (in the lanes of `integrator::lanes`) on flat meshes and
     // on meshes with vertex normals (shading-normals; mitsuba-cbox, whose light has them too),
-    // lit by emitting meshes (with flipped normals in furnace-cube) and by point lights
+    // lit by emitting meshes (with flipped normals in furnace-cube; each the only light, so the
+    // lanes draw the random numbers and pick the triangle themselves) and by point lights
     // (sampled one path at a time beside the lanes), and glass and mirrors (no lanes at all).
     let mut scenes: Vec<_> =
         ["cornell-spheres", "cornell-diffuse", "furnace-cube", "caustic-point-floor", "shading-normals"]

@@ -275,6 +275,26 @@ impl Shape {
         AreaSample { p, n: n * flip, pdf }
     }
 
+    /// An emitting mesh's triangles, as [`Shape::emitter_triangle`] chooses among them: each
+    /// one for the `u_sel` below its CDF entry (`None` for other shapes).
+    #[must_use]
+    pub fn emitter_triangles(&self) -> Option<(Vec<f32>, Vec<EmitterTriangle>)> {
+        if self.emitter_triangles.is_empty() {
+            return None;
+        }
+        let cdf = self.area_dist.as_ref().map_or_else(|| vec![1.0], |d| d.cdf().to_vec());
+        let sign = if self.flip_normals { -1.0 } else { 1.0 };
+        let tris = (0..self.emitter_triangles.len())
+            .map(|i| EmitterTriangle {
+                v: self.emitter_triangles[i],
+                normals: self.emitter_normals.get(i).copied(),
+                sign,
+                pdf: self.inv_area,
+            })
+            .collect();
+        Some((cdf, tris))
+    }
+
     /// The triangle that [`Shape::sample_area`] picks with `u_sel` on an emitting mesh
     /// (`None` for other shapes).
     #[must_use]

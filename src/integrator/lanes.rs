@@ -10,6 +10,7 @@
 use crate::bsdf::DiffuseSides;
 use crate::geometry::{EmitterTriangle, Ray};
 use crate::math::{Rgb, Vec2, Vec3};
+use crate::sampler::Sampler;
 
 /// Lanes per kernel call: one AVX-512 register of `f32`.
 const W: usize = 16;
@@ -96,6 +97,62 @@ pub(super) struct Outcome {
     pub next: Option<(Ray, Rgb, f32)>,
 }
 
+/// A scene's only light when it is an emitting mesh of at most 16 triangles: its triangles
+/// as rows of 16 lanes, so that the kernels draw the light sample's random numbers and pick
+/// its triangle themselves (`Scene::pick_light`, then `Shape::emitter_triangle`, with the
+/// path's PCG32 generator advanced in the lanes).
+pub(crate) struct SmallLight {
+    /// The triangles' CDF, padded with +∞ (never below u).
+    cdf: [f32; W],
+    /// Triangles.
+    n: usize,
+    /// Row 3v + a: coordinate a of vertex v (v = 3: the unit normal), per triangle.
+    v: [[f32; W]; 12],
+    /// Row 3v + a: coordinate a of vertex normal v, per triangle (where `smooth`).
+    normals: [[f32; W]; 9],
+    smooth: bool,
+    sign: f32,
+    pdf: f32,
+    radiance: Rgb,
+}
+
+impl SmallLight {
+    /// The light of `scene`, if it is the only one and a small emitting mesh, and the CPU can
+    /// advance the generators in the lanes (AVX-512 DQ).
+    #[must_use]
+    pub(crate) fn of(scene: &crate::scene::Scene) -> Option<SmallLight> {
+        #[cfg(target_arch = "x86_64")]
+        if !is_x86_feature_detected!("avx512dq") {
+            return None;
+        }
+        let [crate::light::Light::Area { shape, radiance }] = scene.lights.as_slice() else { return None };
+        let (cdf, tris) = scene.shapes[*shape as usize].emitter_triangles()?;
+        if tris.len() > W || cdf.len() != tris.len() {
+            return None;
+        }
+        let mut light = SmallLight {
+            cdf: [f32::INFINITY; W],
+            n: tris.len(),
+            v: [[0.0; W]; 12],
+            normals: [[0.0; W]; 9],
+            smooth: tris[0].normals.is_some(),
+            sign: tris[0].sign,
+            pdf: tris[0].pdf,
+            radiance: *radiance,
+        };
+        light.cdf[..cdf.len()].copy_from_slice(&cdf);
+        for (k, t) in tris.iter().enumerate() {
+            for (v, p) in t.v.iter().enumerate() {
+                (light.v[3 * v][k], light.v[3 * v + 1][k], light.v[3 * v + 2][k]) = (p.x, p.y, p.z);
+            }
+            for (v, n) in t.normals.unwrap_or([Vec3::ZERO; 3]).iter().enumerate() {
+                (light.normals[3 * v][k], light.normals[3 * v + 1][k], light.normals[3 * v + 2][k]) = (n.x, n.y, n.z);
+            }
+        }
+        Some(light)
+    }
+}
+
 /// `W` lanes in structure-of-arrays form; masks hold lane k in bit k.
 #[derive(Clone, Copy, Default)]
 struct Chunk {
@@ -127,6 +184,9 @@ struct Chunk {
     radiance: V3,
     u_light: [[f32; W]; 2],
     u_bsdf: [[f32; W]; 2],
+    // The paths' generators, where the kernels draw (with a `SmallLight`).
+    rng_state: [u64; W],
+    rng_inc: [u64; W],
     // The surface point, from the arrival kernel to the others.
     p: V3,
     ngf: V3,
@@ -219,6 +279,22 @@ impl<const N: usize> Lanes<N> {
         [c.u_bsdf[0][k], c.u_bsdf[1][k]] = b.u_bsdf.to_array();
     }
 
+    /// Puts the generator of lane `j`, from which the kernels draw the bounce's random numbers
+    /// when [`Lanes::run`] gets a [`SmallLight`] (instead of a [`Lanes::bounce`]).
+    #[inline]
+    pub fn sampler(&mut self, j: usize, sampler: &Sampler) {
+        let (c, k) = (&mut self.chunks[j / W], j % W);
+        (c.rng_state[k], c.rng_inc[k]) = sampler.to_raw();
+    }
+
+    /// The generator of lane `j` after [`Lanes::run`] drew from it.
+    #[must_use]
+    #[inline]
+    pub fn sampler_after(&self, j: usize) -> Sampler {
+        let (c, k) = (&self.chunks[j / W], j % W);
+        Sampler::from_raw((c.rng_state[k], c.rng_inc[k]))
+    }
+
     /// The outcome of lane `j` after [`Lanes::run`]; `shadow` and `next` only mean something
     /// where [`Lanes::bounce`] was called.
     #[must_use]
@@ -236,16 +312,24 @@ impl<const N: usize> Lanes<N> {
         }
     }
 
-    /// Computes the first `n` lanes: `pmf` is the probability of picking any one light.
+    /// Computes the first `n` lanes: `pmf` is the probability of picking any one light. With
+    /// `small`, the lanes that go on from their arrival draw their bounces themselves, from
+    /// the generators given to [`Lanes::sampler`].
     ///
     /// # Panics
-    /// Where [`available`] is false.
-    pub fn run(&mut self, n: usize, pmf: f32) {
+    /// Where [`available`] is false, or with `small` where [`SmallLight::of`] would be `None`.
+    pub fn run(&mut self, n: usize, pmf: f32, small: Option<&SmallLight>) {
         assert!(available(), "Lanes::run needs AVX-512");
         #[cfg(target_arch = "x86_64")]
-        // SAFETY: the CPU has the features that `avx512::run` is compiled for.
-        unsafe {
-            avx512::run(&mut self.chunks[..n.div_ceil(W)], pmf);
+        {
+            let chunks = &mut self.chunks[..n.div_ceil(W)];
+            if let Some(light) = small {
+                assert!(is_x86_feature_detected!("avx512dq"), "SmallLight needs AVX-512 DQ");
+                // SAFETY: the CPU has the features that `avx512::draw` is compiled for.
+                unsafe { avx512::draw(chunks, light) };
+            }
+            // SAFETY: the CPU has the features that `avx512::run` is compiled for.
+            unsafe { avx512::run(chunks, pmf) };
         }
     }
 }
@@ -254,10 +338,11 @@ impl<const N: usize> Lanes<N> {
 /// that every lane's result is bitwise that of the scalar functions named in the comments.
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
-    use super::{Chunk, V3, W};
+    use super::{Chunk, SmallLight, V3, W};
     use crate::geometry::RAY_EPSILON;
     use crate::math::warp::{COS_QUARTER, SIN_QUARTER};
     use crate::math::{INV_PI, PI};
+    use crate::sampler::PCG_MULT;
     use std::arch::x86_64::*;
     use std::ops::{Add, BitAnd, Div, Mul, Neg, Not, Sub};
 
@@ -511,6 +596,80 @@ mod avx512 {
         let back = M(c.two_sided) & !(wo_l.z.ge(F::splat(0.0)));
         let albedo = V::select(back, V::load(&c.back), V::load(&c.front));
         Point { p, ng, frame, wo_l, back, albedo }
+    }
+
+    /// One step of 8 PCG32 generators: the XSH-RR output's two halves (the shifted bits and
+    /// the rotation, as 32-bit lanes) and the new state (`Sampler::next_u32`).
+    #[inline(always)]
+    fn pcg(state: &mut __m512i, inc: __m512i) -> (__m256i, __m256i) {
+        // SAFETY: see above (the caller has AVX-512 DQ for the 64-bit products).
+        unsafe {
+            let old = *state;
+            *state = _mm512_add_epi64(_mm512_mullo_epi64(old, _mm512_set1_epi64(PCG_MULT as i64)), inc);
+            let xorshifted = _mm512_srli_epi64::<27>(_mm512_xor_si512(_mm512_srli_epi64::<18>(old), old));
+            (_mm512_cvtepi64_epi32(xorshifted), _mm512_cvtepi64_epi32(_mm512_srli_epi64::<59>(old)))
+        }
+    }
+
+    /// `Sampler::next_1d` of the 16 generators (two registers of 8).
+    #[inline(always)]
+    fn next_1d(state: &mut [__m512i; 2], inc: &[__m512i; 2]) -> F {
+        let ((x0, r0), (x1, r1)) = (pcg(&mut state[0], inc[0]), pcg(&mut state[1], inc[1]));
+        // SAFETY: see above.
+        F(unsafe {
+            let join = |lo, hi| _mm512_inserti64x4::<1>(_mm512_castsi256_si512(lo), hi);
+            let bits = _mm512_rorv_epi32(join(x0, x1), join(r0, r1));
+            _mm512_mul_ps(_mm512_cvtepi32_ps(_mm512_srli_epi32::<8>(bits)), _mm512_set1_ps(1.0 / 16_777_216.0))
+        })
+    }
+
+    /// What `PathIntegrator::lambertian_bounce` draws and picks, for the lanes of the chunks:
+    /// the light sample's u (the only light: u_sel = min(u, 1 − ε)), its triangle (the count
+    /// of CDF entries ≤ u_sel, at most n − 1), its point's u, the unused lobe choice, and the
+    /// BSDF sample's u.
+    #[target_feature(enable = "avx512f,avx512dq")]
+    pub(super) fn draw(chunks: &mut [Chunk], light: &SmallLight) {
+        for c in chunks {
+            // SAFETY: 16 u64 each.
+            let load = |a: &[u64; W]| unsafe {
+                [_mm512_loadu_si512(a.as_ptr().cast()), _mm512_loadu_si512(a.as_ptr().add(8).cast())]
+            };
+            let (mut state, inc) = (load(&c.rng_state), load(&c.rng_inc));
+            let u_sel = F(_mm512_min_ps(next_1d(&mut state, &inc).0, _mm512_set1_ps(1.0 - f32::EPSILON)));
+            let u_light = [next_1d(&mut state, &inc), next_1d(&mut state, &inc)];
+            let _u_lobe = next_1d(&mut state, &inc);
+            let u_bsdf = [next_1d(&mut state, &inc), next_1d(&mut state, &inc)];
+            // SAFETY: 16 u64 each.
+            unsafe {
+                _mm512_storeu_si512(c.rng_state.as_mut_ptr().cast(), state[0]);
+                _mm512_storeu_si512(c.rng_state.as_mut_ptr().add(8).cast(), state[1]);
+            }
+            let mut index = _mm512_setzero_si512();
+            for &cdf in &light.cdf[..light.n] {
+                let below = _mm512_cmp_ps_mask::<_CMP_LE_OQ>(_mm512_set1_ps(cdf), u_sel.0);
+                index = _mm512_mask_add_epi32(index, below, index, _mm512_set1_epi32(1));
+            }
+            let index = _mm512_min_epi32(index, _mm512_set1_epi32(light.n as i32 - 1));
+            let pick = |row: &[f32; W]| F(_mm512_permutexvar_ps(index, F::load(row).0));
+            for v in 0..4 {
+                let coords = [0, 1, 2].map(|a| pick(&light.v[3 * v + a]));
+                V { x: coords[0], y: coords[1], z: coords[2] }.store(&mut c.light[v]);
+            }
+            for v in 0..3 {
+                let coords = [0, 1, 2].map(|a| pick(&light.normals[3 * v + a]));
+                V { x: coords[0], y: coords[1], z: coords[2] }.store(&mut c.light_normals[v]);
+            }
+            c.lit = u16::MAX;
+            c.light_smooth = if light.smooth { u16::MAX } else { 0 };
+            F::splat(light.sign).store(&mut c.light_sign);
+            F::splat(light.pdf).store(&mut c.light_pdf);
+            let r = light.radiance;
+            V { x: F::splat(r.r), y: F::splat(r.g), z: F::splat(r.b) }.store(&mut c.radiance);
+            u_light[0].store(&mut c.u_light[0]);
+            u_light[1].store(&mut c.u_light[1]);
+            u_bsdf[0].store(&mut c.u_bsdf[0]);
+            u_bsdf[1].store(&mut c.u_bsdf[1]);
+        }
     }
 
     /// Arrival, next-event estimation and BSDF sampling of every lane of every chunk.

@@ -15,7 +15,7 @@
 //! </integrator>
 //! ```
 
-use super::lanes::{Arrival, Bounce, Lanes};
+use super::lanes::{Arrival, Bounce, Lanes, SmallLight};
 use super::{Integrator, RenderOptions, RenderResult, SampleIntegrator, render_samples};
 use crate::bsdf::TransportMode;
 use crate::bsdf::{Bsdf, DiffuseSides};
@@ -310,6 +310,8 @@ impl PathIntegrator {
         let Scratch { paths, alive, next, scattering, diffuse, lanes, shadows } = scratch;
         // Lambertian bounces go to `lanes`, whose light samples need a light to pick.
         let lanes_on = !scene.lights.is_empty() && super::lanes::available();
+        // A small mesh as the only light: the lanes draw and pick the light samples themselves.
+        let small = if lanes_on { SmallLight::of(scene) } else { None };
         paths.clear();
         paths.extend(rays.iter().map(PathState::new));
         alive.clear();
@@ -341,7 +343,9 @@ impl PathIntegrator {
                         lanes.arrive(j, &arrival);
                         // As `arrive`: the path scatters if it may have another segment.
                         let goes_on = st.depth + 1 < self.max_depth;
-                        if goes_on {
+                        if goes_on && small.is_some() {
+                            lanes.sampler(j, &samplers[i as usize]);
+                        } else if goes_on {
                             let (bounce, shadow) = Self::lambertian_bounce(scene, st, h, &mut samplers[i as usize]);
                             lanes.bounce(j, &bounce);
                             shadows.extend(shadow.map(|s| (i, s)));
@@ -356,7 +360,7 @@ impl PathIntegrator {
                         scattering.push((i, si));
                     }
                 }
-                lanes.run(diffuse.len(), scene.light_pmf());
+                lanes.run(diffuse.len(), scene.light_pmf(), small.as_ref());
                 for (j, &(i, goes_on)) in diffuse.iter().enumerate() {
                     let out = lanes.outcome(j);
                     let (st, sampler) = (&mut paths[i as usize], &mut samplers[i as usize]);
@@ -365,6 +369,9 @@ impl PathIntegrator {
                     }
                     if !goes_on {
                         continue;
+                    }
+                    if small.is_some() {
+                        *sampler = lanes.sampler_after(j);
                     }
                     if let Some((ray, l)) = out.shadow {
                         shadows.push((i, Shadow { ray, l }));

@@ -50,6 +50,12 @@ impl Distribution1D {
         self.weights.is_empty()
     }
 
+    /// The normalised CDF: entry i is the probability of bins 0..=i (the last is 1).
+    #[must_use]
+    pub fn cdf(&self) -> &[f32] {
+        &self.cdf
+    }
+
     /// Probability of bin `i`.
     #[must_use]
     pub fn pmf(&self, i: usize) -> f32 {
