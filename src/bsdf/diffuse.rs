@@ -17,7 +17,6 @@ pub struct Diffuse {
 }
 
 impl Diffuse {
-    #[inline(always)]
     pub(crate) fn eval(&self, wo: Vec3, wi: Vec3) -> Rgb {
         if wo.z <= 0.0 || wi.z <= 0.0 {
             return Rgb::ZERO;
@@ -26,12 +25,10 @@ impl Diffuse {
         self.reflectance * (INV_PI * wi.z)
     }
 
-    #[inline(always)]
     pub(crate) fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
         if wo.z <= 0.0 { 0.0 } else { warp::cosine_hemisphere_pdf(wi) }
     }
 
-    #[inline(always)]
     pub(crate) fn sample(&self, wo: Vec3, u: Vec2) -> Option<BsdfSample> {
         if wo.z <= 0.0 {
             return None;

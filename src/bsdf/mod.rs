@@ -84,7 +84,6 @@ pub enum Bsdf {
 }
 
 /// Flips a local direction to the other side of the surface.
-#[inline(always)]
 fn flip(v: Vec3) -> Vec3 {
     Vec3::new(v.x, v.y, -v.z)
 }
@@ -196,7 +195,7 @@ impl DiffuseSides {
 
     /// The side of the surface that `wo` (local) sees, as [`Bsdf::TwoSided`] picks it.
     #[must_use]
-    #[inline(always)]
+    #[inline]
     pub fn side(&self, wo: Vec3) -> DiffuseSide {
         let front = wo.z >= 0.0; // as `Bsdf::TwoSided` decides (NaN: the back)
         let back = self.two_sided && !front;
@@ -216,28 +215,28 @@ pub struct DiffuseSide {
 }
 
 impl DiffuseSide {
-    #[inline(always)]
+    #[inline]
     fn orient(&self, v: Vec3) -> Vec3 {
         Vec3::new(v.x, v.y, if self.back { -v.z } else { v.z })
     }
 
     /// [`Bsdf::eval`].
     #[must_use]
-    #[inline(always)]
+    #[inline]
     pub fn eval(&self, wo: Vec3, wi: Vec3) -> Rgb {
         self.lobe.eval(self.orient(wo), self.orient(wi))
     }
 
     /// [`Bsdf::pdf`].
     #[must_use]
-    #[inline(always)]
+    #[inline]
     pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
         self.lobe.pdf(self.orient(wo), self.orient(wi))
     }
 
     /// [`Bsdf::sample`] (a Lambertian lobe takes no `u_lobe`).
     #[must_use]
-    #[inline(always)]
+    #[inline]
     pub fn sample(&self, wo: Vec3, u: Vec2) -> Option<BsdfSample> {
         let mut s = self.lobe.sample(self.orient(wo), u)?;
         s.wi = self.orient(s.wi);

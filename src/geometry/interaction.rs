@@ -29,7 +29,6 @@ impl SurfaceInteraction {
 
     /// A ray leaving the surface in direction `d`, offset to the side `d` points to.
     #[must_use]
-    #[inline(always)]
     pub fn spawn_ray(&self, d: Vec3) -> Ray {
         Ray::new(offset_origin(self.p, self.ng, d), d)
     }
@@ -37,7 +36,6 @@ impl SurfaceInteraction {
     /// A shadow ray towards the point `target` lying on a surface with normal `n_target`
     /// (or `None` for a point light); it stops just before the target.
     #[must_use]
-    #[inline(always)]
     pub fn spawn_ray_to(&self, target: Vec3, n_target: Option<Vec3>) -> Ray {
         let d = target - self.p;
         let o = offset_origin(self.p, self.ng, d);

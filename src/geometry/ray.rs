@@ -32,7 +32,6 @@ pub const RAY_EPSILON: f32 = f32::EPSILON * 0.5 * 1500.0;
 /// Moves `p` off its surface along the geometric normal `n`, to the side that `d` points to:
 /// p + sign(n·d) n ε (1 + max|p_i|).
 #[must_use]
-#[inline(always)]
 pub fn offset_origin(p: Vec3, n: Vec3, d: Vec3) -> Vec3 {
     let scale = RAY_EPSILON * (1.0 + p.abs().max_element());
     let offset = n * scale;

@@ -283,16 +283,7 @@ impl Shape {
             return None;
         }
         let cdf = self.area_dist.as_ref().map_or_else(|| vec![1.0], |d| d.cdf().to_vec());
-        let sign = if self.flip_normals { -1.0 } else { 1.0 };
-        let tris = (0..self.emitter_triangles.len())
-            .map(|i| EmitterTriangle {
-                v: self.emitter_triangles[i],
-                normals: self.emitter_normals.get(i).copied(),
-                sign,
-                pdf: self.inv_area,
-            })
-            .collect();
-        Some((cdf, tris))
+        Some((cdf, (0..self.emitter_triangles.len()).map(|i| self.emitter(i)).collect()))
     }
 
     /// The triangle that [`Shape::sample_area`] picks with `u_sel` on an emitting mesh
@@ -303,9 +294,14 @@ impl Shape {
         if self.emitter_triangles.is_empty() {
             return None;
         }
-        let i = self.area_dist.as_ref().map_or(0, |d| d.sample(u_sel));
+        Some(self.emitter(self.area_dist.as_ref().map_or(0, |d| d.sample(u_sel))))
+    }
+
+    /// Triangle `i` of an emitting mesh.
+    #[inline]
+    fn emitter(&self, i: usize) -> EmitterTriangle {
         let sign = if self.flip_normals { -1.0 } else { 1.0 };
         let normals = self.emitter_normals.get(i).copied();
-        Some(EmitterTriangle { v: self.emitter_triangles[i], normals, sign, pdf: self.inv_area })
+        EmitterTriangle { v: self.emitter_triangles[i], normals, sign, pdf: self.inv_area }
     }
 }

@@ -26,13 +26,11 @@ impl Frame {
     }
     /// World → local.
     #[must_use]
-    #[inline(always)]
     pub fn to_local(&self, v: Vec3) -> Vec3 {
         Vec3::new(v.dot(self.s), v.dot(self.t), v.dot(self.n))
     }
     /// Local → world.
     #[must_use]
-    #[inline(always)]
     pub fn to_world(&self, v: Vec3) -> Vec3 {
         self.s * v.x + self.t * v.y + self.n * v.z
     }

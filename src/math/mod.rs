@@ -25,7 +25,6 @@ pub const INV_FOUR_PI: f32 = 0.25 * std::f32::consts::FRAC_1_PI;
 
 /// Power heuristic with β = 2 (Veach 1997, eq. 9.13) for two strategies with pdfs `a`, `b`.
 #[must_use]
-#[inline(always)]
 pub fn power_heuristic(a: f32, b: f32) -> f32 {
     let (a2, b2) = (a * a, b * b);
     if a2 + b2 > 0.0 && a2.is_finite() {

@@ -46,7 +46,6 @@ impl Rgb {
     }
     /// True when every component is zero.
     #[must_use]
-    #[inline(always)]
     pub fn is_black(self) -> bool {
         self.r == 0.0 && self.g == 0.0 && self.b == 0.0
     }
@@ -69,60 +68,51 @@ impl Rgb {
 
 impl Add for Rgb {
     type Output = Rgb;
-    #[inline(always)]
     fn add(self, o: Rgb) -> Rgb {
         Rgb::new(self.r + o.r, self.g + o.g, self.b + o.b)
     }
 }
 impl AddAssign for Rgb {
-    #[inline(always)]
     fn add_assign(&mut self, o: Rgb) {
         *self = *self + o;
     }
 }
 impl Sub for Rgb {
     type Output = Rgb;
-    #[inline(always)]
     fn sub(self, o: Rgb) -> Rgb {
         Rgb::new(self.r - o.r, self.g - o.g, self.b - o.b)
     }
 }
 impl Mul for Rgb {
     type Output = Rgb;
-    #[inline(always)]
     fn mul(self, o: Rgb) -> Rgb {
         Rgb::new(self.r * o.r, self.g * o.g, self.b * o.b)
     }
 }
 impl MulAssign for Rgb {
-    #[inline(always)]
     fn mul_assign(&mut self, o: Rgb) {
         *self = *self * o;
     }
 }
 impl Mul<f32> for Rgb {
     type Output = Rgb;
-    #[inline(always)]
     fn mul(self, s: f32) -> Rgb {
         Rgb::new(self.r * s, self.g * s, self.b * s)
     }
 }
 impl MulAssign<f32> for Rgb {
-    #[inline(always)]
     fn mul_assign(&mut self, s: f32) {
         *self = *self * s;
     }
 }
 impl Mul<Rgb> for f32 {
     type Output = Rgb;
-    #[inline(always)]
     fn mul(self, c: Rgb) -> Rgb {
         c * self
     }
 }
 impl Div<f32> for Rgb {
     type Output = Rgb;
-    #[inline(always)]
     fn div(self, s: f32) -> Rgb {
         self * (1.0 / s)
     }

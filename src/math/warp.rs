@@ -26,7 +26,7 @@ pub fn square_to_uniform_disk_concentric(u: Vec2) -> Vec2 {
 }
 
 /// The concentric map in polar form: (r, cos φ, sin φ), r signed (the point is r (cos φ, sin φ)).
-#[inline(always)]
+#[inline]
 fn concentric_polar(u: Vec2) -> (f32, f32, f32) {
     let a = 2.0 * u - Vec2::ONE;
     if a.x == 0.0 && a.y == 0.0 {
@@ -46,7 +46,7 @@ fn concentric_polar(u: Vec2) -> (f32, f32, f32) {
 /// [0, π/4] (Lawson's iteration); within 10⁻⁷ in f32 there. Shorter and quicker than libm's `sincosf`, which must
 /// reduce any angle: this sits on the critical path of every diffuse bounce.
 #[must_use]
-#[inline(always)]
+#[inline]
 fn sin_cos_quarter(theta: f32) -> (f32, f32) {
     let ([s1, s2, s3], [c1, c2, c3]) = (SIN_QUARTER, COS_QUARTER);
     let x2 = theta * theta;
@@ -61,7 +61,7 @@ pub(crate) const COS_QUARTER: [f32; 3] = [4.166_664_7e-2, -1.388_736_8e-3, 2.443
 
 /// `if c { a } else { b }` without a branch, for conditions that are unpredictable.
 #[must_use]
-#[inline(always)]
+#[inline]
 fn select(c: bool, a: f32, b: f32) -> f32 {
     let mask = 0u32.wrapping_sub(u32::from(c));
     f32::from_bits((a.to_bits() & mask) | (b.to_bits() & !mask))
@@ -69,7 +69,6 @@ fn select(c: bool, a: f32, b: f32) -> f32 {
 
 /// Cosine-weighted direction on the +z hemisphere (Malley's method); density cos θ / π.
 #[must_use]
-#[inline(always)]
 pub fn square_to_cosine_hemisphere(u: Vec2) -> Vec3 {
     let (r, cos_phi, sin_phi) = concentric_polar(u);
     // z from r, not from the disk point, so that the square root need not wait for φ.
@@ -79,14 +78,12 @@ pub fn square_to_cosine_hemisphere(u: Vec2) -> Vec3 {
 
 /// Density of [`square_to_cosine_hemisphere`] for a local direction `v`.
 #[must_use]
-#[inline(always)]
 pub fn cosine_hemisphere_pdf(v: Vec3) -> f32 {
     if v.z > 0.0 { v.z * INV_PI } else { 0.0 }
 }
 
 /// Uniform barycentric coordinates (b1, b2) on a triangle; the point is (1-b1-b2) p0 + b1 p1 + b2 p2.
 #[must_use]
-#[inline(always)]
 pub fn square_to_uniform_triangle(u: Vec2) -> Vec2 {
     let t = (1.0 - u.x).sqrt();
     Vec2::new(1.0 - t, u.y * t)
