@@ -5,7 +5,9 @@
 //! this module runs them over a group's paths in structure-of-arrays form, 16 lanes per AVX-512
 //! instruction (where the CPU has it, checked at run time). Each kernel is the arithmetic of
 //! the scalar functions named in its comments in the same order, so every lane's result is
-//! bitwise that of the one-path loop; only the branches become selects.
+//! bitwise that of the one-path loop; only the branches become selects. Where the scene's only
+//! light is a small mesh ([`SmallLight`]), the kernels also draw the bounce's random numbers
+//! from the paths' generators and pick the light's triangle.
 
 use crate::bsdf::DiffuseSides;
 use crate::geometry::{EmitterTriangle, Ray};
@@ -101,7 +103,7 @@ pub(super) struct Outcome {
 /// as rows of 16 lanes, so that the kernels draw the light sample's random numbers and pick
 /// its triangle themselves (`Scene::pick_light`, then `Shape::emitter_triangle`, with the
 /// path's PCG32 generator advanced in the lanes).
-pub(crate) struct SmallLight {
+pub(super) struct SmallLight {
     /// The triangles' CDF, padded with +∞ (never below u).
     cdf: [f32; W],
     /// Triangles.
@@ -120,7 +122,7 @@ impl SmallLight {
     /// The light of `scene`, if it is the only one and a small emitting mesh, and the CPU can
     /// advance the generators in the lanes (AVX-512 DQ).
     #[must_use]
-    pub(crate) fn of(scene: &crate::scene::Scene) -> Option<SmallLight> {
+    pub(super) fn of(scene: &crate::scene::Scene) -> Option<SmallLight> {
         #[cfg(target_arch = "x86_64")]
         if !is_x86_feature_detected!("avx512dq") {
             return None;
