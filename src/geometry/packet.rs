@@ -70,6 +70,7 @@ mod avx512 {
     use super::{ANALYTIC, Hit, LANES, PACKET};
     use crate::math::{Vec2, Vec3, Vec4};
     use std::arch::x86_64::*;
+    use std::mem::MaybeUninit;
 
     /// AVX-512 F is all the kernels use.
     pub(super) fn available() -> bool {
@@ -325,12 +326,16 @@ mod avx512 {
             return 0;
         }
         let mut done = 0u16;
-        let mut stack = [(0u32, 0u16); STACK];
-        stack[0] = (0, live);
+        // Left uninitialised, as in `Bvh::traverse`: zeroing its 1.5 KB took a fifth of this
+        // function's time.
+        let mut stack = [MaybeUninit::<(u32, u16)>::uninit(); STACK];
+        stack[0].write((0, live));
         let mut sp = 1usize;
         while sp > 0 {
             sp -= 1;
-            let (index, entered) = stack[sp];
+            // SAFETY: slots below the stack pointer were written before it grew past them
+            // (as in `Bvh::traverse`).
+            let (index, entered) = unsafe { stack[sp].assume_init() };
             let lanes = entered & live;
             if lanes == 0 {
                 continue;
@@ -372,7 +377,7 @@ mod avx512 {
                 }
             }
             for &(child, m, _) in &queued[..nq] {
-                stack[sp] = (child, m);
+                stack[sp].write((child, m));
                 sp += 1;
             }
         }
