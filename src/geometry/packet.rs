@@ -228,6 +228,11 @@ mod avx512 {
         let lt = |x| _mm512_cmp_ps_mask::<_CMP_LT_OQ>(x, zero);
         let gt = |x| _mm512_cmp_ps_mask::<_CMP_GT_OQ>(x, zero);
         let mixed = (lt(u) | lt(v) | lt(w)) & (gt(u) | gt(v) | gt(w));
+        // Most lanes miss the triangle's projection: stop before the division when all do.
+        let mask = mask & !mixed;
+        if mask == 0 {
+            return 0;
+        }
         let det = _mm512_add_ps(_mm512_add_ps(u, v), w);
         // Scaled hit distance T = Σ (barycentric · z), compared against det · tmax without division.
         let sz = p.s[2];
@@ -246,7 +251,7 @@ mod avx512 {
         let inv_det = _mm512_div_ps(_mm512_set1_ps(1.0), det);
         let t = _mm512_mul_ps(t_scaled, inv_det);
         let inside = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(t, zero) & _mm512_cmp_ps_mask::<_CMP_LT_OQ>(t, p.tmax);
-        let hit = mask & !(mixed | det_zero | out) & inside;
+        let hit = mask & !(det_zero | out) & inside;
         if hit == 0 {
             return 0;
         }
