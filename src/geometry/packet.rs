@@ -368,8 +368,10 @@ mod avx512 {
                         }
                     }
                 } else {
-                    // The nearest entry among the child's lanes orders the stack.
-                    queued[nq] = (node.child[i], m, _mm512_mask_reduce_min_ps(m, near));
+                    // The nearest entry among the child's lanes orders the stack (any hit
+                    // needs no order).
+                    let entry = if any_hit { 0.0 } else { _mm512_mask_reduce_min_ps(m, near) };
+                    queued[nq] = (node.child[i], m, entry);
                     nq += 1;
                 }
             }
