@@ -243,17 +243,22 @@ impl<const N: usize> Lanes<N> {
         }
         c.ng.set(k, a.ng);
         set_bit(&mut c.smooth, k, a.normals.is_some());
-        for (normal, v) in c.normals.iter_mut().zip(a.normals.unwrap_or([Vec3::ZERO; 3])) {
-            normal.set(k, v);
+        // Lanes without vertex normals or emission keep stale values there, which the kernels
+        // compute with and then discard (`select` by `smooth` and `emits`).
+        if let Some(normals) = a.normals {
+            for (normal, v) in c.normals.iter_mut().zip(normals) {
+                normal.set(k, v);
+            }
         }
         c.sign[k] = a.sign;
         c.front.set_rgb(k, a.sides.front);
         c.back.set_rgb(k, a.sides.back);
         set_bit(&mut c.two_sided, k, a.sides.two_sided);
         set_bit(&mut c.emits, k, a.emitter.is_some());
-        let (radiance, area) = a.emitter.unwrap_or((Rgb::ZERO, 1.0));
-        c.emitted_radiance.set_rgb(k, radiance);
-        c.area[k] = area;
+        if let Some((radiance, area)) = a.emitter {
+            c.emitted_radiance.set_rgb(k, radiance);
+            c.area[k] = area;
+        }
         c.beta.set_rgb(k, a.beta);
         c.prev_pdf[k] = a.prev_pdf;
         set_bit(&mut c.prev_delta, k, a.prev_delta);
