@@ -46,7 +46,37 @@ impl Filter {
     /// The 1D filter at offset `x` (pixels).
     #[must_use]
     pub fn eval(&self, x: f32) -> f32 {
-        match *self {
+        Weights::of(*self).eval(x)
+    }
+}
+
+/// A filter with the constants of its formula computed once, for the many evaluations of a
+/// block (the Gaussian's floor exp(−r²/(2σ²)) was half the exponentials of a splat).
+#[derive(Clone, Copy, Debug)]
+struct Weights {
+    filter: Filter,
+    /// The Gaussian's −1/(2σ²) and exp(−r²/(2σ²)).
+    alpha: f32,
+    floor: f32,
+}
+
+impl Weights {
+    fn of(filter: Filter) -> Weights {
+        let (alpha, floor) = match filter {
+            Filter::Gaussian { stddev } => {
+                let alpha = -1.0 / (2.0 * stddev * stddev);
+                let r = 4.0 * stddev;
+                (alpha, (alpha * r * r).exp())
+            }
+            _ => (0.0, 0.0),
+        };
+        Weights { filter, alpha, floor }
+    }
+
+    /// See [`Filter::eval`].
+    #[inline]
+    fn eval(&self, x: f32) -> f32 {
+        match self.filter {
             Filter::Box => {
                 if x.abs() <= 0.5 {
                     1.0
@@ -55,11 +85,7 @@ impl Filter {
                 }
             }
             Filter::Tent { radius } => (1.0 - x.abs() / radius).max(0.0),
-            Filter::Gaussian { stddev } => {
-                let alpha = -1.0 / (2.0 * stddev * stddev);
-                let r = 4.0 * stddev;
-                ((alpha * x * x).exp() - (alpha * r * r).exp()).max(0.0)
-            }
+            Filter::Gaussian { .. } => ((self.alpha * x * x).exp() - self.floor).max(0.0),
         }
     }
 }
@@ -74,6 +100,7 @@ pub struct Block {
     h: u32,
     sums: Vec<[f32; 4]>,
     filter: Filter,
+    weights: Weights,
     /// The filter's weights of one sample's columns (scratch for `put`).
     wx: Vec<f32>,
 }
@@ -91,6 +118,7 @@ impl Block {
             h: bh,
             sums: vec![[0.0; 4]; (bw * bh) as usize],
             filter,
+            weights: Weights::of(filter),
             wx: Vec::new(),
         }
     }
@@ -116,9 +144,9 @@ impl Block {
         let hi_y = ((pos.y + r - 0.5).floor() as i32).min(self.y0 + self.h as i32 - 1);
         // The filter is separable: each column's weight once, then one product per pixel.
         self.wx.clear();
-        self.wx.extend((lo_x..=hi_x).map(|x| self.filter.eval(x as f32 + 0.5 - pos.x)));
+        self.wx.extend((lo_x..=hi_x).map(|x| self.weights.eval(x as f32 + 0.5 - pos.x)));
         for y in lo_y..=hi_y {
-            let wy = self.filter.eval(y as f32 + 0.5 - pos.y);
+            let wy = self.weights.eval(y as f32 + 0.5 - pos.y);
             if wy == 0.0 {
                 continue;
             }
