@@ -13,7 +13,7 @@
 //! ```
 
 use crate::image::Image;
-use crate::math::{Rgb, Vec2};
+use crate::math::{Rgb, Vec2, Vec4};
 
 /// A separable reconstruction filter.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -145,21 +145,21 @@ impl Block {
         // The filter is separable: each column's weight once, then one product per pixel.
         self.wx.clear();
         self.wx.extend((lo_x..=hi_x).map(|x| self.weights.eval(x as f32 + 0.5 - pos.x)));
+        let value = Vec4::new(l.r, l.g, l.b, 1.0);
         for y in lo_y..=hi_y {
             let wy = self.weights.eval(y as f32 + 0.5 - pos.y);
             if wy == 0.0 {
                 continue;
             }
+            let row = &mut self.sums[((y - self.y0) as u32 * self.w) as usize..][..self.w as usize];
             for (x, &wx) in (lo_x..=hi_x).zip(&self.wx) {
                 let w = wy * wx;
                 if w == 0.0 {
                     continue;
                 }
-                let s = &mut self.sums[((y - self.y0) as u32 * self.w + (x - self.x0) as u32) as usize];
-                s[0] += w * l.r;
-                s[1] += w * l.g;
-                s[2] += w * l.b;
-                s[3] += w;
+                // Σ wL and Σ w in one vector operation (w · 1 = w exactly).
+                let s = &mut row[(x - self.x0) as usize];
+                *s = (Vec4::from_array(*s) + value * w).to_array();
             }
         }
     }
