@@ -199,16 +199,30 @@ impl Accel {
         Some(Hit { t, shape: shape as u32, prim: 0, b: Vec2::ZERO, slot: slot as u32 })
     }
 
-    /// The vertices, the geometric normal (before `flip_normals`) and the vertex normals (if
-    /// the mesh has them) of the triangle of `hit`, as [`Accel::interaction`] takes them;
-    /// `None` for analytic shapes.
+    /// The vertex normals (if the mesh has them) of the triangle of `hit`, as
+    /// [`Accel::interaction`] takes them; `None` for analytic shapes.
     #[must_use]
     #[inline]
-    pub fn mesh_triangle(&self, shapes: &[Shape], hit: &Hit) -> Option<([Vec3; 3], Vec3, Option<[Vec3; 3]>)> {
+    pub fn mesh_vertex_normals(&self, shapes: &[Shape], hit: &Hit) -> Option<Option<[Vec3; 3]>> {
         let ShapeKind::Mesh(m) = &shapes[hit.shape as usize].kind else { return None };
-        let slot = hit.slot as usize;
-        let normals = (!m.normals.is_empty()).then(|| m.indices[hit.prim as usize].map(|k| m.normals[k as usize]));
-        Some((self.tris[slot / PACKET].get(slot % PACKET), self.normals[slot], normals))
+        Some((!m.normals.is_empty()).then(|| m.indices[hit.prim as usize].map(|k| m.normals[k as usize])))
+    }
+
+    /// The triangles by leaf slot as flat floats, for code that gathers them (the SIMD lanes
+    /// of the path tracer): coordinate a of vertex v of slot s is
+    /// `vertices[36 (s / 4) + 12 v + 4 a + s % 4]`, and of its unit geometric normal (before
+    /// `flip_normals`, as [`Accel::interaction`] takes it) `normals[3 s + a]`.
+    #[must_use]
+    pub fn triangle_floats(&self) -> (&[f32], &[f32]) {
+        const { assert!(size_of::<Triangle4>() == 36 * 4 && size_of::<Vec3>() == 3 * 4) };
+        // SAFETY: `Triangle4` is `repr(C)` of nine `Vec4`s, each four `f32`s with no padding
+        // (sizes checked above), and `Vec3` is `repr(C)` of three `f32`s.
+        unsafe {
+            (
+                std::slice::from_raw_parts(self.tris.as_ptr().cast::<f32>(), self.tris.len() * 36),
+                std::slice::from_raw_parts(self.normals.as_ptr().cast::<f32>(), self.normals.len() * 3),
+            )
+        }
     }
 
     /// The surface interaction of `hit` (position, normals, shading frame).

@@ -58,10 +58,9 @@ pub(super) struct Arrival {
     pub d: Vec3,
     /// The hit's barycentrics of vertices 1 and 2.
     pub b: Vec2,
-    /// The triangle, its unit geometric normal before `flip_normals`, and its vertex normals
-    /// where the mesh has them.
-    pub tri: [Vec3; 3],
-    pub ng: Vec3,
+    /// The triangle's leaf slot in the BVH (the kernels gather its vertices and geometric
+    /// normal from `Accel::triangle_floats`), and its vertex normals where the mesh has them.
+    pub slot: u32,
     pub normals: Option<[Vec3; 3]>,
     /// −1 where the shape flips its normals, else 1.
     pub sign: f32,
@@ -161,8 +160,7 @@ struct Chunk {
     // Arrival.
     d: V3,
     b: [[f32; W]; 2],
-    tri: [V3; 3],
-    ng: V3,
+    slot: [u32; W],
     smooth: u16,
     normals: [V3; 3],
     sign: [f32; W],
@@ -222,11 +220,18 @@ impl<const N: usize> Default for Lanes<N> {
     }
 }
 
-/// True when [`Lanes::run`] can run here (it needs AVX-512).
+/// True when [`Lanes::run`] can run here: it needs AVX-512, and gathers the triangles of
+/// `accel` with 32-bit indices.
 #[must_use]
-pub(super) fn available() -> bool {
+pub(super) fn available(accel: &crate::geometry::Accel) -> bool {
+    can_run(accel.triangle_floats())
+}
+
+/// See [`available`]; `triangles` are `Accel::triangle_floats`.
+fn can_run((vertices, normals): (&[f32], &[f32])) -> bool {
+    let indexable = vertices.len().max(normals.len()) <= i32::MAX as usize;
     #[cfg(target_arch = "x86_64")]
-    return is_x86_feature_detected!("avx512f");
+    return indexable && is_x86_feature_detected!("avx512f");
     #[cfg(not(target_arch = "x86_64"))]
     false
 }
@@ -238,10 +243,7 @@ impl<const N: usize> Lanes<N> {
         let (c, k) = (&mut self.chunks[j / W], j % W);
         c.d.set(k, a.d);
         [c.b[0][k], c.b[1][k]] = a.b.to_array();
-        for (tri, v) in c.tri.iter_mut().zip(a.tri) {
-            tri.set(k, v);
-        }
-        c.ng.set(k, a.ng);
+        c.slot[k] = a.slot;
         set_bit(&mut c.smooth, k, a.normals.is_some());
         // Lanes without vertex normals or emission keep stale values there, which the kernels
         // compute with and then discard (`select` by `smooth` and `emits`).
@@ -319,14 +321,16 @@ impl<const N: usize> Lanes<N> {
         }
     }
 
-    /// Computes the first `n` lanes: `pmf` is the probability of picking any one light. With
-    /// `small`, the lanes that go on from their arrival draw their bounces themselves, from
-    /// the generators given to [`Lanes::sampler`].
+    /// Computes the first `n` lanes: `pmf` is the probability of picking any one light, and
+    /// `triangles` are the scene's `Accel::triangle_floats`. With `small`, the lanes that go
+    /// on from their arrival draw their bounces themselves, from the generators given to
+    /// [`Lanes::sampler`].
     ///
     /// # Panics
-    /// Where [`available`] is false, or with `small` where [`SmallLight::of`] would be `None`.
-    pub fn run(&mut self, n: usize, pmf: f32, small: Option<&SmallLight>) {
-        assert!(available(), "Lanes::run needs AVX-512");
+    /// Where the CPU lacks AVX-512, `triangles` cannot be indexed with 32 bits (see
+    /// [`available`]), or with `small` where [`SmallLight::of`] would be `None`.
+    pub fn run(&mut self, n: usize, pmf: f32, small: Option<&SmallLight>, triangles: (&[f32], &[f32])) {
+        assert!(can_run(triangles), "Lanes::run needs AVX-512 and triangles it can index");
         #[cfg(target_arch = "x86_64")]
         {
             let chunks = &mut self.chunks[..n.div_ceil(W)];
@@ -335,8 +339,9 @@ impl<const N: usize> Lanes<N> {
                 // SAFETY: the CPU has the features that `avx512::draw` is compiled for.
                 unsafe { avx512::draw(chunks, light) };
             }
-            // SAFETY: the CPU has the features that `avx512::run` is compiled for.
-            unsafe { avx512::run(chunks, pmf) };
+            // SAFETY: the CPU has the features that `avx512::run` is compiled for; the first
+            // `n` lanes hold slots of `triangles`, which 32-bit indices reach.
+            unsafe { avx512::run(chunks, n, pmf, triangles) };
         }
     }
 }
@@ -679,27 +684,70 @@ mod avx512 {
         }
     }
 
-    /// Arrival, next-event estimation and BSDF sampling of every lane of every chunk.
+    /// Arrival, next-event estimation and BSDF sampling of every lane of every chunk (the
+    /// first `n` lanes hold arrivals).
+    ///
+    /// # Safety
+    /// The first `n` lanes' slots index `triangles` (`Accel::triangle_floats`), whose lengths
+    /// are at most `i32::MAX`.
     #[target_feature(enable = "avx512f")]
-    pub(super) fn run(chunks: &mut [Chunk], pmf: f32) {
-        for c in chunks {
-            arrive(c, pmf);
+    pub(super) unsafe fn run(chunks: &mut [Chunk], n: usize, pmf: f32, triangles: (&[f32], &[f32])) {
+        for (i, c) in chunks.iter_mut().enumerate() {
+            let active = n.saturating_sub(i * W).min(W);
+            let live = M(if active == W { u16::MAX } else { (1u16 << active) - 1 });
+            // SAFETY: as the caller promises.
+            unsafe { arrive(c, pmf, triangles, live) };
             let at = point(c);
             light(c, &at, pmf);
             bsdf(c, &at);
         }
     }
 
+    /// The triangles' vertices and geometric normals at the slots of the `live` lanes,
+    /// gathered from `Accel::triangle_floats` (other lanes get zeros).
+    ///
+    /// # Safety
+    /// As for [`run`].
+    #[inline(always)]
+    unsafe fn gather_triangles(c: &Chunk, (vertices, normals): (&[f32], &[f32]), live: M) -> ([V; 3], V) {
+        // SAFETY: as the caller promises; only the live lanes are read.
+        unsafe {
+            let slot = _mm512_loadu_si512(c.slot.as_ptr().cast());
+            // Slot s: packet s / 4, lane s % 4, 36 floats per packet.
+            let packet = _mm512_add_epi32(
+                _mm512_mullo_epi32(_mm512_srli_epi32::<2>(slot), _mm512_set1_epi32(36)),
+                _mm512_and_si512(slot, _mm512_set1_epi32(3)),
+            );
+            let gather = |index: __m512i, base: *const f32| {
+                F(_mm512_mask_i32gather_ps::<4>(_mm512_setzero_ps(), live.0, index, base))
+            };
+            let vertex = |v: usize| {
+                let at = |a: usize| gather(packet, vertices.as_ptr().add(12 * v + 4 * a));
+                V { x: at(0), y: at(1), z: at(2) }
+            };
+            let three = _mm512_mullo_epi32(slot, _mm512_set1_epi32(3));
+            let ng = V {
+                x: gather(three, normals.as_ptr()),
+                y: gather(three, normals.as_ptr().add(1)),
+                z: gather(three, normals.as_ptr().add(2)),
+            };
+            ([vertex(0), vertex(1), vertex(2)], ng)
+        }
+    }
+
     /// `Accel::interaction` on a triangle, then `PathIntegrator::arrive`: the emission
     /// seen, weighted by the power heuristic against light sampling (`Light::pdf_li`).
+    ///
+    /// # Safety
+    /// As for [`run`].
     #[inline(always)]
-    fn arrive(c: &mut Chunk, pmf: f32) {
+    unsafe fn arrive(c: &mut Chunk, pmf: f32, triangles: (&[f32], &[f32]), live: M) {
         let (zero, one) = (F::splat(0.0), F::splat(1.0));
         let (b1, b2) = (F::load(&c.b[0]), F::load(&c.b[1]));
-        let [p0, p1, p2] = [0, 1, 2].map(|v| V::load(&c.tri[v]));
+        // SAFETY: as the caller promises.
+        let ([p0, p1, p2], ng) = unsafe { gather_triangles(c, triangles, live) };
         let p = p0.scale(one - b1 - b2).add(p1.scale(b1)).add(p2.scale(b2));
         // The shading normal: the vertex normals interpolated, where the mesh has them.
-        let ng = V::load(&c.ng);
         let [n0, n1, n2] = [0, 1, 2].map(|v| V::load(&c.normals[v]));
         let ns =
             V::select(M(c.smooth), normalize_or(n0.scale(one - b1 - b2).add(n1.scale(b1)).add(n2.scale(b2)), ng), ng);

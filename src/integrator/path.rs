@@ -192,7 +192,7 @@ impl PathIntegrator {
     /// The path `st` arriving at `hit` on a Lambertian triangle, for [`Lanes`]; `None` where
     /// the hit is another kind of surface.
     fn lambertian_arrival(&self, scene: &Scene, st: &PathState, hit: &Hit) -> Option<Arrival> {
-        let (tri, ng, normals) = scene.accel.mesh_triangle(&scene.shapes, hit)?;
+        let normals = scene.accel.mesh_vertex_normals(&scene.shapes, hit)?;
         let shape = &scene.shapes[hit.shape as usize];
         let sides = DiffuseSides::of(&scene.bsdfs[shape.bsdf as usize])?;
         // As `arrive`: the shape's area light, unless hidden from the camera.
@@ -206,8 +206,7 @@ impl PathIntegrator {
         Some(Arrival {
             d: st.ray.d,
             b: hit.b,
-            tri,
-            ng,
+            slot: hit.slot,
             normals,
             sign,
             sides,
@@ -349,7 +348,7 @@ impl PathIntegrator {
         let Scratch { paths, alive, next, keys, scattering, diffuse, lanes, shadows } = scratch;
         let centre = scene.accel.bounds().center();
         // Lambertian bounces go to `lanes`, whose light samples need a light to pick.
-        let lanes_on = !scene.lights.is_empty() && super::lanes::available();
+        let lanes_on = !scene.lights.is_empty() && super::lanes::available(&scene.accel);
         // A small mesh as the only light: the lanes draw and pick the light samples themselves.
         let small = if lanes_on { SmallLight::of(scene) } else { None };
         paths.clear();
@@ -401,7 +400,7 @@ impl PathIntegrator {
                         scattering.push((i, si));
                     }
                 }
-                lanes.run(diffuse.len(), scene.light_pmf(), small.as_ref());
+                lanes.run(diffuse.len(), scene.light_pmf(), small.as_ref(), scene.accel.triangle_floats());
                 for (j, &(i, goes_on)) in diffuse.iter().enumerate() {
                     let out = lanes.outcome(j);
                     let (st, sampler) = (&mut paths[i as usize], &mut samplers[i as usize]);
