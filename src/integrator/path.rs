@@ -332,7 +332,10 @@ struct Scratch {
     /// The paths in `lanes`, and whether each goes on after its arrival.
     diffuse: Vec<(u32, bool)>,
     lanes: Lanes<{ GROUP / 16 }>,
-    shadows: Vec<(u32, Shadow)>,
+    /// The group's shadow rays, traced straight from here in packets, and for each its path
+    /// and what it adds to L when unblocked.
+    shadow_rays: Vec<Ray>,
+    shadow_l: Vec<(u32, Rgb)>,
 }
 
 impl PathIntegrator {
@@ -345,7 +348,7 @@ impl PathIntegrator {
         out: &mut [Rgb],
         scratch: &mut Scratch,
     ) {
-        let Scratch { paths, alive, next, keys, scattering, diffuse, lanes, shadows } = scratch;
+        let Scratch { paths, alive, next, keys, scattering, diffuse, lanes, shadow_rays, shadow_l } = scratch;
         let centre = scene.accel.bounds().center();
         // Lambertian bounces go to `lanes`, whose light samples need a light to pick.
         let lanes_on = !scene.lights.is_empty() && super::lanes::available(&scene.accel);
@@ -372,7 +375,8 @@ impl PathIntegrator {
                 }
                 scattering.clear();
                 diffuse.clear();
-                shadows.clear();
+                shadow_rays.clear();
+                shadow_l.clear();
                 for (&i, hit) in group.iter().zip(&hits) {
                     let st = &mut paths[i as usize];
                     if lanes_on
@@ -388,7 +392,10 @@ impl PathIntegrator {
                         } else if goes_on {
                             let (bounce, shadow) = Self::lambertian_bounce(scene, st, h, &mut samplers[i as usize]);
                             lanes.bounce(j, &bounce);
-                            shadows.extend(shadow.map(|s| (i, s)));
+                            if let Some(s) = shadow {
+                                shadow_rays.push(s.ray);
+                                shadow_l.push((i, s.l));
+                            }
                         }
                         diffuse.push((i, goes_on));
                         continue;
@@ -414,7 +421,8 @@ impl PathIntegrator {
                         *sampler = lanes.sampler_after(j);
                     }
                     if let Some((ray, l)) = out.shadow {
-                        shadows.push((i, Shadow { ray, l }));
+                        shadow_rays.push(ray);
+                        shadow_l.push((i, l));
                     }
                     if let Some((ray, beta, pdf)) = out.next {
                         // As `scatter` does for a Lambertian sample (η = 1, not a delta lobe).
@@ -433,7 +441,8 @@ impl PathIntegrator {
                 for (i, si) in scattering.iter() {
                     let (st, sampler) = (&paths[*i as usize], &mut samplers[*i as usize]);
                     if let Some(s) = Self::next_event(scene, st, si, sampler) {
-                        shadows.push((*i, s));
+                        shadow_rays.push(s.ray);
+                        shadow_l.push((*i, s.l));
                     }
                 }
                 for (i, si) in scattering.iter() {
@@ -443,14 +452,11 @@ impl PathIntegrator {
                         keys.push(coherence_key(&st.ray, centre));
                     }
                 }
-                for part in shadows.chunks(LANES) {
-                    for (r, (_, s)) in packet.iter_mut().zip(part) {
-                        *r = s.ray;
-                    }
-                    let blocked = scene.accel.occluded_packet(&scene.shapes, &packet[..part.len()]);
-                    for (k, (i, s)) in part.iter().enumerate() {
+                for (rays, part) in shadow_rays.chunks(LANES).zip(shadow_l.chunks(LANES)) {
+                    let blocked = scene.accel.occluded_packet(&scene.shapes, rays);
+                    for (k, (i, l)) in part.iter().enumerate() {
                         if blocked & (1 << k) == 0 {
-                            paths[*i as usize].l += s.l;
+                            paths[*i as usize].l += *l;
                         }
                     }
                 }
