@@ -90,6 +90,14 @@ impl Weights {
     }
 }
 
+/// `x.floor() as i32` without the call to libm's `floorf` that `f32::floor` is on baseline
+/// x86-64 (the same for every f32: truncation saturates, and NaN gives 0 either way).
+#[inline]
+fn floor(x: f32) -> i32 {
+    let t = x as i32;
+    if (t as f32) > x { t.saturating_sub(1) } else { t }
+}
+
 /// A rectangle of the image with a border of the filter's radius, accumulating Σ wL and Σ w.
 #[derive(Clone, Debug)]
 pub struct Block {
@@ -126,7 +134,7 @@ impl Block {
     /// Adds a sample of value `l` at film position `pos` (pixels).
     pub fn put(&mut self, pos: Vec2, l: Rgb) {
         if self.filter == Filter::Box {
-            let (px, py) = (pos.x.floor() as i32 - self.x0, pos.y.floor() as i32 - self.y0);
+            let (px, py) = (floor(pos.x) - self.x0, floor(pos.y) - self.y0);
             if px >= 0 && py >= 0 && (px as u32) < self.w && (py as u32) < self.h {
                 let s = &mut self.sums[(py as u32 * self.w + px as u32) as usize];
                 s[0] += l.r;
@@ -184,23 +192,33 @@ impl Film {
 
     /// Adds a block's sums (the part inside the image).
     pub fn merge(&mut self, b: &Block) {
-        for by in 0..b.h {
-            let y = b.y0 + by as i32;
-            if y < 0 || y >= self.height as i32 {
-                continue;
-            }
-            for bx in 0..b.w {
-                let x = b.x0 + bx as i32;
-                if x < 0 || x >= self.width as i32 {
-                    continue;
-                }
-                let s = b.sums[(by * b.w + bx) as usize];
-                let d = &mut self.sums[(y as u32 * self.width + x as u32) as usize];
-                for k in 0..4 {
-                    d[k] += f64::from(s[k]);
-                }
-            }
+        self.merge_all(&[b]);
+    }
+
+    /// [`Film::merge`] of each of `blocks` in turn, the film's rows in parallel: each pixel
+    /// gets the blocks' sums in the order of `blocks`, so the result is bitwise that of
+    /// merging them one after the other on one thread.
+    pub fn merge_all(&mut self, blocks: &[&Block]) {
+        use rayon::prelude::*;
+        if self.width == 0 {
+            return;
         }
+        let w = self.width as i32;
+        self.sums.par_chunks_mut(self.width as usize).enumerate().for_each(|(y, row)| {
+            let y = y as i32;
+            for b in blocks.iter().filter(|b| (b.y0..b.y0 + b.h as i32).contains(&y)) {
+                let from = &b.sums[((y - b.y0) as u32 * b.w) as usize..][..b.w as usize];
+                for (bx, s) in from.iter().enumerate() {
+                    let x = b.x0 + bx as i32;
+                    if (0..w).contains(&x) {
+                        let d = &mut row[x as usize];
+                        for k in 0..4 {
+                            d[k] += f64::from(s[k]);
+                        }
+                    }
+                }
+            }
+        });
     }
 
     /// The image Σ w L / Σ w (black where no sample landed).
@@ -224,6 +242,14 @@ impl Film {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn floor_is_that_of_f32() {
+        let edges = [-2.5e9, -3.0, -2.5, -1.0, -0.5, -0.0, 0.0, 0.3, 1.0, 255.999, 2.5e9, f32::NAN, f32::INFINITY];
+        for x in edges.into_iter().chain((0..1000).map(|k| (k as f32 - 500.0) * 0.37)) {
+            assert_eq!(floor(x), x.floor() as i32, "{x}");
+        }
+    }
 
     #[test]
     fn filters_vanish_at_their_radius() {

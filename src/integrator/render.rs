@@ -135,10 +135,9 @@ pub fn render_samples(scene: &Scene, opts: &RenderOptions, integrator: &impl Sam
         if blocks.iter().any(Option::is_none) {
             break;
         }
-        for tile in blocks.iter().flatten() {
-            for (film, b) in films.iter_mut().zip(tile) {
-                film.merge(b);
-            }
+        for (f, film) in films.iter_mut().enumerate() {
+            let of_film: Vec<&Block> = blocks.iter().flatten().map(|tile| &tile[f]).collect();
+            film.merge_all(&of_film);
         }
         spp_done = pass + 1;
     }
