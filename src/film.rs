@@ -146,10 +146,11 @@ impl Block {
         }
         let r = self.filter.radius();
         // Pixels whose centres (i + 0.5) lie within the radius.
-        let lo_x = ((pos.x - r - 0.5).ceil() as i32).max(self.x0);
-        let hi_x = ((pos.x + r - 0.5).floor() as i32).min(self.x0 + self.w as i32 - 1);
-        let lo_y = ((pos.y - r - 0.5).ceil() as i32).max(self.y0);
-        let hi_y = ((pos.y + r - 0.5).floor() as i32).min(self.y0 + self.h as i32 - 1);
+        // ⌈x⌉ = −⌊−x⌋.
+        let lo_x = floor(-(pos.x - r - 0.5)).saturating_neg().max(self.x0);
+        let hi_x = floor(pos.x + r - 0.5).min(self.x0 + self.w as i32 - 1);
+        let lo_y = floor(-(pos.y - r - 0.5)).saturating_neg().max(self.y0);
+        let hi_y = floor(pos.y + r - 0.5).min(self.y0 + self.h as i32 - 1);
         // The filter is separable: each column's weight once, then one product per pixel.
         self.wx.clear();
         self.wx.extend((lo_x..=hi_x).map(|x| self.weights.eval(x as f32 + 0.5 - pos.x)));
