@@ -51,18 +51,18 @@ impl Filter {
 }
 
 /// A filter with the constants of its formula computed once, for the many evaluations of a
-/// block (the Gaussian's floor exp(−r²/(2σ²)) was half the exponentials of a splat).
+/// block (the Gaussian's value at the radius was half the exponentials of a splat).
 #[derive(Clone, Copy, Debug)]
 struct Weights {
     filter: Filter,
-    /// The Gaussian's −1/(2σ²) and exp(−r²/(2σ²)).
+    /// The Gaussian's −1/(2σ²) and its value at the radius, exp(−r²/(2σ²)).
     alpha: f32,
-    floor: f32,
+    at_radius: f32,
 }
 
 impl Weights {
     fn of(filter: Filter) -> Weights {
-        let (alpha, floor) = match filter {
+        let (alpha, at_radius) = match filter {
             Filter::Gaussian { stddev } => {
                 let alpha = -1.0 / (2.0 * stddev * stddev);
                 let r = 4.0 * stddev;
@@ -70,7 +70,7 @@ impl Weights {
             }
             _ => (0.0, 0.0),
         };
-        Weights { filter, alpha, floor }
+        Weights { filter, alpha, at_radius }
     }
 
     /// See [`Filter::eval`].
@@ -85,7 +85,7 @@ impl Weights {
                 }
             }
             Filter::Tent { radius } => (1.0 - x.abs() / radius).max(0.0),
-            Filter::Gaussian { .. } => ((self.alpha * x * x).exp() - self.floor).max(0.0),
+            Filter::Gaussian { .. } => ((self.alpha * x * x).exp() - self.at_radius).max(0.0),
         }
     }
 }
