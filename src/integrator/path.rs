@@ -407,7 +407,9 @@ impl PathIntegrator {
                         scattering.push((i, si));
                     }
                 }
-                lanes.run(diffuse.len(), scene.light_pmf(), small.as_ref(), scene.accel.triangle_floats());
+                if !diffuse.is_empty() {
+                    lanes.run(diffuse.len(), scene.light_pmf(), small.as_ref(), scene.accel.triangle_floats());
+                }
                 for (j, &(i, goes_on)) in diffuse.iter().enumerate() {
                     let out = lanes.outcome(j);
                     let (st, sampler) = (&mut paths[i as usize], &mut samplers[i as usize]);
