@@ -18,5 +18,6 @@ pub mod photon;
 pub mod props;
 pub mod sampler;
 pub mod scene;
+pub mod simd;
 pub mod spectrum;
 mod spectrum_data;

@@ -92,9 +92,10 @@ pub(crate) mod lanes {
     use std::arch::x86_64::{__m512i, _mm512_add_epi64, _mm512_mullo_epi64, _mm512_or_si512, _mm512_set1_epi64};
     use std::arch::x86_64::{_mm512_slli_epi64, _mm512_srli_epi64, _mm512_xor_si512};
 
-    /// True when the CPU has what these need (AVX-512 F and DQ, for the 64-bit products).
+    /// True when the CPU has what these need (AVX-512 F and DQ, for the 64-bit products), and
+    /// [`crate::simd::level`] allows it.
     pub(crate) fn available() -> bool {
-        is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("avx512dq")
+        crate::simd::level() == crate::simd::Level::Avx512
     }
 
     #[inline]

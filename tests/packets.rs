@@ -63,7 +63,7 @@ fn check_packets(shapes: &[Shape], accel: &Accel, rays: &[Ray]) -> usize {
 
 #[test]
 fn every_lane_finds_the_hit_of_its_ray_alone() {
-    eprintln!("packets on AVX-512: {}", simd_packets());
+    eprintln!("packets in SIMD: {} ({:?})", simd_packets(), foton::simd::level());
     // Meshes and analytic spheres (cornell-spheres), boxes of many triangles (cornell-diffuse).
     for name in ["cornell-spheres", "cornell-diffuse"] {
         let scene = load(&test_scene(name).join("scene.xml"), &[]).scene;
@@ -203,4 +203,48 @@ fn the_path_tracer_in_packets_gives_the_estimates_of_one_path_at_a_time() {
         assert!(differ * 200 < n, "{name}: {differ} estimates differ");
         assert!(sa > 0.0 && (sa - sb).abs() < 1e-3 * sa, "{name}");
     }
+}
+
+/// The SIMD kernels (ray packets, the path tracer's Lambertian lanes, the camera samples,
+/// photon tracing in packets) give bitwise the images of the scalar code at every level this
+/// CPU has: each scene is rendered by the binary at each level (`FOTON_SIMD`) and the PFM
+/// files must be the same bytes.
+#[test]
+fn every_simd_level_renders_the_same_image() {
+    use foton::simd::{Level, detected};
+    let levels: Vec<&str> = [(Level::Scalar, "scalar"), (Level::Avx2, "avx2"), (Level::Avx512, "avx512")]
+        .into_iter()
+        .filter(|&(l, _)| l <= detected())
+        .map(|(_, name)| name)
+        .collect();
+    eprintln!("levels here: {levels:?}");
+    let dir = std::env::temp_dir().join(format!("foton-simd-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let renders: [(&str, &[&str]); 4] = [
+        ("cornell-diffuse", &["--spp", "4"]),
+        ("shading-normals", &["--spp", "2", "--integrator", "path"]),
+        ("furnace-cube", &["--spp", "2"]),
+        ("caustic-point-floor", &["--spp", "1", "--integrator", "photonmapper"]),
+    ];
+    for (name, args) in renders {
+        let mut images = Vec::new();
+        for level in &levels {
+            let out = dir.join(format!("{name}-{level}.pfm"));
+            let status = std::process::Command::new(env!("CARGO_BIN_EXE_foton"))
+                .args(["render", "-q"])
+                .args(args)
+                .arg(test_scene(name).join("scene.xml"))
+                .arg("-o")
+                .arg(&out)
+                .env("FOTON_SIMD", level)
+                .status()
+                .unwrap();
+            assert!(status.success(), "{name} at {level}");
+            images.push(std::fs::read(&out).unwrap());
+        }
+        for (level, image) in levels.iter().zip(&images) {
+            assert!(image == &images[0], "{name}: the image at {level} differs from the one at {}", levels[0]);
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
 }

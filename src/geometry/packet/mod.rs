@@ -1,0 +1,116 @@
+//! Ray packets: up to [`LANES`] rays traced through the BVH together, one ray per SIMD lane
+//! (AVX-512 or AVX2 where the CPU has it, checked at run time). Every node and triangle is tested
+//! against all the packet's rays at once, so the fixed work of a ray query (its set-up, the
+//! node loads, the branches) is shared among them: this is the packet traversal of Wald et al.
+//! 2001 ("Interactive rendering with coherent ray tracing"). It pays most for coherent rays
+//! (camera rays, shadow rays towards a small light), and even for incoherent ones when the
+//! tree is small enough that they visit the same nodes; on a large mesh incoherent packets
+//! are a few per cent slower than single rays (`BENCHMARKS.md`).
+//!
+//! Each lane gives the closest hit of its ray: the same distance as [`Accel::intersect`], with
+//! the same watertight triangle test lane for lane. Only where a ray meets two primitives at
+//! exactly the same distance (an edge shared by two triangles) may the packet report the other
+//! one, since it visits leaves in another order. The traversal (`traverse.rs`) is written once
+//! for the 16 lanes of [`crate::simd`] and compiled for AVX-512 and for AVX2; without either,
+//! the packet functions trace the rays one at a time.
+
+use super::accel::{ANALYTIC, Hit, PACKET};
+use super::{Accel, Ray, Shape};
+use crate::simd::Level;
+
+/// Rays per packet.
+pub const LANES: usize = 16;
+
+impl Accel {
+    /// The closest hit of each of `rays` (at most [`LANES`]) within (0, tmax), into `hits`.
+    pub fn intersect_packet(&self, shapes: &[Shape], rays: &[Ray], hits: &mut [Option<Hit>]) {
+        assert!(rays.len() <= LANES && hits.len() == rays.len(), "a packet holds at most {LANES} rays");
+        #[cfg(target_arch = "x86_64")]
+        match crate::simd::level() {
+            // SAFETY: the CPU has the features that each backend is compiled for.
+            Level::Avx512 => return unsafe { avx512::intersect(self, shapes, rays, hits) },
+            Level::Avx2 => return unsafe { avx2::intersect(self, shapes, rays, hits) },
+            Level::Scalar => {}
+        }
+        for (ray, hit) in rays.iter().zip(hits) {
+            *hit = self.intersect(shapes, ray);
+        }
+    }
+
+    /// Which of `rays` (at most [`LANES`]) are blocked within (0, tmax): bit i for ray i.
+    #[must_use]
+    pub fn occluded_packet(&self, shapes: &[Shape], rays: &[Ray]) -> u32 {
+        assert!(rays.len() <= LANES, "a packet holds at most {LANES} rays");
+        #[cfg(target_arch = "x86_64")]
+        match crate::simd::level() {
+            // SAFETY: as above.
+            Level::Avx512 => return unsafe { avx512::occluded(self, shapes, rays) },
+            Level::Avx2 => return unsafe { avx2::occluded(self, shapes, rays) },
+            Level::Scalar => {}
+        }
+        self.occluded_one_at_a_time(shapes, rays)
+    }
+
+    /// [`Accel::occluded_packet`] without SIMD (the fallback, and the reference for tests).
+    #[must_use]
+    pub fn occluded_one_at_a_time(&self, shapes: &[Shape], rays: &[Ray]) -> u32 {
+        rays.iter().enumerate().filter(|(_, r)| self.occluded(shapes, r)).fold(0, |m, (i, _)| m | 1 << i)
+    }
+}
+
+/// True when packets run in SIMD here, on AVX-512 or AVX2 ([`crate::simd::level`]);
+/// otherwise they trace one ray at a time.
+#[must_use]
+pub fn simd_packets() -> bool {
+    crate::simd::level() >= Level::Avx2
+}
+
+/// The traversal compiled for AVX-512.
+#[cfg(target_arch = "x86_64")]
+#[path = "."]
+mod avx512 {
+    use super::super::{Accel, Ray, Shape};
+    use super::Hit;
+    use crate::simd::avx512 as simd;
+
+    #[allow(clippy::duplicate_mod, reason = "one copy of the kernels per backend, on purpose")]
+    #[path = "traverse.rs"]
+    mod traverse;
+
+    /// See [`Accel::intersect_packet`]; needs AVX-512 F.
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn intersect(accel: &Accel, shapes: &[Shape], rays: &[Ray], hits: &mut [Option<Hit>]) {
+        traverse::intersect(accel, shapes, rays, hits);
+    }
+
+    /// See [`Accel::occluded_packet`]; needs AVX-512 F.
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn occluded(accel: &Accel, shapes: &[Shape], rays: &[Ray]) -> u32 {
+        traverse::occluded(accel, shapes, rays)
+    }
+}
+
+/// The traversal compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[path = "."]
+mod avx2 {
+    use super::super::{Accel, Ray, Shape};
+    use super::Hit;
+    use crate::simd::avx2 as simd;
+
+    #[allow(clippy::duplicate_mod, reason = "one copy of the kernels per backend, on purpose")]
+    #[path = "traverse.rs"]
+    mod traverse;
+
+    /// See [`Accel::intersect_packet`]; needs AVX2.
+    #[target_feature(enable = "avx2")]
+    pub(super) fn intersect(accel: &Accel, shapes: &[Shape], rays: &[Ray], hits: &mut [Option<Hit>]) {
+        traverse::intersect(accel, shapes, rays, hits);
+    }
+
+    /// See [`Accel::occluded_packet`]; needs AVX2.
+    #[target_feature(enable = "avx2")]
+    pub(super) fn occluded(accel: &Accel, shapes: &[Shape], rays: &[Ray]) -> u32 {
+        traverse::occluded(accel, shapes, rays)
+    }
+}

@@ -1,0 +1,473 @@
+//! Lambertian bounces of many paths at once. Where a batched path ([`super::path`]) hits a
+//! Lambertian triangle, its arrival (the emission seen there, weighted by MIS), its
+//! next-event estimation when the light sample falls on an emitting mesh, and its BSDF
+//! sample are the same few dozen multiplications, square roots and comparisons for every path:
+//! this module runs them over a group's paths in structure-of-arrays form, 16 lanes at a time
+//! on AVX-512 or AVX2 ([`crate::simd`], checked at run time). Each kernel is the arithmetic of
+//! the scalar functions named in its comments in the same order, so every lane's result is
+//! bitwise that of the one-path loop; only the branches become selects. Where the scene's only
+//! light is a small mesh ([`SmallLight`]), the kernels also draw the bounce's random numbers
+//! from the paths' generators and pick the light's triangle.
+
+use crate::bsdf::DiffuseSides;
+use crate::geometry::{EmitterTriangle, Ray};
+use crate::math::{Rgb, Vec2, Vec3};
+use crate::sampler::Sampler;
+
+/// Lanes per kernel call.
+const W: usize = crate::simd::W;
+
+/// Three components of `W` vectors or colours.
+#[derive(Clone, Copy, Default)]
+struct V3 {
+    x: [f32; W],
+    y: [f32; W],
+    z: [f32; W],
+}
+
+impl V3 {
+    #[inline(always)]
+    fn get(&self, k: usize) -> Vec3 {
+        Vec3::new(self.x[k], self.y[k], self.z[k])
+    }
+    #[inline(always)]
+    fn set(&mut self, k: usize, v: Vec3) {
+        (self.x[k], self.y[k], self.z[k]) = (v.x, v.y, v.z);
+    }
+    #[inline(always)]
+    fn rgb(&self, k: usize) -> Rgb {
+        Rgb::new(self.x[k], self.y[k], self.z[k])
+    }
+    #[inline(always)]
+    fn set_rgb(&mut self, k: usize, c: Rgb) {
+        (self.x[k], self.y[k], self.z[k]) = (c.r, c.g, c.b);
+    }
+}
+
+/// Sets or clears bit `k` of `mask`.
+#[inline(always)]
+fn set_bit(mask: &mut u16, k: usize, on: bool) {
+    *mask = (*mask & !(1 << k)) | u16::from(on) << k;
+}
+
+/// A path's arrival on a Lambertian triangle: what `Accel::interaction` and
+/// `PathIntegrator::arrive` read.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Arrival {
+    /// The ray's direction.
+    pub d: Vec3,
+    /// The hit's barycentrics of vertices 1 and 2.
+    pub b: Vec2,
+    /// The triangle's leaf slot in the BVH (the kernels gather its vertices and geometric
+    /// normal from `Accel::triangle_floats`), and its vertex normals where the mesh has them.
+    pub slot: u32,
+    pub normals: Option<[Vec3; 3]>,
+    /// −1 where the shape flips its normals, else 1.
+    pub sign: f32,
+    /// The shape's BSDF.
+    pub sides: DiffuseSides,
+    /// The radiance and area of the shape's area light, where the path is to see it (not for
+    /// camera rays with `hide_emitters`).
+    pub emitter: Option<(Rgb, f32)>,
+    /// The path: throughput, and its previous bounce's pdf, kind and point.
+    pub beta: Rgb,
+    pub prev_pdf: f32,
+    pub prev_delta: bool,
+    pub prev_p: Vec3,
+}
+
+/// What a path that goes on from its arrival draws for next-event estimation and BSDF
+/// sampling; `light` is the emitting triangle picked (`None`: the light sample is not taken in
+/// the lanes).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Bounce {
+    pub light: Option<(EmitterTriangle, Rgb)>,
+    pub u_light: Vec2,
+    pub u_bsdf: Vec2,
+}
+
+/// What a lane gives: the emission it adds to L (MIS-weighted, times β) if it saw any, the
+/// surface point, and, where a [`Bounce`] was set, the shadow ray with what it adds to L when
+/// unblocked (if the light sample counts) and the next ray, throughput and pdf (if the BSDF
+/// sample does).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Outcome {
+    pub emitted: Option<Rgb>,
+    pub p: Vec3,
+    pub shadow: Option<(Ray, Rgb)>,
+    pub next: Option<(Ray, Rgb, f32)>,
+}
+
+/// A scene's only light when it is an emitting mesh of at most 16 triangles: its triangles
+/// as rows of 16 lanes, so that the kernels draw the light sample's random numbers and pick
+/// its triangle themselves (`Scene::pick_light`, then `Shape::emitter_triangle`, with the
+/// path's PCG32 generator advanced in the lanes).
+pub(super) struct SmallLight {
+    /// The triangles' CDF, padded with +∞ (never below u).
+    cdf: [f32; W],
+    /// Triangles.
+    n: usize,
+    /// Row 3v + a: coordinate a of vertex v (v = 3: the unit normal), per triangle.
+    v: [[f32; W]; 12],
+    /// Row 3v + a: coordinate a of vertex normal v, per triangle (where `smooth`).
+    normals: [[f32; W]; 9],
+    smooth: bool,
+    sign: f32,
+    pdf: f32,
+    radiance: Rgb,
+}
+
+impl SmallLight {
+    /// The light of `scene`, if it is the only one and a small emitting mesh, and the CPU can
+    /// advance the generators in the lanes (AVX-512, for its 64-bit products).
+    #[must_use]
+    pub(super) fn of(scene: &crate::scene::Scene) -> Option<SmallLight> {
+        if crate::simd::level() != crate::simd::Level::Avx512 {
+            return None;
+        }
+        let [crate::light::Light::Area { shape, radiance }] = scene.lights.as_slice() else { return None };
+        let (cdf, tris) = scene.shapes[*shape as usize].emitter_triangles()?;
+        if tris.len() > W || cdf.len() != tris.len() {
+            return None;
+        }
+        let mut light = SmallLight {
+            cdf: [f32::INFINITY; W],
+            n: tris.len(),
+            v: [[0.0; W]; 12],
+            normals: [[0.0; W]; 9],
+            smooth: tris[0].normals.is_some(),
+            sign: tris[0].sign,
+            pdf: tris[0].pdf,
+            radiance: *radiance,
+        };
+        light.cdf[..cdf.len()].copy_from_slice(&cdf);
+        for (k, t) in tris.iter().enumerate() {
+            for (v, p) in t.v.iter().enumerate() {
+                (light.v[3 * v][k], light.v[3 * v + 1][k], light.v[3 * v + 2][k]) = (p.x, p.y, p.z);
+            }
+            for (v, n) in t.normals.unwrap_or([Vec3::ZERO; 3]).iter().enumerate() {
+                (light.normals[3 * v][k], light.normals[3 * v + 1][k], light.normals[3 * v + 2][k]) = (n.x, n.y, n.z);
+            }
+        }
+        Some(light)
+    }
+}
+
+/// `W` lanes in structure-of-arrays form; masks hold lane k in bit k.
+#[derive(Clone, Copy, Default)]
+struct Chunk {
+    // Arrival.
+    d: V3,
+    b: [[f32; W]; 2],
+    slot: [u32; W],
+    smooth: u16,
+    normals: [V3; 3],
+    sign: [f32; W],
+    front: V3,
+    back: V3,
+    two_sided: u16,
+    emits: u16,
+    emitted_radiance: V3,
+    area: [f32; W],
+    beta: V3,
+    prev_pdf: [f32; W],
+    prev_delta: u16,
+    prev_p: V3,
+    // Bounce.
+    lit: u16,
+    light: [V3; 4],
+    light_smooth: u16,
+    light_normals: [V3; 3],
+    light_sign: [f32; W],
+    light_pdf: [f32; W],
+    radiance: V3,
+    u_light: [[f32; W]; 2],
+    u_bsdf: [[f32; W]; 2],
+    // The paths' generators, where the kernels draw (with a `SmallLight`).
+    rng_state: [u64; W],
+    rng_inc: [u64; W],
+    // The surface point, from the arrival kernel to the others.
+    p: V3,
+    ngf: V3,
+    s: V3,
+    t: V3,
+    n: V3,
+    wo: V3,
+    // Results.
+    emitted: u16,
+    le: V3,
+    shadow_ok: u16,
+    shadow_o: V3,
+    shadow_d: V3,
+    shadow_tmax: [f32; W],
+    shadow_l: V3,
+    next_ok: u16,
+    next_o: V3,
+    next_d: V3,
+    next_beta: V3,
+    next_pdf: [f32; W],
+}
+
+/// Up to `N` × 16 lanes, computed together.
+pub(super) struct Lanes<const N: usize> {
+    chunks: Box<[Chunk; N]>,
+}
+
+impl<const N: usize> Default for Lanes<N> {
+    fn default() -> Self {
+        Lanes { chunks: Box::new([Chunk::default(); N]) }
+    }
+}
+
+/// True when [`Lanes::run`] can run here: it needs AVX2 or AVX-512 ([`crate::simd::level`]),
+/// and gathers the triangles of `accel` with 32-bit indices.
+#[must_use]
+pub(super) fn available(accel: &crate::geometry::Accel) -> bool {
+    can_run(accel.triangle_floats())
+}
+
+/// See [`available`]; `triangles` are `Accel::triangle_floats`.
+fn can_run((vertices, normals): (&[f32], &[f32])) -> bool {
+    let indexable = vertices.len().max(normals.len()) <= i32::MAX as usize;
+    indexable && crate::simd::level() >= crate::simd::Level::Avx2
+}
+
+impl<const N: usize> Lanes<N> {
+    /// Puts the arrival `a` into lane `j`.
+    #[inline]
+    pub fn arrive(&mut self, j: usize, a: &Arrival) {
+        let (c, k) = (&mut self.chunks[j / W], j % W);
+        c.d.set(k, a.d);
+        [c.b[0][k], c.b[1][k]] = a.b.to_array();
+        c.slot[k] = a.slot;
+        set_bit(&mut c.smooth, k, a.normals.is_some());
+        // Lanes without vertex normals or emission keep stale values there, which the kernels
+        // compute with and then discard (`select` by `smooth` and `emits`).
+        if let Some(normals) = a.normals {
+            for (normal, v) in c.normals.iter_mut().zip(normals) {
+                normal.set(k, v);
+            }
+        }
+        c.sign[k] = a.sign;
+        c.front.set_rgb(k, a.sides.front);
+        c.back.set_rgb(k, a.sides.back);
+        set_bit(&mut c.two_sided, k, a.sides.two_sided);
+        set_bit(&mut c.emits, k, a.emitter.is_some());
+        if let Some((radiance, area)) = a.emitter {
+            c.emitted_radiance.set_rgb(k, radiance);
+            c.area[k] = area;
+        }
+        c.beta.set_rgb(k, a.beta);
+        c.prev_pdf[k] = a.prev_pdf;
+        set_bit(&mut c.prev_delta, k, a.prev_delta);
+        c.prev_p.set(k, a.prev_p);
+    }
+
+    /// Puts the bounce `b` into lane `j` (after its arrival).
+    #[inline]
+    pub fn bounce(&mut self, j: usize, b: &Bounce) {
+        let (c, k) = (&mut self.chunks[j / W], j % W);
+        set_bit(&mut c.lit, k, b.light.is_some());
+        let unlit = EmitterTriangle { v: [Vec3::ZERO; 4], normals: None, sign: 1.0, pdf: 0.0 };
+        let (tri, radiance) = b.light.unwrap_or((unlit, Rgb::ZERO));
+        for (light, v) in c.light.iter_mut().zip(tri.v) {
+            light.set(k, v);
+        }
+        set_bit(&mut c.light_smooth, k, tri.normals.is_some());
+        for (normal, v) in c.light_normals.iter_mut().zip(tri.normals.unwrap_or([Vec3::ZERO; 3])) {
+            normal.set(k, v);
+        }
+        c.light_sign[k] = tri.sign;
+        c.light_pdf[k] = tri.pdf;
+        c.radiance.set_rgb(k, radiance);
+        [c.u_light[0][k], c.u_light[1][k]] = b.u_light.to_array();
+        [c.u_bsdf[0][k], c.u_bsdf[1][k]] = b.u_bsdf.to_array();
+    }
+
+    /// Puts the generator of lane `j`, from which the kernels draw the bounce's random numbers
+    /// when [`Lanes::run`] gets a [`SmallLight`] (instead of a [`Lanes::bounce`]).
+    #[inline]
+    pub fn sampler(&mut self, j: usize, sampler: &Sampler) {
+        let (c, k) = (&mut self.chunks[j / W], j % W);
+        (c.rng_state[k], c.rng_inc[k]) = sampler.to_raw();
+    }
+
+    /// The generator of lane `j` after [`Lanes::run`] drew from it.
+    #[must_use]
+    #[inline]
+    pub fn sampler_after(&self, j: usize) -> Sampler {
+        let (c, k) = (&self.chunks[j / W], j % W);
+        Sampler::from_raw((c.rng_state[k], c.rng_inc[k]))
+    }
+
+    /// The outcome of lane `j` after [`Lanes::run`]; `shadow` and `next` only mean something
+    /// where [`Lanes::bounce`] was called.
+    #[must_use]
+    #[inline]
+    pub fn outcome(&self, j: usize) -> Outcome {
+        let (c, k) = (&self.chunks[j / W], j % W);
+        let on = |mask: u16| mask >> k & 1 != 0;
+        let ray = |o: &V3, d: &V3, tmax| Ray { o: o.get(k), d: d.get(k), tmax };
+        Outcome {
+            emitted: on(c.emitted).then(|| c.le.rgb(k)),
+            p: c.p.get(k),
+            shadow: on(c.shadow_ok & c.lit)
+                .then(|| (ray(&c.shadow_o, &c.shadow_d, c.shadow_tmax[k]), c.shadow_l.rgb(k))),
+            next: on(c.next_ok).then(|| (ray(&c.next_o, &c.next_d, f32::INFINITY), c.next_beta.rgb(k), c.next_pdf[k])),
+        }
+    }
+
+    /// Computes the first `n` lanes: `pmf` is the probability of picking any one light, and
+    /// `triangles` are the scene's `Accel::triangle_floats`. With `small`, the lanes that go
+    /// on from their arrival draw their bounces themselves, from the generators given to
+    /// [`Lanes::sampler`].
+    ///
+    /// # Panics
+    /// Where [`available`] would be false, or with `small` where [`SmallLight::of`] would be
+    /// `None`.
+    pub fn run(&mut self, n: usize, pmf: f32, small: Option<&SmallLight>, triangles: (&[f32], &[f32])) {
+        assert!(can_run(triangles), "Lanes::run needs AVX2 or AVX-512 and triangles it can index");
+        #[cfg(target_arch = "x86_64")]
+        {
+            use crate::simd::Level;
+            let chunks = &mut self.chunks[..n.div_ceil(W)];
+            let level = crate::simd::level();
+            if let Some(light) = small {
+                assert!(level == Level::Avx512, "SmallLight needs AVX-512");
+                // SAFETY: the CPU has the features that `avx512::draw` is compiled for.
+                unsafe { avx512::draw(chunks, light) };
+            }
+            // SAFETY: the CPU has the features that the kernels are compiled for (`can_run`);
+            // the first `n` lanes hold slots of `triangles`, which 32-bit indices reach.
+            unsafe {
+                if level == Level::Avx512 {
+                    avx512::run(chunks, n, pmf, triangles);
+                } else {
+                    avx2::run(chunks, n, pmf, triangles);
+                }
+            }
+        }
+    }
+}
+
+/// The kernels on AVX-512, and the generators' draws, which need its 64-bit products.
+#[cfg(target_arch = "x86_64")]
+#[path = "."]
+mod avx512 {
+    use super::{Chunk, SmallLight, W};
+    use crate::sampler::PCG_MULT;
+    use crate::simd::avx512 as simd;
+    use simd::F;
+    use std::arch::x86_64::*;
+
+    #[allow(clippy::duplicate_mod, reason = "one copy of the kernels per backend, on purpose")]
+    #[path = "kernels.rs"]
+    mod kernels;
+    use kernels::V;
+
+    /// [`kernels::run`] compiled for AVX-512.
+    ///
+    /// # Safety
+    /// The CPU has AVX-512 F, and as for [`kernels::run`].
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn run(chunks: &mut [Chunk], n: usize, pmf: f32, triangles: (&[f32], &[f32])) {
+        // SAFETY: as the caller promises.
+        unsafe { kernels::run(chunks, n, pmf, triangles) }
+    }
+
+    /// One step of 8 PCG32 generators: the XSH-RR output's two halves (the shifted bits and
+    /// the rotation, as 32-bit lanes) and the new state (`Sampler::next_u32`).
+    #[inline(always)]
+    fn pcg(state: &mut __m512i, inc: __m512i) -> (__m256i, __m256i) {
+        // SAFETY: see above (the caller has AVX-512 DQ for the 64-bit products).
+        unsafe {
+            let old = *state;
+            *state = _mm512_add_epi64(_mm512_mullo_epi64(old, _mm512_set1_epi64(PCG_MULT as i64)), inc);
+            let xorshifted = _mm512_srli_epi64::<27>(_mm512_xor_si512(_mm512_srli_epi64::<18>(old), old));
+            (_mm512_cvtepi64_epi32(xorshifted), _mm512_cvtepi64_epi32(_mm512_srli_epi64::<59>(old)))
+        }
+    }
+
+    /// `Sampler::next_1d` of the 16 generators (two registers of 8).
+    #[inline(always)]
+    fn next_1d(state: &mut [__m512i; 2], inc: &[__m512i; 2]) -> F {
+        let ((x0, r0), (x1, r1)) = (pcg(&mut state[0], inc[0]), pcg(&mut state[1], inc[1]));
+        // SAFETY: see above.
+        F::from_raw(unsafe {
+            let join = |lo, hi| _mm512_inserti64x4::<1>(_mm512_castsi256_si512(lo), hi);
+            let bits = _mm512_rorv_epi32(join(x0, x1), join(r0, r1));
+            _mm512_mul_ps(_mm512_cvtepi32_ps(_mm512_srli_epi32::<8>(bits)), _mm512_set1_ps(1.0 / 16_777_216.0))
+        })
+    }
+
+    /// What `PathIntegrator::lambertian_bounce` draws and picks, for the lanes of the chunks:
+    /// the light sample's u (the only light: u_sel = min(u, 1 − ε)), its triangle (the count
+    /// of CDF entries ≤ u_sel, at most n − 1), its point's u, the unused lobe choice, and the
+    /// BSDF sample's u.
+    #[target_feature(enable = "avx512f,avx512dq")]
+    pub(super) fn draw(chunks: &mut [Chunk], light: &SmallLight) {
+        for c in chunks {
+            // SAFETY: 16 u64 each.
+            let load = |a: &[u64; W]| unsafe {
+                [_mm512_loadu_si512(a.as_ptr().cast()), _mm512_loadu_si512(a.as_ptr().add(8).cast())]
+            };
+            let (mut state, inc) = (load(&c.rng_state), load(&c.rng_inc));
+            let u_sel = next_1d(&mut state, &inc).min(F::splat(1.0 - f32::EPSILON));
+            let u_light = [next_1d(&mut state, &inc), next_1d(&mut state, &inc)];
+            let _u_lobe = next_1d(&mut state, &inc);
+            let u_bsdf = [next_1d(&mut state, &inc), next_1d(&mut state, &inc)];
+            // SAFETY: 16 u64 each.
+            unsafe {
+                _mm512_storeu_si512(c.rng_state.as_mut_ptr().cast(), state[0]);
+                _mm512_storeu_si512(c.rng_state.as_mut_ptr().add(8).cast(), state[1]);
+            }
+            let mut index = _mm512_setzero_si512();
+            for &cdf in &light.cdf[..light.n] {
+                let below = _mm512_cmp_ps_mask::<_CMP_LE_OQ>(_mm512_set1_ps(cdf), u_sel.raw());
+                index = _mm512_mask_add_epi32(index, below, index, _mm512_set1_epi32(1));
+            }
+            let index = _mm512_min_epi32(index, _mm512_set1_epi32(light.n as i32 - 1));
+            let pick = |row: &[f32; W]| F::from_raw(_mm512_permutexvar_ps(index, F::load(row).raw()));
+            for v in 0..4 {
+                let coords = [0, 1, 2].map(|a| pick(&light.v[3 * v + a]));
+                V { x: coords[0], y: coords[1], z: coords[2] }.store(&mut c.light[v]);
+            }
+            for v in 0..3 {
+                let coords = [0, 1, 2].map(|a| pick(&light.normals[3 * v + a]));
+                V { x: coords[0], y: coords[1], z: coords[2] }.store(&mut c.light_normals[v]);
+            }
+            c.lit = u16::MAX;
+            c.light_smooth = if light.smooth { u16::MAX } else { 0 };
+            F::splat(light.sign).store(&mut c.light_sign);
+            F::splat(light.pdf).store(&mut c.light_pdf);
+            let r = light.radiance;
+            V { x: F::splat(r.r), y: F::splat(r.g), z: F::splat(r.b) }.store(&mut c.radiance);
+            u_light[0].store(&mut c.u_light[0]);
+            u_light[1].store(&mut c.u_light[1]);
+            u_bsdf[0].store(&mut c.u_bsdf[0]);
+            u_bsdf[1].store(&mut c.u_bsdf[1]);
+        }
+    }
+}
+
+/// The kernels on AVX2.
+#[cfg(target_arch = "x86_64")]
+#[path = "."]
+mod avx2 {
+    use super::Chunk;
+    use crate::simd::avx2 as simd;
+
+    #[allow(clippy::duplicate_mod, reason = "one copy of the kernels per backend, on purpose")]
+    #[path = "kernels.rs"]
+    mod kernels;
+
+    /// [`kernels::run`] compiled for AVX2.
+    ///
+    /// # Safety
+    /// The CPU has AVX2, and as for [`kernels::run`].
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn run(chunks: &mut [Chunk], n: usize, pmf: f32, triangles: (&[f32], &[f32])) {
+        // SAFETY: as the caller promises.
+        unsafe { kernels::run(chunks, n, pmf, triangles) }
+    }
+}

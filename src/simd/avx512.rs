@@ -1,0 +1,257 @@
+//! The AVX-512 backend: each value in one 512-bit register, flags in a mask register.
+//!
+//! Every function here runs AVX-512 F instructions. They are only used by kernels compiled
+//! for AVX-512 (`#[target_feature(enable = "avx512f")]` entry points) and called where
+//! [`super::level`] is [`super::Level::Avx512`]; that is the safety argument of each
+//! `unsafe` block below.
+
+use super::W;
+use std::arch::x86_64::*;
+use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
+
+/// 16 `f32` lanes.
+#[derive(Clone, Copy)]
+pub struct F(__m512);
+
+/// 16 lane flags: lane k in bit k.
+#[derive(Clone, Copy)]
+pub struct M(__mmask16);
+
+/// 16 `i32` lanes.
+#[derive(Clone, Copy)]
+pub struct I(__m512i);
+
+macro_rules! binary {
+    ($t:ident, $trait:ident, $method:ident, $intrinsic:ident) => {
+        impl $trait for $t {
+            type Output = $t;
+            #[inline(always)]
+            fn $method(self, o: $t) -> $t {
+                // SAFETY: see the module's docs.
+                $t(unsafe { $intrinsic(self.0, o.0) })
+            }
+        }
+    };
+}
+binary!(F, Add, add, _mm512_add_ps);
+binary!(F, Sub, sub, _mm512_sub_ps);
+binary!(F, Mul, mul, _mm512_mul_ps);
+binary!(F, Div, div, _mm512_div_ps);
+binary!(I, Add, add, _mm512_add_epi32);
+binary!(I, Mul, mul, _mm512_mullo_epi32);
+binary!(I, BitAnd, bitand, _mm512_and_si512);
+
+impl Neg for F {
+    type Output = F;
+    /// Flips the sign bit, as scalar negation does.
+    #[inline(always)]
+    fn neg(self) -> F {
+        // SAFETY: see the module's docs.
+        F(unsafe { _mm512_castsi512_ps(_mm512_xor_si512(_mm512_castps_si512(self.0), _mm512_set1_epi32(i32::MIN))) })
+    }
+}
+
+impl BitAnd for M {
+    type Output = M;
+    #[inline(always)]
+    fn bitand(self, o: M) -> M {
+        M(self.0 & o.0)
+    }
+}
+
+impl BitOr for M {
+    type Output = M;
+    #[inline(always)]
+    fn bitor(self, o: M) -> M {
+        M(self.0 | o.0)
+    }
+}
+
+impl Not for M {
+    type Output = M;
+    #[inline(always)]
+    fn not(self) -> M {
+        M(!self.0)
+    }
+}
+
+impl M {
+    /// The flags of the set bits of `bits`.
+    #[inline(always)]
+    pub fn from_bits(bits: u16) -> M {
+        M(bits)
+    }
+    /// Lane k's flag in bit k.
+    #[inline(always)]
+    pub fn bits(self) -> u16 {
+        self.0
+    }
+}
+
+macro_rules! compare {
+    ($method:ident, $predicate:ident) => {
+        #[inline(always)]
+        pub fn $method(self, o: F) -> M {
+            // SAFETY: see the module's docs.
+            M(unsafe { _mm512_cmp_ps_mask::<$predicate>(self.0, o.0) })
+        }
+    };
+}
+
+impl F {
+    /// `x` in every lane.
+    #[inline(always)]
+    pub fn splat(x: f32) -> F {
+        // SAFETY: see the module's docs.
+        F(unsafe { _mm512_set1_ps(x) })
+    }
+    #[inline(always)]
+    pub fn load(a: &[f32; W]) -> F {
+        // SAFETY: see the module's docs; `a` holds 16 floats.
+        F(unsafe { _mm512_loadu_ps(a.as_ptr()) })
+    }
+    #[inline(always)]
+    pub fn store(self, a: &mut [f32; W]) {
+        // SAFETY: see the module's docs; `a` holds 16 floats.
+        unsafe { _mm512_storeu_ps(a.as_mut_ptr(), self.0) }
+    }
+    /// The lanes as an array.
+    #[inline(always)]
+    pub fn array(self) -> [f32; W] {
+        let mut a = [0.0; W];
+        self.store(&mut a);
+        a
+    }
+    /// Stores the lanes of `m` only.
+    #[inline(always)]
+    pub fn store_masked(self, a: &mut [f32; W], m: M) {
+        // SAFETY: see the module's docs; `a` holds 16 floats.
+        unsafe { _mm512_mask_storeu_ps(a.as_mut_ptr(), m.0, self.0) }
+    }
+    #[inline(always)]
+    pub fn sqrt(self) -> F {
+        // SAFETY: see the module's docs.
+        F(unsafe { _mm512_sqrt_ps(self.0) })
+    }
+    #[inline(always)]
+    pub fn abs(self) -> F {
+        // SAFETY: see the module's docs.
+        F(unsafe { _mm512_castsi512_ps(_mm512_and_si512(_mm512_castps_si512(self.0), _mm512_set1_epi32(i32::MAX))) })
+    }
+    /// `self` with the sign of `s` (`f32::copysign`).
+    #[inline(always)]
+    pub fn copysign(self, s: F) -> F {
+        // SAFETY: see the module's docs.
+        F(unsafe {
+            let sign = _mm512_set1_epi32(i32::MIN);
+            _mm512_castsi512_ps(_mm512_or_si512(
+                _mm512_andnot_si512(sign, _mm512_castps_si512(self.0)),
+                _mm512_and_si512(sign, _mm512_castps_si512(s.0)),
+            ))
+        })
+    }
+    /// The instruction's minimum: `o` where the lanes compare unordered or equal.
+    #[inline(always)]
+    pub fn min(self, o: F) -> F {
+        // SAFETY: see the module's docs.
+        F(unsafe { _mm512_min_ps(self.0, o.0) })
+    }
+    /// The instruction's maximum: `o` where the lanes compare unordered or equal.
+    #[inline(always)]
+    pub fn max(self, o: F) -> F {
+        // SAFETY: see the module's docs.
+        F(unsafe { _mm512_max_ps(self.0, o.0) })
+    }
+    /// `f32::max`: the other operand where one is NaN.
+    #[inline(always)]
+    pub fn max_num(self, o: F) -> F {
+        select(o.is_nan(), self, self.max(o))
+    }
+    compare!(eq, _CMP_EQ_OQ);
+    compare!(gt, _CMP_GT_OQ);
+    compare!(le, _CMP_LE_OQ);
+    compare!(ge, _CMP_GE_OQ);
+    compare!(lt, _CMP_LT_OQ);
+    #[inline(always)]
+    pub fn is_nan(self) -> M {
+        // SAFETY: see the module's docs.
+        M(unsafe { _mm512_cmp_ps_mask::<_CMP_UNORD_Q>(self.0, self.0) })
+    }
+    /// `f32::is_finite`: |x| < ∞.
+    #[inline(always)]
+    pub fn is_finite(self) -> M {
+        self.abs().lt(F::splat(f32::INFINITY))
+    }
+    /// `f32::is_infinite`: |x| = ∞.
+    #[inline(always)]
+    pub fn is_infinite(self) -> M {
+        self.abs().eq(F::splat(f32::INFINITY))
+    }
+    /// The least of the lanes of `m` (+∞ where `m` has none).
+    #[inline(always)]
+    pub fn reduce_min(self, m: M) -> f32 {
+        // SAFETY: see the module's docs.
+        unsafe { _mm512_mask_reduce_min_ps(m.0, self.0) }
+    }
+    /// Lane k: the float at `base + index[k]` where `m` is set, else `fallback`'s lane.
+    ///
+    /// # Safety
+    /// Each index of a lane of `m` points at a float that may be read.
+    #[inline(always)]
+    pub unsafe fn gather(base: *const f32, index: I, m: M, fallback: F) -> F {
+        // SAFETY: as the caller promises, and see the module's docs.
+        F(unsafe { _mm512_mask_i32gather_ps::<4>(fallback.0, m.0, index.0, base) })
+    }
+}
+
+impl I {
+    /// `x` in every lane.
+    #[inline(always)]
+    pub fn splat(x: i32) -> I {
+        // SAFETY: see the module's docs.
+        I(unsafe { _mm512_set1_epi32(x) })
+    }
+    /// Lane k holds k.
+    #[inline(always)]
+    pub fn iota() -> I {
+        // SAFETY: see the module's docs.
+        I(unsafe { _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15) })
+    }
+    /// The lanes of `a`, as two's-complement bits.
+    #[inline(always)]
+    pub fn load(a: &[u32; W]) -> I {
+        // SAFETY: see the module's docs; `a` holds 16 integers.
+        I(unsafe { _mm512_loadu_si512(a.as_ptr().cast()) })
+    }
+    /// Stores the lanes of `m` only.
+    #[inline(always)]
+    pub fn store_masked(self, a: &mut [u32; W], m: M) {
+        // SAFETY: see the module's docs; `a` holds 16 integers.
+        unsafe { _mm512_mask_storeu_epi32(a.as_mut_ptr().cast(), m.0, self.0) }
+    }
+    /// Logical shift right by `N`.
+    #[inline(always)]
+    pub fn shr<const N: u32>(self) -> I {
+        // SAFETY: see the module's docs.
+        I(unsafe { _mm512_srli_epi32::<N>(self.0) })
+    }
+}
+
+/// `if m { a } else { b }` per lane.
+#[inline(always)]
+pub fn select(m: M, a: F, b: F) -> F {
+    // SAFETY: see the module's docs.
+    F(unsafe { _mm512_mask_blend_ps(m.0, b.0, a.0) })
+}
+
+/// The registers behind the types, for the AVX-512-only code around the kernels.
+impl F {
+    #[inline(always)]
+    pub fn from_raw(x: __m512) -> F {
+        F(x)
+    }
+    #[inline(always)]
+    pub fn raw(self) -> __m512 {
+        self.0
+    }
+}
