@@ -7,6 +7,7 @@
 //! `unsafe` block below.
 
 use super::W;
+use crate::sampler::PCG_MULT;
 use std::arch::x86_64::*;
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
@@ -280,6 +281,150 @@ impl I {
             let n = _mm_cvtsi32_si128(N as i32);
             [_mm256_srl_epi32(self.0[0], n), _mm256_srl_epi32(self.0[1], n)]
         })
+    }
+}
+
+impl I {
+    /// `if m { a } else { b }` per lane.
+    #[inline(always)]
+    pub fn select(m: M, a: I, b: I) -> I {
+        // SAFETY: see the module's docs.
+        I(unsafe {
+            let (a, b) = (each!(_mm256_castsi256_ps(a.0)), each!(_mm256_castsi256_ps(b.0)));
+            each!(_mm256_castps_si256(each!(_mm256_blendv_ps(b, a, m.0))))
+        })
+    }
+    /// The lesser of each pair of lanes.
+    #[inline(always)]
+    pub fn min(self, o: I) -> I {
+        // SAFETY: see the module's docs.
+        I(unsafe { each!(_mm256_min_epi32(self.0, o.0)) })
+    }
+}
+
+impl F {
+    /// Lane k: `table`'s lane `index[k]` (0 to 15).
+    #[inline(always)]
+    pub fn permute(table: F, index: I) -> F {
+        // SAFETY: see the module's docs. Each half of the index looks up both halves of the
+        // table (by its low three bits) and keeps the one that its fourth bit names.
+        unsafe {
+            let seven = _mm256_set1_epi32(7);
+            let [t0, t1] = table.0;
+            let [i0, i1] = index.0;
+            let (high0, high1) = (_mm256_cmpgt_epi32(i0, seven), _mm256_cmpgt_epi32(i1, seven));
+            F([
+                _mm256_blendv_ps(
+                    _mm256_permutevar8x32_ps(t0, i0),
+                    _mm256_permutevar8x32_ps(t1, i0),
+                    _mm256_castsi256_ps(high0),
+                ),
+                _mm256_blendv_ps(
+                    _mm256_permutevar8x32_ps(t0, i1),
+                    _mm256_permutevar8x32_ps(t1, i1),
+                    _mm256_castsi256_ps(high1),
+                ),
+            ])
+        }
+    }
+}
+
+/// 16 PCG32 generators ([`crate::sampler::Sampler`]), each in a 64-bit lane of four registers.
+pub struct Pcg {
+    state: [__m256i; 4],
+    inc: [__m256i; 4],
+}
+
+/// The low 64 bits of a · b per 64-bit lane, from 32-bit products (AVX2 has no 64-bit
+/// multiply): lo·lo + (hi·lo + lo·hi) · 2³², with `b` = (`b_lo`, `b_hi`) in every lane.
+#[inline(always)]
+fn mul_u64(a: __m256i, b_lo: __m256i, b_hi: __m256i) -> __m256i {
+    // SAFETY: see the module's docs.
+    unsafe {
+        let low = _mm256_mul_epu32(a, b_lo);
+        let cross = _mm256_add_epi64(_mm256_mul_epu32(_mm256_srli_epi64::<32>(a), b_lo), _mm256_mul_epu32(a, b_hi));
+        _mm256_add_epi64(low, _mm256_slli_epi64::<32>(cross))
+    }
+}
+
+/// The low 32 bits of the 64-bit lanes of `a` (lanes 0–3) and `b` (lanes 4–7), in order.
+#[inline(always)]
+fn low_halves(a: __m256i, b: __m256i) -> __m256i {
+    // SAFETY: see the module's docs. Per 128 bits: a0 a1 b0 b1 | a2 a3 b2 b3, then reordered.
+    unsafe {
+        let mixed =
+            _mm256_castps_si256(_mm256_shuffle_ps::<0b10_00_10_00>(_mm256_castsi256_ps(a), _mm256_castsi256_ps(b)));
+        _mm256_permute4x64_epi64::<0b11_01_10_00>(mixed)
+    }
+}
+
+impl Pcg {
+    /// The generators of `(state, inc)` (`Sampler::to_raw`).
+    #[inline(always)]
+    pub fn load(state: &[u64; W], inc: &[u64; W]) -> Pcg {
+        // SAFETY: see the module's docs; 16 u64 each.
+        unsafe {
+            let (s, i) = (state.as_ptr(), inc.as_ptr());
+            Pcg {
+                state: [
+                    _mm256_loadu_si256(s.cast()),
+                    _mm256_loadu_si256(s.add(4).cast()),
+                    _mm256_loadu_si256(s.add(8).cast()),
+                    _mm256_loadu_si256(s.add(12).cast()),
+                ],
+                inc: [
+                    _mm256_loadu_si256(i.cast()),
+                    _mm256_loadu_si256(i.add(4).cast()),
+                    _mm256_loadu_si256(i.add(8).cast()),
+                    _mm256_loadu_si256(i.add(12).cast()),
+                ],
+            }
+        }
+    }
+    /// Writes the states back.
+    #[inline(always)]
+    pub fn store_state(&self, state: &mut [u64; W]) {
+        // SAFETY: see the module's docs; 16 u64.
+        unsafe {
+            let s = state.as_mut_ptr();
+            _mm256_storeu_si256(s.cast(), self.state[0]);
+            _mm256_storeu_si256(s.add(4).cast(), self.state[1]);
+            _mm256_storeu_si256(s.add(8).cast(), self.state[2]);
+            _mm256_storeu_si256(s.add(12).cast(), self.state[3]);
+        }
+    }
+    /// One step of four generators (`Sampler::next_u32`): the XSH-RR output's shifted bits
+    /// and rotation, still in 64-bit lanes, and the new state.
+    #[inline(always)]
+    fn step(state: &mut __m256i, inc: __m256i) -> (__m256i, __m256i) {
+        // SAFETY: see the module's docs.
+        unsafe {
+            let old = *state;
+            let (m_lo, m_hi) =
+                (_mm256_set1_epi64x((PCG_MULT & 0xffff_ffff) as i64), _mm256_set1_epi64x((PCG_MULT >> 32) as i64));
+            *state = _mm256_add_epi64(mul_u64(old, m_lo, m_hi), inc);
+            let xorshifted = _mm256_srli_epi64::<27>(_mm256_xor_si256(_mm256_srli_epi64::<18>(old), old));
+            (xorshifted, _mm256_srli_epi64::<59>(old))
+        }
+    }
+    /// `Sampler::next_1d` of each generator.
+    #[inline(always)]
+    pub fn next_1d(&mut self) -> F {
+        let (x0, r0) = Pcg::step(&mut self.state[0], self.inc[0]);
+        let (x1, r1) = Pcg::step(&mut self.state[1], self.inc[1]);
+        let (x2, r2) = Pcg::step(&mut self.state[2], self.inc[2]);
+        let (x3, r3) = Pcg::step(&mut self.state[3], self.inc[3]);
+        let (x, r) = ([low_halves(x0, x1), low_halves(x2, x3)], [low_halves(r0, r1), low_halves(r2, r3)]);
+        // SAFETY: see the module's docs. x.rotate_right(r): a shift by 32 gives 0, as r = 0 needs.
+        unsafe {
+            let thirty_two = _mm256_set1_epi32(32);
+            let left = each!(_mm256_sub_epi32([thirty_two, thirty_two], r));
+            let bits = each!(_mm256_or_si256(each!(_mm256_srlv_epi32(x, r)), each!(_mm256_sllv_epi32(x, left))));
+            let scale = _mm256_set1_ps(1.0 / 16_777_216.0);
+            let mantissa = [_mm256_srli_epi32::<8>(bits[0]), _mm256_srli_epi32::<8>(bits[1])];
+            let float = each!(_mm256_cvtepi32_ps(mantissa));
+            F(each!(_mm256_mul_ps(float, [scale, scale])))
+        }
     }
 }
 

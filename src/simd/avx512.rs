@@ -6,6 +6,7 @@
 //! `unsafe` block below.
 
 use super::W;
+use crate::sampler::PCG_MULT;
 use std::arch::x86_64::*;
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
@@ -237,21 +238,90 @@ impl I {
     }
 }
 
+impl I {
+    /// `if m { a } else { b }` per lane.
+    #[inline(always)]
+    pub fn select(m: M, a: I, b: I) -> I {
+        // SAFETY: see the module's docs.
+        I(unsafe { _mm512_mask_blend_epi32(m.0, b.0, a.0) })
+    }
+    /// The lesser of each pair of lanes.
+    #[inline(always)]
+    pub fn min(self, o: I) -> I {
+        // SAFETY: see the module's docs.
+        I(unsafe { _mm512_min_epi32(self.0, o.0) })
+    }
+}
+
+impl F {
+    /// Lane k: `table`'s lane `index[k]` (0 to 15).
+    #[inline(always)]
+    pub fn permute(table: F, index: I) -> F {
+        // SAFETY: see the module's docs.
+        F(unsafe { _mm512_permutexvar_ps(index.0, table.0) })
+    }
+}
+
+/// 16 PCG32 generators ([`crate::sampler::Sampler`]), each in a 64-bit lane of two registers
+/// (this needs AVX-512 DQ for the 64-bit products: only in kernels compiled with it).
+pub struct Pcg {
+    state: [__m512i; 2],
+    inc: [__m512i; 2],
+}
+
+impl Pcg {
+    /// The generators of `(state, inc)` (`Sampler::to_raw`).
+    #[inline(always)]
+    pub fn load(state: &[u64; W], inc: &[u64; W]) -> Pcg {
+        // SAFETY: see the module's docs; 16 u64 each.
+        unsafe {
+            let (s, i) = (state.as_ptr(), inc.as_ptr());
+            Pcg {
+                state: [_mm512_loadu_si512(s.cast()), _mm512_loadu_si512(s.add(8).cast())],
+                inc: [_mm512_loadu_si512(i.cast()), _mm512_loadu_si512(i.add(8).cast())],
+            }
+        }
+    }
+    /// Writes the states back.
+    #[inline(always)]
+    pub fn store_state(&self, state: &mut [u64; W]) {
+        // SAFETY: see the module's docs; 16 u64.
+        unsafe {
+            _mm512_storeu_si512(state.as_mut_ptr().cast(), self.state[0]);
+            _mm512_storeu_si512(state.as_mut_ptr().add(8).cast(), self.state[1]);
+        }
+    }
+    /// One step of eight generators: the XSH-RR output's two halves (the shifted bits and
+    /// the rotation, as 32-bit lanes) and the new state (`Sampler::next_u32`).
+    #[inline(always)]
+    fn step(state: &mut __m512i, inc: __m512i) -> (__m256i, __m256i) {
+        // SAFETY: see the module's docs and the type's.
+        unsafe {
+            let old = *state;
+            *state = _mm512_add_epi64(_mm512_mullo_epi64(old, _mm512_set1_epi64(PCG_MULT as i64)), inc);
+            let xorshifted = _mm512_srli_epi64::<27>(_mm512_xor_si512(_mm512_srli_epi64::<18>(old), old));
+            (_mm512_cvtepi64_epi32(xorshifted), _mm512_cvtepi64_epi32(_mm512_srli_epi64::<59>(old)))
+        }
+    }
+    /// `Sampler::next_1d` of each generator.
+    #[inline(always)]
+    pub fn next_1d(&mut self) -> F {
+        let (x0, r0) = Pcg::step(&mut self.state[0], self.inc[0]);
+        let (x1, r1) = Pcg::step(&mut self.state[1], self.inc[1]);
+        // SAFETY: see the module's docs.
+        F(unsafe {
+            let bits = _mm512_rorv_epi32(
+                _mm512_inserti64x4::<1>(_mm512_castsi256_si512(x0), x1),
+                _mm512_inserti64x4::<1>(_mm512_castsi256_si512(r0), r1),
+            );
+            _mm512_mul_ps(_mm512_cvtepi32_ps(_mm512_srli_epi32::<8>(bits)), _mm512_set1_ps(1.0 / 16_777_216.0))
+        })
+    }
+}
+
 /// `if m { a } else { b }` per lane.
 #[inline(always)]
 pub fn select(m: M, a: F, b: F) -> F {
     // SAFETY: see the module's docs.
     F(unsafe { _mm512_mask_blend_ps(m.0, b.0, a.0) })
-}
-
-/// The registers behind the types, for the AVX-512-only code around the kernels.
-impl F {
-    #[inline(always)]
-    pub fn from_raw(x: __m512) -> F {
-        F(x)
-    }
-    #[inline(always)]
-    pub fn raw(self) -> __m512 {
-        self.0
-    }
 }

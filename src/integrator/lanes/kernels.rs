@@ -4,8 +4,8 @@
 //! [`crate::simd`] (see `mod.rs`); every function is `#[inline(always)]`, so that it is
 //! compiled into its backend's `#[target_feature]` entry point.
 
-use super::super::{Chunk, V3, W};
-use super::simd::{F, I, M, select};
+use super::super::{Chunk, SmallLight, V3, W};
+use super::simd::{F, I, M, Pcg, select};
 use crate::geometry::RAY_EPSILON;
 use crate::math::warp::{COS_QUARTER, SIN_QUARTER};
 use crate::math::{INV_PI, PI};
@@ -315,4 +315,51 @@ fn bsdf(c: &mut Chunk, at: &Point) {
     d.store(&mut c.next_d);
     V::load(&c.beta).mul(albedo).store(&mut c.next_beta);
     pdf.store(&mut c.next_pdf);
+}
+
+/// What `PathIntegrator::lambertian_bounce` draws and picks, for the lanes of the chunks:
+/// the light sample's u (the only light: u_sel = min(u, 1 − ε)), its triangle (the count
+/// of CDF entries ≤ u_sel, at most n − 1), its point's u, the unused lobe choice, and the
+/// BSDF sample's u.
+#[inline(always)]
+pub(super) fn draw(chunks: &mut [Chunk], light: &SmallLight) {
+    for c in chunks {
+        let mut rng = Pcg::load(&c.rng_state, &c.rng_inc);
+        let u_sel = rng.next_1d().min(F::splat(1.0 - f32::EPSILON));
+        let u_light = [rng.next_1d(), rng.next_1d()];
+        let _u_lobe = rng.next_1d();
+        let u_bsdf = [rng.next_1d(), rng.next_1d()];
+        rng.store_state(&mut c.rng_state);
+        let mut index = I::splat(0);
+        for &cdf in &light.cdf[..light.n] {
+            index = I::select(F::splat(cdf).le(u_sel), index + I::splat(1), index);
+        }
+        let index = index.min(I::splat(light.n as i32 - 1));
+        for v in 0..4 {
+            picked(&light.v[3 * v..3 * v + 3], index).store(&mut c.light[v]);
+        }
+        for v in 0..3 {
+            picked(&light.normals[3 * v..3 * v + 3], index).store(&mut c.light_normals[v]);
+        }
+        c.lit = u16::MAX;
+        c.light_smooth = if light.smooth { u16::MAX } else { 0 };
+        F::splat(light.sign).store(&mut c.light_sign);
+        F::splat(light.pdf).store(&mut c.light_pdf);
+        let r = light.radiance;
+        V { x: F::splat(r.r), y: F::splat(r.g), z: F::splat(r.b) }.store(&mut c.radiance);
+        u_light[0].store(&mut c.u_light[0]);
+        u_light[1].store(&mut c.u_light[1]);
+        u_bsdf[0].store(&mut c.u_bsdf[0]);
+        u_bsdf[1].store(&mut c.u_bsdf[1]);
+    }
+}
+
+/// Lane k: the vector of column `index[k]` of the three `rows` (x, y, z).
+#[inline(always)]
+fn picked(rows: &[[f32; W]], index: I) -> V {
+    V {
+        x: F::permute(F::load(&rows[0]), index),
+        y: F::permute(F::load(&rows[1]), index),
+        z: F::permute(F::load(&rows[2]), index),
+    }
 }

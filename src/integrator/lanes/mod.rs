@@ -118,13 +118,9 @@ pub(super) struct SmallLight {
 }
 
 impl SmallLight {
-    /// The light of `scene`, if it is the only one and a small emitting mesh, and the CPU can
-    /// advance the generators in the lanes (AVX-512, for its 64-bit products).
+    /// The light of `scene`, if it is the only one and a small emitting mesh.
     #[must_use]
     pub(super) fn of(scene: &crate::scene::Scene) -> Option<SmallLight> {
-        if crate::simd::level() != crate::simd::Level::Avx512 {
-            return None;
-        }
         let [crate::light::Light::Area { shape, radiance }] = scene.lights.as_slice() else { return None };
         let (cdf, tris) = scene.shapes[*shape as usize].emitter_triangles()?;
         if tris.len() > W || cdf.len() != tris.len() {
@@ -332,17 +328,18 @@ impl<const N: usize> Lanes<N> {
             use crate::simd::Level;
             let chunks = &mut self.chunks[..n.div_ceil(W)];
             let level = crate::simd::level();
-            if let Some(light) = small {
-                assert!(level == Level::Avx512, "SmallLight needs AVX-512");
-                // SAFETY: the CPU has the features that `avx512::draw` is compiled for.
-                unsafe { avx512::draw(chunks, light) };
-            }
             // SAFETY: the CPU has the features that the kernels are compiled for (`can_run`);
             // the first `n` lanes hold slots of `triangles`, which 32-bit indices reach.
             unsafe {
                 if level == Level::Avx512 {
+                    if let Some(light) = small {
+                        avx512::draw(chunks, light);
+                    }
                     avx512::run(chunks, n, pmf, triangles);
                 } else {
+                    if let Some(light) = small {
+                        avx2::draw(chunks, light);
+                    }
                     avx2::run(chunks, n, pmf, triangles);
                 }
             }
@@ -350,20 +347,16 @@ impl<const N: usize> Lanes<N> {
     }
 }
 
-/// The kernels on AVX-512, and the generators' draws, which need its 64-bit products.
+/// The kernels on AVX-512.
 #[cfg(target_arch = "x86_64")]
 #[path = "."]
 mod avx512 {
-    use super::{Chunk, SmallLight, W};
-    use crate::sampler::PCG_MULT;
+    use super::{Chunk, SmallLight};
     use crate::simd::avx512 as simd;
-    use simd::F;
-    use std::arch::x86_64::*;
 
     #[allow(clippy::duplicate_mod, reason = "one copy of the kernels per backend, on purpose")]
     #[path = "kernels.rs"]
     mod kernels;
-    use kernels::V;
 
     /// [`kernels::run`] compiled for AVX-512.
     ///
@@ -375,78 +368,13 @@ mod avx512 {
         unsafe { kernels::run(chunks, n, pmf, triangles) }
     }
 
-    /// One step of 8 PCG32 generators: the XSH-RR output's two halves (the shifted bits and
-    /// the rotation, as 32-bit lanes) and the new state (`Sampler::next_u32`).
-    #[inline(always)]
-    fn pcg(state: &mut __m512i, inc: __m512i) -> (__m256i, __m256i) {
-        // SAFETY: see above (the caller has AVX-512 DQ for the 64-bit products).
-        unsafe {
-            let old = *state;
-            *state = _mm512_add_epi64(_mm512_mullo_epi64(old, _mm512_set1_epi64(PCG_MULT as i64)), inc);
-            let xorshifted = _mm512_srli_epi64::<27>(_mm512_xor_si512(_mm512_srli_epi64::<18>(old), old));
-            (_mm512_cvtepi64_epi32(xorshifted), _mm512_cvtepi64_epi32(_mm512_srli_epi64::<59>(old)))
-        }
-    }
-
-    /// `Sampler::next_1d` of the 16 generators (two registers of 8).
-    #[inline(always)]
-    fn next_1d(state: &mut [__m512i; 2], inc: &[__m512i; 2]) -> F {
-        let ((x0, r0), (x1, r1)) = (pcg(&mut state[0], inc[0]), pcg(&mut state[1], inc[1]));
-        // SAFETY: see above.
-        F::from_raw(unsafe {
-            let join = |lo, hi| _mm512_inserti64x4::<1>(_mm512_castsi256_si512(lo), hi);
-            let bits = _mm512_rorv_epi32(join(x0, x1), join(r0, r1));
-            _mm512_mul_ps(_mm512_cvtepi32_ps(_mm512_srli_epi32::<8>(bits)), _mm512_set1_ps(1.0 / 16_777_216.0))
-        })
-    }
-
-    /// What `PathIntegrator::lambertian_bounce` draws and picks, for the lanes of the chunks:
-    /// the light sample's u (the only light: u_sel = min(u, 1 − ε)), its triangle (the count
-    /// of CDF entries ≤ u_sel, at most n − 1), its point's u, the unused lobe choice, and the
-    /// BSDF sample's u.
+    /// [`kernels::draw`] compiled for AVX-512 (F and DQ, for the generators' 64-bit products).
+    ///
+    /// # Safety
+    /// The CPU has AVX-512 F and DQ.
     #[target_feature(enable = "avx512f,avx512dq")]
-    pub(super) fn draw(chunks: &mut [Chunk], light: &SmallLight) {
-        for c in chunks {
-            // SAFETY: 16 u64 each.
-            let load = |a: &[u64; W]| unsafe {
-                [_mm512_loadu_si512(a.as_ptr().cast()), _mm512_loadu_si512(a.as_ptr().add(8).cast())]
-            };
-            let (mut state, inc) = (load(&c.rng_state), load(&c.rng_inc));
-            let u_sel = next_1d(&mut state, &inc).min(F::splat(1.0 - f32::EPSILON));
-            let u_light = [next_1d(&mut state, &inc), next_1d(&mut state, &inc)];
-            let _u_lobe = next_1d(&mut state, &inc);
-            let u_bsdf = [next_1d(&mut state, &inc), next_1d(&mut state, &inc)];
-            // SAFETY: 16 u64 each.
-            unsafe {
-                _mm512_storeu_si512(c.rng_state.as_mut_ptr().cast(), state[0]);
-                _mm512_storeu_si512(c.rng_state.as_mut_ptr().add(8).cast(), state[1]);
-            }
-            let mut index = _mm512_setzero_si512();
-            for &cdf in &light.cdf[..light.n] {
-                let below = _mm512_cmp_ps_mask::<_CMP_LE_OQ>(_mm512_set1_ps(cdf), u_sel.raw());
-                index = _mm512_mask_add_epi32(index, below, index, _mm512_set1_epi32(1));
-            }
-            let index = _mm512_min_epi32(index, _mm512_set1_epi32(light.n as i32 - 1));
-            let pick = |row: &[f32; W]| F::from_raw(_mm512_permutexvar_ps(index, F::load(row).raw()));
-            for v in 0..4 {
-                let coords = [0, 1, 2].map(|a| pick(&light.v[3 * v + a]));
-                V { x: coords[0], y: coords[1], z: coords[2] }.store(&mut c.light[v]);
-            }
-            for v in 0..3 {
-                let coords = [0, 1, 2].map(|a| pick(&light.normals[3 * v + a]));
-                V { x: coords[0], y: coords[1], z: coords[2] }.store(&mut c.light_normals[v]);
-            }
-            c.lit = u16::MAX;
-            c.light_smooth = if light.smooth { u16::MAX } else { 0 };
-            F::splat(light.sign).store(&mut c.light_sign);
-            F::splat(light.pdf).store(&mut c.light_pdf);
-            let r = light.radiance;
-            V { x: F::splat(r.r), y: F::splat(r.g), z: F::splat(r.b) }.store(&mut c.radiance);
-            u_light[0].store(&mut c.u_light[0]);
-            u_light[1].store(&mut c.u_light[1]);
-            u_bsdf[0].store(&mut c.u_bsdf[0]);
-            u_bsdf[1].store(&mut c.u_bsdf[1]);
-        }
+    pub(super) unsafe fn draw(chunks: &mut [Chunk], light: &SmallLight) {
+        kernels::draw(chunks, light);
     }
 }
 
@@ -454,7 +382,7 @@ mod avx512 {
 #[cfg(target_arch = "x86_64")]
 #[path = "."]
 mod avx2 {
-    use super::Chunk;
+    use super::{Chunk, SmallLight};
     use crate::simd::avx2 as simd;
 
     #[allow(clippy::duplicate_mod, reason = "one copy of the kernels per backend, on purpose")]
@@ -469,5 +397,14 @@ mod avx2 {
     pub(super) unsafe fn run(chunks: &mut [Chunk], n: usize, pmf: f32, triangles: (&[f32], &[f32])) {
         // SAFETY: as the caller promises.
         unsafe { kernels::run(chunks, n, pmf, triangles) }
+    }
+
+    /// [`kernels::draw`] compiled for AVX2.
+    ///
+    /// # Safety
+    /// The CPU has AVX2.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn draw(chunks: &mut [Chunk], light: &SmallLight) {
+        kernels::draw(chunks, light);
     }
 }
