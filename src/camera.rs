@@ -36,15 +36,15 @@ pub enum FovAxis {
 /// A pinhole camera.
 #[derive(Clone, Debug)]
 pub struct Camera {
-    to_world: Mat4,
+    pub(crate) to_world: Mat4,
     /// Inverse of `to_world`, for [`Camera::project`].
     from_world: Mat4,
-    origin: Vec3,
+    pub(crate) origin: Vec3,
     /// tan of the half field of view along x and y.
-    tan_half: Vec2,
-    near: f32,
-    far: f32,
-    inv_size: Vec2,
+    pub(crate) tan_half: Vec2,
+    pub(crate) near: f32,
+    pub(crate) far: f32,
+    pub(crate) inv_size: Vec2,
 }
 
 impl Camera {
@@ -96,39 +96,6 @@ impl Camera {
         let inv_z = 1.0 / dl.z;
         let (near_t, far_t) = (self.near * inv_z, self.far * inv_z);
         Ray { o: self.origin + d * near_t, d, tmax: far_t - near_t }
-    }
-
-    /// [`Camera::ray`] at 16 film positions (x, y per lane), each lane bitwise the scalar
-    /// ray: its origin, direction and tmax.
-    #[cfg(target_arch = "x86_64")]
-    #[inline]
-    #[target_feature(enable = "avx512f")]
-    pub(crate) fn rays_lanes(
-        &self,
-        x: std::arch::x86_64::__m512,
-        y: std::arch::x86_64::__m512,
-    ) -> ([std::arch::x86_64::__m512; 3], [std::arch::x86_64::__m512; 3], std::arch::x86_64::__m512) {
-        use std::arch::x86_64::{_mm512_add_ps, _mm512_div_ps, _mm512_mul_ps, _mm512_set1_ps};
-        use std::arch::x86_64::{_mm512_sqrt_ps, _mm512_sub_ps};
-        let (add, sub, mul, div) = (_mm512_add_ps, _mm512_sub_ps, _mm512_mul_ps, _mm512_div_ps);
-        let k = _mm512_set1_ps;
-        let one = k(1.0);
-        // local = ((1 − 2 ndc) tan_half, 1), normalised: its z is 1/|local|.
-        let lx = mul(sub(one, mul(k(2.0), mul(x, k(self.inv_size.x)))), k(self.tan_half.x));
-        let ly = mul(sub(one, mul(k(2.0), mul(y, k(self.inv_size.y)))), k(self.tan_half.y));
-        let r = div(one, _mm512_sqrt_ps(add(add(mul(lx, lx), mul(ly, ly)), one)));
-        let (dx, dy, dz) = (mul(lx, r), mul(ly, r), r);
-        // to_world.transform_vector3: x_axis dx + y_axis dy + z_axis dz, then normalised.
-        let m = &self.to_world;
-        let row = |c: usize| add(add(mul(k(m.x_axis[c]), dx), mul(k(m.y_axis[c]), dy)), mul(k(m.z_axis[c]), dz));
-        let w = [row(0), row(1), row(2)];
-        let rw = div(one, _mm512_sqrt_ps(add(add(mul(w[0], w[0]), mul(w[1], w[1])), mul(w[2], w[2]))));
-        let d = w.map(|c| mul(c, rw));
-        // Clip distances along the optical axis, as `ray`.
-        let inv_z = div(one, dz);
-        let (near_t, far_t) = (mul(k(self.near), inv_z), mul(k(self.far), inv_z));
-        let o = [0, 1, 2].map(|c| add(k(self.origin[c]), mul(d[c], near_t)));
-        (o, d, sub(far_t, near_t))
     }
 
     /// The film position (pixels; (0,0) is the top-left corner) at which the point `p` is seen:

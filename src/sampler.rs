@@ -85,52 +85,6 @@ impl Sampler {
     }
 }
 
-/// [`mix64`] and [`Sampler::new`] on eight 64-bit lanes at a time, with the same integer
-/// operations, so each lane is bitwise the scalar result (for the camera samples of a tile).
-#[cfg(target_arch = "x86_64")]
-pub(crate) mod lanes {
-    use std::arch::x86_64::{__m512i, _mm512_add_epi64, _mm512_mullo_epi64, _mm512_or_si512, _mm512_set1_epi64};
-    use std::arch::x86_64::{_mm512_slli_epi64, _mm512_srli_epi64, _mm512_xor_si512};
-
-    /// True when the CPU has what these need (AVX-512 F and DQ, for the 64-bit products), and
-    /// [`crate::simd::level`] allows it.
-    pub(crate) fn available() -> bool {
-        crate::simd::level() == crate::simd::Level::Avx512
-    }
-
-    #[inline]
-    #[target_feature(enable = "avx512f,avx512dq")]
-    fn splat(x: u64) -> __m512i {
-        _mm512_set1_epi64(x as i64)
-    }
-
-    /// [`super::mix64`] of each lane.
-    #[inline]
-    #[target_feature(enable = "avx512f,avx512dq")]
-    pub(crate) fn mix64(z: __m512i) -> __m512i {
-        let z = _mm512_mullo_epi64(_mm512_xor_si512(z, _mm512_srli_epi64::<30>(z)), splat(0xbf58_476d_1ce4_e5b9));
-        let z = _mm512_mullo_epi64(_mm512_xor_si512(z, _mm512_srli_epi64::<27>(z)), splat(0x94d0_49bb_1331_11eb));
-        _mm512_xor_si512(z, _mm512_srli_epi64::<31>(z))
-    }
-
-    /// [`super::Sampler::new`]`(seed, stream, index)` for the eight `streams`: the generators'
-    /// states and increments.
-    #[inline]
-    #[target_feature(enable = "avx512f,avx512dq")]
-    pub(crate) fn new(seed: u64, streams: __m512i, index: u64) -> (__m512i, __m512i) {
-        let h1 = mix64(_mm512_xor_si512(splat(seed), mix64(_mm512_add_epi64(streams, splat(0x9e37_79b9_7f4a_7c15)))));
-        let hi = super::mix64(index.wrapping_mul(0xd1b5_4a32_d192_ed03).wrapping_add(1));
-        let h2 = mix64(_mm512_xor_si512(h1, splat(hi)));
-        let inc = _mm512_or_si512(
-            _mm512_slli_epi64::<1>(mix64(_mm512_xor_si512(h2, splat(0x5851_f42d_4c95_7f2d)))),
-            splat(1),
-        );
-        // From state 0, `next_u32` leaves inc; plus h2; then `next_u32` once more.
-        let state = _mm512_add_epi64(inc, h2);
-        (_mm512_add_epi64(_mm512_mullo_epi64(state, splat(super::PCG_MULT)), inc), inc)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

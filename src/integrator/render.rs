@@ -8,7 +8,7 @@
 use crate::film::{Block, Film};
 use crate::geometry::Ray;
 use crate::image::Image;
-use crate::math::{Rgb, Vec2, Vec3};
+use crate::math::{Rgb, Vec2};
 use crate::sampler::{Sampler, mix64};
 use crate::scene::Scene;
 use rayon::prelude::*;
@@ -193,11 +193,11 @@ fn batch_tile(
     samplers.clear();
     let mut rest = &order[..];
     #[cfg(target_arch = "x86_64")]
-    if crate::sampler::lanes::available() {
+    if let level @ (crate::simd::Level::Avx2 | crate::simd::Level::Avx512) = crate::simd::level() {
         let mut blocks = order.chunks_exact(16);
         for xy in blocks.by_ref() {
-            // SAFETY: the CPU has AVX-512 F and DQ.
-            unsafe { camera_samples_16(scene, opts, tile, xy, (rays, pos, samplers)) };
+            // SAFETY: the CPU has the level's features.
+            unsafe { camera_samples_16(level, scene, opts, tile, xy, (rays, pos, samplers)) };
         }
         rest = blocks.remainder();
     }
@@ -290,78 +290,76 @@ fn sobol(s: u32) -> (u32, u32) {
     (x, y)
 }
 
-/// [`camera_sample`] for 16 pixels at once: the jitter, the ray and the sampler computed in
-/// SIMD lanes with the scalar code's operations, so every lane is bitwise `camera_sample`.
-/// Only AVX-512 (F and DQ) code; callers check [`crate::sampler::lanes::available`].
+/// [`camera_sample`] for 16 pixels at once (`camera_lanes.rs`), compiled for AVX-512 (F and
+/// DQ, for the 64-bit products).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq")]
-fn camera_samples_16(
+#[path = "render"]
+mod avx512 {
+    use super::{Ray, RenderOptions, Sampler, Scene, Tile, Vec2};
+    use crate::simd::avx512 as simd;
+
+    #[allow(clippy::duplicate_mod, reason = "one copy of the kernels per backend, on purpose")]
+    #[path = "camera_lanes.rs"]
+    mod camera_lanes;
+
+    /// See [`camera_lanes::camera_samples`]; needs AVX-512 F and DQ.
+    #[target_feature(enable = "avx512f,avx512dq")]
+    pub(super) fn camera_samples_16(
+        scene: &Scene,
+        opts: &RenderOptions,
+        tile: &Tile,
+        xy: &[(u32, u32)],
+        out: (&mut Vec<Ray>, &mut Vec<Vec2>, &mut Vec<Sampler>),
+    ) {
+        camera_lanes::camera_samples(scene, opts, tile, xy, out);
+    }
+}
+
+/// [`camera_sample`] for 16 pixels at once (`camera_lanes.rs`), compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[path = "render"]
+mod avx2 {
+    use super::{Ray, RenderOptions, Sampler, Scene, Tile, Vec2};
+    use crate::simd::avx2 as simd;
+
+    #[allow(clippy::duplicate_mod, reason = "one copy of the kernels per backend, on purpose")]
+    #[path = "camera_lanes.rs"]
+    mod camera_lanes;
+
+    /// See [`camera_lanes::camera_samples`]; needs AVX2.
+    #[target_feature(enable = "avx2")]
+    pub(super) fn camera_samples_16(
+        scene: &Scene,
+        opts: &RenderOptions,
+        tile: &Tile,
+        xy: &[(u32, u32)],
+        out: (&mut Vec<Ray>, &mut Vec<Vec2>, &mut Vec<Sampler>),
+    ) {
+        camera_lanes::camera_samples(scene, opts, tile, xy, out);
+    }
+}
+
+/// The camera samples of the 16 pixels `xy` at `level` (AVX2 or AVX-512), pushed onto the
+/// three vectors: bitwise [`camera_sample`] of each.
+///
+/// # Safety
+/// The CPU has `level`'s features.
+#[cfg(target_arch = "x86_64")]
+unsafe fn camera_samples_16(
+    level: crate::simd::Level,
     scene: &Scene,
     opts: &RenderOptions,
     tile: &Tile,
     xy: &[(u32, u32)],
-    (rays, pos, samplers): (&mut Vec<Ray>, &mut Vec<Vec2>, &mut Vec<Sampler>),
+    out: (&mut Vec<Ray>, &mut Vec<Vec2>, &mut Vec<Sampler>),
 ) {
-    use crate::sampler::lanes;
-    use std::arch::x86_64::*;
-    assert_eq!(xy.len(), 16, "16 pixels");
-    let (mut x, mut y) = ([0u32; 16], [0u32; 16]);
-    for (k, &(px, py)) in xy.iter().enumerate() {
-        (x[k], y[k]) = (px, py);
-    }
-    // SAFETY: `x` and `y` hold 16 u32 each.
-    let (xi, yi) = unsafe { (_mm512_loadu_si512(x.as_ptr().cast()), _mm512_loadu_si512(y.as_ptr().cast())) };
-    // The pixel index y·width + x in two halves of eight 64-bit lanes.
-    let width = _mm512_set1_epi64(i64::from(scene.film.width));
-    let wide = |v: __m512i, half: usize| {
-        let v = if half == 0 { _mm512_castsi512_si256(v) } else { _mm512_extracti64x4_epi64::<1>(v) };
-        _mm512_cvtepu32_epi64(v)
-    };
-    let pixel = [0, 1].map(|h| _mm512_add_epi64(_mm512_mullo_epi64(wide(yi, h), width), wide(xi, h)));
-    // pixel_jitter: the pass's Sobol point XOR the pixel's key, per half, then joined.
-    let (sx, sy) = sobol(tile.sample);
-    let key = pixel.map(|p| {
-        lanes::mix64(_mm512_xor_si512(
-            _mm512_set1_epi64(opts.seed as i64),
-            lanes::mix64(_mm512_xor_si512(p, _mm512_set1_epi64(JITTER_KEY as i64))),
-        ))
-    });
-    let join = |lo: __m256i, hi: __m256i| _mm512_inserti64x4::<1>(_mm512_castsi256_si512(lo), hi);
-    let low = join(_mm512_cvtepi64_epi32(key[0]), _mm512_cvtepi64_epi32(key[1]));
-    let high = join(
-        _mm512_cvtepi64_epi32(_mm512_srli_epi64::<32>(key[0])),
-        _mm512_cvtepi64_epi32(_mm512_srli_epi64::<32>(key[1])),
-    );
-    let unit = |b: __m512i, s: u32| {
-        let b = _mm512_srli_epi32::<8>(_mm512_xor_si512(b, _mm512_set1_epi32(s as i32)));
-        _mm512_mul_ps(_mm512_cvtepi32_ps(b), _mm512_set1_ps(1.0 / 16_777_216.0))
-    };
-    let px = _mm512_add_ps(_mm512_cvtepi32_ps(xi), unit(low, sx));
-    let py = _mm512_add_ps(_mm512_cvtepi32_ps(yi), unit(high, sy));
-    let (o, d, tmax) = scene.camera.rays_lanes(px, py);
-    let gens = pixel.map(|p| lanes::new(opts.seed, p, u64::from(tile.sample)));
-    let f = |v: __m512| {
-        let mut a = [0.0f32; 16];
-        // SAFETY: 16 floats.
-        unsafe { _mm512_storeu_ps(a.as_mut_ptr(), v) };
-        a
-    };
-    let u = |v: __m512i| {
-        let mut a = [0u64; 8];
-        // SAFETY: 8 u64.
-        unsafe { _mm512_storeu_si512(a.as_mut_ptr().cast(), v) };
-        a
-    };
-    let (o, d, tmax, px, py) = (o.map(f), d.map(f), f(tmax), f(px), f(py));
-    let (state, inc) = ([u(gens[0].0), u(gens[1].0)], [u(gens[0].1), u(gens[1].1)]);
-    for k in 0..16 {
-        rays.push(Ray {
-            o: Vec3::new(o[0][k], o[1][k], o[2][k]),
-            d: Vec3::new(d[0][k], d[1][k], d[2][k]),
-            tmax: tmax[k],
-        });
-        pos.push(Vec2::new(px[k], py[k]));
-        samplers.push(Sampler::from_raw((state[k / 8][k % 8], inc[k / 8][k % 8])));
+    // SAFETY: as the caller promises.
+    unsafe {
+        match level {
+            crate::simd::Level::Avx512 => avx512::camera_samples_16(scene, opts, tile, xy, out),
+            crate::simd::Level::Avx2 => avx2::camera_samples_16(scene, opts, tile, xy, out),
+            crate::simd::Level::Scalar => unreachable!("no SIMD camera samples without AVX2"),
+        }
     }
 }
 
@@ -382,14 +380,15 @@ mod tests {
     use super::*;
 
     /// The 16-lane camera samples are bitwise those of `camera_sample`, for several passes,
-    /// seeds and an image whose width is not a multiple of 16 or of the tile.
+    /// seeds and an image whose width is not a multiple of 16 or of the tile, at each SIMD
+    /// level this CPU has.
     #[test]
     fn camera_samples_in_lanes_are_bitwise_the_scalar_ones() {
         #[cfg(target_arch = "x86_64")]
-        {
-            if !crate::sampler::lanes::available() {
-                eprintln!("skipped: no AVX-512 DQ here");
-                return;
+        for level in [crate::simd::Level::Avx2, crate::simd::Level::Avx512] {
+            if level > crate::simd::detected() {
+                eprintln!("skipped at {level:?}: not on this CPU");
+                continue;
             }
             let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/cornell-spheres/scene.xml");
             let xml = std::fs::read_to_string(&path).expect("the test scene is there");
@@ -404,15 +403,21 @@ mod tests {
                 let tile = Tile { x0: 0, y0: 0, w: scene.film.width, h: scene.film.height, sample };
                 let (mut rays, mut pos, mut samplers) = (Vec::new(), Vec::new(), Vec::new());
                 for block in xy.chunks(16) {
-                    // SAFETY: the CPU has AVX-512 F and DQ (checked above).
-                    unsafe { camera_samples_16(&scene, &opts, &tile, block, (&mut rays, &mut pos, &mut samplers)) };
+                    // SAFETY: the CPU has the level's features (checked above).
+                    unsafe {
+                        camera_samples_16(level, &scene, &opts, &tile, block, (&mut rays, &mut pos, &mut samplers));
+                    }
                 }
                 for (k, &p) in xy.iter().enumerate() {
                     let (ray, at, mut sampler) = camera_sample(&scene, &opts, &tile, p);
                     let bits = |r: &Ray| {
                         [r.o.to_array(), r.d.to_array()].concat().iter().map(|x| x.to_bits()).collect::<Vec<_>>()
                     };
-                    assert_eq!(bits(&rays[k]), bits(&ray), "ray of pixel {p:?}, seed {seed}, sample {sample}");
+                    assert_eq!(
+                        bits(&rays[k]),
+                        bits(&ray),
+                        "ray of pixel {p:?}, seed {seed}, sample {sample}, {level:?}"
+                    );
                     assert_eq!(rays[k].tmax.to_bits(), ray.tmax.to_bits());
                     assert_eq!((pos[k].x.to_bits(), pos[k].y.to_bits()), (at.x.to_bits(), at.y.to_bits()));
                     assert_eq!(samplers[k].next_u32(), sampler.next_u32(), "sampler of pixel {p:?}");

@@ -329,20 +329,43 @@ impl F {
     }
 }
 
-/// 16 PCG32 generators ([`crate::sampler::Sampler`]), each in a 64-bit lane of four registers.
-pub struct Pcg {
-    state: [__m256i; 4],
-    inc: [__m256i; 4],
+/// 16 `u64` lanes, in four registers.
+#[derive(Clone, Copy)]
+pub struct U64([__m256i; 4]);
+
+impl I {
+    /// Bitwise exclusive or.
+    #[inline(always)]
+    pub fn xor(self, o: I) -> I {
+        // SAFETY: see the module's docs.
+        I(unsafe { each!(_mm256_xor_si256(self.0, o.0)) })
+    }
+    /// Each lane converted to `f32` (rounded as `as f32` rounds).
+    #[inline(always)]
+    pub fn to_f32(self) -> F {
+        // SAFETY: see the module's docs.
+        F(unsafe { each!(_mm256_cvtepi32_ps(self.0)) })
+    }
+}
+
+/// `$f` on each quarter of the operands.
+macro_rules! each4 {
+    ($f:ident($($a:expr),*)) => {
+        [$f($($a[0]),*), $f($($a[1]),*), $f($($a[2]),*), $f($($a[3]),*)]
+    };
 }
 
 /// The low 64 bits of a · b per 64-bit lane, from 32-bit products (AVX2 has no 64-bit
-/// multiply): lo·lo + (hi·lo + lo·hi) · 2³², with `b` = (`b_lo`, `b_hi`) in every lane.
+/// multiply): lo·lo + (hi·lo + lo·hi) · 2³².
 #[inline(always)]
-fn mul_u64(a: __m256i, b_lo: __m256i, b_hi: __m256i) -> __m256i {
+fn mul_u64(a: __m256i, b: __m256i) -> __m256i {
     // SAFETY: see the module's docs.
     unsafe {
-        let low = _mm256_mul_epu32(a, b_lo);
-        let cross = _mm256_add_epi64(_mm256_mul_epu32(_mm256_srli_epi64::<32>(a), b_lo), _mm256_mul_epu32(a, b_hi));
+        let low = _mm256_mul_epu32(a, b);
+        let cross = _mm256_add_epi64(
+            _mm256_mul_epu32(_mm256_srli_epi64::<32>(a), b),
+            _mm256_mul_epu32(a, _mm256_srli_epi64::<32>(b)),
+        );
         _mm256_add_epi64(low, _mm256_slli_epi64::<32>(cross))
     }
 }
@@ -356,6 +379,92 @@ fn low_halves(a: __m256i, b: __m256i) -> __m256i {
             _mm256_castps_si256(_mm256_shuffle_ps::<0b10_00_10_00>(_mm256_castsi256_ps(a), _mm256_castsi256_ps(b)));
         _mm256_permute4x64_epi64::<0b11_01_10_00>(mixed)
     }
+}
+
+impl U64 {
+    /// `x` in every lane.
+    #[inline(always)]
+    pub fn splat(x: u64) -> U64 {
+        // SAFETY: see the module's docs.
+        let v = unsafe { _mm256_set1_epi64x(x as i64) };
+        U64([v, v, v, v])
+    }
+    /// The lanes of `i` as unsigned 32-bit numbers, widened.
+    #[inline(always)]
+    pub fn from_u32(i: I) -> U64 {
+        // SAFETY: see the module's docs.
+        unsafe {
+            U64([
+                _mm256_cvtepu32_epi64(_mm256_castsi256_si128(i.0[0])),
+                _mm256_cvtepu32_epi64(_mm256_extracti128_si256::<1>(i.0[0])),
+                _mm256_cvtepu32_epi64(_mm256_castsi256_si128(i.0[1])),
+                _mm256_cvtepu32_epi64(_mm256_extracti128_si256::<1>(i.0[1])),
+            ])
+        }
+    }
+    /// Wrapping sum.
+    #[inline(always)]
+    pub fn add(self, o: U64) -> U64 {
+        // SAFETY: see the module's docs.
+        U64(unsafe { each4!(_mm256_add_epi64(self.0, o.0)) })
+    }
+    /// Wrapping product.
+    #[inline(always)]
+    pub fn mul(self, o: U64) -> U64 {
+        U64(each4!(mul_u64(self.0, o.0)))
+    }
+    /// Bitwise exclusive or.
+    #[inline(always)]
+    pub fn xor(self, o: U64) -> U64 {
+        // SAFETY: see the module's docs.
+        U64(unsafe { each4!(_mm256_xor_si256(self.0, o.0)) })
+    }
+    /// Bitwise or.
+    #[inline(always)]
+    pub fn or(self, o: U64) -> U64 {
+        // SAFETY: see the module's docs.
+        U64(unsafe { each4!(_mm256_or_si256(self.0, o.0)) })
+    }
+    /// Logical shift right by `n` (< 64).
+    #[inline(always)]
+    pub fn shr(self, n: u32) -> U64 {
+        // SAFETY: see the module's docs.
+        unsafe {
+            let n = _mm_cvtsi32_si128(n as i32);
+            U64(each4!(_mm256_srl_epi64(self.0, [n, n, n, n])))
+        }
+    }
+    /// Shift left by `n` (< 64).
+    #[inline(always)]
+    pub fn shl(self, n: u32) -> U64 {
+        // SAFETY: see the module's docs.
+        unsafe {
+            let n = _mm_cvtsi32_si128(n as i32);
+            U64(each4!(_mm256_sll_epi64(self.0, [n, n, n, n])))
+        }
+    }
+    /// The low 32 bits of each lane.
+    #[inline(always)]
+    pub fn low32(self) -> I {
+        I([low_halves(self.0[0], self.0[1]), low_halves(self.0[2], self.0[3])])
+    }
+    #[inline(always)]
+    pub fn store(self, a: &mut [u64; W]) {
+        // SAFETY: see the module's docs; `a` holds 16 u64.
+        unsafe {
+            let p = a.as_mut_ptr();
+            _mm256_storeu_si256(p.cast(), self.0[0]);
+            _mm256_storeu_si256(p.add(4).cast(), self.0[1]);
+            _mm256_storeu_si256(p.add(8).cast(), self.0[2]);
+            _mm256_storeu_si256(p.add(12).cast(), self.0[3]);
+        }
+    }
+}
+
+/// 16 PCG32 generators ([`crate::sampler::Sampler`]), each in a 64-bit lane of four registers.
+pub struct Pcg {
+    state: [__m256i; 4],
+    inc: [__m256i; 4],
 }
 
 impl Pcg {
@@ -400,9 +509,7 @@ impl Pcg {
         // SAFETY: see the module's docs.
         unsafe {
             let old = *state;
-            let (m_lo, m_hi) =
-                (_mm256_set1_epi64x((PCG_MULT & 0xffff_ffff) as i64), _mm256_set1_epi64x((PCG_MULT >> 32) as i64));
-            *state = _mm256_add_epi64(mul_u64(old, m_lo, m_hi), inc);
+            *state = _mm256_add_epi64(mul_u64(old, _mm256_set1_epi64x(PCG_MULT as i64)), inc);
             let xorshifted = _mm256_srli_epi64::<27>(_mm256_xor_si256(_mm256_srli_epi64::<18>(old), old));
             (xorshifted, _mm256_srli_epi64::<59>(old))
         }

@@ -262,6 +262,106 @@ impl F {
     }
 }
 
+/// 16 `u64` lanes, in two registers (the products need AVX-512 DQ: only in kernels compiled
+/// with it).
+#[derive(Clone, Copy)]
+pub struct U64([__m512i; 2]);
+
+impl I {
+    /// Bitwise exclusive or.
+    #[inline(always)]
+    pub fn xor(self, o: I) -> I {
+        // SAFETY: see the module's docs.
+        I(unsafe { _mm512_xor_si512(self.0, o.0) })
+    }
+    /// Each lane converted to `f32` (rounded as `as f32` rounds).
+    #[inline(always)]
+    pub fn to_f32(self) -> F {
+        // SAFETY: see the module's docs.
+        F(unsafe { _mm512_cvtepi32_ps(self.0) })
+    }
+}
+
+impl U64 {
+    /// `x` in every lane.
+    #[inline(always)]
+    pub fn splat(x: u64) -> U64 {
+        // SAFETY: see the module's docs.
+        let v = unsafe { _mm512_set1_epi64(x as i64) };
+        U64([v, v])
+    }
+    /// The lanes of `i` as unsigned 32-bit numbers, widened.
+    #[inline(always)]
+    pub fn from_u32(i: I) -> U64 {
+        // SAFETY: see the module's docs.
+        unsafe {
+            U64([
+                _mm512_cvtepu32_epi64(_mm512_castsi512_si256(i.0)),
+                _mm512_cvtepu32_epi64(_mm512_extracti64x4_epi64::<1>(i.0)),
+            ])
+        }
+    }
+    /// Wrapping sum.
+    #[inline(always)]
+    pub fn add(self, o: U64) -> U64 {
+        // SAFETY: see the module's docs.
+        unsafe { U64([_mm512_add_epi64(self.0[0], o.0[0]), _mm512_add_epi64(self.0[1], o.0[1])]) }
+    }
+    /// Wrapping product.
+    #[inline(always)]
+    pub fn mul(self, o: U64) -> U64 {
+        // SAFETY: see the module's docs and the type's.
+        unsafe { U64([_mm512_mullo_epi64(self.0[0], o.0[0]), _mm512_mullo_epi64(self.0[1], o.0[1])]) }
+    }
+    /// Bitwise exclusive or.
+    #[inline(always)]
+    pub fn xor(self, o: U64) -> U64 {
+        // SAFETY: see the module's docs.
+        unsafe { U64([_mm512_xor_si512(self.0[0], o.0[0]), _mm512_xor_si512(self.0[1], o.0[1])]) }
+    }
+    /// Bitwise or.
+    #[inline(always)]
+    pub fn or(self, o: U64) -> U64 {
+        // SAFETY: see the module's docs.
+        unsafe { U64([_mm512_or_si512(self.0[0], o.0[0]), _mm512_or_si512(self.0[1], o.0[1])]) }
+    }
+    /// Logical shift right by `n` (< 64).
+    #[inline(always)]
+    pub fn shr(self, n: u32) -> U64 {
+        // SAFETY: see the module's docs.
+        unsafe {
+            let n = _mm_cvtsi32_si128(n as i32);
+            U64([_mm512_srl_epi64(self.0[0], n), _mm512_srl_epi64(self.0[1], n)])
+        }
+    }
+    /// Shift left by `n` (< 64).
+    #[inline(always)]
+    pub fn shl(self, n: u32) -> U64 {
+        // SAFETY: see the module's docs.
+        unsafe {
+            let n = _mm_cvtsi32_si128(n as i32);
+            U64([_mm512_sll_epi64(self.0[0], n), _mm512_sll_epi64(self.0[1], n)])
+        }
+    }
+    /// The low 32 bits of each lane.
+    #[inline(always)]
+    pub fn low32(self) -> I {
+        // SAFETY: see the module's docs.
+        unsafe {
+            let (lo, hi) = (_mm512_cvtepi64_epi32(self.0[0]), _mm512_cvtepi64_epi32(self.0[1]));
+            I(_mm512_inserti64x4::<1>(_mm512_castsi256_si512(lo), hi))
+        }
+    }
+    #[inline(always)]
+    pub fn store(self, a: &mut [u64; W]) {
+        // SAFETY: see the module's docs; `a` holds 16 u64.
+        unsafe {
+            _mm512_storeu_si512(a.as_mut_ptr().cast(), self.0[0]);
+            _mm512_storeu_si512(a.as_mut_ptr().add(8).cast(), self.0[1]);
+        }
+    }
+}
+
 /// 16 PCG32 generators ([`crate::sampler::Sampler`]), each in a 64-bit lane of two registers
 /// (this needs AVX-512 DQ for the 64-bit products: only in kernels compiled with it).
 pub struct Pcg {
