@@ -19,6 +19,8 @@ struct Packet {
     /// The permutation kx, ky, kz: the lanes where it is 1, and where it is 2 (else 0).
     k1: [M; 3],
     k2: [M; 3],
+    /// The permutation (kx, ky, kz) where every lane has the same one.
+    uniform: Option<[usize; 3]>,
     /// The shear d[kx]/d[kz], d[ky]/d[kz] and 1/d[kz].
     s: [F; 3],
     /// The closest distance so far (ray.tmax at first).
@@ -71,7 +73,8 @@ fn packet(rays: &[Ray]) -> Packet {
     let (kx1, kx2, ky1, ky2) = (pick(neg, ky1, kx1), pick(neg, ky2, kx2), pick(neg, kx1, ky1), pick(neg, kx2, ky2));
     let sz = one / dz;
     let s = [select3(d, kx1, kx2) * sz, select3(d, ky1, ky2) * sz, sz];
-    Packet { o, inv, k1: [kx1, ky1, kz1], k2: [kx2, ky2, kz2], s, tmax: field(rays, t, index, live), lanes }
+    let (k1, k2) = ([kx1, ky1, kz1], [kx2, ky2, kz2]);
+    Packet { o, inv, k1, k2, uniform: uniform(k1, k2, lanes), s, tmax: field(rays, t, index, live), lanes }
 }
 
 /// The float at `offset` bytes into each ray of `rays` (lane l: ray l, at `index` floats
@@ -94,6 +97,23 @@ fn field(rays: &[Ray], offset: usize, index: I, live: M) -> F {
 fn safe(x: F) -> F {
     let tiny = F::splat(1e-30);
     select(x.abs().lt(tiny), tiny.copysign(x), x)
+}
+
+/// The permutation of the lanes `lanes` where they all have the same one (the lanes of 1
+/// are `k1`, of 2 `k2`, per component).
+#[inline(always)]
+fn uniform(k1: [M; 3], k2: [M; 3], lanes: u16) -> Option<[usize; 3]> {
+    let mut k = [0; 3];
+    for a in 0..3 {
+        let (one, two) = (k1[a].bits() & lanes, k2[a].bits() & lanes);
+        k[a] = match (one, two) {
+            (0, 0) => 0,
+            (one, 0) if one == lanes => 1,
+            (0, two) if two == lanes => 2,
+            _ => return None,
+        };
+    }
+    Some(k)
 }
 
 /// `a` where `m`, else `b`, for flags.
@@ -130,7 +150,10 @@ fn select3(v: [F; 3], k1: M, k2: M) -> F {
 #[inline(always)]
 fn relative(p: &Packet, v: Vec3) -> (F, F, F) {
     let r = [F::splat(v.x) - p.o[0], F::splat(v.y) - p.o[1], F::splat(v.z) - p.o[2]];
-    let (x, y, z) = (select3(r, p.k1[0], p.k2[0]), select3(r, p.k1[1], p.k2[1]), select3(r, p.k1[2], p.k2[2]));
+    let (x, y, z) = match p.uniform {
+        Some([kx, ky, kz]) => (r[kx], r[ky], r[kz]),
+        None => (select3(r, p.k1[0], p.k2[0]), select3(r, p.k1[1], p.k2[1]), select3(r, p.k1[2], p.k2[2])),
+    };
     (x - p.s[0] * z, y - p.s[1] * z, z)
 }
 
