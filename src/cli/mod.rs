@@ -239,14 +239,15 @@ fn render(args: &RenderArgs) -> Result<()> {
     };
     if !args.quiet {
         eprintln!(
-            "loaded {} in {:.2} s: {} shapes, {} lights, {}×{} pixels, {} spp",
+            "loaded {} in {:.2} s: {} shapes, {} lights, {}×{} pixels, {} spp; SIMD: {}",
             args.scene.display(),
             t0.elapsed().as_secs_f64(),
             scene.shapes.len(),
             scene.lights.len(),
             scene.film.width,
             scene.film.height,
-            spp
+            spp,
+            crate::simd::level().name()
         );
     }
     let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads.unwrap_or(0)).build()?;

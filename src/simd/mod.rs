@@ -28,6 +28,16 @@ pub enum Level {
 }
 
 impl Level {
+    /// The name `FOTON_SIMD` takes.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Level::Scalar => "scalar",
+            Level::Avx2 => "avx2",
+            Level::Avx512 => "avx512",
+        }
+    }
+
     /// The level named `name` (`scalar`, `avx2` or `avx512`).
     #[must_use]
     pub fn from_name(name: &str) -> Option<Level> {
@@ -67,7 +77,7 @@ pub fn level() -> Level {
             Ok(name) => match Level::from_name(&name) {
                 Some(cap) => cap.min(best),
                 None => {
-                    eprintln!("foton: FOTON_SIMD={name:?} is not one of scalar, avx2, avx512; using {best:?}");
+                    eprintln!("foton: FOTON_SIMD={name:?} is not one of scalar, avx2, avx512; using {}", best.name());
                     best
                 }
             },
@@ -87,7 +97,9 @@ mod tests {
     #[test]
     fn levels_are_ordered_and_named() {
         assert!(Level::Scalar < Level::Avx2 && Level::Avx2 < Level::Avx512);
-        assert_eq!(Level::from_name("avx2"), Some(Level::Avx2));
+        for level in [Level::Scalar, Level::Avx2, Level::Avx512] {
+            assert_eq!(Level::from_name(level.name()), Some(level));
+        }
         assert_eq!(Level::from_name("sse"), None);
         assert!(level() <= detected());
     }
