@@ -1,7 +1,8 @@
-//! The kernels of [`super::Lanes::run`]: each line is the scalar code's arithmetic on 16
-//! lanes, in the same order, so that every lane's result is bitwise that of the scalar
+//! The kernels of [`super::super::Lanes::run`]: each line is the scalar code's arithmetic on
+//! 16 lanes, in the same order, so that every lane's result is bitwise that of the scalar
 //! functions named in the comments. This file is compiled once per backend of
-//! [`crate::simd`] (see `mod.rs`); every function is `#[inline(always)]`, so that it is
+//! [`crate::simd`] (see `mod.rs`); every function is `#[inline(always)]` and no closure wraps
+//! a SIMD operation (a closure would not inherit the target features), so that all of it is
 //! compiled into its backend's `#[target_feature]` entry point.
 
 use super::super::{Chunk, SmallLight, V3, W};

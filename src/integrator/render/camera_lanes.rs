@@ -1,4 +1,4 @@
-//! [`super::camera_sample`] for 16 pixels at once: the jitter, the ray and the sampler in SIMD
+//! [`super::super::camera_sample`] for 16 pixels at once: the jitter, the ray and the sampler in SIMD
 //! lanes with the scalar code's operations, so that every lane is bitwise `camera_sample`.
 //! Written once for the 16-lane types of [`crate::simd`] and compiled per backend (see
 //! `render.rs`); every function is `#[inline(always)]` and has no closures around SIMD
@@ -12,7 +12,8 @@ use crate::math::{Vec2, Vec3};
 use crate::sampler::{PCG_MULT, Sampler, mix64 as mix64_one};
 use crate::scene::Scene;
 
-/// See `render.rs`'s `camera_samples_16`.
+/// The camera samples of the 16 pixels `xy`, pushed onto the three vectors: bitwise
+/// `camera_sample` of each.
 #[inline(always)]
 pub(super) fn camera_samples(
     scene: &Scene,
