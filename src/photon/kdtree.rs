@@ -200,12 +200,21 @@ impl<T: KdPoint> KdTree<T> {
         let (items, order) = (&self.items[..], self.order);
         let x = x.to_array();
         let mut r2 = r2_max;
-        // Offers point j (in-order) to the heap.
-        let mut visit = |j: usize, r2: f32| -> f32 {
+        // Offers point j (in-order) to the heap. (A function, not a closure: the compiler
+        // left the closure out of line, a call per point.)
+        #[inline(always)]
+        fn offer<T: KdPoint>(
+            (items, x, k): (&[T], [f32; 3], usize),
+            accept: &impl Fn(&T) -> bool,
+            out: &mut Vec<(f32, u32)>,
+            j: usize,
+            r2: f32,
+        ) -> f32 {
             let p = items[j].pos();
             let d2 = (p[0] - x[0]).powi(2) + (p[1] - x[1]).powi(2) + (p[2] - x[2]).powi(2);
             if d2 < r2 && accept(&items[j]) { heap_insert(out, k, d2, j as u32, r2) } else { r2 }
-        };
+        }
+        let query = (items, x, k);
         // Nodes past this index are scanned whole.
         let scan_from = scan_from(n);
         let axes = &self.axes[..=scan_from];
@@ -220,7 +229,7 @@ impl<T: KdPoint> KdTree<T> {
             // Mount 1993): rd' = rd − off²[a] + δ².
             while i <= scan_from {
                 let j = order.of(i);
-                r2 = visit(j, r2);
+                r2 = offer(query, &accept, out, j, r2);
                 // Below 3 at a split node; `% 3` spares the bounds checks.
                 let a = usize::from(axes[i]) % 3;
                 let delta = x[a] - items[j].pos()[a];
@@ -244,7 +253,7 @@ impl<T: KdPoint> KdTree<T> {
                 last = 2 * last + 1;
             }
             for j in order.of(first)..=order.of(last) {
-                r2 = visit(j, r2);
+                r2 = offer(query, &accept, out, j, r2);
             }
             // Next far subtree whose cell the current radius still reaches.
             loop {
