@@ -1,9 +1,11 @@
-//! Sixteen `f32` lanes on the widest vectors the CPU has, for the kernels that run many rays
-//! or paths at once (ray packets, the path tracer's Lambertian bounces): one AVX-512 register
-//! or two AVX2 registers per value. Both backends export the same types, [`W`]-lane floats
-//! `F`, lane flags `M` and 32-bit integers `I`, so each kernel is written once and compiled
-//! for each backend (a module included under both with `#[path]`, whose functions are all
-//! `#[inline(always)]`, called from a `#[target_feature]` entry point per backend).
+//! Sixteen lanes on the widest vectors the CPU has, for the kernels that run many rays, paths
+//! or pixels at once (ray packets, the path tracer's Lambertian bounces, camera samples): one
+//! AVX-512 register or two AVX2 registers per value of 32-bit lanes. Both backends export the
+//! same types, [`W`]-lane floats `F`, lane flags `M`, 32-bit integers `I`, 64-bit integers
+//! `U64` and PCG32 generators `Pcg`, so each kernel is written once and compiled for each
+//! backend (a module included under both with `#[path]`, whose functions are all
+//! `#[inline(always)]`, called from a `#[target_feature]` entry point per backend; no closure
+//! may wrap a SIMD operation there, since closures do not inherit target features).
 //!
 //! Every operation is the IEEE operation of the scalar code (no fused multiply-add), so a
 //! lane's result is bitwise the same on either backend and in the scalar fallback.
