@@ -206,7 +206,7 @@ fn the_path_tracer_in_packets_gives_the_estimates_of_one_path_at_a_time() {
 }
 
 /// The SIMD kernels (ray packets, the path tracer's Lambertian lanes, the camera samples,
-/// photon tracing in packets) give bitwise the images of the scalar code at every level this
+/// photon emission and photons' Lambertian bounces) give bitwise the images of the scalar code at every level this
 /// CPU has: each scene is rendered by the binary at each level (`FOTON_SIMD`) and the PFM
 /// files must be the same bytes.
 #[test]
@@ -220,8 +220,9 @@ fn every_simd_level_renders_the_same_image() {
     eprintln!("levels here: {levels:?}");
     let dir = std::env::temp_dir().join(format!("foton-simd-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let renders: [(&str, &[&str]); 4] = [
+    let renders: [(&str, &[&str]); 5] = [
         ("cornell-diffuse", &["--spp", "4"]),
+        ("cornell-spheres", &["--spp", "1", "--integrator", "photonmapper", "-p", "globalPhotons=50000"]),
         ("shading-normals", &["--spp", "2", "--integrator", "path"]),
         ("furnace-cube", &["--spp", "2"]),
         ("caustic-point-floor", &["--spp", "1", "--integrator", "photonmapper"]),

@@ -11,6 +11,10 @@
 //! point and spot `intensity` in W/sr (point power 4π I); constant `radiance` from every
 //! direction.
 
+mod small;
+
+pub(crate) use small::SmallLight;
+
 use crate::geometry::{AreaSample, Shape};
 use crate::math::{Frame, INV_FOUR_PI, Mat4, PI, Rgb, Vec2, Vec3, warp};
 

@@ -19,6 +19,7 @@
 pub mod irradiance;
 pub mod kdtree;
 pub mod kernel;
+mod lanes;
 pub mod record;
 pub mod trace;
 pub mod view;

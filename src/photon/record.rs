@@ -50,6 +50,15 @@ impl Photon {
         Photon { p: p.to_array(), flux: rgbe_encode(flux), wi: oct16, n: oct8, segments: segments.min(255) as u8 }
     }
 
+    /// The photon of [`Photon::new`] from its position and the codes of its flux
+    /// ([`rgbe_encode`]), direction and normal ([`oct_encode`]), which the SIMD lanes of photon
+    /// tracing compute for many photons at once.
+    #[must_use]
+    #[inline]
+    pub(crate) fn from_codes(p: Vec3, flux: [u8; 4], wi: [u16; 2], n: [u8; 2], segments: u32) -> Photon {
+        Photon { p: p.to_array(), flux, wi, n, segments: segments.min(255) as u8 }
+    }
+
     /// Position.
     #[must_use]
     #[inline]

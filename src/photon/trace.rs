@@ -11,12 +11,15 @@
 //! until then is what its estimates divide by.
 
 use super::Photon;
+use super::lanes::{self, Arrival, Emitted, Emitter, PhotonLanes};
 use crate::bsdf::TransportMode;
 use crate::geometry::{LANES, Ray, SurfaceInteraction, offset_origin};
 use crate::math::{Distribution1D, Rgb, Vec3};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
 use rayon::prelude::*;
+#[cfg(test)]
+use std::path::Path;
 
 /// Photons per parallel work item.
 pub const CHUNK: u64 = 4096;
@@ -198,17 +201,32 @@ pub fn trace_photons(
     settings: &TraceSettings,
     global: bool,
     photons: std::ops::Range<u64>,
+    store: impl FnMut(Photon, bool, u64),
+) -> u64 {
+    trace_photons_in(scene, dist, settings, global, photons, true, store)
+}
+
+/// [`trace_photons`]; with `simd` false, every photon is emitted and bounces one at a time
+/// (the reference that the lanes are tested against).
+fn trace_photons_in(
+    scene: &Scene,
+    dist: &Distribution1D,
+    settings: &TraceSettings,
+    global: bool,
+    photons: std::ops::Range<u64>,
+    simd: bool,
     mut store: impl FnMut(Photon, bool, u64),
 ) -> u64 {
-    let sphere = scene.bounds().bounding_sphere();
     let max_segments = settings.max_segments.min(MAX_SEGMENTS);
-    let mut alive: Vec<(u64, PhotonPath, Sampler)> = Vec::new();
+    let mut alive: Vec<(u64, PhotonPath, Sampler)> = Vec::with_capacity((photons.end - photons.start) as usize);
     if max_segments > 0 {
-        for i in photons {
-            let mut sampler = Sampler::new(settings.seed, PHOTON_STREAM, i);
-            alive.extend(emit(scene, dist, sphere, &mut sampler).map(|p| (i, p, sampler)));
-        }
+        emit_all(scene, dist, settings.seed, photons, simd, &mut alive);
     }
+    // Photons at Lambertian triangles bounce in SIMD lanes, the others one at a time.
+    let lane_shapes = if simd { lanes::lane_shapes(scene) } else { Vec::new() };
+    let triangles = scene.accel.triangle_floats();
+    let mut lanes = PhotonLanes::default();
+    let mut in_lane = [(0u64, 0u32); LANES];
     let mut rays = 0;
     let mut packet = [Ray::new(Vec3::ZERO, Vec3::Z); LANES];
     let mut hits = [None; LANES];
@@ -221,9 +239,27 @@ pub fn trace_photons(
             }
             scene.accel.intersect_packet(&scene.shapes, &packet[..n], &mut hits[..n]);
             rays += n as u64;
+            let mut m = 0;
             for (k, hit) in hits[..n].iter().enumerate() {
-                let (i, mut p, mut sampler) = alive[part + k].clone();
                 let Some(hit) = hit else { continue };
+                let (i, p, sampler) = &alive[part + k];
+                if let Some(Some(shape)) = lane_shapes.get(hit.shape as usize) {
+                    let segments = p.segments + 1;
+                    let a = Arrival {
+                        ray: &p.ray,
+                        hit,
+                        shape,
+                        flux: p.flux,
+                        segments,
+                        specular_only: p.specular_only,
+                        sampler,
+                    };
+                    lanes.arrive(m, &a, max_segments, settings.rr_depth);
+                    in_lane[m] = (*i, segments);
+                    m += 1;
+                    continue;
+                }
+                let (i, mut p, mut sampler) = (*i, *p, sampler.clone());
                 let si = scene.accel.interaction(&scene.shapes, &p.ray, hit);
                 if bounce(scene, settings, global, &mut p, &si, &mut sampler, |photon, caustic| {
                     store(photon, caustic, i)
@@ -232,10 +268,56 @@ pub fn trace_photons(
                     next += 1;
                 }
             }
+            if m == 0 {
+                continue;
+            }
+            lanes.run(m, global, triangles);
+            for (k, &(i, segments)) in in_lane[..m].iter().enumerate() {
+                let out = lanes.outcome(k, segments);
+                if let Some((photon, caustic)) = out.stored {
+                    store(photon, caustic, i);
+                }
+                if let Some((ray, flux, sampler)) = out.next {
+                    alive[next] = (i, PhotonPath { ray, flux, specular_only: false, segments }, sampler);
+                    next += 1;
+                }
+            }
         }
         alive.truncate(next);
     }
     rays
+}
+
+/// The photons `photons` as they leave the light, in order: 16 at a time in SIMD lanes where
+/// `simd` and the scene's only light is a small emitting mesh ([`Emitter`]), else one at a
+/// time.
+fn emit_all(
+    scene: &Scene,
+    dist: &Distribution1D,
+    seed: u64,
+    mut photons: std::ops::Range<u64>,
+    simd: bool,
+    alive: &mut Vec<(u64, PhotonPath, Sampler)>,
+) {
+    if let Some(emitter) = Emitter::of(scene, dist).filter(|_| simd) {
+        let mut out = Emitted::default();
+        while !photons.is_empty() {
+            let (first, n) = (photons.start, (photons.end - photons.start).min(LANES as u64));
+            emitter.emit(&mut out, seed, PHOTON_STREAM, first);
+            for k in 0..n as usize {
+                let (ray, sampler) = out.photon(k);
+                let p = PhotonPath { ray, flux: emitter.flux, specular_only: true, segments: 0 };
+                alive.push((first + k as u64, p, sampler));
+            }
+            photons.start += n;
+        }
+        return;
+    }
+    let sphere = scene.bounds().bounding_sphere();
+    for i in photons {
+        let mut sampler = Sampler::new(seed, PHOTON_STREAM, i);
+        alive.extend(emit(scene, dist, sphere, &mut sampler).map(|p| (i, p, sampler)));
+    }
 }
 
 /// A photon's start: light ∝ power, then a point and a direction, with the flux
@@ -308,4 +390,60 @@ fn bounce(
     }
     p.ray = si.spawn_ray(wi);
     true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::simd::Level;
+    use std::collections::HashMap;
+
+    /// Every photon that photons 0..4000 store in `scene`, as (photon index, record, is
+    /// caustic), in the order of the photons and of their segments; and the rays cast.
+    fn stored(scene: &Scene, global: bool, simd: bool) -> (Vec<(u64, Photon, bool)>, u64) {
+        let dist = light_distribution(scene).expect("a light");
+        let settings = TraceSettings { global: 0, caustic: 0, max_segments: 64, rr_depth: 2, seed: 7 };
+        let mut out = Vec::new();
+        let rays = trace_photons_in(scene, &dist, &settings, global, 0..4000, simd, |p, c, i| out.push((i, p, c)));
+        out.sort_by_key(|&(i, p, _)| (i, p.segments));
+        (out, rays)
+    }
+
+    /// A box of two-sided diffuse walls with a black green channel, a one-sided floor with
+    /// flipped normals, a glass sphere and a small area light facing down.
+    const BOX: &str = r#"<scene version="3.0.0">
+        <shape type="cube"> <transform name="to_world"> <scale value="2"/> </transform>
+            <bsdf type="twosided"> <bsdf type="diffuse"> <rgb name="reflectance" value="0.8, 0, 0.5"/> </bsdf> </bsdf> </shape>
+        <shape type="rectangle"> <boolean name="flip_normals" value="true"/>
+            <transform name="to_world"> <rotate x="1" angle="180"/> <translate z="-1.5"/> </transform>
+            <bsdf type="diffuse"> <rgb name="reflectance" value="0.6"/> </bsdf> </shape>
+        <shape type="sphere"> <float name="radius" value="0.5"/> <bsdf type="dielectric"/> </shape>
+        <shape type="rectangle"> <boolean name="flip_normals" value="true"/>
+            <transform name="to_world"> <scale value="0.3"/> <translate z="1.9"/> </transform>
+            <bsdf type="diffuse"/> <emitter type="area"> <rgb name="radiance" value="5, 4, 3"/> </emitter> </shape>
+    </scene>"#;
+
+    #[test]
+    fn photons_in_simd_lanes_take_the_paths_they_take_one_at_a_time() {
+        if crate::simd::level() < Level::Avx2 {
+            eprintln!("skipped: this CPU runs no SIMD lanes (level {})", crate::simd::level().name());
+            return;
+        }
+        let cornell = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/cornell-spheres/scene.xml");
+        let scenes = [
+            crate::mitsuba::load(&cornell, &HashMap::new()).expect("cornell-spheres loads").scene,
+            crate::mitsuba::load_str(BOX, "box.xml", &HashMap::new()).expect("the box loads").scene,
+        ];
+        for scene in &scenes {
+            let dist = light_distribution(scene).expect("a light");
+            assert!(Emitter::of(scene, &dist).is_some(), "the photons are emitted in the lanes");
+            assert!(lanes::lane_shapes(scene).iter().flatten().count() >= 2, "the walls bounce in the lanes");
+            for global in [true, false] {
+                let (lanes, one_at_a_time) = (stored(scene, global, true), stored(scene, global, false));
+                assert!(lanes.0.len() > 100, "{} photons stored", lanes.0.len());
+                assert_eq!(lanes.1, one_at_a_time.1, "rays cast");
+                assert!(lanes.0 == one_at_a_time.0, "the photons stored differ (global: {global})");
+            }
+        }
+    }
 }

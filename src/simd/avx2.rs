@@ -50,7 +50,9 @@ binary!(F, Mul, mul, _mm256_mul_ps);
 binary!(F, Div, div, _mm256_div_ps);
 binary!(I, Add, add, _mm256_add_epi32);
 binary!(I, Mul, mul, _mm256_mullo_epi32);
+binary!(I, Sub, sub, _mm256_sub_epi32);
 binary!(I, BitAnd, bitand, _mm256_and_si256);
+binary!(I, BitOr, bitor, _mm256_or_si256);
 binary!(M, BitAnd, bitand, _mm256_and_ps);
 binary!(M, BitOr, bitor, _mm256_or_ps);
 
@@ -303,6 +305,18 @@ impl I {
 }
 
 impl F {
+    /// The lanes' bits (`f32::to_bits`).
+    #[inline(always)]
+    pub fn to_bits(self) -> I {
+        // SAFETY: see the module's docs.
+        I(unsafe { each!(_mm256_castps_si256(self.0)) })
+    }
+    /// Each lane truncated to an `i32` (as `as i32` for values within its range).
+    #[inline(always)]
+    pub fn to_i32(self) -> I {
+        // SAFETY: see the module's docs.
+        I(unsafe { each!(_mm256_cvttps_epi32(self.0)) })
+    }
     /// Lane k: `table`'s lane `index[k]` (0 to 15).
     #[inline(always)]
     pub fn permute(table: F, index: I) -> F {
@@ -334,6 +348,36 @@ impl F {
 pub struct U64([__m256i; 4]);
 
 impl I {
+    /// Stores the lanes.
+    #[inline(always)]
+    pub fn store(self, a: &mut [u32; W]) {
+        // SAFETY: see the module's docs; `a` holds 16 integers.
+        unsafe {
+            _mm256_storeu_si256(a.as_mut_ptr().cast(), self.0[0]);
+            _mm256_storeu_si256(a.as_mut_ptr().add(8).cast(), self.0[1]);
+        }
+    }
+    /// Shift left by `N`.
+    #[inline(always)]
+    pub fn shl<const N: u32>(self) -> I {
+        // SAFETY: see the module's docs.
+        I(unsafe {
+            let n = _mm_cvtsi32_si128(N as i32);
+            [_mm256_sll_epi32(self.0[0], n), _mm256_sll_epi32(self.0[1], n)]
+        })
+    }
+    /// The greater of each pair of lanes.
+    #[inline(always)]
+    pub fn max(self, o: I) -> I {
+        // SAFETY: see the module's docs.
+        I(unsafe { each!(_mm256_max_epi32(self.0, o.0)) })
+    }
+    /// The lanes' bits as `f32` (`f32::from_bits`).
+    #[inline(always)]
+    pub fn bits_to_f32(self) -> F {
+        // SAFETY: see the module's docs.
+        F(unsafe { each!(_mm256_castsi256_ps(self.0)) })
+    }
     /// Bitwise exclusive or.
     #[inline(always)]
     pub fn xor(self, o: I) -> I {
@@ -541,3 +585,7 @@ pub fn select(m: M, a: F, b: F) -> F {
     // SAFETY: see the module's docs.
     F(unsafe { each!(_mm256_blendv_ps(b.0, a.0, m.0)) })
 }
+
+#[allow(clippy::duplicate_mod, reason = "one copy of the vector functions per backend, on purpose")]
+#[path = "vector.rs"]
+pub mod vector;

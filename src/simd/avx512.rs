@@ -40,7 +40,9 @@ binary!(F, Mul, mul, _mm512_mul_ps);
 binary!(F, Div, div, _mm512_div_ps);
 binary!(I, Add, add, _mm512_add_epi32);
 binary!(I, Mul, mul, _mm512_mullo_epi32);
+binary!(I, Sub, sub, _mm512_sub_epi32);
 binary!(I, BitAnd, bitand, _mm512_and_si512);
+binary!(I, BitOr, bitor, _mm512_or_si512);
 
 impl Neg for F {
     type Output = F;
@@ -254,6 +256,18 @@ impl I {
 }
 
 impl F {
+    /// The lanes' bits (`f32::to_bits`).
+    #[inline(always)]
+    pub fn to_bits(self) -> I {
+        // SAFETY: see the module's docs.
+        I(unsafe { _mm512_castps_si512(self.0) })
+    }
+    /// Each lane truncated to an `i32` (as `as i32` for values within its range).
+    #[inline(always)]
+    pub fn to_i32(self) -> I {
+        // SAFETY: see the module's docs.
+        I(unsafe { _mm512_cvttps_epi32(self.0) })
+    }
     /// Lane k: `table`'s lane `index[k]` (0 to 15).
     #[inline(always)]
     pub fn permute(table: F, index: I) -> F {
@@ -268,6 +282,30 @@ impl F {
 pub struct U64([__m512i; 2]);
 
 impl I {
+    /// Stores the lanes.
+    #[inline(always)]
+    pub fn store(self, a: &mut [u32; W]) {
+        // SAFETY: see the module's docs; `a` holds 16 integers.
+        unsafe { _mm512_storeu_si512(a.as_mut_ptr().cast(), self.0) }
+    }
+    /// Shift left by `N`.
+    #[inline(always)]
+    pub fn shl<const N: u32>(self) -> I {
+        // SAFETY: see the module's docs.
+        I(unsafe { _mm512_slli_epi32::<N>(self.0) })
+    }
+    /// The greater of each pair of lanes.
+    #[inline(always)]
+    pub fn max(self, o: I) -> I {
+        // SAFETY: see the module's docs.
+        I(unsafe { _mm512_max_epi32(self.0, o.0) })
+    }
+    /// The lanes' bits as `f32` (`f32::from_bits`).
+    #[inline(always)]
+    pub fn bits_to_f32(self) -> F {
+        // SAFETY: see the module's docs.
+        F(unsafe { _mm512_castsi512_ps(self.0) })
+    }
     /// Bitwise exclusive or.
     #[inline(always)]
     pub fn xor(self, o: I) -> I {
@@ -425,3 +463,7 @@ pub fn select(m: M, a: F, b: F) -> F {
     // SAFETY: see the module's docs.
     F(unsafe { _mm512_mask_blend_ps(m.0, b.0, a.0) })
 }
+
+#[allow(clippy::duplicate_mod, reason = "one copy of the vector functions per backend, on purpose")]
+#[path = "vector.rs"]
+pub mod vector;

@@ -13,10 +13,39 @@
 //! The level is detected once per process. The environment variable `FOTON_SIMD` may lower
 //! it (`avx512`, `avx2` or `scalar`), e.g. to check that the images do not change with it.
 
+use crate::math::{Rgb, Vec3};
 use std::sync::OnceLock;
 
 /// Lanes per kernel value.
 pub const W: usize = 16;
+
+/// Three components of `W` vectors or colours, in structure-of-arrays form: what the
+/// kernels' vectors (`vector::V` of each backend) load and store.
+#[derive(Clone, Copy, Default)]
+pub(crate) struct V3 {
+    pub x: [f32; W],
+    pub y: [f32; W],
+    pub z: [f32; W],
+}
+
+impl V3 {
+    #[inline(always)]
+    pub fn get(&self, k: usize) -> Vec3 {
+        Vec3::new(self.x[k], self.y[k], self.z[k])
+    }
+    #[inline(always)]
+    pub fn set(&mut self, k: usize, v: Vec3) {
+        (self.x[k], self.y[k], self.z[k]) = (v.x, v.y, v.z);
+    }
+    #[inline(always)]
+    pub fn rgb(&self, k: usize) -> Rgb {
+        Rgb::new(self.x[k], self.y[k], self.z[k])
+    }
+    #[inline(always)]
+    pub fn set_rgb(&mut self, k: usize, c: Rgb) {
+        (self.x[k], self.y[k], self.z[k]) = (c.r, c.g, c.b);
+    }
+}
 
 /// Which kernels run here.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]

@@ -5,82 +5,13 @@
 //! a SIMD operation (a closure would not inherit the target features), so that all of it is
 //! compiled into its backend's `#[target_feature]` entry point.
 
-use super::super::{Chunk, SmallLight, V3, W};
+use super::super::{Chunk, SmallLight, W};
+use super::simd::vector::{
+    V, bin, cosine_hemisphere_pdf, frame_from_normal, gather_triangles, normalize_or, offset_origin, picked,
+    square_to_cosine_hemisphere, to_local, to_world,
+};
 use super::simd::{F, I, M, Pcg, select};
-use crate::geometry::RAY_EPSILON;
-use crate::math::warp::{COS_QUARTER, SIN_QUARTER};
-use crate::math::{INV_PI, PI};
-
-/// 16 vectors or colours.
-#[derive(Clone, Copy)]
-pub(super) struct V {
-    pub(super) x: F,
-    pub(super) y: F,
-    pub(super) z: F,
-}
-
-impl V {
-    #[inline(always)]
-    fn load(v: &V3) -> V {
-        V { x: F::load(&v.x), y: F::load(&v.y), z: F::load(&v.z) }
-    }
-    #[inline(always)]
-    pub(super) fn store(self, v: &mut V3) {
-        self.x.store(&mut v.x);
-        self.y.store(&mut v.y);
-        self.z.store(&mut v.z);
-    }
-    #[inline(always)]
-    fn dot(self, o: V) -> F {
-        self.x * o.x + self.y * o.y + self.z * o.z
-    }
-    #[inline(always)]
-    fn scale(self, s: F) -> V {
-        V { x: self.x * s, y: self.y * s, z: self.z * s }
-    }
-    #[inline(always)]
-    fn mul(self, o: V) -> V {
-        V { x: self.x * o.x, y: self.y * o.y, z: self.z * o.z }
-    }
-    #[inline(always)]
-    fn add(self, o: V) -> V {
-        V { x: self.x + o.x, y: self.y + o.y, z: self.z + o.z }
-    }
-    #[inline(always)]
-    fn sub(self, o: V) -> V {
-        V { x: self.x - o.x, y: self.y - o.y, z: self.z - o.z }
-    }
-    #[inline(always)]
-    fn neg(self) -> V {
-        V { x: -self.x, y: -self.y, z: -self.z }
-    }
-    #[inline(always)]
-    fn select(m: M, a: V, b: V) -> V {
-        V { x: select(m, a.x, b.x), y: select(m, a.y, b.y), z: select(m, a.z, b.z) }
-    }
-    /// `Rgb::is_black`.
-    #[inline(always)]
-    fn is_black(self) -> M {
-        let zero = F::splat(0.0);
-        self.x.eq(zero) & self.y.eq(zero) & self.z.eq(zero)
-    }
-}
-
-/// `Frame::to_local`.
-#[inline(always)]
-fn to_local(v: V, frame: &[V; 3]) -> V {
-    V { x: v.dot(frame[0]), y: v.dot(frame[1]), z: v.dot(frame[2]) }
-}
-
-/// `offset_origin`.
-#[inline(always)]
-fn offset_origin(p: V, n: V, d: V) -> V {
-    let (x, y, z) = (p.x.abs(), p.y.abs(), p.z.abs());
-    let xy = select(x.gt(y), x, y);
-    let scale = F::splat(RAY_EPSILON) * (F::splat(1.0) + select(xy.gt(z), xy, z));
-    let offset = n.scale(scale);
-    V::select(n.dot(d).ge(F::splat(0.0)), p.add(offset), p.sub(offset))
-}
+use crate::math::INV_PI;
 
 /// `power_heuristic`.
 #[inline(always)]
@@ -88,24 +19,6 @@ fn power_heuristic(a: F, b: F) -> F {
     let (a2, b2) = (a * a, b * b);
     let fallback = select(a2.is_infinite(), F::splat(1.0), F::splat(0.0));
     select((a2 + b2).gt(F::splat(0.0)) & a2.is_finite(), a2 / (a2 + b2), fallback)
-}
-
-/// `Vec3::normalize_or`: v/|v|, or `fallback` where 1/|v| is not a positive number.
-#[inline(always)]
-fn normalize_or(v: V, fallback: V) -> V {
-    let rcp = F::splat(1.0) / v.dot(v).sqrt();
-    V::select(rcp.is_finite() & rcp.gt(F::splat(0.0)), v.scale(rcp), fallback)
-}
-
-/// `Frame::from_normal` (Duff et al. 2017).
-#[inline(always)]
-fn frame_from_normal(n: V) -> [V; 3] {
-    let sign = F::splat(1.0).copysign(n.z);
-    let a = F::splat(-1.0) / (sign + n.z);
-    let b = n.x * n.y * a;
-    let s = V { x: F::splat(1.0) + sign * n.x * n.x * a, y: sign * b, z: -sign * n.x };
-    let t = V { x: b, y: sign + n.y * n.y * a, z: -n.y };
-    [s, t, n]
 }
 
 /// The surface point, its frame and the side of the BSDF that `wo` sees, as the arrival
@@ -149,49 +62,6 @@ pub(super) unsafe fn run(chunks: &mut [Chunk], n: usize, pmf: f32, triangles: (&
     }
 }
 
-/// The triangles' vertices and geometric normals at the slots of the `live` lanes,
-/// gathered from `Accel::triangle_floats` (other lanes get zeros).
-///
-/// # Safety
-/// As for [`run`].
-#[inline(always)]
-unsafe fn gather_triangles(c: &Chunk, (vertices, normals): (&[f32], &[f32]), live: M) -> ([V; 3], V) {
-    let slot = I::load(&c.slot);
-    // Slot s: packet s / 4, lane s % 4, 36 floats per packet.
-    let packet = slot.shr::<2>() * I::splat(36) + (slot & I::splat(3));
-    let three = slot * I::splat(3);
-    // SAFETY: as the caller promises; only the live lanes are read.
-    let (vertex, ng) = unsafe {
-        (
-            [
-                gather_v3(vertices, 0, 4, packet, live),
-                gather_v3(vertices, 12, 4, packet, live),
-                gather_v3(vertices, 24, 4, packet, live),
-            ],
-            gather_v3(normals, 0, 1, three, live),
-        )
-    };
-    (vertex, ng)
-}
-
-/// The vector at `floats[index + offset + stride · a]` (a = 0, 1, 2) in the `live` lanes,
-/// zeros elsewhere.
-///
-/// # Safety
-/// Those floats exist in the live lanes.
-#[inline(always)]
-unsafe fn gather_v3(floats: &[f32], offset: usize, stride: usize, index: I, live: M) -> V {
-    let base = floats.as_ptr().wrapping_add(offset);
-    // SAFETY: as the caller promises.
-    unsafe {
-        V {
-            x: F::gather(base, index, live, F::splat(0.0)),
-            y: F::gather(base.wrapping_add(stride), index, live, F::splat(0.0)),
-            z: F::gather(base.wrapping_add(2 * stride), index, live, F::splat(0.0)),
-        }
-    }
-}
-
 /// `Accel::interaction` on a triangle, then `PathIntegrator::arrive`: the emission
 /// seen, weighted by the power heuristic against light sampling (`Light::pdf_li`).
 ///
@@ -202,15 +72,11 @@ unsafe fn arrive(c: &mut Chunk, pmf: f32, triangles: (&[f32], &[f32]), live: M) 
     let (zero, one) = (F::splat(0.0), F::splat(1.0));
     let (b1, b2) = (F::load(&c.b[0]), F::load(&c.b[1]));
     // SAFETY: as the caller promises.
-    let ([p0, p1, p2], ng) = unsafe { gather_triangles(c, triangles, live) };
-    let p = p0.scale(one - b1 - b2).add(p1.scale(b1)).add(p2.scale(b2));
+    let (vertex, ng) = unsafe { gather_triangles(I::load(&c.slot), triangles, live) };
+    let p = V::barycentric(vertex, b1, b2);
     // The shading normal: the vertex normals interpolated, where the mesh has them.
     let [n0, n1, n2] = [V::load(&c.normals[0]), V::load(&c.normals[1]), V::load(&c.normals[2])];
-    let ns = V::select(
-        M::from_bits(c.smooth),
-        normalize_or(n0.scale(one - b1 - b2).add(n1.scale(b1)).add(n2.scale(b2)), ng),
-        ng,
-    );
+    let ns = V::select(M::from_bits(c.smooth), normalize_or(V::barycentric([n0, n1, n2], b1, b2), ng), ng);
     let sign = F::load(&c.sign);
     let (ng, [s, t, n]) = (ng.scale(sign), frame_from_normal(ns.scale(sign)));
     let wo = V::load(&c.d).neg();
@@ -240,10 +106,9 @@ fn light(c: &mut Chunk, at: &Point, pmf: f32) {
     let root = (one - u1).sqrt();
     let (b1, b2) = (one - root, u2 * root);
     let [p0, p1, p2, tri_n] = [V::load(&c.light[0]), V::load(&c.light[1]), V::load(&c.light[2]), V::load(&c.light[3])];
-    let lp = p0.scale(one - b1 - b2).add(p1.scale(b1)).add(p2.scale(b2));
+    let lp = V::barycentric([p0, p1, p2], b1, b2);
     let [n0, n1, n2] = [V::load(&c.light_normals[0]), V::load(&c.light_normals[1]), V::load(&c.light_normals[2])];
-    let smooth_n =
-        normalize_or(n0.scale(one - b1 - b2).add(n1.scale(b1)).add(n2.scale(b2)), V { x: zero, y: zero, z: zero });
+    let smooth_n = normalize_or(V::barycentric([n0, n1, n2], b1, b2), V::zero());
     let ln = V::select(M::from_bits(c.light_smooth), smooth_n, tri_n).scale(F::load(&c.light_sign));
     // area_li: direction, distance and solid-angle density.
     let to = lp.sub(p);
@@ -257,7 +122,7 @@ fn light(c: &mut Chunk, at: &Point, pmf: f32) {
     let wi_l = to_local(wi, frame);
     let (zo, zi) = (select(back, -wo_l.z, wo_l.z), select(back, -wi_l.z, wi_l.z));
     let lit = !(zo.le(zero)) & !(zi.le(zero));
-    let f = V::select(lit, albedo.scale(F::splat(INV_PI) * zi), V { x: zero, y: zero, z: zero });
+    let f = V::select(lit, albedo.scale(F::splat(INV_PI) * zi), V::zero());
     let bsdf_pdf = select(!(zo.le(zero)) & zi.gt(zero), zi * F::splat(INV_PI), zero);
     // weigh_light_sample.
     let radiance = V::load(&c.radiance);
@@ -285,32 +150,15 @@ fn light(c: &mut Chunk, at: &Point, pmf: f32) {
 /// `DiffuseSide::sample` (the concentric map and Malley's method of `warp`), then the ray.
 #[inline(always)]
 fn bsdf(c: &mut Chunk, at: &Point) {
-    let (zero, one) = (F::splat(0.0), F::splat(1.0));
+    let zero = F::splat(0.0);
     let Point { p, ng, ref frame, wo_l, back, albedo, .. } = *at;
     let front_lit = !(select(back, -wo_l.z, wo_l.z).le(zero));
-    // concentric_polar: a = 2u − 1, the wedge |a_x| > |a_y| or the other.
-    let two = F::splat(2.0);
-    let (ax, ay) = (two * F::load(&c.u_bsdf[0]) - one, two * F::load(&c.u_bsdf[1]) - one);
-    let centre = ax.eq(zero) & ay.eq(zero);
-    let wedge = ax.abs().gt(ay.abs());
-    let (r, other) = (select(wedge, ax, ay), select(wedge, ay, ax));
-    // sin_cos_quarter(π/4 · other / r).
-    let theta = F::splat(PI / 4.0) * (other / r);
-    let (s1, s2, s3) = (F::splat(SIN_QUARTER[0]), F::splat(SIN_QUARTER[1]), F::splat(SIN_QUARTER[2]));
-    let (c1, c2, c3) = (F::splat(COS_QUARTER[0]), F::splat(COS_QUARTER[1]), F::splat(COS_QUARTER[2]));
-    let x2 = theta * theta;
-    let sin = theta + theta * x2 * (s1 + x2 * (s2 + x2 * s3));
-    let cos = one - F::splat(0.5) * x2 + x2 * x2 * (c1 + x2 * (c2 + x2 * c3));
-    let r = select(centre, zero, r);
-    let cos_phi = select(centre, one, select(wedge, cos, sin));
-    let sin_phi = select(centre, zero, select(wedge, sin, cos));
-    // square_to_cosine_hemisphere and its pdf.
-    let z = (one - r * r).max_num(zero).sqrt();
-    let pdf = select(z.gt(zero), z * F::splat(INV_PI), zero);
+    let wi = square_to_cosine_hemisphere(F::load(&c.u_bsdf[0]), F::load(&c.u_bsdf[1]));
+    let pdf = cosine_hemisphere_pdf(wi.z);
     let ok = front_lit & !(pdf.le(zero));
-    let wi = V { x: r * cos_phi, y: r * sin_phi, z: select(back, -z, z) };
+    let wi = V { z: select(back, -wi.z, wi.z), ..wi };
     // Frame::to_world and spawn_ray.
-    let d = frame[0].scale(wi.x).add(frame[1].scale(wi.y)).add(frame[2].scale(wi.z));
+    let d = to_world(wi, frame);
     c.next_ok = ok.bits();
     offset_origin(p, ng, d).store(&mut c.next_o);
     d.store(&mut c.next_d);
@@ -331,11 +179,7 @@ pub(super) fn draw(chunks: &mut [Chunk], light: &SmallLight) {
         let _u_lobe = rng.next_1d();
         let u_bsdf = [rng.next_1d(), rng.next_1d()];
         rng.store_state(&mut c.rng_state);
-        let mut index = I::splat(0);
-        for &cdf in &light.cdf[..light.n] {
-            index = I::select(F::splat(cdf).le(u_sel), index + I::splat(1), index);
-        }
-        let index = index.min(I::splat(light.n as i32 - 1));
+        let index = bin(&light.cdf[..light.n], u_sel);
         for v in 0..4 {
             picked(&light.v[3 * v..3 * v + 3], index).store(&mut c.light[v]);
         }
@@ -352,15 +196,5 @@ pub(super) fn draw(chunks: &mut [Chunk], light: &SmallLight) {
         u_light[1].store(&mut c.u_light[1]);
         u_bsdf[0].store(&mut c.u_bsdf[0]);
         u_bsdf[1].store(&mut c.u_bsdf[1]);
-    }
-}
-
-/// Lane k: the vector of column `index[k]` of the three `rows` (x, y, z).
-#[inline(always)]
-fn picked(rows: &[[f32; W]], index: I) -> V {
-    V {
-        x: F::permute(F::load(&rows[0]), index),
-        y: F::permute(F::load(&rows[1]), index),
-        z: F::permute(F::load(&rows[2]), index),
     }
 }

@@ -11,38 +11,13 @@
 
 use crate::bsdf::DiffuseSides;
 use crate::geometry::{EmitterTriangle, Ray};
+pub(super) use crate::light::SmallLight;
 use crate::math::{Rgb, Vec2, Vec3};
 use crate::sampler::Sampler;
+use crate::simd::V3;
 
 /// Lanes per kernel call.
 const W: usize = crate::simd::W;
-
-/// Three components of `W` vectors or colours.
-#[derive(Clone, Copy, Default)]
-struct V3 {
-    x: [f32; W],
-    y: [f32; W],
-    z: [f32; W],
-}
-
-impl V3 {
-    #[inline(always)]
-    fn get(&self, k: usize) -> Vec3 {
-        Vec3::new(self.x[k], self.y[k], self.z[k])
-    }
-    #[inline(always)]
-    fn set(&mut self, k: usize, v: Vec3) {
-        (self.x[k], self.y[k], self.z[k]) = (v.x, v.y, v.z);
-    }
-    #[inline(always)]
-    fn rgb(&self, k: usize) -> Rgb {
-        Rgb::new(self.x[k], self.y[k], self.z[k])
-    }
-    #[inline(always)]
-    fn set_rgb(&mut self, k: usize, c: Rgb) {
-        (self.x[k], self.y[k], self.z[k]) = (c.r, c.g, c.b);
-    }
-}
 
 /// Sets or clears bit `k` of `mask`.
 #[inline(always)]
@@ -96,57 +71,6 @@ pub(super) struct Outcome {
     pub p: Vec3,
     pub shadow: Option<(Ray, Rgb)>,
     pub next: Option<(Ray, Rgb, f32)>,
-}
-
-/// A scene's only light when it is an emitting mesh of at most 16 triangles: its triangles
-/// as rows of 16 lanes, so that the kernels draw the light sample's random numbers and pick
-/// its triangle themselves (`Scene::pick_light`, then `Shape::emitter_triangle`, with the
-/// path's PCG32 generator advanced in the lanes).
-pub(super) struct SmallLight {
-    /// The triangles' CDF, padded with +∞ (never below u).
-    cdf: [f32; W],
-    /// Triangles.
-    n: usize,
-    /// Row 3v + a: coordinate a of vertex v (v = 3: the unit normal), per triangle.
-    v: [[f32; W]; 12],
-    /// Row 3v + a: coordinate a of vertex normal v, per triangle (where `smooth`).
-    normals: [[f32; W]; 9],
-    smooth: bool,
-    sign: f32,
-    pdf: f32,
-    radiance: Rgb,
-}
-
-impl SmallLight {
-    /// The light of `scene`, if it is the only one and a small emitting mesh.
-    #[must_use]
-    pub(super) fn of(scene: &crate::scene::Scene) -> Option<SmallLight> {
-        let [crate::light::Light::Area { shape, radiance }] = scene.lights.as_slice() else { return None };
-        let (cdf, tris) = scene.shapes[*shape as usize].emitter_triangles()?;
-        if tris.len() > W || cdf.len() != tris.len() {
-            return None;
-        }
-        let mut light = SmallLight {
-            cdf: [f32::INFINITY; W],
-            n: tris.len(),
-            v: [[0.0; W]; 12],
-            normals: [[0.0; W]; 9],
-            smooth: tris[0].normals.is_some(),
-            sign: tris[0].sign,
-            pdf: tris[0].pdf,
-            radiance: *radiance,
-        };
-        light.cdf[..cdf.len()].copy_from_slice(&cdf);
-        for (k, t) in tris.iter().enumerate() {
-            for (v, p) in t.v.iter().enumerate() {
-                (light.v[3 * v][k], light.v[3 * v + 1][k], light.v[3 * v + 2][k]) = (p.x, p.y, p.z);
-            }
-            for (v, n) in t.normals.unwrap_or([Vec3::ZERO; 3]).iter().enumerate() {
-                (light.normals[3 * v][k], light.normals[3 * v + 1][k], light.normals[3 * v + 2][k]) = (n.x, n.y, n.z);
-            }
-        }
-        Some(light)
-    }
 }
 
 /// `W` lanes in structure-of-arrays form; masks hold lane k in bit k.

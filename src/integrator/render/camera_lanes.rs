@@ -5,11 +5,12 @@
 //! operations, so that all of it is compiled into its backend's `#[target_feature]` entry.
 
 use super::super::{JITTER_KEY, RenderOptions, Tile, sobol};
+use super::simd::vector::{mix64, sampler_new};
 use super::simd::{F, I, U64};
 use crate::camera::Camera;
 use crate::geometry::Ray;
 use crate::math::{Vec2, Vec3};
-use crate::sampler::{PCG_MULT, Sampler, mix64 as mix64_one};
+use crate::sampler::Sampler;
 use crate::scene::Scene;
 
 /// The camera samples of the 16 pixels `xy`, pushed onto the three vectors: bitwise
@@ -36,7 +37,7 @@ pub(super) fn camera_samples(
     let px = xi.to_f32() + to_unit(key.low32(), sx);
     let py = yi.to_f32() + to_unit(key.shr(32).low32(), sy);
     let (o, d, tmax) = camera_rays(&scene.camera, px, py);
-    let (state, inc) = sampler_new(opts.seed, pixel, u64::from(tile.sample));
+    let (state, inc) = sampler_new(opts.seed, pixel, U64::splat(u64::from(tile.sample)));
     let (o, d, tmax, px, py) = (
         [o[0].array(), o[1].array(), o[2].array()],
         [d[0].array(), d[1].array(), d[2].array()],
@@ -62,27 +63,6 @@ pub(super) fn camera_samples(
 #[inline(always)]
 fn to_unit(b: I, s: u32) -> F {
     b.xor(I::splat(s as i32)).shr::<8>().to_f32() * F::splat(1.0 / 16_777_216.0)
-}
-
-/// [`crate::sampler::mix64`] of each lane.
-#[inline(always)]
-fn mix64(z: U64) -> U64 {
-    let z = z.xor(z.shr(30)).mul(U64::splat(0xbf58_476d_1ce4_e5b9));
-    let z = z.xor(z.shr(27)).mul(U64::splat(0x94d0_49bb_1331_11eb));
-    z.xor(z.shr(31))
-}
-
-/// [`Sampler::new`]`(seed, stream, index)` for the 16 `streams`: the generators' states and
-/// increments.
-#[inline(always)]
-fn sampler_new(seed: u64, streams: U64, index: u64) -> (U64, U64) {
-    let h1 = mix64(U64::splat(seed).xor(mix64(streams.add(U64::splat(0x9e37_79b9_7f4a_7c15)))));
-    let hi = mix64_one(index.wrapping_mul(0xd1b5_4a32_d192_ed03).wrapping_add(1));
-    let h2 = mix64(h1.xor(U64::splat(hi)));
-    let inc = mix64(h2.xor(U64::splat(0x5851_f42d_4c95_7f2d))).shl(1).or(U64::splat(1));
-    // From state 0, `next_u32` leaves inc; plus h2; then `next_u32` once more.
-    let state = inc.add(h2);
-    (state.mul(U64::splat(PCG_MULT)).add(inc), inc)
 }
 
 /// [`Camera::ray`] at 16 film positions (x, y per lane), each lane bitwise the scalar ray:
