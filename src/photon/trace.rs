@@ -8,7 +8,10 @@
 //! Photons are traced in chunks of [`CHUNK`] in parallel; photon i draws its random numbers
 //! from (seed, i) and the chunks are joined in order, so the maps are the same for any number
 //! of threads. A map is full when it *stores* its target count; the number of photons *emitted*
-//! until then is what its estimates divide by.
+//! until then is what its estimates divide by. Within a chunk the photons' rays go through the
+//! BVH 16 at a time, and photons on flat Lambertian meshes (and, from a small emitting mesh,
+//! at emission) are computed 16 at a time in SIMD lanes (`photon/lanes/`), bitwise as one at
+//! a time.
 
 use super::Photon;
 use super::lanes::{self, Arrival, Emitted, Emitter, PhotonLanes};

@@ -1,13 +1,15 @@
-//! Photons' bounces on Lambertian triangles, 16 at a time. Most segments of a photon path end
-//! on diffuse walls, and what photon tracing does there (the surface point and frame, the
-//! record's position, direction and normal, the cosine-weighted bounce, Russian roulette and
-//! the next ray) is the same few dozen operations for every photon: [`PhotonLanes::run`] does
-//! them for a packet's photons in structure-of-arrays form, on AVX-512 or AVX2
-//! ([`crate::simd`], checked at run time). Each kernel line is the scalar code's arithmetic
+//! Photon emission and photons' bounces on Lambertian triangles, 16 at a time. Most segments
+//! of a photon path end on diffuse walls, and what photon tracing does there (the surface
+//! point and frame, the record's position, direction and normal, the cosine-weighted bounce,
+//! Russian roulette and the next ray) is the same few dozen operations for every photon:
+//! [`PhotonLanes::run`] does them for a packet's photons in structure-of-arrays form, on
+//! AVX-512 or AVX2 ([`crate::simd`], checked at run time). Each kernel line is the scalar code's arithmetic
 //! (`Accel::interaction`, `trace::bounce`, `DiffuseSide::sample`) in the same order, so every
 //! photon's path is bitwise the one it takes one at a time; only the branches become selects.
 //! Photons on other surfaces (glass, metal, meshes with vertex normals, spheres) bounce one at
-//! a time.
+//! a time. Where the scene's only light is a mesh of at most 16 triangles, [`Emitter::emit`]
+//! also emits photons 16 at a time: their generators' seeding, the light's triangle, the
+//! point on it and the cosine-weighted direction, bitwise `trace::emit`.
 
 use super::Photon;
 use crate::bsdf::DiffuseSides;
@@ -92,7 +94,7 @@ pub struct PhotonLanes {
 }
 
 /// The first segments and generators of 16 photons emitted in the lanes
-/// ([`PhotonLanes::emit`]).
+/// ([`Emitter::emit`]).
 #[derive(Clone, Copy, Default)]
 pub struct Emitted {
     o: V3,
@@ -126,7 +128,7 @@ impl Emitter {
     /// and the light is a small mesh of positive area.
     #[must_use]
     pub fn of(scene: &Scene, dist: &Distribution1D) -> Option<Emitter> {
-        if !(available(&scene.accel) && crate::simd::level() >= crate::simd::Level::Avx2) {
+        if !available(&scene.accel) {
             return None;
         }
         let light = SmallLight::of(scene)?;
