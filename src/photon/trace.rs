@@ -221,7 +221,8 @@ fn trace_photons_in(
     mut store: impl FnMut(Photon, bool, u64),
 ) -> u64 {
     let max_segments = settings.max_segments.min(MAX_SEGMENTS);
-    let mut alive: Vec<(u64, PhotonPath, Sampler)> = Vec::with_capacity((photons.end - photons.start) as usize);
+    let emitted = photons.end.saturating_sub(photons.start).min(1 << 20);
+    let mut alive: Vec<(u64, PhotonPath, Sampler)> = Vec::with_capacity(emitted as usize);
     if max_segments > 0 {
         emit_all(scene, dist, settings.seed, photons, simd, &mut alive);
     }
