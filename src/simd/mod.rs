@@ -47,6 +47,20 @@ impl V3 {
     }
 }
 
+/// Sets or clears bit `k` of the lane mask `mask`.
+#[inline(always)]
+pub(crate) fn set_bit(mask: &mut u16, k: usize, on: bool) {
+    *mask = (*mask & !(1 << k)) | u16::from(on) << k;
+}
+
+/// True when kernels that gather triangles (`Accel::triangle_floats`: `vertices`, `normals`)
+/// can run here: AVX2 or AVX-512 ([`level`]), and 32-bit gather indices that reach them all.
+#[must_use]
+pub(crate) fn can_gather((vertices, normals): (&[f32], &[f32])) -> bool {
+    let indexable = vertices.len().max(normals.len()) <= i32::MAX as usize;
+    indexable && level() >= Level::Avx2
+}
+
 /// Which kernels run here.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Level {

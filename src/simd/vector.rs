@@ -4,7 +4,7 @@
 //! arithmetic of the scalar function named in its comment in the same order, so that each
 //! lane's result is bitwise that function's.
 
-use super::super::V3;
+use super::super::{V3, W};
 use super::{F, I, M, U64, select};
 use crate::geometry::RAY_EPSILON;
 use crate::math::warp::{COS_QUARTER, SIN_QUARTER};
@@ -194,7 +194,7 @@ pub unsafe fn gather_triangles(slot: I, (vertices, normals): (&[f32], &[f32]), l
 
 /// Lane k: the vector of column `index[k]` of the three `rows` (x, y, z).
 #[inline(always)]
-pub fn picked(rows: &[[f32; super::super::W]], index: I) -> V {
+pub fn picked(rows: &[[f32; W]], index: I) -> V {
     V {
         x: F::permute(F::load(&rows[0]), index),
         y: F::permute(F::load(&rows[1]), index),

@@ -14,16 +14,10 @@ use crate::geometry::{EmitterTriangle, Ray};
 pub(super) use crate::light::SmallLight;
 use crate::math::{Rgb, Vec2, Vec3};
 use crate::sampler::Sampler;
-use crate::simd::V3;
+use crate::simd::{V3, can_gather, set_bit};
 
 /// Lanes per kernel call.
 const W: usize = crate::simd::W;
-
-/// Sets or clears bit `k` of `mask`.
-#[inline(always)]
-fn set_bit(mask: &mut u16, k: usize, on: bool) {
-    *mask = (*mask & !(1 << k)) | u16::from(on) << k;
-}
 
 /// A path's arrival on a Lambertian triangle: what `Accel::interaction` and
 /// `PathIntegrator::arrive` read.
@@ -143,13 +137,7 @@ impl<const N: usize> Default for Lanes<N> {
 /// and gathers the triangles of `accel` with 32-bit indices.
 #[must_use]
 pub(super) fn available(accel: &crate::geometry::Accel) -> bool {
-    can_run(accel.triangle_floats())
-}
-
-/// See [`available`]; `triangles` are `Accel::triangle_floats`.
-fn can_run((vertices, normals): (&[f32], &[f32])) -> bool {
-    let indexable = vertices.len().max(normals.len()) <= i32::MAX as usize;
-    indexable && crate::simd::level() >= crate::simd::Level::Avx2
+    can_gather(accel.triangle_floats())
 }
 
 impl<const N: usize> Lanes<N> {
@@ -246,13 +234,13 @@ impl<const N: usize> Lanes<N> {
     /// Where [`available`] would be false, or with `small` where [`SmallLight::of`] would be
     /// `None`.
     pub fn run(&mut self, n: usize, pmf: f32, small: Option<&SmallLight>, triangles: (&[f32], &[f32])) {
-        assert!(can_run(triangles), "Lanes::run needs AVX2 or AVX-512 and triangles it can index");
+        assert!(can_gather(triangles), "Lanes::run needs AVX2 or AVX-512 and triangles it can index");
         #[cfg(target_arch = "x86_64")]
         {
             use crate::simd::Level;
             let chunks = &mut self.chunks[..n.div_ceil(W)];
             let level = crate::simd::level();
-            // SAFETY: the CPU has the features that the kernels are compiled for (`can_run`);
+            // SAFETY: the CPU has the features that the kernels are compiled for (`can_gather`);
             // the first `n` lanes hold slots of `triangles`, which 32-bit indices reach.
             unsafe {
                 if level == Level::Avx512 {

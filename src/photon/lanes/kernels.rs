@@ -11,6 +11,7 @@ use super::simd::vector::{
 };
 use super::simd::{F, I, M, Pcg, U64, select};
 use crate::light::SmallLight;
+use crate::photon::record::OctBits;
 
 /// `Accel::interaction` on a flat triangle, then `trace::bounce` with a Lambertian BSDF
 /// (`DiffuseSides`), for the first `n` lanes of `c`.
@@ -34,8 +35,8 @@ pub(super) unsafe fn bounce(c: &mut PhotonLanes, n: usize, global: bool, triangl
     let nf = V::select(ng.dot(wo).ge(zero), ng, ng.neg());
     p.store(&mut c.p);
     rgbe_encode(V::load(&c.flux)).store(&mut c.flux_code);
-    oct_encode::<16>(wo, F::splat(65534.0), I::splat(65534)).store(&mut c.wi_code);
-    oct_encode::<8>(nf, F::splat(254.0), I::splat(254)).store(&mut c.n_code);
+    oct_encode::<u16, 16>(wo).store(&mut c.wi_code);
+    oct_encode::<u8, 8>(nf).store(&mut c.n_code);
     c.stored = live.bits() & if global { u16::MAX } else { c.caustic };
     if !global {
         c.live = 0;
@@ -79,22 +80,18 @@ pub(super) unsafe fn bounce(c: &mut PhotonLanes, n: usize, global: bool, triangl
 
 /// `trace::emit` of the photons `first..first + 16` (generators `Sampler::new(seed, stream,
 /// i)`) from the scene's only light, the small emitting mesh `light`, whose bin in the light
-/// distribution starts at `lo` and is `width` > 0 wide: their first segments and generators.
+/// distribution is [0, `width`), `width` > 0: their first segments and generators.
 #[inline(always)]
-pub(super) fn emit(
-    out: &mut Emitted,
-    light: &SmallLight,
-    (seed, stream, first): (u64, u64, u64),
-    (lo, width): (f32, f32),
-) {
+pub(super) fn emit(out: &mut Emitted, light: &SmallLight, (seed, stream, first): (u64, u64, u64), width: f32) {
     let one = F::splat(1.0);
     let index = U64::splat(first).add(U64::from_u32(I::iota()));
     let (state, inc) = sampler_new(seed, U64::splat(stream), index);
     state.store(&mut out.rng_state);
     inc.store(&mut out.rng_inc);
     let mut rng = Pcg::load(&out.rng_state, &out.rng_inc);
-    // Distribution1D::sample_reuse: u rescaled within the light's bin, clamped to [0, 1 − ε].
-    let u = (rng.next_1d() - F::splat(lo)) / F::splat(width);
+    // Distribution1D::sample_reuse: u rescaled within the light's bin, clamped to [0, 1 − ε]
+    // (its u − 0 is u).
+    let u = rng.next_1d() / F::splat(width);
     let (low, high) = (F::splat(0.0), F::splat(1.0 - f32::EPSILON));
     let u_sel = select(u.lt(low), low, select(u.gt(high), high, u));
     let (u_pos, u_dir) = ([rng.next_1d(), rng.next_1d()], [rng.next_1d(), rng.next_1d()]);
@@ -146,10 +143,11 @@ fn rgbe_encode(c: V) -> I {
     I::select(m.lt(F::splat(1e-32)), I::splat(0), code)
 }
 
-/// `oct_encode` to codes of at most `top` (= `max`, even), the two packed as
-/// `c0 | c1 << BITS` (the little-endian bytes of `[c0, c1]`).
+/// `oct_encode::<B>`, the two codes packed as `c0 | c1 << BITS` (the little-endian bytes of
+/// `[c0, c1]`; B has `BITS` bits).
 #[inline(always)]
-fn oct_encode<const BITS: u32>(v: V, max: F, top: I) -> I {
+fn oct_encode<B: OctBits, const BITS: u32>(v: V) -> I {
+    let (max, top) = (F::splat(B::MAX), I::splat(B::MAX as i32));
     let (zero, one, half) = (F::splat(0.0), F::splat(1.0), F::splat(0.5));
     // Onto the octahedron |x| + |y| + |z| = 1, the lower hemisphere folded over the diagonals.
     let inv_l1 = one / (v.x.abs() + v.y.abs() + v.z.abs());

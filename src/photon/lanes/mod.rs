@@ -18,7 +18,7 @@ use crate::light::SmallLight;
 use crate::math::{Distribution1D, PI, Rgb};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
-use crate::simd::V3;
+use crate::simd::{V3, can_gather, set_bit};
 
 /// Lanes per kernel call.
 pub const W: usize = crate::simd::W;
@@ -50,13 +50,7 @@ pub fn lane_shapes(scene: &Scene) -> Vec<Option<LaneShape>> {
 /// True when [`PhotonLanes::run`] can run here: it needs AVX2 or AVX-512, and gathers the
 /// triangles of `accel` with 32-bit indices.
 fn available(accel: &Accel) -> bool {
-    can_run(accel.triangle_floats())
-}
-
-/// See [`available`]; `triangles` are `Accel::triangle_floats`.
-fn can_run((vertices, normals): (&[f32], &[f32])) -> bool {
-    let indexable = vertices.len().max(normals.len()) <= i32::MAX as usize;
-    indexable && crate::simd::level() >= crate::simd::Level::Avx2
+    can_gather(accel.triangle_floats())
 }
 
 /// `W` photons at Lambertian triangles in structure-of-arrays form; masks hold lane k in
@@ -117,8 +111,8 @@ impl Emitted {
 /// ray and generator come from [`Emitter::emit`].
 pub struct Emitter {
     light: SmallLight,
-    /// The light's bin in the light distribution: its start and width.
-    bin: (f32, f32),
+    /// The width of the light's bin in the light distribution (the only bin, from 0).
+    width: f32,
     /// The flux every photon starts with (`trace::emit`'s Φ × N).
     pub flux: Rgb,
 }
@@ -132,13 +126,13 @@ impl Emitter {
             return None;
         }
         let light = SmallLight::of(scene)?;
-        let (lo, width) = (0.0, *dist.cdf().first()?);
+        let width = *dist.cdf().first()?;
         if !(light.pdf > 0.0 && width > 0.0 && dist.len() == 1) {
             return None;
         }
         // Light::sample_emission's weight π L / p_x, divided by the light's probability.
         let flux = light.radiance * (PI / light.pdf) * (1.0 / dist.pmf(0));
-        Some(Emitter { light, bin: (lo, width), flux })
+        Some(Emitter { light, width, flux })
     }
 
     /// Emits the photons `first..first + 16`, with the generators `Sampler::new(seed, stream,
@@ -150,9 +144,9 @@ impl Emitter {
             // SAFETY: the CPU has the features that the kernels are compiled for (`Emitter::of`).
             unsafe {
                 if crate::simd::level() == Level::Avx512 {
-                    avx512::emit(out, &self.light, (seed, stream, first), self.bin);
+                    avx512::emit(out, &self.light, (seed, stream, first), self.width);
                 } else {
-                    avx2::emit(out, &self.light, (seed, stream, first), self.bin);
+                    avx2::emit(out, &self.light, (seed, stream, first), self.width);
                 }
             }
         }
@@ -179,12 +173,6 @@ pub struct Outcome {
     pub stored: Option<(Photon, bool)>,
     /// The next segment and flux, and the generator after the bounce, if the photon goes on.
     pub next: Option<(Ray, Rgb, Sampler)>,
-}
-
-/// Sets or clears bit `k` of `mask`.
-#[inline(always)]
-fn set_bit(mask: &mut u16, k: usize, on: bool) {
-    *mask = (*mask & !(1 << k)) | u16::from(on) << k;
 }
 
 impl PhotonLanes {
@@ -237,11 +225,11 @@ impl PhotonLanes {
     /// # Panics
     /// Where the lanes cannot run here ([`lane_shapes`] is empty).
     pub fn run(&mut self, n: usize, global: bool, triangles: (&[f32], &[f32])) {
-        assert!(can_run(triangles), "PhotonLanes::run needs AVX2 or AVX-512 and triangles it can index");
+        assert!(can_gather(triangles), "PhotonLanes::run needs AVX2 or AVX-512 and triangles it can index");
         #[cfg(target_arch = "x86_64")]
         {
             use crate::simd::Level;
-            // SAFETY: the CPU has the features that the kernels are compiled for (`can_run`);
+            // SAFETY: the CPU has the features that the kernels are compiled for (`can_gather`);
             // the first `n` lanes hold slots of `triangles`, which 32-bit indices reach.
             unsafe {
                 if crate::simd::level() == Level::Avx512 {
@@ -281,8 +269,8 @@ mod avx512 {
     /// # Safety
     /// The CPU has AVX-512 F and DQ.
     #[target_feature(enable = "avx512f,avx512dq")]
-    pub(super) unsafe fn emit(out: &mut Emitted, light: &SmallLight, photons: (u64, u64, u64), bin: (f32, f32)) {
-        kernels::emit(out, light, photons, bin);
+    pub(super) unsafe fn emit(out: &mut Emitted, light: &SmallLight, photons: (u64, u64, u64), width: f32) {
+        kernels::emit(out, light, photons, width);
     }
 }
 
@@ -312,7 +300,7 @@ mod avx2 {
     /// # Safety
     /// The CPU has AVX2.
     #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn emit(out: &mut Emitted, light: &SmallLight, photons: (u64, u64, u64), bin: (f32, f32)) {
-        kernels::emit(out, light, photons, bin);
+    pub(super) unsafe fn emit(out: &mut Emitted, light: &SmallLight, photons: (u64, u64, u64), width: f32) {
+        kernels::emit(out, light, photons, width);
     }
 }
