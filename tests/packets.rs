@@ -3,7 +3,9 @@
 
 mod common;
 use common::*;
-use foton::geometry::{Accel, Hit, LANES, Ray, Shape, ShapeKind, TriangleMesh, simd_packets};
+use foton::geometry::{
+    Accel, Hit, LANES, Ray, Shape, ShapeKind, TriangleMesh, WatertightRay, intersect_triangle, simd_packets,
+};
 use foton::integrator::{PathIntegrator, SampleIntegrator};
 use foton::math::{Rgb, Vec2, Vec3, warp};
 use foton::sampler::Sampler;
@@ -25,10 +27,34 @@ fn random_rays(accel: &Accel, n: usize, seed: u64) -> Vec<Ray> {
         .collect()
 }
 
+/// The distance at which `ray` meets triangle `prim` of mesh `shape` (tested alone), or `None`
+/// for a miss or an analytic shape.
+fn triangle_t(shapes: &[Shape], ray: &Ray, shape: u32, prim: u32) -> Option<f32> {
+    let ShapeKind::Mesh(mesh) = &shapes[shape as usize].kind else { return None };
+    let [p0, p1, p2] = mesh.triangle(prim as usize);
+    intersect_triangle(&WatertightRay::new(ray), p0, p1, p2, ray.tmax).map(|h| h.t)
+}
+
+/// How many triangles of `shapes`, each tested alone, `ray` meets at bitwise the distance of
+/// its closest hit: 2 or more is a tie (an edge two triangles share).
+fn primitives_at_closest_hit(shapes: &[Shape], accel: &Accel, ray: &Ray) -> usize {
+    let Some(hit) = accel.intersect(shapes, ray) else { return 0 };
+    let mut count = 0;
+    for (i, shape) in shapes.iter().enumerate() {
+        if let ShapeKind::Mesh(mesh) = &shape.kind {
+            count += (0..mesh.indices.len() as u32)
+                .filter(|&k| triangle_t(shapes, ray, i as u32, k).is_some_and(|t| t.to_bits() == hit.t.to_bits()))
+                .count();
+        }
+    }
+    count
+}
+
 /// Traces `rays` in packets of 1, 2, … LANES rays (cycling) and checks each lane against the
 /// ray traced alone: the same hit or miss at bitwise the same distance, and the same answer to
 /// "is it blocked". Returns how many hits were on another primitive at that same distance (a
-/// tie, e.g. at an edge two triangles share).
+/// tie, e.g. at an edge two triangles share); each must be an exact tie: both primitives,
+/// tested alone, meet the ray at that distance.
 fn check_packets(shapes: &[Shape], accel: &Accel, rays: &[Ray]) -> usize {
     let (mut start, mut size, mut ties) = (0, 1, 0);
     while start < rays.len() {
@@ -41,9 +67,14 @@ fn check_packets(shapes: &[Shape], accel: &Accel, rays: &[Ray]) -> usize {
                 (None, None) => {}
                 (Some(a), Some(b)) => {
                     assert_eq!(a.t.to_bits(), b.t.to_bits(), "ray {}: t {} alone, {} in a packet", start + k, a.t, b.t);
-                    ties += usize::from(a.slot != b.slot);
                     if a.slot == b.slot {
                         assert_eq!((a.shape, a.prim, a.b), (b.shape, b.prim, b.b), "ray {}", start + k);
+                    } else {
+                        ties += 1;
+                        for h in [a, *b] {
+                            let t = triangle_t(shapes, ray, h.shape, h.prim);
+                            assert_eq!(t.map(f32::to_bits), Some(a.t.to_bits()), "ray {}: not a tie: {h:?}", start + k);
+                        }
                     }
                 }
                 (a, b) => panic!("ray {}: {a:?} alone, {b:?} in a packet", start + k),
@@ -152,8 +183,9 @@ fn packets_are_watertight_at_shared_edges() {
 }
 
 /// `li` and `li_batch` on the same camera rays (every 4th pixel) and random numbers: how many
-/// estimates differ in any bit, and the sums of both.
-fn batch_against_alone(scene: &foton::scene::Scene, path: &PathIntegrator) -> (usize, usize, f64, f64) {
+/// estimates differ in any bit, how many of those differ without a tie at the camera ray's
+/// first hit, and the sums of both.
+fn batch_against_alone(scene: &foton::scene::Scene, path: &PathIntegrator) -> (usize, usize, usize, f64, f64) {
     let (w, h) = (scene.film.width, scene.film.height);
     let mut rays = Vec::new();
     let mut samplers = Vec::new();
@@ -167,13 +199,13 @@ fn batch_against_alone(scene: &foton::scene::Scene, path: &PathIntegrator) -> (u
     let alone: Vec<Rgb> = rays.iter().zip(samplers.clone()).map(|(r, mut s)| path.li(scene, r, &mut s)).collect();
     let mut batch = vec![Rgb::ZERO; rays.len()];
     path.li_batch(scene, &rays, &mut samplers, &mut batch);
-    let differ = alone
-        .iter()
-        .zip(&batch)
-        .filter(|(a, b)| a.to_array().map(f32::to_bits) != b.to_array().map(f32::to_bits))
-        .count();
+    let differing: Vec<usize> = (0..rays.len())
+        .filter(|&k| alone[k].to_array().map(f32::to_bits) != batch[k].to_array().map(f32::to_bits))
+        .collect();
+    let untied =
+        differing.iter().filter(|&&k| primitives_at_closest_hit(&scene.shapes, &scene.accel, &rays[k]) < 2).count();
     let sum = |l: &[Rgb]| l.iter().map(|l| f64::from(l.mean())).sum::<f64>();
-    (differ, rays.len(), sum(&alone), sum(&batch))
+    (differing.len(), untied, rays.len(), sum(&alone), sum(&batch))
 }
 
 #[test]
@@ -198,26 +230,31 @@ fn the_path_tracer_in_packets_gives_the_estimates_of_one_path_at_a_time() {
         } else {
             PathIntegrator { max_depth: u32::MAX, rr_depth: 5, hide_emitters: false }
         };
-        let (differ, n, sa, sb) = batch_against_alone(&loaded.scene, &path);
-        eprintln!("{name}: {differ} of {n} estimates differ; sums {sa} and {sb}");
+        let (differ, untied, n, sa, sb) = batch_against_alone(&loaded.scene, &path);
+        eprintln!(
+            "{name}: {differ} of {n} estimates differ ({untied} without a tie at the first hit); sums {sa} and {sb}"
+        );
         assert!(differ * 200 < n, "{name}: {differ} estimates differ");
+        assert_eq!(untied, 0, "{name}: {untied} estimates differ where the camera ray's first hit is no tie");
         assert!(sa > 0.0 && (sa - sb).abs() < 1e-3 * sa, "{name}");
     }
 }
 
 /// The SIMD kernels (ray packets, the path tracer's Lambertian lanes, the camera samples,
-/// photon emission and photons' Lambertian bounces) give bitwise the images of the scalar code at every level this
-/// CPU has: each scene is rendered by the binary at each level (`FOTON_SIMD`) and the PFM
-/// files must be the same bytes.
+/// photon emission and photons' Lambertian bounces) give bitwise the images of the scalar code
+/// at every level this CPU has: each scene is rendered by the binary at each level
+/// (`FOTON_SIMD`), each run must report the level it was asked for, and the PFM files must be
+/// the same bytes. With one level only there is nothing to compare, and the test says so.
 #[test]
 fn every_simd_level_renders_the_same_image() {
     use foton::simd::{Level, detected};
-    let levels: Vec<&str> = [(Level::Scalar, "scalar"), (Level::Avx2, "avx2"), (Level::Avx512, "avx512")]
-        .into_iter()
-        .filter(|&(l, _)| l <= detected())
-        .map(|(_, name)| name)
-        .collect();
+    let levels: Vec<&str> =
+        [Level::Scalar, Level::Avx2, Level::Avx512].into_iter().filter(|&l| l <= detected()).map(Level::name).collect();
     eprintln!("levels here: {levels:?}");
+    if levels.len() < 2 {
+        skip(&format!("every_simd_level_renders_the_same_image: this CPU has only {levels:?}"));
+        return;
+    }
     let dir = std::env::temp_dir().join(format!("foton-simd-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let renders: [(&str, &[&str]); 5] = [
@@ -231,16 +268,20 @@ fn every_simd_level_renders_the_same_image() {
         let mut images = Vec::new();
         for level in &levels {
             let out = dir.join(format!("{name}-{level}.pfm"));
-            let status = std::process::Command::new(env!("CARGO_BIN_EXE_foton"))
-                .args(["render", "-q"])
+            // Not quiet: `render` names the SIMD level it runs at (stderr is not a terminal here,
+            // so no progress bar is drawn).
+            let run = std::process::Command::new(env!("CARGO_BIN_EXE_foton"))
+                .arg("render")
                 .args(args)
                 .arg(test_scene(name).join("scene.xml"))
                 .arg("-o")
                 .arg(&out)
                 .env("FOTON_SIMD", level)
-                .status()
+                .output()
                 .unwrap();
-            assert!(status.success(), "{name} at {level}");
+            let stderr = String::from_utf8_lossy(&run.stderr);
+            assert!(run.status.success(), "{name} at {level}: {stderr}");
+            assert!(stderr.contains(&format!("; SIMD: {level}\n")), "{name}: asked for {level}, ran at: {stderr}");
             images.push(std::fs::read(&out).unwrap());
         }
         for (level, image) in levels.iter().zip(&images) {

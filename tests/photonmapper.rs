@@ -199,6 +199,7 @@ fn photon_maps_do_not_depend_on_the_thread_count() {
 }
 
 /// `n` photons of flux 1 spread uniformly over the square [−1, 1]² in z = 0, N = 1 emitted.
+/// The flux a photon stores is 1 to within RGBE's 8-bit mantissa: 1 + 2⁻⁸, its step's centre.
 fn uniform_plane(n: u64) -> PhotonMap {
     let photons = (0..n)
         .map(|i| {
@@ -232,7 +233,8 @@ fn estimate_stats(map: &PhotonMap, q: &Lookup, m: usize) -> (f64, f64) {
 fn every_kernel_estimates_a_uniform_density_without_bias() {
     let n = 400_000;
     let map = uniform_plane(n);
-    let density = n as f64 / 4.0;
+    // Φ per unit area, with the flux as stored.
+    let density = n as f64 / 4.0 * f64::from(map.tree().point(0).flux().g);
     for kernel in [Kernel::Box, Kernel::Cone(1.0), Kernel::Gaussian] {
         // k-nearest (the radius binds at the k-th photon), then fixed radius (r_max binds).
         for (k, r_max) in [(50, 1.0), (100_000, 0.02)] {
@@ -245,40 +247,86 @@ fn every_kernel_estimates_a_uniform_density_without_bias() {
     }
 }
 
+/// The box estimate at `p` as `PhotonMap::irradiance` sums it, from the photons `locate`
+/// finds; with `keep_kth` the k-th photon, which sets the radius, is summed too (a classic
+/// mistake: the estimate then counts k photons in a disk that holds k − 1 on average).
+fn box_estimate(map: &PhotonMap, p: Vec3, q: &Lookup, nb: &mut Neighbours, keep_kth: bool) -> f64 {
+    let Some((r2, skip)) = map.locate(p, Vec3::Z, q, nb) else { return 0.0 };
+    let from = if keep_kth { 0 } else { skip };
+    let sum: f64 = nb.found[from..].iter().map(|&(_, i)| f64::from(map.tree().point(i).flux().g)).sum();
+    // E = Σ Φ / (N π r²).
+    sum / (map.emitted() as f64 * std::f64::consts::PI * f64::from(r2))
+}
+
 #[test]
-fn keeping_the_kth_photon_would_bias_the_estimate_by_k_over_k_minus_1() {
-    // Negative control for the test above: with the k-th photon in the sum, the mean is
-    // k/(k − 1) of the density, which the same statistics detect.
-    let n = 400_000;
+fn the_estimate_with_the_kth_photon_kept_is_rejected() {
+    // Negative control for the test above, with the faulty estimator itself: summing the k-th
+    // photon too makes the mean k/(k − 1) of the density, +2.04 % at k = 50. Query points on a
+    // grid 0.02 apart, farther than two radii (r ≈ 0.008 at 10⁶ photons over 4 units²), so
+    // their estimates are independent; each has a relative spread of 1/√(k − 2) ≈ 14 %, and the
+    // mean of 8 100 has 0.16 %: the fault is ≈ 13 standard errors away.
+    let n = 1_000_000;
     let map = uniform_plane(n);
-    let k = 10;
-    let q = Lookup { k, r_max: 1.0, min_photons: 1, kernel: Kernel::Box, max_segments: u32::MAX };
-    let (mean, se) = estimate_stats(&map, &q, 900);
-    let with_kth = mean * k as f64 / (k as f64 - 1.0);
-    let density = n as f64 / 4.0;
-    assert!((with_kth / density - 1.0).abs() > 4.0 * se / density * k as f64 / (k as f64 - 1.0));
+    // Φ per unit area with the flux as stored (a flux of 1 reads back as 1 + 2⁻⁸, which the
+    // right estimate would otherwise show as a +0.39 % bias, 2.5 standard errors).
+    let density = n as f64 / 4.0 * f64::from(map.tree().point(0).flux().g);
+    let q = Lookup { k: 50, r_max: 1.0, min_photons: 8, kernel: Kernel::Box, max_segments: u32::MAX };
+    let mut nb = Neighbours::default();
+    let side = 90;
+    let points: Vec<Vec3> = (0..side * side)
+        .map(|i| Vec3::new((i % side) as f32 * 0.02 - 0.89, (i / side) as f32 * 0.02 - 0.89, 0.0))
+        .collect();
+    let stats = |keep_kth: bool, nb: &mut Neighbours| {
+        let v: Vec<f64> = points.iter().map(|&p| box_estimate(&map, p, &q, nb, keep_kth) / density).collect();
+        let m = v.len() as f64;
+        let mean = v.iter().sum::<f64>() / m;
+        let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (m - 1.0);
+        (mean, (var / m).sqrt())
+    };
+    // The sum above is the library's: the same value as `irradiance` at every point.
+    for &p in &points[..200] {
+        let e = f64::from(map.irradiance(p, Vec3::Z, &q, &mut nb).g);
+        let mine = box_estimate(&map, p, &q, &mut nb, false);
+        assert!((e / mine - 1.0).abs() < 1e-5, "{e} vs {mine}");
+    }
+    let (right, se_right) = stats(false, &mut nb);
+    let (kept, se_kept) = stats(true, &mut nb);
+    eprintln!("k-th left out: {right:.5} ± {se_right:.5}; k-th kept: {kept:.5} ± {se_kept:.5} (of the density)");
+    assert!((right - 1.0).abs() < 4.0 * se_right, "the right estimate is off by {:.1} σ", (right - 1.0) / se_right);
+    assert!((kept - 1.0).abs() > 10.0 * se_kept, "the k-th photon kept is only {:.1} σ off", (kept - 1.0) / se_kept);
 }
 
 #[test]
 fn photons_from_the_other_side_of_a_wall_are_not_used() {
-    // Photons on both faces of a thin wall at z = 0 (normals ±z): a query on the +z side sees
-    // only the +z photons; photons arriving from behind are skipped too.
+    // Photons at the same points of a thin wall at z = 0, of four kinds (normal n_p, direction
+    // ω_p towards where the photon came from, flux):
+    //   A: +z, +z, 1     lit from the front: the only kind a query on the +z side may use;
+    //   B: +z, −z, 100   n_p faces the query but the photon came from behind: the direction
+    //                    test (ω_p · n > 0) must reject it;
+    //   C: −z, +z, 10⁴   came from the query's side but lies on the other face: the normal
+    //                    test (n_p · n ≥ cos) must reject it;
+    //   D: −z, −z, 10⁶   the back face's own photons: the only kind a query on the −z side uses.
+    // Deleting either test from `PhotonMap::locate` multiplies the front estimate by ≥ 100.
     let mut photons = Vec::new();
     for i in 0..20_000u64 {
         let mut s = Sampler::new(6, 2, i);
         let u = s.next_2d() * 2.0 - Vec2::ONE;
         let p = Vec3::new(u.x, u.y, 0.0);
+        // Photon::new(position, ω_p, n_p, Φ, segments)
         photons.push(Photon::new(p, Vec3::Z, Vec3::Z, Rgb::ONE, 1));
-        photons.push(Photon::new(p, -Vec3::Z, -Vec3::Z, Rgb::splat(100.0), 1));
+        photons.push(Photon::new(p, -Vec3::Z, Vec3::Z, Rgb::splat(100.0), 1));
+        photons.push(Photon::new(p, Vec3::Z, -Vec3::Z, Rgb::splat(1e4), 1));
+        photons.push(Photon::new(p, -Vec3::Z, -Vec3::Z, Rgb::splat(1e6), 1));
     }
     let map = PhotonMap::new(TracedMap { photons, emitted: 1, closed_early: false });
     let q = Lookup { k: 50, r_max: 1.0, min_photons: 8, kernel: Kernel::Box, max_segments: u32::MAX };
     let mut nb = Neighbours::default();
-    let front = map.irradiance(Vec3::ZERO, Vec3::Z, &q, &mut nb);
+    // 20 000 photons of each kind on 4 units²; one estimate from 49 photons is within ±50 %.
     let density = 20_000.0 / 4.0;
-    assert!((front.g / density - 1.0).abs() < 0.5, "{front:?} vs {density}: only the unit-flux side counts");
+    let front = map.irradiance(Vec3::ZERO, Vec3::Z, &q, &mut nb);
+    assert!((front.g / density - 1.0).abs() < 0.5, "{front:?} vs {density}: only the kind A counts");
     let back = map.irradiance(Vec3::ZERO, -Vec3::Z, &q, &mut nb);
-    assert!(back.g > 50.0 * density, "the other side sees its own photons");
+    assert!((back.g / (1e6 * density) - 1.0).abs() < 0.5, "{back:?} vs {}: only the kind D counts", 1e6 * density);
     // Below min_photons: zero.
     let strict = Lookup { min_photons: 51, ..q };
     assert_eq!(map.irradiance(Vec3::ZERO, Vec3::Z, &strict, &mut nb), Rgb::ZERO);

@@ -3,6 +3,7 @@
 //! reference images.
 #![allow(dead_code)]
 
+pub mod judge;
 pub mod meshes;
 
 use foton::image::{Comparison, Image, compare};
@@ -16,13 +17,40 @@ pub fn test_scene(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenes").join(name)
 }
 
-/// ../shared/scenes/NAME, or `None` (and a message saying the test skipped) when absent.
-pub fn shared_scene(name: &str) -> Option<PathBuf> {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/scenes").join(name);
+/// The environment variable that turns every skip into a failure (`.ci/run` sets it, where
+/// ../shared and a CPU with several SIMD levels are expected).
+pub const NO_SKIP: &str = "FOTON_NO_SKIP";
+
+/// Reports that a test skipped part of its work and why. The line goes straight to the
+/// process's stderr, past the test runner's capture, so that it shows in the summary of a
+/// passing run; with `FOTON_NO_SKIP` set to anything but `0` the skip fails the test instead.
+pub fn skip(what: &str) {
+    use std::io::Write;
+    if std::env::var_os(NO_SKIP).is_some_and(|v| v != "0") {
+        panic!("{what} ({NO_SKIP} is set, so this skip is a failure)");
+    }
+    // Errors writing to stderr are not the test's concern.
+    let _ = writeln!(std::io::stderr().lock(), "SKIPPED: {what}");
+}
+
+/// ../shared/scenes, or `None` (and a skip, see [`skip`]) when absent.
+pub fn shared_root() -> Option<PathBuf> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/scenes");
     if p.is_dir() {
         Some(p)
     } else {
-        eprintln!("SKIPPED: {} is absent (public scenes are not shipped with foton)", p.display());
+        skip(&format!("{} is absent (public scenes are not shipped with foton)", p.display()));
+        None
+    }
+}
+
+/// ../shared/scenes/NAME, or `None` (and a skip, see [`skip`]) when absent.
+pub fn shared_scene(name: &str) -> Option<PathBuf> {
+    let p = shared_root()?.join(name);
+    if p.is_dir() {
+        Some(p)
+    } else {
+        skip(&format!("{} is absent (public scenes are not shipped with foton)", p.display()));
         None
     }
 }
