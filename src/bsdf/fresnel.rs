@@ -69,6 +69,55 @@ mod tests {
         assert!(fresnel_dielectric(1e-6, 1.5).r > 0.999);
     }
 
+    /// Schlick's approximation R₀ + (1 − R₀)(1 − cos θ)⁵, with θ taken on the outside of the
+    /// interface, 1 under total internal reflection: it matches the checks above but not the ones
+    /// at oblique angles.
+    fn schlick(cos_theta_i: f32, eta: f32) -> f32 {
+        let r0 = ((eta - 1.0) / (eta + 1.0)).powi(2);
+        let cos_out = if cos_theta_i >= 0.0 {
+            cos_theta_i
+        } else {
+            // Snell from inside: sin θ_out = η sin θ_i.
+            let sin2 = eta * eta * (1.0 - cos_theta_i * cos_theta_i);
+            if sin2 >= 1.0 {
+                return 1.0;
+            }
+            (1.0 - sin2).sqrt()
+        };
+        r0 + (1.0 - r0) * (1.0 - cos_out).powi(5)
+    }
+
+    #[test]
+    fn dielectric_at_oblique_angles() {
+        // η = 1.5. At 45° outside: cos θ_t = √(1 − sin²45°/η²) = 0.8819171,
+        //   r_s = (cos θ_i − η cos θ_t)/(cos θ_i + η cos θ_t) = −0.3033366,
+        //   r_p = (η cos θ_i − cos θ_t)/(η cos θ_i + cos θ_t) = 0.0920134,
+        //   R = (r_s² + r_p²)/2 = 0.0502399110 (30-digit arithmetic).
+        // At Brewster's angle tan θ_B = η, θ_i + θ_t = 90° and r_p = 0: r_s = (1 − η²)/(1 + η²)
+        // = −5/13, R = r_s²/2 = 25/338. Light inside the glass at θ_t of either angle gets the
+        // same R (the amplitudes only change sign), with cos θ_i < 0.
+        let brewster = 1.0 / 1.5f32.hypot(1.0);
+        let cases = [
+            (45f32.to_radians().cos(), 0.050_239_91),
+            (brewster, 25.0 / 338.0),
+            (-0.881_917_1, 0.050_239_91),
+            (-1.5 * brewster, 25.0 / 338.0),
+        ];
+        // f32 rounding of R and of cos θ_i (dR/d cos θ < 1) stays below 10⁻⁶.
+        let tol = 1e-6;
+        for (cos, expect) in cases {
+            let r = fresnel_dielectric(cos, 1.5).r;
+            assert!((r - expect).abs() < tol, "cos θ_i = {cos}: R = {r}, exact {expect}");
+            // Schlick's approximation must fail the same check (it errs by 0.008 to 0.017 here).
+            let s = schlick(cos, 1.5);
+            assert!((s - expect).abs() > tol, "cos θ_i = {cos}: Schlick's {s} passes for {expect}");
+        }
+        // The control passes the special cases of the test above.
+        assert!((schlick(1.0, 1.5) - 0.04).abs() < 1e-6 && (schlick(-1.0, 1.5) - 0.04).abs() < 1e-6);
+        assert_eq!(schlick(-(50f32.to_radians().cos()), 1.5), 1.0);
+        assert!(schlick(1e-6, 1.5) > 0.999);
+    }
+
     #[test]
     fn conductor_closed_forms() {
         // Normal incidence: ((η−1)² + k²)/((η+1)² + k²).
@@ -82,5 +131,52 @@ mod tests {
         // k = 0 reduces to the dielectric formula.
         let c = 0.7;
         assert!((fresnel_conductor(c, 1.5, 0.0) - fresnel_dielectric(c, 1.5).r).abs() < 1e-5);
+    }
+
+    /// Complex numbers (re, im), just enough for the Fresnel amplitudes.
+    type Complex = (f64, f64);
+
+    fn mul(a: Complex, b: Complex) -> Complex {
+        (a.0 * b.0 - a.1 * b.1, a.0 * b.1 + a.1 * b.0)
+    }
+
+    fn div(a: Complex, b: Complex) -> Complex {
+        let d = b.0 * b.0 + b.1 * b.1;
+        ((a.0 * b.0 + a.1 * b.1) / d, (a.1 * b.0 - a.0 * b.1) / d)
+    }
+
+    /// The principal square root.
+    fn sqrt(a: Complex) -> Complex {
+        let m = a.0.hypot(a.1);
+        (((m + a.0) / 2.0).sqrt(), ((m - a.0) / 2.0).sqrt().copysign(a.1))
+    }
+
+    /// Unpolarised reflectance from the complex amplitudes, with n = η + i k and
+    /// w = n cos θ_t = √(n² − sin²θ_i):
+    ///   r_s = (cos θ_i − w)/(cos θ_i + w),  r_p = (n² cos θ_i − w)/(n² cos θ_i + w),
+    ///   R = (|r_s|² + |r_p|²)/2.
+    fn conductor_exact(cos: f64, eta: f64, k: f64) -> f64 {
+        let n2 = mul((eta, k), (eta, k));
+        let w = sqrt((n2.0 - (1.0 - cos * cos), n2.1));
+        let rs = div((cos - w.0, -w.1), (cos + w.0, w.1));
+        let n2c = (n2.0 * cos, n2.1 * cos);
+        let rp = div((n2c.0 - w.0, n2c.1 - w.1), (n2c.0 + w.0, n2c.1 + w.1));
+        0.5 * (rs.0 * rs.0 + rs.1 * rs.1 + rp.0 * rp.0 + rp.1 * rp.1)
+    }
+
+    #[test]
+    fn conductor_at_oblique_angles() {
+        // Gold-like (η, k) = (0.143, 3.983) and a lossy dielectric (2.5, 1.0), from near-normal
+        // to near-grazing incidence.
+        for (eta, k) in [(0.143f32, 3.983f32), (2.5, 1.0)] {
+            for cos in [0.9f32, 0.5, 0.2, 0.05] {
+                let (r, expect) = (fresnel_conductor(cos, eta, k), conductor_exact(cos.into(), eta.into(), k.into()));
+                // f32 rounding in the cancelling terms stays below 10⁻⁶.
+                assert!(
+                    (f64::from(r) - expect).abs() < 2e-6,
+                    "(η, k) = ({eta}, {k}), cos θ_i = {cos}: {r} vs {expect}"
+                );
+            }
+        }
     }
 }
