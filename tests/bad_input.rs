@@ -94,4 +94,9 @@ fn mutated_scenes_never_panic() {
     }
     eprintln!("{loaded} mutated scenes loaded ({rendered} rendered), {refused} refused, none panicked");
     assert!(loaded > 40 && refused > 100, "the mutations should exercise both paths");
+    // A loaded scene goes unrendered only when a mutation hits its integrator's values (max_depth,
+    // rr_depth: integrator::create refuses it) or its film's (width, height: a film over 300²),
+    // 4 of the 15 to 21 values of each scene: most loaded scenes render. A render path that is
+    // skipped, or an integrator::create that always fails, renders none.
+    assert!(2 * rendered > loaded, "only {rendered} of {loaded} loaded scenes rendered");
 }

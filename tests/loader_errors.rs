@@ -6,9 +6,8 @@ use foton::mitsuba;
 use std::collections::HashMap;
 use std::path::PathBuf;
 
-/// Writes `files` into a fresh directory, loads the first one as the scene, builds its
-/// integrator, and returns the error text with the directory removed.
-fn error_of(files: &[(&str, &str)], defines: &[(&str, &str)]) -> String {
+/// Writes `files` into a fresh directory and returns it.
+fn write_files(files: &[(&str, &str)]) -> PathBuf {
     static N: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
     let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let dir: PathBuf = std::env::temp_dir().join(format!("foton-errors-{}-{n}", std::process::id()));
@@ -16,8 +15,19 @@ fn error_of(files: &[(&str, &str)], defines: &[(&str, &str)]) -> String {
     for (name, text) in files {
         std::fs::write(dir.join(name), text).unwrap();
     }
-    let d: HashMap<String, String> = defines.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
-    let msg = match mitsuba::load(&dir.join(files[0].0), &d) {
+    dir
+}
+
+/// `-D` pairs as the loader takes them.
+fn defines_map(defines: &[(&str, &str)]) -> HashMap<String, String> {
+    defines.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect()
+}
+
+/// Writes `files` into a fresh directory, loads the first one as the scene, builds its
+/// integrator, and returns the error text with the directory removed.
+fn error_of(files: &[(&str, &str)], defines: &[(&str, &str)]) -> String {
+    let dir = write_files(files);
+    let msg = match mitsuba::load(&dir.join(files[0].0), &defines_map(defines)) {
         Err(e) => e.to_string(),
         Ok(l) => match integrator::create(&l.integrator) {
             Err(e) => e.to_string(),
@@ -26,6 +36,14 @@ fn error_of(files: &[(&str, &str)], defines: &[(&str, &str)]) -> String {
     };
     std::fs::remove_dir_all(&dir).unwrap();
     msg.replace(&format!("{}/", dir.display()), "")
+}
+
+/// Writes `files` into a fresh directory and loads the first one as the scene, which must load.
+fn load_files(files: &[(&str, &str)], defines: &[(&str, &str)]) -> mitsuba::Loaded {
+    let dir = write_files(files);
+    let loaded = mitsuba::load(&dir.join(files[0].0), &defines_map(defines));
+    std::fs::remove_dir_all(&dir).unwrap();
+    loaded.unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn scene(body: &str) -> String {
@@ -219,10 +237,18 @@ fn reflectance_above_one() {
 #[test]
 fn defines_and_includes_work() {
     let main = scene("  <default name=\"r\" value=\"0.25\"/>\n  <include filename=\"part.xml\"/>");
+    // $r reaches the included sphere: -D r=2 wins over the <default>, which holds without it.
+    let part = scene("  <shape type=\"sphere\">\n    <float name=\"radius\" value=\"$r\"/>\n  </shape>");
+    for (defines, r) in [(&[("r", "2")][..], 2.0), (&[], 0.25)] {
+        let loaded = load_files(&[("scene.xml", &main), ("part.xml", &part)], defines);
+        // The sphere's bounds are the cube [−r, r]³.
+        let b = loaded.scene.bounds();
+        assert!((b.max - r).abs().max_element() < 1e-4 && (b.min + r).abs().max_element() < 1e-4, "{defines:?}: {b:?}");
+    }
+    // The include is parsed, $r resolves, and the error points into the included file.
     let part = scene(
         "  <shape type=\"sphere\">\n    <float name=\"radius\" value=\"$r\"/>\n    <boolean name=\"bogus\" value=\"true\"/>\n  </shape>",
     );
-    // The include is parsed, $r resolves, and the error points into the included file.
     let e = error_of(&[("scene.xml", &main), ("part.xml", &part)], &[("r", "2")]);
     assert_eq!(e, "part.xml:4:5: unused parameter 'bogus' (boolean) in shape 'sphere'");
 }
