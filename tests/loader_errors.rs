@@ -1,6 +1,7 @@
 //! Malformed scenes: each is refused with a message naming file, line and column. The messages
 //! are pinned here so that changing one is a decision, not an accident.
 
+mod common;
 use foton::integrator;
 use foton::mitsuba;
 use std::collections::HashMap;
@@ -256,11 +257,7 @@ fn defines_and_includes_work() {
 /// The public scenes that need features foton does not have yet are refused by name and place.
 #[test]
 fn public_scenes_with_unsupported_features_are_refused_clearly() {
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/scenes");
-    if !root.is_dir() {
-        eprintln!("SKIPPED: {} is absent (public scenes are not shipped with foton)", root.display());
-        return;
-    }
+    let Some(root) = common::shared_root() else { return };
     let cases = [
         ("bitterli-veach-mis/scene.xml", vec![("integrator", "path")], "bsdf plugin 'roughconductor' is not supported"),
         ("mitsuba-matpreview/matpreview.xml", vec![], "emitter plugin 'envmap' is not supported"),

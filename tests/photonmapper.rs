@@ -5,10 +5,12 @@
 //! A photon map is biased (its estimates blur), so the noise-only bound of `reference.rs`
 //! does not apply. Per value, E[MSE(F, R)] = σ_F² + σ_R² + b² (b: the bias). σ_R² = h²/4 from
 //! the reference's `rmse_between_halves` h, σ_F² = MSE(F₁, F₂)/2 from two seeds, so
-//! b² ≈ MSE(F₁, R) − σ_F² − σ_R². The tests assert the targets (RMSE, mean) and that
-//! b² shrinks when the photon count grows (consistency).
+//! b² ≈ MSE(F₁, R) − σ_F² − σ_R². The tests judge the renders with `common::judge` and a
+//! stated bias allowance ([`PM_BIAS`]), and check that the bias shrinks when the photon count
+//! grows (consistency).
 
 mod common;
+use common::judge::{Allowance, Fault, Judge};
 use common::*;
 use foton::image::Image;
 use foton::integrator::{self, RenderOptions};
@@ -118,15 +120,22 @@ fn settings(global: usize, caustic: usize, rr_depth: u32) -> TraceSettings {
 
 #[test]
 fn direct_photons_carry_the_light_power_in_a_closed_box() {
-    // Every photon leaving the furnace cube's walls hits a wall: Σ Φ of first hits = power.
+    // Every photon leaving the furnace cube's walls hits a wall, with the flux Φ = power (the
+    // walls emit alike, so sampling is ideal): N first hits of flux Φ, Σ Φ / N = power. The
+    // stored flux is Φ to within RGBE's half mantissa step, ≤ 2⁻⁸ relative.
     let loaded = load(&test_scene("furnace-cube/scene.xml"), &[]);
     let traced = trace(&loaded.scene, &settings(100_000, 0, 5));
-    let direct: f64 =
-        traced.global.photons.iter().filter(|p| p.segments == 1).map(|p| f64::from(p.flux().g)).sum::<f64>()
-            / traced.global.emitted as f64;
-    let power = f64::from(total_power(&loaded).g);
-    // RGBE rounds each (equal) flux by at most half a step: 2⁻⁹ relative.
-    assert!((direct / power - 1.0).abs() < 2e-3, "{direct} vs {power}");
+    let first: Vec<&Photon> = traced.global.photons.iter().filter(|p| p.segments == 1).collect();
+    assert_eq!(first.len() as u64, traced.global.emitted, "one first hit per emitted photon");
+    let power = total_power(&loaded).g;
+    for p in &first {
+        assert_eq!(p.flux(), first[0].flux(), "equal fluxes");
+    }
+    assert!(
+        (f64::from(first[0].flux().g) / f64::from(power) - 1.0).abs() <= 1.0 / 256.0,
+        "{:?} vs {power}",
+        first[0].flux()
+    );
     assert!(traced.caustic.photons.is_empty(), "no specular surface, no caustic photon");
 }
 
@@ -333,84 +342,123 @@ fn photons_from_the_other_side_of_a_wall_are_not_used() {
 }
 
 #[test]
-fn furnaces_are_within_2_percent_of_5() {
-    for name in ["furnace", "furnace-cube"] {
+fn furnaces_are_5_within_their_noise_and_stated_bias() {
+    // L = 5 everywhere. The image mean of one render (2 spp) is judged within 4 standard errors
+    // (from two seeds, `Judge`) plus an allowance for the estimator's known biases:
+    // - every photon's flux is stored with an 8-bit mantissa (RGBE), up to 2⁻⁸ off, and in a
+    //   furnace every photon has the same flux, so the whole image may be off by that much;
+    // - the cube's edges and corners have the boundary bias (see `PM_BIAS`), which only
+    //   darkens: 2 % below (measured −1.3 %). The sphere has none: the photons within a 3-D
+    //   distance r of a point on a sphere cover a cap of area exactly π r² (Archimedes).
+    // The sphere 1 % too bright must fail; the cube, which may be darker, 2 % too bright (+0.7 %
+    // from 5) and 3 % too dark must fail.
+    const RGBE: f64 = 1.0 / 256.0;
+    let uniform = |f: &Image| Image { data: vec![Rgb::splat(5.0); f.data.len()], ..f.clone() };
+    for (name, low) in [("furnace", RGBE), ("furnace-cube", 0.02 + RGBE)] {
         let loaded = load(&test_scene(&format!("{name}/scene.xml")), &[]);
-        let img = render_pm(&loaded, &[], 2, 1);
-        let mean = img.mean().mean();
-        eprintln!("{name}: mean {mean:.4}");
-        assert!((mean / 5.0 - 1.0).abs() < 0.02, "{name}: {mean}");
+        let (f1, f2) = (render_pm(&loaded, &[], 2, 1), render_pm(&loaded, &[], 2, 2));
+        let allowance = Allowance {
+            mean_low: low,
+            mean_high: RGBE,
+            mse: f64::INFINITY,
+            rel_mse: f64::INFINITY,
+            blocks: f64::INFINITY,
+            block_mse: f64::INFINITY,
+        };
+        let judge = Judge::new(&f1, &f2, uniform(&f1), 0.0, 16, allowance);
+        eprintln!("{name}: mean {:.4}", f1.mean().mean());
+        let faults =
+            if name == "furnace" { vec![Fault::Scaled(1.01)] } else { vec![Fault::Scaled(1.02), Fault::Scaled(0.97)] };
+        judge.assert_passes_and_rejects(name, &f1, &faults);
     }
 }
 
-/// (MSE against the reference, σ_F², σ_R²) for two photonmapper renders with seeds 1 and 2.
-fn error_parts(dir: &std::path::Path, params: &[(&str, Value)], spp: u32) -> (Image, f64, f64, f64) {
-    let loaded = load(&dir.join("scene.xml"), &[]);
-    let f1 = render_pm(&loaded, params, spp, 1);
-    let f2 = render_pm(&loaded, params, spp, 2);
-    let r = reference(dir);
-    let h = ref_rmse_between_halves(dir);
-    let mse = cmp(&f1, &r).rmse.powi(2);
-    let var_f = cmp(&f1, &f2).rmse.powi(2) / 2.0;
-    (f1, mse, var_f, h * h / 4.0)
-}
+/// The photon mapper's bias allowance at its default settings, on top of the noise of two
+/// seeds. The bias is the boundary bias of density estimation: near an edge or a corner the disk
+/// of radius r reaches past the surface, where no photon lies (or the normal test rejects
+/// them), so the estimate there is low; it never makes an estimate high. Measured at 16 spp
+/// (32 × 32 block means against the reference): walls 1–2 % low, the ceiling's corners 3–6 %,
+/// one block where a box meets the floor 10 %; the image means are 0.6–1.2 % low per channel
+/// over both boxes and two seeds. Allowed:
+/// - the mean: 1.5 % below the reference, nothing above it;
+/// - relative MSE: (4 %)² = 1.6e-3, what a bias of 4 % on every value would add (a bias b
+///   adds b²/(R² + 0.01) ≤ (b/R)² per value);
+/// - the block checks are left out: the blur moves light across every edge, which at 16 × 16
+///   blocks is far above the noise (χ²/dof 54–95 measured) and is the bias bounded above.
+const PM_BIAS: Allowance = Allowance {
+    mean_low: 0.015,
+    mean_high: 0.0,
+    mse: 0.0,
+    rel_mse: 1.6e-3,
+    blocks: f64::INFINITY,
+    block_mse: f64::INFINITY,
+};
 
-/// Relative-MSE allowance for the photon maps' bias at the default settings, on top of the
-/// noise. The bias is the boundary bias of density estimation: near an edge or a corner the
-/// disk of radius r reaches past the wall, where its photons are rejected by the normal test,
-/// so the estimate there is low. Gather rays land near edges often, so the walls come out about
-/// 1 % low and the ceiling, lit only by the walls, about 3 % low (measured on cornell-spheres,
-/// with the excess relMSE over noise at 1.3e-3). The allowance is 2e-3; a uniform 10 % error
-/// (≈ 1e-2) is far beyond it, which the test checks.
-const BIAS_REL_MSE: f64 = 2e-3;
-
-/// Renders `name` at the default settings and 16 spp with two seeds; checks the relative MSE
-/// against noise + [`BIAS_REL_MSE`] (the noise parts as in `reference.rs`) and returns the
+/// Renders `name` with `photonmapper` at the default settings and 16 spp with two seeds and
+/// judges the first against the reference with [`PM_BIAS`]; 3 % brighter and 3 % darker must
+/// fail (the darker one below the allowance, the brighter one above the noise). Returns the
 /// comparison of the first render.
 fn default_render_against_reference(name: &str) -> foton::image::Comparison {
     let dir = test_scene(name);
     let loaded = load(&dir.join("scene.xml"), &[]);
     let f1 = render_pm(&loaded, &[], 16, 1);
     let f2 = render_pm(&loaded, &[], 16, 2);
-    let r = reference(&dir);
-    let h = ref_rmse_between_halves(&dir);
-    let (var_ref, var_f) = (h * h / 4.0, cmp(&f1, &f2).rmse.powi(2) / 2.0);
-    let noise_rel = rel_mse_against(&f1, &f2, &r) / 2.0 * (1.0 + var_ref / var_f);
-    let c = cmp(&f1, &r);
-    eprintln!(
-        "{name}: rmse {:.4}, rel_mse {:.5} (noise {noise_rel:.5} + bias allowance {BIAS_REL_MSE}), mean ratio {:.4}",
-        c.rmse, c.rel_mse, c.mean_ratio
-    );
-    assert!(c.rel_mse <= noise_rel + BIAS_REL_MSE, "{name}: rel_mse {} vs noise {noise_rel}", c.rel_mse);
-    // Negative control: the same image 10 % too dark fails the bound.
-    let dark = Image { data: f1.data.iter().map(|&p| p * 0.9).collect(), ..f1.clone() };
-    assert!(cmp(&dark, &r).rel_mse > noise_rel + BIAS_REL_MSE, "{name}: the bound misses a 10 % error");
-    c
+    let judge = Judge::new(&f1, &f2, reference(&dir), ref_rmse_between_halves(&dir), 16, PM_BIAS);
+    judge.assert_passes_and_rejects(name, &f1, &[Fault::Scaled(1.03), Fault::Scaled(0.97)]);
+    cmp(&f1, judge.reference())
 }
 
 #[test]
-fn cornell_spheres_meets_the_targets_at_the_default_settings() {
-    // The targets at 16 spp: RMSE ≤ 0.096 (Mitsuba 0.6's photonmapper with the same
-    // defaults) and the mean within 3 %.
+fn cornell_spheres_matches_its_reference_at_the_default_settings() {
+    // Besides the derived bounds, the RMSE target at 16 spp: 0.096, what Mitsuba 0.6's
+    // photonmapper reaches with the same defaults.
     let c = default_render_against_reference("cornell-spheres");
     assert!(c.rmse <= 0.096, "rmse {}", c.rmse);
-    assert!((c.mean_ratio - 1.0).abs() <= 0.03, "mean ratio {}", c.mean_ratio);
 }
 
 #[test]
-fn cornell_diffuse_matches_its_reference() {
-    let c = default_render_against_reference("cornell-diffuse");
-    assert!((c.mean_ratio - 1.0).abs() <= 0.03, "mean ratio {}", c.mean_ratio);
+fn cornell_diffuse_matches_its_reference_at_the_default_settings() {
+    default_render_against_reference("cornell-diffuse");
+}
+
+/// The relative error of the image mean (over the channels) against the reference, averaged
+/// over two seeds, and its standard error: the larger of the one from 32 × 32 block means of
+/// the two renders' difference (`Judge`) and half the two seeds' spread, which also holds where
+/// few photons correlate errors over more than a block.
+fn mean_bias(dir: &std::path::Path, params: &[(&str, Value)], spp: u32) -> (f64, f64) {
+    let loaded = load(&dir.join("scene.xml"), &[]);
+    let f1 = render_pm(&loaded, params, spp, 1);
+    let f2 = render_pm(&loaded, params, spp, 2);
+    let r = reference(dir);
+    let err = |f: &Image| {
+        let (m, mr) = (f.mean().to_array(), r.mean().to_array());
+        (0..3).map(|c| f64::from(m[c]) / f64::from(mr[c]) - 1.0).sum::<f64>() / 3.0
+    };
+    let (e1, e2) = (err(&f1), err(&f2));
+    let judge = Judge::new(&f1, &f2, r, ref_rmse_between_halves(dir), 32, Allowance::default());
+    // The per-channel standard errors of one render's mean, for the mean of two renders and channels.
+    let batch = judge.relative_se_of_mean().iter().sum::<f64>() / 3.0 / 2f64.sqrt();
+    ((e1 + e2) / 2.0, batch.max((e1 - e2).abs() / 2.0))
 }
 
 #[test]
 fn the_bias_shrinks_with_more_photons() {
-    // b² = MSE − σ_F² − σ_R² (module docs), at 1× and 4× the photons, in the preview where the
-    // map's estimate is seen directly. (Final gathering averages the map's blur over many
-    // gather rays; at test spp its bias is far below the noise.)
-    for (name, gather) in [("cornell-diffuse", false), ("cornell-spheres", false)] {
+    // The boundary bias (see `PM_BIAS`) makes the image mean low, by less with more photons
+    // (smaller disks). With 16× the photons it must shrink by more than 4 standard errors of
+    // the difference, and to less than half, in the preview (the map's estimate seen directly)
+    // and with final gathering (the map seen through one diffuse bounce), on both boxes.
+    // Measured (cornell-diffuse, cornell-spheres): −12.1 % → −2.6 % and −6.1 % → −1.4 % in the
+    // preview (8.3 σ and 4.1 σ), −9.9 % → −2.2 % and −4.2 % → −0.6 % with final gathering
+    // (21 σ and 27 σ). A photon count that were read and ignored would give the same images at
+    // both counts, a drop of 0.
+    for (name, gather, n) in [
+        ("cornell-diffuse", false, 5_000),
+        ("cornell-spheres", false, 5_000),
+        ("cornell-diffuse", true, 2_000),
+        ("cornell-spheres", true, 2_000),
+    ] {
         let dir = test_scene(name);
-        let b2 = |n: i64| {
+        let bias = |n: i64| {
             let params = [
                 ("global_photons", Value::Integer(n)),
                 ("caustic_photons", Value::Integer(n)),
@@ -422,14 +470,21 @@ fn the_bias_shrinks_with_more_photons() {
                 ("global_lookup_radius", Value::Float(1.0)),
                 ("caustic_lookup_radius", Value::Float(1.0)),
             ];
-            let (_, mse, var_f, var_r) = error_parts(&dir, &params, 4);
-            eprintln!("{name} gather={gather} {n} photons: mse {mse:.6} = σ_F² {var_f:.6} + σ_R² {var_r:.6} + b²");
-            (mse, mse - var_f - var_r)
+            mean_bias(&dir, &params, 4)
         };
-        let ((mse1, b1), (mse4, b4)) = (b2(10_000), b2(40_000));
-        eprintln!("{name} gather={gather}: b² {b1:.6} → {b4:.6}");
-        assert!(mse4 < mse1, "{name}: MSE {mse1} → {mse4}");
-        assert!(b4 < b1, "{name}: b² {b1} → {b4}");
+        let ((b1, se1), (b16, se16)) = (bias(n), bias(16 * n));
+        let (drop, se) = (b1.abs() - b16.abs(), se1.hypot(se16));
+        eprintln!(
+            "{name} gather={gather}: mean bias {:+.2} ± {:.2} % at {n} photons, {:+.2} ± {:.2} % at {}: drop {:.1} σ",
+            100.0 * b1,
+            100.0 * se1,
+            100.0 * b16,
+            100.0 * se16,
+            16 * n,
+            drop / se
+        );
+        assert!(drop > 4.0 * se, "{name} gather={gather}: the bias drops by {:.1} σ only", drop / se);
+        assert!(b16.abs() < b1.abs() / 2.0, "{name} gather={gather}: {b1} → {b16}");
     }
 }
 
@@ -448,10 +503,20 @@ fn energy(img: &Image, r: &Image, threshold: f32) -> (f64, f64) {
 
 #[test]
 fn the_caustic_behind_glass_matches_light_tracing() {
-    // The reference was light traced (exact here: the camera sees only the floor). Energy in
-    // the caustic (pixels brighter than 3× the reference's median) and in the whole image
-    // within 5 %. A path tracer finds no caustic at all: a point light behind glass is reached
-    // only by a delta chain that BSDF sampling at the floor cannot hit.
+    // The reference was light traced (exact here: the camera sees only the floor). Compared:
+    // the energy in the caustic (pixels brighter than 3× the reference's median) and in the
+    // whole image, as ratios to the reference's, averaged over four seeds. The caustic map's
+    // noise is shared by many pixels, so the standard error comes from the seeds' spread
+    // (measured over six seeds: the image mean varies by 1.1 % from seed to seed); the
+    // reference's own (its whole noise σ_R = h/2 per value put inside the region, an upper
+    // bound) is 0.02 % and is added.
+    // Allowance: the k-nearest estimate is high where a caustic borders darkness (the sphere's
+    // shadow): there the k photons come from a wide disk that reaches into the caustic.
+    // Measured over six seeds at the default 250 000 caustic photons: +2.7 % in all. Allowed:
+    // +4 %, and 1 % below (RGBE's 2⁻⁸ and the boundary bias). The seeds' noise limits what this
+    // resolves: a caustic 8 % brighter or 10 % darker fails.
+    // A path tracer finds no caustic at all: a point light behind glass is reached only by a
+    // delta chain that BSDF sampling at the floor cannot hit.
     let dir = test_scene("caustic-point-floor");
     let loaded = load(&dir.join("scene.xml"), &[]);
     let r = reference(&dir);
@@ -459,11 +524,32 @@ fn the_caustic_behind_glass_matches_light_tracing() {
     values.sort_by(f32::total_cmp);
     let threshold = 3.0 * values[values.len() / 2];
     let (ref_in, ref_all) = energy(&r, &r, threshold);
-    let f = render_pm(&loaded, &[], 4, 1);
-    let (f_in, f_all) = energy(&f, &r, threshold);
-    eprintln!("caustic: {:.4} of the reference's energy inside, {:.4} in all", f_in / ref_in, f_all / ref_all);
-    assert!((f_in / ref_in - 1.0).abs() < 0.05, "inside {f_in} vs {ref_in}");
-    assert!((f_all / ref_all - 1.0).abs() < 0.05, "all {f_all} vs {ref_all}");
+    let se_ref = ref_rmse_between_halves(&dir) / 2.0 * (3.0 * r.data.len() as f64).sqrt();
+    let ratios: Vec<(f64, f64)> = (1..=4)
+        .map(|seed| {
+            let (i, a) = energy(&render_pm(&loaded, &[], 4, seed), &r, threshold);
+            (i / ref_in, a / ref_all)
+        })
+        .collect();
+    // Mean over the seeds and standard error (foton's and the reference's).
+    let mean_se = |v: Vec<f64>, ref_part: f64| {
+        let n = v.len() as f64;
+        let m = v.iter().sum::<f64>() / n;
+        let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0);
+        (m, (var / n).sqrt().hypot(ref_part))
+    };
+    let inside = mean_se(ratios.iter().map(|r| r.0).collect(), se_ref / ref_in);
+    let all = mean_se(ratios.iter().map(|r| r.1).collect(), se_ref / ref_all);
+    let within = |(x, se): (f64, f64)| x - 1.0 <= 0.04 + 4.0 * se && 1.0 - x <= 0.01 + 4.0 * se;
+    eprintln!(
+        "caustic: {:.4} ± {:.4} of the reference's energy inside, {:.4} ± {:.4} in all",
+        inside.0, inside.1, all.0, all.1
+    );
+    assert!(within(inside) && within(all), "inside {inside:?}, all {all:?}");
+    for scale in [1.08, 0.9] {
+        let faulty = |(x, se): (f64, f64)| (x * scale, se);
+        assert!(!within(faulty(inside)) || !within(faulty(all)), "the caustic ×{scale} passes");
+    }
     let p = render(&loaded, 4, 1);
     let (p_in, _) = energy(&p, &r, threshold);
     eprintln!("path: {:.4} of the caustic's energy", p_in / ref_in);
