@@ -86,16 +86,3 @@ pub fn reference(dir: &Path) -> Image {
 pub fn cmp(a: &Image, b: &Image) -> Comparison {
     compare(a, b).expect("images of the same size")
 }
-
-/// mean over values of (a − b)² / (w² + 0.01): the relative MSE between two images, both
-/// measured against the same denominator image `w` (the reference).
-pub fn rel_mse_against(a: &Image, b: &Image, w: &Image) -> f64 {
-    let mut s = 0.0f64;
-    for ((p, q), r) in a.data.iter().zip(&b.data).zip(&w.data) {
-        for ((x, y), z) in p.to_array().into_iter().zip(q.to_array()).zip(r.to_array()) {
-            let (x, y, z) = (f64::from(x), f64::from(y), f64::from(z));
-            s += (x - y) * (x - y) / (z * z + 0.01);
-        }
-    }
-    s / (a.data.len() * 3) as f64
-}
