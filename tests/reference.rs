@@ -66,8 +66,8 @@ fn mirror_caustic_matches_mitsuba() {
     // caustic, which a path tracer finds only by rare BSDF samples that hit the small light.
     // Those rare samples make block means far from Gaussian: some blocks still lie 13 % below
     // the reference at 2048 spp, by an amount that changes with the seed (the block χ² is 14
-    // and 6 at 256 spp for two seeds). The block check cannot tell noise from a fault here and
-    // is left out; the means and MSE checks stand. At 32 spp the mean's bound was 4.5 %; at
+    // and 6 at 256 spp for two seeds). The block χ² cannot tell noise from a fault here and is
+    // left out; the means, the MSE checks and the pooled block excess MSE stand. At 32 spp the mean's bound was 4.5 %; at
     // 256 spp it is 1.5 %, below the ±2 % faults. The scene is symmetric about the image's
     // vertical axis, so a mirrored image is a right one: the upside-down image stands in.
     let no_blocks = Allowance { blocks: f64::INFINITY, ..Allowance::default() };

@@ -29,7 +29,6 @@
 //!    block means' measured variance to the one independent pixels would give (1 for a box
 //!    filter, about 2–4 for a tent or Gaussian one). Without a fault each z² has mean 1: the
 //!    bound on Σ z² / dof is 1 + 5 √(2/dof), dof the number of blocks times 3.
-//!
 //! 5. **Block excess MSE**: mean over blocks and channels of (F̄ − R̄)² − (v_F + v_R), 0 without
 //!    a fault; bound 4 standard errors of that mean, measured on the untouched render. Where rare
 //!    bright samples make single blocks' variances unreliable (a path-traced caustic) the pooled
@@ -394,6 +393,7 @@ impl Fault {
             (x0..x1).contains(&x) && (y0..y1).contains(&y)
         };
         let mut v: Vec<f32> = (0..r.data.len()).filter(|&i| inside(i)).map(|i| r.data[i].mean()).collect();
+        assert!(!v.is_empty(), "{self}: the rectangle holds no pixel");
         v.sort_by(f32::total_cmp);
         let threshold = 3.0 * v[v.len() / 2];
         (0..r.data.len()).map(|i| inside(i) && r.data[i].mean() > threshold).collect()
