@@ -347,8 +347,8 @@ fn furnaces_are_5_within_their_noise_and_stated_bias() {
     // (from two seeds, `Judge`) plus an allowance for the estimator's known biases:
     // - every photon's flux is stored with an 8-bit mantissa (RGBE), up to 2⁻⁸ off, and in a
     //   furnace every photon has the same flux, so the whole image may be off by that much;
-    // - the cube's edges and corners have the boundary bias (see `PM_BIAS`), which only
-    //   darkens: 2 % below (measured −1.3 %). The sphere has none: the photons within a 3-D
+    // - the cube's edges and corners have the boundary bias (see `PM_BIAS`), which darkens:
+    //   2 % below (measured −1.3 %). The sphere has none: the photons within a 3-D
     //   distance r of a point on a sphere cover a cap of area exactly π r² (Archimedes).
     // The sphere 1 % too bright must fail; the cube, which may be darker, 2 % too bright (+0.7 %
     // from 5) and 3 % too dark must fail.
@@ -374,12 +374,14 @@ fn furnaces_are_5_within_their_noise_and_stated_bias() {
 }
 
 /// The photon mapper's bias allowance at its default settings, on top of the noise of two
-/// seeds. The bias is the boundary bias of density estimation: near an edge or a corner the disk
-/// of radius r reaches past the surface, where no photon lies (or the normal test rejects
-/// them), so the estimate there is low; it never makes an estimate high. Measured at 16 spp
+/// seeds. In these boxes the bias is the boundary bias of density estimation: near an edge or
+/// a corner the disk of radius r reaches past the surface, where no photon lies (or the normal
+/// test rejects them), so the estimate there is low. (Where a bright caustic borders darkness
+/// the k-nearest estimate is high instead, see the caustic-point-floor test; the caustic of
+/// cornell-spheres is too small to show in the mean.) Measured at 16 spp
 /// (32 × 32 block means against the reference): walls 1–2 % low, the ceiling's corners 3–6 %,
 /// one block where a box meets the floor 10 %; the image means are 0.6–1.2 % low per channel
-/// over both boxes and two seeds. Allowed:
+/// over both boxes and two seeds, never high. Allowed:
 /// - the mean: 1.5 % below the reference, nothing above it;
 /// - relative MSE: (4 %)² = 1.6e-3, what a bias of 4 % on every value would add (a bias b
 ///   adds b²/(R² + 0.01) ≤ (b/R)² per value);

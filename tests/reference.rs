@@ -2,12 +2,13 @@
 //!
 //! Each scene is rendered twice with independent seeds and judged by `common::judge` (the
 //! derivation of every bound is there): per-channel means, excess MSE and relative MSE over the
-//! two noise levels, and a χ² over 16 × 16 block means, where the noise falls 16-fold and a
-//! bias does not. `path` is unbiased, so nothing is allowed beyond the noise.
+//! two noise levels, and a χ² and a pooled excess MSE over 16 × 16 block means, where the noise
+//! falls 16-fold and a bias does not. `path` is unbiased, so nothing is allowed beyond the noise.
 //!
 //! The same renders are then judged with faults injected (`judge::STANDARD_FAULTS`: a mirrored
-//! image, a missing π, ±2 %, one channel ±3 %), and each must fail. The sample counts are the
-//! smallest (powers of two) at which every check resolves every fault on that scene.
+//! image, a missing π, ±2 %, one channel ±3 %), and each must fail. The sample counts are chosen
+//! so that each scene passes every check and each fault fails one; where a scene needs more
+//! than 32 spp, its test says why.
 
 mod common;
 use common::judge::{Allowance, Fault, Judge, STANDARD_FAULTS};
