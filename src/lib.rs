@@ -10,6 +10,7 @@ pub mod cli;
 pub mod film;
 pub mod geometry;
 pub mod image;
+pub mod info;
 pub mod integrator;
 pub mod light;
 pub mod math;

@@ -98,6 +98,24 @@ impl Value {
             Value::Transform(_) => "transform",
         }
     }
+
+    /// The value in a few characters, for reports such as `foton info`.
+    #[must_use]
+    pub fn short(&self) -> String {
+        let v3 = |v: &Vec3| format!("({}, {}, {})", v.x, v.y, v.z);
+        match self {
+            Value::Integer(i) => i.to_string(),
+            Value::Float(x) => x.to_string(),
+            Value::Boolean(b) => b.to_string(),
+            Value::String(s) => format!("\"{s}\""),
+            Value::Rgb(c) => format!("rgb ({}, {}, {})", c.r, c.g, c.b),
+            Value::Spectrum(SpectrumValue::Constant(v)) => format!("spectrum {v}"),
+            Value::Spectrum(SpectrumValue::List(w, _)) => format!("spectrum of {} wavelengths", w.len()),
+            Value::Point(p) => v3(p),
+            Value::Vector(v) => v3(v),
+            Value::Transform(_) => "transform".to_string(),
+        }
+    }
 }
 
 #[derive(Debug)]
@@ -280,6 +298,12 @@ impl Props {
             ));
         }
         Ok(c)
+    }
+
+    /// The properties by name and value, in the order they were set, without marking them
+    /// used.
+    pub fn entries(&self) -> impl Iterator<Item = (&str, &Value)> {
+        self.entries.iter().map(|e| (e.name.as_str(), &e.value))
     }
 
     /// Ends the plugin's use of the bag: any property it did not query is an error.

@@ -94,6 +94,26 @@ fn cli_renders_the_shipped_scene_and_compares() {
 }
 
 #[test]
+fn cli_info_describes_a_scene_without_rendering_it() {
+    let dir = std::env::temp_dir().join(format!("foton-cli-info-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-box.xml");
+    let out = foton().arg("info").arg(&scene).current_dir(&dir).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    // The light: 0.5 × 0.5 at radiance 20, Φ = π L A = 15.708 W.
+    for expect in ["shapes      8, 12 triangles", "lights      1, total power (15.708, 15.708, 15.708) W", "memory"] {
+        assert!(text.contains(expect), "missing {expect:?} in\n{text}");
+    }
+    assert!(std::fs::read_dir(&dir).unwrap().next().is_none(), "info writes no file");
+    std::fs::write(dir.join("bad.xml"), "<scene version=\"3.0.0\">\n  <shape type=\"teapot\"/>\n</scene>\n").unwrap();
+    let out = foton().args(["info", "bad.xml"]).current_dir(&dir).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(String::from_utf8_lossy(&out.stderr), "error: bad.xml:2:3: shape plugin 'teapot' is not supported\n");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
 fn cli_reports_errors_with_a_nonzero_status() {
     let dir = std::env::temp_dir().join(format!("foton-cli-err-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

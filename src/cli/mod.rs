@@ -1,4 +1,4 @@
-//! Command-line front end: `foton render`, `foton photons`, `foton compare`.
+//! Command-line front end: `foton render`, `foton photons`, `foton compare`, `foton info`.
 
 use crate::image::{Image, compare};
 use crate::integrator::{self, PhotonMapper, RenderOptions};
@@ -36,6 +36,15 @@ pub enum Command {
         image: PathBuf,
         /// The reference.
         reference: PathBuf,
+    },
+    /// Load a scene and print what it holds (film, camera, integrator, shapes and triangles,
+    /// BSDFs, lights with their power, bounds, memory) without rendering it.
+    Info {
+        /// The scene file.
+        scene: PathBuf,
+        /// Set a scene parameter, overriding its `<default>`: -D name=value (repeatable).
+        #[arg(short = 'D', value_name = "NAME=VALUE")]
+        defines: Vec<String>,
     },
 }
 
@@ -150,6 +159,7 @@ pub fn main() -> i32 {
         Command::Render(args) => render(&args),
         Command::Photons(args) => photons(&args),
         Command::Compare { image, reference } => compare_cmd(&image, &reference),
+        Command::Info { scene, defines } => info(&scene, &defines),
     };
     match result {
         Ok(()) => 0,
@@ -382,6 +392,13 @@ fn parse_param(v: &str) -> Value {
             .or_else(|_| v.parse::<f64>().map(Value::Float))
             .unwrap_or_else(|_| Value::String(v.to_string())),
     }
+}
+
+fn info(scene: &Path, defines: &[String]) -> Result<()> {
+    let loaded = mitsuba::load(scene, &parse_defines(defines)?)?;
+    println!("scene       {}", scene.display());
+    println!("{}", crate::info::SceneInfo(&loaded));
+    Ok(())
 }
 
 fn compare_cmd(image: &Path, reference: &Path) -> Result<()> {
