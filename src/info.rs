@@ -192,6 +192,11 @@ impl fmt::Display for SceneInfo<'_> {
                 Light::Constant { radiance } => {
                     format!("constant  radiance {} (power through the bounding sphere)", rgb(*radiance))
                 }
+                Light::Directional(l) => format!(
+                    "directional along {}: irradiance {} W/m² (power through the bounding sphere's disk)",
+                    point(l.d),
+                    rgb(l.irradiance)
+                ),
             };
             writeln!(f, "  {what}, power {} W", rgb(power(l)))?;
         }

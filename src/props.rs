@@ -265,6 +265,15 @@ impl Props {
         }
     }
 
+    /// A `<vector>` (a `<point>` is accepted too, as Mitsuba does).
+    pub fn get_vector(&self, name: &str, default: Vec3) -> SceneResult<Vec3> {
+        match self.take(name) {
+            None => Ok(default),
+            Some(Entry { value: Value::Vector(v) | Value::Point(v), .. }) => Ok(*v),
+            Some(e) => Err(self.wrong_type(e, "a vector")),
+        }
+    }
+
     /// A transform (`<transform>`), identity by default.
     pub fn get_transform(&self, name: &str) -> SceneResult<Mat4> {
         match self.take(name) {

@@ -170,3 +170,43 @@ fn uniform_environment_on_a_diffuse_sphere() {
     let z = sphere_under_environment(1.02);
     assert!(z.abs() > 4.5, "an environment of 1.02 passes: only {z} standard errors from 0.5");
 }
+
+#[test]
+fn directional_light_on_a_plane() {
+    // Parallel light of irradiance E = 3 at θ = 30° from the floor's normal: L = ρ/π E cos θ
+    // at every floor point, the same whether the direction is given or follows from to_world
+    // (its local +z), and nothing from below the floor. One delta light, direct light only: each
+    // sample gives exactly that, so the pixels equal it to rounding.
+    let floor = Floor { fov: 40.0, res: 64 };
+    let expect = 0.5 / std::f32::consts::PI * 3.0 * 30f32.to_radians().cos();
+    let lights = [
+        r#"<emitter type="directional"><vector name="direction" x="0.5" y="-0.8660254" z="0"/><rgb name="irradiance" value="3"/></emitter>"#,
+        r#"<emitter type="directional"><rgb name="irradiance" value="3"/><transform name="to_world">
+            <lookat origin="0, 0, 0" target="0.5, -0.8660254, 0" up="0, 0, 1"/></transform></emitter>"#,
+    ];
+    for light in lights {
+        let loaded = load_str(&floor.xml(light), "scene.xml", &HashMap::new()).unwrap();
+        let img = render(&loaded, 4, 1);
+        for p in &img.data {
+            assert!((p.g / expect - 1.0).abs() < 1e-5, "{} vs {expect}", p.g);
+        }
+    }
+    let below = r#"<emitter type="directional"><vector name="direction" x="0" y="1" z="0"/></emitter>"#;
+    let img = render(&load_str(&floor.xml(below), "scene.xml", &HashMap::new()).unwrap(), 1, 1);
+    assert!(img.data.iter().all(|p| p.is_black()), "light from below the floor");
+    // Both ways of giving the direction, or a zero one, are errors.
+    for (bad, message) in [
+        (
+            r#"<emitter type="directional"><vector name="direction" x="0" y="-1" z="0"/><transform name="to_world"><rotate x="1" angle="90"/></transform></emitter>"#,
+            "give either 'direction' or 'to_world', not both",
+        ),
+        (
+            r#"<emitter type="directional"><vector name="direction" x="0" y="0" z="0"/></emitter>"#,
+            "finite, non-zero vector",
+        ),
+    ] {
+        let Err(e) = load_str(&floor.xml(bad), "scene.xml", &HashMap::new()) else { panic!("{bad} loaded") };
+        let e = e.to_string();
+        assert!(e.contains(message), "{e}");
+    }
+}

@@ -51,6 +51,7 @@ const LIGHTS: &str = r#"
     <emitter type="spot"> <rgb name="intensity" value="7"/> <float name="cutoff_angle" value="30"/>
         <float name="beam_width" value="10"/> </emitter>
     <emitter type="constant"> <rgb name="radiance" value="0.1, 0.2, 0.3"/> </emitter>
+    <emitter type="directional"> <vector name="direction" x="1" y="-2" z="0.5"/> <rgb name="irradiance" value="0.5, 2, 1"/> </emitter>
     <shape type="sphere"> <float name="radius" value="0.5"/> </shape>
 "#;
 
@@ -137,6 +138,34 @@ fn direct_photons_carry_the_light_power_in_a_closed_box() {
         first[0].flux()
     );
     assert!(traced.caustic.photons.is_empty(), "no specular surface, no caustic photon");
+}
+
+#[test]
+fn a_directional_light_puts_e_cos_theta_a_on_a_floor() {
+    // A floor of area A = 36 under parallel light of irradiance E = 3 at θ = 30° from its
+    // normal receives Φ = E cos θ A = 93.53 W: the photons' first hits must carry that much.
+    // Photons start on the disk of the scene's bounding sphere, so most miss the floor; each
+    // emitted photon adds one term or none, and the standard error of the sum follows.
+    let loaded = scene_with(
+        r#"<shape type="rectangle"> <transform name="to_world"> <scale value="3"/> <rotate x="1" angle="-90"/> </transform>
+               <bsdf type="diffuse"> <rgb name="reflectance" value="0"/> </bsdf> </shape>
+           <emitter type="directional"> <vector name="direction" x="0.5" y="-0.8660254" z="0"/> <rgb name="irradiance" value="3"/> </emitter>"#,
+    );
+    let traced = trace(&loaded.scene, &settings(100_000, 0, 5));
+    let n = traced.global.emitted as f64;
+    let (mut sum, mut sum2) = (0.0, 0.0);
+    for p in traced.global.photons.iter().filter(|p| p.segments == 1) {
+        let phi = f64::from(p.flux().g);
+        sum += phi;
+        sum2 += phi * phi;
+    }
+    let expect = 3.0 * 30f64.to_radians().cos() * 36.0;
+    // Var of the mean over n photons: (Σx²/n − (Σx/n)²)/n; and RGBE's 2⁻⁸ on the common flux.
+    let (mean, se) = (sum / n, ((sum2 / n - (sum / n).powi(2)) / n).sqrt());
+    eprintln!("directional: {mean:.3} ± {se:.3} W on the floor, expected {expect:.3}");
+    assert!((mean - expect).abs() < 4.0 * se + expect / 256.0, "{mean} vs {expect}");
+    // A wrong cosine (cos θ missing) would be 15 % high, far outside.
+    assert!(4.0 * se + expect / 256.0 < 0.05 * expect, "the test resolves a 5 % error");
 }
 
 #[test]

@@ -6,12 +6,16 @@
 //! <emitter type="spot"> <transform name="to_world"> <lookat .../> </transform>
 //!     <rgb name="intensity" value="10"/> <float name="cutoff_angle" value="20"/> <float name="beam_width" value="15"/> </emitter>
 //! <emitter type="constant"> <rgb name="radiance" value="1"/> </emitter>
+//! <emitter type="directional"> <vector name="direction" x="0" y="-1" z="0"/> <rgb name="irradiance" value="3"/> </emitter>
 //! ```
 //! Units as in Mitsuba: area `radiance` in W/(m² sr) leaving the front side only (power π L A);
 //! point and spot `intensity` in W/sr (point power 4π I); constant `radiance` from every
-//! direction.
+//! direction; directional `irradiance` in W/m² on a surface facing it.
 
+mod directional;
 mod small;
+
+pub use directional::Directional;
 
 pub(crate) use small::SmallLight;
 
@@ -53,6 +57,8 @@ pub enum Light {
         /// Radiance.
         radiance: Rgb,
     },
+    /// Parallel light from infinitely far away.
+    Directional(Directional),
 }
 
 /// A photon's start: a ray leaving a light and the flux it carries before the choice of light
@@ -110,6 +116,7 @@ impl Light {
             }
             // Φ = 4π² R² L: radiance L through a sphere of radius R from all directions.
             Light::Constant { radiance } => *radiance * (4.0 * PI * PI * scene_radius * scene_radius),
+            Light::Directional(l) => l.power(scene_radius),
         }
     }
 
@@ -118,7 +125,7 @@ impl Light {
     /// cosine-weighted and point lights uniformly (both exactly ∝ L_e cos, so every photon gets
     /// the light's power), spot lights uniformly inside the cut-off cone, and the environment
     /// from a disk of the scene's bounding sphere (`center`, `radius`) facing a uniform
-    /// direction.
+    /// direction, a directional light from the disk facing its direction.
     #[must_use]
     pub fn sample_emission(
         &self,
@@ -162,6 +169,7 @@ impl Light {
                 let o = center + frame.to_world(Vec3::new(disk.x, disk.y, radius));
                 Some(EmissionSample { o, n: None, d: -w, weight: *radiance * (4.0 * PI * PI * radius * radius) })
             }
+            Light::Directional(l) => Some(l.sample_emission((center, radius), u_pos)),
         }
     }
 
@@ -236,6 +244,7 @@ impl Light {
                     is_delta: false,
                 })
             }
+            Light::Directional(l) => Some(l.sample_li(p)),
         }
     }
 
@@ -251,7 +260,7 @@ impl Light {
                 if cos_l == 0.0 { 0.0 } else { d2 / (cos_l * shapes[*shape as usize].area()) }
             }
             Light::Constant { .. } => INV_FOUR_PI,
-            Light::Point { .. } | Light::Spot { .. } => 0.0,
+            Light::Point { .. } | Light::Spot { .. } | Light::Directional(_) => 0.0,
         }
     }
 }

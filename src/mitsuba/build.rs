@@ -9,7 +9,7 @@ use crate::camera::{Camera, FovAxis};
 use crate::film::Filter;
 use crate::geometry::{Shape, ShapeKind, TriangleMesh};
 use crate::image::ComponentFormat;
-use crate::light::Light;
+use crate::light::{Directional, Light};
 use crate::math::{Mat4, Rgb, Vec3};
 use crate::props::{Location, Props, SceneError, SceneResult};
 use crate::scene::{FilmSettings, Scene};
@@ -398,6 +398,26 @@ impl<'a> Builder<'a> {
                 }
             }
             "constant" => Light::Constant { radiance: props.get_color("radiance", Rgb::ONE, SpectrumUse::Emission)? },
+            "directional" => {
+                let irradiance = props.get_color("irradiance", Rgb::ONE, SpectrumUse::Emission)?;
+                if props.has("direction") && props.has("to_world") {
+                    return Err(props.error("direction", "give either 'direction' or 'to_world', not both"));
+                }
+                // Along the local +z of to_world (Mitsuba 3), or the given direction.
+                let d = if props.has("direction") {
+                    props.get_vector("direction", Vec3::Z)?
+                } else {
+                    props.get_transform("to_world")?.transform_vector3(Vec3::Z)
+                };
+                let len = d.length();
+                if !(len > 0.0 && len.is_finite()) {
+                    return Err(props.invalid(
+                        if props.has("direction") { "direction" } else { "to_world" },
+                        "the light's direction must be a finite, non-zero vector",
+                    ));
+                }
+                Light::Directional(Directional { d: d / len, irradiance })
+            }
             _ => return Err(unsupported(e)),
         };
         props.finish()?;

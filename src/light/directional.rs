@@ -1,0 +1,68 @@
+//! A directional light (`directional`): parallel light from infinitely far away, of
+//! irradiance E on a surface facing it.
+//!
+//! ```xml
+//! <emitter type="directional"> <vector name="direction" x="0" y="-1" z="0"/> <rgb name="irradiance" value="3"/> </emitter>
+//! ```
+//! or, instead of `direction`, a `to_world` transform along whose local +z the light travels
+//! (Mitsuba 3). Its power is what crosses the scene: Φ = E π R² through the disk of the scene's
+//! bounding sphere (radius R) facing it, which is also where its photons start.
+
+use super::{EmissionSample, LightSample};
+use crate::math::{Frame, PI, Rgb, Vec2, Vec3, warp};
+
+/// Parallel light travelling along `d`.
+#[derive(Clone, Copy, Debug)]
+pub struct Directional {
+    /// Unit direction of travel.
+    pub d: Vec3,
+    /// Irradiance E (W/m²) on a surface facing the light.
+    pub irradiance: Rgb,
+}
+
+impl Directional {
+    /// Φ = E π R² for a scene of bounding radius R.
+    #[must_use]
+    pub fn power(&self, scene_radius: f32) -> Rgb {
+        self.irradiance * (PI * scene_radius * scene_radius)
+    }
+
+    /// The light arriving at any point from −d: E, a delta in direction.
+    #[must_use]
+    pub fn sample_li(&self, p: Vec3) -> LightSample {
+        let wi = -self.d;
+        LightSample { wi, p: p + wi, n: None, distance: f32::INFINITY, li: self.irradiance, pdf: 1.0, is_delta: true }
+    }
+
+    /// A photon leaving a uniform point of the disk of radius R facing d, outside the bounding
+    /// sphere (`center`, `radius`): p_x = 1/(π R²), so it carries E π R².
+    #[must_use]
+    pub fn sample_emission(&self, (center, radius): (Vec3, f32), u_pos: Vec2) -> EmissionSample {
+        let frame = Frame::from_normal(self.d);
+        let disk = warp::square_to_uniform_disk_concentric(u_pos) * radius;
+        let o = center + frame.to_world(Vec3::new(disk.x, disk.y, -radius));
+        EmissionSample { o, n: None, d: self.d, weight: self.power(radius) }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn photons_start_outside_the_scene_and_cross_it() {
+        let light = Directional { d: Vec3::new(1.0, -2.0, 0.5).normalize(), irradiance: Rgb::new(1.0, 2.0, 3.0) };
+        let (center, radius) = (Vec3::new(1.0, 2.0, 3.0), 2.0);
+        for u in [Vec2::new(0.1, 0.9), Vec2::new(0.5, 0.5), Vec2::new(0.99, 0.01)] {
+            let e = light.sample_emission((center, radius), u);
+            // On the plane one radius before the centre, within the disk.
+            let rel = e.o - center;
+            assert!((rel.dot(light.d) + radius).abs() < 1e-5, "{rel:?}");
+            assert!((rel + light.d * radius).length() <= radius * (1.0 + 1e-5));
+            assert_eq!(e.d, light.d);
+            assert!((e.weight.b - 3.0 * PI * 4.0).abs() < 1e-4);
+        }
+        let s = light.sample_li(Vec3::ZERO);
+        assert!(s.is_delta && s.distance.is_infinite() && (s.wi + light.d).length() < 1e-6);
+    }
+}
