@@ -1,9 +1,9 @@
 //! Stage 2b: instantiate the plugins of the element tree into a [`Scene`].
 
 use super::Loaded;
-use super::mesh;
 use super::values::{VALUE_TAGS, parse_value};
 use super::xml::Element;
+use super::{mesh, ply};
 use crate::bsdf::{Bsdf, Conductor, Dielectric, Diffuse, ThinDielectric, ior};
 use crate::camera::{Camera, FovAxis};
 use crate::film::Filter;
@@ -284,16 +284,22 @@ impl<'a> Builder<'a> {
         let to_world = props.get_transform("to_world")?;
         let flip_normals = props.get_bool("flip_normals", false)?;
         let kind = match props.plugin.as_str() {
-            "obj" => {
+            "obj" | "ply" => {
                 let filename = props.get_string("filename", "")?;
                 if filename.is_empty() {
-                    return Err(SceneError::new(&e.loc, "shape 'obj' needs the string 'filename'"));
+                    return Err(SceneError::new(
+                        &e.loc,
+                        format!("shape '{}' needs the string 'filename'", props.plugin),
+                    ));
                 }
                 let face_normals = props.get_bool("face_normals", false)?;
-                let flip_tex = props.get_bool("flip_tex_coords", true)?;
                 let path = e.dir.join(&filename);
-                let mut m = mesh::read_obj(&path, flip_tex)
-                    .map_err(|msg| props.error("filename", format!("{filename}: {msg}")))?;
+                let read = if props.plugin == "obj" {
+                    mesh::read_obj(&path, props.get_bool("flip_tex_coords", true)?)
+                } else {
+                    ply::read_ply(&path)
+                };
+                let mut m = read.map_err(|msg| props.error("filename", format!("{filename}: {msg}")))?;
                 if face_normals {
                     m.normals.clear();
                 } else if m.normals.is_empty() {

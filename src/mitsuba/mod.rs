@@ -9,6 +9,7 @@
 
 mod build;
 mod mesh;
+mod ply;
 pub mod values;
 pub mod xml;
 

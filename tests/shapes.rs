@@ -1,0 +1,102 @@
+//! Mesh files: a PLY file renders as the built-in shape it describes, and a broken one is
+//! refused with the place of the `filename` that names it.
+
+mod common;
+use common::render;
+use foton::mitsuba;
+use std::collections::HashMap;
+
+/// A scene with `shape` under a small area light, seen from above.
+fn scene(shape: &str) -> String {
+    format!(
+        r#"<scene version="3.0.0">
+    <integrator type="path"/>
+    <sensor type="perspective"> <float name="fov" value="60"/>
+        <transform name="to_world"> <lookat origin="0.3, 0.4, 3" target="0, 0, 0" up="0, 1, 0"/> </transform>
+        <film type="hdrfilm"> <integer name="width" value="32"/> <integer name="height" value="32"/> </film> </sensor>
+    {shape}
+    <shape type="sphere"> <point name="center" x="0" y="0" z="2.5"/> <float name="radius" value="0.2"/>
+        <emitter type="area"> <rgb name="radiance" value="10"/> </emitter> </shape>
+</scene>"#
+    )
+}
+
+/// Mitsuba's `rectangle` ([−1, 1]² in z = 0, one quad) as a PLY file in `format`.
+fn rectangle_ply(format: &str) -> Vec<u8> {
+    let corners = [[-1.0f32, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]];
+    let mut out = format!(
+        "ply\nformat {format} 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n\
+         property float u\nproperty float v\nelement face 1\nproperty list uchar uint vertex_indices\nend_header\n"
+    )
+    .into_bytes();
+    let uv = |c: [f32; 2]| [(c[0] + 1.0) / 2.0, (c[1] + 1.0) / 2.0];
+    if format == "ascii" {
+        for c in corners {
+            let [u, v] = uv(c);
+            out.extend(format!("{} {} 0 {u} {v}\n", c[0], c[1]).bytes());
+        }
+        out.extend(b"4 0 1 2 3\n");
+    } else {
+        let big = format == "binary_big_endian";
+        // Little-endian bytes, reversed for big endian.
+        let put = |out: &mut Vec<u8>, mut b: [u8; 4]| {
+            if big {
+                b.reverse();
+            }
+            out.extend(b);
+        };
+        for c in corners {
+            let [u, v] = uv(c);
+            for x in [c[0], c[1], 0.0, u, v] {
+                put(&mut out, x.to_le_bytes());
+            }
+        }
+        out.push(4);
+        for i in 0u32..4 {
+            put(&mut out, i.to_le_bytes());
+        }
+    }
+    out
+}
+
+#[test]
+fn a_ply_quad_renders_as_the_built_in_rectangle() {
+    let dir = std::env::temp_dir().join(format!("foton-shapes-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let load = |xml: &str| {
+        std::fs::write(dir.join("scene.xml"), xml).unwrap();
+        mitsuba::load(&dir.join("scene.xml"), &HashMap::new()).unwrap_or_else(|e| panic!("{e}"))
+    };
+    let transform = r#"<transform name="to_world"> <rotate x="1" angle="-30"/> </transform> <bsdf type="diffuse"/>"#;
+    let expect = render(&load(&scene(&format!(r#"<shape type="rectangle"> {transform} </shape>"#))), 4, 1);
+    for format in ["ascii", "binary_little_endian", "binary_big_endian"] {
+        std::fs::write(dir.join("quad.ply"), rectangle_ply(format)).unwrap();
+        // Flat shading as the rectangle has: face normals.
+        let shape = format!(
+            r#"<shape type="ply"> <string name="filename" value="quad.ply"/> <boolean name="face_normals" value="true"/> {transform} </shape>"#
+        );
+        let img = render(&load(&scene(&shape)), 4, 1);
+        assert!(img.mean().mean() > 0.01, "{format}: the quad is lit");
+        assert!(img == expect, "{format}: the PLY quad renders differently from the rectangle");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_broken_ply_file_is_refused_where_it_is_named() {
+    let dir = std::env::temp_dir().join(format!("foton-shapes-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut bytes = rectangle_ply("binary_little_endian");
+    bytes.truncate(bytes.len() - 2);
+    std::fs::write(dir.join("quad.ply"), bytes).unwrap();
+    let xml = scene(r#"<shape type="ply"> <string name="filename" value="quad.ply"/> </shape>"#);
+    std::fs::write(dir.join("scene.xml"), &xml).unwrap();
+    let Err(e) = mitsuba::load(&dir.join("scene.xml"), &HashMap::new()) else { panic!("a truncated PLY file loaded") };
+    let e = e.to_string();
+    assert!(e.ends_with("scene.xml:6:24: shape 'ply': quad.ply: the file ends early"), "{e}");
+    let missing = scene(r#"<shape type="ply"> <string name="filename" value="none.ply"/> </shape>"#);
+    std::fs::write(dir.join("scene.xml"), &missing).unwrap();
+    let Err(e) = mitsuba::load(&dir.join("scene.xml"), &HashMap::new()) else { panic!("a missing PLY file loaded") };
+    assert!(e.to_string().contains("none.ply: cannot read"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
