@@ -374,7 +374,10 @@ mod tests {
             (good[..good.len() - 6].to_vec(), "ends early"),
             (binary(false)[..binary(false).len() - 3].to_vec(), "ends early"),
             // A huge element of no properties holds nothing; the vertices are still missing.
-            (text.replace("element vertex 5", "element dummy 1000000000000000000\nelement vertex 9").into_bytes(), "ends early"),
+            (
+                text.replace("element vertex 5", "element dummy 1000000000000000000\nelement vertex 9").into_bytes(),
+                "ends early",
+            ),
         ];
         for (bytes, expect) in cases {
             let e = parse(&bytes).err().unwrap_or_else(|| panic!("parsed: expected {expect:?}"));
