@@ -100,3 +100,26 @@ fn a_broken_ply_file_is_refused_where_it_is_named() {
     assert!(e.to_string().contains("none.ply: cannot read"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn the_meshes_of_a_serialized_file_load_by_index() {
+    // Mitsuba's material-preview object (three meshes in version 3 of the format): the counts
+    // are those its file declares, and a fourth index is refused.
+    let Some(dir) = common::shared_scene("mitsuba-matpreview") else { return };
+    let file = dir.join("matpreview.serialized");
+    let shape = |index: i64| {
+        format!(
+            r#"<shape type="serialized"> <string name="filename" value="{}"/> <integer name="shape_index" value="{index}"/> </shape>"#,
+            file.display()
+        )
+    };
+    for (index, triangles) in [(0, 512), (1, 3936), (2, 57_152)] {
+        let loaded =
+            mitsuba::load_str(&scene(&shape(index)), "scene.xml", &HashMap::new()).unwrap_or_else(|e| panic!("{e}"));
+        let foton::geometry::ShapeKind::Mesh(m) = &loaded.scene.shapes[0].kind else { panic!("not a mesh") };
+        assert_eq!(m.indices.len(), triangles, "mesh {index}");
+        assert_eq!(m.normals.len(), m.positions.len(), "mesh {index}: normals read or computed");
+    }
+    let Err(e) = mitsuba::load_str(&scene(&shape(3)), "scene.xml", &HashMap::new()) else { panic!("index 3 loaded") };
+    assert!(e.to_string().contains("shape_index 3 is out of range: the file holds 3 meshes"), "{e}");
+}

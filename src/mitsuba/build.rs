@@ -3,7 +3,7 @@
 use super::Loaded;
 use super::values::{VALUE_TAGS, parse_value};
 use super::xml::Element;
-use super::{mesh, ply};
+use super::{mesh, ply, serialized};
 use crate::bsdf::{Bsdf, Conductor, Dielectric, Diffuse, ThinDielectric, ior};
 use crate::camera::{Camera, FovAxis};
 use crate::film::Filter;
@@ -284,7 +284,7 @@ impl<'a> Builder<'a> {
         let to_world = props.get_transform("to_world")?;
         let flip_normals = props.get_bool("flip_normals", false)?;
         let kind = match props.plugin.as_str() {
-            "obj" | "ply" => {
+            "obj" | "ply" | "serialized" => {
                 let filename = props.get_string("filename", "")?;
                 if filename.is_empty() {
                     return Err(SceneError::new(
@@ -294,13 +294,19 @@ impl<'a> Builder<'a> {
                 }
                 let face_normals = props.get_bool("face_normals", false)?;
                 let path = e.dir.join(&filename);
-                let read = if props.plugin == "obj" {
-                    mesh::read_obj(&path, props.get_bool("flip_tex_coords", true)?)
-                } else {
-                    ply::read_ply(&path)
+                let read = match props.plugin.as_str() {
+                    "obj" => mesh::read_obj(&path, props.get_bool("flip_tex_coords", true)?).map(|m| (m, false)),
+                    "ply" => ply::read_ply(&path).map(|m| (m, false)),
+                    _ => {
+                        let index = props.get_int("shape_index", 0)?;
+                        let index = usize::try_from(index)
+                            .map_err(|_| props.invalid("shape_index", format!("must be 0 or more, not {index}")))?;
+                        serialized::read_serialized(&path, index).map(|s| (s.mesh, s.face_normals))
+                    }
                 };
-                let mut m = read.map_err(|msg| props.error("filename", format!("{filename}: {msg}")))?;
-                if face_normals {
+                let (mut m, file_face_normals) =
+                    read.map_err(|msg| props.error("filename", format!("{filename}: {msg}")))?;
+                if face_normals || file_face_normals {
                     m.normals.clear();
                 } else if m.normals.is_empty() {
                     m.recompute_vertex_normals();

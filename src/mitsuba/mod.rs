@@ -10,6 +10,7 @@
 mod build;
 mod mesh;
 mod ply;
+mod serialized;
 pub mod values;
 pub mod xml;
 
