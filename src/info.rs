@@ -49,8 +49,8 @@ fn rgb(c: Rgb) -> String {
     format!("({}, {}, {})", num(c.r), num(c.g), num(c.b))
 }
 
-/// A point as "(x, y, z)", each to 5 significant digits.
-fn point(p: crate::math::Vec3) -> String {
+/// A point or direction as "(x, y, z)", each to 5 significant digits.
+fn triple(p: crate::math::Vec3) -> String {
     format!("({}, {}, {})", num(p.x), num(p.y), num(p.z))
 }
 
@@ -89,7 +89,7 @@ fn bsdf_kind(b: &Bsdf) -> &'static str {
 fn shape(s: &Shape) -> String {
     match &s.kind {
         ShapeKind::Mesh(m) => format!("mesh of {} triangles", m.indices.len()),
-        ShapeKind::Sphere { center, radius } => format!("sphere, centre {}, radius {}", point(*center), num(*radius)),
+        ShapeKind::Sphere { center, radius } => format!("sphere, centre {}, radius {}", triple(*center), num(*radius)),
         ShapeKind::Disk { .. } => "disk".to_string(),
     }
 }
@@ -130,7 +130,7 @@ impl fmt::Display for SceneInfo<'_> {
             scene.spp,
             scene.seed
         )?;
-        writeln!(f, "camera      perspective at {}", point(scene.camera.origin))?;
+        writeln!(f, "camera      perspective at {}", triple(scene.camera.origin))?;
         let mut line = format!("integrator  {}", props.plugin);
         let params: Vec<String> = props.entries().map(|(n, v)| format!("{n} = {}", v.short())).collect();
         if !params.is_empty() {
@@ -181,7 +181,7 @@ impl fmt::Display for SceneInfo<'_> {
                     )
                 }
                 Light::Point { position, intensity } => {
-                    format!("point     at {}: intensity {} W/sr", point(*position), rgb(*intensity))
+                    format!("point     at {}: intensity {} W/sr", triple(*position), rgb(*intensity))
                 }
                 Light::Spot { intensity, cutoff, beam_width, .. } => format!(
                     "spot      intensity {} W/sr, cutoff {}°, beam width {}°",
@@ -194,7 +194,7 @@ impl fmt::Display for SceneInfo<'_> {
                 }
                 Light::Directional(l) => format!(
                     "directional along {}: irradiance {} W/m² (power through the bounding sphere's disk)",
-                    point(l.d),
+                    triple(l.d),
                     rgb(l.irradiance)
                 ),
             };
@@ -202,7 +202,7 @@ impl fmt::Display for SceneInfo<'_> {
         }
 
         let b = scene.bounds();
-        writeln!(f, "bounds      {} to {}, bounding sphere radius {}", point(b.min), point(b.max), num(radius))?;
+        writeln!(f, "bounds      {} to {}, bounding sphere radius {}", triple(b.min), triple(b.max), num(radius))?;
         let meshes: usize = scene.shapes.iter().map(mesh_bytes).sum();
         write!(
             f,

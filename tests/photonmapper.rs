@@ -261,10 +261,7 @@ fn estimate_stats(map: &PhotonMap, q: &Lookup, m: usize) -> (f64, f64) {
             f64::from(map.irradiance(p, Vec3::Z, q, &mut nb).g)
         })
         .collect();
-    let n = v.len() as f64;
-    let mean = v.iter().sum::<f64>() / n;
-    let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
-    (mean, (var / n).sqrt())
+    mean_and_se(&v)
 }
 
 #[test]
@@ -316,10 +313,7 @@ fn the_estimate_with_the_kth_photon_kept_is_rejected() {
         .collect();
     let stats = |keep_kth: bool, nb: &mut Neighbours| {
         let v: Vec<f64> = points.iter().map(|&p| box_estimate(&map, p, &q, nb, keep_kth) / density).collect();
-        let m = v.len() as f64;
-        let mean = v.iter().sum::<f64>() / m;
-        let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (m - 1.0);
-        (mean, (var / m).sqrt())
+        mean_and_se(&v)
     };
     // The sum above is the library's: the same value as `irradiance` at every point.
     for &p in &points[..200] {
@@ -564,10 +558,8 @@ fn the_caustic_behind_glass_matches_light_tracing() {
         .collect();
     // Mean over the seeds and standard error (foton's and the reference's).
     let mean_se = |v: Vec<f64>, ref_part: f64| {
-        let n = v.len() as f64;
-        let m = v.iter().sum::<f64>() / n;
-        let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0);
-        (m, (var / n).sqrt().hypot(ref_part))
+        let (m, se) = mean_and_se(&v);
+        (m, se.hypot(ref_part))
     };
     let inside = mean_se(ratios.iter().map(|r| r.0).collect(), se_ref / ref_in);
     let all = mean_se(ratios.iter().map(|r| r.1).collect(), se_ref / ref_all);

@@ -9,7 +9,7 @@
 //! bounding sphere (radius R) facing it, which is also where its photons start.
 
 use super::{EmissionSample, LightSample};
-use crate::math::{Frame, PI, Rgb, Vec2, Vec3, warp};
+use crate::math::{PI, Rgb, Vec2, Vec3};
 
 /// Parallel light travelling along `d`.
 #[derive(Clone, Copy, Debug)]
@@ -38,9 +38,7 @@ impl Directional {
     /// sphere (`center`, `radius`): p_x = 1/(π R²), so it carries E π R².
     #[must_use]
     pub fn sample_emission(&self, (center, radius): (Vec3, f32), u_pos: Vec2) -> EmissionSample {
-        let frame = Frame::from_normal(self.d);
-        let disk = warp::square_to_uniform_disk_concentric(u_pos) * radius;
-        let o = center + frame.to_world(Vec3::new(disk.x, disk.y, -radius));
+        let o = super::facing_disk_point((center, radius), -self.d, u_pos);
         EmissionSample { o, n: None, d: self.d, weight: self.power(radius) }
     }
 }

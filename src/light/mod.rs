@@ -164,9 +164,7 @@ impl Light {
             Light::Constant { radiance } => {
                 // Towards −w from a disk of radius R facing it: p_ω = 1/(4π), p_x = 1/(πR²).
                 let w = warp::square_to_uniform_sphere(u_dir);
-                let frame = Frame::from_normal(w);
-                let disk = warp::square_to_uniform_disk_concentric(u_pos) * radius;
-                let o = center + frame.to_world(Vec3::new(disk.x, disk.y, radius));
+                let o = facing_disk_point((center, radius), w, u_pos);
                 Some(EmissionSample { o, n: None, d: -w, weight: *radiance * (4.0 * PI * PI * radius * radius) })
             }
             Light::Directional(l) => Some(l.sample_emission((center, radius), u_pos)),
@@ -263,6 +261,15 @@ impl Light {
             Light::Point { .. } | Light::Spot { .. } | Light::Directional(_) => 0.0,
         }
     }
+}
+
+/// A uniform point (from `u`) of the disk of radius R centred at `center` + R n and
+/// perpendicular to n: where light from infinitely far away in direction n enters the bounding
+/// sphere (`center`, R).
+#[must_use]
+pub(crate) fn facing_disk_point((center, radius): (Vec3, f32), n: Vec3, u: Vec2) -> Vec3 {
+    let disk = warp::square_to_uniform_disk_concentric(u) * radius;
+    center + Frame::from_normal(n).to_world(Vec3::new(disk.x, disk.y, radius))
 }
 
 /// The incident light at `p` from the point `s` of an area light of radiance `radiance`

@@ -134,10 +134,7 @@ impl Blocks {
     /// means of the pixels' channel means (batch means).
     fn mean_se(self, term: impl Fn(u32, u32) -> [f64; 3]) -> (f64, f64) {
         let m: Vec<f64> = self.means(term).iter().map(|s| (s[0] + s[1] + s[2]) / 3.0).collect();
-        let n = m.len() as f64;
-        let mean = m.iter().sum::<f64>() / n;
-        let var = m.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
-        (mean, (var / n).sqrt())
+        super::mean_and_se(&m)
     }
 }
 
@@ -224,12 +221,7 @@ impl Judge {
             (foton + var_ref * var_f_c[c] / var_f / n).sqrt()
         });
         let block_terms = |f: &Image| block_excess_terms(blocks, f, &r, &block_var);
-        let se_block_mse = {
-            let t = block_terms(f1);
-            let n = t.len() as f64;
-            let mean = t.iter().sum::<f64>() / n;
-            (t.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt()
-        };
+        let se_block_mse = super::mean_and_se(&block_terms(f1)).1;
         Judge {
             r,
             blocks,

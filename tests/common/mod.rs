@@ -86,3 +86,11 @@ pub fn reference(dir: &Path) -> Image {
 pub fn cmp(a: &Image, b: &Image) -> Comparison {
     compare(a, b).expect("images of the same size")
 }
+
+/// The mean of `v` and its standard error, from the sample variance (n − 1).
+pub fn mean_and_se(v: &[f64]) -> (f64, f64) {
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    (mean, (var / n).sqrt())
+}
