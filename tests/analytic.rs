@@ -7,7 +7,7 @@
 //! Tolerances: one sample of the furnace has a standard deviation of about 3.1 (from the
 //! reference's rmse_between_halves 0.196 at 1024 spp: σ₁ = 0.196/2 · √1024). The image mean
 //! over 65 536 pixels at s spp then has a standard error of 3.1/√(65 536 s) — 0.003 at 16 spp,
-//! 0.06 % of 5 — so the 1 % bound is loose and a 0.24 % bias (Mitsuba's on spheres)
+//! 0.06 % of 5 — so a 1 % bound is loose and a 0.24 % bias (Mitsuba's on spheres)
 //! is still resolved by the tighter 5σ check below.
 
 mod common;
