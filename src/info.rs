@@ -19,7 +19,6 @@
 //! memory      meshes 0.6 KiB, BVH and its primitive arrays 1.3 KiB
 //! ```
 
-use crate::bsdf::Bsdf;
 use crate::film::Filter;
 use crate::geometry::{Shape, ShapeKind};
 use crate::image::ComponentFormat;
@@ -60,28 +59,6 @@ fn bytes(n: usize) -> String {
         format!("{:.1} KiB", n as f64 / 1024.0)
     } else {
         format!("{:.1} MiB", n as f64 / (1 << 20) as f64)
-    }
-}
-
-/// The BSDF's plugin name and its parameters in short.
-fn bsdf(b: &Bsdf) -> String {
-    match b {
-        Bsdf::Diffuse(d) => format!("diffuse, reflectance {}", rgb(d.reflectance)),
-        Bsdf::Conductor(c) => format!("conductor, eta {}, k {}", rgb(c.eta), rgb(c.k)),
-        Bsdf::Dielectric(d) => format!("dielectric, eta {}", d.eta),
-        Bsdf::ThinDielectric(d) => format!("thindielectric, eta {}", d.eta),
-        Bsdf::TwoSided(pair) => format!("twosided [{}] [{}]", bsdf(&pair[0]), bsdf(&pair[1])),
-    }
-}
-
-/// The kind of a BSDF, for counting.
-fn bsdf_kind(b: &Bsdf) -> &'static str {
-    match b {
-        Bsdf::Diffuse(_) => "diffuse",
-        Bsdf::Conductor(_) => "conductor",
-        Bsdf::Dielectric(_) => "dielectric",
-        Bsdf::ThinDielectric(_) => "thindielectric",
-        Bsdf::TwoSided(_) => "twosided",
     }
 }
 
@@ -154,12 +131,12 @@ impl fmt::Display for SceneInfo<'_> {
 
         let mut kinds: BTreeMap<&str, usize> = BTreeMap::new();
         for b in &scene.bsdfs {
-            *kinds.entry(bsdf_kind(b)).or_default() += 1;
+            *kinds.entry(b.kind()).or_default() += 1;
         }
         let kinds: Vec<String> = kinds.iter().map(|(k, n)| format!("{n} {k}")).collect();
         writeln!(f, "bsdfs       {} ({})", scene.bsdfs.len(), kinds.join(", "))?;
         for (i, b) in scene.bsdfs.iter().enumerate().take(LIST_AT_MOST) {
-            writeln!(f, "  {i:<4}      {}", bsdf(b))?;
+            writeln!(f, "  {i:<4}      {}", b.describe())?;
         }
         if scene.bsdfs.len() > LIST_AT_MOST {
             writeln!(f, "  … and {} more", scene.bsdfs.len() - LIST_AT_MOST)?;

@@ -5,6 +5,7 @@
 //! (Mitsuba's unqueried-property check, pbrt's `ReportUnused`). A getter given the wrong type
 //! is an error naming the property's own file:line:col.
 
+use crate::bsdf::Bsdf;
 use crate::math::{Mat4, Rgb, Vec3};
 use crate::spectrum::{SpectrumUse, constant_spectrum_to_rgb, spectrum_to_rgb};
 use std::cell::Cell;
@@ -126,6 +127,31 @@ struct Entry {
     used: Cell<bool>,
 }
 
+/// An object nested in a plugin and already built by the loader: the plugin reads it from
+/// the bag as it reads its values (Mitsuba's `Properties::objects`).
+#[derive(Clone, Debug)]
+pub enum Object {
+    /// A nested `<bsdf>` or a `<ref>` to one.
+    Bsdf(Bsdf),
+}
+
+impl Object {
+    /// The XML tag of this kind of object.
+    #[must_use]
+    pub fn tag(&self) -> &'static str {
+        match self {
+            Object::Bsdf(_) => "bsdf",
+        }
+    }
+}
+
+#[derive(Debug)]
+struct ObjectEntry {
+    object: Object,
+    loc: Location,
+    used: Cell<bool>,
+}
+
 /// The properties of one plugin instance, e.g. `<bsdf type="diffuse">`.
 #[derive(Debug)]
 pub struct Props {
@@ -136,13 +162,14 @@ pub struct Props {
     /// Where the plugin was declared.
     pub loc: Location,
     entries: Vec<Entry>,
+    objects: Vec<ObjectEntry>,
 }
 
 impl Props {
     /// An empty bag for `<class type="plugin">` at `loc`.
     #[must_use]
     pub fn new(class: &str, plugin: &str, loc: Location) -> Props {
-        Props { class: class.into(), plugin: plugin.into(), loc, entries: Vec::new() }
+        Props { class: class.into(), plugin: plugin.into(), loc, entries: Vec::new(), objects: Vec::new() }
     }
 
     /// Adds a property; a second one with the same name is an error.
@@ -152,6 +179,11 @@ impl Props {
         }
         self.entries.push(Entry { name: name.into(), value, loc, used: Cell::new(false) });
         Ok(())
+    }
+
+    /// Adds a nested object, after those added before it.
+    pub fn insert_object(&mut self, object: Object, loc: Location) {
+        self.objects.push(ObjectEntry { object, loc, used: Cell::new(false) });
     }
 
     /// Sets a property, replacing any value it had (the command line's `-p`).
@@ -309,20 +341,45 @@ impl Props {
         Ok(c)
     }
 
+    /// The nested BSDFs in the order they were written, with their locations (marks them used).
+    #[must_use]
+    pub fn bsdfs(&self) -> Vec<(&Bsdf, &Location)> {
+        let mut out = Vec::new();
+        for o in &self.objects {
+            let Object::Bsdf(b) = &o.object;
+            o.used.set(true);
+            out.push((b, &o.loc));
+        }
+        out
+    }
+
     /// The properties by name and value, in the order they were set, without marking them
     /// used.
     pub fn entries(&self) -> impl Iterator<Item = (&str, &Value)> {
         self.entries.iter().map(|e| (e.name.as_str(), &e.value))
     }
 
-    /// Ends the plugin's use of the bag: any property it did not query is an error.
+    /// Ends the plugin's use of the bag: any property or nested object it did not query is an
+    /// error.
     pub fn finish(&self) -> SceneResult<()> {
-        match self.entries.iter().find(|e| !e.used.get()) {
-            None => Ok(()),
-            Some(e) => Err(SceneError::new(
+        if let Some(e) = self.entries.iter().find(|e| !e.used.get()) {
+            return Err(SceneError::new(
                 &e.loc,
                 format!("unused parameter '{}' ({}) in {} '{}'", e.name, e.value.type_name(), self.class, self.plugin),
+            ));
+        }
+        match self.objects.iter().find(|o| !o.used.get()) {
+            None => Ok(()),
+            Some(o) => Err(SceneError::new(
+                &o.loc,
+                format!("{} '{}' cannot contain a <{}>", self.class, self.plugin, o.object.tag()),
             )),
         }
+    }
+
+    /// The error for a plugin type that foton does not have.
+    #[must_use]
+    pub fn unsupported(&self) -> SceneError {
+        SceneError::new(&self.loc, format!("{} plugin '{}' is not supported", self.class, self.plugin))
     }
 }

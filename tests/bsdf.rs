@@ -1,7 +1,9 @@
 //! BSDFs: closed forms, sampling against the pdf by a χ² test, and energy (white furnace).
 
 use foton::bsdf::fresnel::fresnel_dielectric;
-use foton::bsdf::{Bsdf, Conductor, Dielectric, Diffuse, DiffuseSides, Lobe, ThinDielectric, TransportMode, ior};
+use foton::bsdf::{
+    Bsdf, Conductor, Dielectric, Diffuse, DiffuseSides, Lobe, ThinDielectric, TransportMode, TwoSided, ior,
+};
 use foton::math::{INV_PI, PI, Rgb, Vec2, Vec3};
 use foton::sampler::Sampler;
 
@@ -36,7 +38,7 @@ fn diffuse_eval_is_albedo_over_pi_times_cosine_and_one_sided() {
 
 #[test]
 fn twosided_uses_the_back_bsdf_from_below() {
-    let b = Bsdf::TwoSided(Box::new([diffuse(0.2), diffuse(0.6)]));
+    let b = Bsdf::TwoSided(TwoSided::new(diffuse(0.2), diffuse(0.6)));
     let (wo, wi) = (dir(30.0, 0.0), dir(45.0, 90.0));
     let flip = |v: Vec3| Vec3::new(v.x, v.y, -v.z);
     let front = b.eval(wo, wi, TransportMode::Radiance).r;
@@ -52,12 +54,12 @@ fn diffuse_sides_are_bitwise_the_bsdf_they_come_from() {
     // The batched path tracer's Lambertian lanes evaluate `DiffuseSides`: the same numbers as
     // the BSDF, bit for bit, on both sides, at grazing angles and for directions in the plane.
     let bits = |c: Rgb| c.to_array().map(f32::to_bits);
-    let bsdfs = [diffuse(0.3), Bsdf::TwoSided(Box::new([diffuse(0.2), diffuse(0.6)]))];
+    let bsdfs = [diffuse(0.3), Bsdf::TwoSided(TwoSided::new(diffuse(0.2), diffuse(0.6)))];
     assert!(
-        DiffuseSides::of(&Bsdf::TwoSided(Box::new([
+        DiffuseSides::of(&Bsdf::TwoSided(TwoSided::new(
             diffuse(0.2),
             Bsdf::Conductor(Conductor { eta: Rgb::ZERO, k: Rgb::ONE, specular_reflectance: Rgb::ONE })
-        ])))
+        )))
         .is_none()
     );
     let mut sampler = Sampler::new(3, 0, 0);
@@ -300,7 +302,7 @@ fn sampling_matches_pdf_by_chi2() {
     let cases: Vec<(&str, Bsdf, Vec3)> = vec![
         ("diffuse", diffuse(0.7), dir(30.0, 0.0)),
         ("diffuse grazing", diffuse(0.7), dir(85.0, 120.0)),
-        ("twosided back", Bsdf::TwoSided(Box::new([diffuse(0.3), diffuse(0.7)])), dir(130.0, 40.0)),
+        ("twosided back", Bsdf::TwoSided(TwoSided::new(diffuse(0.3), diffuse(0.7))), dir(130.0, 40.0)),
     ];
     // Bonferroni: the whole test fails by chance with probability 1 %.
     let alpha = 0.01 / cases.len() as f64;

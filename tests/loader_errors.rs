@@ -160,7 +160,11 @@ fn unknown_integrator_parameter() {
 #[test]
 fn unknown_integrator() {
     let e = error_in("  <integrator type=\"bdpt\"/>");
-    assert_eq!(e, "scene.xml:2:3: unknown integrator 'bdpt' (foton has: path, photonmapper)");
+    assert_eq!(
+        e,
+        "scene.xml:2:3: unknown integrator 'bdpt' (foton has: path, photonmapper; `--integrator NAME` renders the scene \
+         with one of them)"
+    );
 }
 
 #[test]
@@ -259,7 +263,12 @@ fn defines_and_includes_work() {
 fn public_scenes_with_unsupported_features_are_refused_clearly() {
     let Some(root) = common::shared_root() else { return };
     let cases = [
-        ("bitterli-veach-mis/scene.xml", vec![("integrator", "path")], "bsdf plugin 'roughconductor' is not supported"),
+        (
+            "bitterli-veach-mis/scene.xml",
+            vec![],
+            "unknown integrator 'path_guiding_integrator' (foton has: path, photonmapper; `--integrator NAME` \
+             renders the scene with one of them)",
+        ),
         ("mitsuba-matpreview/matpreview.xml", vec![], "emitter plugin 'envmap' is not supported"),
         ("bitterli-cornell-box/scene_v0.6.xml", vec![], "sampler plugin 'sobol' is not supported"),
     ];

@@ -90,3 +90,34 @@ fn mitsuba_cbox_matches_mitsuba() {
     // A Gaussian filter: κ ≈ 2.8.
     judge(&dir, "cbox.xml", &[], 32, Allowance::default(), &STANDARD_FAULTS);
 }
+
+#[test]
+fn bitterli_veach_mis_matches_mitsuba() {
+    let Some(dir) = shared_scene("bitterli-veach-mis") else { return };
+    // Four rough conductors (Beckmann, α 0.01 to 0.25) lit by spheres of very different size
+    // and radiance: each glossy highlight is found by light sampling or BSDF sampling, combined
+    // by MIS. The scene's default integrator is one foton does not have: `path`, as in the
+    // reference. A tent filter: κ ≈ 3.4. At 32 spp the block χ² is 4.7: the highlights of the
+    // smallest sphere come from rare samples; at 256 spp it is 0.75.
+    let defines = [("integrator", "path"), ("resx", "320"), ("resy", "180")];
+    let loaded = load(&dir.join("scene.xml"), &defines);
+    let spp = 256;
+    let (f1, f2) = (render(&loaded, spp, 1), render(&loaded, spp, 2));
+    let judge = Judge::new(&f1, &f2, reference(&dir), ref_rmse_between_halves(&dir), 16, Allowance::default());
+    judge.assert_passes_and_rejects(&format!("{} at {spp} spp", dir.display()), &f1, &STANDARD_FAULTS);
+    // Faults in the BSDF itself: GGX for Beckmann, and every roughness 30 % higher.
+    let xml = std::fs::read_to_string(dir.join("scene.xml")).unwrap();
+    let rougher = ["0.01", "0.05", "0.1", "0.25"].iter().fold(xml.clone(), |x, a| {
+        let b = format!("{}", a.parse::<f32>().unwrap() * 1.3);
+        x.replace(&format!("name=\"alpha\" value=\"{a}\""), &format!("name=\"alpha\" value=\"{b}\""))
+    });
+    assert_ne!(rougher, xml);
+    for (fault, text) in [("GGX", xml.replace("beckmann", "ggx")), ("α × 1.3", rougher)] {
+        let d: std::collections::HashMap<String, String> =
+            defines.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
+        let faulty = foton::mitsuba::load_str(&text, "scene.xml", &d).unwrap();
+        let v = judge.verdict(&render(&faulty, spp, 1));
+        eprintln!("with {fault}: fails {:?}", v.failed());
+        assert!(!v.passed(), "the scene rendered with {fault} passes");
+    }
+}

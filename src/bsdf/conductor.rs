@@ -9,8 +9,10 @@
 //! ```
 
 use super::fresnel::fresnel_conductor;
-use super::{BsdfSample, Lobe, reflect};
-use crate::math::{Rgb, Vec3};
+use super::{BsdfModel, BsdfSample, Lobe, TransportMode, ior, reflect};
+use crate::math::{Rgb, Vec2, Vec3};
+use crate::props::{Props, SceneResult};
+use crate::spectrum::SpectrumUse;
 
 /// Smooth conductor with complex IOR η + i k per channel.
 #[derive(Clone, Debug)]
@@ -27,15 +29,62 @@ impl Conductor {
     /// Reflectance F(θ) · specular_reflectance at cos θ.
     #[must_use]
     pub fn reflectance(&self, cos_theta: f32) -> Rgb {
-        let f = Rgb::new(
-            fresnel_conductor(cos_theta, self.eta.r, self.k.r),
-            fresnel_conductor(cos_theta, self.eta.g, self.k.g),
-            fresnel_conductor(cos_theta, self.eta.b, self.k.b),
-        );
-        f * self.specular_reflectance
+        fresnel_rgb(cos_theta, self.eta, self.k) * self.specular_reflectance
+    }
+}
+
+/// The conductor Fresnel term per channel.
+#[inline]
+pub(super) fn fresnel_rgb(cos_theta: f32, eta: Rgb, k: Rgb) -> Rgb {
+    Rgb::new(
+        fresnel_conductor(cos_theta, eta.r, k.r),
+        fresnel_conductor(cos_theta, eta.g, k.g),
+        fresnel_conductor(cos_theta, eta.b, k.b),
+    )
+}
+
+/// A conductor's complex IOR (η, k): a named `material`, or `eta` and `k`, never both (as in
+/// Mitsuba 3); `material="none"` (the default) is η = 0, k = 1, a perfect mirror.
+pub(super) fn conductor_ior(props: &Props) -> SceneResult<(Rgb, Rgb)> {
+    let material = props.get_string("material", "none")?;
+    if props.has("eta") || props.has("k") || material == "none" {
+        if material != "none" {
+            return Err(props.error("material", "give either 'material' or eta/k, not both"));
+        }
+        // η = 0, k = 1: Fresnel = 1 at every angle.
+        return Ok((
+            props.get_color("eta", Rgb::ZERO, SpectrumUse::Emission)?,
+            props.get_color("k", Rgb::ONE, SpectrumUse::Emission)?,
+        ));
+    }
+    ior::conductor_ior(&material)
+        .ok_or_else(|| props.error("material", format!("unknown conductor material '{material}'")))
+}
+
+impl BsdfModel for Conductor {
+    fn from_props(props: &Props) -> SceneResult<Conductor> {
+        let specular_reflectance = props.get_color("specular_reflectance", Rgb::ONE, SpectrumUse::Reflectance)?;
+        let (eta, k) = conductor_ior(props)?;
+        Ok(Conductor { eta, k, specular_reflectance })
     }
 
-    pub(super) fn sample(&self, wo: Vec3) -> Option<BsdfSample> {
+    fn eval(&self, _wo: Vec3, _wi: Vec3, _mode: TransportMode) -> Rgb {
+        Rgb::ZERO
+    }
+
+    fn pdf(&self, _wo: Vec3, _wi: Vec3) -> f32 {
+        0.0
+    }
+
+    fn has_smooth_lobe(&self) -> bool {
+        false
+    }
+
+    fn describe(&self) -> String {
+        format!("eta {}, k {}", short_rgb(self.eta), short_rgb(self.k))
+    }
+
+    fn sample(&self, wo: Vec3, _u_lobe: f32, _u: Vec2, _mode: TransportMode) -> Option<BsdfSample> {
         if wo.z <= 0.0 {
             return None;
         }
@@ -48,4 +97,9 @@ impl Conductor {
             eta: 1.0,
         })
     }
+}
+
+/// A colour in a few characters, for `describe`.
+pub(super) fn short_rgb(c: Rgb) -> String {
+    if c.r == c.g && c.g == c.b { format!("{}", c.r) } else { format!("({}, {}, {})", c.r, c.g, c.b) }
 }

@@ -9,8 +9,18 @@
 //! ```
 
 use super::fresnel::fresnel_dielectric;
-use super::{BsdfSample, Lobe, TransportMode, reflect};
-use crate::math::{Rgb, Vec3};
+use super::{BsdfModel, BsdfSample, Lobe, TransportMode, ior, reflect};
+use crate::math::{Rgb, Vec2, Vec3};
+use crate::props::{Props, SceneResult};
+use crate::spectrum::SpectrumUse;
+
+/// η = int_ior / ext_ior and the two factors, as `dielectric` and `thindielectric` read them.
+pub(super) fn interface(props: &Props) -> SceneResult<(f32, Rgb, Rgb)> {
+    let eta = ior::relative_ior(props, "bk7")?;
+    let r = props.get_color("specular_reflectance", Rgb::ONE, SpectrumUse::Reflectance)?;
+    let t = props.get_color("specular_transmittance", Rgb::ONE, SpectrumUse::Reflectance)?;
+    Ok((eta, r, t))
+}
 
 /// Smooth dielectric with relative IOR `eta` = int_ior / ext_ior.
 #[derive(Clone, Debug)]
@@ -23,8 +33,29 @@ pub struct Dielectric {
     pub specular_transmittance: Rgb,
 }
 
-impl Dielectric {
-    pub(super) fn sample(&self, wo: Vec3, u_lobe: f32, mode: TransportMode) -> Option<BsdfSample> {
+impl BsdfModel for Dielectric {
+    fn from_props(props: &Props) -> SceneResult<Dielectric> {
+        let (eta, specular_reflectance, specular_transmittance) = interface(props)?;
+        Ok(Dielectric { eta, specular_reflectance, specular_transmittance })
+    }
+
+    fn eval(&self, _wo: Vec3, _wi: Vec3, _mode: TransportMode) -> Rgb {
+        Rgb::ZERO
+    }
+
+    fn pdf(&self, _wo: Vec3, _wi: Vec3) -> f32 {
+        0.0
+    }
+
+    fn has_smooth_lobe(&self) -> bool {
+        false
+    }
+
+    fn describe(&self) -> String {
+        format!("eta {}", self.eta)
+    }
+
+    fn sample(&self, wo: Vec3, u_lobe: f32, _u: Vec2, mode: TransportMode) -> Option<BsdfSample> {
         let f = fresnel_dielectric(wo.z, self.eta);
         // Choose reflection with probability R, transmission with 1 − R: weights are then 1.
         if u_lobe < f.r {
@@ -65,8 +96,31 @@ impl ThinDielectric {
         let r = fresnel_dielectric(cos_theta.abs(), self.eta).r;
         if r < 1.0 { r + (1.0 - r) * (1.0 - r) * r / (1.0 - r * r) } else { 1.0 }
     }
+}
 
-    pub(super) fn sample(&self, wo: Vec3, u_lobe: f32) -> Option<BsdfSample> {
+impl BsdfModel for ThinDielectric {
+    fn from_props(props: &Props) -> SceneResult<ThinDielectric> {
+        let (eta, specular_reflectance, specular_transmittance) = interface(props)?;
+        Ok(ThinDielectric { eta, specular_reflectance, specular_transmittance })
+    }
+
+    fn eval(&self, _wo: Vec3, _wi: Vec3, _mode: TransportMode) -> Rgb {
+        Rgb::ZERO
+    }
+
+    fn pdf(&self, _wo: Vec3, _wi: Vec3) -> f32 {
+        0.0
+    }
+
+    fn has_smooth_lobe(&self) -> bool {
+        false
+    }
+
+    fn describe(&self) -> String {
+        format!("eta {}", self.eta)
+    }
+
+    fn sample(&self, wo: Vec3, u_lobe: f32, _u: Vec2, _mode: TransportMode) -> Option<BsdfSample> {
         let r = self.reflectance(wo.z);
         if u_lobe < r {
             return Some(BsdfSample {

@@ -6,8 +6,10 @@
 //! </bsdf>
 //! ```
 
-use super::{BsdfSample, Lobe};
+use super::{BsdfModel, BsdfSample, Lobe, TransportMode};
 use crate::math::{INV_PI, Rgb, Vec2, Vec3, warp};
+use crate::props::{Props, SceneResult};
+use crate::spectrum::SpectrumUse;
 
 /// Lambertian BRDF f = ρ/π.
 #[derive(Clone, Copy, Debug)]
@@ -16,8 +18,37 @@ pub struct Diffuse {
     pub reflectance: Rgb,
 }
 
+impl BsdfModel for Diffuse {
+    fn from_props(props: &Props) -> SceneResult<Diffuse> {
+        Ok(Diffuse { reflectance: props.get_color("reflectance", Rgb::splat(0.5), SpectrumUse::Reflectance)? })
+    }
+
+    fn eval(&self, wo: Vec3, wi: Vec3, _mode: TransportMode) -> Rgb {
+        self.f_cos(wo, wi)
+    }
+
+    fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+        self.cosine_pdf(wo, wi)
+    }
+
+    fn sample(&self, wo: Vec3, _u_lobe: f32, u: Vec2, _mode: TransportMode) -> Option<BsdfSample> {
+        self.sample_cosine(wo, u)
+    }
+
+    fn has_smooth_lobe(&self) -> bool {
+        true
+    }
+
+    fn describe(&self) -> String {
+        let c = self.reflectance;
+        format!("reflectance ({}, {}, {})", c.r, c.g, c.b)
+    }
+}
+
 impl Diffuse {
-    pub(crate) fn eval(&self, wo: Vec3, wi: Vec3) -> Rgb {
+    /// f cos θ_i.
+    #[inline]
+    pub(crate) fn f_cos(&self, wo: Vec3, wi: Vec3) -> Rgb {
         if wo.z <= 0.0 || wi.z <= 0.0 {
             return Rgb::ZERO;
         }
@@ -25,11 +56,15 @@ impl Diffuse {
         self.reflectance * (INV_PI * wi.z)
     }
 
-    pub(crate) fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+    /// The cosine-weighted density.
+    #[inline]
+    pub(crate) fn cosine_pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
         if wo.z <= 0.0 { 0.0 } else { warp::cosine_hemisphere_pdf(wi) }
     }
 
-    pub(crate) fn sample(&self, wo: Vec3, u: Vec2) -> Option<BsdfSample> {
+    /// Cosine-weighted sampling.
+    #[inline]
+    pub(crate) fn sample_cosine(&self, wo: Vec3, u: Vec2) -> Option<BsdfSample> {
         if wo.z <= 0.0 {
             return None;
         }

@@ -4,6 +4,33 @@
 //! naming a metal match Mitsuba's images.
 
 use crate::math::Rgb;
+use crate::props::{Props, SceneResult};
+
+/// An index of refraction given as a number or a material name, `default` when absent.
+pub fn ior_from_props(props: &Props, name: &str, default: &str) -> SceneResult<f32> {
+    let v = if props.is_string(name) {
+        let s = props.get_string(name, default)?;
+        dielectric_ior(&s).ok_or_else(|| {
+            props.error(name, format!("unknown material '{s}' (known: {})", dielectric_names().join(", ")))
+        })?
+    } else if props.has(name) {
+        props.get_float(name, 1.0)?
+    } else {
+        dielectric_ior(default).unwrap_or(1.0)
+    };
+    if !(v > 0.0 && v.is_finite()) {
+        return Err(props.error(name, format!("an index of refraction must be positive, not {v}")));
+    }
+    Ok(v)
+}
+
+/// η = `int_ior` / `ext_ior` (defaults `int_default` and "air"), as Mitsuba's dielectric
+/// plugins read them.
+pub fn relative_ior(props: &Props, int_default: &str) -> SceneResult<f32> {
+    let int_ior = ior_from_props(props, "int_ior", int_default)?;
+    let ext_ior = ior_from_props(props, "ext_ior", "air")?;
+    Ok(int_ior / ext_ior)
+}
 
 /// IOR of the named dielectrics Mitsuba accepts (case-insensitive).
 const DIELECTRICS: [(&str, f32); 23] = [

@@ -8,22 +8,26 @@
 //! - [`BsdfSample::weight`] is f · |cos θ_i| / pdf;
 //! - delta lobes (mirror, glass) are only reached by [`Bsdf::sample`]; `eval` and `pdf` give 0.
 //!
-//! `twosided` puts one BSDF on both sides (or two, front then back):
-//! ```xml
-//! <bsdf type="twosided"> <bsdf type="diffuse"/> </bsdf>
-//! ```
+//!
+//! Adding a plugin is one file that implements [`BsdfModel`] and one line in `bsdf_plugins!`.
 
 mod conductor;
 mod dielectric;
 mod diffuse;
 pub mod fresnel;
 pub mod ior;
+pub mod microfacet;
+mod roughconductor;
+mod twosided;
 
 pub use conductor::Conductor;
 pub use dielectric::{Dielectric, ThinDielectric};
 pub use diffuse::Diffuse;
+pub use roughconductor::RoughConductor;
+pub use twosided::TwoSided;
 
 use crate::math::{Rgb, Vec2, Vec3};
+use crate::props::{Props, SceneResult};
 
 /// Which quantity a path carries; it matters where BSDFs are not symmetric (refraction).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -39,6 +43,8 @@ pub enum TransportMode {
 pub enum Lobe {
     /// Smooth diffuse reflection.
     DiffuseReflection,
+    /// Glossy (rough, non-delta) reflection.
+    GlossyReflection,
     /// Ideal specular (delta) reflection.
     SpecularReflection,
     /// Ideal specular (delta) transmission.
@@ -68,100 +74,117 @@ pub struct BsdfSample {
     pub eta: f32,
 }
 
-/// A surface material.
-#[derive(Clone, Debug)]
-pub enum Bsdf {
-    /// Lambertian reflection (`diffuse`).
-    Diffuse(Diffuse),
-    /// Smooth conductor (`conductor`).
-    Conductor(Conductor),
-    /// Smooth dielectric interface (`dielectric`).
-    Dielectric(Dielectric),
-    /// Thin dielectric sheet (`thindielectric`).
-    ThinDielectric(ThinDielectric),
-    /// Two one-sided BSDFs on the two sides of the surface (`twosided`).
-    TwoSided(Box<[Bsdf; 2]>),
-}
+/// What every BSDF plugin provides. [`Bsdf`] holds one of them and dispatches to it; each
+/// plugin lives in its own file with its `from_props`, its XML and its tests.
+pub trait BsdfModel {
+    /// Builds the plugin from its properties and the BSDFs nested in it. (The caller checks
+    /// afterwards that every property was used.)
+    fn from_props(props: &Props) -> SceneResult<Self>
+    where
+        Self: Sized;
 
-/// Flips a local direction to the other side of the surface.
-fn flip(v: Vec3) -> Vec3 {
-    Vec3::new(v.x, v.y, -v.z)
-}
+    /// f(wo, wi) · |cos θ_i| for the non-delta lobes.
+    fn eval(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> Rgb;
 
-impl Bsdf {
-    /// f(wo, wi) · |cos θ_i| for the non-delta lobes. `mode` matters for lobes that refract
-    /// (none of the smooth ones yet); it is part of the signature so that every caller says it.
-    #[must_use]
-    #[allow(clippy::only_used_in_recursion)]
-    pub fn eval(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> Rgb {
-        match self {
-            Bsdf::Diffuse(b) => b.eval(wo, wi),
-            Bsdf::Conductor(_) | Bsdf::Dielectric(_) | Bsdf::ThinDielectric(_) => Rgb::ZERO,
-            Bsdf::TwoSided(b) => {
-                if wo.z >= 0.0 {
-                    b[0].eval(wo, wi, mode)
-                } else {
-                    b[1].eval(flip(wo), flip(wi), mode)
-                }
-            }
-        }
-    }
-
-    /// Solid-angle density with which [`Bsdf::sample`] picks `wi` by a non-delta lobe.
-    #[must_use]
-    pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
-        match self {
-            Bsdf::Diffuse(b) => b.pdf(wo, wi),
-            Bsdf::Conductor(_) | Bsdf::Dielectric(_) | Bsdf::ThinDielectric(_) => 0.0,
-            Bsdf::TwoSided(b) => {
-                if wo.z >= 0.0 {
-                    b[0].pdf(wo, wi)
-                } else {
-                    b[1].pdf(flip(wo), flip(wi))
-                }
-            }
-        }
-    }
+    /// Solid-angle density with which `sample` picks `wi` by a non-delta lobe.
+    fn pdf(&self, wo: Vec3, wi: Vec3) -> f32;
 
     /// Samples `wi` given `wo`: `u_lobe` chooses the lobe, `u` the direction.
-    #[must_use]
-    pub fn sample(&self, wo: Vec3, u_lobe: f32, u: Vec2, mode: TransportMode) -> Option<BsdfSample> {
-        match self {
-            Bsdf::Diffuse(b) => b.sample(wo, u),
-            Bsdf::Conductor(b) => b.sample(wo),
-            Bsdf::Dielectric(b) => b.sample(wo, u_lobe, mode),
-            Bsdf::ThinDielectric(b) => b.sample(wo, u_lobe),
-            Bsdf::TwoSided(b) => {
-                if wo.z >= 0.0 {
-                    b[0].sample(wo, u_lobe, u, mode)
-                } else {
-                    let mut s = b[1].sample(flip(wo), u_lobe, u, mode)?;
-                    s.wi = flip(s.wi);
-                    Some(s)
-                }
-            }
-        }
-    }
+    fn sample(&self, wo: Vec3, u_lobe: f32, u: Vec2, mode: TransportMode) -> Option<BsdfSample>;
 
     /// True when the BSDF has a non-delta lobe: light sampling and photon storage apply.
-    #[must_use]
-    pub fn has_smooth_lobe(&self) -> bool {
-        match self {
-            Bsdf::Diffuse(_) => true,
-            Bsdf::Conductor(_) | Bsdf::Dielectric(_) | Bsdf::ThinDielectric(_) => false,
-            Bsdf::TwoSided(b) => b[0].has_smooth_lobe() || b[1].has_smooth_lobe(),
-        }
+    fn has_smooth_lobe(&self) -> bool;
+
+    /// True when the side that `wo` lies on has a non-delta lobe.
+    fn is_smooth_at(&self, _wo: Vec3) -> bool {
+        self.has_smooth_lobe()
     }
 
-    /// True when the side that `wo` lies on has a non-delta lobe (a two-sided BSDF may be
-    /// smooth on one side only).
-    #[must_use]
-    pub fn is_smooth_at(&self, wo: Vec3) -> bool {
-        match self {
-            Bsdf::TwoSided(b) => b[usize::from(wo.z < 0.0)].has_smooth_lobe(),
-            _ => self.has_smooth_lobe(),
+    /// The parameters in a few words, for `foton info`.
+    fn describe(&self) -> String;
+}
+
+/// Declares [`Bsdf`] over the plugins: variant, type and the name scene files use.
+macro_rules! bsdf_plugins {
+    ($($(#[$doc:meta])* $variant:ident($ty:ty) = $name:literal,)*) => {
+        /// A surface material: one of the plugins, each in its own module.
+        #[derive(Clone, Debug)]
+        pub enum Bsdf {
+            $($(#[$doc])* $variant($ty),)*
         }
-    }
+
+        impl Bsdf {
+            /// Builds the plugin that `props` names and checks that it used every property.
+            pub fn from_props(props: &Props) -> SceneResult<Bsdf> {
+                let bsdf = match props.plugin.as_str() {
+                    $($name => <$ty as BsdfModel>::from_props(props).map(Bsdf::$variant)?,)*
+                    _ => return Err(props.unsupported()),
+                };
+                props.finish()?;
+                Ok(bsdf)
+            }
+
+            /// The plugin's name in scene files.
+            #[must_use]
+            pub fn kind(&self) -> &'static str {
+                match self { $(Bsdf::$variant(_) => $name,)* }
+            }
+
+            /// The plugin's name and parameters in a few words.
+            #[must_use]
+            pub fn describe(&self) -> String {
+                match self { $(Bsdf::$variant(b) => format!("{}, {}", $name, b.describe()),)* }
+            }
+
+            /// [`BsdfModel::eval`]: f(wo, wi) · |cos θ_i| for the non-delta lobes.
+            #[must_use]
+            #[inline]
+            pub fn eval(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> Rgb {
+                match self { $(Bsdf::$variant(b) => b.eval(wo, wi, mode),)* }
+            }
+
+            /// [`BsdfModel::pdf`]: the solid-angle density of [`Bsdf::sample`]'s non-delta lobes.
+            #[must_use]
+            #[inline]
+            pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+                match self { $(Bsdf::$variant(b) => b.pdf(wo, wi),)* }
+            }
+
+            /// [`BsdfModel::sample`]: `u_lobe` chooses the lobe, `u` the direction.
+            #[must_use]
+            #[inline]
+            pub fn sample(&self, wo: Vec3, u_lobe: f32, u: Vec2, mode: TransportMode) -> Option<BsdfSample> {
+                match self { $(Bsdf::$variant(b) => b.sample(wo, u_lobe, u, mode),)* }
+            }
+
+            /// [`BsdfModel::has_smooth_lobe`].
+            #[must_use]
+            pub fn has_smooth_lobe(&self) -> bool {
+                match self { $(Bsdf::$variant(b) => b.has_smooth_lobe(),)* }
+            }
+
+            /// [`BsdfModel::is_smooth_at`]: a two-sided BSDF may be smooth on one side only.
+            #[must_use]
+            pub fn is_smooth_at(&self, wo: Vec3) -> bool {
+                match self { $(Bsdf::$variant(b) => b.is_smooth_at(wo),)* }
+            }
+        }
+    };
+}
+
+bsdf_plugins! {
+    /// Lambertian reflection.
+    Diffuse(Diffuse) = "diffuse",
+    /// Smooth conductor.
+    Conductor(Conductor) = "conductor",
+    /// Rough conductor (microfacet reflection).
+    RoughConductor(RoughConductor) = "roughconductor",
+    /// Smooth dielectric interface.
+    Dielectric(Dielectric) = "dielectric",
+    /// Thin dielectric sheet.
+    ThinDielectric(ThinDielectric) = "thindielectric",
+    /// Two one-sided BSDFs on the two sides of the surface.
+    TwoSided(TwoSided) = "twosided",
 }
 
 /// A BSDF that is Lambertian on each side that reflects: `diffuse`, or `twosided` with a
@@ -183,7 +206,7 @@ impl DiffuseSides {
     pub fn of(bsdf: &Bsdf) -> Option<DiffuseSides> {
         match bsdf {
             Bsdf::Diffuse(d) => Some(DiffuseSides { front: d.reflectance, back: Rgb::ZERO, two_sided: false }),
-            Bsdf::TwoSided(b) => match &**b {
+            Bsdf::TwoSided(b) => match &*b.sides {
                 [Bsdf::Diffuse(f), Bsdf::Diffuse(k)] => {
                     Some(DiffuseSides { front: f.reflectance, back: k.reflectance, two_sided: true })
                 }
@@ -224,21 +247,21 @@ impl DiffuseSide {
     #[must_use]
     #[inline]
     pub fn eval(&self, wo: Vec3, wi: Vec3) -> Rgb {
-        self.lobe.eval(self.orient(wo), self.orient(wi))
+        self.lobe.f_cos(self.orient(wo), self.orient(wi))
     }
 
     /// [`Bsdf::pdf`].
     #[must_use]
     #[inline]
     pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
-        self.lobe.pdf(self.orient(wo), self.orient(wi))
+        self.lobe.cosine_pdf(self.orient(wo), self.orient(wi))
     }
 
     /// [`Bsdf::sample`] (a Lambertian lobe takes no `u_lobe`).
     #[must_use]
     #[inline]
     pub fn sample(&self, wo: Vec3, u: Vec2) -> Option<BsdfSample> {
-        let mut s = self.lobe.sample(self.orient(wo), u)?;
+        let mut s = self.lobe.sample_cosine(self.orient(wo), u)?;
         s.wi = self.orient(s.wi);
         Some(s)
     }
@@ -248,4 +271,10 @@ impl DiffuseSide {
 #[must_use]
 pub fn reflect(wo: Vec3) -> Vec3 {
     Vec3::new(-wo.x, -wo.y, wo.z)
+}
+
+/// Mirror reflection of `wo` about the (unit) microfacet normal `m`: 2 (wo·m) m − wo.
+#[must_use]
+pub fn reflect_about(wo: Vec3, m: Vec3) -> Vec3 {
+    2.0 * wo.dot(m) * m - wo
 }

@@ -30,7 +30,10 @@ pub fn create(props: &Props) -> SceneResult<Box<dyn Integrator>> {
         other => {
             return Err(SceneError::new(
                 &props.loc,
-                format!("unknown integrator '{other}' (foton has: {})", NAMES.join(", ")),
+                format!(
+                    "unknown integrator '{other}' (foton has: {}; `--integrator NAME` renders the scene with one of them)",
+                    NAMES.join(", ")
+                ),
             ));
         }
     };

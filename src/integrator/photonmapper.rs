@@ -42,7 +42,7 @@
 
 use super::path::direct_light;
 use super::{Integrator, RenderOptions, RenderResult, SampleIntegrator, render_samples};
-use crate::bsdf::{Bsdf, TransportMode};
+use crate::bsdf::{Bsdf, DiffuseSides, TransportMode};
 use crate::geometry::{Ray, SurfaceInteraction};
 use crate::light::Light;
 use crate::math::{INV_FOUR_PI, Rgb, Vec3, power_heuristic};
@@ -499,7 +499,10 @@ impl Renderer<'_> {
             return Rgb::ZERO;
         }
         let n = y.facing_normal();
+        // The precomputed irradiance stands for the photons only where f_r is constant
+        // (Lambertian); glossy surfaces take the full estimate with their f_r(ω_o, ω_p).
         if let Some(cache) = &self.maps.irradiance
+            && DiffuseSides::of(bsdf).is_some()
             && let Some(e) = cache.lookup(y.p, n, nb)
         {
             // f_r · E, with f_r = eval(ω_o, normal) (the cosine there is 1).

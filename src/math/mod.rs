@@ -1,4 +1,5 @@
-//! Math: vectors (glam re-export), RGB colour, orthonormal frames, sampling warps.
+//! Math: vectors (glam re-export), RGB colour, orthonormal frames, sampling warps, special
+//! functions.
 //!
 //! Conventions used everywhere in foton:
 //! - `f32` like Mitsuba 3's single-precision variants;
@@ -9,6 +10,7 @@
 mod distribution;
 mod frame;
 mod rgb;
+pub mod special;
 pub mod warp;
 
 pub use distribution::Distribution1D;

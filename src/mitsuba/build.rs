@@ -4,14 +4,14 @@ use super::Loaded;
 use super::values::{VALUE_TAGS, parse_value};
 use super::xml::Element;
 use super::{mesh, ply, serialized};
-use crate::bsdf::{Bsdf, Conductor, Dielectric, Diffuse, ThinDielectric, ior};
+use crate::bsdf::{Bsdf, Diffuse};
 use crate::camera::{Camera, FovAxis};
 use crate::film::Filter;
 use crate::geometry::{Shape, ShapeKind, TriangleMesh};
 use crate::image::ComponentFormat;
 use crate::light::{Directional, Light};
 use crate::math::{Mat4, Rgb, Vec3};
-use crate::props::{Location, Props, SceneError, SceneResult};
+use crate::props::{Location, Object, Props, SceneError, SceneResult};
 use crate::scene::{FilmSettings, Scene};
 use crate::spectrum::SpectrumUse;
 use std::collections::HashMap;
@@ -163,13 +163,14 @@ impl<'a> Builder<'a> {
     }
 
     fn add_bsdf(&mut self, e: &Element) -> SceneResult<u32> {
-        let bsdf = self.bsdf(e, false)?;
+        let bsdf = self.bsdf(e)?;
         self.bsdfs.push(bsdf);
         Ok(self.bsdfs.len() as u32 - 1)
     }
 
-    /// A `<bsdf>` element (or a `<ref>` to one, inside `twosided`).
-    fn bsdf(&mut self, e: &Element, inside_twosided: bool) -> SceneResult<Bsdf> {
+    /// A `<bsdf>` element or a `<ref>` to one: its nested BSDFs are built first and handed
+    /// to the plugin in its property bag.
+    fn bsdf(&mut self, e: &Element) -> SceneResult<Bsdf> {
         if e.tag == "ref" {
             let i = self.bsdf_ref(e)?;
             return Ok(self.bsdfs[i as usize].clone());
@@ -178,55 +179,15 @@ impl<'a> Builder<'a> {
             return Err(SceneError::new(&e.loc, format!("expected a <bsdf>, found <{}>", e.tag)));
         }
         let p = plugin(e)?;
-        let props = &p.props;
-        let nested_ok = props.plugin == "twosided";
-        if !nested_ok && let Some(c) = p.objects.first() {
-            return Err(unexpected(props, c));
-        }
-        let bsdf = match props.plugin.as_str() {
-            "diffuse" => Bsdf::Diffuse(Diffuse {
-                reflectance: props.get_color("reflectance", Rgb::splat(0.5), SpectrumUse::Reflectance)?,
-            }),
-            "conductor" => Bsdf::Conductor(conductor(props)?),
-            "dielectric" | "thindielectric" => {
-                let int_ior = ior_value(props, "int_ior", "bk7")?;
-                let ext_ior = ior_value(props, "ext_ior", "air")?;
-                let eta = int_ior / ext_ior;
-                let specular_reflectance =
-                    props.get_color("specular_reflectance", Rgb::ONE, SpectrumUse::Reflectance)?;
-                let specular_transmittance =
-                    props.get_color("specular_transmittance", Rgb::ONE, SpectrumUse::Reflectance)?;
-                if props.plugin == "dielectric" {
-                    Bsdf::Dielectric(Dielectric { eta, specular_reflectance, specular_transmittance })
-                } else {
-                    Bsdf::ThinDielectric(ThinDielectric { eta, specular_reflectance, specular_transmittance })
-                }
+        let mut props = p.props;
+        for c in &p.objects {
+            if c.tag != "bsdf" && c.tag != "ref" {
+                return Err(unexpected(&props, c));
             }
-            "twosided" => {
-                if inside_twosided {
-                    return Err(SceneError::new(&e.loc, "twosided cannot contain another twosided"));
-                }
-                let sides: Vec<Bsdf> = p.objects.iter().map(|c| self.bsdf(c, true)).collect::<SceneResult<_>>()?;
-                match <[Bsdf; 2]>::try_from(sides) {
-                    Ok(two) => Bsdf::TwoSided(Box::new(two)),
-                    Err(sides) if sides.len() == 1 => Bsdf::TwoSided(Box::new([sides[0].clone(), sides[0].clone()])),
-                    Err(sides) => {
-                        return Err(SceneError::new(
-                            &e.loc,
-                            format!("twosided needs one or two BSDFs, not {}", sides.len()),
-                        ));
-                    }
-                }
-            }
-            _ => return Err(unsupported(e)),
-        };
-        if let Bsdf::TwoSided(sides) = &bsdf
-            && sides.iter().any(|s| matches!(s, Bsdf::TwoSided(_)))
-        {
-            return Err(SceneError::new(&e.loc, "twosided cannot contain another twosided"));
+            let child = self.bsdf(c)?;
+            props.insert_object(Object::Bsdf(child), c.loc.clone());
         }
-        props.finish()?;
-        Ok(bsdf)
+        Bsdf::from_props(&props)
     }
 
     fn bsdf_ref(&self, e: &Element) -> SceneResult<u32> {
@@ -244,6 +205,7 @@ impl<'a> Builder<'a> {
 
     fn default_bsdf(&mut self) -> u32 {
         *self.default_bsdf.get_or_insert_with(|| {
+            // Mitsuba's default: diffuse with reflectance 0.5.
             self.bsdfs.push(Bsdf::Diffuse(Diffuse { reflectance: Rgb::splat(0.5) }));
             self.bsdfs.len() as u32 - 1
         })
@@ -444,44 +406,6 @@ fn set_once<T>(slot: &mut Option<T>, v: T, e: &Element, what: &str) -> SceneResu
     }
     *slot = Some(v);
     Ok(())
-}
-
-/// `conductor`: a named material, or eta/k, never both (as in Mitsuba 3).
-fn conductor(props: &Props) -> SceneResult<Conductor> {
-    let material = props.get_string("material", "none")?;
-    let specular_reflectance = props.get_color("specular_reflectance", Rgb::ONE, SpectrumUse::Reflectance)?;
-    let (eta, k) = if props.has("eta") || props.has("k") || material == "none" {
-        if material != "none" {
-            return Err(props.error("material", "give either 'material' or eta/k, not both"));
-        }
-        // eta = 0, k = 1: a perfect mirror (Fresnel = 1 at every angle).
-        (
-            props.get_color("eta", Rgb::ZERO, SpectrumUse::Emission)?,
-            props.get_color("k", Rgb::ONE, SpectrumUse::Emission)?,
-        )
-    } else {
-        ior::conductor_ior(&material)
-            .ok_or_else(|| props.error("material", format!("unknown conductor material '{material}'")))?
-    };
-    Ok(Conductor { eta, k, specular_reflectance })
-}
-
-/// An index of refraction given as a number or a material name.
-fn ior_value(props: &Props, name: &str, default: &str) -> SceneResult<f32> {
-    let v = if props.is_string(name) {
-        let s = props.get_string(name, default)?;
-        ior::dielectric_ior(&s).ok_or_else(|| {
-            props.error(name, format!("unknown material '{s}' (known: {})", ior::dielectric_names().join(", ")))
-        })?
-    } else if props.has(name) {
-        props.get_float(name, 1.0)?
-    } else {
-        ior::dielectric_ior(default).unwrap_or(1.0)
-    };
-    if !(v > 0.0 && v.is_finite()) {
-        return Err(props.error(name, format!("an index of refraction must be positive, not {v}")));
-    }
-    Ok(v)
 }
 
 /// Decomposes translate · rotate · uniform scale applied to a sphere.

@@ -152,7 +152,8 @@ fn shade(scene: &Scene, pos: Vec2) -> Rgb {
     let albedo = if bsdf.is_smooth_at(wo) {
         // f cos θ at the normal is ρ/π for a diffuse surface.
         let normal = Vec3::new(0.0, 0.0, wo.z.signum());
-        bsdf.eval(wo, normal, TransportMode::Radiance) * PI
+        // (Clamped: a glossy lobe's peak may lie far above 1.)
+        (bsdf.eval(wo, normal, TransportMode::Radiance) * PI).map(|x| x.min(1.0))
     } else {
         Rgb::splat(0.5)
     };

@@ -1,0 +1,324 @@
+//! Microfacet normal distributions for the rough BSDFs: Beckmann and GGX (Trowbridge–Reitz),
+//! anisotropic with roughness α_u along the local x axis and α_v along y, with Smith's
+//! shadowing-masking and sampling of all normals or of the visible ones only, as Mitsuba 3's
+//! `MicrofacetDistribution`:
+//!
+//! ```xml
+//! <string name="distribution" value="ggx"/>     <!-- or "beckmann" (the default) -->
+//! <float name="alpha" value="0.1"/>              <!-- or alpha_u and alpha_v; default 0.1 -->
+//! <boolean name="sample_visible" value="true"/>  <!-- default true -->
+//! ```
+//!
+//! Conventions: directions are local (z = macro-surface normal); `m` is a microfacet normal
+//! with m.z > 0; D is normalised so that ∫ D(m) cos θ_m dω_m = 1 (Walter et al. 2007, eq. 4).
+//! G₁ is the exact Smith term for both distributions (Mitsuba 3 uses a rational fit for
+//! Beckmann's, within 0.35 % of it); G = G₁(wo) G₁(wi), the separable form Mitsuba uses.
+
+use crate::math::special::{erf, erfinv};
+use crate::math::{PI, Vec2, Vec3};
+use crate::props::{Props, SceneResult};
+
+/// The shape of the slope distribution.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MicrofacetKind {
+    /// Gaussian slopes (Beckmann 1963).
+    Beckmann,
+    /// GGX (Walter et al. 2007), long-tailed.
+    Ggx,
+}
+
+/// A microfacet distribution.
+#[derive(Clone, Copy, Debug)]
+pub struct Microfacet {
+    /// Beckmann or GGX.
+    pub kind: MicrofacetKind,
+    /// Roughness along the local x axis.
+    pub alpha_u: f32,
+    /// Roughness along the local y axis.
+    pub alpha_v: f32,
+    /// Sample the normals visible from `wo` (Heitz & d'Eon 2014) rather than all normals.
+    pub sample_visible: bool,
+}
+
+/// The smallest roughness kept (as Mitsuba 3): below it D overflows single precision.
+const MIN_ALPHA: f32 = 1e-4;
+
+impl Microfacet {
+    /// A distribution with roughness `alpha_u`, `alpha_v` (clamped to 10⁻⁴ or more).
+    #[must_use]
+    pub fn new(kind: MicrofacetKind, alpha_u: f32, alpha_v: f32, sample_visible: bool) -> Microfacet {
+        Microfacet { kind, alpha_u: alpha_u.max(MIN_ALPHA), alpha_v: alpha_v.max(MIN_ALPHA), sample_visible }
+    }
+
+    /// The distribution a rough plugin's properties describe (the XML above).
+    pub fn from_props(props: &Props) -> SceneResult<Microfacet> {
+        let kind = match props.get_string("distribution", "beckmann")?.as_str() {
+            "beckmann" => MicrofacetKind::Beckmann,
+            "ggx" => MicrofacetKind::Ggx,
+            other => {
+                return Err(props.error("distribution", format!("unknown distribution '{other}' (beckmann, ggx)")));
+            }
+        };
+        let (alpha_u, alpha_v) = if props.has("alpha_u") || props.has("alpha_v") {
+            if props.has("alpha") {
+                return Err(props.error("alpha", "give either 'alpha' or 'alpha_u' and 'alpha_v', not both"));
+            }
+            if !(props.has("alpha_u") && props.has("alpha_v")) {
+                return Err(props.error("alpha_u", "'alpha_u' and 'alpha_v' go together"));
+            }
+            (props.get_float("alpha_u", 0.1)?, props.get_float("alpha_v", 0.1)?)
+        } else {
+            let a = props.get_float("alpha", 0.1)?;
+            (a, a)
+        };
+        for (name, a) in [("alpha_u", alpha_u), ("alpha_v", alpha_v)] {
+            if !(a >= 0.0 && a.is_finite()) {
+                let name = if props.has(name) { name } else { "alpha" };
+                return Err(props.invalid(name, format!("must be finite and non-negative, not {a}")));
+            }
+        }
+        let sample_visible = props.get_bool("sample_visible", true)?;
+        Ok(Microfacet::new(kind, alpha_u, alpha_v, sample_visible))
+    }
+
+    /// The parameters in a few words.
+    #[must_use]
+    pub fn describe(&self) -> String {
+        let kind = match self.kind {
+            MicrofacetKind::Beckmann => "beckmann",
+            MicrofacetKind::Ggx => "ggx",
+        };
+        if self.alpha_u == self.alpha_v {
+            format!("{kind} alpha {}", self.alpha_u)
+        } else {
+            format!("{kind} alpha {} × {}", self.alpha_u, self.alpha_v)
+        }
+    }
+
+    /// D(m).
+    #[must_use]
+    pub fn d(&self, m: Vec3) -> f32 {
+        let cos2 = m.z * m.z;
+        if m.z <= 0.0 {
+            return 0.0;
+        }
+        // Squared slope in roughness units: tan²θ_m (cos²φ/α_u² + sin²φ/α_v²).
+        let e = ((m.x / self.alpha_u).powi(2) + (m.y / self.alpha_v).powi(2)) / cos2;
+        let norm = PI * self.alpha_u * self.alpha_v * cos2 * cos2;
+        let d = match self.kind {
+            // Beckmann: e^{−e} / (π α_u α_v cos⁴θ_m).
+            MicrofacetKind::Beckmann => (-e).exp() / norm,
+            // GGX: 1 / (π α_u α_v cos⁴θ_m (1 + e)²).
+            MicrofacetKind::Ggx => 1.0 / (norm * (1.0 + e) * (1.0 + e)),
+        };
+        // Far in the tail the product underflows; Mitsuba also flushes it to zero.
+        if d * m.z > 1e-20 { d } else { 0.0 }
+    }
+
+    /// Smith's Λ(v): the masked share of microfacet area seen from v.
+    fn lambda(&self, v: Vec3) -> f32 {
+        // α² tan²θ along v's azimuth.
+        let xy = (self.alpha_u * v.x).powi(2) + (self.alpha_v * v.y).powi(2);
+        if xy <= 0.0 {
+            return 0.0;
+        }
+        let a2_tan2 = xy / (v.z * v.z);
+        match self.kind {
+            // GGX: (√(1 + α² tan²θ) − 1) / 2.
+            MicrofacetKind::Ggx => 0.5 * ((1.0 + a2_tan2).sqrt() - 1.0),
+            // Beckmann, a = 1/(α tan θ): ((erf(a) − 1) + e^{−a²} / (a √π)) / 2.
+            MicrofacetKind::Beckmann => {
+                let a = 1.0 / a2_tan2.sqrt();
+                if a > 8.0 {
+                    return 0.0;
+                }
+                0.5 * (erf(a) - 1.0 + (-a * a).exp() / (a * PI.sqrt()))
+            }
+        }
+    }
+
+    /// Smith's G₁(v, m) = χ⁺(v·m / v·n) / (1 + Λ(v)).
+    #[must_use]
+    pub fn g1(&self, v: Vec3, m: Vec3) -> f32 {
+        if v.dot(m) * v.z <= 0.0 {
+            return 0.0;
+        }
+        1.0 / (1.0 + self.lambda(v))
+    }
+
+    /// G(wo, wi, m) = G₁(wo, m) G₁(wi, m).
+    #[must_use]
+    pub fn g(&self, wo: Vec3, wi: Vec3, m: Vec3) -> f32 {
+        self.g1(wo, m) * self.g1(wi, m)
+    }
+
+    /// Samples a microfacet normal for `wo` (wo.z > 0): from D_wo(m) = G₁(wo, m) max(0, wo·m)
+    /// D(m) / cos θ_o when `sample_visible`, else from D(m) cos θ_m.
+    #[must_use]
+    pub fn sample(&self, wo: Vec3, u: Vec2) -> Vec3 {
+        if self.sample_visible {
+            match self.kind {
+                MicrofacetKind::Ggx => self.sample_visible_ggx(wo, u),
+                MicrofacetKind::Beckmann => self.sample_visible_beckmann(wo, u),
+            }
+        } else {
+            self.sample_all(u)
+        }
+    }
+
+    /// The density of [`Microfacet::sample`]'s normal `m` for `wo`.
+    #[must_use]
+    pub fn pdf(&self, wo: Vec3, m: Vec3) -> f32 {
+        if self.sample_visible {
+            if wo.z <= 0.0 {
+                return 0.0;
+            }
+            self.g1(wo, m) * wo.dot(m).max(0.0) * self.d(m) / wo.z
+        } else {
+            self.d(m) * m.z.max(0.0)
+        }
+    }
+
+    /// All normals, from D(m) cos θ_m: φ from the elliptical azimuth, then tan²θ_m.
+    fn sample_all(&self, u: Vec2) -> Vec3 {
+        let (phi, alpha2) = if self.alpha_u == self.alpha_v {
+            (2.0 * PI * u.y, self.alpha_u * self.alpha_u)
+        } else {
+            // φ = atan(α_v/α_u tan(2π u)) kept in the quadrant of 2π u.
+            let phi = (self.alpha_v / self.alpha_u * (2.0 * PI * u.y + 0.5 * PI).tan()).atan()
+                + PI * (2.0 * u.y + 0.5).floor()
+                - 0.5 * PI;
+            let (s, c) = phi.sin_cos();
+            (phi, 1.0 / ((c / self.alpha_u).powi(2) + (s / self.alpha_v).powi(2)))
+        };
+        let tan2 = match self.kind {
+            // Beckmann: tan²θ = −α² ln(1 − u).
+            MicrofacetKind::Beckmann => -alpha2 * (1.0 - u.x).ln(),
+            // GGX: tan²θ = α² u / (1 − u).
+            MicrofacetKind::Ggx => alpha2 * u.x / (1.0 - u.x),
+        };
+        let cos = 1.0 / (1.0 + tan2).sqrt();
+        let sin = (1.0 - cos * cos).max(0.0).sqrt();
+        let (sp, cp) = phi.sin_cos();
+        Vec3::new(sin * cp, sin * sp, cos)
+    }
+
+    /// GGX visible normals: a point on the projected hemisphere of the stretched
+    /// configuration (Heitz 2018, "Sampling the GGX distribution of visible normals").
+    fn sample_visible_ggx(&self, wo: Vec3, u: Vec2) -> Vec3 {
+        let vh = Vec3::new(self.alpha_u * wo.x, self.alpha_v * wo.y, wo.z).normalize();
+        let len2 = vh.x * vh.x + vh.y * vh.y;
+        let t1 = if len2 > 0.0 { Vec3::new(-vh.y, vh.x, 0.0) / len2.sqrt() } else { Vec3::X };
+        let t2 = vh.cross(t1);
+        // A uniform disk point, squeezed onto the part of it the half-sphere projects to.
+        let r = u.x.sqrt();
+        let (s, c) = (2.0 * PI * u.y).sin_cos();
+        let (p1, p2) = (r * c, r * s);
+        let h = 0.5 * (1.0 + vh.z);
+        let p2 = (1.0 - h) * (1.0 - p1 * p1).max(0.0).sqrt() + h * p2;
+        let nh = p1 * t1 + p2 * t2 + (1.0 - p1 * p1 - p2 * p2).max(0.0).sqrt() * vh;
+        // Unstretch.
+        Vec3::new(self.alpha_u * nh.x, self.alpha_v * nh.y, nh.z.max(1e-6)).normalize()
+    }
+
+    /// Beckmann visible normals: the slopes of the stretched configuration (α = 1) with wo
+    /// in the x–z plane, sampled by inverting their marginal and conditional CDFs (Heitz &
+    /// d'Eon 2014; the x slope's CDF inverted by safeguarded Newton steps in the erf domain
+    /// from Jakob's initial fit), then rotated and unstretched.
+    fn sample_visible_beckmann(&self, wo: Vec3, u: Vec2) -> Vec3 {
+        let w = Vec3::new(self.alpha_u * wo.x, self.alpha_v * wo.y, wo.z).normalize();
+        let sin_t = (1.0 - w.z * w.z).max(0.0).sqrt();
+        let (cos_p, sin_p) = if sin_t > 1e-7 { (w.x / sin_t, w.y / sin_t) } else { (1.0, 0.0) };
+        let (sx, sy) = beckmann_slopes(w.z, u);
+        // Rotate to wo's azimuth and stretch back by the roughness.
+        let (x, y) = (cos_p * sx - sin_p * sy, sin_p * sx + cos_p * sy);
+        let (x, y) = (self.alpha_u * x, self.alpha_v * y);
+        Vec3::new(-x, -y, 1.0).normalize()
+    }
+}
+
+/// The slopes (x, y) of the visible normals of the α = 1 Beckmann surface seen at cos θ,
+/// with the viewer in the x–z plane: x from its marginal, y from the Gaussian conditional.
+fn beckmann_slopes(cos_theta: f32, u: Vec2) -> (f32, f32) {
+    // y | x: a standard Gaussian slope, erf⁻¹(2u − 1) (slopes have variance 1/2).
+    let y = erfinv((2.0 * u.y - 1.0).clamp(-0.999_999, 0.999_999));
+    if cos_theta > 0.9999 {
+        // Seen from above, every normal is visible: radial slope √(−ln(1 − u)).
+        let r = (-(1.0 - u.x).max(1e-12).ln()).sqrt();
+        let (s, c) = (2.0 * PI * u.y).sin_cos();
+        return (r * c, r * s);
+    }
+    let sin_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt();
+    let tan_theta = sin_theta / cos_theta;
+    let cot_theta = 1.0 / tan_theta;
+    let theta = cos_theta.acos();
+    let inv_sqrt_pi = 1.0 / PI.sqrt();
+    // In b = erf(x): the marginal CDF is (1 + b + tan θ e^{−x²}/√π) / (1 + erf(cot θ) + tan θ e^{−cot²θ}/√π),
+    // for b in [−1, erf(cot θ)].
+    let (mut lo, mut hi) = (-1.0f32, erf(cot_theta));
+    let norm = 1.0 / (1.0 + hi + inv_sqrt_pi * tan_theta * (-cot_theta * cot_theta).exp());
+    // Jakob's fit of the inverse as the starting point.
+    let fit = 1.0 + theta * (-0.876 + theta * (0.4265 - 0.0594 * theta));
+    let mut b = hi - (1.0 + hi) * (1.0 - u.x).powf(fit);
+    for _ in 0..10 {
+        if !(b >= lo && b <= hi) {
+            b = 0.5 * (lo + hi);
+        }
+        let x = erfinv(b.clamp(-0.999_999_9, 0.999_999_9));
+        let value = norm * (1.0 + b + inv_sqrt_pi * tan_theta * (-x * x).exp()) - u.x;
+        if value.abs() < 1e-6 {
+            break;
+        }
+        if value > 0.0 {
+            hi = b;
+        } else {
+            lo = b;
+        }
+        let derivative = norm * (1.0 - x * tan_theta);
+        b -= value / derivative;
+    }
+    (erfinv(b.clamp(-0.999_999_9, 0.999_999_9)), y)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dir(theta_deg: f32, phi_deg: f32) -> Vec3 {
+        let (t, p) = (theta_deg.to_radians(), phi_deg.to_radians());
+        Vec3::new(t.sin() * p.cos(), t.sin() * p.sin(), t.cos())
+    }
+
+    /// ∫ f(m) dω_m over the hemisphere by a midpoint rule in (θ, φ).
+    fn integrate(f: impl Fn(Vec3) -> f32) -> f64 {
+        let (nt, np) = (2000, 400);
+        let mut sum = 0.0f64;
+        for i in 0..nt {
+            let theta = (i as f64 + 0.5) / nt as f64 * std::f64::consts::FRAC_PI_2;
+            for j in 0..np {
+                let phi = (j as f64 + 0.5) / np as f64 * std::f64::consts::TAU;
+                let m =
+                    Vec3::new((theta.sin() * phi.cos()) as f32, (theta.sin() * phi.sin()) as f32, theta.cos() as f32);
+                sum += f64::from(f(m)) * theta.sin();
+            }
+        }
+        sum * std::f64::consts::FRAC_PI_2 / nt as f64 * std::f64::consts::TAU / np as f64
+    }
+
+    #[test]
+    fn d_projects_to_unit_area_and_visible_normals_to_one() {
+        for kind in [MicrofacetKind::Beckmann, MicrofacetKind::Ggx] {
+            for (au, av) in [(0.3, 0.3), (0.5, 0.2), (0.8, 0.8)] {
+                let md = Microfacet::new(kind, au, av, true);
+                // ∫ D cos θ_m dω = 1.
+                let a = integrate(|m| md.d(m) * m.z);
+                assert!((a - 1.0).abs() < 2e-3, "{kind:?} {au}×{av}: ∫ D cos = {a}");
+                // ∫ D_wo(m) dω = 1: G₁ is the exact Smith term of D (Heitz 2014, eq. 17).
+                for wo in [dir(0.0, 0.0), dir(45.0, 30.0), dir(80.0, 100.0)] {
+                    let v = integrate(|m| md.pdf(wo, m));
+                    assert!((v - 1.0).abs() < 3e-3, "{kind:?} {au}×{av} at {wo}: ∫ D_wo = {v}");
+                }
+            }
+        }
+    }
+}
