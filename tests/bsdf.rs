@@ -1,8 +1,10 @@
 //! BSDFs: closed forms, sampling against the pdf by a χ² test, and energy (white furnace).
 
 use foton::bsdf::fresnel::fresnel_dielectric;
+use foton::bsdf::microfacet::{Microfacet, MicrofacetKind};
 use foton::bsdf::{
-    Bsdf, Conductor, Dielectric, Diffuse, DiffuseSides, Lobe, ThinDielectric, TransportMode, TwoSided, ior,
+    Bsdf, Conductor, Dielectric, Diffuse, DiffuseSides, Lobe, RoughConductor, ThinDielectric, TransportMode, TwoSided,
+    ior,
 };
 use foton::math::{INV_PI, PI, Rgb, Vec2, Vec3};
 use foton::sampler::Sampler;
@@ -240,18 +242,28 @@ fn chi2_test(b: &Bsdf, wo: Vec3, n: u32) -> f64 {
     chi2(sample, |v| b.pdf(wo, v), n)
 }
 
-/// χ² goodness of fit of directions drawn by `sample` against the density `pdf`.
-fn chi2(mut sample: impl FnMut(f32, Vec2) -> Option<Vec3>, pdf: impl Fn(Vec3) -> f32, n: u32) -> f64 {
-    const T: usize = 10;
-    const P: usize = 20;
-    let mut observed = vec![0.0f64; T * P];
+/// χ² goodness of fit of directions drawn by `sample` against the density `pdf`, over 10 × 20
+/// bins in (θ, φ).
+fn chi2(sample: impl FnMut(f32, Vec2) -> Option<Vec3>, pdf: impl Fn(Vec3) -> f32, n: u32) -> f64 {
+    chi2_bins(sample, pdf, n, 10, 20)
+}
+
+/// [`chi2`] over `nt` × `np` bins in (θ, φ): glossy lobes need narrow ones.
+fn chi2_bins(
+    mut sample: impl FnMut(f32, Vec2) -> Option<Vec3>,
+    pdf: impl Fn(Vec3) -> f32,
+    n: u32,
+    nt: usize,
+    np: usize,
+) -> f64 {
+    let mut observed = vec![0.0f64; nt * np];
     let mut s = Sampler::new(11, 0, 0);
     let bin = |v: Vec3| {
         let theta = v.z.clamp(-1.0, 1.0).acos();
         let phi = v.y.atan2(v.x).rem_euclid(2.0 * PI);
-        let i = ((theta / PI * T as f32) as usize).min(T - 1);
-        let j = ((phi / (2.0 * PI) * P as f32) as usize).min(P - 1);
-        i * P + j
+        let i = ((theta / PI * nt as f32) as usize).min(nt - 1);
+        let j = ((phi / (2.0 * PI) * np as f32) as usize).min(np - 1);
+        i * np + j
     };
     for _ in 0..n {
         let u = s.next_1d();
@@ -261,20 +273,20 @@ fn chi2(mut sample: impl FnMut(f32, Vec2) -> Option<Vec3>, pdf: impl Fn(Vec3) ->
     }
     // Expected counts: n ∫_bin pdf sinθ dθ dφ, by a 16 × 16 midpoint rule per bin.
     const SUB: usize = 16;
-    let mut expected = vec![0.0f64; T * P];
-    for i in 0..T {
-        for j in 0..P {
+    let mut expected = vec![0.0f64; nt * np];
+    for i in 0..nt {
+        for j in 0..np {
             let mut acc = 0.0f64;
             for a in 0..SUB {
                 for c in 0..SUB {
-                    let theta = (i as f32 + (a as f32 + 0.5) / SUB as f32) * PI / T as f32;
-                    let phi = (j as f32 + (c as f32 + 0.5) / SUB as f32) * 2.0 * PI / P as f32;
+                    let theta = (i as f32 + (a as f32 + 0.5) / SUB as f32) * PI / nt as f32;
+                    let phi = (j as f32 + (c as f32 + 0.5) / SUB as f32) * 2.0 * PI / np as f32;
                     let v = Vec3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos());
                     acc += f64::from(pdf(v) * theta.sin());
                 }
             }
-            let d_area = f64::from(PI / T as f32) * f64::from(2.0 * PI / P as f32) / (SUB * SUB) as f64;
-            expected[i * P + j] = acc * d_area * f64::from(n);
+            let d_area = f64::from(PI / nt as f32) * f64::from(2.0 * PI / np as f32) / (SUB * SUB) as f64;
+            expected[i * np + j] = acc * d_area * f64::from(n);
         }
     }
     // Pool the bins with fewer than 5 expected samples into one.
@@ -322,4 +334,161 @@ fn chi2_detects_a_wrong_pdf() {
     let uniform = |v: Vec3| if v.z > 0.0 { 0.5 * INV_PI } else { 0.0 };
     let p = chi2(sample, uniform, 100_000);
     assert!(p < 1e-6, "χ² accepted a wrong pdf (p = {p})");
+}
+
+// ---------------------------------------------------------------- rough BSDFs
+
+/// A uniform direction on the upper hemisphere (density 1/2π).
+fn uniform_hemisphere(u: Vec2) -> Vec3 {
+    let z = u.x;
+    let r = (1.0 - z * z).max(0.0).sqrt();
+    let phi = 2.0 * PI * u.y;
+    Vec3::new(r * phi.cos(), r * phi.sin(), z)
+}
+
+fn rough_conductor(kind: MicrofacetKind, au: f32, av: f32, visible: bool) -> Bsdf {
+    let (eta, k) = ior::conductor_ior("Au").unwrap();
+    Bsdf::RoughConductor(RoughConductor {
+        distribution: Microfacet::new(kind, au, av, visible),
+        eta,
+        k,
+        specular_reflectance: Rgb::ONE,
+    })
+}
+
+/// The rough BSDFs under test, with a name.
+fn rough_cases() -> Vec<(String, Bsdf)> {
+    let mut v = Vec::new();
+    for kind in [MicrofacetKind::Beckmann, MicrofacetKind::Ggx] {
+        for (au, av) in [(0.15, 0.15), (0.5, 0.5), (0.2, 0.6)] {
+            for visible in [true, false] {
+                v.push((
+                    format!("roughconductor {kind:?} {au}×{av} visible {visible}"),
+                    rough_conductor(kind, au, av, visible),
+                ));
+            }
+        }
+    }
+    v
+}
+
+#[test]
+fn rough_sampling_matches_pdf_by_chi2() {
+    let cases = rough_cases();
+    let wos = [dir(20.0, 30.0), dir(70.0, 200.0)];
+    // Bonferroni: the whole test fails by chance with probability 1 %.
+    let alpha = 0.01 / (cases.len() * wos.len()) as f64;
+    for (name, b) in &cases {
+        for wo in wos {
+            let sample = |u: f32, u2: Vec2| {
+                let x = b.sample(wo, u, u2, TransportMode::Radiance)?;
+                assert_eq!(x.lobe, Lobe::GlossyReflection);
+                assert!((x.pdf - b.pdf(wo, x.wi)).abs() <= 1e-3 * x.pdf, "{name}: sample's pdf differs from pdf()");
+                // The weight is f cos / pdf.
+                let w = b.eval(wo, x.wi, TransportMode::Radiance) / x.pdf;
+                assert!(
+                    (x.weight.g - w.g).abs() <= 1e-3 * w.g.max(1e-3),
+                    "{name}: weight {:?}, f cos/p {w:?}",
+                    x.weight
+                );
+                Some(x.wi)
+            };
+            let p = chi2_bins(sample, |v| b.pdf(wo, v), 1_000_000, 40, 80);
+            eprintln!("{name} at {wo}: p = {p:.4}");
+            assert!(p > alpha, "{name} at {wo}: χ² p-value {p} below {alpha}");
+        }
+    }
+}
+
+#[test]
+fn chi2_detects_visible_normals_tested_against_all_normals() {
+    // Negative control: visible-normal samples against the density of all-normal sampling.
+    let wo = dir(70.0, 200.0);
+    let visible = rough_conductor(MicrofacetKind::Ggx, 0.5, 0.5, true);
+    let all = rough_conductor(MicrofacetKind::Ggx, 0.5, 0.5, false);
+    let sample = |u: f32, u2: Vec2| visible.sample(wo, u, u2, TransportMode::Radiance).map(|x| x.wi);
+    let p = chi2_bins(sample, |v| all.pdf(wo, v), 1_000_000, 40, 80);
+    assert!(p < 1e-6, "χ² accepted the wrong pdf (p = {p})");
+}
+
+#[test]
+fn rough_bsdfs_are_reciprocal() {
+    // f(wo, wi) = f(wi, wo), with eval = f |cos θ_i|.
+    let mut s = Sampler::new(17, 0, 0);
+    for (name, b) in rough_cases() {
+        for _ in 0..2000 {
+            let a = foton::math::warp::square_to_cosine_hemisphere(s.next_2d());
+            let c = foton::math::warp::square_to_cosine_hemisphere(s.next_2d());
+            let f_ac = b.eval(a, c, TransportMode::Radiance) / c.z;
+            let f_ca = b.eval(c, a, TransportMode::Radiance) / a.z;
+            assert!(
+                (f_ac - f_ca).max_component().abs() <= 1e-4 * f_ac.max_component().max(1e-3),
+                "{name}: {f_ac:?} vs {f_ca:?}"
+            );
+        }
+    }
+}
+
+/// The mean of the green sample weights at `wo` (the directional albedo) and its standard error.
+fn albedo_and_se(b: &Bsdf, wo: Vec3, n: u32) -> (f64, f64) {
+    let mut s = Sampler::new(3, 0, 0);
+    let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+    for _ in 0..n {
+        let u = s.next_1d();
+        if let Some(x) = b.sample(wo, u, s.next_2d(), TransportMode::Radiance) {
+            let w = f64::from(x.weight.g);
+            sum += w;
+            sum2 += w * w;
+        }
+    }
+    let mean = sum / f64::from(n);
+    (mean, ((sum2 / f64::from(n) - mean * mean).max(0.0) / f64::from(n)).sqrt())
+}
+
+#[test]
+fn rough_bsdfs_conserve_energy() {
+    // ∫ f cos dω_i ≤ 1, estimated two ways that must agree: the mean of the sample weights,
+    // and eval integrated by uniform hemisphere sampling (independent of the BSDF's sampling).
+    // A mirror-like Fresnel (η = 0, k = 1) loses only to masking and shadowing: close to 1 at
+    // low roughness and near the normal.
+    let n = 200_000;
+    for (name, b) in rough_cases() {
+        let lossless = match &b {
+            Bsdf::RoughConductor(r) => {
+                Bsdf::RoughConductor(RoughConductor { eta: Rgb::ZERO, k: Rgb::ONE, ..r.clone() })
+            }
+            other => other.clone(),
+        };
+        for theta in [0.0, 45.0, 80.0] {
+            let wo = dir(theta, 10.0);
+            let (a, a_se) = albedo_and_se(&lossless, wo, n);
+            let mut s = Sampler::new(23, 0, 0);
+            let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+            for _ in 0..n {
+                let wi = uniform_hemisphere(s.next_2d());
+                let x = f64::from(lossless.eval(wo, wi, TransportMode::Radiance).g) * 2.0 * std::f64::consts::PI;
+                sum += x;
+                sum2 += x * x;
+            }
+            let mean = sum / f64::from(n);
+            let se = ((sum2 / f64::from(n) - mean * mean) / f64::from(n)).sqrt();
+            eprintln!("{name} at {theta}°: albedo {a:.4} ± {a_se:.4} by sampling, {mean:.4} ± {se:.4} by integration");
+            assert!(a <= 1.0 + 5.0 * a_se + 1e-5, "{name} at {theta}°: albedo {a} above 1");
+            assert!((a - mean).abs() < 5.0 * (se * se + a_se * a_se).sqrt(), "{name} at {theta}°: {a} vs {mean}");
+            if theta == 0.0
+                && let Bsdf::RoughConductor(r) = &lossless
+                && r.distribution.alpha_u == r.distribution.alpha_v
+            {
+                // Seen from the normal, facets tilted past 45° reflect below the horizon: the
+                // albedo is at most the share within 45°, P(tan²θ_m < 1) under D cos θ_m.
+                let a2 = f64::from(r.distribution.alpha_u).powi(2);
+                let within = match r.distribution.kind {
+                    MicrofacetKind::Beckmann => 1.0 - (-1.0 / a2).exp(),
+                    MicrofacetKind::Ggx => 1.0 / (1.0 + a2),
+                };
+                eprintln!("  share of facets within 45°: {within:.4}");
+                assert!(a <= within + 5.0 * a_se, "{name}: albedo {a} at normal incidence");
+            }
+        }
+    }
 }

@@ -184,10 +184,8 @@ impl Microfacet {
         let (phi, alpha2) = if self.alpha_u == self.alpha_v {
             (2.0 * PI * u.y, self.alpha_u * self.alpha_u)
         } else {
-            // φ = atan(α_v/α_u tan(2π u)) kept in the quadrant of 2π u.
-            let phi = (self.alpha_v / self.alpha_u * (2.0 * PI * u.y + 0.5 * PI).tan()).atan()
-                + PI * (2.0 * u.y + 0.5).floor()
-                - 0.5 * PI;
+            // φ = atan(α_v/α_u tan(2π u)), moved to the quadrant of 2π u.
+            let phi = (self.alpha_v / self.alpha_u * (2.0 * PI * u.y).tan()).atan() + PI * (2.0 * u.y + 0.5).floor();
             let (s, c) = phi.sin_cos();
             (phi, 1.0 / ((c / self.alpha_u).powi(2) + (s / self.alpha_v).powi(2)))
         };
