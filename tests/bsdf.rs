@@ -3,8 +3,8 @@
 use foton::bsdf::fresnel::fresnel_dielectric;
 use foton::bsdf::microfacet::{Microfacet, MicrofacetKind};
 use foton::bsdf::{
-    Bsdf, Conductor, Dielectric, Diffuse, DiffuseSides, Lobe, RoughConductor, ThinDielectric, TransportMode, TwoSided,
-    ior,
+    Bsdf, Conductor, Dielectric, Diffuse, DiffuseSides, Lobe, RoughConductor, RoughPlastic, ThinDielectric,
+    TransportMode, TwoSided, ior,
 };
 use foton::math::{INV_PI, PI, Rgb, Vec2, Vec3};
 use foton::sampler::Sampler;
@@ -368,6 +368,11 @@ fn rough_cases() -> Vec<(String, Bsdf)> {
                 ));
             }
         }
+        for (alpha, nonlinear) in [(0.1, false), (0.4, true)] {
+            let md = Microfacet::new(kind, alpha, alpha, true);
+            let b = RoughPlastic::new(md, 1.5, Rgb::new(0.2, 0.5, 0.9), Rgb::ONE, nonlinear);
+            v.push((format!("roughplastic {kind:?} {alpha} nonlinear {nonlinear}"), Bsdf::RoughPlastic(b)));
+        }
     }
     v
 }
@@ -382,7 +387,7 @@ fn rough_sampling_matches_pdf_by_chi2() {
         for wo in wos {
             let sample = |u: f32, u2: Vec2| {
                 let x = b.sample(wo, u, u2, TransportMode::Radiance)?;
-                assert_eq!(x.lobe, Lobe::GlossyReflection);
+                assert!(matches!(x.lobe, Lobe::GlossyReflection | Lobe::DiffuseReflection));
                 assert!((x.pdf - b.pdf(wo, x.wi)).abs() <= 1e-3 * x.pdf, "{name}: sample's pdf differs from pdf()");
                 // The weight is f cos / pdf.
                 let w = b.eval(wo, x.wi, TransportMode::Radiance) / x.pdf;

@@ -58,8 +58,9 @@ fn furnace_with(bsdf_xml: &str, side: u32) -> Loaded {
     load_str(&xml, "scene.xml", &HashMap::new()).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// The glossy walls tested: grey rough metals (Fresnel 1, reflectance 0.8).
-const WALLS: [(&str, &str); 2] = [
+/// The glossy walls tested: grey rough metals (Fresnel 1, reflectance 0.8) and a rough
+/// plastic.
+const WALLS: [(&str, &str); 3] = [
     (
         "GGX α 0.3",
         r#"<bsdf type="roughconductor"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/>
@@ -69,6 +70,11 @@ const WALLS: [(&str, &str); 2] = [
         "Beckmann α 0.15",
         r#"<bsdf type="roughconductor"><float name="alpha" value="0.15"/>
            <rgb name="specular_reflectance" value="0.8"/></bsdf>"#,
+    ),
+    (
+        "roughplastic GGX α 0.2",
+        r#"<bsdf type="roughplastic"><string name="distribution" value="ggx"/><float name="alpha" value="0.2"/>
+           <rgb name="diffuse_reflectance" value="0.7"/></bsdf>"#,
     ),
 ];
 

@@ -179,6 +179,39 @@ impl Microfacet {
         }
     }
 
+    /// The rough dielectric interface's directional reflectance and transmittance at
+    /// cos θ = `cos_theta` > 0 for the relative IOR `eta` (η_t/η_i; < 1 from the denser side),
+    /// the single-scattering energy of each lobe: R = E[F(wi·m) G₁(w_r, m)] and
+    /// T = E[(1 − F) G₁(w_t, m)] over the visible normals m ~ D_wi (the D's and Jacobians
+    /// cancel), by a 128 × 128 midpoint rule over the visible-normal sampling's square.
+    #[must_use]
+    pub fn dielectric_energy(&self, cos_theta: f32, eta: f32) -> (f32, f32) {
+        const N: usize = 128;
+        let visible = Microfacet { sample_visible: true, ..*self };
+        let wi = Vec3::new((1.0 - cos_theta * cos_theta).max(0.0).sqrt(), 0.0, cos_theta);
+        let (mut r, mut t) = (0.0f64, 0.0f64);
+        for a in 0..N {
+            for b in 0..N {
+                let u = Vec2::new((a as f32 + 0.5) / N as f32, (b as f32 + 0.5) / N as f32);
+                let m = visible.sample(wi, u);
+                let c = wi.dot(m);
+                if c <= 0.0 {
+                    continue;
+                }
+                let f = super::fresnel::fresnel_dielectric(c, eta);
+                // Reflected and refracted about m (the refracted one by Snell's law at m).
+                let wr = 2.0 * c * m - wi;
+                r += f64::from(f.r * self.g1(wr, m));
+                if f.r < 1.0 {
+                    let wt = (-f.eta_ti * wi + (f.eta_ti * c + f.cos_theta_t) * m).normalize();
+                    t += f64::from((1.0 - f.r) * self.g1(wt, m));
+                }
+            }
+        }
+        let n = (N * N) as f64;
+        ((r / n) as f32, (t / n) as f32)
+    }
+
     /// All normals, from D(m) cos θ_m: φ from the elliptical azimuth, then tan²θ_m.
     fn sample_all(&self, u: Vec2) -> Vec3 {
         let (phi, alpha2) = if self.alpha_u == self.alpha_v {

@@ -18,12 +18,14 @@ pub mod fresnel;
 pub mod ior;
 pub mod microfacet;
 mod roughconductor;
+mod roughplastic;
 mod twosided;
 
 pub use conductor::Conductor;
 pub use dielectric::{Dielectric, ThinDielectric};
 pub use diffuse::Diffuse;
 pub use roughconductor::RoughConductor;
+pub use roughplastic::RoughPlastic;
 pub use twosided::TwoSided;
 
 use crate::math::{Rgb, Vec2, Vec3};
@@ -179,6 +181,8 @@ bsdf_plugins! {
     Conductor(Conductor) = "conductor",
     /// Rough conductor (microfacet reflection).
     RoughConductor(RoughConductor) = "roughconductor",
+    /// Diffuse base under a rough dielectric coating.
+    RoughPlastic(RoughPlastic) = "roughplastic",
     /// Smooth dielectric interface.
     Dielectric(Dielectric) = "dielectric",
     /// Thin dielectric sheet.
