@@ -265,15 +265,14 @@ fn public_scenes_with_unsupported_features_are_refused_clearly() {
     let cases = [
         (
             "bitterli-veach-mis/scene.xml",
-            vec![],
             "unknown integrator 'path_guiding_integrator' (foton has: path, photonmapper; `--integrator NAME` \
              renders the scene with one of them)",
         ),
-        ("mitsuba-matpreview/matpreview.xml", vec![], "emitter plugin 'envmap' is not supported"),
-        ("bitterli-cornell-box/scene_v0.6.xml", vec![], "sampler plugin 'sobol' is not supported"),
+        ("mitsuba-matpreview/matpreview.xml", "emitter plugin 'envmap' is not supported"),
+        ("bitterli-cornell-box/scene_v0.6.xml", "sampler plugin 'sobol' is not supported"),
     ];
-    for (file, defines, expect) in cases {
-        let d: HashMap<String, String> = defines.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
+    for (file, expect) in cases {
+        let d = HashMap::new();
         let msg = match mitsuba::load(&root.join(file), &d) {
             Err(e) => e.to_string(),
             Ok(l) => integrator::create(&l.integrator).err().map_or("loaded".into(), |e| e.to_string()),

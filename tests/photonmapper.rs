@@ -419,15 +419,15 @@ const PM_BIAS: Allowance = Allowance {
     block_mse: f64::INFINITY,
 };
 
-/// Renders `name` with `photonmapper` at the default settings and 16 spp with two seeds and
+/// Renders `name` with `photonmapper` at the default settings and `spp` with two seeds and
 /// judges the first against the reference with [`PM_BIAS`]; 3 % brighter and 3 % darker must
 /// fail (the darker one below the allowance, the brighter one above the noise). Returns the
 /// comparison of the first render.
-fn default_render_against_reference(name: &str) -> foton::image::Comparison {
+fn default_render_against_reference(name: &str, spp: u32) -> foton::image::Comparison {
     let dir = test_scene(name);
     let loaded = load(&dir.join("scene.xml"), &[]);
-    let f1 = render_pm(&loaded, &[], 16, 1);
-    let f2 = render_pm(&loaded, &[], 16, 2);
+    let f1 = render_pm(&loaded, &[], spp, 1);
+    let f2 = render_pm(&loaded, &[], spp, 2);
     let judge = Judge::new(&f1, &f2, reference(&dir), ref_rmse_between_halves(&dir), 16, PM_BIAS);
     judge.assert_passes_and_rejects(name, &f1, &[Fault::Scaled(1.03), Fault::Scaled(0.97)]);
     cmp(&f1, judge.reference())
@@ -437,13 +437,22 @@ fn default_render_against_reference(name: &str) -> foton::image::Comparison {
 fn cornell_spheres_matches_its_reference_at_the_default_settings() {
     // Besides the derived bounds, the RMSE target at 16 spp: 0.096, what Mitsuba 0.6's
     // photonmapper reaches with the same defaults.
-    let c = default_render_against_reference("cornell-spheres");
+    let c = default_render_against_reference("cornell-spheres", 16);
     assert!(c.rmse <= 0.096, "rmse {}", c.rmse);
 }
 
 #[test]
 fn cornell_diffuse_matches_its_reference_at_the_default_settings() {
-    default_render_against_reference("cornell-diffuse");
+    default_render_against_reference("cornell-diffuse", 16);
+}
+
+#[test]
+fn cornell_glossy_matches_its_reference_at_the_default_settings() {
+    // Glossy surfaces are D surfaces to the photon mapper: photons are stored on them and the
+    // camera path gathers there by sampling their lobes. Every gather ray that ends on them
+    // takes a full k-nearest estimate with their BSDF (8× the time of the diffuse box), so
+    // 4 spp: the noise's share of the mean bound is then about 0.5 % (16 spp: 0.2 %).
+    default_render_against_reference("cornell-glossy", 4);
 }
 
 /// The relative error of the image mean (over the channels) against the reference, averaged

@@ -62,6 +62,12 @@ fn the_caustic_of_cornell_spheres_matches_mitsuba() {
 }
 
 #[test]
+fn cornell_glossy_matches_mitsuba() {
+    // A rough gold floor and two rough plastic boxes (GGX and Beckmann, one `nonlinear`).
+    judge(&test_scene("cornell-glossy"), "scene.xml", &[], 32, Allowance::default(), &STANDARD_FAULTS);
+}
+
+#[test]
 fn mirror_caustic_matches_mitsuba() {
     // Here the floor is lit also by the light's image in the mirror and by the glass sphere's
     // caustic, which a path tracer finds only by rare BSDF samples that hit the small light.

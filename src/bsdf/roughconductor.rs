@@ -56,7 +56,7 @@ impl BsdfModel for RoughConductor {
         // f cos θ_i = F D G / (4 cos θ_o).
         let md = &self.distribution;
         let value = md.d(m) * md.g(wo, wi, m) / (4.0 * wo.z);
-        if !(value > 0.0) {
+        if value.is_nan() || value <= 0.0 {
             return Rgb::ZERO;
         }
         fresnel_rgb(wo.dot(m), self.eta, self.k) * self.specular_reflectance * value

@@ -26,7 +26,7 @@ impl TwoSided {
     /// The side `wo` sees, and `wo` as that side's BSDF sees it.
     #[inline]
     fn side(&self, wo: Vec3) -> (&Bsdf, bool) {
-        let back = !(wo.z >= 0.0); // NaN: the back
+        let back = wo.z.is_nan() || wo.z < 0.0; // NaN: the back
         (&self.sides[usize::from(back)], back)
     }
 }
