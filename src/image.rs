@@ -120,8 +120,20 @@ fn extension(path: &Path) -> String {
     path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase()
 }
 
+/// The most pixels foton reads from one image (2²⁶, 768 MiB as RGB floats).
+pub const MAX_READ_PIXELS: usize = 1 << 26;
+
 fn read_exr(path: &Path) -> Result<Image> {
     use exr::prelude::read_first_rgba_layer_from_file;
+    // The header first: a file that declares an absurd size is refused before any allocation.
+    let meta =
+        exr::meta::MetaData::read_from_file(path, false).with_context(|| format!("reading {}", path.display()))?;
+    for h in &meta.headers {
+        let (w, h) = (h.layer_size.width(), h.layer_size.height());
+        if w.checked_mul(h).is_none_or(|n| n > MAX_READ_PIXELS) {
+            bail!("{}: {w} × {h} pixels is more than the {MAX_READ_PIXELS} foton reads", path.display());
+        }
+    }
     let img = read_first_rgba_layer_from_file(
         path,
         |res, _| {

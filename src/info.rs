@@ -174,6 +174,9 @@ impl fmt::Display for SceneInfo<'_> {
                     triple(l.d),
                     rgb(l.irradiance)
                 ),
+                Light::EnvMap(m) => {
+                    format!("envmap    ∫ L dω {} (power through the bounding sphere's disk)", rgb(m.integral()))
+                }
             };
             writeln!(f, "  {what}, power {} W", rgb(power(l)))?;
         }

@@ -60,7 +60,7 @@ impl Scene {
         seed: u64,
     ) -> Scene {
         let accel = Accel::build(&shapes);
-        let environment = lights.iter().position(|l| matches!(l, Light::Constant { .. })).map(|i| i as u32);
+        let environment = lights.iter().position(Light::is_environment).map(|i| i as u32);
         Scene { shapes, bsdfs, lights, environment, accel, camera, film, spp, seed }
     }
 

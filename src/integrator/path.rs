@@ -116,11 +116,12 @@ impl PathIntegrator {
         let Some(si) = si else {
             // Escaped: the environment, weighted against the light sampler's density.
             if let Some(env) = scene.environment
-                && let Light::Constant { radiance } = &scene.lights[env as usize]
                 && !(self.hide_emitters && st.depth == 0)
             {
-                let w = if st.prev_delta { 1.0 } else { power_heuristic(st.prev_pdf, pmf * crate::math::INV_FOUR_PI) };
-                st.l += st.beta * *radiance * w;
+                let light = &scene.lights[env as usize];
+                let d = st.ray.d.normalize();
+                let w = if st.prev_delta { 1.0 } else { power_heuristic(st.prev_pdf, pmf * light.environment_pdf(d)) };
+                st.l += st.beta * light.environment(d) * w;
             }
             return false;
         };

@@ -45,7 +45,7 @@ use super::{Integrator, RenderOptions, RenderResult, SampleIntegrator, render_sa
 use crate::bsdf::{Bsdf, DiffuseSides, TransportMode};
 use crate::geometry::{Ray, SurfaceInteraction};
 use crate::light::Light;
-use crate::math::{INV_FOUR_PI, Rgb, Vec3, power_heuristic};
+use crate::math::{Rgb, Vec3, power_heuristic};
 use crate::photon::kdtree::MAX_POINTS;
 use crate::photon::{self, IrradianceCache, Kernel, Lookup, Neighbours, PhotonMap, TraceSettings};
 use crate::props::{Props, SceneError, SceneResult};
@@ -322,7 +322,7 @@ impl SampleIntegrator for Renderer<'_> {
             let slot = if specular == 0 { 0 } else { 1 };
             let Some(si) = scene.intersect(&ray) else {
                 if !(pm.hide_emitters && segments == 0) {
-                    out[slot] += beta * environment(scene);
+                    out[slot] += beta * environment(scene, ray.d);
                 }
                 break;
             };
@@ -360,12 +360,9 @@ impl SampleIntegrator for Renderer<'_> {
     }
 }
 
-/// Radiance of the environment for an escaping ray.
-fn environment(scene: &Scene) -> Rgb {
-    match scene.environment.map(|e| &scene.lights[e as usize]) {
-        Some(Light::Constant { radiance }) => *radiance,
-        _ => Rgb::ZERO,
-    }
+/// Radiance of the environment for a ray escaping along `d`.
+fn environment(scene: &Scene, d: Vec3) -> Rgb {
+    scene.environment.map_or(Rgb::ZERO, |e| scene.lights[e as usize].environment(d.normalize()))
 }
 
 /// Radiance emitted by the surface at `si` towards `si.wo` (front side of area lights).
@@ -448,9 +445,14 @@ impl Renderer<'_> {
             loop {
                 let Some(y) = scene.intersect(&ray) else {
                     // Environment light seen by the first gather segment: direct, MIS-weighted.
-                    if specular == 0 && !bs.lobe.is_specular() {
-                        let w = power_heuristic(n_b * bs.pdf, n_l * pmf * INV_FOUR_PI);
-                        direct += beta * environment(scene) * w;
+                    if specular == 0
+                        && !bs.lobe.is_specular()
+                        && let Some(env) = scene.environment
+                    {
+                        let d = ray.d.normalize();
+                        let light = &scene.lights[env as usize];
+                        let w = power_heuristic(n_b * bs.pdf, n_l * pmf * light.environment_pdf(d));
+                        direct += beta * light.environment(d) * w;
                     }
                     break;
                 };

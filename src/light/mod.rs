@@ -7,20 +7,25 @@
 //!     <rgb name="intensity" value="10"/> <float name="cutoff_angle" value="20"/> <float name="beam_width" value="15"/> </emitter>
 //! <emitter type="constant"> <rgb name="radiance" value="1"/> </emitter>
 //! <emitter type="directional"> <vector name="direction" x="0" y="-1" z="0"/> <rgb name="irradiance" value="3"/> </emitter>
+//! <emitter type="envmap"> <string name="filename" value="sky.exr"/> </emitter>
 //! ```
 //! Units as in Mitsuba: area `radiance` in W/(m² sr) leaving the front side only (power π L A);
 //! point and spot `intensity` in W/sr (point power 4π I); constant `radiance` from every
-//! direction; directional `irradiance` in W/m² on a surface facing it.
+//! direction; directional `irradiance` in W/m² on a surface facing it; envmap radiance from
+//! its image times `scale`.
 
 mod directional;
+mod envmap;
 mod small;
 
 pub use directional::Directional;
+pub use envmap::EnvMap;
 
 pub(crate) use small::SmallLight;
 
 use crate::geometry::{AreaSample, Shape};
 use crate::math::{Frame, INV_FOUR_PI, Mat4, PI, Rgb, Vec2, Vec3, warp};
+use std::sync::Arc;
 
 /// A light source.
 #[derive(Clone, Debug)]
@@ -59,6 +64,8 @@ pub enum Light {
     },
     /// Parallel light from infinitely far away.
     Directional(Directional),
+    /// Radiance from every direction, from a latitude-longitude image.
+    EnvMap(Arc<EnvMap>),
 }
 
 /// A photon's start: a ray leaving a light and the flux it carries before the choice of light
@@ -117,6 +124,36 @@ impl Light {
             // Φ = 4π² R² L: radiance L through a sphere of radius R from all directions.
             Light::Constant { radiance } => *radiance * (4.0 * PI * PI * scene_radius * scene_radius),
             Light::Directional(l) => l.power(scene_radius),
+            // Φ = π R² ∫ L dω.
+            Light::EnvMap(m) => m.integral() * (PI * scene_radius * scene_radius),
+        }
+    }
+
+    /// True for lights at infinity that rays escaping the scene see (`constant`, `envmap`).
+    #[must_use]
+    pub fn is_environment(&self) -> bool {
+        matches!(self, Light::Constant { .. } | Light::EnvMap(_))
+    }
+
+    /// Radiance that a ray escaping along `d` receives from this light (0 unless it is an
+    /// environment).
+    #[must_use]
+    pub fn environment(&self, d: Vec3) -> Rgb {
+        match self {
+            Light::Constant { radiance } => *radiance,
+            Light::EnvMap(m) => m.eval(d),
+            _ => Rgb::ZERO,
+        }
+    }
+
+    /// Solid-angle density with which [`Light::sample_li`] picks the direction `d` (0 unless
+    /// this is an environment).
+    #[must_use]
+    pub fn environment_pdf(&self, d: Vec3) -> f32 {
+        match self {
+            Light::Constant { .. } => INV_FOUR_PI,
+            Light::EnvMap(m) => m.pdf(d),
+            _ => 0.0,
         }
     }
 
@@ -168,6 +205,7 @@ impl Light {
                 Some(EmissionSample { o, n: None, d: -w, weight: *radiance * (4.0 * PI * PI * radius * radius) })
             }
             Light::Directional(l) => Some(l.sample_emission((center, radius), u_pos)),
+            Light::EnvMap(m) => m.sample_emission((center, radius), u_pos, u_dir),
         }
     }
 
@@ -243,6 +281,7 @@ impl Light {
                 })
             }
             Light::Directional(l) => Some(l.sample_li(p)),
+            Light::EnvMap(m) => m.sample_li(p, u),
         }
     }
 
@@ -258,6 +297,7 @@ impl Light {
                 if cos_l == 0.0 { 0.0 } else { d2 / (cos_l * shapes[*shape as usize].area()) }
             }
             Light::Constant { .. } => INV_FOUR_PI,
+            Light::EnvMap(m) => m.pdf((p_light - p).normalize()),
             Light::Point { .. } | Light::Spot { .. } | Light::Directional(_) => 0.0,
         }
     }

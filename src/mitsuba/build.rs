@@ -9,12 +9,13 @@ use crate::camera::{Camera, FovAxis};
 use crate::film::Filter;
 use crate::geometry::{Shape, ShapeKind, TriangleMesh};
 use crate::image::ComponentFormat;
-use crate::light::{Directional, Light};
-use crate::math::{Mat4, Rgb, Vec3};
+use crate::light::{Directional, EnvMap, Light};
+use crate::math::{Mat3, Mat4, Rgb, Vec3};
 use crate::props::{Location, Object, Props, SceneError, SceneResult};
 use crate::scene::{FilmSettings, Scene};
 use crate::spectrum::SpectrumUse;
 use std::collections::HashMap;
+use std::sync::Arc;
 
 /// Object tags that the loader knows; the ones foton cannot build yet are refused by name.
 const OBJECT_TAGS: [&str; 12] = [
@@ -140,7 +141,7 @@ pub(super) fn build_scene(root: &Element) -> SceneResult<Loaded> {
     };
     let integrator = b.integrator.take().unwrap_or_else(|| Props::new("integrator", "path", root.loc.clone()));
     let scene = Scene::new(b.shapes, b.bsdfs, b.lights, camera, film, spp, seed);
-    if scene.lights.iter().filter(|l| matches!(l, Light::Constant { .. })).count() > 1 {
+    if scene.lights.iter().filter(|l| l.is_environment()).count() > 1 {
         return Err(SceneError::new(&root.loc, "foton supports one environment emitter per scene"));
     }
     Ok(Loaded { scene, integrator })
@@ -392,12 +393,35 @@ impl<'a> Builder<'a> {
                 }
                 Light::Directional(Directional { d: d / len, irradiance })
             }
+            "envmap" => Light::EnvMap(Arc::new(envmap(props, e)?)),
             _ => return Err(unsupported(e)),
         };
         props.finish()?;
         self.lights.push(light);
         Ok(())
     }
+}
+
+/// `envmap`: the image, its `scale` and a rotation `to_world`.
+fn envmap(props: &Props, e: &Element) -> SceneResult<EnvMap> {
+    let filename = props.get_string("filename", "")?;
+    if filename.is_empty() {
+        return Err(SceneError::new(&e.loc, "emitter 'envmap' needs the string 'filename'"));
+    }
+    let scale = props.get_float("scale", 1.0)?;
+    if !(scale >= 0.0 && scale.is_finite()) {
+        return Err(props.invalid("scale", format!("must be finite and non-negative, not {scale}")));
+    }
+    let m = props.get_transform("to_world")?;
+    let r = Mat3::from_mat4(m);
+    // Directions only: the translation does not matter, a scale or shear would.
+    if !((r.transpose() * r - Mat3::IDENTITY).abs().to_cols_array().iter().all(|&x| x < 1e-3)) {
+        return Err(props.error("to_world", "an environment map's to_world must be a rotation"));
+    }
+    let image = crate::image::Image::read(&e.dir.join(&filename))
+        .map_err(|err| props.error("filename", format!("{filename}: {err:#}")))?;
+    EnvMap::new(image.width as usize, image.height as usize, &image.data, scale, r)
+        .map_err(|msg| props.error("filename", format!("{filename}: {msg}")))
 }
 
 fn set_once<T>(slot: &mut Option<T>, v: T, e: &Element, what: &str) -> SceneResult<()> {

@@ -1,0 +1,259 @@
+//! An environment map (`envmap`): radiance from every direction, read from a latitude-longitude
+//! image, as Mitsuba 3 defines it.
+//!
+//! ```xml
+//! <emitter type="envmap">
+//!     <string name="filename" value="sky.exr"/>   <!-- EXR or PFM, linear RGB -->
+//!     <float name="scale" value="1"/>              <!-- default 1 -->
+//!     <transform name="to_world"> <rotate x="1" angle="-90"/> </transform>
+//! </emitter>
+//! ```
+//!
+//! The mapping is Mitsuba 3's: a local direction v has u = atan2(v_x, −v_z)/2π and
+//! v = acos(v_y)/π. The image's rows are samples at θ = π y/(H − 1), from pole to pole, and its
+//! columns at φ = 2π (x + ½)/W; radiance between them is bilinear, wrapping around in φ.
+//! Directions are importance sampled from a two-level distribution over the image's cells
+//! (rows, then columns within the row), each weighted by its corners' mean luminance times the
+//! mean sin θ of its two rows, and uniform within the cell.
+
+use super::{EmissionSample, LightSample, facing_disk_point};
+use crate::math::{Distribution1D, Mat3, PI, Rgb, Vec2, Vec3};
+
+/// A latitude-longitude environment.
+#[derive(Debug)]
+pub struct EnvMap {
+    /// Local → world rotation.
+    to_world: Mat3,
+    /// World → local.
+    to_local: Mat3,
+    /// Columns of the image (W); the samples have one more, a copy of the first.
+    width: usize,
+    /// Rows (H ≥ 3).
+    height: usize,
+    /// (W + 1) × H radiance samples, scaled, row by row.
+    data: Vec<Rgb>,
+    /// The cells' rows (H − 1 of them).
+    rows: Distribution1D,
+    /// Each row's W cells.
+    columns: Vec<Distribution1D>,
+    /// ∫ L dω over the sphere.
+    integral: Rgb,
+}
+
+impl EnvMap {
+    /// The map of a W × H image (row-major) times `scale`, turned by the rotation `to_world`.
+    /// `Err` names what is wrong with the image.
+    pub fn new(width: usize, height: usize, pixels: &[Rgb], scale: f32, to_world: Mat3) -> Result<EnvMap, String> {
+        if width < 2 || height < 3 {
+            return Err(format!("an environment map needs at least 2 × 3 pixels, not {width} × {height}"));
+        }
+        if pixels.len() != width * height {
+            return Err("the image's size and its pixels disagree".into());
+        }
+        if let Some(p) = pixels.iter().find(|p| !p.is_finite() || p.r < 0.0 || p.g < 0.0 || p.b < 0.0) {
+            return Err(format!("pixels must be finite and non-negative, not ({}, {}, {})", p.r, p.g, p.b));
+        }
+        let stride = width + 1;
+        let mut data = Vec::with_capacity(stride * height);
+        for row in pixels.chunks(width) {
+            data.extend(row.iter().map(|&p| p * scale));
+            data.push(row[0] * scale);
+        }
+        let sin_row = |y: usize| (PI * y as f32 / (height - 1) as f32).sin().max(0.0);
+        let lum = |x: usize, y: usize| data[y * stride + x].luminance().max(0.0);
+        let mut row_weights = Vec::with_capacity(height - 1);
+        let mut columns = Vec::with_capacity(height - 1);
+        for y in 0..height - 1 {
+            let sin = 0.5 * (sin_row(y) + sin_row(y + 1));
+            let w: Vec<f32> = (0..width)
+                .map(|x| 0.25 * (lum(x, y) + lum(x + 1, y) + lum(x, y + 1) + lum(x + 1, y + 1)) * sin)
+                .collect();
+            let total: f64 = w.iter().map(|&v| f64::from(v)).sum();
+            row_weights.push(total as f32);
+            // A black row is never chosen; any distribution stands in for it.
+            columns.push(Distribution1D::new(w).unwrap_or_else(|| Distribution1D::new(vec![1.0; width]).unwrap()));
+        }
+        let rows = Distribution1D::new(row_weights).ok_or("the environment map is black")?;
+        let integral = Self::integral_of(&data, width, height);
+        Ok(EnvMap { to_world, to_local: to_world.transpose(), width, height, data, rows, columns, integral })
+    }
+
+    /// ∫ L dω of the bilinear radiance, exactly: dω = 2π² sin(πv) du dv; over u each row
+    /// contributes its mean R_y, and between rows y and y + 1 (v₀ to v₁, t = (v − v₀)/h) the
+    /// weights are I₁ = ∫ (1 − t) sin πv dv and I₂ = ∫ t sin πv dv.
+    fn integral_of(data: &[Rgb], width: usize, height: usize) -> Rgb {
+        let stride = width + 1;
+        let mean = |y: usize| {
+            let mut s = [0.0f64; 3];
+            for p in &data[y * stride..y * stride + width] {
+                s[0] += f64::from(p.r);
+                s[1] += f64::from(p.g);
+                s[2] += f64::from(p.b);
+            }
+            s.map(|c| c / width as f64)
+        };
+        let pi = std::f64::consts::PI;
+        let h = 1.0 / (height - 1) as f64;
+        let mut total = [0.0f64; 3];
+        for y in 0..height - 1 {
+            let (v0, v1) = (y as f64 * h, (y + 1) as f64 * h);
+            let s = ((pi * v0).cos() - (pi * v1).cos()) / pi;
+            let i2 = -(pi * v1).cos() / pi + ((pi * v1).sin() - (pi * v0).sin()) / (pi * pi * h);
+            let i1 = s - i2;
+            let (a, b) = (mean(y), mean(y + 1));
+            for c in 0..3 {
+                total[c] += 2.0 * pi * pi * (a[c] * i1 + b[c] * i2);
+            }
+        }
+        Rgb::new(total[0] as f32, total[1] as f32, total[2] as f32)
+    }
+
+    /// ∫ L dω over the sphere of directions.
+    #[must_use]
+    pub fn integral(&self) -> Rgb {
+        self.integral
+    }
+
+    /// (u, v) of a local direction, u shifted by half a column so that samples sit at whole
+    /// grid coordinates, and wrapped to [0, 1).
+    fn grid_uv(&self, v: Vec3) -> (f32, f32) {
+        let u = v.x.atan2(-v.z) * (0.5 / PI) - 0.5 / self.width as f32;
+        (u - u.floor(), v.y.clamp(-1.0, 1.0).acos() / PI)
+    }
+
+    /// The cell (column, row) of grid coordinates and the position within it.
+    fn cell(&self, u: f32, v: f32) -> (usize, usize, f32, f32) {
+        let (x, y) = (u * self.width as f32, v * (self.height - 1) as f32);
+        let ix = (x as usize).min(self.width - 1);
+        let iy = (y as usize).min(self.height - 2);
+        (ix, iy, (x - ix as f32).clamp(0.0, 1.0), (y - iy as f32).clamp(0.0, 1.0))
+    }
+
+    /// Radiance arriving from the world direction `w` (pointing away from the scene).
+    #[must_use]
+    pub fn eval(&self, w: Vec3) -> Rgb {
+        let (u, v) = self.grid_uv(self.to_local * w);
+        let (ix, iy, fx, fy) = self.cell(u, v);
+        let s = self.width + 1;
+        let at = |x: usize, y: usize| self.data[y * s + x];
+        // Bilinear between the cell's four samples.
+        (at(ix, iy) * (1.0 - fx) + at(ix + 1, iy) * fx) * (1.0 - fy)
+            + (at(ix, iy + 1) * (1.0 - fx) + at(ix + 1, iy + 1) * fx) * fy
+    }
+
+    /// Solid-angle density with which [`EnvMap::sample`] picks the world direction `w`.
+    #[must_use]
+    pub fn pdf(&self, w: Vec3) -> f32 {
+        let local = self.to_local * w;
+        let (u, v) = self.grid_uv(local);
+        let (ix, iy, _, _) = self.cell(u, v);
+        let sin = (local.x * local.x + local.z * local.z).sqrt();
+        if sin <= 0.0 {
+            return 0.0;
+        }
+        // p(u, v) = p_row p_col W (H − 1); dω = 2π² sin θ du dv.
+        let p_uv = self.rows.pmf(iy) * self.columns[iy].pmf(ix) * (self.width * (self.height - 1)) as f32;
+        p_uv / (2.0 * PI * PI * sin)
+    }
+
+    /// A world direction towards the environment, its radiance and density; `None` where the
+    /// density vanishes (a pole).
+    #[must_use]
+    pub fn sample(&self, u: Vec2) -> Option<(Vec3, Rgb, f32)> {
+        let (iy, su) = self.rows.sample_reuse(u.y);
+        let (ix, sx) = self.columns[iy].sample_reuse(u.x);
+        let gu = (ix as f32 + sx) / self.width as f32 + 0.5 / self.width as f32;
+        let gv = (iy as f32 + su) / (self.height - 1) as f32;
+        let (theta, phi) = (gv * PI, gu * 2.0 * PI);
+        let (st, ct) = theta.sin_cos();
+        let (sp, cp) = phi.sin_cos();
+        let w = (self.to_world * Vec3::new(st * sp, ct, -st * cp)).normalize();
+        let pdf = self.pdf(w);
+        (pdf > 0.0 && pdf.is_finite()).then(|| (w, self.eval(w), pdf))
+    }
+
+    /// The light from the environment at a point: a sampled direction and its radiance.
+    #[must_use]
+    pub fn sample_li(&self, p: Vec3, u: Vec2) -> Option<LightSample> {
+        let (wi, li, pdf) = self.sample(u)?;
+        Some(LightSample { wi, p: p + wi, n: None, distance: f32::INFINITY, li, pdf, is_delta: false })
+    }
+
+    /// A photon: a direction from the map's distribution, a start on the disk of the bounding
+    /// sphere (`center`, R) facing it, and the flux L π R² / p_ω.
+    #[must_use]
+    pub fn sample_emission(&self, (center, radius): (Vec3, f32), u_pos: Vec2, u_dir: Vec2) -> Option<EmissionSample> {
+        let (w, l, pdf) = self.sample(u_dir)?;
+        let o = facing_disk_point((center, radius), w, u_pos);
+        Some(EmissionSample { o, n: None, d: -w, weight: l * (PI * radius * radius / pdf) })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A map with a bright patch and a gradient, turned about x.
+    fn map() -> EnvMap {
+        let (w, h) = (24, 12);
+        let pixels: Vec<Rgb> = (0..w * h)
+            .map(|i| {
+                let (x, y) = (i % w, i / w);
+                let patch = if (5..8).contains(&x) && (3..5).contains(&y) { 40.0 } else { 0.0 };
+                Rgb::new(0.2 + 0.05 * x as f32, 0.5, 0.1 * y as f32) + Rgb::splat(patch)
+            })
+            .collect();
+        EnvMap::new(w, h, &pixels, 2.0, Mat3::from_rotation_x(0.7)).unwrap()
+    }
+
+    #[test]
+    fn the_integral_and_the_sampling_agree_with_quadrature() {
+        let m = map();
+        // ∫ L dω and ∫ p dω by a fine midpoint rule over the sphere.
+        let (nt, np) = (1200, 2400);
+        let (mut l, mut p) = (0.0f64, 0.0f64);
+        for i in 0..nt {
+            let theta = (i as f64 + 0.5) / nt as f64 * std::f64::consts::PI;
+            for j in 0..np {
+                let phi = (j as f64 + 0.5) / np as f64 * std::f64::consts::TAU;
+                let w =
+                    Vec3::new((theta.sin() * phi.cos()) as f32, (theta.sin() * phi.sin()) as f32, theta.cos() as f32);
+                let dw = theta.sin() * (std::f64::consts::PI / nt as f64) * (std::f64::consts::TAU / np as f64);
+                l += f64::from(m.eval(w).g) * dw;
+                p += f64::from(m.pdf(w)) * dw;
+            }
+        }
+        let exact = f64::from(m.integral().g);
+        assert!((l / exact - 1.0).abs() < 1e-3, "∫ L dω: {l} by quadrature, {exact} in closed form");
+        assert!((p - 1.0).abs() < 2e-3, "∫ p dω = {p}");
+        // Sampling: E[L/p] = ∫ L dω.
+        let mut s = crate::sampler::Sampler::new(5, 0, 0);
+        let n = 400_000;
+        let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+        for _ in 0..n {
+            let (w, li, pdf) = m.sample(s.next_2d()).unwrap();
+            assert!((pdf / m.pdf(w) - 1.0).abs() < 1e-3 && (li.g / m.eval(w).g - 1.0).abs() < 1e-4);
+            let x = f64::from(li.g / pdf);
+            sum += x;
+            sum2 += x * x;
+        }
+        let mean = sum / f64::from(n);
+        let se = ((sum2 / f64::from(n) - mean * mean) / f64::from(n)).sqrt();
+        assert!((mean - exact).abs() < 4.0 * se, "E[L/p] = {mean} ± {se}, ∫ L dω = {exact}");
+    }
+
+    #[test]
+    fn the_mapping_is_mitsubas() {
+        // The first column's sample sits at φ = π/W from −z towards +x; the top row at +y.
+        let (w, h) = (8, 5);
+        let mut pixels = vec![Rgb::ZERO; w * h];
+        pixels[2 * w] = Rgb::ONE; // row 2 (θ = π/2), column 0
+        let m = EnvMap::new(w, h, &pixels, 1.0, Mat3::IDENTITY).unwrap();
+        let phi = PI / w as f32;
+        let d = Vec3::new(phi.sin(), 0.0, -phi.cos());
+        assert!((m.eval(d).g - 1.0).abs() < 1e-5, "{:?}", m.eval(d));
+        assert_eq!(m.eval(Vec3::Y).g, 0.0);
+        assert!(EnvMap::new(1, 5, &[Rgb::ONE; 5], 1.0, Mat3::IDENTITY).is_err());
+        assert!(EnvMap::new(2, 3, &[Rgb::ZERO; 6], 1.0, Mat3::IDENTITY).is_err());
+    }
+}
