@@ -1,8 +1,10 @@
 //! Lights against answers by hand: a diffuse plane under a point and a spot light, and a
-//! diffuse sphere under a uniform environment.
+//! diffuse sphere under a uniform environment (`constant`, and an `envmap` of one value).
 
 mod common;
 use common::render;
+use foton::image::{ComponentFormat, Image};
+use foton::math::Rgb;
 use foton::mitsuba::load_str;
 use std::collections::HashMap;
 
@@ -114,8 +116,19 @@ fn spot_light_cuts_off_at_its_angle() {
 }
 
 /// How many standard errors the mean radiance of a diffuse sphere (ρ = 0.5) under a uniform
-/// environment of radiance `le` lies from ρ · 1 = 0.5, the answer for `le` = 1.
-fn sphere_under_environment(le: f32) -> f64 {
+/// environment of radiance `le` lies from ρ · 1 = 0.5, the answer for `le` = 1: a `constant`
+/// emitter, or with `map` an `envmap` whose every pixel is `le`.
+fn sphere_under_environment(le: f32, map: bool) -> f64 {
+    let emitter = if map {
+        let dir = std::env::temp_dir().join(format!("foton-envmap-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join(format!("uniform-{le}.exr"));
+        let image = Image { width: 16, height: 9, data: vec![Rgb::splat(le); 16 * 9] };
+        image.write(&path, ComponentFormat::Float32).unwrap();
+        format!(r#"<emitter type="envmap"><string name="filename" value="{}"/></emitter>"#, path.display())
+    } else {
+        format!(r#"<emitter type="constant"><rgb name="radiance" value="{le}"/></emitter>"#)
+    };
     // The sphere is convex (it never sees itself): it reflects exactly ρ · le everywhere, and the
     // background shows the environment, le.
     let xml = format!(
@@ -126,7 +139,7 @@ fn sphere_under_environment(le: f32) -> f64 {
             <transform name="to_world"><lookat origin="0, 0, 5" target="0, 0, 0" up="0, 1, 0"/></transform>
             <film type="hdrfilm"><integer name="width" value="32"/><integer name="height" value="32"/><rfilter type="box"/></film>
         </sensor>
-        <emitter type="constant"><rgb name="radiance" value="{le}"/></emitter>
+        {emitter}
         <shape type="sphere"><float name="radius" value="1"/>
             <bsdf type="diffuse"><rgb name="reflectance" value="0.5"/></bsdf></shape>
     </scene>"#
@@ -163,12 +176,15 @@ fn sphere_under_environment(le: f32) -> f64 {
 
 #[test]
 fn uniform_environment_on_a_diffuse_sphere() {
-    // A normal deviate exceeds 4.5 with probability 7 · 10⁻⁶.
-    let z = sphere_under_environment(1.0);
-    assert!(z.abs() < 4.5, "the sphere's mean lies {z} standard errors from 0.5");
-    // The same check rejects an environment 2 % too bright.
-    let z = sphere_under_environment(1.02);
-    assert!(z.abs() > 4.5, "an environment of 1.02 passes: only {z} standard errors from 0.5");
+    // A normal deviate exceeds 4.5 with probability 7 · 10⁻⁶; the same check rejects an
+    // environment 2 % too bright. The uniform envmap is sampled by its own distribution (∝ sin θ
+    // per cell), not uniformly, and must give the same answer.
+    for map in [false, true] {
+        let z = sphere_under_environment(1.0, map);
+        assert!(z.abs() < 4.5, "envmap {map}: the sphere's mean lies {z} standard errors from 0.5");
+        let z = sphere_under_environment(1.02, map);
+        assert!(z.abs() > 4.5, "envmap {map}: an environment of 1.02 passes, only {z} standard errors from 0.5");
+    }
 }
 
 #[test]

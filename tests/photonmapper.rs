@@ -99,6 +99,39 @@ fn emitted_flux_sums_to_the_light_power() {
 }
 
 #[test]
+fn an_environment_map_emits_its_power() {
+    // A map with a bright patch and a gradient, turned: photons leave the disk facing each
+    // sampled direction with L π R² / p_ω, and their sum must be π R² ∫ L dω.
+    let (w, h) = (32, 16);
+    let data: Vec<Rgb> = (0..w * h)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            let patch = if (20..23).contains(&x) && (4..6).contains(&y) { 50.0 } else { 0.0 };
+            Rgb::new(0.1 + 0.02 * x as f32, 0.3, 0.05 * y as f32) + Rgb::splat(patch)
+        })
+        .collect();
+    let dir = std::env::temp_dir().join(format!("foton-envmap-power-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("map.exr");
+    foton::image::Image { width: w as u32, height: h as u32, data }
+        .write(&path, foton::image::ComponentFormat::Float32)
+        .unwrap();
+    let loaded = scene_with(&format!(
+        r#"<emitter type="envmap"><string name="filename" value="{}"/><float name="scale" value="0.5"/>
+           <transform name="to_world"><rotate x="1" angle="30"/></transform></emitter>
+           <shape type="sphere"> <float name="radius" value="0.5"/> </shape>"#,
+        path.display()
+    ));
+    let (sum, se, _) = emitted_flux(&loaded, 200_000);
+    let power = total_power(&loaded).to_array();
+    for c in 0..3 {
+        let p = f64::from(power[c]);
+        eprintln!("channel {c}: Σ Φ = {:.4} ± {:.4}, power {p:.4}", sum[c], se[c]);
+        assert!((sum[c] - p).abs() <= 4.0 * se[c] + 1e-4 * p, "channel {c}: {} vs {p}", sum[c]);
+    }
+}
+
+#[test]
 fn ideal_sampling_gives_every_photon_the_same_flux() {
     // Area and point lights of one colour: p ∝ L_e cos exactly, so Φ = Φ_total / N each.
     let loaded = scene_with(
