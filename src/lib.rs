@@ -22,3 +22,4 @@ pub mod scene;
 pub mod simd;
 pub mod spectrum;
 mod spectrum_data;
+pub mod texture;

@@ -8,6 +8,7 @@
 use crate::bsdf::Bsdf;
 use crate::math::{Mat4, Rgb, Vec3};
 use crate::spectrum::{SpectrumUse, constant_spectrum_to_rgb, spectrum_to_rgb};
+use crate::texture::Texture;
 use std::cell::Cell;
 use std::fmt;
 use std::path::PathBuf;
@@ -133,6 +134,8 @@ struct Entry {
 pub enum Object {
     /// A nested `<bsdf>` or a `<ref>` to one.
     Bsdf(Bsdf),
+    /// A `<texture>` (or a `<ref>` to one) standing for the parameter of its `name`.
+    Texture(String, Texture),
 }
 
 impl Object {
@@ -141,6 +144,7 @@ impl Object {
     pub fn tag(&self) -> &'static str {
         match self {
             Object::Bsdf(_) => "bsdf",
+            Object::Texture(..) => "texture",
         }
     }
 }
@@ -346,11 +350,29 @@ impl Props {
     pub fn bsdfs(&self) -> Vec<(&Bsdf, &Location)> {
         let mut out = Vec::new();
         for o in &self.objects {
-            let Object::Bsdf(b) = &o.object;
-            o.used.set(true);
-            out.push((b, &o.loc));
+            if let Object::Bsdf(b) = &o.object {
+                o.used.set(true);
+                out.push((b, &o.loc));
+            }
         }
         out
+    }
+
+    /// A colour that may be a texture: the nested or referenced texture named `name`, else
+    /// [`Props::get_color`] as a constant texture.
+    pub fn get_texture(&self, name: &str, default: Rgb, usage: SpectrumUse) -> SceneResult<Texture> {
+        for o in &self.objects {
+            if let Object::Texture(n, t) = &o.object
+                && n == name
+            {
+                if self.has(name) {
+                    return Err(SceneError::new(&o.loc, format!("'{name}' is given twice (a value and a texture)")));
+                }
+                o.used.set(true);
+                return Ok(t.clone());
+            }
+        }
+        Ok(Texture::Constant(self.get_color(name, default, usage)?))
     }
 
     /// The properties by name and value, in the order they were set, without marking them

@@ -7,6 +7,7 @@ use crate::film::Filter;
 use crate::geometry::{Aabb, Accel, Ray, Shape, SurfaceInteraction};
 use crate::image::ComponentFormat;
 use crate::light::Light;
+use std::borrow::Cow;
 
 /// What the film says about the output image.
 #[derive(Clone, Debug)]
@@ -85,8 +86,13 @@ impl Scene {
 
     /// The BSDF at an interaction.
     #[must_use]
-    pub fn bsdf(&self, si: &SurfaceInteraction) -> &Bsdf {
-        &self.bsdfs[self.shapes[si.shape as usize].bsdf as usize]
+    pub fn bsdf(&self, si: &SurfaceInteraction) -> Cow<'_, Bsdf> {
+        let b = &self.bsdfs[self.shapes[si.shape as usize].bsdf as usize];
+        // Textured parameters are looked up at the hit's texture coordinates.
+        match b.at(si.uv) {
+            Some(resolved) => Cow::Owned(resolved),
+            None => Cow::Borrowed(b),
+        }
     }
 
     /// Probability that next-event estimation picks any one light (uniform choice, as Mitsuba).

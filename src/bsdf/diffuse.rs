@@ -1,8 +1,9 @@
-//! `diffuse`: Lambertian reflection, one-sided (black from the back, as in Mitsuba).
+//! `diffuse`: Lambertian reflection, one-sided (black from the back, as in Mitsuba). The
+//! reflectance may be a texture.
 //!
 //! ```xml
 //! <bsdf type="diffuse">
-//!     <rgb name="reflectance" value="0.75, 0.75, 0.75"/>  <!-- default 0.5 -->
+//!     <rgb name="reflectance" value="0.75, 0.75, 0.75"/>  <!-- default 0.5; or a texture -->
 //! </bsdf>
 //! ```
 
@@ -10,17 +11,32 @@ use super::{BsdfModel, BsdfSample, Lobe, TransportMode};
 use crate::math::{INV_PI, Rgb, Vec2, Vec3, warp};
 use crate::props::{Props, SceneResult};
 use crate::spectrum::SpectrumUse;
+use crate::texture::Texture;
+use std::sync::Arc;
 
 /// Lambertian BRDF f = ρ/π.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct Diffuse {
-    /// Albedo ρ.
+    /// Albedo ρ (where `texture` is given: its mean, for reports).
     pub reflectance: Rgb,
+    /// ρ over the surface, resolved at each hit by [`BsdfModel::at`].
+    pub texture: Option<Arc<Texture>>,
 }
 
 impl BsdfModel for Diffuse {
     fn from_props(props: &Props) -> SceneResult<Diffuse> {
-        Ok(Diffuse { reflectance: props.get_color("reflectance", Rgb::splat(0.5), SpectrumUse::Reflectance)? })
+        let t = props.get_texture("reflectance", Rgb::splat(0.5), SpectrumUse::Reflectance)?;
+        if t.max_value() > 1.0 {
+            return Err(props.invalid("reflectance", "must lie in [0, 1]"));
+        }
+        Ok(match t.constant() {
+            Some(c) => Diffuse::new(c),
+            None => Diffuse { reflectance: t.mean(), texture: Some(Arc::new(t)) },
+        })
+    }
+
+    fn at(&self, uv: Vec2) -> Option<Diffuse> {
+        self.texture.as_ref().map(|t| Diffuse::new(t.eval(uv)))
     }
 
     fn eval(&self, wo: Vec3, wi: Vec3, _mode: TransportMode) -> Rgb {
@@ -40,12 +56,23 @@ impl BsdfModel for Diffuse {
     }
 
     fn describe(&self) -> String {
-        let c = self.reflectance;
-        format!("reflectance ({}, {}, {})", c.r, c.g, c.b)
+        match &self.texture {
+            Some(t) => format!("reflectance {}", t.describe()),
+            None => {
+                let c = self.reflectance;
+                format!("reflectance ({}, {}, {})", c.r, c.g, c.b)
+            }
+        }
     }
 }
 
 impl Diffuse {
+    /// A constant albedo ρ.
+    #[must_use]
+    pub fn new(reflectance: Rgb) -> Diffuse {
+        Diffuse { reflectance, texture: None }
+    }
+
     /// f cos θ_i.
     #[inline]
     pub(crate) fn f_cos(&self, wo: Vec3, wi: Vec3) -> Rgb {

@@ -54,9 +54,51 @@ pub fn fresnel_conductor(cos_theta_i: f32, eta: f32, k: f32) -> f32 {
     0.5 * (rp + rs)
 }
 
+/// The diffuse Fresnel reflectance F_dr(η) = ∫ R(θ) 2 cos θ sin θ dθ, the share of uniform
+/// (cosine-weighted) light that an interface of relative IOR η reflects, by the fits Mitsuba 3
+/// uses: Egan & Hilgeman (1973) for η < 1 and d'Eon & Irving (2011) for η ≥ 1, both within
+/// 10⁻³ of the integral for η and 1/η up to 2 (tested below).
+#[must_use]
+pub fn fresnel_diffuse_reflectance(eta: f32) -> f32 {
+    let eta = f64::from(eta);
+    let f = if eta < 1.0 {
+        -1.4399 * eta * eta + 0.7099 * eta + 0.6681 + 0.0636 / eta
+    } else {
+        let i = 1.0 / eta;
+        0.919_317 + i * (-3.4793 + i * (6.753_35 + i * (-7.809_89 + i * (4.985_54 - 1.368_81 * i))))
+    };
+    f as f32
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn diffuse_fresnel_fits_match_the_integral() {
+        // F_dr(η) = ∫₀¹ R(μ) 2μ dμ by the midpoint rule, against the fits: within 10⁻³ for η
+        // and 1/η up to 2, and within 0.2 % for η or 1/η from 1.2 (measured: 0.6 % at
+        // η = 1/1.05, under 0.11 % from 1.2).
+        let exact = |eta: f32| {
+            let n = 200_000;
+            (0..n)
+                .map(|i| {
+                    let mu = (i as f64 + 0.5) / n as f64;
+                    f64::from(fresnel_dielectric(mu as f32, eta).r) * 2.0 * mu / n as f64
+                })
+                .sum::<f64>()
+        };
+        for k in 0..=20 {
+            let eta = 1.0 + 0.05 * k as f32;
+            for e in [eta, 1.0 / eta] {
+                let (fit, x) = (f64::from(fresnel_diffuse_reflectance(e)), exact(e));
+                assert!((fit - x).abs() <= 1e-3, "η = {e}: fit {fit}, integral {x}");
+                if !(0.83..1.2).contains(&e) {
+                    assert!((fit / x - 1.0).abs() <= 2e-3, "η = {e}: fit {fit}, integral {x}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn dielectric_at_normal_incidence_and_tir() {

@@ -17,6 +17,7 @@ mod diffuse;
 pub mod fresnel;
 pub mod ior;
 pub mod microfacet;
+mod plastic;
 mod roughconductor;
 mod roughplastic;
 mod twosided;
@@ -24,6 +25,7 @@ mod twosided;
 pub use conductor::Conductor;
 pub use dielectric::{Dielectric, ThinDielectric};
 pub use diffuse::Diffuse;
+pub use plastic::Plastic;
 pub use roughconductor::RoughConductor;
 pub use roughplastic::RoughPlastic;
 pub use twosided::TwoSided;
@@ -102,6 +104,23 @@ pub trait BsdfModel {
         self.has_smooth_lobe()
     }
 
+    /// The probability that `sample` at `wo` picks a non-delta lobe: 1 for BSDFs without
+    /// delta lobes, 0 for those without smooth ones. An integrator that estimates the smooth
+    /// lobes by other means (the photon mapper) follows a sample only when it is a delta lobe
+    /// and weights its own estimate by 1 / this probability.
+    fn smooth_probability(&self, wo: Vec3) -> f32 {
+        if self.is_smooth_at(wo) { 1.0 } else { 0.0 }
+    }
+
+    /// The BSDF at texture coordinates `uv`, where some parameter is a texture (`None`: the
+    /// same everywhere).
+    fn at(&self, _uv: Vec2) -> Option<Self>
+    where
+        Self: Sized,
+    {
+        None
+    }
+
     /// The parameters in a few words, for `foton info`.
     fn describe(&self) -> String;
 }
@@ -165,6 +184,20 @@ macro_rules! bsdf_plugins {
                 match self { $(Bsdf::$variant(b) => b.has_smooth_lobe(),)* }
             }
 
+            /// [`BsdfModel::at`]: the BSDF with its textures looked up at `uv`, or `None`
+            /// where it has none.
+            #[must_use]
+            #[inline]
+            pub fn at(&self, uv: Vec2) -> Option<Bsdf> {
+                match self { $(Bsdf::$variant(b) => b.at(uv).map(Bsdf::$variant),)* }
+            }
+
+            /// [`BsdfModel::smooth_probability`].
+            #[must_use]
+            pub fn smooth_probability(&self, wo: Vec3) -> f32 {
+                match self { $(Bsdf::$variant(b) => b.smooth_probability(wo),)* }
+            }
+
             /// [`BsdfModel::is_smooth_at`]: a two-sided BSDF may be smooth on one side only.
             #[must_use]
             pub fn is_smooth_at(&self, wo: Vec3) -> bool {
@@ -181,6 +214,8 @@ bsdf_plugins! {
     Conductor(Conductor) = "conductor",
     /// Rough conductor (microfacet reflection).
     RoughConductor(RoughConductor) = "roughconductor",
+    /// Diffuse base under a smooth dielectric coating.
+    Plastic(Plastic) = "plastic",
     /// Diffuse base under a rough dielectric coating.
     RoughPlastic(RoughPlastic) = "roughplastic",
     /// Smooth dielectric interface.
@@ -209,9 +244,11 @@ impl DiffuseSides {
     #[must_use]
     pub fn of(bsdf: &Bsdf) -> Option<DiffuseSides> {
         match bsdf {
-            Bsdf::Diffuse(d) => Some(DiffuseSides { front: d.reflectance, back: Rgb::ZERO, two_sided: false }),
+            Bsdf::Diffuse(d) if d.texture.is_none() => {
+                Some(DiffuseSides { front: d.reflectance, back: Rgb::ZERO, two_sided: false })
+            }
             Bsdf::TwoSided(b) => match &*b.sides {
-                [Bsdf::Diffuse(f), Bsdf::Diffuse(k)] => {
+                [Bsdf::Diffuse(f), Bsdf::Diffuse(k)] if f.texture.is_none() && k.texture.is_none() => {
                     Some(DiffuseSides { front: f.reflectance, back: k.reflectance, two_sided: true })
                 }
                 _ => None,
@@ -226,7 +263,7 @@ impl DiffuseSides {
     pub fn side(&self, wo: Vec3) -> DiffuseSide {
         let front = wo.z >= 0.0; // as `Bsdf::TwoSided` decides (NaN: the back)
         let back = self.two_sided && !front;
-        DiffuseSide { lobe: Diffuse { reflectance: if back { self.back } else { self.front } }, back }
+        DiffuseSide { reflectance: if back { self.back } else { self.front }, back }
     }
 }
 
@@ -235,8 +272,8 @@ impl DiffuseSides {
 /// that `wo`.
 #[derive(Clone, Copy, Debug)]
 pub struct DiffuseSide {
-    /// The lobe.
-    pub lobe: Diffuse,
+    /// The lobe's albedo.
+    pub reflectance: Rgb,
     /// Directions are mirrored to the front (`flip`) before the lobe sees them.
     pub back: bool,
 }
@@ -251,21 +288,21 @@ impl DiffuseSide {
     #[must_use]
     #[inline]
     pub fn eval(&self, wo: Vec3, wi: Vec3) -> Rgb {
-        self.lobe.f_cos(self.orient(wo), self.orient(wi))
+        Diffuse::new(self.reflectance).f_cos(self.orient(wo), self.orient(wi))
     }
 
     /// [`Bsdf::pdf`].
     #[must_use]
     #[inline]
     pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
-        self.lobe.cosine_pdf(self.orient(wo), self.orient(wi))
+        Diffuse::new(self.reflectance).cosine_pdf(self.orient(wo), self.orient(wi))
     }
 
     /// [`Bsdf::sample`] (a Lambertian lobe takes no `u_lobe`).
     #[must_use]
     #[inline]
     pub fn sample(&self, wo: Vec3, u: Vec2) -> Option<BsdfSample> {
-        let mut s = self.lobe.sample_cosine(self.orient(wo), u)?;
+        let mut s = Diffuse::new(self.reflectance).sample_cosine(self.orient(wo), u)?;
         s.wi = self.orient(s.wi);
         Some(s)
     }

@@ -83,6 +83,21 @@ impl BsdfModel for TwoSided {
         self.side(wo).0.has_smooth_lobe()
     }
 
+    fn smooth_probability(&self, wo: Vec3) -> f32 {
+        match self.side(wo) {
+            (b, false) => b.smooth_probability(wo),
+            (b, true) => b.smooth_probability(flip(wo)),
+        }
+    }
+
+    fn at(&self, uv: Vec2) -> Option<TwoSided> {
+        let [f, b] = &*self.sides;
+        match (f.at(uv), b.at(uv)) {
+            (None, None) => None,
+            (rf, rb) => Some(TwoSided::new(rf.unwrap_or_else(|| f.clone()), rb.unwrap_or_else(|| b.clone()))),
+        }
+    }
+
     fn describe(&self) -> String {
         format!("[{}] [{}]", self.sides[0].describe(), self.sides[1].describe())
     }

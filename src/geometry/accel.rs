@@ -229,7 +229,7 @@ impl Accel {
     #[must_use]
     pub fn interaction(&self, shapes: &[Shape], ray: &Ray, hit: &Hit) -> SurfaceInteraction {
         let shape = &shapes[hit.shape as usize];
-        let (p, ng, ns) = match &shape.kind {
+        let (p, ng, ns, uv) = match &shape.kind {
             ShapeKind::Mesh(m) => {
                 let i = hit.prim as usize;
                 let slot = hit.slot as usize;
@@ -244,15 +244,29 @@ impl Accel {
                     let [n0, n1, n2] = m.indices[i].map(|k| m.normals[k as usize]);
                     (n0 * b0 + n1 * b1 + n2 * b2).try_normalize().unwrap_or(ng)
                 };
-                (p, ng, ns)
+                let uv = if m.uvs.is_empty() {
+                    Vec2::new(b1, b2)
+                } else {
+                    let [t0, t1, t2] = m.indices[i].map(|k| m.uvs[k as usize]);
+                    t0 * b0 + t1 * b1 + t2 * b2
+                };
+                (p, ng, ns, uv)
             }
             ShapeKind::Sphere { center, radius } => {
                 let n = (ray.at(hit.t) - *center).normalize_or_zero();
                 // Re-project onto the sphere to cancel the error of o + t d.
                 let p = *center + n * *radius;
-                (p, n, n)
+                let phi = n.y.atan2(n.x);
+                let u = phi * (0.5 / std::f32::consts::PI);
+                let uv = Vec2::new(u - u.floor(), n.z.clamp(-1.0, 1.0).acos() / std::f32::consts::PI);
+                (p, n, n, uv)
             }
-            ShapeKind::Disk { normal, .. } => (ray.at(hit.t), *normal, *normal),
+            ShapeKind::Disk { normal, to_local, .. } => {
+                let p = ray.at(hit.t);
+                let l = to_local.transform_point3(p);
+                let u = l.y.atan2(l.x) * (0.5 / std::f32::consts::PI);
+                (p, *normal, *normal, Vec2::new(l.truncate().length(), u - u.floor()))
+            }
         };
         let flip = if shape.flip_normals { -1.0 } else { 1.0 };
         SurfaceInteraction {
@@ -262,6 +276,7 @@ impl Accel {
             frame: Frame::from_normal(ns * flip),
             wo: -ray.d,
             shape: hit.shape,
+            uv,
         }
     }
 }

@@ -1,7 +1,7 @@
 //! The record of a ray hitting a surface.
 
 use super::{Ray, offset_origin};
-use crate::math::{Frame, Vec3};
+use crate::math::{Frame, Vec2, Vec3};
 
 /// A surface point seen along a ray.
 #[derive(Clone, Copy, Debug)]
@@ -18,6 +18,9 @@ pub struct SurfaceInteraction {
     pub wo: Vec3,
     /// Index of the shape.
     pub shape: u32,
+    /// Texture coordinates: the mesh's, interpolated (its barycentric (b₁, b₂) where it has
+    /// none, as in Mitsuba); (φ/2π, θ/π) about the sphere's centre and +z; (r, φ/2π) on a disk.
+    pub uv: Vec2,
 }
 
 impl SurfaceInteraction {

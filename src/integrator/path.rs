@@ -145,6 +145,7 @@ impl PathIntegrator {
     /// when nothing blocks it.
     fn next_event(scene: &Scene, st: &PathState, si: &SurfaceInteraction, sampler: &mut Sampler) -> Option<Shadow> {
         let bsdf = scene.bsdf(si);
+        let bsdf = &*bsdf;
         if !bsdf.has_smooth_lobe() {
             return None;
         }
@@ -156,6 +157,7 @@ impl PathIntegrator {
     /// path goes on.
     fn scatter(&self, scene: &Scene, st: &mut PathState, si: &SurfaceInteraction, sampler: &mut Sampler) -> bool {
         let bsdf = scene.bsdf(si);
+        let bsdf = &*bsdf;
         let wo = si.frame.to_local(si.wo);
         // BSDF sampling: β ← β f cos / p.
         let u_lobe = sampler.next_1d();
@@ -237,7 +239,7 @@ impl PathIntegrator {
         let shadow = if tri.is_none() {
             let si = scene.accel.interaction(&scene.shapes, &st.ray, hit);
             let wo = si.frame.to_local(si.wo);
-            let sample = light_sample_on(scene, &si, scene.bsdf(&si), wo, light, (u_sel, u_light), (1.0, 1.0));
+            let sample = light_sample_on(scene, &si, &scene.bsdf(&si), wo, light, (u_sel, u_light), (1.0, 1.0));
             sample.map(|(ray, l)| Shadow { ray, l: st.beta * l })
         } else {
             None

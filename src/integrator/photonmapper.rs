@@ -42,7 +42,7 @@
 
 use super::path::direct_light;
 use super::{Integrator, RenderOptions, RenderResult, SampleIntegrator, render_samples};
-use crate::bsdf::{Bsdf, DiffuseSides, TransportMode};
+use crate::bsdf::{Bsdf, BsdfSample, DiffuseSides, TransportMode};
 use crate::geometry::{Ray, SurfaceInteraction};
 use crate::light::Light;
 use crate::math::{Rgb, Vec3, power_heuristic};
@@ -334,9 +334,14 @@ impl SampleIntegrator for Renderer<'_> {
                 break;
             }
             let bsdf = scene.bsdf(&si);
+            let bsdf = &*bsdf;
             let wo = si.frame.to_local(si.wo);
-            if bsdf.is_smooth_at(wo) {
+            // A surface with smooth and delta lobes (plastic): the smooth ones are estimated
+            // here with probability p_s (weighted 1/p_s), else the delta sample is followed.
+            let (smooth, delta) = split_lobes(bsdf, wo, sampler);
+            if let Some(p_s) = smooth {
                 let parts = self.smooth_point(scene, &si, bsdf, wo, segments, sampler);
+                let beta = beta * (1.0 / p_s);
                 if specular == 0 {
                     for (o, p) in out.iter_mut().zip(parts) {
                         *o += beta * p;
@@ -350,14 +355,40 @@ impl SampleIntegrator for Renderer<'_> {
             if specular >= pm.max_specular_depth {
                 break;
             }
-            let u_lobe = sampler.next_1d();
-            let Some(bs) = bsdf.sample(wo, u_lobe, sampler.next_2d(), TransportMode::Radiance) else { break };
+            let Some(bs) = delta.or_else(|| sample_delta(bsdf, wo, sampler)) else { break };
             beta *= bs.weight;
             specular += 1;
             ray = si.spawn_ray(si.frame.to_world(bs.wi));
         }
         out
     }
+}
+
+/// At a surface the camera or a gather ray reaches: `(Some(p_s), None)` where its smooth lobes
+/// are to be estimated, with p_s the probability of that choice; `(None, Some(sample))` where a
+/// delta lobe was sampled instead; `(None, None)` at a purely specular surface (sampled later,
+/// once the specular depth allows it) or when sampling failed. Purely smooth surfaces draw no
+/// random numbers here.
+fn split_lobes(bsdf: &Bsdf, wo: Vec3, sampler: &mut Sampler) -> (Option<f32>, Option<BsdfSample>) {
+    if !bsdf.is_smooth_at(wo) {
+        return (None, None);
+    }
+    let p_s = bsdf.smooth_probability(wo);
+    if p_s >= 1.0 {
+        return (Some(1.0), None);
+    }
+    let u_lobe = sampler.next_1d();
+    match bsdf.sample(wo, u_lobe, sampler.next_2d(), TransportMode::Radiance) {
+        Some(bs) if bs.lobe.is_specular() => (None, Some(bs)),
+        Some(_) if p_s > 0.0 => (Some(p_s), None),
+        _ => (None, None),
+    }
+}
+
+/// A sample of a purely specular surface's delta lobes.
+fn sample_delta(bsdf: &Bsdf, wo: Vec3, sampler: &mut Sampler) -> Option<BsdfSample> {
+    let u_lobe = sampler.next_1d();
+    bsdf.sample(wo, u_lobe, sampler.next_2d(), TransportMode::Radiance)
 }
 
 /// Radiance of the environment for a ray escaping along `d`.
@@ -438,6 +469,11 @@ impl Renderer<'_> {
         for _ in 0..pm.glossy_samples {
             let u_lobe = sampler.next_1d();
             let Some(bs) = bsdf.sample(wo, u_lobe, sampler.next_2d(), TransportMode::Radiance) else { continue };
+            // Gathering estimates the smooth lobes only (the caller follows the delta ones):
+            // a delta sample counts 0, which keeps the estimate of the smooth part unbiased.
+            if bs.lobe.is_specular() {
+                continue;
+            }
             let mut beta = bs.weight;
             let mut ray = si.spawn_ray(si.frame.to_world(bs.wi));
             let mut seg = segments + 1;
@@ -446,7 +482,6 @@ impl Renderer<'_> {
                 let Some(y) = scene.intersect(&ray) else {
                     // Environment light seen by the first gather segment: direct, MIS-weighted.
                     if specular == 0
-                        && !bs.lobe.is_specular()
                         && let Some(env) = scene.environment
                     {
                         let d = ray.d.normalize();
@@ -466,16 +501,18 @@ impl Renderer<'_> {
                     }
                 }
                 let b = scene.bsdf(&y);
+                let b = &*b;
                 let wo_y = y.frame.to_local(y.wo);
-                if b.is_smooth_at(wo_y) {
-                    indirect += beta * self.global_radiance(&y, b, wo_y, pm.max_depth.saturating_sub(seg), nb);
+                let (smooth, delta) = split_lobes(b, wo_y, sampler);
+                if let Some(p_s) = smooth {
+                    let l = self.global_radiance(&y, b, wo_y, pm.max_depth.saturating_sub(seg), nb);
+                    indirect += beta * l * (1.0 / p_s);
                     break;
                 }
                 if specular >= pm.max_specular_depth || seg + 1 >= pm.max_depth {
                     break;
                 }
-                let u_lobe = sampler.next_1d();
-                let Some(bs2) = b.sample(wo_y, u_lobe, sampler.next_2d(), TransportMode::Radiance) else { break };
+                let Some(bs2) = delta.or_else(|| sample_delta(b, wo_y, sampler)) else { break };
                 beta *= bs2.weight;
                 specular += 1;
                 seg += 1;

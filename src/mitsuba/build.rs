@@ -14,6 +14,7 @@ use crate::math::{Mat3, Mat4, Rgb, Vec3};
 use crate::props::{Location, Object, Props, SceneError, SceneResult};
 use crate::scene::{FilmSettings, Scene};
 use crate::spectrum::SpectrumUse;
+use crate::texture::Texture;
 use std::collections::HashMap;
 use std::sync::Arc;
 
@@ -71,6 +72,7 @@ fn unsupported(e: &Element) -> SceneError {
 #[derive(Clone, Copy, Debug)]
 enum Named {
     Bsdf(u32),
+    Texture(u32),
     Shape,
     Emitter,
     Other,
@@ -80,6 +82,7 @@ enum Named {
 struct Builder<'a> {
     ids: HashMap<String, (Named, Location)>,
     bsdfs: Vec<Bsdf>,
+    textures: Vec<Texture>,
     shapes: Vec<Shape>,
     lights: Vec<Light>,
     /// Area emitters declared at the top level with an id, waiting for a shape to `ref` them.
@@ -114,6 +117,13 @@ pub(super) fn build_scene(root: &Element) -> SceneResult<Loaded> {
                 let i = b.add_bsdf(e)?;
                 if let Some(id) = e.attr("id") {
                     b.ids.insert(id.to_string(), (Named::Bsdf(i), e.loc.clone()));
+                }
+            }
+            "texture" => {
+                let t = Builder::texture(e)?;
+                b.textures.push(t);
+                if let Some(id) = e.attr("id") {
+                    b.ids.insert(id.to_string(), (Named::Texture(b.textures.len() as u32 - 1), e.loc.clone()));
                 }
             }
             "shape" => b.add_shape(e)?,
@@ -182,13 +192,36 @@ impl<'a> Builder<'a> {
         let p = plugin(e)?;
         let mut props = p.props;
         for c in &p.objects {
-            if c.tag != "bsdf" && c.tag != "ref" {
-                return Err(unexpected(&props, c));
-            }
-            let child = self.bsdf(c)?;
-            props.insert_object(Object::Bsdf(child), c.loc.clone());
+            let texture = match c.tag.as_str() {
+                "texture" => Some(Builder::texture(c)?),
+                "ref" => match self.ids.get(c.required("id")?) {
+                    Some((Named::Texture(i), _)) => Some(self.textures[*i as usize].clone()),
+                    _ => None,
+                },
+                "bsdf" => None,
+                _ => return Err(unexpected(&props, c)),
+            };
+            let object = match texture {
+                Some(t) => {
+                    let name = c.attr("name").ok_or_else(|| {
+                        SceneError::new(&c.loc, "a texture inside a BSDF needs the name of the parameter it gives")
+                    })?;
+                    Object::Texture(name.to_string(), t)
+                }
+                None => Object::Bsdf(self.bsdf(c)?),
+            };
+            props.insert_object(object, c.loc.clone());
         }
         Bsdf::from_props(&props)
+    }
+
+    /// A `<texture>` element.
+    fn texture(e: &Element) -> SceneResult<Texture> {
+        let p = plugin(e)?;
+        if let Some(c) = p.objects.first() {
+            return Err(unexpected(&p.props, c));
+        }
+        Texture::from_props(&p.props)
     }
 
     fn bsdf_ref(&self, e: &Element) -> SceneResult<u32> {
@@ -207,7 +240,7 @@ impl<'a> Builder<'a> {
     fn default_bsdf(&mut self) -> u32 {
         *self.default_bsdf.get_or_insert_with(|| {
             // Mitsuba's default: diffuse with reflectance 0.5.
-            self.bsdfs.push(Bsdf::Diffuse(Diffuse { reflectance: Rgb::splat(0.5) }));
+            self.bsdfs.push(Bsdf::Diffuse(Diffuse::new(Rgb::splat(0.5))));
             self.bsdfs.len() as u32 - 1
         })
     }

@@ -337,8 +337,8 @@ fn emit(scene: &Scene, dist: &Distribution1D, sphere: (Vec3, f32), sampler: &mut
 
 /// The photon's segment ended at `si`: stores it there (`store(photon, is_caustic)`) if the
 /// BSDF is smooth, then samples the next segment. Returns whether the photon goes on. With
-/// `global` false the photon ends at its first smooth hit, after which it can no longer be a
-/// caustic photon (L S+ D).
+/// `global` false the photon ends where it can no longer be a caustic photon (L S+ D): at its
+/// first smooth hit, unless it leaves that surface by a delta lobe.
 fn bounce(
     scene: &Scene,
     settings: &TraceSettings,
@@ -350,6 +350,7 @@ fn bounce(
 ) -> bool {
     p.segments += 1;
     let bsdf = scene.bsdf(si);
+    let bsdf = &*bsdf;
     let wo = si.frame.to_local(si.wo);
     if bsdf.is_smooth_at(wo) {
         // Global: L (S|D)* D; caustic: L S+ D. (Encoded only when some map takes it.)
@@ -357,7 +358,9 @@ fn bounce(
         if global || caustic {
             store(Photon::new(si.p, si.wo, si.facing_normal(), p.flux, p.segments), caustic);
         }
-        if !global {
+        // A caustic photon may still leave by a delta lobe of the same surface (plastic's
+        // coating); where there is none it ends here.
+        if !global && bsdf.smooth_probability(wo) >= 1.0 {
             return false;
         }
     }
@@ -366,6 +369,9 @@ fn bounce(
     }
     let u_lobe = sampler.next_1d();
     let Some(bs) = bsdf.sample(wo, u_lobe, sampler.next_2d(), TransportMode::Importance) else { return false };
+    if !global && !bs.lobe.is_specular() {
+        return false;
+    }
     let wi = si.frame.to_world(bs.wi);
     let mut f_new = p.flux * bs.weight;
     if si.frame.n != si.ng {

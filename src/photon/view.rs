@@ -148,6 +148,7 @@ fn shade(scene: &Scene, pos: Vec2) -> Rgb {
         return Rgb::ONE;
     }
     let bsdf = scene.bsdf(&si);
+    let bsdf = &*bsdf;
     let wo = si.frame.to_local(si.wo);
     let albedo = if bsdf.is_smooth_at(wo) {
         // f cos θ at the normal is ρ/π for a diffuse surface.
