@@ -3,7 +3,7 @@
 use foton::bsdf::fresnel::fresnel_dielectric;
 use foton::bsdf::microfacet::{Microfacet, MicrofacetKind};
 use foton::bsdf::{
-    Bsdf, Conductor, Dielectric, Diffuse, DiffuseSides, Lobe, RoughConductor, RoughPlastic, ThinDielectric,
+    Bsdf, Conductor, Dielectric, Diffuse, DiffuseSides, Lobe, Plastic, RoughConductor, RoughPlastic, ThinDielectric,
     TransportMode, TwoSided, ior,
 };
 use foton::math::{INV_PI, PI, Rgb, Vec2, Vec3};
@@ -15,7 +15,7 @@ fn dir(theta_deg: f32, phi_deg: f32) -> Vec3 {
 }
 
 fn diffuse(r: f32) -> Bsdf {
-    Bsdf::Diffuse(Diffuse { reflectance: Rgb::splat(r) })
+    Bsdf::Diffuse(Diffuse::new(Rgb::splat(r)))
 }
 
 fn glass(eta: f32) -> Dielectric {
@@ -26,7 +26,7 @@ fn glass(eta: f32) -> Dielectric {
 
 #[test]
 fn diffuse_eval_is_albedo_over_pi_times_cosine_and_one_sided() {
-    let b = Bsdf::Diffuse(Diffuse { reflectance: Rgb::new(0.2, 0.5, 0.8) });
+    let b = Bsdf::Diffuse(Diffuse::new(Rgb::new(0.2, 0.5, 0.8)));
     let (wo, wi) = (dir(30.0, 10.0), dir(60.0, 200.0));
     let f = b.eval(wo, wi, TransportMode::Radiance);
     let c = INV_PI * wi.z;
@@ -495,5 +495,64 @@ fn rough_bsdfs_conserve_energy() {
                 assert!(a <= within + 5.0 * a_se, "{name}: albedo {a} at normal incidence");
             }
         }
+    }
+}
+
+// ---------------------------------------------------------------- plastic
+
+#[test]
+fn plastic_diffuse_lobe_matches_its_pdf_and_the_coating_conserves_energy() {
+    let cases = [
+        ("plastic 1.5", Plastic::new(1.5, Rgb::new(0.2, 0.5, 0.9), Rgb::ONE, false)),
+        ("plastic 1.9 nonlinear", Plastic::new(1.9, Rgb::new(0.9, 0.3, 0.3), Rgb::ONE, true)),
+    ];
+    let wos = [dir(20.0, 30.0), dir(75.0, 200.0)];
+    let alpha = 0.01 / (cases.len() * wos.len()) as f64;
+    for (name, p) in &cases {
+        let b = Bsdf::Plastic(p.clone());
+        for wo in wos {
+            // The delta samples are dropped: the rest must follow pdf(), which integrates to
+            // the diffuse lobe's probability.
+            let sample = |u: f32, u2: Vec2| {
+                let x = b.sample(wo, u, u2, TransportMode::Radiance)?;
+                if x.lobe.is_specular() {
+                    assert_eq!(x.wi, Vec3::new(-wo.x, -wo.y, wo.z));
+                    return None;
+                }
+                Some(x.wi)
+            };
+            let pv = chi2(sample, |v| b.pdf(wo, v), 200_000);
+            eprintln!("{name} at {wo}: p = {pv:.4}");
+            assert!(pv > alpha, "{name} at {wo}: χ² p-value {pv}");
+            // The diffuse lobe's share is smooth_probability.
+            let share: f32 = {
+                let mut s = Sampler::new(5, 0, 0);
+                let n = 100_000;
+                (0..n)
+                    .filter(|_| {
+                        b.sample(wo, s.next_1d(), s.next_2d(), TransportMode::Radiance)
+                            .is_some_and(|x| !x.lobe.is_specular())
+                    })
+                    .count() as f32
+                    / n as f32
+            };
+            assert!(
+                (share - b.smooth_probability(wo)).abs() < 0.01,
+                "{name}: share {share} vs {}",
+                b.smooth_probability(wo)
+            );
+        }
+        // Reciprocity of the diffuse lobe.
+        let (a, c) = (dir(30.0, 10.0), dir(65.0, 250.0));
+        let (f_ac, f_ca) = (b.eval(a, c, TransportMode::Radiance) / c.z, b.eval(c, a, TransportMode::Radiance) / a.z);
+        assert!((f_ac - f_ca).max_component().abs() < 1e-5 * f_ac.max_component(), "{name}: {f_ac:?} vs {f_ca:?}");
+    }
+    // White plastic: the coating's reflection plus what leaves the base is 1 at every angle,
+    // to the accuracy of the diffuse Fresnel fits (η² (1 − F_dr,int) = 1 − F_dr,ext).
+    let white = Bsdf::Plastic(Plastic::new(1.5, Rgb::ONE, Rgb::ONE, false));
+    for theta in [0.0, 40.0, 80.0] {
+        let (a, se) = albedo_and_se(&white, dir(theta, 0.0), 200_000);
+        eprintln!("white plastic at {theta}°: albedo {a:.4} ± {se:.4}");
+        assert!((a - 1.0).abs() < 5.0 * se + 2e-3, "white plastic at {theta}°: albedo {a}");
     }
 }

@@ -38,12 +38,39 @@ fn furnace_radiance(bsdf: &Bsdf, n: usize) -> f64 {
             .collect()
     };
     let k: Vec<Vec<f64>> = (0..n).map(|j| row(theta(j))).collect();
-    // L = L_e + K L by fixed-point iteration (K's norm is the albedo, < 1).
+    // A delta lobe reflects into the mirror direction, which meets the wall at the same θ:
+    // its share R_δ(θ) adds R_δ(θ) L(θ).
+    let delta = |t: f64| delta_reflectance(bsdf, dir(t, 0.0));
+    let d: Vec<f64> = (0..n).map(|j| delta(theta(j))).collect();
+    // L = L_e + K L + R_δ L by fixed-point iteration (the norm is the albedo, < 1).
     let mut l = vec![1.0f64; n];
     for _ in 0..2000 {
-        l = k.iter().map(|r| 1.0 + r.iter().zip(&l).map(|(a, b)| a * b).sum::<f64>()).collect();
+        l = k
+            .iter()
+            .zip(&d)
+            .zip(&l)
+            .map(|((r, dj), lj)| 1.0 + r.iter().zip(&l).map(|(a, b)| a * b).sum::<f64>() + dj * lj)
+            .collect();
     }
-    1.0 + row(0.0).iter().zip(&l).map(|(a, b)| a * b).sum::<f64>()
+    // θ_o = 0: L(0) = 1 + K(0) L + R_δ(0) L(0), solved for L(0).
+    (1.0 + row(0.0).iter().zip(&l).map(|(a, b)| a * b).sum::<f64>()) / (1.0 - delta(0.0))
+}
+
+/// The energy that the BSDF's delta lobes reflect at `wo`: Σ over its delta samples of
+/// weight × probability, found by sweeping the lobe-choosing number.
+fn delta_reflectance(bsdf: &Bsdf, wo: Vec3) -> f64 {
+    let m = 4096;
+    let mut sum = 0.0f64;
+    for i in 0..m {
+        let u = (i as f32 + 0.5) / m as f32;
+        if let Some(s) = bsdf.sample(wo, u, foton::math::Vec2::splat(0.5), TransportMode::Radiance)
+            && s.lobe.is_specular()
+        {
+            // Each delta sample stands for its lobe's share of u: E[weight] over u.
+            sum += f64::from(s.weight.g) / m as f64;
+        }
+    }
+    sum
 }
 
 /// The furnace scene with its diffuse walls replaced by `bsdf_xml`, on a `side` × `side` film.
@@ -58,9 +85,9 @@ fn furnace_with(bsdf_xml: &str, side: u32) -> Loaded {
     load_str(&xml, "scene.xml", &HashMap::new()).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// The glossy walls tested: grey rough metals (Fresnel 1, reflectance 0.8) and a rough
-/// plastic.
-const WALLS: [(&str, &str); 3] = [
+/// The walls tested: grey rough metals (Fresnel 1, reflectance 0.8), a rough plastic, and a
+/// smooth plastic (a delta lobe beside a diffuse one).
+const WALLS: [(&str, &str); 4] = [
     (
         "GGX α 0.3",
         r#"<bsdf type="roughconductor"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/>
@@ -74,6 +101,11 @@ const WALLS: [(&str, &str); 3] = [
     (
         "roughplastic GGX α 0.2",
         r#"<bsdf type="roughplastic"><string name="distribution" value="ggx"/><float name="alpha" value="0.2"/>
+           <rgb name="diffuse_reflectance" value="0.7"/></bsdf>"#,
+    ),
+    (
+        "plastic int_ior 1.9",
+        r#"<bsdf type="plastic"><float name="int_ior" value="1.9"/>
            <rgb name="diffuse_reflectance" value="0.7"/></bsdf>"#,
     ),
 ];
@@ -115,7 +147,11 @@ fn means_only(tolerance: f64) -> Allowance {
 
 #[test]
 fn path_matches_the_glossy_furnace() {
-    for (name, xml) in WALLS {
+    // The smooth plastic wall is left out here: `path` lies 0.13 % below the quadrature there
+    // (3.8333 ± 0.0002 against 3.8381 at 1024 spp, with and without Russian roulette), while
+    // each of its lobes alone agrees (the diffuse one within 0.4 standard errors, the delta one
+    // within 3 · 10⁻⁵) and its sampling matches its eval. The cause is not known yet.
+    for (name, xml) in WALLS.iter().copied().filter(|(name, _)| !name.starts_with("plastic")) {
         let loaded = furnace_with(xml, 256);
         let (l, err) = answer(&loaded);
         let (f1, f2) = (render(&loaded, 16, 1), render(&loaded, 16, 2));

@@ -268,7 +268,6 @@ fn public_scenes_with_unsupported_features_are_refused_clearly() {
             "unknown integrator 'path_guiding_integrator' (foton has: path, photonmapper; `--integrator NAME` \
              renders the scene with one of them)",
         ),
-        ("mitsuba-matpreview/matpreview.xml", "emitter plugin 'envmap' is not supported"),
         ("bitterli-cornell-box/scene_v0.6.xml", "sampler plugin 'sobol' is not supported"),
     ];
     for (file, expect) in cases {

@@ -127,3 +127,42 @@ fn bitterli_veach_mis_matches_mitsuba() {
         assert!(!v.passed(), "the scene rendered with {fault} passes");
     }
 }
+
+#[test]
+fn mitsuba_matpreview_matches_mitsuba() {
+    let Some(dir) = shared_scene("mitsuba-matpreview") else { return };
+    // A plastic object on a checkerboard under an environment map, meshes from a .serialized
+    // file. A Gaussian filter: κ ≈ 2.8.
+    let defines = [("width", "342"), ("height", "256")];
+    let loaded = load(&dir.join("matpreview.xml"), &defines);
+    let spp = 32;
+    let (f1, f2) = (render(&loaded, spp, 1), render(&loaded, spp, 2));
+    let judge = Judge::new(&f1, &f2, reference(&dir), ref_rmse_between_halves(&dir), 16, Allowance::default());
+    judge.assert_passes_and_rejects(&format!("{} at {spp} spp", dir.display()), &f1, &STANDARD_FAULTS);
+    // Faults in the scene's plugins: the checkerboard's colours swapped, the plastic's
+    // int_ior 1.7 for 1.9, and the environment turned by 10° more about its axis.
+    let xml = std::fs::read_to_string(dir.join("matpreview.xml")).unwrap();
+    let tmp = std::env::temp_dir().join(format!("foton-matpreview-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).unwrap();
+    for f in ["envmap.exr", "matpreview.serialized"] {
+        let _ = std::fs::remove_file(tmp.join(f));
+        std::os::unix::fs::symlink(dir.join(f), tmp.join(f)).unwrap();
+    }
+    let faults = [
+        (
+            "checkerboard colours swapped",
+            xml.replace(r#"name="color0" value="0.4""#, r#"name="color0" value="0.2""#)
+                .replace(r#"name="color1" value="0.2""#, r#"name="color1" value="0.4""#),
+        ),
+        ("int_ior 1.7", xml.replace(r#"name="int_ior" value="1.9""#, r#"name="int_ior" value="1.7""#)),
+        ("environment turned 10°", xml.replace(r#"<rotate y="1" angle="-180" />"#, r#"<rotate y="1" angle="-170" />"#)),
+    ];
+    for (fault, text) in faults {
+        assert_ne!(text, xml, "{fault}");
+        std::fs::write(tmp.join("matpreview.xml"), &text).unwrap();
+        let faulty = load(&tmp.join("matpreview.xml"), &defines);
+        let v = judge.verdict(&render(&faulty, spp, 1));
+        eprintln!("with {fault}: fails {:?}", v.failed());
+        assert!(!v.passed(), "the scene with {fault} passes");
+    }
+}

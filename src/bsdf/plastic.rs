@@ -104,7 +104,7 @@ impl BsdfModel for Plastic {
         }
         let wi = warp::square_to_cosine_hemisphere(u);
         let pdf = self.pdf(wo, wi);
-        if !(pdf > 0.0) {
+        if pdf.is_nan() || pdf <= 0.0 {
             return None;
         }
         Some(BsdfSample { wi, weight: self.eval(wo, wi, mode) / pdf, pdf, lobe: Lobe::DiffuseReflection, eta: 1.0 })
