@@ -32,9 +32,13 @@ const PHOTON_STREAM: u64 = u64::MAX;
 /// otherwise keep a photon forever).
 pub const MAX_SEGMENTS: u32 = 1024;
 /// A map that stores fewer photons than this per photon emitted is closed early, at the count
-/// it has (e.g. the caustic map of a scene without glass); its estimates stay unbiased, only
-/// noisier.
-pub const MIN_STORE_RATE: f64 = 0.01;
+/// it has (the caustic map of a scene without glass stores none). The rate is low because an
+/// environment's photons start on a disk around the whole scene and most of them miss small
+/// objects: a plastic sphere of radius 1 on a floor 40 wide under an environment makes caustic
+/// photons at 7 · 10⁻⁵ per photon emitted. A map closed with few photons gives estimates biased
+/// low (below `min_photons` they are 0), so the rate is set where paths are all but impossible;
+/// emission stops at 100 times the larger target in any case.
+pub const MIN_STORE_RATE: f64 = 1e-6;
 
 /// What to trace.
 #[derive(Clone, Copy, Debug)]
