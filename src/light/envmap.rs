@@ -3,7 +3,7 @@
 //!
 //! ```xml
 //! <emitter type="envmap">
-//!     <string name="filename" value="sky.exr"/>   <!-- EXR or PFM, linear RGB -->
+//!     <string name="filename" value="sky.exr"/>   <!-- EXR, HDR or PFM; PNG, JPEG from sRGB -->
 //!     <float name="scale" value="1"/>              <!-- default 1 -->
 //!     <transform name="to_world"> <rotate x="1" angle="-90"/> </transform>
 //! </emitter>

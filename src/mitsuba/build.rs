@@ -451,10 +451,9 @@ fn envmap(props: &Props, e: &Element) -> SceneResult<EnvMap> {
     if !((r.transpose() * r - Mat3::IDENTITY).abs().to_cols_array().iter().all(|&x| x < 1e-3)) {
         return Err(props.error("to_world", "an environment map's to_world must be a rotation"));
     }
-    let image = crate::image::Image::read(&e.dir.join(&filename))
-        .map_err(|err| props.error("filename", format!("{filename}: {err:#}")))?;
-    EnvMap::new(image.width as usize, image.height as usize, &image.data, scale, r)
-        .map_err(|msg| props.error("filename", format!("{filename}: {msg}")))
+    let (w, h, pixels) = crate::texture::read_image(&e.dir.join(&filename), false)
+        .map_err(|err| props.error("filename", format!("{filename}: {err}")))?;
+    EnvMap::new(w, h, &pixels, scale, r).map_err(|msg| props.error("filename", format!("{filename}: {msg}")))
 }
 
 fn set_once<T>(slot: &mut Option<T>, v: T, e: &Element, what: &str) -> SceneResult<()> {

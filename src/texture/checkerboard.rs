@@ -33,16 +33,7 @@ impl Checkerboard {
     pub fn from_props(props: &Props) -> SceneResult<Checkerboard> {
         let color0 = props.get_color("color0", Rgb::splat(0.4), SpectrumUse::Reflectance)?;
         let color1 = props.get_color("color1", Rgb::splat(0.2), SpectrumUse::Reflectance)?;
-        let m = props.get_transform("to_uv")?;
-        // Rows and columns 0, 1 and 3 of the 4 × 4 matrix.
-        let c = |j: usize| {
-            let col = m.col(j);
-            crate::math::Vec3::new(col.x, col.y, col.w)
-        };
-        let to_uv = Mat3::from_cols(c(0), c(1), c(3));
-        if !to_uv.is_finite() {
-            return Err(props.invalid("to_uv", "must be finite"));
-        }
+        let to_uv = super::uv_transform(props)?;
         Ok(Checkerboard { color0, color1, to_uv })
     }
 

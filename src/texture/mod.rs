@@ -4,15 +4,30 @@
 //!
 //! ```xml
 //! <texture type="checkerboard" id="checks"> ... </texture>
+//! <texture type="bitmap" id="wood"> <string name="filename" value="wood.jpg"/> </texture>
 //! <bsdf type="diffuse"> <ref name="reflectance" id="checks"/> </bsdf>
 //! ```
 
+mod bitmap;
 mod checkerboard;
 
+pub use bitmap::{Bitmap, WrapMode, read_image};
 pub use checkerboard::Checkerboard;
 
-use crate::math::{Rgb, Vec2};
+use crate::math::{Mat3, Rgb, Vec2, Vec3};
 use crate::props::{Props, SceneResult};
+use std::sync::Arc;
+
+/// `to_uv` as Mitsuba reads a 2-D transform from a 4 × 4 one: rows and columns 0, 1 and 3.
+pub(crate) fn uv_transform(props: &Props) -> SceneResult<Mat3> {
+    let m = props.get_transform("to_uv")?;
+    let c = |j: usize| {
+        let col = m.col(j);
+        Vec3::new(col.x, col.y, col.w)
+    };
+    let t = Mat3::from_cols(c(0), c(1), c(3));
+    if t.is_finite() { Ok(t) } else { Err(props.invalid("to_uv", "must be finite")) }
+}
 
 /// A colour over texture coordinates.
 #[derive(Clone, Debug)]
@@ -21,6 +36,8 @@ pub enum Texture {
     Constant(Rgb),
     /// Two colours in a checkerboard (`checkerboard`).
     Checkerboard(Checkerboard),
+    /// An image (`bitmap`).
+    Bitmap(Arc<Bitmap>),
 }
 
 impl Texture {
@@ -28,6 +45,7 @@ impl Texture {
     pub fn from_props(props: &Props) -> SceneResult<Texture> {
         let t = match props.plugin.as_str() {
             "checkerboard" => Texture::Checkerboard(Checkerboard::from_props(props)?),
+            "bitmap" => Texture::Bitmap(Arc::new(Bitmap::from_props(props)?)),
             _ => return Err(props.unsupported()),
         };
         props.finish()?;
@@ -41,6 +59,7 @@ impl Texture {
         match self {
             Texture::Constant(c) => *c,
             Texture::Checkerboard(t) => t.eval(uv),
+            Texture::Bitmap(t) => t.eval(uv),
         }
     }
 
@@ -49,7 +68,7 @@ impl Texture {
     pub fn constant(&self) -> Option<Rgb> {
         match self {
             Texture::Constant(c) => Some(*c),
-            Texture::Checkerboard(_) => None,
+            Texture::Checkerboard(_) | Texture::Bitmap(_) => None,
         }
     }
 
@@ -59,6 +78,7 @@ impl Texture {
         match self {
             Texture::Constant(c) => *c,
             Texture::Checkerboard(t) => t.mean(),
+            Texture::Bitmap(t) => t.mean(),
         }
     }
 
@@ -68,6 +88,7 @@ impl Texture {
         match self {
             Texture::Constant(c) => format!("({}, {}, {})", c.r, c.g, c.b),
             Texture::Checkerboard(t) => t.describe(),
+            Texture::Bitmap(t) => format!("bitmap {} ({} × {})", t.name, t.width, t.height),
         }
     }
 
@@ -77,6 +98,7 @@ impl Texture {
         match self {
             Texture::Constant(c) => c.max_component(),
             Texture::Checkerboard(t) => t.color0.max_component().max(t.color1.max_component()),
+            Texture::Bitmap(t) => t.max_value(),
         }
     }
 }

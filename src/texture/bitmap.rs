@@ -1,0 +1,211 @@
+//! `bitmap`: a texture read from an image file, looked up as Mitsuba 3 does: (0, 0) is the
+//! image's top-left corner, pixel (x, y) is centred at ((x + ½)/W, (y + ½)/H), and the
+//! coordinates are first transformed by `to_uv`.
+//!
+//! ```xml
+//! <texture type="bitmap">
+//!     <string name="filename" value="wood.jpg"/>     <!-- PNG, JPEG, EXR, HDR or PFM -->
+//!     <string name="filter_type" value="bilinear"/>  <!-- or "nearest"; default bilinear -->
+//!     <string name="wrap_mode" value="repeat"/>      <!-- or "mirror", "clamp"; default repeat -->
+//!     <boolean name="raw" value="false"/>             <!-- default false -->
+//!     <transform name="to_uv"> <scale x="4" y="4"/> </transform>
+//! </texture>
+//! ```
+//!
+//! Integer images (8- or 16-bit PNG, JPEG) are decoded from sRGB to linear unless `raw`; EXR,
+//! HDR and PFM images are linear already. The alpha channel is not used.
+
+use crate::image::MAX_READ_PIXELS;
+use crate::math::{Mat3, Rgb, Vec2};
+use crate::props::{Props, SceneResult};
+use std::path::Path;
+
+/// How coordinates outside [0, 1) are brought back.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WrapMode {
+    /// Periodic.
+    Repeat,
+    /// Reflected at every edge.
+    Mirror,
+    /// The edge pixels extend outwards.
+    Clamp,
+}
+
+/// An image texture.
+#[derive(Clone, Debug)]
+pub struct Bitmap {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// Linear RGB, row by row from the top.
+    pub pixels: Vec<Rgb>,
+    /// Bilinear (true) or nearest-pixel lookup.
+    pub bilinear: bool,
+    /// Outside [0, 1).
+    pub wrap: WrapMode,
+    /// Homogeneous 2-D transform of (u, v).
+    pub to_uv: Mat3,
+    /// The file, for reports.
+    pub name: String,
+}
+
+/// The sRGB transfer function inverted (IEC 61966-2-1).
+fn srgb_to_linear(c: f32) -> f32 {
+    if c <= 0.04045 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) }
+}
+
+/// Reads an image as linear RGB; `raw` keeps integer data as stored.
+pub fn read_image(path: &Path, raw: bool) -> Result<(usize, usize, Vec<Rgb>), String> {
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    if ext == "exr" || ext == "pfm" {
+        let img = crate::image::Image::read(path).map_err(|e| format!("{e:#}"))?;
+        return Ok((img.width as usize, img.height as usize, img.data));
+    }
+    let one_line = |e: &dyn std::fmt::Display| e.to_string().trim().replace('\n', " ");
+    let reader = image::ImageReader::open(path).map_err(|e| one_line(&e))?;
+    let mut reader = reader.with_guessed_format().map_err(|e| one_line(&e))?;
+    // The decoders check the header against these before they allocate.
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(1 << 16);
+    limits.max_image_height = Some(1 << 16);
+    limits.max_alloc = Some(16 * MAX_READ_PIXELS as u64);
+    reader.limits(limits);
+    let decoded = reader.decode().map_err(|e| one_line(&e))?;
+    let (w, h) = (decoded.width() as usize, decoded.height() as usize);
+    if w * h > MAX_READ_PIXELS {
+        return Err(format!("{w} × {h} pixels is more than the {MAX_READ_PIXELS} foton reads"));
+    }
+    let float = matches!(decoded.color(), image::ColorType::Rgb32F | image::ColorType::Rgba32F);
+    let rgb = decoded.into_rgb32f();
+    let linear = |c: f32| if float || raw { c } else { srgb_to_linear(c) };
+    let pixels = rgb.pixels().map(|p| Rgb::new(linear(p[0]), linear(p[1]), linear(p[2]))).collect();
+    Ok((w, h, pixels))
+}
+
+impl Bitmap {
+    /// From the plugin's properties; the file is found beside the scene file that names it.
+    pub fn from_props(props: &Props) -> SceneResult<Bitmap> {
+        let filename = props.get_string("filename", "")?;
+        if filename.is_empty() {
+            return Err(props.error("filename", "texture 'bitmap' needs the string 'filename'"));
+        }
+        let bilinear = match props.get_string("filter_type", "bilinear")?.as_str() {
+            "bilinear" => true,
+            "nearest" => false,
+            other => {
+                return Err(props.error("filter_type", format!("unknown filter_type '{other}' (bilinear, nearest)")));
+            }
+        };
+        let wrap = match props.get_string("wrap_mode", "repeat")?.as_str() {
+            "repeat" => WrapMode::Repeat,
+            "mirror" => WrapMode::Mirror,
+            "clamp" => WrapMode::Clamp,
+            other => {
+                return Err(props.error("wrap_mode", format!("unknown wrap_mode '{other}' (repeat, mirror, clamp)")));
+            }
+        };
+        let raw = props.get_bool("raw", false)?;
+        let to_uv = super::uv_transform(props)?;
+        let dir = props.loc.file.parent().unwrap_or(Path::new("."));
+        let (width, height, pixels) =
+            read_image(&dir.join(&filename), raw).map_err(|e| props.error("filename", format!("{filename}: {e}")))?;
+        if width == 0 || height == 0 {
+            return Err(props.error("filename", format!("{filename}: the image is empty")));
+        }
+        if let Some(p) = pixels.iter().find(|p| !p.is_finite() || p.r < 0.0 || p.g < 0.0 || p.b < 0.0) {
+            return Err(props.error(
+                "filename",
+                format!("{filename}: pixels must be finite and non-negative, not ({}, {}, {})", p.r, p.g, p.b),
+            ));
+        }
+        Ok(Bitmap { width, height, pixels, bilinear, wrap, to_uv, name: filename })
+    }
+
+    /// Index `i` brought into 0..n by the wrap mode.
+    fn wrap_index(&self, i: i64, n: usize) -> usize {
+        let n = n as i64;
+        let j = match self.wrap {
+            WrapMode::Repeat => i.rem_euclid(n),
+            WrapMode::Clamp => i.clamp(0, n - 1),
+            WrapMode::Mirror => {
+                let m = i.rem_euclid(2 * n);
+                if m < n { m } else { 2 * n - 1 - m }
+            }
+        };
+        j as usize
+    }
+
+    fn texel(&self, x: i64, y: i64) -> Rgb {
+        self.pixels[self.wrap_index(y, self.height) * self.width + self.wrap_index(x, self.width)]
+    }
+
+    /// The colour at `uv`.
+    #[must_use]
+    pub fn eval(&self, uv: Vec2) -> Rgb {
+        let p = self.to_uv.transform_point2(uv);
+        if !p.is_finite() {
+            return Rgb::ZERO;
+        }
+        // Far outside the image the wrap is periodic anyway: keep the indices in range.
+        let p = p.clamp(Vec2::splat(-1e6), Vec2::splat(1e6));
+        let (x, y) = (p.x * self.width as f32, p.y * self.height as f32);
+        if !self.bilinear {
+            return self.texel(x.floor() as i64, y.floor() as i64);
+        }
+        // Bilinear between the four pixel centres around the point.
+        let (x, y) = (x - 0.5, y - 0.5);
+        let (x0, y0) = (x.floor(), y.floor());
+        let (fx, fy) = (x - x0, y - y0);
+        let (x0, y0) = (x0 as i64, y0 as i64);
+        (self.texel(x0, y0) * (1.0 - fx) + self.texel(x0 + 1, y0) * fx) * (1.0 - fy)
+            + (self.texel(x0, y0 + 1) * (1.0 - fx) + self.texel(x0 + 1, y0 + 1) * fx) * fy
+    }
+
+    /// The mean of the pixels.
+    #[must_use]
+    pub fn mean(&self) -> Rgb {
+        let mut s = [0.0f64; 3];
+        for p in &self.pixels {
+            s[0] += f64::from(p.r);
+            s[1] += f64::from(p.g);
+            s[2] += f64::from(p.b);
+        }
+        let n = self.pixels.len() as f64;
+        Rgb::new((s[0] / n) as f32, (s[1] / n) as f32, (s[2] / n) as f32)
+    }
+
+    /// The largest value of any channel.
+    #[must_use]
+    pub fn max_value(&self) -> f32 {
+        self.pixels.iter().map(|p| p.max_component()).fold(0.0, f32::max)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn bitmap(wrap: WrapMode, bilinear: bool) -> Bitmap {
+        // 2 × 2: black, white / red, green.
+        let pixels = vec![Rgb::ZERO, Rgb::ONE, Rgb::new(1.0, 0.0, 0.0), Rgb::new(0.0, 1.0, 0.0)];
+        Bitmap { width: 2, height: 2, pixels, bilinear, wrap, to_uv: Mat3::IDENTITY, name: "t".into() }
+    }
+
+    #[test]
+    fn lookups_follow_mitsubas_layout_and_wrap_modes() {
+        let b = bitmap(WrapMode::Repeat, false);
+        // Top-left pixel at (0.25, 0.25), the row below at v = 0.75.
+        assert_eq!(b.eval(Vec2::new(0.25, 0.25)), Rgb::ZERO);
+        assert_eq!(b.eval(Vec2::new(0.75, 0.25)), Rgb::ONE);
+        assert_eq!(b.eval(Vec2::new(0.25, 0.75)), Rgb::new(1.0, 0.0, 0.0));
+        assert_eq!(b.eval(Vec2::new(1.25, -0.75)), Rgb::ZERO, "repeat");
+        assert_eq!(bitmap(WrapMode::Clamp, false).eval(Vec2::new(3.0, 0.1)), Rgb::ONE, "clamp");
+        assert_eq!(bitmap(WrapMode::Mirror, false).eval(Vec2::new(1.25, 0.25)), Rgb::ONE, "mirror");
+        // Bilinear: halfway between the two top pixel centres.
+        let l = bitmap(WrapMode::Clamp, true).eval(Vec2::new(0.5, 0.25));
+        assert!((l.g - 0.5).abs() < 1e-6, "{l:?}");
+        assert_eq!(srgb_to_linear(1.0), 1.0);
+        assert!((srgb_to_linear(0.5) - 0.214_041).abs() < 1e-5);
+    }
+}

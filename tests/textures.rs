@@ -1,0 +1,140 @@
+//! Textures: `bitmap` (PNG, JPEG, EXR) and `checkerboard` read from scene files and looked up
+//! through the BSDF at a hit, and broken image files refused with the place that names them.
+
+use foton::bsdf::Bsdf;
+use foton::math::{Rgb, Vec2};
+use foton::mitsuba::load;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// A fresh directory for one test's files.
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("foton-textures-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A scene with one rectangle whose diffuse reflectance is the texture `texture` (XML).
+fn scene_with(dir: &Path, texture: &str) -> Result<foton::mitsuba::Loaded, String> {
+    let xml = format!(
+        r#"<scene version="3.0.0">
+    <shape type="rectangle"><bsdf type="diffuse">{texture}</bsdf></shape>
+</scene>"#
+    );
+    let path = dir.join("scene.xml");
+    std::fs::write(&path, xml).unwrap();
+    load(&path, &HashMap::new()).map_err(|e| e.to_string())
+}
+
+/// The rectangle's reflectance at `uv`.
+fn reflectance(loaded: &foton::mitsuba::Loaded, uv: Vec2) -> Rgb {
+    match loaded.scene.bsdfs[0].at(uv) {
+        Some(Bsdf::Diffuse(d)) => d.reflectance,
+        other => panic!("not a textured diffuse BSDF: {other:?}"),
+    }
+}
+
+/// A 4 × 2 8-bit image: a ramp along x, the second row a different colour.
+fn pixels() -> Vec<[u8; 3]> {
+    vec![[0, 0, 0], [64, 64, 64], [128, 128, 128], [255, 255, 255], [255, 0, 0], [0, 255, 0], [0, 0, 255], [10, 20, 30]]
+}
+
+fn srgb(v: u8) -> f32 {
+    let c = f32::from(v) / 255.0;
+    if c <= 0.04045 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) }
+}
+
+#[test]
+fn png_and_jpeg_bitmaps_are_decoded_from_srgb_unless_raw() {
+    let d = dir("formats");
+    let img = image::RgbImage::from_fn(4, 2, |x, y| image::Rgb(pixels()[(y * 4 + x) as usize]));
+    img.save(d.join("t.png")).unwrap();
+    let tex = |file: &str, extra: &str| {
+        format!(
+            r#"<texture type="bitmap" name="reflectance"><string name="filename" value="{file}"/>
+               <string name="filter_type" value="nearest"/>{extra}</texture>"#
+        )
+    };
+    let loaded = scene_with(&d, &tex("t.png", "")).unwrap();
+    for (i, p) in pixels().iter().enumerate() {
+        let uv = Vec2::new((i % 4) as f32 / 4.0 + 0.125, (i / 4) as f32 / 2.0 + 0.25);
+        let r = reflectance(&loaded, uv);
+        assert!((r.r - srgb(p[0])).abs() < 1e-6 && (r.b - srgb(p[2])).abs() < 1e-6, "pixel {i}: {r:?}");
+    }
+    let raw = scene_with(&d, &tex("t.png", r#"<boolean name="raw" value="true"/>"#)).unwrap();
+    assert!((reflectance(&raw, Vec2::new(0.625, 0.25)).g - 128.0 / 255.0).abs() < 1e-6);
+    // JPEG is lossy: a flat 16 × 16 image keeps its value.
+    image::RgbImage::from_pixel(16, 16, image::Rgb([200, 100, 50])).save(d.join("t.jpg")).unwrap();
+    let jpeg = scene_with(&d, &tex("t.jpg", "")).unwrap();
+    let r = reflectance(&jpeg, Vec2::new(0.5, 0.5));
+    assert!((r.r - srgb(200)).abs() < 0.02 && (r.b - srgb(50)).abs() < 0.02, "{r:?}");
+}
+
+#[test]
+fn bilinear_lookup_and_to_uv() {
+    let d = dir("bilinear");
+    let img = image::RgbImage::from_fn(4, 2, |x, y| image::Rgb(pixels()[(y * 4 + x) as usize]));
+    img.save(d.join("t.png")).unwrap();
+    let loaded = scene_with(
+        &d,
+        r#"<texture type="bitmap" name="reflectance"><string name="filename" value="t.png"/>
+           <boolean name="raw" value="true"/><string name="wrap_mode" value="clamp"/>
+           <transform name="to_uv"><scale x="0.5" y="1"/></transform></texture>"#,
+    )
+    .unwrap();
+    // u = 0.5 → 0.25 after to_uv: halfway between pixel centres 0.125 and 0.375 of row 0.
+    let r = reflectance(&loaded, Vec2::new(0.5, 0.25));
+    assert!((r.g - 0.5 * 64.0 / 255.0).abs() < 1e-6, "{r:?}");
+}
+
+#[test]
+fn checkerboard_by_reference() {
+    let d = dir("checker");
+    let xml = r#"<scene version="3.0.0">
+    <texture type="checkerboard" id="c"><rgb name="color0" value="0.9"/><rgb name="color1" value="0.1"/></texture>
+    <shape type="rectangle"><bsdf type="diffuse"><ref name="reflectance" id="c"/></bsdf></shape>
+</scene>"#;
+    std::fs::write(d.join("scene.xml"), xml).unwrap();
+    let loaded = load(&d.join("scene.xml"), &HashMap::new()).unwrap();
+    assert_eq!(reflectance(&loaded, Vec2::new(0.25, 0.25)).g, 0.9);
+    assert_eq!(reflectance(&loaded, Vec2::new(0.75, 0.25)).g, 0.1);
+}
+
+#[test]
+fn broken_images_and_misplaced_textures_are_refused_by_place() {
+    let d = dir("broken");
+    let img = image::RgbImage::from_pixel(8, 8, image::Rgb([1, 2, 3]));
+    img.save(d.join("ok.png")).unwrap();
+    let bytes = std::fs::read(d.join("ok.png")).unwrap();
+    std::fs::write(d.join("cut.png"), &bytes[..bytes.len() / 2]).unwrap();
+    // A PNG whose header claims 100 000 × 100 000 pixels, with a valid checksum.
+    let mut huge = bytes.clone();
+    huge[16..20].copy_from_slice(&100_000u32.to_be_bytes());
+    huge[20..24].copy_from_slice(&100_000u32.to_be_bytes());
+    let mut crc = flate2::Crc::new();
+    crc.update(&huge[12..29]);
+    huge[29..33].copy_from_slice(&crc.sum().to_be_bytes());
+    std::fs::write(d.join("huge.png"), &huge).unwrap();
+    std::fs::write(d.join("noise.jpg"), b"\xff\xd8\xff\xe0 not really a jpeg").unwrap();
+    let bitmap = |f: &str| {
+        format!(r#"<texture type="bitmap" name="reflectance"><string name="filename" value="{f}"/></texture>"#)
+    };
+    for file in ["cut.png", "huge.png", "noise.jpg", "missing.png"] {
+        let e = scene_with(&d, &bitmap(file)).err().unwrap_or_else(|| panic!("{file} loaded"));
+        eprintln!("{file}: {e}");
+        assert!(e.contains("scene.xml:2:") && e.contains(file), "{file}: {e}");
+    }
+    // A texture where the plugin takes none, and one without the parameter's name.
+    let xml = format!(
+        r#"<scene version="3.0.0"><shape type="rectangle"><bsdf type="roughconductor">{}</bsdf></shape></scene>"#,
+        bitmap("ok.png").replace("reflectance", "specular_reflectance")
+    );
+    std::fs::write(d.join("scene.xml"), xml).unwrap();
+    let e = load(&d.join("scene.xml"), &HashMap::new()).unwrap_err().to_string();
+    assert!(e.contains("cannot contain a <texture>"), "{e}");
+    let xml = r#"<scene version="3.0.0"><shape type="rectangle"><bsdf type="diffuse">
+        <texture type="checkerboard"/></bsdf></shape></scene>"#;
+    std::fs::write(d.join("scene.xml"), xml).unwrap();
+    let e = load(&d.join("scene.xml"), &HashMap::new()).unwrap_err().to_string();
+    assert!(e.contains("needs the name of the parameter"), "{e}");
+}
