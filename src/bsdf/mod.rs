@@ -6,8 +6,9 @@
 //!   `wi` the sampled / evaluated direction;
 //! - [`Bsdf::eval`] returns f(wo, wi) · |cos θ_i| — **the cosine is included**, as in Mitsuba;
 //! - [`BsdfSample::weight`] is f · |cos θ_i| / pdf;
-//! - delta lobes (mirror, glass) are only reached by [`Bsdf::sample`]; `eval` and `pdf` give 0.
-//!
+//! - delta lobes (mirror, glass, plastic's coating) are only reached by [`Bsdf::sample`];
+//!   `eval` and `pdf` cover the other lobes only;
+//! - a BSDF whose parameters are textures is looked up at the hit first ([`Bsdf::at`]).
 //!
 //! Adding a plugin is one file that implements [`BsdfModel`] and one line in `bsdf_plugins!`.
 
