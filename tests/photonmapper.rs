@@ -457,13 +457,35 @@ const PM_BIAS: Allowance = Allowance {
 /// fail (the darker one below the allowance, the brighter one above the noise). Returns the
 /// comparison of the first render.
 fn default_render_against_reference(name: &str, spp: u32) -> foton::image::Comparison {
-    let dir = test_scene(name);
-    let loaded = load(&dir.join("scene.xml"), &[]);
+    render_against_reference(&test_scene(name), "scene.xml", &[], spp, PM_BIAS)
+}
+
+/// [`default_render_against_reference`] for any scene file with `-D` defines.
+fn render_against_reference(
+    dir: &std::path::Path,
+    file: &str,
+    defines: &[(&str, &str)],
+    spp: u32,
+    allowance: Allowance,
+) -> foton::image::Comparison {
+    let loaded = load(&dir.join(file), defines);
     let f1 = render_pm(&loaded, &[], spp, 1);
     let f2 = render_pm(&loaded, &[], spp, 2);
-    let judge = Judge::new(&f1, &f2, reference(&dir), ref_rmse_between_halves(&dir), 16, PM_BIAS);
-    judge.assert_passes_and_rejects(name, &f1, &[Fault::Scaled(1.03), Fault::Scaled(0.97)]);
+    let judge = Judge::new(&f1, &f2, reference(dir), ref_rmse_between_halves(dir), 16, allowance);
+    judge.assert_passes_and_rejects(&dir.display().to_string(), &f1, &[Fault::Scaled(1.03), Fault::Scaled(0.97)]);
     cmp(&f1, judge.reference())
+}
+
+#[test]
+fn mitsuba_matpreview_matches_its_reference_at_the_default_settings() {
+    let Some(dir) = shared_scene("mitsuba-matpreview") else { return };
+    // An environment-lit plastic object: the light its coating reflects onto the floor and
+    // onto itself is in the caustic map, which fills at ~10⁻³ per photon emitted (most of the
+    // environment's photons miss the object). The boundary bias of PM_BIAS is larger here, on a
+    // small curved object that few photons reach: measured 1.9 % low in red (the object's
+    // colour), 0.6 % in green and blue, blocks on the object up to 6 % low; allowed 2.5 %.
+    let allowance = Allowance { mean_low: 0.025, ..PM_BIAS };
+    render_against_reference(&dir, "matpreview.xml", &[("width", "342"), ("height", "256")], 2, allowance);
 }
 
 #[test]
