@@ -149,8 +149,10 @@ fn means_only(tolerance: f64) -> Allowance {
 fn path_matches_the_glossy_furnace() {
     // The smooth plastic wall is left out here: `path` lies 0.13 % below the quadrature there
     // (3.8333 ± 0.0002 against 3.8381 at 1024 spp, with and without Russian roulette), while
-    // each of its lobes alone agrees (the diffuse one within 0.4 standard errors, the delta one
-    // within 3 · 10⁻⁵) and its sampling matches its eval. The cause is not known yet.
+    // each of its lobes alone agrees and its sampling matches its eval. The deficit follows
+    // the ray origins' offset: 0.59 % for a sphere of radius 0.05, 0.13 % at 1 and 0.095 % at
+    // 20 (the offset is 9 · 10⁻⁵ (1 + |p|)). The coating's mirror keeps grazing paths running
+    // along the wall in short chords, and each offset origin shifts their angle a little.
     for (name, xml) in WALLS.iter().copied().filter(|(name, _)| !name.starts_with("plastic")) {
         let loaded = furnace_with(xml, 256);
         let (l, err) = answer(&loaded);
