@@ -280,3 +280,16 @@ fn public_scenes_with_unsupported_features_are_refused_clearly() {
         assert!(msg.starts_with(&root.join(file).display().to_string()), "{file}: {msg}");
     }
 }
+
+#[test]
+fn deeply_nested_elements_are_an_error_not_a_stack_overflow() {
+    // 20 000 nested BSDFs: refused at the first element past the depth limit.
+    let n = 20_000;
+    let body = format!(
+        "  <shape type=\"rectangle\">{}<bsdf type=\"diffuse\"/>{}</shape>",
+        "<bsdf type=\"twosided\">".repeat(n),
+        "</bsdf>".repeat(n)
+    );
+    let e = error_in(&body);
+    assert!(e.contains("elements are nested more than 256 deep"), "{e}");
+}

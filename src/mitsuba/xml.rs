@@ -88,8 +88,24 @@ fn parse_file(path: &Path, from: Option<&Location>) -> SceneResult<Element> {
             message: format!("malformed XML: {text}"),
         }
     })?;
+    // Depth first with an explicit stack: the element tree is built by recursion, which a file
+    // nested thousands of levels deep would otherwise overflow.
+    let mut stack = vec![(doc.root_element(), 1usize)];
+    while let Some((node, depth)) = stack.pop() {
+        if depth > MAX_DEPTH {
+            let p = doc.text_pos_at(node.range().start);
+            return Err(SceneError {
+                loc: Location { file: file.clone(), line: p.row, col: p.col },
+                message: format!("elements are nested more than {MAX_DEPTH} deep"),
+            });
+        }
+        stack.extend(node.children().filter(|c| c.is_element()).map(|c| (c, depth + 1)));
+    }
     Ok(convert(&doc, doc.root_element(), &file, &dir))
 }
+
+/// The deepest nesting of elements a scene file may have (Mitsuba's own scenes need under 10).
+const MAX_DEPTH: usize = 256;
 
 fn convert(doc: &roxmltree::Document, node: roxmltree::Node, file: &Arc<PathBuf>, dir: &Arc<PathBuf>) -> Element {
     let pos = doc.text_pos_at(node.range().start);
