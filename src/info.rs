@@ -68,6 +68,7 @@ fn shape(s: &Shape) -> String {
         ShapeKind::Mesh(m) => format!("mesh of {} triangles", m.indices.len()),
         ShapeKind::Sphere { center, radius } => format!("sphere, centre {}, radius {}", triple(*center), num(*radius)),
         ShapeKind::Disk { .. } => "disk".to_string(),
+        ShapeKind::Cylinder { .. } => "cylinder".to_string(),
     }
 }
 

@@ -123,3 +123,62 @@ fn the_meshes_of_a_serialized_file_load_by_index() {
     let Err(e) = mitsuba::load_str(&scene(&shape(3)), "scene.xml", &HashMap::new()) else { panic!("index 3 loaded") };
     assert!(e.to_string().contains("shape_index 3 is out of range: the file holds 3 meshes"), "{e}");
 }
+
+/// A cylinder of radius 2 around the axis from (1, 0, 0) to (1, 3, 0), turned 30° about y.
+fn cylinder_scene(extra: &str) -> Result<foton::mitsuba::Loaded, String> {
+    let xml = format!(
+        r#"<scene version="3.0.0">
+    <shape type="cylinder">
+        <point name="p0" x="1" y="0" z="0"/> <point name="p1" x="1" y="3" z="0"/> <float name="radius" value="2"/>
+        <transform name="to_world"> <rotate y="1" angle="30"/> {extra} </transform>
+        <emitter type="area"> <rgb name="radiance" value="1"/> </emitter>
+    </shape>
+</scene>"#
+    );
+    foton::mitsuba::load_str(&xml, "scene.xml", &std::collections::HashMap::new()).map_err(|e| e.to_string())
+}
+
+#[test]
+fn cylinders_are_hit_where_the_algebra_says() {
+    use foton::geometry::Ray;
+    use foton::math::Vec3;
+    let loaded = cylinder_scene("").unwrap();
+    let scene = &loaded.scene;
+    let rot = foton::math::Mat3::from_rotation_y(30f32.to_radians());
+    let axis_point = rot * Vec3::new(1.0, 0.0, 0.0);
+    let up = rot * Vec3::Y;
+    // Lateral area 2π r L = 12π.
+    assert!((scene.shapes[0].area() - 12.0 * std::f32::consts::PI).abs() < 1e-3, "{}", scene.shapes[0].area());
+    // Rays towards the axis from 10 away, perpendicular to it, at heights inside and outside
+    // [0, 3]: they meet the tube 8 away, with the normal pointing back at them.
+    let side = rot * Vec3::Z;
+    for (h, hits) in [(0.5f32, true), (2.9, true), (-0.1, false), (3.2, false)] {
+        let target = axis_point + up * h;
+        let ray = Ray::new(target + side * 10.0, -side);
+        match scene.intersect(&ray) {
+            Some(si) => {
+                assert!(hits, "height {h}: hit at {}", si.t);
+                assert!((si.t - 8.0).abs() < 1e-4, "height {h}: t = {}", si.t);
+                assert!((si.ng - side).length() < 1e-4, "height {h}: normal {}", si.ng);
+                assert!((si.uv.y - h / 3.0).abs() < 1e-4, "height {h}: uv {}", si.uv);
+            }
+            None => assert!(!hits, "height {h}: missed"),
+        }
+        // From inside (on the axis) the tube is 2 away in every direction.
+        if hits {
+            let si = scene.intersect(&Ray::new(target, side)).expect("hit from inside");
+            assert!((si.t - 2.0).abs() < 1e-4, "inside: t = {}", si.t);
+        }
+    }
+    // Points sampled on it lie on it, with radial normals.
+    for i in 0..100 {
+        let u = foton::math::Vec2::new((i as f32 + 0.5) / 100.0, ((i * 37) % 100) as f32 / 100.0);
+        let s = scene.shapes[0].sample_area(0.5, u);
+        let rel = s.p - axis_point;
+        let radial = rel - up * rel.dot(up);
+        assert!((radial.length() - 2.0).abs() < 1e-4 && (s.n - radial / 2.0).length() < 1e-4, "{s:?}");
+    }
+    // An oval cross-section is refused.
+    let e = cylinder_scene(r#"<scale x="2"/>"#).err().unwrap();
+    assert!(e.contains("right circular cylinder"), "{e}");
+}

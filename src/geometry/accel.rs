@@ -3,7 +3,7 @@
 use super::bvh::PADDING;
 use super::triangle::{Triangle4, WatertightRay, intersect_triangle4};
 use super::{Aabb, Bvh, Ray, Shape, ShapeKind, SurfaceInteraction};
-use crate::math::{Frame, Vec2, Vec3};
+use crate::math::{Frame, Mat4, Vec2, Vec3};
 
 /// Marks an analytic primitive in [`PrimRef::shape`].
 pub(super) const ANALYTIC: u32 = 1 << 31;
@@ -194,6 +194,7 @@ impl Accel {
                 let p = o + d * t;
                 (t > 0.0 && t < tmax && p.x * p.x + p.y * p.y <= 1.0).then_some(t)?
             }
+            ShapeKind::Cylinder { to_local, .. } => intersect_cylinder(ray, to_local, tmax)?,
             ShapeKind::Mesh(_) => unreachable!("meshes are not analytic"),
         };
         Some(Hit { t, shape: shape as u32, prim: 0, b: Vec2::ZERO, slot: slot as u32 })
@@ -267,6 +268,18 @@ impl Accel {
                 let u = l.y.atan2(l.x) * (0.5 / std::f32::consts::PI);
                 (p, *normal, *normal, Vec2::new(l.truncate().length(), u - u.floor()))
             }
+            ShapeKind::Cylinder { to_world, to_local } => {
+                let l = to_local.transform_point3(ray.at(hit.t));
+                // Back onto the tube, and outwards in world space (a right circular cylinder:
+                // the radial direction maps to the world normal).
+                let radial = Vec2::new(l.x, l.y).normalize_or_zero();
+                let p = to_world.transform_point3(Vec3::new(radial.x, radial.y, l.z));
+                let n = (to_world.transform_vector3(Vec3::X) * radial.x
+                    + to_world.transform_vector3(Vec3::Y) * radial.y)
+                    .normalize_or_zero();
+                let u = radial.y.atan2(radial.x) * (0.5 / std::f32::consts::PI);
+                (p, n, n, Vec2::new(u - u.floor(), l.z))
+            }
         };
         let flip = if shape.flip_normals { -1.0 } else { 1.0 };
         SurfaceInteraction {
@@ -279,6 +292,30 @@ impl Accel {
             uv,
         }
     }
+}
+
+/// Ray/open-cylinder intersection in the cylinder's local space (x² + y² = 1, 0 ≤ z ≤ 1), in
+/// double precision: the nearest root in (0, tmax) whose point lies between the ends. `t` is
+/// the same in both spaces, since the ray is mapped without renormalising its direction.
+fn intersect_cylinder(ray: &Ray, to_local: &Mat4, tmax: f32) -> Option<f32> {
+    let o = to_local.transform_point3(ray.o).as_dvec3();
+    let d = to_local.transform_vector3(ray.d).as_dvec3();
+    let a = d.x * d.x + d.y * d.y;
+    if a == 0.0 {
+        return None;
+    }
+    let b = o.x * d.x + o.y * d.y;
+    let c = o.x * o.x + o.y * o.y - 1.0;
+    let disc = b * b - a * c;
+    if disc < 0.0 {
+        return None;
+    }
+    // Stable roots of a t² + 2 b t + c.
+    let q = -b - b.signum() * disc.sqrt();
+    let (t0, t1) = if q == 0.0 { (0.0, 0.0) } else { (c / q, q / a) };
+    let (near, far) = if t0 <= t1 { (t0, t1) } else { (t1, t0) };
+    let tmax = f64::from(tmax);
+    [near, far].into_iter().find(|&t| t > 0.0 && t < tmax && (0.0..=1.0).contains(&(o.z + t * d.z))).map(|t| t as f32)
 }
 
 /// Ray/sphere intersection in double precision with the stable quadratic

@@ -108,6 +108,14 @@ pub enum ShapeKind {
         /// World-space unit normal.
         normal: Vec3,
     },
+    /// An analytic open cylinder: the unit-radius tube along local z from 0 to 1 mapped by
+    /// `to_world`, a right circular cylinder (the loader checks it).
+    Cylinder {
+        /// Local → world.
+        to_world: Mat4,
+        /// World → local.
+        to_local: Mat4,
+    },
 }
 
 /// A shape with its material, optional area light, and orientation.
@@ -187,6 +195,13 @@ impl Shape {
                 let (ex, ey) = (to_world.transform_vector3(Vec3::X), to_world.transform_vector3(Vec3::Y));
                 (crate::math::PI * ex.cross(ey).length(), None)
             }
+            // 2π r L.
+            ShapeKind::Cylinder { to_world, .. } => (
+                2.0 * crate::math::PI
+                    * to_world.transform_vector3(Vec3::X).length()
+                    * to_world.transform_vector3(Vec3::Z).length(),
+                None,
+            ),
         };
         let (emitter_triangles, emitter_normals) = match &kind {
             ShapeKind::Mesh(m) if light.is_some() => (
@@ -240,6 +255,13 @@ impl Shape {
                 let c = to_world.transform_point3(Vec3::ZERO);
                 Aabb { min: c - half, max: c + half }
             }
+            ShapeKind::Cylinder { to_world, .. } => {
+                // The circles at both ends, each bounded as a disk.
+                let (ex, ey) = (to_world.transform_vector3(Vec3::X), to_world.transform_vector3(Vec3::Y));
+                let half = Vec3::new(ex.x.hypot(ey.x), ex.y.hypot(ey.y), ex.z.hypot(ey.z));
+                let (c0, c1) = (to_world.transform_point3(Vec3::ZERO), to_world.transform_point3(Vec3::Z));
+                Aabb { min: c0.min(c1) - half, max: c0.max(c1) + half }
+            }
         }
     }
 
@@ -270,6 +292,14 @@ impl Shape {
             ShapeKind::Disk { to_world, normal, .. } => {
                 let d = warp::square_to_uniform_disk_concentric(u);
                 (to_world.transform_point3(Vec3::new(d.x, d.y, 0.0)), *normal)
+            }
+            ShapeKind::Cylinder { to_world, .. } => {
+                // Uniform in (φ, z): the area element r dφ dz is constant.
+                let (s, c) = (2.0 * crate::math::PI * u.x).sin_cos();
+                let p = to_world.transform_point3(Vec3::new(c, s, u.y));
+                let n = (to_world.transform_vector3(Vec3::X) * c + to_world.transform_vector3(Vec3::Y) * s)
+                    .normalize_or_zero();
+                (p, n)
             }
         };
         AreaSample { p, n: n * flip, pdf }

@@ -327,6 +327,41 @@ impl<'a> Builder<'a> {
                 }
                 ShapeKind::Sphere { center, radius }
             }
+            "cylinder" => {
+                // Mitsuba 3: radius r around the axis from p0 to p1.
+                let p0 = props.get_point("p0", Vec3::ZERO)?;
+                let p1 = props.get_point("p1", Vec3::Z)?;
+                let r = props.get_float("radius", 1.0)?;
+                if !(r > 0.0 && r.is_finite()) {
+                    return Err(props.invalid("radius", format!("must be positive, not {r}")));
+                }
+                let axis = p1 - p0;
+                if !(axis.length() > 0.0 && axis.is_finite()) {
+                    return Err(props.error("p1", "p0 and p1 must be distinct, finite points"));
+                }
+                let frame = crate::math::Frame::from_normal(axis.normalize());
+                let local = Mat4::from_cols(
+                    (frame.s * r).extend(0.0),
+                    (frame.t * r).extend(0.0),
+                    axis.extend(0.0),
+                    p0.extend(1.0),
+                );
+                let m = to_world * local;
+                let (ex, ey, ez) =
+                    (m.transform_vector3(Vec3::X), m.transform_vector3(Vec3::Y), m.transform_vector3(Vec3::Z));
+                let (lx, tol) = (ex.length(), 1e-4 * ex.length().max(ez.length()));
+                let right_circular = (ey.length() - lx).abs() <= 1e-4 * lx
+                    && ex.dot(ey).abs() <= tol * lx
+                    && ex.dot(ez).abs() <= tol * ez.length()
+                    && ey.dot(ez).abs() <= tol * ez.length();
+                if !right_circular || !m.is_finite() || m.determinant() == 0.0 {
+                    return Err(props.error(
+                        "to_world",
+                        "a cylinder's to_world must keep it a right circular cylinder (scale its cross-section uniformly)",
+                    ));
+                }
+                ShapeKind::Cylinder { to_world: m, to_local: m.inverse() }
+            }
             "disk" => {
                 let normal = to_world.inverse().transpose().transform_vector3(Vec3::Z).normalize();
                 ShapeKind::Disk { to_world, to_local: to_world.inverse(), normal }
