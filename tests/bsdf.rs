@@ -3,8 +3,8 @@
 use foton::bsdf::fresnel::fresnel_dielectric;
 use foton::bsdf::microfacet::{Microfacet, MicrofacetKind};
 use foton::bsdf::{
-    Bsdf, Conductor, Dielectric, Diffuse, DiffuseSides, Lobe, Plastic, RoughConductor, RoughPlastic, ThinDielectric,
-    TransportMode, TwoSided, ior,
+    Blend, Bsdf, Conductor, Dielectric, Diffuse, DiffuseSides, Lobe, Plastic, RoughConductor, RoughPlastic,
+    ThinDielectric, TransportMode, TwoSided, ior,
 };
 use foton::math::{INV_PI, PI, Rgb, Vec2, Vec3};
 use foton::sampler::Sampler;
@@ -555,4 +555,42 @@ fn plastic_diffuse_lobe_matches_its_pdf_and_the_coating_conserves_energy() {
         eprintln!("white plastic at {theta}°: albedo {a:.4} ± {se:.4}");
         assert!((a - 1.0).abs() < 5.0 * se + 2e-3, "white plastic at {theta}°: albedo {a}");
     }
+}
+
+// ---------------------------------------------------------------- blendbsdf
+
+#[test]
+fn blendbsdf_mixes_its_components() {
+    let gold = rough_conductor(MicrofacetKind::Ggx, 0.3, 0.3, true);
+    let mirror = Bsdf::Conductor(Conductor { eta: Rgb::ZERO, k: Rgb::ONE, specular_reflectance: Rgb::ONE });
+    let blend = |a: Bsdf, b: Bsdf, w: f32| Bsdf::Blend(Blend { bsdfs: Box::new([a, b]), weight: w, texture: None });
+    let wo = dir(35.0, 20.0);
+    // Smooth components: sampling follows the mixture's pdf, and the albedo is the weighted
+    // sum of the components' albedos.
+    let smooth = blend(diffuse(0.6), gold.clone(), 0.3);
+    let sample = |u: f32, u2: Vec2| smooth.sample(wo, u, u2, TransportMode::Radiance).map(|x| x.wi);
+    let p = chi2_bins(sample, |v| smooth.pdf(wo, v), 1_000_000, 40, 80);
+    assert!(p > 0.005, "χ² p-value {p}");
+    let (a, se) = albedo_and_se(&smooth, wo, 400_000);
+    let (a0, se0) = albedo_and_se(&diffuse(0.6), wo, 400_000);
+    let (a1, se1) = albedo_and_se(&gold, wo, 400_000);
+    let expect = 0.7 * a0 + 0.3 * a1;
+    let bound = 5.0 * (se * se + 0.49 * se0 * se0 + 0.09 * se1 * se1).sqrt() + 1e-6;
+    assert!((a - expect).abs() < bound, "albedo {a}, components give {expect}");
+    // With a delta component: smooth samples follow pdf() (which integrates to the smooth
+    // share), and the delta lobe keeps its weight.
+    let mixed = blend(diffuse(0.6), mirror, 0.25);
+    assert!((mixed.smooth_probability(wo) - 0.75).abs() < 1e-6);
+    let sample = |u: f32, u2: Vec2| {
+        let x = mixed.sample(wo, u, u2, TransportMode::Radiance)?;
+        if x.lobe.is_specular() {
+            assert!((x.pdf - 0.25).abs() < 1e-6 && (x.weight.g - 1.0).abs() < 1e-6, "{x:?}");
+            return None;
+        }
+        Some(x.wi)
+    };
+    let p = chi2(sample, |v| mixed.pdf(wo, v), 200_000);
+    assert!(p > 0.005, "χ² p-value {p}");
+    let (a, se) = albedo_and_se(&mixed, wo, 400_000);
+    assert!((a - (0.75 * 0.6 + 0.25)).abs() < 5.0 * se + 1e-5, "albedo {a}");
 }

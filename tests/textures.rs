@@ -138,3 +138,27 @@ fn broken_images_and_misplaced_textures_are_refused_by_place() {
     let e = load(&d.join("scene.xml"), &HashMap::new()).unwrap_err().to_string();
     assert!(e.contains("needs the name of the parameter"), "{e}");
 }
+
+#[test]
+fn blendbsdf_weight_may_be_a_texture() {
+    let d = dir("blend");
+    let xml = r#"<scene version="3.0.0">
+    <shape type="rectangle"><bsdf type="blendbsdf">
+        <texture type="checkerboard" name="weight"><rgb name="color0" value="1"/><rgb name="color1" value="0"/></texture>
+        <bsdf type="diffuse"><rgb name="reflectance" value="0.2"/></bsdf>
+        <bsdf type="diffuse"><rgb name="reflectance" value="0.8"/></bsdf>
+    </bsdf></shape>
+</scene>"#;
+    std::fs::write(d.join("scene.xml"), xml).unwrap();
+    let loaded = load(&d.join("scene.xml"), &HashMap::new()).unwrap();
+    let (wo, wi) = (foton::math::Vec3::Z, foton::math::Vec3::Z);
+    let f = |uv: Vec2| loaded.scene.bsdfs[0].at(uv).unwrap().eval(wo, wi, foton::bsdf::TransportMode::Radiance).g;
+    // Weight 1 (color0) is all the second BSDF, weight 0 the first: f cos = ρ/π at the normal.
+    assert!((f(Vec2::new(0.25, 0.25)) - 0.8 / std::f32::consts::PI).abs() < 1e-6);
+    assert!((f(Vec2::new(0.75, 0.25)) - 0.2 / std::f32::consts::PI).abs() < 1e-6);
+    // One BSDF is not enough.
+    let xml = r#"<scene version="3.0.0"><shape type="rectangle"><bsdf type="blendbsdf"><bsdf type="diffuse"/></bsdf></shape></scene>"#;
+    std::fs::write(d.join("scene.xml"), xml).unwrap();
+    let e = load(&d.join("scene.xml"), &HashMap::new()).unwrap_err().to_string();
+    assert!(e.contains("blendbsdf needs two BSDFs, not 1"), "{e}");
+}

@@ -12,6 +12,7 @@
 //!
 //! Adding a plugin is one file that implements [`BsdfModel`] and one line in `bsdf_plugins!`.
 
+mod blend;
 mod conductor;
 mod dielectric;
 mod diffuse;
@@ -23,6 +24,7 @@ mod roughconductor;
 mod roughplastic;
 mod twosided;
 
+pub use blend::Blend;
 pub use conductor::Conductor;
 pub use dielectric::{Dielectric, ThinDielectric};
 pub use diffuse::Diffuse;
@@ -225,6 +227,8 @@ bsdf_plugins! {
     ThinDielectric(ThinDielectric) = "thindielectric",
     /// Two one-sided BSDFs on the two sides of the surface.
     TwoSided(TwoSided) = "twosided",
+    /// A mixture of two BSDFs.
+    Blend(Blend) = "blendbsdf",
 }
 
 /// A BSDF that is Lambertian on each side that reflects: `diffuse`, or `twosided` with a
