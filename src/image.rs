@@ -35,14 +35,7 @@ impl Image {
     /// Mean of all pixels.
     #[must_use]
     pub fn mean(&self) -> Rgb {
-        let mut s = [0.0f64; 3];
-        for p in &self.data {
-            s[0] += f64::from(p.r);
-            s[1] += f64::from(p.g);
-            s[2] += f64::from(p.b);
-        }
-        let n = self.data.len().max(1) as f64;
-        Rgb::new((s[0] / n) as f32, (s[1] / n) as f32, (s[2] / n) as f32)
+        Rgb::average(&self.data)
     }
 
     /// Reads an EXR or PFM file, chosen by extension.

@@ -86,16 +86,21 @@ fn total_power(loaded: &Loaded) -> Rgb {
     scene.lights.iter().fold(Rgb::ZERO, |a, l| a + l.power(&scene.shapes, r))
 }
 
-#[test]
-fn emitted_flux_sums_to_the_light_power() {
-    let loaded = scene_with(LIGHTS);
-    let (sum, se, _) = emitted_flux(&loaded, 200_000);
-    let power = total_power(&loaded).to_array();
+/// Asserts that 200 000 photons of `loaded` carry its lights' power, per channel, within 4
+/// standard errors.
+fn assert_photons_carry_the_power(loaded: &Loaded) {
+    let (sum, se, _) = emitted_flux(loaded, 200_000);
+    let power = total_power(loaded).to_array();
     for c in 0..3 {
         let p = f64::from(power[c]);
         eprintln!("channel {c}: Σ Φ = {:.4} ± {:.4}, power {p:.4}", sum[c], se[c]);
         assert!((sum[c] - p).abs() <= 4.0 * se[c] + 1e-4 * p, "channel {c}: {} vs {p}", sum[c]);
     }
+}
+
+#[test]
+fn emitted_flux_sums_to_the_light_power() {
+    assert_photons_carry_the_power(&scene_with(LIGHTS));
 }
 
 #[test]
@@ -122,13 +127,7 @@ fn an_environment_map_emits_its_power() {
            <shape type="sphere"> <float name="radius" value="0.5"/> </shape>"#,
         path.display()
     ));
-    let (sum, se, _) = emitted_flux(&loaded, 200_000);
-    let power = total_power(&loaded).to_array();
-    for c in 0..3 {
-        let p = f64::from(power[c]);
-        eprintln!("channel {c}: Σ Φ = {:.4} ± {:.4}, power {p:.4}", sum[c], se[c]);
-        assert!((sum[c] - p).abs() <= 4.0 * se[c] + 1e-4 * p, "channel {c}: {} vs {p}", sum[c]);
-    }
+    assert_photons_carry_the_power(&loaded);
 }
 
 #[test]

@@ -16,13 +16,23 @@ use common::*;
 use std::path::Path;
 
 /// Renders `file` twice at `spp`, asserts that the first render passes and that `faults`
-/// injected into it do not.
-fn judge(dir: &Path, file: &str, defines: &[(&str, &str)], spp: u32, allowance: Allowance, faults: &[Fault]) {
+/// injected into it do not; returns the judge, for faults in the scene itself.
+fn judge(dir: &Path, file: &str, defines: &[(&str, &str)], spp: u32, allowance: Allowance, faults: &[Fault]) -> Judge {
     let loaded = load(&dir.join(file), defines);
     let f1 = render(&loaded, spp, 1);
     let f2 = render(&loaded, spp, 2);
     let judge = Judge::new(&f1, &f2, reference(dir), ref_rmse_between_halves(dir), 16, allowance);
     judge.assert_passes_and_rejects(&format!("{} at {spp} spp", dir.display()), &f1, faults);
+    judge
+}
+
+/// Asserts that each scene with a fault in its plugins, rendered at `spp`, fails `judge`.
+fn assert_faulty_scenes_fail(judge: &Judge, spp: u32, faulty: Vec<(&str, foton::mitsuba::Loaded)>) {
+    for (fault, loaded) in faulty {
+        let v = judge.verdict(&render(&loaded, spp, 1));
+        eprintln!("with {fault}: fails {:?}", v.failed());
+        assert!(!v.passed(), "the scene with {fault} passes");
+    }
 }
 
 #[test]
@@ -106,11 +116,8 @@ fn bitterli_veach_mis_matches_mitsuba() {
     // reference. A tent filter: κ ≈ 3.4. At 32 spp the block χ² is 4.7: the highlights of the
     // smallest sphere come from rare samples; at 256 spp it is 0.75.
     let defines = [("integrator", "path"), ("resx", "320"), ("resy", "180")];
-    let loaded = load(&dir.join("scene.xml"), &defines);
     let spp = 256;
-    let (f1, f2) = (render(&loaded, spp, 1), render(&loaded, spp, 2));
-    let judge = Judge::new(&f1, &f2, reference(&dir), ref_rmse_between_halves(&dir), 16, Allowance::default());
-    judge.assert_passes_and_rejects(&format!("{} at {spp} spp", dir.display()), &f1, &STANDARD_FAULTS);
+    let judge = judge(&dir, "scene.xml", &defines, spp, Allowance::default(), &STANDARD_FAULTS);
     // Faults in the BSDF itself: GGX for Beckmann, and every roughness 30 % higher.
     let xml = std::fs::read_to_string(dir.join("scene.xml")).unwrap();
     let rougher = ["0.01", "0.05", "0.1", "0.25"].iter().fold(xml.clone(), |x, a| {
@@ -118,14 +125,13 @@ fn bitterli_veach_mis_matches_mitsuba() {
         x.replace(&format!("name=\"alpha\" value=\"{a}\""), &format!("name=\"alpha\" value=\"{b}\""))
     });
     assert_ne!(rougher, xml);
-    for (fault, text) in [("GGX", xml.replace("beckmann", "ggx")), ("α × 1.3", rougher)] {
-        let d: std::collections::HashMap<String, String> =
-            defines.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
-        let faulty = foton::mitsuba::load_str(&text, "scene.xml", &d).unwrap();
-        let v = judge.verdict(&render(&faulty, spp, 1));
-        eprintln!("with {fault}: fails {:?}", v.failed());
-        assert!(!v.passed(), "the scene rendered with {fault} passes");
-    }
+    let d: std::collections::HashMap<String, String> =
+        defines.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
+    let faulty = [("GGX", xml.replace("beckmann", "ggx")), ("α × 1.3", rougher)]
+        .into_iter()
+        .map(|(fault, text)| (fault, foton::mitsuba::load_str(&text, "scene.xml", &d).unwrap()))
+        .collect();
+    assert_faulty_scenes_fail(&judge, spp, faulty);
 }
 
 #[test]
@@ -134,11 +140,8 @@ fn mitsuba_matpreview_matches_mitsuba() {
     // A plastic object on a checkerboard under an environment map, meshes from a .serialized
     // file. A Gaussian filter: κ ≈ 2.8.
     let defines = [("width", "342"), ("height", "256")];
-    let loaded = load(&dir.join("matpreview.xml"), &defines);
     let spp = 32;
-    let (f1, f2) = (render(&loaded, spp, 1), render(&loaded, spp, 2));
-    let judge = Judge::new(&f1, &f2, reference(&dir), ref_rmse_between_halves(&dir), 16, Allowance::default());
-    judge.assert_passes_and_rejects(&format!("{} at {spp} spp", dir.display()), &f1, &STANDARD_FAULTS);
+    let judge = judge(&dir, "matpreview.xml", &defines, spp, Allowance::default(), &STANDARD_FAULTS);
     // Faults in the scene's plugins: the checkerboard's colours swapped, the plastic's
     // int_ior 1.7 for 1.9, and the environment turned by 10° more about its axis.
     let xml = std::fs::read_to_string(dir.join("matpreview.xml")).unwrap();
@@ -157,12 +160,14 @@ fn mitsuba_matpreview_matches_mitsuba() {
         ("int_ior 1.7", xml.replace(r#"name="int_ior" value="1.9""#, r#"name="int_ior" value="1.7""#)),
         ("environment turned 10°", xml.replace(r#"<rotate y="1" angle="-180" />"#, r#"<rotate y="1" angle="-170" />"#)),
     ];
-    for (fault, text) in faults {
-        assert_ne!(text, xml, "{fault}");
-        std::fs::write(tmp.join("matpreview.xml"), &text).unwrap();
-        let faulty = load(&tmp.join("matpreview.xml"), &defines);
-        let v = judge.verdict(&render(&faulty, spp, 1));
-        eprintln!("with {fault}: fails {:?}", v.failed());
-        assert!(!v.passed(), "the scene with {fault} passes");
-    }
+    // Each is loaded before the next overwrites the file (the meshes and the map are read then).
+    let faulty = faults
+        .into_iter()
+        .map(|(fault, text)| {
+            assert_ne!(text, xml, "{fault}");
+            std::fs::write(tmp.join("matpreview.xml"), &text).unwrap();
+            (fault, load(&tmp.join("matpreview.xml"), &defines))
+        })
+        .collect();
+    assert_faulty_scenes_fail(&judge, spp, faulty);
 }

@@ -9,7 +9,7 @@
 //! ```
 
 use super::fresnel::fresnel_conductor;
-use super::{BsdfModel, BsdfSample, Lobe, TransportMode, ior, reflect};
+use super::{BsdfModel, BsdfSample, Lobe, TransportMode, ior, reflect, short_rgb};
 use crate::math::{Rgb, Vec2, Vec3};
 use crate::props::{Props, SceneResult};
 use crate::spectrum::SpectrumUse;
@@ -68,18 +68,6 @@ impl BsdfModel for Conductor {
         Ok(Conductor { eta, k, specular_reflectance })
     }
 
-    fn eval(&self, _wo: Vec3, _wi: Vec3, _mode: TransportMode) -> Rgb {
-        Rgb::ZERO
-    }
-
-    fn pdf(&self, _wo: Vec3, _wi: Vec3) -> f32 {
-        0.0
-    }
-
-    fn has_smooth_lobe(&self) -> bool {
-        false
-    }
-
     fn describe(&self) -> String {
         format!("eta {}, k {}", short_rgb(self.eta), short_rgb(self.k))
     }
@@ -97,9 +85,4 @@ impl BsdfModel for Conductor {
             eta: 1.0,
         })
     }
-}
-
-/// A colour in a few characters, for `describe`.
-pub(super) fn short_rgb(c: Rgb) -> String {
-    if c.r == c.g && c.g == c.b { format!("{}", c.r) } else { format!("({}, {}, {})", c.r, c.g, c.b) }
 }

@@ -39,18 +39,6 @@ impl BsdfModel for Dielectric {
         Ok(Dielectric { eta, specular_reflectance, specular_transmittance })
     }
 
-    fn eval(&self, _wo: Vec3, _wi: Vec3, _mode: TransportMode) -> Rgb {
-        Rgb::ZERO
-    }
-
-    fn pdf(&self, _wo: Vec3, _wi: Vec3) -> f32 {
-        0.0
-    }
-
-    fn has_smooth_lobe(&self) -> bool {
-        false
-    }
-
     fn describe(&self) -> String {
         format!("eta {}", self.eta)
     }
@@ -102,18 +90,6 @@ impl BsdfModel for ThinDielectric {
     fn from_props(props: &Props) -> SceneResult<ThinDielectric> {
         let (eta, specular_reflectance, specular_transmittance) = interface(props)?;
         Ok(ThinDielectric { eta, specular_reflectance, specular_transmittance })
-    }
-
-    fn eval(&self, _wo: Vec3, _wi: Vec3, _mode: TransportMode) -> Rgb {
-        Rgb::ZERO
-    }
-
-    fn pdf(&self, _wo: Vec3, _wi: Vec3) -> f32 {
-        0.0
-    }
-
-    fn has_smooth_lobe(&self) -> bool {
-        false
     }
 
     fn describe(&self) -> String {

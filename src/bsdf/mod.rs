@@ -90,17 +90,24 @@ pub trait BsdfModel {
     where
         Self: Sized;
 
-    /// f(wo, wi) · |cos θ_i| for the non-delta lobes.
-    fn eval(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> Rgb;
+    /// f(wo, wi) · |cos θ_i| for the non-delta lobes (the default: none, a BSDF of delta
+    /// lobes only, as are the next two defaults).
+    fn eval(&self, _wo: Vec3, _wi: Vec3, _mode: TransportMode) -> Rgb {
+        Rgb::ZERO
+    }
 
     /// Solid-angle density with which `sample` picks `wi` by a non-delta lobe.
-    fn pdf(&self, wo: Vec3, wi: Vec3) -> f32;
+    fn pdf(&self, _wo: Vec3, _wi: Vec3) -> f32 {
+        0.0
+    }
 
     /// Samples `wi` given `wo`: `u_lobe` chooses the lobe, `u` the direction.
     fn sample(&self, wo: Vec3, u_lobe: f32, u: Vec2, mode: TransportMode) -> Option<BsdfSample>;
 
     /// True when the BSDF has a non-delta lobe: light sampling and photon storage apply.
-    fn has_smooth_lobe(&self) -> bool;
+    fn has_smooth_lobe(&self) -> bool {
+        false
+    }
 
     /// True when the side that `wo` lies on has a non-delta lobe.
     fn is_smooth_at(&self, _wo: Vec3) -> bool {
@@ -311,6 +318,11 @@ impl DiffuseSide {
         s.wi = self.orient(s.wi);
         Some(s)
     }
+}
+
+/// A colour in a few characters, for `describe`: one number where the channels agree.
+pub(crate) fn short_rgb(c: Rgb) -> String {
+    if c.r == c.g && c.g == c.b { format!("{}", c.r) } else { format!("({}, {}, {})", c.r, c.g, c.b) }
 }
 
 /// Mirror reflection about the local normal.

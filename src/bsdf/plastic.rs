@@ -17,9 +17,8 @@
 //! </bsdf>
 //! ```
 
-use super::conductor::short_rgb;
 use super::fresnel::{fresnel_dielectric, fresnel_diffuse_reflectance};
-use super::{BsdfModel, BsdfSample, Lobe, TransportMode, ior, reflect};
+use super::{BsdfModel, BsdfSample, Lobe, TransportMode, ior, reflect, short_rgb};
 use crate::math::{INV_PI, Rgb, Vec2, Vec3, warp};
 use crate::props::{Props, SceneResult};
 use crate::spectrum::SpectrumUse;

@@ -11,9 +11,9 @@
 //! </bsdf>
 //! ```
 
-use super::conductor::{conductor_ior, fresnel_rgb, short_rgb};
+use super::conductor::{conductor_ior, fresnel_rgb};
 use super::microfacet::Microfacet;
-use super::{BsdfModel, BsdfSample, Lobe, TransportMode, reflect_about};
+use super::{BsdfModel, BsdfSample, Lobe, TransportMode, reflect_about, short_rgb};
 use crate::math::{Rgb, Vec2, Vec3};
 use crate::props::{Props, SceneResult};
 use crate::spectrum::SpectrumUse;

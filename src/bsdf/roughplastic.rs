@@ -21,10 +21,9 @@
 //! </bsdf>
 //! ```
 
-use super::conductor::short_rgb;
 use super::fresnel::fresnel_dielectric;
 use super::microfacet::Microfacet;
-use super::{BsdfModel, BsdfSample, Lobe, TransportMode, ior, reflect_about};
+use super::{BsdfModel, BsdfSample, Lobe, TransportMode, ior, reflect_about, short_rgb};
 use crate::math::{INV_PI, Rgb, Vec2, Vec3, warp};
 use crate::props::{Props, SceneResult};
 use crate::spectrum::SpectrumUse;

@@ -39,6 +39,19 @@ impl Rgb {
     pub fn mean(self) -> f32 {
         (self.r + self.g + self.b) / 3.0
     }
+
+    /// The mean of `values` per channel, summed in double precision (0 for none).
+    #[must_use]
+    pub fn average(values: &[Rgb]) -> Rgb {
+        let mut s = [0.0f64; 3];
+        for p in values {
+            s[0] += f64::from(p.r);
+            s[1] += f64::from(p.g);
+            s[2] += f64::from(p.b);
+        }
+        let n = values.len().max(1) as f64;
+        Rgb::new((s[0] / n) as f32, (s[1] / n) as f32, (s[2] / n) as f32)
+    }
     /// Luminance Y (Rec. 709 weights).
     #[must_use]
     pub fn luminance(self) -> f32 {
