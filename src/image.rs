@@ -40,10 +40,20 @@ impl Image {
 
     /// Reads an EXR or PFM file, chosen by extension.
     pub fn read(path: &Path) -> Result<Image> {
-        match extension(path).as_str() {
-            "exr" => read_exr(path),
-            "pfm" => read_pfm(path),
-            other => bail!("{}: cannot read images of type '{other}' (use .exr or .pfm)", path.display()),
+        let ext = extension(path);
+        if ext != "exr" && ext != "pfm" {
+            bail!("{}: cannot read images of type '{ext}' (use .exr or .pfm)", path.display());
+        }
+        let bytes = crate::file::read(path).map_err(anyhow::Error::msg)?;
+        Image::decode(&bytes, &ext).with_context(|| format!("reading {}", path.display()))
+    }
+
+    /// Decodes the bytes of an EXR (`ext` "exr") or PFM ("pfm") file.
+    pub fn decode(bytes: &[u8], ext: &str) -> Result<Image> {
+        match ext {
+            "exr" => decode_exr(bytes),
+            "pfm" => decode_pfm(bytes),
+            other => bail!("cannot read images of type '{other}' (use .exr or .pfm)"),
         }
     }
 
@@ -116,70 +126,74 @@ fn extension(path: &Path) -> String {
 /// The most pixels foton reads from one image (2²⁶, 768 MiB as RGB floats).
 pub const MAX_READ_PIXELS: usize = 1 << 26;
 
-fn read_exr(path: &Path) -> Result<Image> {
-    use exr::prelude::read_first_rgba_layer_from_file;
+fn decode_exr(bytes: &[u8]) -> Result<Image> {
+    use exr::prelude::{ReadChannels, ReadLayers, read};
     // The header first: a file that declares an absurd size is refused before any allocation.
-    let meta =
-        exr::meta::MetaData::read_from_file(path, false).with_context(|| format!("reading {}", path.display()))?;
+    let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false)?;
     for h in &meta.headers {
         let (w, h) = (h.layer_size.width(), h.layer_size.height());
         if w.checked_mul(h).is_none_or(|n| n > MAX_READ_PIXELS) {
-            bail!("{}: {w} × {h} pixels is more than the {MAX_READ_PIXELS} foton reads", path.display());
+            bail!("{w} × {h} pixels is more than the {MAX_READ_PIXELS} foton reads");
         }
     }
-    let img = read_first_rgba_layer_from_file(
-        path,
-        |res, _| {
-            let (w, h) = (res.width(), res.height());
-            (w, vec![Rgb::ZERO; w * h])
-        },
-        |(w, data): &mut (usize, Vec<Rgb>), pos, (r, g, b, _a): (f32, f32, f32, f32)| {
-            data[pos.y() * *w + pos.x()] = Rgb::new(r, g, b);
-        },
-    )
-    .with_context(|| format!("reading {}", path.display()))?;
+    let img = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .rgba_channels(
+            |res, _| {
+                let (w, h) = (res.width(), res.height());
+                (w, vec![Rgb::ZERO; w * h])
+            },
+            |(w, data): &mut (usize, Vec<Rgb>), pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+                data[pos.y() * *w + pos.x()] = Rgb::new(r, g, b);
+            },
+        )
+        .first_valid_layer()
+        .all_attributes()
+        .from_buffered(std::io::Cursor::new(bytes))?;
     let size = img.layer_data.size;
     let (_, data) = img.layer_data.channel_data.pixels;
     Ok(Image { width: size.width() as u32, height: size.height() as u32, data })
 }
 
-fn read_pfm(path: &Path) -> Result<Image> {
-    let file = std::fs::File::open(path).with_context(|| format!("reading {}", path.display()))?;
-    let mut r = BufReader::new(file);
-    let line = |r: &mut BufReader<std::fs::File>| -> Result<String> {
-        let mut s = String::new();
-        r.read_line(&mut s)?;
-        Ok(s.trim().to_string())
+/// PFM: "PF" (RGB) or "Pf" (grey), the size, the scale (negative: little endian), then rows
+/// of 32-bit floats from the bottom.
+fn decode_pfm(bytes: &[u8]) -> Result<Image> {
+    let mut r = BufReader::new(bytes);
+    let mut line = || -> Result<String> {
+        let mut s = Vec::new();
+        r.read_until(b'\n', &mut s)?;
+        Ok(String::from_utf8_lossy(&s).trim().to_string())
     };
-    let magic = line(&mut r)?;
-    let channels = match magic.as_str() {
+    let channels = match line()?.as_str() {
         "PF" => 3,
         "Pf" => 1,
-        _ => bail!("{}: not a PFM file", path.display()),
+        _ => bail!("not a PFM file"),
     };
-    let dims = line(&mut r)?;
-    let mut it = dims.split_whitespace().map(str::parse::<u32>);
-    let (Some(Ok(w)), Some(Ok(h))) = (it.next(), it.next()) else { bail!("{}: bad PFM size", path.display()) };
-    let scale: f32 = line(&mut r)?.parse().with_context(|| format!("{}: bad PFM scale", path.display()))?;
-    let mut bytes = Vec::new();
-    r.read_to_end(&mut bytes)?;
-    let n = (w as usize) * (h as usize) * channels;
-    if bytes.len() < n * 4 {
-        bail!("{}: PFM data is truncated", path.display());
+    let dims = line()?;
+    let mut it = dims.split_whitespace().map(str::parse::<usize>);
+    let (Some(Ok(w)), Some(Ok(h))) = (it.next(), it.next()) else { bail!("bad PFM size '{dims}'") };
+    if w.checked_mul(h).is_none_or(|n| n > MAX_READ_PIXELS) || w == 0 || h == 0 {
+        bail!("{w} × {h} pixels: a PFM must have between 1 and {MAX_READ_PIXELS} pixels");
+    }
+    let scale: f32 = line()?.parse().context("bad PFM scale")?;
+    let mut data_bytes = Vec::new();
+    r.read_to_end(&mut data_bytes)?;
+    if data_bytes.len() < w * h * channels * 4 {
+        bail!("PFM data is truncated");
     }
     let val = |i: usize| {
-        let b = [bytes[4 * i], bytes[4 * i + 1], bytes[4 * i + 2], bytes[4 * i + 3]];
+        let b = [data_bytes[4 * i], data_bytes[4 * i + 1], data_bytes[4 * i + 2], data_bytes[4 * i + 3]];
         if scale < 0.0 { f32::from_le_bytes(b) } else { f32::from_be_bytes(b) }
     };
-    let mut data = vec![Rgb::ZERO; (w * h) as usize];
-    for y in 0..h as usize {
-        for x in 0..w as usize {
-            let i = ((h as usize - 1 - y) * w as usize + x) * channels;
-            data[y * w as usize + x] =
-                if channels == 3 { Rgb::new(val(i), val(i + 1), val(i + 2)) } else { Rgb::splat(val(i)) };
+    let mut data = vec![Rgb::ZERO; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            let i = ((h - 1 - y) * w + x) * channels;
+            data[y * w + x] = if channels == 3 { Rgb::new(val(i), val(i + 1), val(i + 2)) } else { Rgb::splat(val(i)) };
         }
     }
-    Ok(Image { width: w, height: h, data })
+    Ok(Image { width: w as u32, height: h as u32, data })
 }
 
 /// Error measures between an image and a reference of the same size.

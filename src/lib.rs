@@ -7,6 +7,7 @@
 pub mod bsdf;
 pub mod camera;
 pub mod cli;
+pub mod file;
 pub mod film;
 pub mod geometry;
 pub mod image;
@@ -19,6 +20,7 @@ pub mod photon;
 pub mod props;
 pub mod sampler;
 pub mod scene;
+pub mod shape;
 pub mod simd;
 pub mod spectrum;
 mod spectrum_data;

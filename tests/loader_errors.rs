@@ -293,3 +293,43 @@ fn deeply_nested_elements_are_an_error_not_a_stack_overflow() {
     let e = error_in(&body);
     assert!(e.contains("elements are nested more than 256 deep"), "{e}");
 }
+
+#[test]
+fn files_that_never_end_are_not_read() {
+    // A mesh, a texture and an include that name a directory or a device.
+    for (body, what) in [
+        ("  <shape type=\"ply\">\n    <string name=\"filename\" value=\"/dev/zero\"/>\n  </shape>", "'/dev/zero'"),
+        ("  <shape type=\"obj\">\n    <string name=\"filename\" value=\".\"/>\n  </shape>", "'"),
+        ("  <include filename=\"/dev/zero\"/>", "'/dev/zero'"),
+    ] {
+        let e = error_in(body);
+        assert!(e.contains(what) && e.contains("not a regular file"), "{e}");
+        assert!(e.starts_with("scene.xml:2:") || e.starts_with("scene.xml:3:"), "{e}");
+    }
+}
+
+#[test]
+fn defaults_that_double_are_refused() {
+    // Each default is two copies of the previous one: 2⁴⁰ bytes by the end.
+    let mut body = String::from("  <default name=\"d0\" value=\"xxxxxxxx\"/>\n");
+    for i in 1..=40 {
+        body += &format!("  <default name=\"d{i}\" value=\"$d{}$d{}\"/>\n", i - 1, i - 1);
+    }
+    let e = error_in(&body);
+    assert!(e.contains("makes the attribute longer than 1048576 bytes"), "{e}");
+}
+
+#[test]
+fn includes_that_multiply_are_refused() {
+    // Each file includes the next one eight times: 8¹⁰ copies of the last.
+    let mut files: Vec<(String, String)> = Vec::new();
+    files.push(("scene.xml".into(), scene("  <include filename=\"f0.xml\"/>")));
+    for i in 0..10 {
+        let next =
+            if i < 9 { format!("<include filename=\"f{}.xml\"/>", i + 1) } else { "<bsdf type=\"diffuse\"/>".into() };
+        files.push((format!("f{i}.xml"), format!("<scene version=\"3.0.0\">{}</scene>", next.repeat(8))));
+    }
+    let refs: Vec<(&str, &str)> = files.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
+    let e = error_of(&refs, &[]);
+    assert!(e.contains("the scene has more than 2097152 elements"), "{e}");
+}

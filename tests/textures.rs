@@ -116,13 +116,23 @@ fn broken_images_and_misplaced_textures_are_refused_by_place() {
     huge[29..33].copy_from_slice(&crc.sum().to_be_bytes());
     std::fs::write(d.join("huge.png"), &huge).unwrap();
     std::fs::write(d.join("noise.jpg"), b"\xff\xd8\xff\xe0 not really a jpeg").unwrap();
+    // A JPEG whose frame header (SOF0: FF C0, length, precision, height, width) claims 60 000².
+    img.save(d.join("ok.jpg")).unwrap();
+    let mut liar = std::fs::read(d.join("ok.jpg")).unwrap();
+    let sof = liar.windows(2).position(|w| w == [0xff, 0xc0]).expect("a baseline JPEG");
+    liar[sof + 5..sof + 7].copy_from_slice(&60_000u16.to_be_bytes());
+    liar[sof + 7..sof + 9].copy_from_slice(&60_000u16.to_be_bytes());
+    std::fs::write(d.join("liar.jpg"), &liar).unwrap();
     let bitmap = |f: &str| {
         format!(r#"<texture type="bitmap" name="reflectance"><string name="filename" value="{f}"/></texture>"#)
     };
-    for file in ["cut.png", "huge.png", "noise.jpg", "missing.png"] {
+    for file in ["cut.png", "huge.png", "noise.jpg", "liar.jpg", "missing.png", "."] {
         let e = scene_with(&d, &bitmap(file)).err().unwrap_or_else(|| panic!("{file} loaded"));
         eprintln!("{file}: {e}");
-        assert!(e.contains("scene.xml:2:") && e.contains(file), "{file}: {e}");
+        assert!(e.contains("scene.xml:2:") && e.contains(file) && !e.contains('\n'), "{file}: {e}");
+        if file == "huge.png" || file == "liar.jpg" {
+            assert!(e.contains("more than a file of"), "{file}: {e}");
+        }
     }
     // A texture where the plugin takes none, and one without the parameter's name.
     let xml = format!(

@@ -3,7 +3,6 @@
 use super::Loaded;
 use super::values::{VALUE_TAGS, parse_value};
 use super::xml::Element;
-use super::{mesh, ply, serialized};
 use crate::bsdf::{Bsdf, Diffuse};
 use crate::camera::{Camera, FovAxis};
 use crate::film::Filter;
@@ -13,6 +12,7 @@ use crate::light::{Directional, EnvMap, Light};
 use crate::math::{Mat3, Mat4, Rgb, Vec3};
 use crate::props::{Location, Object, Props, SceneError, SceneResult};
 use crate::scene::{FilmSettings, Scene};
+use crate::shape;
 use crate::spectrum::SpectrumUse;
 use crate::texture::Texture;
 use std::collections::HashMap;
@@ -291,13 +291,13 @@ impl<'a> Builder<'a> {
                 let face_normals = props.get_bool("face_normals", false)?;
                 let path = e.dir.join(&filename);
                 let read = match props.plugin.as_str() {
-                    "obj" => mesh::read_obj(&path, props.get_bool("flip_tex_coords", true)?).map(|m| (m, false)),
-                    "ply" => ply::read_ply(&path).map(|m| (m, false)),
+                    "obj" => shape::obj::read_obj(&path, props.get_bool("flip_tex_coords", true)?).map(|m| (m, false)),
+                    "ply" => shape::ply::read_ply(&path).map(|m| (m, false)),
                     _ => {
                         let index = props.get_int("shape_index", 0)?;
                         let index = usize::try_from(index)
                             .map_err(|_| props.invalid("shape_index", format!("must be 0 or more, not {index}")))?;
-                        serialized::read_serialized(&path, index).map(|s| (s.mesh, s.face_normals))
+                        shape::serialized::read_serialized(&path, index).map(|s| (s.mesh, s.face_normals))
                     }
                 };
                 let (mut m, file_face_normals) =
@@ -308,11 +308,11 @@ impl<'a> Builder<'a> {
                     m.recompute_vertex_normals();
                 }
                 m.transform(&to_world);
-                mesh::validate(&m).map_err(|msg| props.error("to_world", format!("{filename}: {msg}")))?;
+                shape::validate(&m).map_err(|msg| props.error("to_world", format!("{filename}: {msg}")))?;
                 ShapeKind::Mesh(m)
             }
             "rectangle" | "cube" => {
-                let mut m: TriangleMesh = if props.plugin == "cube" { mesh::cube() } else { mesh::rectangle() };
+                let mut m: TriangleMesh = if props.plugin == "cube" { shape::cube() } else { shape::rectangle() };
                 m.transform(&to_world);
                 ShapeKind::Mesh(m)
             }

@@ -8,9 +8,6 @@
 //! integrator registry to consume.
 
 mod build;
-mod mesh;
-mod ply;
-mod serialized;
 pub mod values;
 pub mod xml;
 

@@ -58,7 +58,8 @@ pub fn parse_scene(path: &Path, defines: &HashMap<String, String>) -> SceneResul
         return Err(SceneError::new(&root.loc, format!("scene version {version} is newer than 3.x")));
     }
     let children = std::mem::take(&mut root.children);
-    root.children = expand(children, &mut vars, major, 0)?;
+    let mut budget = MAX_ELEMENTS;
+    root.children = expand(children, &mut vars, major, 0, &mut budget)?;
     root.check_attrs(&["version"])?;
     Ok(root)
 }
@@ -69,13 +70,20 @@ fn parse_version(v: &str) -> Option<u32> {
     if it.all(|p| p.parse::<u32>().is_ok()) { Some(major) } else { None }
 }
 
-fn read_error(path: &Path, from: Option<&Location>, e: &std::io::Error) -> SceneError {
+fn read_error(path: &Path, from: Option<&Location>, e: &str) -> SceneError {
     let loc = from.cloned().unwrap_or(Location { file: Arc::new(path.to_path_buf()), line: 1, col: 1 });
-    SceneError::new(&loc, format!("cannot read '{}': {e}", path.display()))
+    SceneError::new(&loc, e)
 }
 
 fn parse_file(path: &Path, from: Option<&Location>) -> SceneResult<Element> {
-    let text = std::fs::read_to_string(path).map_err(|e| read_error(path, from, &e))?;
+    let bytes = crate::file::read(path).map_err(|e| read_error(path, from, &e))?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        read_error(
+            path,
+            from,
+            &format!("'{}' is not UTF-8 text (byte {})", path.display(), e.utf8_error().valid_up_to() + 1),
+        )
+    })?;
     let file = Arc::new(path.to_path_buf());
     let dir = Arc::new(path.parent().map(Path::to_path_buf).unwrap_or_default());
     let doc = roxmltree::Document::parse(&text).map_err(|e| {
@@ -107,6 +115,14 @@ fn parse_file(path: &Path, from: Option<&Location>) -> SceneResult<Element> {
 /// The deepest nesting of elements a scene file may have (Mitsuba's own scenes need under 10).
 const MAX_DEPTH: usize = 256;
 
+/// The most elements a scene may have once its includes are spliced in: files that include
+/// each other many times over would otherwise multiply without end.
+const MAX_ELEMENTS: usize = 1 << 21;
+
+/// The longest attribute value after `$name` substitution: defaults built from defaults
+/// double at each step.
+const MAX_ATTRIBUTE: usize = 1 << 20;
+
 fn convert(doc: &roxmltree::Document, node: roxmltree::Node, file: &Arc<PathBuf>, dir: &Arc<PathBuf>) -> Element {
     let pos = doc.text_pos_at(node.range().start);
     Element {
@@ -124,9 +140,14 @@ fn expand(
     vars: &mut HashMap<String, String>,
     major: u32,
     depth: u32,
+    budget: &mut usize,
 ) -> SceneResult<Vec<Element>> {
     let mut out = Vec::new();
     for mut e in children {
+        if *budget == 0 {
+            return Err(SceneError::new(&e.loc, format!("the scene has more than {MAX_ELEMENTS} elements")));
+        }
+        *budget -= 1;
         substitute(&mut e, vars)?;
         match e.tag.as_str() {
             "default" => {
@@ -149,14 +170,14 @@ fn expand(
                     ));
                 }
                 let v = inc.attr("version").and_then(parse_version).unwrap_or(major);
-                out.extend(expand(inc.children, vars, v, depth + 1)?);
+                out.extend(expand(inc.children, vars, v, depth + 1, budget)?);
             }
             _ => {
                 if major < 2 {
                     upgrade_v0(&mut e);
                 }
                 let kids = std::mem::take(&mut e.children);
-                e.children = expand(kids, vars, major, depth)?;
+                e.children = expand(kids, vars, major, depth, budget)?;
                 out.push(e);
             }
         }
@@ -178,7 +199,15 @@ fn substitute(e: &mut Element, vars: &HashMap<String, String>) -> SceneResult<()
             let len = tail.find(|c: char| !(c.is_ascii_alphanumeric() || c == '_')).unwrap_or(tail.len());
             let name = &tail[..len];
             match vars.get(name) {
-                Some(v) if !name.is_empty() => out.push_str(v),
+                Some(v) if !name.is_empty() => {
+                    if out.len() + v.len() > MAX_ATTRIBUTE {
+                        return Err(SceneError::new(
+                            &e.loc,
+                            format!("'${name}' makes the attribute longer than {MAX_ATTRIBUTE} bytes"),
+                        ));
+                    }
+                    out.push_str(v);
+                }
                 _ => {
                     return Err(SceneError::new(
                         &e.loc,

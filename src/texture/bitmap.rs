@@ -58,13 +58,30 @@ fn srgb_to_linear(c: f32) -> f32 {
 /// Reads an image as linear RGB; `raw` keeps integer data as stored.
 pub fn read_image(path: &Path, raw: bool) -> Result<(usize, usize, Vec<Rgb>), String> {
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    decode_image(&crate::file::read(path)?, &ext, raw)
+}
+
+/// Decodes the bytes of an image file: EXR or PFM by the extension `ext`, otherwise PNG,
+/// JPEG or HDR by their contents.
+pub fn decode_image(bytes: &[u8], ext: &str, raw: bool) -> Result<(usize, usize, Vec<Rgb>), String> {
     if ext == "exr" || ext == "pfm" {
-        let img = crate::image::Image::read(path).map_err(|e| format!("{e:#}"))?;
+        let img = crate::image::Image::decode(bytes, ext).map_err(|e| format!("{e:#}"))?;
         return Ok((img.width as usize, img.height as usize, img.data));
     }
     let one_line = |e: &dyn std::fmt::Display| e.to_string().trim().replace('\n', " ");
-    let reader = image::ImageReader::open(path).map_err(|e| one_line(&e))?;
-    let mut reader = reader.with_guessed_format().map_err(|e| one_line(&e))?;
+    let reader = || image::ImageReader::new(std::io::Cursor::new(bytes)).with_guessed_format();
+    // A header that declares far more pixels than the file could hold (PNG's deflate and
+    // JPEG's entropy coding stay well under 1024 pixels per byte) is a lie told before the
+    // decoder allocates for it.
+    let (w, h) = reader().map_err(|e| one_line(&e))?.into_dimensions().map_err(|e| one_line(&e))?;
+    let declared = u64::from(w) * u64::from(h);
+    if declared > 1024 * bytes.len() as u64 + (1 << 20) {
+        return Err(format!(
+            "the header declares {w} × {h} pixels, more than a file of {} bytes can hold",
+            bytes.len()
+        ));
+    }
+    let mut reader = reader().map_err(|e| one_line(&e))?;
     // The decoders check the header against these before they allocate.
     let mut limits = image::Limits::default();
     limits.max_image_width = Some(1 << 16);

@@ -11,7 +11,7 @@
 mod bitmap;
 mod checkerboard;
 
-pub use bitmap::{Bitmap, WrapMode, read_image};
+pub use bitmap::{Bitmap, WrapMode, decode_image, read_image};
 pub use checkerboard::Checkerboard;
 
 use crate::math::{Mat3, Rgb, Vec2, Vec3};

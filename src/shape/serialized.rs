@@ -44,7 +44,7 @@ fn u64_at(b: &[u8], at: usize) -> Option<u64> {
 
 /// Reads mesh `index` of a `.serialized` file.
 pub fn read_serialized(path: &Path, index: usize) -> Result<Serialized, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read '{}': {e}", path.display()))?;
+    let bytes = crate::file::read(path)?;
     parse(&bytes, index)
 }
 
@@ -143,7 +143,7 @@ fn mesh(data: &[u8], version: u16, index: usize) -> Result<Serialized, String> {
     }
     mesh.indices =
         (0..nt).map(|t| std::array::from_fn(|k| u32_at(data, at + 12 * t + 4 * k).unwrap_or(u32::MAX))).collect();
-    super::mesh::validate(&mesh).map_err(|e| format!("mesh {index}: {e}"))?;
+    super::validate(&mesh).map_err(|e| format!("mesh {index}: {e}"))?;
     Ok(Serialized { mesh, face_normals: flags & FACE_NORMALS != 0 })
 }
 

@@ -1,37 +1,14 @@
-//! Mesh sources: Wavefront OBJ files and the built-in `rectangle` and `cube`.
+//! Where shapes' triangles come from: the mesh files (`obj`, `ply`, `serialized`, one reader
+//! each) and the built-in `rectangle` and `cube`. Every reader parses bytes, so that bad files
+//! are found by its tests and fuzz targets without touching the disk, and every mesh is
+//! checked by [`validate`] before it reaches the scene.
+
+pub mod obj;
+pub mod ply;
+pub mod serialized;
 
 use crate::geometry::TriangleMesh;
 use crate::math::{Vec2, Vec3};
-use std::path::Path;
-
-/// Reads an OBJ file (all its objects, polygons fan-triangulated) into one mesh.
-pub fn read_obj(path: &Path, flip_tex_coords: bool) -> Result<TriangleMesh, String> {
-    let opts = tobj::LoadOptions { triangulate: true, single_index: true, ..Default::default() };
-    let (models, _) = tobj::load_obj(path, &opts).map_err(|e| format!("cannot read '{}': {e}", path.display()))?;
-    let mut mesh = TriangleMesh::default();
-    let mut all_normals = true;
-    let mut all_uvs = true;
-    for m in &models {
-        all_normals &= !m.mesh.normals.is_empty();
-        all_uvs &= !m.mesh.texcoords.is_empty();
-    }
-    for m in models {
-        let base = mesh.positions.len() as u32;
-        let mm = m.mesh;
-        mesh.positions.extend(mm.positions.chunks_exact(3).map(|p| Vec3::new(p[0], p[1], p[2])));
-        if all_normals {
-            mesh.normals.extend(mm.normals.chunks_exact(3).map(|n| Vec3::new(n[0], n[1], n[2])));
-        }
-        if all_uvs {
-            mesh.uvs.extend(
-                mm.texcoords.chunks_exact(2).map(|t| Vec2::new(t[0], if flip_tex_coords { 1.0 - t[1] } else { t[1] })),
-            );
-        }
-        mesh.indices.extend(mm.indices.chunks_exact(3).map(|t| [base + t[0], base + t[1], base + t[2]]));
-    }
-    validate(&mesh)?;
-    Ok(mesh)
-}
 
 /// Rejects meshes with non-finite data or out-of-range indices.
 pub fn validate(mesh: &TriangleMesh) -> Result<(), String> {

@@ -164,7 +164,7 @@ impl Reader<'_> {
 
 /// Reads a PLY file into a triangle mesh.
 pub fn read_ply(path: &Path) -> Result<TriangleMesh, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read '{}': {e}", path.display()))?;
+    let bytes = crate::file::read(path)?;
     parse(&bytes)
 }
 
@@ -263,7 +263,7 @@ pub fn parse(bytes: &[u8]) -> Result<TriangleMesh, String> {
     if !seen_vertices {
         return Err("the file has no vertex element".into());
     }
-    super::mesh::validate(&mesh)?;
+    super::validate(&mesh)?;
     Ok(mesh)
 }
 

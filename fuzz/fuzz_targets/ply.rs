@@ -1,0 +1,8 @@
+//! The PLY reader on arbitrary bytes.
+#![no_main]
+
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| {
+    let _ = foton::shape::ply::parse(data);
+});
