@@ -3,8 +3,8 @@
 use foton::bsdf::fresnel::fresnel_dielectric;
 use foton::bsdf::microfacet::{Microfacet, MicrofacetKind};
 use foton::bsdf::{
-    Blend, Bsdf, Conductor, Dielectric, Diffuse, DiffuseSides, Lobe, Plastic, RoughConductor, RoughPlastic,
-    ThinDielectric, TransportMode, TwoSided, ior,
+    Blend, Bsdf, Conductor, Dielectric, Diffuse, DiffuseSides, Lobe, Plastic, RoughConductor, RoughDielectric,
+    RoughPlastic, ThinDielectric, TransportMode, TwoSided, ior,
 };
 use foton::math::{INV_PI, PI, Rgb, Vec2, Vec3};
 use foton::sampler::Sampler;
@@ -563,7 +563,7 @@ fn plastic_diffuse_lobe_matches_its_pdf_and_the_coating_conserves_energy() {
 fn blendbsdf_mixes_its_components() {
     let gold = rough_conductor(MicrofacetKind::Ggx, 0.3, 0.3, true);
     let mirror = Bsdf::Conductor(Conductor { eta: Rgb::ZERO, k: Rgb::ONE, specular_reflectance: Rgb::ONE });
-    let blend = |a: Bsdf, b: Bsdf, w: f32| Bsdf::Blend(Blend { bsdfs: Box::new([a, b]), weight: w, texture: None });
+    let blend = |a: Bsdf, b: Bsdf, w: f32| Bsdf::Blend(Blend::two(a, b, w));
     let wo = dir(35.0, 20.0);
     // Smooth components: sampling follows the mixture's pdf, and the albedo is the weighted
     // sum of the components' albedos.
@@ -593,4 +593,249 @@ fn blendbsdf_mixes_its_components() {
     assert!(p > 0.005, "χ² p-value {p}");
     let (a, se) = albedo_and_se(&mixed, wo, 400_000);
     assert!((a - (0.75 * 0.6 + 0.25)).abs() < 5.0 * se + 1e-5, "albedo {a}");
+}
+
+/// The first BSDF of kind `kind` in a scene of version `version` whose BSDFs are `xml`.
+fn bsdf_from_xml(version: &str, xml: &str, kind: &str) -> Result<Bsdf, String> {
+    let text = format!(r#"<scene version="{version}">{xml}<shape type="rectangle"/></scene>"#);
+    let loaded = foton::mitsuba::load_str(&text, "bsdf.xml", &Default::default()).map_err(|e| e.to_string())?;
+    Ok(loaded.scene.bsdfs.iter().find(|b| b.kind() == kind).expect("the BSDF").clone())
+}
+
+#[test]
+fn mixturebsdf_weighs_any_number_of_components() {
+    let parts = r#"<bsdf type="diffuse"><rgb name="reflectance" value="0.6"/></bsdf>
+        <bsdf type="roughconductor"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/></bsdf>
+        <bsdf type="conductor"/>"#;
+    let mixture = |weights: &str| {
+        let xml =
+            format!(r#"<bsdf type="mixturebsdf" id="m"><string name="weights" value="{weights}"/>{parts}</bsdf>"#);
+        bsdf_from_xml("0.6.0", &xml, "mixturebsdf")
+    };
+    let m = mixture("0.2, 0.3, 0.4").unwrap();
+    let metal = bsdf_from_xml("3.0.0", r#"<bsdf type="roughconductor"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/></bsdf>"#, "roughconductor").unwrap();
+    let wo = dir(35.0, 20.0);
+    // f = Σ w_i f_i (the mirror has no eval), and the smooth samples follow pdf().
+    let wi = dir(30.0, 200.0);
+    let expect =
+        diffuse(0.6).eval(wo, wi, TransportMode::Radiance) * 0.2 + metal.eval(wo, wi, TransportMode::Radiance) * 0.3;
+    assert!((m.eval(wo, wi, TransportMode::Radiance) - expect).max_component().abs() < 1e-6);
+    let sample = |u: f32, u2: Vec2| {
+        let x = m.sample(wo, u, u2, TransportMode::Radiance)?;
+        if x.lobe.is_specular() {
+            // The mirror's share 0.4 / 0.9 of samples, each weighing Σw × its own weight 1.
+            assert!((x.pdf - 0.4 / 0.9).abs() < 1e-6 && (x.weight.g - 0.9).abs() < 1e-5, "{x:?}");
+            return None;
+        }
+        Some(x.wi)
+    };
+    let p = chi2_bins(sample, |v| m.pdf(wo, v), 1_000_000, 40, 80);
+    assert!(p > 0.005, "χ² p-value {p}");
+    // The albedo is Σ w_i a_i (what the weights do not cover is absorbed).
+    let (a, se) = albedo_and_se(&m, wo, 400_000);
+    let (a_metal, se_metal) = albedo_and_se(&metal, wo, 400_000);
+    let expect = 0.2 * 0.6 + 0.3 * a_metal + 0.4;
+    assert!(
+        (a - expect).abs() < 5.0 * (se * se + 0.09 * se_metal * se_metal).sqrt() + 1e-4,
+        "albedo {a}, expected {expect}"
+    );
+    // Weights above 1 in all are scaled down, unless energy conservation is switched off.
+    let scaled = mixture("1, 1, 2").unwrap();
+    let (s, _) = albedo_and_se(&scaled, wo, 100_000);
+    assert!(s < 1.0, "albedo {s}");
+    let off = format!(
+        r#"<bsdf type="mixturebsdf"><string name="weights" value="1, 1, 2"/><boolean name="ensureEnergyConservation" value="false"/>{parts}</bsdf>"#
+    );
+    let e = bsdf_from_xml("0.6.0", &off, "mixturebsdf").unwrap_err();
+    assert!(e.contains("sum to 4, more than 1"), "{e}");
+    for (weights, want) in [
+        ("0.5, 0.5", "3 BSDFs and 2 weights"),
+        ("0.5, x, 0.1", "'x' is not a number"),
+        ("0.5, -1, 0.1", "non-negative"),
+    ] {
+        let e = mixture(weights).unwrap_err();
+        assert!(e.contains(want), "{weights}: {e}");
+    }
+}
+
+#[test]
+fn mask_lets_the_rest_through() {
+    let m = bsdf_from_xml(
+        "3.0.0",
+        r#"<bsdf type="mask"><float name="opacity" value="0.3"/><bsdf type="diffuse"><rgb name="reflectance" value="0.6"/></bsdf></bsdf>"#,
+        "mask",
+    )
+    .unwrap();
+    let wo = dir(40.0, 10.0);
+    let wi = dir(20.0, 100.0);
+    assert!(
+        (m.eval(wo, wi, TransportMode::Radiance) - diffuse(0.6).eval(wo, wi, TransportMode::Radiance) * 0.3)
+            .max_component()
+            .abs()
+            < 1e-7
+    );
+    assert!((m.smooth_probability(wo) - 0.3).abs() < 1e-6);
+    // 70 % of the samples pass straight through with weight 1; the rest follow pdf().
+    let mut through = 0u32;
+    let sample = |u: f32, u2: Vec2| {
+        let x = m.sample(wo, u, u2, TransportMode::Radiance)?;
+        if x.lobe.is_specular() {
+            assert!(x.wi == -wo && x.weight == Rgb::ONE && (x.pdf - 0.7).abs() < 1e-6, "{x:?}");
+            through += 1;
+            return None;
+        }
+        Some(x.wi)
+    };
+    let p = chi2(sample, |v| m.pdf(wo, v), 200_000);
+    assert!(p > 0.005, "χ² p-value {p}");
+    let share = f64::from(through) / 200_000.0;
+    assert!((share - 0.7).abs() < 5.0 * (0.21f64 / 200_000.0).sqrt(), "{share} passed through");
+    // Albedo: the transparent share plus α times the diffuse albedo.
+    let (a, se) = albedo_and_se(&m, wo, 200_000);
+    assert!((a - (0.7 + 0.3 * 0.6)).abs() < 5.0 * se + 1e-5, "albedo {a}");
+    let e = bsdf_from_xml(
+        "3.0.0",
+        r#"<bsdf type="mask"><float name="opacity" value="1.5"/><bsdf type="diffuse"/></bsdf>"#,
+        "mask",
+    )
+    .unwrap_err();
+    assert!(e.contains("'opacity' must lie in [0, 1]"), "{e}");
+    let e = bsdf_from_xml("3.0.0", r#"<bsdf type="mask"/>"#, "mask").unwrap_err();
+    assert!(e.contains("mask needs one BSDF, not 0"), "{e}");
+}
+
+// ---------------------------------------------------------------- roughdielectric
+
+fn rough_glass(kind: MicrofacetKind, au: f32, av: f32, visible: bool) -> Bsdf {
+    Bsdf::RoughDielectric(RoughDielectric {
+        distribution: Microfacet::new(kind, au, av, visible),
+        eta: 1.5,
+        specular_reflectance: Rgb::ONE,
+        specular_transmittance: Rgb::ONE,
+    })
+}
+
+fn rough_glass_cases() -> Vec<(String, Bsdf)> {
+    let mut v = Vec::new();
+    for kind in [MicrofacetKind::Beckmann, MicrofacetKind::Ggx] {
+        for (au, av, visible) in [(0.1, 0.1, true), (0.4, 0.4, true), (0.2, 0.5, true), (0.3, 0.3, false)] {
+            v.push((
+                format!("roughdielectric {kind:?} {au}×{av} visible {visible}"),
+                rough_glass(kind, au, av, visible),
+            ));
+        }
+    }
+    v
+}
+
+/// Directions of `wo` from both sides: outside, and inside below and beyond the critical angle.
+fn glass_wos() -> [Vec3; 4] {
+    [dir(20.0, 30.0), dir(70.0, 200.0), dir(160.0, 100.0), dir(115.0, 300.0)]
+}
+
+#[test]
+fn rough_dielectric_sampling_matches_pdf_by_chi2() {
+    let cases = rough_glass_cases();
+    let wos = glass_wos();
+    // Bonferroni: the whole test fails by chance with probability 1 %.
+    let alpha = 0.01 / (cases.len() * wos.len()) as f64;
+    for (name, b) in &cases {
+        for wo in wos {
+            // Both modes, in turn (the mode does not change the direction sampled).
+            let mut k = 0u32;
+            let sample = |u: f32, u2: Vec2| {
+                k += 1;
+                let mode = if k.is_multiple_of(2) { TransportMode::Radiance } else { TransportMode::Importance };
+                let x = b.sample(wo, u, u2, mode)?;
+                let reflect = x.wi.z * wo.z > 0.0;
+                let lobe = if reflect { Lobe::GlossyReflection } else { Lobe::GlossyTransmission };
+                assert_eq!(x.lobe, lobe, "{name}");
+                assert!((x.pdf - b.pdf(wo, x.wi)).abs() <= 1e-3 * x.pdf, "{name}: sample's pdf differs from pdf()");
+                let w = b.eval(wo, x.wi, mode) / x.pdf;
+                assert!(
+                    (x.weight.g - w.g).abs() <= 2e-3 * w.g.max(1e-3),
+                    "{name} {mode:?}: weight {:?}, f cos/p {w:?}",
+                    x.weight
+                );
+                Some(x.wi)
+            };
+            let p = chi2_bins(sample, |v| b.pdf(wo, v), 1_000_000, 40, 80);
+            eprintln!("{name} at {wo}: p = {p:.4}");
+            assert!(p > alpha, "{name} at {wo}: χ² p-value {p} below {alpha}");
+        }
+    }
+}
+
+#[test]
+fn rough_dielectric_is_the_adjoint_of_itself() {
+    // The radiance BSDF is the importance BSDF with its directions swapped (Veach 1997, §5.2):
+    // f_rad(a, c) = f_imp(c, a), through the interface as well as in reflection.
+    let mut s = Sampler::new(19, 0, 0);
+    let sphere = |s: &mut Sampler| {
+        let v = foton::math::warp::square_to_cosine_hemisphere(s.next_2d());
+        if s.next_1d() < 0.5 { v } else { Vec3::new(v.x, v.y, -v.z) }
+    };
+    for (name, b) in rough_glass_cases() {
+        let mut through = 0;
+        for _ in 0..4000 {
+            let (a, c) = (sphere(&mut s), sphere(&mut s));
+            let f_rad = b.eval(a, c, TransportMode::Radiance) / c.z.abs();
+            let f_imp = b.eval(c, a, TransportMode::Importance) / a.z.abs();
+            through += usize::from(a.z * c.z < 0.0 && f_rad.g > 0.0);
+            assert!(
+                // (Near total internal reflection 1 − F loses digits in single precision; a
+                // missing or extra η² would be off by 2.25×.)
+                (f_rad - f_imp).max_component().abs() <= 1e-2 * f_rad.max_component().max(1e-3),
+                "{name}: {f_rad:?} vs {f_imp:?} at {a}, {c}"
+            );
+        }
+        assert!(through > 100, "{name}: only {through} pairs through the interface");
+    }
+}
+
+#[test]
+fn rough_dielectric_energy_is_its_single_scattering_albedo() {
+    // E[weight] for importance is R + T of single scattering, which the microfacet module
+    // integrates independently (visible normals on a 128² grid); eval integrated by uniform
+    // sphere sampling must agree, and none of it exceeds 1.
+    let n = 200_000;
+    for (name, b) in rough_glass_cases() {
+        let Bsdf::RoughDielectric(r) = &b else { unreachable!() };
+        // (In the plane φ = 0, where the quadrature takes its direction.)
+        for wo in [dir(0.0, 0.0), dir(60.0, 0.0), dir(85.0, 0.0), dir(180.0, 0.0), dir(140.0, 0.0)] {
+            let mut s = Sampler::new(3, 0, 0);
+            let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+            for _ in 0..n {
+                let u = s.next_1d();
+                if let Some(x) = b.sample(wo, u, s.next_2d(), TransportMode::Importance) {
+                    let w = f64::from(x.weight.g);
+                    sum += w;
+                    sum2 += w * w;
+                }
+            }
+            let a = sum / f64::from(n);
+            let a_se = ((sum2 / f64::from(n) - a * a).max(0.0) / f64::from(n)).sqrt();
+            let mut s = Sampler::new(29, 0, 0);
+            let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+            for _ in 0..n {
+                let wi = uniform_hemisphere(s.next_2d());
+                let wi = if s.next_1d() < 0.5 { wi } else { Vec3::new(wi.x, wi.y, -wi.z) };
+                let x = f64::from(b.eval(wo, wi, TransportMode::Importance).g) * 4.0 * std::f64::consts::PI;
+                sum += x;
+                sum2 += x * x;
+            }
+            let mean = sum / f64::from(n);
+            let se = ((sum2 / f64::from(n) - mean * mean) / f64::from(n)).sqrt();
+            let eta = if wo.z > 0.0 { r.eta } else { 1.0 / r.eta };
+            let (rq, tq) = r.distribution.dielectric_energy(wo.z.abs(), eta);
+            let q = f64::from(rq + tq);
+            eprintln!(
+                "{name} at {wo}: {a:.4} ± {a_se:.4} by sampling, {mean:.4} ± {se:.4} by eval, {q:.4} by quadrature"
+            );
+            assert!(a <= 1.0 + 5.0 * a_se + 1e-5, "{name} at {wo}: albedo {a} above 1");
+            assert!((a - mean).abs() < 5.0 * (se * se + a_se * a_se).sqrt(), "{name} at {wo}: {a} vs {mean}");
+            // The 128² midpoint rule is good to about 10⁻³.
+            assert!((a - q).abs() < 5.0 * a_se + 2e-3, "{name} at {wo}: {a} vs quadrature {q}");
+        }
+    }
 }

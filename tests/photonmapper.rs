@@ -509,6 +509,13 @@ fn cornell_glossy_matches_its_reference_at_the_default_settings() {
     default_render_against_reference("cornell-glossy", 4);
 }
 
+#[test]
+fn cornell_roughglass_matches_its_reference_at_the_default_settings() {
+    // Rough glass is S to the photon mapper: the camera and gather paths pass through it by
+    // sampling, and the light it refracts onto the floor is in the caustic map.
+    default_render_against_reference("cornell-roughglass", 16);
+}
+
 /// The relative error of the image mean (over the channels) against the reference, averaged
 /// over two seeds, and its standard error: the larger of the one from 32 × 32 block means of
 /// the two renders' difference (`Judge`) and half the two seeds' spread, which also holds where

@@ -72,6 +72,29 @@ fn the_caustic_of_cornell_spheres_matches_mitsuba() {
 }
 
 #[test]
+fn cornell_roughglass_matches_mitsuba() {
+    // Two rough glass spheres (GGX α 0.3 and Beckmann α 0.05): reflection and refraction by
+    // both, and the light they refract onto the floor.
+    let dir = test_scene("cornell-roughglass");
+    let spp = 32;
+    let judge = judge(&dir, "scene.xml", &[], spp, Allowance::default(), &STANDARD_FAULTS);
+    // Faults in the BSDF itself: the frosted sphere twice as rough, and both with int_ior 1.4.
+    let xml = std::fs::read_to_string(dir.join("scene.xml")).unwrap();
+    let faults = [
+        ("α 0.6 for 0.3", xml.replace(r#"name="alpha" value="0.3""#, r#"name="alpha" value="0.6""#)),
+        ("int_ior 1.4", xml.replace(r#"name="int_ior" value="1.5""#, r#"name="int_ior" value="1.4""#)),
+    ];
+    let faulty = faults
+        .into_iter()
+        .map(|(fault, text)| {
+            assert_ne!(text, xml, "{fault}");
+            (fault, foton::mitsuba::load_str(&text, "scene.xml", &Default::default()).unwrap())
+        })
+        .collect();
+    assert_faulty_scenes_fail(&judge, spp, faulty);
+}
+
+#[test]
 fn cornell_glossy_matches_mitsuba() {
     // A rough gold floor and two rough plastic boxes (GGX and Beckmann, one `nonlinear`).
     judge(&test_scene("cornell-glossy"), "scene.xml", &[], 32, Allowance::default(), &STANDARD_FAULTS);

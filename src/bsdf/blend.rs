@@ -9,9 +9,22 @@
 //! </bsdf>
 //! ```
 //!
-//! Sampling picks a component with its weight and reports the mixture's density and value
-//! (Mitsuba reports the chosen component's own, which breaks MIS wherever both components can
-//! reach a direction); a delta sample keeps its component's weight, with density w_i p_i.
+//! `mixturebsdf` (Mitsuba 0.6) is the same with any number of BSDFs, f = Σ w_i f_i, its
+//! `weights` a list in the order of the BSDFs; they may sum to less than 1 (the rest is
+//! absorbed) and, with `ensure_energy_conservation` (the default), are scaled down to sum to 1
+//! where they sum to more:
+//!
+//! ```xml
+//! <bsdf type="mixturebsdf">
+//!     <string name="weights" value="0.2, 0.3, 0.5"/>
+//!     <bsdf type="diffuse"/> <bsdf type="plastic"/> <bsdf type="conductor"/>
+//! </bsdf>
+//! ```
+//!
+//! Sampling picks component i with probability w_i / Σw and reports the mixture's density and
+//! value (Mitsuba reports the chosen component's own, which breaks MIS wherever two components
+//! can reach a direction); a delta sample keeps its component's weight times Σw, with density
+//! (w_i / Σw) p_i.
 
 use super::{Bsdf, BsdfModel, BsdfSample, TransportMode};
 use crate::math::{Rgb, Vec2, Vec3};
@@ -20,20 +33,66 @@ use crate::spectrum::SpectrumUse;
 use crate::texture::Texture;
 use std::sync::Arc;
 
-/// Two BSDFs mixed by a weight.
+/// BSDFs mixed by weights.
 #[derive(Clone, Debug)]
 pub struct Blend {
-    /// The first BSDF (weight 1 − w) and the second (weight w).
-    pub bsdfs: Box<[Bsdf; 2]>,
-    /// w.
-    pub weight: f32,
-    /// w over the surface, resolved at each hit by [`BsdfModel::at`].
+    /// The components.
+    pub bsdfs: Box<[Bsdf]>,
+    /// Their weights w_i (Σ ≤ 1).
+    pub weights: Box<[f32]>,
+    /// `blendbsdf`'s weight over the surface (of the second of two BSDFs), resolved at each hit
+    /// by [`BsdfModel::at`].
     pub texture: Option<Arc<Texture>>,
 }
 
 impl Blend {
-    fn weights(&self) -> [f32; 2] {
-        [1.0 - self.weight, self.weight]
+    /// `blendbsdf`: (1 − w) `a` + w `b`.
+    #[must_use]
+    pub fn two(a: Bsdf, b: Bsdf, w: f32) -> Blend {
+        Blend { bsdfs: Box::new([a, b]), weights: Box::new([1.0 - w, w]), texture: None }
+    }
+
+    fn total(&self) -> f32 {
+        self.weights.iter().sum()
+    }
+
+    /// Mitsuba 0.6's `mixturebsdf`.
+    pub fn mixture_from_props(props: &Props) -> SceneResult<Blend> {
+        let text = props.get_string("weights", "")?;
+        let weights: Vec<f32> = text
+            .split([',', ' '])
+            .filter(|w| !w.is_empty())
+            .map(|w| w.parse::<f32>().map_err(|_| props.invalid("weights", format!("'{w}' is not a number"))))
+            .collect::<SceneResult<_>>()?;
+        let bsdfs = props.bsdfs();
+        if weights.len() != bsdfs.len() || bsdfs.is_empty() {
+            return Err(SceneError::new(
+                &props.loc,
+                format!(
+                    "mixturebsdf has {} BSDFs and {} weights; it needs as many of each, at least one",
+                    bsdfs.len(),
+                    weights.len()
+                ),
+            ));
+        }
+        if let Some(w) = weights.iter().find(|w| !(**w >= 0.0 && w.is_finite())) {
+            return Err(props.invalid("weights", format!("must be finite and non-negative, not {w}")));
+        }
+        let total: f32 = weights.iter().sum();
+        let scale = if total > 1.0 {
+            if !props.get_bool("ensure_energy_conservation", true)? {
+                return Err(props.invalid("weights", format!("sum to {total}, more than 1")));
+            }
+            1.0 / total
+        } else {
+            props.get_bool("ensure_energy_conservation", true)?;
+            1.0
+        };
+        Ok(Blend {
+            bsdfs: bsdfs.iter().map(|(b, _)| (*b).clone()).collect(),
+            weights: weights.iter().map(|w| w * scale).collect(),
+            texture: None,
+        })
     }
 }
 
@@ -51,27 +110,42 @@ impl BsdfModel for Blend {
         if !(0.0..=1.0).contains(&weight) {
             return Err(props.invalid("weight", format!("must lie in [0, 1], not {weight}")));
         }
-        Ok(Blend { bsdfs: Box::new([(*a).clone(), (*b).clone()]), weight, texture })
+        Ok(Blend { texture, ..Blend::two((*a).clone(), (*b).clone(), weight) })
     }
 
     fn eval(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> Rgb {
-        let [w0, w1] = self.weights();
-        self.bsdfs[0].eval(wo, wi, mode) * w0 + self.bsdfs[1].eval(wo, wi, mode) * w1
+        self.bsdfs.iter().zip(&self.weights).fold(Rgb::ZERO, |acc, (b, &w)| acc + b.eval(wo, wi, mode) * w)
     }
 
     fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
-        let [w0, w1] = self.weights();
-        w0 * self.bsdfs[0].pdf(wo, wi) + w1 * self.bsdfs[1].pdf(wo, wi)
+        let total = self.total();
+        if total <= 0.0 {
+            return 0.0;
+        }
+        self.bsdfs.iter().zip(&self.weights).map(|(b, &w)| w * b.pdf(wo, wi)).sum::<f32>() / total
     }
 
     fn sample(&self, wo: Vec3, u_lobe: f32, u: Vec2, mode: TransportMode) -> Option<BsdfSample> {
-        let [w0, w1] = self.weights();
-        // The second BSDF for u < w, the first above; u rescaled to the chosen interval.
-        let (i, u_lobe) = if u_lobe < w1 { (1, u_lobe / w1) } else { (0, (u_lobe - w1) / w0) };
-        let w_i = if i == 1 { w1 } else { w0 };
-        let mut s = self.bsdfs[i].sample(wo, u_lobe.min(1.0 - f32::EPSILON), u, mode)?;
+        let total = self.total();
+        if total <= 0.0 {
+            return None;
+        }
+        // Component i for u_lobe in its share of [0, Σw), counted from the last component
+        // (blendbsdf: the second BSDF for u < w), u rescaled to that share.
+        let mut x = u_lobe * total;
+        let mut pick = None;
+        for (i, &w) in self.weights.iter().enumerate().rev() {
+            if x < w || (i == 0 && w > 0.0) {
+                pick = Some((i, (x / w).clamp(0.0, 1.0 - f32::EPSILON)));
+                break;
+            }
+            x -= w;
+        }
+        let (i, u_lobe) = pick?;
+        let mut s = self.bsdfs[i].sample(wo, u_lobe, u, mode)?;
         if s.lobe.is_specular() {
-            s.pdf *= w_i;
+            s.pdf *= self.weights[i] / total;
+            s.weight *= total;
             return Some(s);
         }
         let pdf = self.pdf(wo, s.wi);
@@ -84,36 +158,43 @@ impl BsdfModel for Blend {
     }
 
     fn has_smooth_lobe(&self) -> bool {
-        let [w0, w1] = self.weights();
-        (w0 > 0.0 && self.bsdfs[0].has_smooth_lobe()) || (w1 > 0.0 && self.bsdfs[1].has_smooth_lobe())
+        self.bsdfs.iter().zip(&self.weights).any(|(b, &w)| w > 0.0 && b.has_smooth_lobe())
     }
 
     fn is_smooth_at(&self, wo: Vec3) -> bool {
-        let [w0, w1] = self.weights();
-        (w0 > 0.0 && self.bsdfs[0].is_smooth_at(wo)) || (w1 > 0.0 && self.bsdfs[1].is_smooth_at(wo))
+        self.bsdfs.iter().zip(&self.weights).any(|(b, &w)| w > 0.0 && b.is_smooth_at(wo))
     }
 
     fn smooth_probability(&self, wo: Vec3) -> f32 {
-        let [w0, w1] = self.weights();
-        w0 * self.bsdfs[0].smooth_probability(wo) + w1 * self.bsdfs[1].smooth_probability(wo)
+        let total = self.total();
+        if total <= 0.0 {
+            return 0.0;
+        }
+        self.bsdfs.iter().zip(&self.weights).map(|(b, &w)| w * b.smooth_probability(wo)).sum::<f32>() / total
     }
 
     fn at(&self, uv: Vec2) -> Option<Blend> {
-        let [a, b] = &*self.bsdfs;
-        let (ra, rb) = (a.at(uv), b.at(uv));
-        if self.texture.is_none() && ra.is_none() && rb.is_none() {
+        let resolved: Vec<Option<Bsdf>> = self.bsdfs.iter().map(|b| b.at(uv)).collect();
+        if self.texture.is_none() && resolved.iter().all(Option::is_none) {
             return None;
         }
-        let weight = self.texture.as_ref().map_or(self.weight, |t| t.eval(uv).luminance().clamp(0.0, 1.0));
-        Some(Blend {
-            bsdfs: Box::new([ra.unwrap_or_else(|| a.clone()), rb.unwrap_or_else(|| b.clone())]),
-            weight,
-            texture: None,
-        })
+        let mut weights = self.weights.clone();
+        if let Some(t) = &self.texture {
+            let w = t.eval(uv).luminance().clamp(0.0, 1.0);
+            weights = Box::new([1.0 - w, w]);
+        }
+        let bsdfs = resolved.into_iter().zip(&self.bsdfs).map(|(r, b)| r.unwrap_or_else(|| b.clone())).collect();
+        Some(Blend { bsdfs, weights, texture: None })
     }
 
     fn describe(&self) -> String {
-        let w = self.texture.as_ref().map_or(format!("{}", self.weight), |t| t.describe());
-        format!("weight {w}, [{}] [{}]", self.bsdfs[0].describe(), self.bsdfs[1].describe())
+        let parts: Vec<String> = self.bsdfs.iter().map(|b| format!("[{}]", b.describe())).collect();
+        match &self.texture {
+            Some(t) => format!("weight {}, {}", t.describe(), parts.join(" ")),
+            None => {
+                let w: Vec<String> = self.weights.iter().map(|w| w.to_string()).collect();
+                format!("weights {}, {}", w.join(" "), parts.join(" "))
+            }
+        }
     }
 }

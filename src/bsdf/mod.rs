@@ -18,9 +18,11 @@ mod dielectric;
 mod diffuse;
 pub mod fresnel;
 pub mod ior;
+mod mask;
 pub mod microfacet;
 mod plastic;
 mod roughconductor;
+mod roughdielectric;
 mod roughplastic;
 mod twosided;
 
@@ -28,8 +30,10 @@ pub use blend::Blend;
 pub use conductor::Conductor;
 pub use dielectric::{Dielectric, ThinDielectric};
 pub use diffuse::Diffuse;
+pub use mask::Mask;
 pub use plastic::Plastic;
 pub use roughconductor::RoughConductor;
+pub use roughdielectric::RoughDielectric;
 pub use roughplastic::RoughPlastic;
 pub use twosided::TwoSided;
 
@@ -52,6 +56,8 @@ pub enum Lobe {
     DiffuseReflection,
     /// Glossy (rough, non-delta) reflection.
     GlossyReflection,
+    /// Glossy (rough, non-delta) transmission.
+    GlossyTransmission,
     /// Ideal specular (delta) reflection.
     SpecularReflection,
     /// Ideal specular (delta) transmission.
@@ -109,7 +115,9 @@ pub trait BsdfModel {
         false
     }
 
-    /// True when the side that `wo` lies on has a non-delta lobe.
+    /// True when the side that `wo` lies on has a non-delta lobe that photon density
+    /// estimation applies to (photons are stored there). Rough dielectrics have none: photon
+    /// mapping follows their samples as it follows delta lobes.
     fn is_smooth_at(&self, _wo: Vec3) -> bool {
         self.has_smooth_lobe()
     }
@@ -135,9 +143,20 @@ pub trait BsdfModel {
     fn describe(&self) -> String;
 }
 
-/// Declares [`Bsdf`] over the plugins: variant, type and the name scene files use.
+/// The constructor of a plugin: its type's `from_props`, or the function named after `from`.
+macro_rules! plugin_constructor {
+    ($ty:ty) => {
+        <$ty as BsdfModel>::from_props
+    };
+    ($ty:ty, $ctor:path) => {
+        $ctor
+    };
+}
+
+/// Declares [`Bsdf`] over the plugins: variant, type and the name scene files use (and a
+/// constructor where a type serves two plugins).
 macro_rules! bsdf_plugins {
-    ($($(#[$doc:meta])* $variant:ident($ty:ty) = $name:literal,)*) => {
+    ($($(#[$doc:meta])* $variant:ident($ty:ty) = $name:literal $(from $ctor:path)?,)*) => {
         /// A surface material: one of the plugins, each in its own module.
         #[derive(Clone, Debug)]
         pub enum Bsdf {
@@ -148,7 +167,7 @@ macro_rules! bsdf_plugins {
             /// Builds the plugin that `props` names and checks that it used every property.
             pub fn from_props(props: &Props) -> SceneResult<Bsdf> {
                 let bsdf = match props.plugin.as_str() {
-                    $($name => <$ty as BsdfModel>::from_props(props).map(Bsdf::$variant)?,)*
+                    $($name => plugin_constructor!($ty $(, $ctor)?)(props).map(Bsdf::$variant)?,)*
                     _ => return Err(props.unsupported()),
                 };
                 props.finish()?;
@@ -230,12 +249,18 @@ bsdf_plugins! {
     RoughPlastic(RoughPlastic) = "roughplastic",
     /// Smooth dielectric interface.
     Dielectric(Dielectric) = "dielectric",
+    /// Rough dielectric interface (microfacet reflection and refraction).
+    RoughDielectric(RoughDielectric) = "roughdielectric",
     /// Thin dielectric sheet.
     ThinDielectric(ThinDielectric) = "thindielectric",
     /// Two one-sided BSDFs on the two sides of the surface.
     TwoSided(TwoSided) = "twosided",
     /// A mixture of two BSDFs.
     Blend(Blend) = "blendbsdf",
+    /// A mixture of any number of BSDFs (Mitsuba 0.6).
+    Mixture(Blend) = "mixturebsdf" from Blend::mixture_from_props,
+    /// A BSDF with an opacity: the rest passes straight through.
+    Mask(Mask) = "mask",
 }
 
 /// A BSDF that is Lambertian on each side that reflects: `diffuse`, or `twosided` with a

@@ -385,7 +385,7 @@ fn split_lobes(bsdf: &Bsdf, wo: Vec3, sampler: &mut Sampler) -> (Option<f32>, Op
     }
 }
 
-/// A sample of a purely specular surface's delta lobes.
+/// A sample of a surface that photon mapping follows rather than estimates (delta lobes, rough glass).
 fn sample_delta(bsdf: &Bsdf, wo: Vec3, sampler: &mut Sampler) -> Option<BsdfSample> {
     let u_lobe = sampler.next_1d();
     bsdf.sample(wo, u_lobe, sampler.next_2d(), TransportMode::Radiance)

@@ -373,7 +373,9 @@ fn bounce(
     }
     let u_lobe = sampler.next_1d();
     let Some(bs) = bsdf.sample(wo, u_lobe, sampler.next_2d(), TransportMode::Importance) else { return false };
-    if !global && !bs.lobe.is_specular() {
+    // S in the path grammar: a delta lobe, or any lobe of a surface without estimates.
+    let specular = bs.lobe.is_specular() || !bsdf.is_smooth_at(wo);
+    if !global && !specular {
         return false;
     }
     let wi = si.frame.to_world(bs.wi);
@@ -388,7 +390,7 @@ fn bounce(
         }
         f_new *= ((wo.z * wi_ng) / (wo_ng * bs.wi.z)).abs();
     }
-    p.specular_only &= bs.lobe.is_specular();
+    p.specular_only &= specular;
     // Russian roulette: q = min(1, max F′ / max F), F ← F′/q keeps the flux.
     let (m_old, m_new) = (p.flux.max_component(), f_new.max_component());
     if m_new <= 0.0 || !m_new.is_finite() {
