@@ -31,7 +31,7 @@ use std::fmt::{self, Write};
 
 /// A number to 5 significant digits (more for integers below 10⁶), without trailing zeros:
 /// 20, 0.25, 888137, 1.2346e7.
-fn num(x: f32) -> String {
+pub(crate) fn num(x: f32) -> String {
     let a = x.abs();
     if a != 0.0 && !(1e-3..1e6).contains(&a) {
         return format!("{x:.4e}");
@@ -44,12 +44,12 @@ fn num(x: f32) -> String {
 }
 
 /// RGB as "(r, g, b)", each to 5 significant digits.
-fn rgb(c: Rgb) -> String {
+pub(crate) fn rgb(c: Rgb) -> String {
     format!("({}, {}, {})", num(c.r), num(c.g), num(c.b))
 }
 
 /// A point or direction as "(x, y, z)", each to 5 significant digits.
-fn triple(p: crate::math::Vec3) -> String {
+pub(crate) fn triple(p: crate::math::Vec3) -> String {
     format!("({}, {}, {})", num(p.x), num(p.y), num(p.z))
 }
 
@@ -63,7 +63,7 @@ fn bytes(n: usize) -> String {
 }
 
 /// A shape's kind and size.
-fn shape(s: &Shape) -> String {
+pub(crate) fn shape(s: &Shape) -> String {
     match &s.kind {
         ShapeKind::Mesh(m) => format!("mesh of {} triangles", m.indices.len()),
         ShapeKind::Sphere { center, radius } => format!("sphere, centre {}, radius {}", triple(*center), num(*radius)),
@@ -148,37 +148,7 @@ impl fmt::Display for SceneInfo<'_> {
         let total = scene.lights.iter().fold(Rgb::ZERO, |a, l| a + power(l));
         writeln!(f, "lights      {}, total power {} W", scene.lights.len(), rgb(total))?;
         for l in &scene.lights {
-            let what = match l {
-                Light::Area { shape: s, radiance } => {
-                    let sh = &scene.shapes[*s as usize];
-                    format!(
-                        "area      on shape {s} ({}, area {}): radiance {}",
-                        shape(sh),
-                        num(sh.area()),
-                        rgb(*radiance)
-                    )
-                }
-                Light::Point { position, intensity } => {
-                    format!("point     at {}: intensity {} W/sr", triple(*position), rgb(*intensity))
-                }
-                Light::Spot { intensity, cutoff, beam_width, .. } => format!(
-                    "spot      intensity {} W/sr, cutoff {}°, beam width {}°",
-                    rgb(*intensity),
-                    num(cutoff.to_degrees()),
-                    num(beam_width.to_degrees())
-                ),
-                Light::Constant { radiance } => {
-                    format!("constant  radiance {} (power through the bounding sphere)", rgb(*radiance))
-                }
-                Light::Directional(l) => format!(
-                    "directional along {}: irradiance {} W/m² (power through the bounding sphere's disk)",
-                    triple(l.d),
-                    rgb(l.irradiance)
-                ),
-                Light::EnvMap(m) => {
-                    format!("envmap    ∫ L dω {} (power through the bounding sphere's disk)", rgb(m.integral()))
-                }
-            };
+            let what = l.describe(&scene.shapes);
             writeln!(f, "  {what}, power {} W", rgb(power(l)))?;
         }
 

@@ -9,9 +9,8 @@
 //! </bsdf>
 //! ```
 //!
-//! Shadow rays stop at a masked surface as at any other (Mitsuba 3's `path` does the same):
-//! light through its transparent part arrives by BSDF sampling (and, in the photon mapper,
-//! as photons that passed through it).
+//! Shadow rays stop at a masked surface as at any other: light through its transparent part
+//! arrives by BSDF sampling (and, in the photon mapper, as photons that passed through it).
 
 use super::{Bsdf, BsdfModel, BsdfSample, Lobe, TransportMode};
 use crate::math::{Rgb, Vec2, Vec3};

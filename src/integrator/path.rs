@@ -127,16 +127,17 @@ impl PathIntegrator {
         };
         // Emission seen along the ray (front side only), MIS-weighted against NEE.
         if let Some(li) = scene.shapes[si.shape as usize].light
-            && let light @ Light::Area { radiance, .. } = &scene.lights[li as usize]
-            && si.frame.n.dot(si.wo) > 0.0
             && !(self.hide_emitters && st.depth == 0)
+            && let light = &scene.lights[li as usize]
+            && let radiance = light.emitted(si.frame.n, si.wo)
+            && !radiance.is_black()
         {
             let w = if st.prev_delta {
                 1.0
             } else {
                 power_heuristic(st.prev_pdf, pmf * light.pdf_li(&scene.shapes, st.prev_p, si.p, si.frame.n))
             };
-            st.l += st.beta * *radiance * w;
+            st.l += st.beta * radiance * w;
         }
         st.depth + 1 < self.max_depth
     }
@@ -200,9 +201,7 @@ impl PathIntegrator {
         let sides = DiffuseSides::of(&scene.bsdfs[shape.bsdf as usize])?;
         // As `arrive`: the shape's area light, unless hidden from the camera.
         let emitter = match shape.light.map(|li| &scene.lights[li as usize]) {
-            Some(Light::Area { radiance, .. }) if !(self.hide_emitters && st.depth == 0) => {
-                Some((*radiance, shape.area()))
-            }
+            Some(Light::Area(a)) if !(self.hide_emitters && st.depth == 0) => Some((a.radiance, shape.area())),
             _ => None,
         };
         let sign = if shape.flip_normals { -1.0 } else { 1.0 };
@@ -230,12 +229,8 @@ impl PathIntegrator {
         let u_light = sampler.next_2d();
         let _u_lobe = sampler.next_1d(); // a Lambertian BSDF has one lobe to choose
         let u_bsdf = sampler.next_2d();
-        let tri = match light {
-            Light::Area { shape, radiance } => {
-                scene.shapes[*shape as usize].emitter_triangle(u_sel).map(|t| (t, *radiance))
-            }
-            _ => None,
-        };
+        let tri =
+            light.area().and_then(|a| scene.shapes[a.shape as usize].emitter_triangle(u_sel).map(|t| (t, a.radiance)));
         let shadow = if tri.is_none() {
             let si = scene.accel.interaction(&scene.shapes, &st.ray, hit);
             let wo = si.frame.to_local(si.wo);

@@ -44,7 +44,6 @@ use super::path::direct_light;
 use super::{Integrator, RenderOptions, RenderResult, SampleIntegrator, render_samples};
 use crate::bsdf::{Bsdf, BsdfSample, DiffuseSides, TransportMode};
 use crate::geometry::{Ray, SurfaceInteraction};
-use crate::light::Light;
 use crate::math::{Rgb, Vec3, power_heuristic};
 use crate::photon::kdtree::MAX_POINTS;
 use crate::photon::{self, IrradianceCache, Kernel, Lookup, Neighbours, PhotonMap, TraceSettings};
@@ -398,10 +397,7 @@ fn environment(scene: &Scene, d: Vec3) -> Rgb {
 
 /// Radiance emitted by the surface at `si` towards `si.wo` (front side of area lights).
 fn emitted(scene: &Scene, si: &SurfaceInteraction) -> Rgb {
-    match scene.shapes[si.shape as usize].light.map(|l| &scene.lights[l as usize]) {
-        Some(Light::Area { radiance, .. }) if si.frame.n.dot(si.wo) > 0.0 => *radiance,
-        _ => Rgb::ZERO,
-    }
+    scene.shapes[si.shape as usize].light.map_or(Rgb::ZERO, |l| scene.lights[l as usize].emitted(si.frame.n, si.wo))
 }
 
 /// f_r(ω_o, ω_p) without the cosine, for a photon direction `wp` (world).

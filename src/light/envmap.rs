@@ -16,8 +16,12 @@
 //! (rows, then columns within the row), each weighted by its corners' mean luminance times the
 //! mean sin θ of its two rows, and uniform within the cell.
 
-use super::{EmissionSample, LightSample, facing_disk_point};
+use super::{EmissionSample, LightModel, LightSample, facing_disk_point};
+use crate::geometry::Shape;
+use crate::info::rgb;
 use crate::math::{Distribution1D, Mat3, PI, Rgb, Vec2, Vec3};
+use crate::props::{Props, SceneResult};
+use std::path::Path;
 
 /// A latitude-longitude environment.
 #[derive(Debug)]
@@ -171,21 +175,76 @@ impl EnvMap {
         let pdf = self.pdf(w);
         (pdf > 0.0 && pdf.is_finite()).then(|| (w, self.eval(w), pdf))
     }
+}
 
-    /// The light from the environment at a point: a sampled direction and its radiance.
-    #[must_use]
-    pub fn sample_li(&self, p: Vec3, u: Vec2) -> Option<LightSample> {
-        let (wi, li, pdf) = self.sample(u)?;
-        Some(LightSample { wi, p: p + wi, n: None, distance: f32::INFINITY, li, pdf, is_delta: false })
+impl LightModel for EnvMap {
+    /// The image, its `scale` and a rotation `to_world`; the file is found beside the scene
+    /// file that names it.
+    fn from_props(props: &Props) -> SceneResult<EnvMap> {
+        let filename = props.get_string("filename", "")?;
+        if filename.is_empty() {
+            return Err(props.error("filename", "emitter 'envmap' needs the string 'filename'"));
+        }
+        let scale = props.get_float("scale", 1.0)?;
+        if !(scale >= 0.0 && scale.is_finite()) {
+            return Err(props.invalid("scale", format!("must be finite and non-negative, not {scale}")));
+        }
+        let m = props.get_transform("to_world")?;
+        let r = Mat3::from_mat4(m);
+        // Directions only: the translation does not matter, a scale or shear would.
+        if !((r.transpose() * r - Mat3::IDENTITY).abs().to_cols_array().iter().all(|&x| x < 1e-3)) {
+            return Err(props.error("to_world", "an environment map's to_world must be a rotation"));
+        }
+        let dir = props.loc.file.parent().unwrap_or(Path::new("."));
+        let (w, h, pixels) = crate::texture::read_image(&dir.join(&filename), false)
+            .map_err(|err| props.error("filename", format!("{filename}: {err}")))?;
+        EnvMap::new(w, h, &pixels, scale, r).map_err(|msg| props.error("filename", format!("{filename}: {msg}")))
+    }
+
+    /// Φ = π R² ∫ L dω.
+    fn power(&self, _shapes: &[Shape], scene_radius: f32) -> Rgb {
+        self.integral() * (PI * scene_radius * scene_radius)
     }
 
     /// A photon: a direction from the map's distribution, a start on the disk of the bounding
     /// sphere (`center`, R) facing it, and the flux L π R² / p_ω.
-    #[must_use]
-    pub fn sample_emission(&self, (center, radius): (Vec3, f32), u_pos: Vec2, u_dir: Vec2) -> Option<EmissionSample> {
+    fn sample_emission(
+        &self,
+        _: &[Shape],
+        (center, radius): (Vec3, f32),
+        _u_sel: f32,
+        u_pos: Vec2,
+        u_dir: Vec2,
+    ) -> Option<EmissionSample> {
         let (w, l, pdf) = self.sample(u_dir)?;
         let o = facing_disk_point((center, radius), w, u_pos);
         Some(EmissionSample { o, n: None, d: -w, weight: l * (PI * radius * radius / pdf) })
+    }
+
+    /// The light from the environment at a point: a sampled direction and its radiance.
+    fn sample_li(&self, _shapes: &[Shape], p: Vec3, _u_sel: f32, u: Vec2) -> Option<LightSample> {
+        let (wi, li, pdf) = self.sample(u)?;
+        Some(LightSample { wi, p: p + wi, n: None, distance: f32::INFINITY, li, pdf, is_delta: false })
+    }
+
+    fn pdf_li(&self, _shapes: &[Shape], p: Vec3, p_light: Vec3, _n_light: Vec3) -> f32 {
+        self.pdf((p_light - p).normalize())
+    }
+
+    fn is_environment(&self) -> bool {
+        true
+    }
+
+    fn environment(&self, d: Vec3) -> Rgb {
+        self.eval(d)
+    }
+
+    fn environment_pdf(&self, d: Vec3) -> f32 {
+        self.pdf(d)
+    }
+
+    fn describe(&self, _shapes: &[Shape]) -> String {
+        format!("envmap    ∫ L dω {} (power through the bounding sphere's disk)", rgb(self.integral()))
     }
 }
 

@@ -27,7 +27,7 @@ impl SmallLight {
     /// The light of `scene`, if it is the only one and a small emitting mesh.
     #[must_use]
     pub(crate) fn of(scene: &crate::scene::Scene) -> Option<SmallLight> {
-        let [crate::light::Light::Area { shape, radiance }] = scene.lights.as_slice() else { return None };
+        let [crate::light::Light::Area(super::Area { shape, radiance })] = scene.lights.as_slice() else { return None };
         let (cdf, tris) = scene.shapes[*shape as usize].emitter_triangles()?;
         if tris.len() > W || cdf.len() != tris.len() {
             return None;

@@ -6,17 +6,15 @@ use super::xml::Element;
 use crate::bsdf::{Bsdf, Diffuse};
 use crate::camera::{Camera, FovAxis};
 use crate::film::Filter;
-use crate::geometry::{Shape, ShapeKind, TriangleMesh};
+use crate::geometry::Shape;
 use crate::image::ComponentFormat;
-use crate::light::{Directional, EnvMap, Light};
-use crate::math::{Mat3, Mat4, Rgb, Vec3};
+use crate::light::{Area, Light, LightModel};
+use crate::math::Rgb;
 use crate::props::{Location, Object, Props, SceneError, SceneResult};
 use crate::scene::{FilmSettings, Scene};
 use crate::shape;
-use crate::spectrum::SpectrumUse;
 use crate::texture::Texture;
 use std::collections::HashMap;
-use std::sync::Arc;
 
 /// Object tags that the loader knows; the ones foton cannot build yet are refused by name.
 const OBJECT_TAGS: [&str; 12] = [
@@ -277,97 +275,8 @@ impl<'a> Builder<'a> {
                 _ => return Err(unexpected(props, c)),
             }
         }
-        let to_world = props.get_transform("to_world")?;
         let flip_normals = props.get_bool("flip_normals", false)?;
-        let kind = match props.plugin.as_str() {
-            "obj" | "ply" | "serialized" => {
-                let filename = props.get_string("filename", "")?;
-                if filename.is_empty() {
-                    return Err(SceneError::new(
-                        &e.loc,
-                        format!("shape '{}' needs the string 'filename'", props.plugin),
-                    ));
-                }
-                let face_normals = props.get_bool("face_normals", false)?;
-                let path = e.dir.join(&filename);
-                let read = match props.plugin.as_str() {
-                    "obj" => shape::obj::read_obj(&path, props.get_bool("flip_tex_coords", true)?).map(|m| (m, false)),
-                    "ply" => shape::ply::read_ply(&path).map(|m| (m, false)),
-                    _ => {
-                        let index = props.get_int("shape_index", 0)?;
-                        let index = usize::try_from(index)
-                            .map_err(|_| props.invalid("shape_index", format!("must be 0 or more, not {index}")))?;
-                        shape::serialized::read_serialized(&path, index).map(|s| (s.mesh, s.face_normals))
-                    }
-                };
-                let (mut m, file_face_normals) =
-                    read.map_err(|msg| props.error("filename", format!("{filename}: {msg}")))?;
-                if face_normals || file_face_normals {
-                    m.normals.clear();
-                } else if m.normals.is_empty() {
-                    m.recompute_vertex_normals();
-                }
-                m.transform(&to_world);
-                shape::validate(&m).map_err(|msg| props.error("to_world", format!("{filename}: {msg}")))?;
-                ShapeKind::Mesh(m)
-            }
-            "rectangle" | "cube" => {
-                let mut m: TriangleMesh = if props.plugin == "cube" { shape::cube() } else { shape::rectangle() };
-                m.transform(&to_world);
-                ShapeKind::Mesh(m)
-            }
-            "sphere" => {
-                let c = props.get_point("center", Vec3::ZERO)?;
-                let r = props.get_float("radius", 1.0)?;
-                let (center, radius) = sphere_in_world(&to_world, c, r).ok_or_else(|| {
-                    props.error("to_world", "a sphere's to_world may only translate, rotate and scale uniformly")
-                })?;
-                if radius.is_nan() || radius <= 0.0 {
-                    return Err(props.error("radius", format!("the radius must be positive, not {r}")));
-                }
-                ShapeKind::Sphere { center, radius }
-            }
-            "cylinder" => {
-                // Mitsuba 3: radius r around the axis from p0 to p1.
-                let p0 = props.get_point("p0", Vec3::ZERO)?;
-                let p1 = props.get_point("p1", Vec3::Z)?;
-                let r = props.get_float("radius", 1.0)?;
-                if !(r > 0.0 && r.is_finite()) {
-                    return Err(props.invalid("radius", format!("must be positive, not {r}")));
-                }
-                let axis = p1 - p0;
-                if !(axis.length() > 0.0 && axis.is_finite()) {
-                    return Err(props.error("p1", "p0 and p1 must be distinct, finite points"));
-                }
-                let frame = crate::math::Frame::from_normal(axis.normalize());
-                let local = Mat4::from_cols(
-                    (frame.s * r).extend(0.0),
-                    (frame.t * r).extend(0.0),
-                    axis.extend(0.0),
-                    p0.extend(1.0),
-                );
-                let m = to_world * local;
-                let (ex, ey, ez) =
-                    (m.transform_vector3(Vec3::X), m.transform_vector3(Vec3::Y), m.transform_vector3(Vec3::Z));
-                let (lx, tol) = (ex.length(), 1e-4 * ex.length().max(ez.length()));
-                let right_circular = (ey.length() - lx).abs() <= 1e-4 * lx
-                    && ex.dot(ey).abs() <= tol * lx
-                    && ex.dot(ez).abs() <= tol * ez.length()
-                    && ey.dot(ez).abs() <= tol * ez.length();
-                if !right_circular || !m.is_finite() || m.determinant() == 0.0 {
-                    return Err(props.error(
-                        "to_world",
-                        "a cylinder's to_world must keep it a right circular cylinder (scale its cross-section uniformly)",
-                    ));
-                }
-                ShapeKind::Cylinder { to_world: m, to_local: m.inverse() }
-            }
-            "disk" => {
-                let normal = to_world.inverse().transpose().transform_vector3(Vec3::Z).normalize();
-                ShapeKind::Disk { to_world, to_local: to_world.inverse(), normal }
-            }
-            _ => return Err(unsupported(e)),
-        };
+        let kind = shape::from_props(props)?;
         props.finish()?;
         let bsdf = match bsdf {
             Some(b) => b,
@@ -385,9 +294,10 @@ impl<'a> Builder<'a> {
                 if let Some(c) = ep.objects.first() {
                     return Err(unexpected(&ep.props, c));
                 }
-                let radiance = ep.props.get_color("radiance", Rgb::ONE, SpectrumUse::Emission)?;
+                let mut area = Area::from_props(&ep.props)?;
                 ep.props.finish()?;
-                self.lights.push(Light::Area { shape: self.shapes.len() as u32, radiance });
+                area.shape = self.shapes.len() as u32;
+                self.lights.push(Light::Area(area));
                 Some(self.lights.len() as u32 - 1)
             }
             None => None,
@@ -406,89 +316,16 @@ impl<'a> Builder<'a> {
         if let Some(c) = p.objects.first() {
             return Err(unexpected(props, c));
         }
-        let light = match props.plugin.as_str() {
-            "point" => {
-                let intensity = props.get_color("intensity", Rgb::ONE, SpectrumUse::Emission)?;
-                if props.has("position") && props.has("to_world") {
-                    return Err(props.error("position", "give either 'position' or 'to_world', not both"));
-                }
-                let position = if props.has("to_world") {
-                    props.get_transform("to_world")?.transform_point3(Vec3::ZERO)
-                } else {
-                    props.get_point("position", Vec3::ZERO)?
-                };
-                Light::Point { position, intensity }
-            }
-            "spot" => {
-                let intensity = props.get_color("intensity", Rgb::ONE, SpectrumUse::Emission)?;
-                let cutoff = props.get_float("cutoff_angle", 20.0)?;
-                let beam = props.get_float("beam_width", cutoff * 0.75)?;
-                if !(cutoff > 0.0 && cutoff <= 180.0) {
-                    return Err(props.invalid("cutoff_angle", format!("must lie in (0, 180] degrees, not {cutoff}")));
-                }
-                if !(beam > 0.0 && beam <= cutoff) {
-                    return Err(props.invalid("beam_width", format!("must lie in (0, cutoff_angle], not {beam}")));
-                }
-                let m = props.get_transform("to_world")?;
-                let to_world =
-                    rigid(&m).ok_or_else(|| props.error("to_world", "a spot light's to_world must be rigid"))?;
-                Light::Spot {
-                    to_local: to_world.inverse(),
-                    to_world,
-                    intensity,
-                    cutoff: cutoff.to_radians(),
-                    beam_width: beam.to_radians(),
-                }
-            }
-            "constant" => Light::Constant { radiance: props.get_color("radiance", Rgb::ONE, SpectrumUse::Emission)? },
-            "directional" => {
-                let irradiance = props.get_color("irradiance", Rgb::ONE, SpectrumUse::Emission)?;
-                if props.has("direction") && props.has("to_world") {
-                    return Err(props.error("direction", "give either 'direction' or 'to_world', not both"));
-                }
-                // Along the local +z of to_world (Mitsuba 3), or the given direction.
-                let d = if props.has("direction") {
-                    props.get_vector("direction", Vec3::Z)?
-                } else {
-                    props.get_transform("to_world")?.transform_vector3(Vec3::Z)
-                };
-                let len = d.length();
-                if !(len > 0.0 && len.is_finite()) {
-                    return Err(props.invalid(
-                        if props.has("direction") { "direction" } else { "to_world" },
-                        "the light's direction must be a finite, non-zero vector",
-                    ));
-                }
-                Light::Directional(Directional { d: d / len, irradiance })
-            }
-            "envmap" => Light::EnvMap(Arc::new(envmap(props, e)?)),
-            _ => return Err(unsupported(e)),
-        };
-        props.finish()?;
+        if props.plugin == "area" {
+            return Err(SceneError::new(
+                &e.loc,
+                "an 'area' emitter must be attached to a shape (inside it, or by <ref>)",
+            ));
+        }
+        let light = Light::from_props(props)?;
         self.lights.push(light);
         Ok(())
     }
-}
-
-/// `envmap`: the image, its `scale` and a rotation `to_world`.
-fn envmap(props: &Props, e: &Element) -> SceneResult<EnvMap> {
-    let filename = props.get_string("filename", "")?;
-    if filename.is_empty() {
-        return Err(SceneError::new(&e.loc, "emitter 'envmap' needs the string 'filename'"));
-    }
-    let scale = props.get_float("scale", 1.0)?;
-    if !(scale >= 0.0 && scale.is_finite()) {
-        return Err(props.invalid("scale", format!("must be finite and non-negative, not {scale}")));
-    }
-    let m = props.get_transform("to_world")?;
-    let r = Mat3::from_mat4(m);
-    // Directions only: the translation does not matter, a scale or shear would.
-    if !((r.transpose() * r - Mat3::IDENTITY).abs().to_cols_array().iter().all(|&x| x < 1e-3)) {
-        return Err(props.error("to_world", "an environment map's to_world must be a rotation"));
-    }
-    let (w, h, pixels) = crate::texture::read_image(&e.dir.join(&filename), false)
-        .map_err(|err| props.error("filename", format!("{filename}: {err}")))?;
-    EnvMap::new(w, h, &pixels, scale, r).map_err(|msg| props.error("filename", format!("{filename}: {msg}")))
 }
 
 fn set_once<T>(slot: &mut Option<T>, v: T, e: &Element, what: &str) -> SceneResult<()> {
@@ -497,23 +334,6 @@ fn set_once<T>(slot: &mut Option<T>, v: T, e: &Element, what: &str) -> SceneResu
     }
     *slot = Some(v);
     Ok(())
-}
-
-/// Decomposes translate · rotate · uniform scale applied to a sphere.
-fn sphere_in_world(m: &Mat4, c: Vec3, r: f32) -> Option<(Vec3, f32)> {
-    let cols = [m.x_axis.truncate(), m.y_axis.truncate(), m.z_axis.truncate()];
-    let s = cols[0].length();
-    let uniform = cols.iter().all(|a| (a.length() - s).abs() <= 1e-4 * s)
-        && cols[0].dot(cols[1]).abs() <= 1e-4 * s * s
-        && cols[1].dot(cols[2]).abs() <= 1e-4 * s * s
-        && cols[0].dot(cols[2]).abs() <= 1e-4 * s * s;
-    uniform.then(|| (m.transform_point3(c), r * s))
-}
-
-/// The transform if it is rigid (rotation + translation), normalised.
-fn rigid(m: &Mat4) -> Option<Mat4> {
-    let (scale, rot, t) = m.to_scale_rotation_translation();
-    ((scale - Vec3::ONE).abs().max_element() < 1e-3 && rot.is_finite()).then(|| Mat4::from_rotation_translation(rot, t))
 }
 
 fn default_sensor(loc: &Location) -> SceneResult<(Camera, FilmSettings, u32, u64)> {

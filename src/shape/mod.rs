@@ -3,12 +3,63 @@
 //! are found by its tests and fuzz targets without touching the disk, and every mesh is
 //! checked by [`validate`] before it reaches the scene.
 
+mod analytic;
 pub mod obj;
 pub mod ply;
 pub mod serialized;
 
-use crate::geometry::TriangleMesh;
-use crate::math::{Vec2, Vec3};
+use crate::geometry::{ShapeKind, TriangleMesh};
+use crate::math::{Mat4, Vec2, Vec3};
+use crate::props::{Props, SceneResult};
+use std::path::Path;
+
+/// Builds the shape that `props` names, in world space (its `to_world` applied). Every mesh
+/// shape takes `to_world`; the files also `filename` and `face_normals`, OBJ
+/// `flip_tex_coords`, `serialized` its `shape_index`.
+pub fn from_props(props: &Props) -> SceneResult<ShapeKind> {
+    let to_world = props.get_transform("to_world")?;
+    match props.plugin.as_str() {
+        "obj" | "ply" | "serialized" => mesh_file(props, &to_world),
+        "rectangle" | "cube" => {
+            let mut m = if props.plugin == "cube" { cube() } else { rectangle() };
+            m.transform(&to_world);
+            Ok(ShapeKind::Mesh(m))
+        }
+        "sphere" => analytic::sphere(props, &to_world),
+        "cylinder" => analytic::cylinder(props, &to_world),
+        "disk" => Ok(analytic::disk(&to_world)),
+        _ => Err(props.unsupported()),
+    }
+}
+
+/// A mesh read from its file, with normals as the shape asks, in world space.
+fn mesh_file(props: &Props, to_world: &Mat4) -> SceneResult<ShapeKind> {
+    let filename = props.get_string("filename", "")?;
+    if filename.is_empty() {
+        return Err(props.error("filename", format!("shape '{}' needs the string 'filename'", props.plugin)));
+    }
+    let face_normals = props.get_bool("face_normals", false)?;
+    let path = props.loc.file.parent().unwrap_or(Path::new(".")).join(&filename);
+    let read = match props.plugin.as_str() {
+        "obj" => obj::read_obj(&path, props.get_bool("flip_tex_coords", true)?).map(|m| (m, false)),
+        "ply" => ply::read_ply(&path).map(|m| (m, false)),
+        _ => {
+            let index = props.get_int("shape_index", 0)?;
+            let index = usize::try_from(index)
+                .map_err(|_| props.invalid("shape_index", format!("must be 0 or more, not {index}")))?;
+            serialized::read_serialized(&path, index).map(|s| (s.mesh, s.face_normals))
+        }
+    };
+    let (mut m, file_face_normals) = read.map_err(|msg| props.error("filename", format!("{filename}: {msg}")))?;
+    if face_normals || file_face_normals {
+        m.normals.clear();
+    } else if m.normals.is_empty() {
+        m.recompute_vertex_normals();
+    }
+    m.transform(to_world);
+    validate(&m).map_err(|msg| props.error("to_world", format!("{filename}: {msg}")))?;
+    Ok(ShapeKind::Mesh(m))
+}
 
 /// Rejects meshes with non-finite data or out-of-range indices.
 pub fn validate(mesh: &TriangleMesh) -> Result<(), String> {
