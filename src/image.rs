@@ -62,8 +62,8 @@ impl Image {
         match extension(path).as_str() {
             "exr" => self.write_exr(path, format),
             "pfm" => self.write_pfm(path),
-            "png" => self.write_png(path),
-            other => bail!("{}: unknown image type '{other}' (use .exr, .pfm or .png)", path.display()),
+            "png" | "jpg" | "jpeg" => self.write_ldr(path, Tonemap::SRGB),
+            other => bail!("{}: unknown image type '{other}' (use .exr, .pfm, .png or .jpg)", path.display()),
         }
         .with_context(|| format!("writing {}", path.display()))
     }
@@ -100,15 +100,56 @@ impl Image {
         Ok(())
     }
 
-    fn write_png(&self, path: &Path) -> Result<()> {
+    /// Writes 8-bit PNG or JPEG (by the extension) through `tonemap`.
+    pub fn write_ldr(&self, path: &Path, tonemap: Tonemap) -> Result<()> {
         let mut buf = Vec::with_capacity(self.data.len() * 3);
         for p in &self.data {
             for c in p.to_array() {
-                buf.push((linear_to_srgb(c) * 255.0 + 0.5) as u8);
+                buf.push((tonemap.apply(c) * 255.0 + 0.5) as u8);
             }
         }
-        image::save_buffer(path, &buf, self.width, self.height, image::ExtendedColorType::Rgb8)?;
+        match extension(path).as_str() {
+            "png" => image::save_buffer(path, &buf, self.width, self.height, image::ExtendedColorType::Rgb8)?,
+            "jpg" | "jpeg" => {
+                let file = std::io::BufWriter::new(std::fs::File::create(path)?);
+                image::codecs::jpeg::JpegEncoder::new_with_quality(file, 95).encode(
+                    &buf,
+                    self.width,
+                    self.height,
+                    image::ExtendedColorType::Rgb8,
+                )?;
+            }
+            other => bail!("{}: '{other}' is not an 8-bit image type (use .png or .jpg)", path.display()),
+        }
         Ok(())
+    }
+}
+
+/// How linear values become 8-bit ones: scaled by 2^exposure, then the sRGB curve or a power
+/// 1/γ, clamped to [0, 1] (Mitsuba 0.6's `ldrfilm` with `tonemap_method` "gamma").
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tonemap {
+    /// γ, or `None` for the sRGB curve.
+    pub gamma: Option<f32>,
+    /// Exposure in stops.
+    pub exposure: f32,
+}
+
+impl Tonemap {
+    /// The sRGB curve at exposure 0 (what PNG output uses unless a film says otherwise).
+    pub const SRGB: Tonemap = Tonemap { gamma: None, exposure: 0.0 };
+
+    /// The display value in [0, 1] of a linear value.
+    #[must_use]
+    pub fn apply(self, c: f32) -> f32 {
+        let c = c * self.exposure.exp2();
+        match self.gamma {
+            None => linear_to_srgb(c),
+            Some(g) => {
+                let c = if c.is_nan() { 0.0 } else { c.clamp(0.0, 1.0) };
+                c.powf(1.0 / g)
+            }
+        }
     }
 }
 
@@ -126,15 +167,28 @@ fn extension(path: &Path) -> String {
 /// The most pixels foton reads from one image (2²⁶, 768 MiB as RGB floats).
 pub const MAX_READ_PIXELS: usize = 1 << 26;
 
+/// Checks an image header's size before a decoder allocates for it: at most
+/// [`MAX_READ_PIXELS`], and no more than a file of `file_bytes` could hold. (Deflate, JPEG's
+/// entropy coding and EXR's compressions all stay well under 1024 pixels per byte, so a header
+/// claiming more is a lie, or a file cut short.)
+pub fn declared_size_fits(w: u64, h: u64, file_bytes: usize) -> Result<(), String> {
+    let n = w.saturating_mul(h);
+    if n > MAX_READ_PIXELS as u64 {
+        return Err(format!("{w} × {h} pixels is more than the {MAX_READ_PIXELS} foton reads"));
+    }
+    if n > 1024 * file_bytes as u64 + (1 << 20) {
+        return Err(format!("the header declares {w} × {h} pixels, more than a file of {file_bytes} bytes can hold"));
+    }
+    Ok(())
+}
+
 fn decode_exr(bytes: &[u8]) -> Result<Image> {
     use exr::prelude::{ReadChannels, ReadLayers, read};
     // The header first: a file that declares an absurd size is refused before any allocation.
     let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false)?;
     for h in &meta.headers {
         let (w, h) = (h.layer_size.width(), h.layer_size.height());
-        if w.checked_mul(h).is_none_or(|n| n > MAX_READ_PIXELS) {
-            bail!("{w} × {h} pixels is more than the {MAX_READ_PIXELS} foton reads");
-        }
+        declared_size_fits(w as u64, h as u64, bytes.len()).map_err(anyhow::Error::msg)?;
     }
     let img = read()
         .no_deep_data()

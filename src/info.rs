@@ -4,7 +4,7 @@
 //! ```text
 //! $ foton info scenes/cornell-box.xml
 //! scene       scenes/cornell-box.xml
-//! film        256 × 256, box filter, EXR float32; 64 spp, seed 0
+//! film        256 × 256, box filter, EXR float32; 64 spp, seed 0, ldsampler
 //! camera      perspective at (0, 1, 3.9)
 //! integrator  path (max_depth = 16, rr_depth = 5)
 //! shapes      8, 12 triangles
@@ -95,18 +95,23 @@ impl fmt::Display for SceneInfo<'_> {
             Filter::Tent { radius } => format!("tent filter (radius {radius})"),
             Filter::Gaussian { stddev } => format!("Gaussian filter (stddev {stddev})"),
         };
-        let format = match film.component_format {
-            ComponentFormat::Float16 => "float16",
-            ComponentFormat::Float32 => "float32",
+        let format = match (film.ldr, film.component_format) {
+            (Some(t), _) => match t.gamma {
+                None => format!("8-bit sRGB, exposure {}", num(t.exposure)),
+                Some(g) => format!("8-bit gamma {}, exposure {}", num(g), num(t.exposure)),
+            },
+            (None, ComponentFormat::Float16) => "float16".into(),
+            (None, ComponentFormat::Float32) => "float32".into(),
         };
         writeln!(
             f,
-            "film        {} × {}, {filter}, {} {format}; {} spp, seed {}",
+            "film        {} × {}, {filter}, {} {format}; {} spp, seed {}, {}",
             film.width,
             film.height,
             film.file_extension.to_uppercase(),
             scene.spp,
-            scene.seed
+            scene.seed,
+            scene.pixel_sampler.name()
         )?;
         writeln!(f, "camera      perspective at {}", triple(scene.camera.origin))?;
         let mut line = format!("integrator  {}", props.plugin);

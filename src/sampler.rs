@@ -5,19 +5,169 @@
 //! (seed, photon) triple picks its own stream by hashing the triple into the initial state and
 //! the increment.
 //!
-//! One difference from Mitsuba's `independent`: the position of a sample inside its pixel
-//! follows a randomly shifted Sobol (0,2)-sequence (see `integrator::render`), which is still
-//! unbiased and makes the edges of bright emitters far less noisy; every other dimension is
-//! independent.
+//! The sensor's `<sampler>` chooses where a sample falls inside its pixel ([`PixelSampler`]);
+//! every other dimension (lights, BSDFs, roulette) takes independent numbers from PCG32 with
+//! every sampler. Each position is uniform over the pixel on its own, so every sampler gives
+//! an unbiased image; they differ in how evenly a pixel's samples cover it.
 //!
 //! ```xml
-//! <sampler type="independent">
+//! <sampler type="ldsampler">                     <!-- or independent, stratified, sobol, halton -->
 //!     <integer name="sample_count" value="64"/>  <!-- default 4; --spp overrides -->
 //!     <integer name="seed" value="0"/>           <!-- default 0; --seed overrides -->
 //! </sampler>
 //! ```
 
 use glam::Vec2;
+
+/// Where the samples of a pixel fall in it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PixelSampler {
+    /// `independent`: uniform, independent positions (Mitsuba's `independent`).
+    Independent,
+    /// `stratified`: the pixel cut into k × k strata, k = ⌊√spp⌋; each round of k² samples
+    /// visits every stratum once, in a random order per pixel and round, at a uniform point
+    /// within it (Mitsuba's `stratified`, which rounds the sample count up to a square).
+    Stratified,
+    /// `ldsampler` and Mitsuba 0.6's `sobol`: the first two dimensions of the Sobol sequence,
+    /// a (0,2)-sequence (every prefix of 2^m points puts one point in each of 2^m equal boxes
+    /// of any shape 2^a × 2^b), with a random digital shift (XOR) per pixel. Mitsuba's samplers
+    /// of these names also draw the other dimensions from such sequences; foton's do not.
+    LowDiscrepancy,
+    /// `halton` (Mitsuba 0.6): the Halton points in bases 2 and 3, shifted by a random
+    /// toroidal offset per pixel (Mitsuba 0.6 enumerates one sequence over the whole film).
+    Halton,
+}
+
+impl PixelSampler {
+    /// The sampler that a `<sampler type="…">` names.
+    #[must_use]
+    pub fn from_name(name: &str) -> Option<PixelSampler> {
+        Some(match name {
+            "independent" => PixelSampler::Independent,
+            "stratified" => PixelSampler::Stratified,
+            "ldsampler" | "sobol" => PixelSampler::LowDiscrepancy,
+            "halton" => PixelSampler::Halton,
+            _ => return None,
+        })
+    }
+
+    /// The name scene files use (`ldsampler` for `sobol` too).
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            PixelSampler::Independent => "independent",
+            PixelSampler::Stratified => "stratified",
+            PixelSampler::LowDiscrepancy => "ldsampler",
+            PixelSampler::Halton => "halton",
+        }
+    }
+
+    /// The position in [0, 1)² of sample `s` of `spp` in pixel `pixel`, for the render's `seed`.
+    #[must_use]
+    pub fn position(self, seed: u64, pixel: u64, s: u32, spp: u32) -> Vec2 {
+        let key = mix64(seed ^ mix64(pixel ^ JITTER_KEY));
+        match self {
+            PixelSampler::Independent => {
+                // Its own stream, apart from the sample's other dimensions.
+                let mut r = Sampler::new(key, pixel, u64::from(s));
+                r.next_2d()
+            }
+            PixelSampler::Stratified => {
+                let k = (f64::from(spp.max(1)).sqrt().floor() as u32).max(1);
+                let m = k * k;
+                let (round, j) = (s / m, s % m);
+                let mut r = Sampler::new(key, pixel, u64::from(round) << 32 | u64::from(j));
+                let stratum = permute(j, m, mix64(key ^ u64::from(round)) as u32);
+                let u = r.next_2d();
+                Vec2::new(((stratum % k) as f32 + u.x) / k as f32, ((stratum / k) as f32 + u.y) / k as f32)
+                    .min(Vec2::splat(ONE_MINUS_EPSILON))
+            }
+            PixelSampler::LowDiscrepancy => {
+                let (x, y) = sobol(s);
+                Vec2::new(to_unit(x ^ key as u32), to_unit(y ^ (key >> 32) as u32))
+            }
+            PixelSampler::Halton => {
+                // Cranley–Patterson rotation of (Φ₂(s), Φ₃(s)) by 24 random bits per axis.
+                let shift = Vec2::new(to_unit(key as u32), to_unit((key >> 32) as u32));
+                let h = Vec2::new(radical_inverse(s, 2), radical_inverse(s, 3)) + shift;
+                (h - h.floor()).min(Vec2::splat(ONE_MINUS_EPSILON))
+            }
+        }
+    }
+}
+
+/// The largest f32 below 1.
+const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
+
+/// Mixed into the pixel index for the pixel's random key.
+pub(crate) const JITTER_KEY: u64 = 0x005e_ed0f_b1e5;
+
+/// A uniform number in [0, 1) from the top 24 of 32 random bits.
+#[inline]
+pub(crate) fn to_unit(b: u32) -> f32 {
+    (b >> 8) as f32 * (1.0 / 16_777_216.0)
+}
+
+/// Point `s` of the first two dimensions of the Sobol sequence, as 32-bit fractions.
+pub(crate) fn sobol(s: u32) -> (u32, u32) {
+    // Dimension 1: van der Corput (bit reversal); dimension 2: Sobol's matrix v_{k+1} = v_k ^ (v_k >> 1).
+    let x = s.reverse_bits();
+    let (mut y, mut v, mut i) = (0u32, 1u32 << 31, s);
+    while i != 0 {
+        if i & 1 != 0 {
+            y ^= v;
+        }
+        i >>= 1;
+        v ^= v >> 1;
+    }
+    (x, y)
+}
+
+/// The radical inverse Φ_b(s): the digits of s in base b mirrored about the point.
+fn radical_inverse(mut s: u32, base: u32) -> f32 {
+    let (mut inv, mut f) = (0.0f64, 1.0 / f64::from(base));
+    while s > 0 {
+        inv += f64::from(s % base) * f;
+        s /= base;
+        f /= f64::from(base);
+    }
+    inv as f32
+}
+
+/// Element `i` of a pseudo-random permutation of 0..l chosen by `p` (Kensler 2013,
+/// "Correlated Multi-Jittered Sampling"): an invertible hash on the smallest power-of-two
+/// domain holding l, applied again while the result falls outside 0..l (cycle walking).
+fn permute(mut i: u32, l: u32, p: u32) -> u32 {
+    if l <= 1 {
+        return 0;
+    }
+    let w = u32::MAX >> (l - 1).leading_zeros();
+    loop {
+        // Each step is a bijection of the masked domain: xor with a constant, multiplication
+        // by an odd constant, and xor-shifts of the masked value to the right.
+        i ^= p;
+        i = i.wrapping_mul(0xe170_893d);
+        i ^= p >> 16;
+        i ^= (i & w) >> 4;
+        i ^= p >> 8;
+        i = i.wrapping_mul(0x0929_eb3f);
+        i ^= p >> 23;
+        i ^= (i & w) >> 1;
+        i = i.wrapping_mul(1 | p >> 27);
+        i = i.wrapping_mul(0x6935_fa69);
+        i ^= (i & w) >> 11;
+        i = i.wrapping_mul(0x74dc_b303);
+        i ^= (i & w) >> 2;
+        i = i.wrapping_mul(0x9e50_1cc3);
+        i ^= (i & w) >> 2;
+        i = i.wrapping_mul(0xc860_a3df);
+        i &= w;
+        i ^= i >> 5;
+        if i < l {
+            return (i + p) % l;
+        }
+    }
+}
 
 /// The `independent` sampler: uniform, independent random numbers for each dimension.
 #[derive(Clone, Debug)]
@@ -88,6 +238,79 @@ impl Sampler {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn permute_is_a_permutation() {
+        for l in [1u32, 2, 3, 7, 16, 25, 100, 1000] {
+            for p in [0u32, 1, 0xdead_beef, 12345] {
+                let mut seen = vec![false; l as usize];
+                for i in 0..l {
+                    let j = permute(i, l, p);
+                    assert!(j < l && !seen[j as usize], "l {l} p {p}: {i} → {j}");
+                    seen[j as usize] = true;
+                }
+            }
+        }
+    }
+
+    /// χ² p-value of `n` counts against equal expected counts over `bins` bins (normal
+    /// approximation of the χ² tail, good for hundreds of degrees of freedom).
+    fn uniform_p(counts: &[u32]) -> f64 {
+        let n: u32 = counts.iter().sum();
+        let e = f64::from(n) / counts.len() as f64;
+        let chi2: f64 = counts.iter().map(|&c| (f64::from(c) - e).powi(2) / e).sum();
+        let k = (counts.len() - 1) as f64;
+        // Wilson–Hilferty: (χ²/k)^(1/3) is nearly normal with mean 1 − 2/(9k), variance 2/(9k).
+        let z = ((chi2 / k).cbrt() - (1.0 - 2.0 / (9.0 * k))) / (2.0 / (9.0 * k)).sqrt();
+        0.5 * libm_erfc(z / std::f64::consts::SQRT_2)
+    }
+
+    fn libm_erfc(x: f64) -> f64 {
+        1.0 - f64::from(crate::math::special::erf(x as f32))
+    }
+
+    #[test]
+    fn every_sampler_is_uniform_over_the_pixel_and_stays_in_it() {
+        // Each sample on its own is uniform over the pixel: positions of sample s (for every
+        // s of 16) over 4096 pixels, in 16 × 16 bins; the Bonferroni bound makes the whole
+        // test fail by chance with probability 10⁻³.
+        let spp = 16;
+        for sampler in
+            [PixelSampler::Independent, PixelSampler::Stratified, PixelSampler::LowDiscrepancy, PixelSampler::Halton]
+        {
+            for s in 0..spp {
+                let mut counts = vec![0u32; 256];
+                for pixel in 0..4096u64 {
+                    let p = sampler.position(7, pixel, s, spp);
+                    assert!((0.0..1.0).contains(&p.x) && (0.0..1.0).contains(&p.y), "{sampler:?}: {p}");
+                    counts[(p.y * 16.0) as usize * 16 + (p.x * 16.0) as usize] += 1;
+                }
+                let p = uniform_p(&counts);
+                assert!(p > 1e-3 / f64::from(4 * spp), "{sampler:?} sample {s}: χ² p = {p}");
+            }
+        }
+    }
+
+    #[test]
+    fn stratified_and_low_discrepancy_cover_the_pixel_evenly() {
+        // 16 samples of one pixel: one in each of the 4 × 4 strata (stratified, and the
+        // (0,2)-sequence's prefix of 16); independent positions leave strata empty.
+        let empty = |sampler: PixelSampler, pixel: u64| {
+            let mut hit = [false; 16];
+            for s in 0..16 {
+                let p = sampler.position(3, pixel, s, 16);
+                hit[(p.y * 4.0) as usize * 4 + (p.x * 4.0) as usize] = true;
+            }
+            hit.iter().filter(|h| !**h).count()
+        };
+        for pixel in 0..100 {
+            assert_eq!(empty(PixelSampler::Stratified, pixel), 0);
+            assert_eq!(empty(PixelSampler::LowDiscrepancy, pixel), 0);
+        }
+        let empty_independent: usize = (0..100).map(|p| empty(PixelSampler::Independent, p)).sum();
+        // E = 100 · 16 · (15/16)¹⁶ ≈ 570.
+        assert!(empty_independent > 400, "{empty_independent}");
+    }
 
     #[test]
     fn streams_are_reproducible_and_distinct() {

@@ -5,8 +5,9 @@ use crate::bsdf::Bsdf;
 use crate::camera::Camera;
 use crate::film::Filter;
 use crate::geometry::{Aabb, Accel, Ray, Shape, SurfaceInteraction};
-use crate::image::ComponentFormat;
+use crate::image::{ComponentFormat, Tonemap};
 use crate::light::Light;
+use crate::sampler::PixelSampler;
 use std::borrow::Cow;
 
 /// What the film says about the output image.
@@ -20,8 +21,10 @@ pub struct FilmSettings {
     pub filter: Filter,
     /// Precision of EXR output.
     pub component_format: ComponentFormat,
-    /// Default output extension ("exr" or "pfm").
+    /// Default output extension ("exr", "pfm"; "png" or "jpg" for an `ldrfilm`).
     pub file_extension: &'static str,
+    /// An `ldrfilm`'s tone mapping for its 8-bit output (`None`: `hdrfilm`).
+    pub ldr: Option<Tonemap>,
 }
 
 /// A renderable scene.
@@ -45,24 +48,24 @@ pub struct Scene {
     pub spp: u32,
     /// Sampler seed the scene asks for.
     pub seed: u64,
+    /// Where samples fall in their pixels.
+    pub pixel_sampler: PixelSampler,
 }
 
 impl Scene {
     /// Assembles a scene and builds its BVH.
     #[must_use]
-    #[allow(clippy::too_many_arguments)]
     pub fn new(
         shapes: Vec<Shape>,
         bsdfs: Vec<Bsdf>,
         lights: Vec<Light>,
         camera: Camera,
         film: FilmSettings,
-        spp: u32,
-        seed: u64,
+        (spp, seed, pixel_sampler): (u32, u64, PixelSampler),
     ) -> Scene {
         let accel = Accel::build(&shapes);
         let environment = lights.iter().position(Light::is_environment).map(|i| i as u32);
-        Scene { shapes, bsdfs, lights, environment, accel, camera, film, spp, seed }
+        Scene { shapes, bsdfs, lights, environment, accel, camera, film, spp, seed, pixel_sampler }
     }
 
     /// Bounds of all geometry.

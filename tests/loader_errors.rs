@@ -268,7 +268,7 @@ fn public_scenes_with_unsupported_features_are_refused_clearly() {
             "unknown integrator 'path_guiding_integrator' (foton has: path, photonmapper; `--integrator NAME` \
              renders the scene with one of them)",
         ),
-        ("bitterli-cornell-box/scene_v0.6.xml", "sampler plugin 'sobol' is not supported"),
+        ("bitterli-cornell-box/scene_v0.6.xml", "unused parameter 'strict_normals' (boolean) in integrator 'path'"),
     ];
     for (file, expect) in cases {
         let d = HashMap::new();
@@ -332,4 +332,63 @@ fn includes_that_multiply_are_refused() {
     let refs: Vec<(&str, &str)> = files.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
     let e = error_of(&refs, &[]);
     assert!(e.contains("the scene has more than 2097152 elements"), "{e}");
+}
+
+#[test]
+fn ldrfilm_tone_maps_its_8_bit_output() {
+    let film = |params: &str| {
+        format!(
+            r#"<scene version="0.6.0"><sensor type="perspective"><float name="fov" value="40"/><film type="ldrfilm">
+            <integer name="width" value="4"/><integer name="height" value="2"/>{params}</film></sensor></scene>"#
+        )
+    };
+    let loaded = load_files(
+        &[("scene.xml", &film(r#"<float name="gamma" value="2.2"/><float name="exposure" value="1"/>"#))],
+        &[],
+    );
+    let t = loaded.scene.film.ldr.expect("an ldrfilm");
+    assert_eq!(loaded.scene.film.file_extension, "png");
+    // 2^1 · 0.25 = 0.5, then 0.5^(1/2.2).
+    assert!((t.apply(0.25) - 0.5f32.powf(1.0 / 2.2)).abs() < 1e-6);
+    let srgb = load_files(&[("scene.xml", &film(r#"<string name="fileFormat" value="jpeg"/>"#))], &[]);
+    assert_eq!(srgb.scene.film.file_extension, "jpg");
+    assert_eq!(srgb.scene.film.ldr.unwrap().apply(0.5), foton::image::linear_to_srgb(0.5));
+    for (params, want) in [
+        (r#"<string name="tonemapMethod" value="reinhard"/>"#, "tonemap_method 'reinhard' is not supported"),
+        (r#"<boolean name="banner" value="true"/>"#, "'banner' is not drawn by foton (set it to false)"),
+        (r#"<float name="gamma" value="0"/>"#, "must be positive or −1 (sRGB), not 0"),
+        (r#"<string name="fileFormat" value="tga"/>"#, "unsupported file_format 'tga'"),
+    ] {
+        let e = error_of(&[("scene.xml", &film(params))], &[]);
+        assert!(e.contains(want), "{params}: {e}");
+    }
+}
+
+#[test]
+fn samplers_by_name() {
+    let scene = |ty: &str| {
+        format!(
+            r#"<scene version="3.0.0"><sensor type="perspective"><float name="fov" value="40"/><sampler type="{ty}"><integer name="sample_count" value="9"/></sampler></sensor></scene>"#
+        )
+    };
+    for (ty, name) in [
+        ("independent", "independent"),
+        ("stratified", "stratified"),
+        ("ldsampler", "ldsampler"),
+        ("sobol", "ldsampler"),
+        ("halton", "halton"),
+    ] {
+        let loaded = load_files(&[("scene.xml", &scene(ty))], &[]);
+        assert_eq!((loaded.scene.pixel_sampler.name(), loaded.scene.spp), (name, 9), "{ty}");
+    }
+    let none = load_files(
+        &[(
+            "scene.xml",
+            r#"<scene version="3.0.0"><sensor type="perspective"><float name="fov" value="40"/></sensor></scene>"#,
+        )],
+        &[],
+    );
+    assert_eq!(none.scene.pixel_sampler.name(), "independent", "Mitsuba's default");
+    let e = error_of(&[("scene.xml", &scene("multijitter"))], &[]);
+    assert_eq!(e, "scene.xml:1:81: sampler plugin 'multijitter' is not supported");
 }

@@ -41,6 +41,27 @@ fn cornell_diffuse_matches_mitsuba() {
 }
 
 #[test]
+fn every_sampler_matches_mitsuba_on_cornell_diffuse() {
+    // The samplers move only the positions within pixels, each uniform on its own: every one
+    // must give the reference's image (the scene's own, `ldsampler`, is judged above). Here
+    // the means and the excess MSE judge it: the block checks model the reference's noise in
+    // a block as proportional to foton's there, which holds for like samplers only, and
+    // stratified positions remove the noise at the light's edge that the reference (Mitsuba's
+    // `independent`) keeps.
+    let dir = test_scene("cornell-diffuse");
+    let xml = std::fs::read_to_string(dir.join("scene.xml")).unwrap();
+    let allowance = Allowance { blocks: f64::INFINITY, block_mse: f64::INFINITY, ..Allowance::default() };
+    for sampler in ["independent", "stratified", "sobol", "halton"] {
+        let text = xml.replace(r#"<sampler type="ldsampler">"#, &format!(r#"<sampler type="{sampler}">"#));
+        assert_ne!(text, xml);
+        let loaded = foton::mitsuba::load_str(&text, "scene.xml", &Default::default()).unwrap();
+        let (f1, f2) = (render(&loaded, 32, 1), render(&loaded, 32, 2));
+        let judge = Judge::new(&f1, &f2, reference(&dir), ref_rmse_between_halves(&dir), 16, allowance);
+        judge.assert_passes_and_rejects(&format!("cornell-diffuse with {sampler}"), &f1, &STANDARD_FAULTS);
+    }
+}
+
+#[test]
 fn cornell_spheres_matches_mitsuba() {
     // At 32 spp the caustic's rare bright samples leave the block χ² at 1.29 (bound 1.26): its
     // blocks' variance, estimated from their own pixels, misses samples that are yet to come.

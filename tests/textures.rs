@@ -116,12 +116,13 @@ fn broken_images_and_misplaced_textures_are_refused_by_place() {
     huge[29..33].copy_from_slice(&crc.sum().to_be_bytes());
     std::fs::write(d.join("huge.png"), &huge).unwrap();
     std::fs::write(d.join("noise.jpg"), b"\xff\xd8\xff\xe0 not really a jpeg").unwrap();
-    // A JPEG whose frame header (SOF0: FF C0, length, precision, height, width) claims 60 000².
+    // A JPEG whose frame header (SOF0: FF C0, length, precision, height, width) claims 8000²,
+    // fewer pixels than foton's limit but far more than its few hundred bytes could hold.
     img.save(d.join("ok.jpg")).unwrap();
     let mut liar = std::fs::read(d.join("ok.jpg")).unwrap();
     let sof = liar.windows(2).position(|w| w == [0xff, 0xc0]).expect("a baseline JPEG");
-    liar[sof + 5..sof + 7].copy_from_slice(&60_000u16.to_be_bytes());
-    liar[sof + 7..sof + 9].copy_from_slice(&60_000u16.to_be_bytes());
+    liar[sof + 5..sof + 7].copy_from_slice(&8000u16.to_be_bytes());
+    liar[sof + 7..sof + 9].copy_from_slice(&8000u16.to_be_bytes());
     std::fs::write(d.join("liar.jpg"), &liar).unwrap();
     let bitmap = |f: &str| {
         format!(r#"<texture type="bitmap" name="reflectance"><string name="filename" value="{f}"/></texture>"#)
@@ -130,8 +131,11 @@ fn broken_images_and_misplaced_textures_are_refused_by_place() {
         let e = scene_with(&d, &bitmap(file)).err().unwrap_or_else(|| panic!("{file} loaded"));
         eprintln!("{file}: {e}");
         assert!(e.contains("scene.xml:2:") && e.contains(file) && !e.contains('\n'), "{file}: {e}");
-        if file == "huge.png" || file == "liar.jpg" {
-            assert!(e.contains("more than a file of"), "{file}: {e}");
+        if file == "huge.png" {
+            assert!(e.contains("100000 × 100000 pixels is more than the 67108864 foton reads"), "{file}: {e}");
+        }
+        if file == "liar.jpg" {
+            assert!(e.contains("declares 8000 × 8000 pixels, more than a file of"), "{file}: {e}");
         }
     }
     // A texture where the plugin takes none, and one without the parameter's name.

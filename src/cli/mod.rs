@@ -208,14 +208,21 @@ fn render(args: &RenderArgs) -> Result<()> {
     }
     let outputs = if args.output.is_empty() {
         let stem = args.scene.file_stem().map_or("render".into(), |s| s.to_string_lossy().into_owned());
-        vec![PathBuf::from(format!("{stem}.{}", scene.film.file_extension)), PathBuf::from(format!("{stem}.png"))]
+        match scene.film.ldr {
+            // An `ldrfilm` writes its 8-bit file only, as Mitsuba 0.6 does.
+            Some(_) => vec![PathBuf::from(format!("{stem}.{}", scene.film.file_extension))],
+            None => vec![
+                PathBuf::from(format!("{stem}.{}", scene.film.file_extension)),
+                PathBuf::from(format!("{stem}.png")),
+            ],
+        }
     } else {
         args.output.clone()
     };
     for o in &outputs {
         let ext = o.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
-        if !["exr", "pfm", "png"].contains(&ext.as_str()) {
-            bail!("{}: unknown image type '{ext}' (use .exr, .pfm or .png)", o.display());
+        if !["exr", "pfm", "png", "jpg", "jpeg"].contains(&ext.as_str()) {
+            bail!("{}: unknown image type '{ext}' (use .exr, .pfm, .png or .jpg)", o.display());
         }
     }
     let cancel = Arc::new(AtomicBool::new(false));
@@ -264,10 +271,18 @@ fn render(args: &RenderArgs) -> Result<()> {
     let t1 = Instant::now();
     let result = pool.install(|| integrator.render(&scene, &opts));
     let secs = t1.elapsed().as_secs_f64();
+    // 8-bit outputs go through an `ldrfilm`'s tone mapping, where the scene has one.
+    let write = |image: &Image, path: &Path| {
+        let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+        match scene.film.ldr {
+            Some(t) if ["png", "jpg", "jpeg"].contains(&ext.as_str()) => image.write_ldr(path, t),
+            _ => image.write(path, scene.film.component_format),
+        }
+    };
     for o in &outputs {
-        result.image.write(o, scene.film.component_format)?;
+        write(&result.image, o)?;
         for (name, image) in &result.components {
-            image.write(&component_path(o, name), scene.film.component_format)?;
+            write(image, &component_path(o, name))?;
         }
     }
     if args.components && result.components.is_empty() {
@@ -396,9 +411,17 @@ fn parse_param(v: &str) -> Value {
 
 fn info(scene: &Path, defines: &[String]) -> Result<()> {
     let loaded = mitsuba::load(scene, &parse_defines(defines)?)?;
-    println!("scene       {}", scene.display());
-    println!("{}", crate::info::SceneInfo(&loaded));
-    Ok(())
+    print_out(&format!("scene       {}\n{}\n", scene.display(), crate::info::SceneInfo(&loaded)))
+}
+
+/// Writes to stdout; a reader that went away (`foton info … | head`) ends the output quietly.
+fn print_out(text: &str) -> Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),
+        _ => Ok(()),
+    }
 }
 
 fn compare_cmd(image: &Path, reference: &Path) -> Result<()> {
@@ -415,6 +438,5 @@ fn compare_cmd(image: &Path, reference: &Path) -> Result<()> {
             b.height
         )
     })?;
-    println!("rmse {:.6}\nrel_mse {:.6}\nmean_ratio {:.6}", c.rmse, c.rel_mse, c.mean_ratio);
-    Ok(())
+    print_out(&format!("rmse {:.6}\nrel_mse {:.6}\nmean_ratio {:.6}\n", c.rmse, c.rel_mse, c.mean_ratio))
 }

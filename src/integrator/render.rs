@@ -9,7 +9,7 @@ use crate::film::{Block, Film};
 use crate::geometry::Ray;
 use crate::image::Image;
 use crate::math::{Rgb, Vec2};
-use crate::sampler::{Sampler, mix64};
+use crate::sampler::{PixelSampler, Sampler};
 use crate::scene::Scene;
 use rayon::prelude::*;
 use std::io::IsTerminal;
@@ -166,7 +166,7 @@ struct Tile {
 /// The camera ray of `tile.sample` at pixel (x, y), its film position and its sampler.
 fn camera_sample(scene: &Scene, opts: &RenderOptions, tile: &Tile, (x, y): (u32, u32)) -> (Ray, Vec2, Sampler) {
     let pixel = u64::from(y) * u64::from(scene.film.width) + u64::from(x);
-    let pos = Vec2::new(x as f32, y as f32) + pixel_jitter(opts.seed, pixel, tile.sample);
+    let pos = Vec2::new(x as f32, y as f32) + scene.pixel_sampler.position(opts.seed, pixel, tile.sample, opts.spp);
     (scene.camera.ray(pos), pos, Sampler::new(opts.seed, pixel, u64::from(tile.sample)))
 }
 
@@ -193,7 +193,9 @@ fn batch_tile(
     samplers.clear();
     let mut rest = &order[..];
     #[cfg(target_arch = "x86_64")]
-    if let level @ (crate::simd::Level::Avx2 | crate::simd::Level::Avx512) = crate::simd::level() {
+    if let level @ (crate::simd::Level::Avx2 | crate::simd::Level::Avx512) = crate::simd::level()
+        && scene.pixel_sampler == PixelSampler::LowDiscrepancy
+    {
         let mut blocks = order.chunks_exact(16);
         for xy in blocks.by_ref() {
             // SAFETY: the CPU has the level's features.
@@ -252,42 +254,6 @@ fn component_tile(
         }
     }
     bad
-}
-
-/// Where sample `s` falls in its pixel: point s of the first two dimensions of the Sobol
-/// sequence (a (0,2)-sequence: every prefix of 2^m points puts one point in each of 2^m equal
-/// boxes of any shape 2^a × 2^b), with a random digital shift (XOR) per pixel. Each sample is
-/// then uniform over the pixel on its own, so the estimate stays unbiased, while the partial
-/// coverage of a pixel (an emitter's edge) is far less noisy than with independent positions,
-/// for any spp and for a render stopped after any pass.
-fn pixel_jitter(seed: u64, pixel: u64, s: u32) -> Vec2 {
-    let (x, y) = sobol(s);
-    let key = mix64(seed ^ mix64(pixel ^ JITTER_KEY));
-    Vec2::new(to_unit(x ^ key as u32), to_unit(y ^ (key >> 32) as u32))
-}
-
-/// Mixed into the pixel index for [`pixel_jitter`]'s shift.
-const JITTER_KEY: u64 = 0x005e_ed0f_b1e5;
-
-/// A uniform number in [0, 1) from the top 24 of 32 random bits.
-#[inline]
-fn to_unit(b: u32) -> f32 {
-    (b >> 8) as f32 * (1.0 / 16_777_216.0)
-}
-
-/// Point `s` of the first two dimensions of the Sobol sequence, as 32-bit fractions.
-fn sobol(s: u32) -> (u32, u32) {
-    // Dimension 1: van der Corput (bit reversal); dimension 2: Sobol's matrix v_{k+1} = v_k ^ (v_k >> 1).
-    let x = s.reverse_bits();
-    let (mut y, mut v, mut i) = (0u32, 1u32 << 31, s);
-    while i != 0 {
-        if i & 1 != 0 {
-            y ^= v;
-        }
-        i >>= 1;
-        v ^= v >> 1;
-    }
-    (x, y)
 }
 
 /// [`camera_sample`] for 16 pixels at once (`camera_lanes.rs`), compiled for AVX-512 (F and

@@ -7,10 +7,11 @@ use crate::bsdf::{Bsdf, Diffuse};
 use crate::camera::{Camera, FovAxis};
 use crate::film::Filter;
 use crate::geometry::Shape;
-use crate::image::ComponentFormat;
+use crate::image::{ComponentFormat, Tonemap};
 use crate::light::{Area, Light, LightModel};
 use crate::math::Rgb;
 use crate::props::{Location, Object, Props, SceneError, SceneResult};
+use crate::sampler::PixelSampler;
 use crate::scene::{FilmSettings, Scene};
 use crate::shape;
 use crate::texture::Texture;
@@ -86,7 +87,7 @@ struct Builder<'a> {
     /// Area emitters declared at the top level with an id, waiting for a shape to `ref` them.
     pending_area: HashMap<String, &'a Element>,
     default_bsdf: Option<u32>,
-    sensor: Option<(Camera, FilmSettings, u32, u64)>,
+    sensor: Option<(Camera, FilmSettings, Sampling)>,
     integrator: Option<Props>,
 }
 
@@ -143,12 +144,12 @@ pub(super) fn build_scene(root: &Element) -> SceneResult<Loaded> {
     if let Some((id, e)) = b.pending_area.iter().min_by_key(|(_, e)| (e.loc.line, e.loc.col)) {
         return Err(SceneError::new(&e.loc, format!("area emitter '{id}' is not attached to any shape")));
     }
-    let (camera, film, spp, seed) = match b.sensor.take() {
+    let (camera, film, sampling) = match b.sensor.take() {
         Some(s) => s,
         None => default_sensor(&root.loc)?,
     };
     let integrator = b.integrator.take().unwrap_or_else(|| Props::new("integrator", "path", root.loc.clone()));
-    let scene = Scene::new(b.shapes, b.bsdfs, b.lights, camera, film, spp, seed);
+    let scene = Scene::new(b.shapes, b.bsdfs, b.lights, camera, film, sampling);
     if scene.lights.iter().filter(|l| l.is_environment()).count() > 1 {
         return Err(SceneError::new(&root.loc, "foton supports one environment emitter per scene"));
     }
@@ -336,7 +337,7 @@ fn set_once<T>(slot: &mut Option<T>, v: T, e: &Element, what: &str) -> SceneResu
     Ok(())
 }
 
-fn default_sensor(loc: &Location) -> SceneResult<(Camera, FilmSettings, u32, u64)> {
+fn default_sensor(loc: &Location) -> SceneResult<(Camera, FilmSettings, Sampling)> {
     let e = Element {
         tag: "sensor".into(),
         attrs: vec![("type".into(), "perspective".into())],
@@ -347,11 +348,11 @@ fn default_sensor(loc: &Location) -> SceneResult<(Camera, FilmSettings, u32, u64
     build_sensor_with_fov(&e, Some(39.3077))
 }
 
-fn build_sensor(e: &Element) -> SceneResult<(Camera, FilmSettings, u32, u64)> {
+fn build_sensor(e: &Element) -> SceneResult<(Camera, FilmSettings, Sampling)> {
     build_sensor_with_fov(e, None)
 }
 
-fn build_sensor_with_fov(e: &Element, default_fov: Option<f32>) -> SceneResult<(Camera, FilmSettings, u32, u64)> {
+fn build_sensor_with_fov(e: &Element, default_fov: Option<f32>) -> SceneResult<(Camera, FilmSettings, Sampling)> {
     let p = plugin(e)?;
     let props = &p.props;
     if props.plugin != "perspective" {
@@ -377,9 +378,11 @@ fn build_sensor_with_fov(e: &Element, default_fov: Option<f32>) -> SceneResult<(
             filter: Filter::Gaussian { stddev: 0.5 },
             component_format: ComponentFormat::Float32,
             file_extension: "exr",
+            ldr: None,
         },
     };
-    let (spp, seed) = sampler.unwrap_or((4, 0));
+    // Mitsuba's default: `independent` with 4 samples.
+    let sampling = sampler.unwrap_or((4, 0, PixelSampler::Independent));
     let fov = match default_fov {
         Some(f) => f,
         None => props.get_float_required("fov")?,
@@ -411,19 +414,22 @@ fn build_sensor_with_fov(e: &Element, default_fov: Option<f32>) -> SceneResult<(
     let to_world = props.get_transform("to_world")?;
     props.finish()?;
     let camera = Camera::new(to_world, fov, axis, near, far, film.width, film.height);
-    Ok((camera, film, spp, seed))
+    Ok((camera, film, sampling))
 }
 
 /// The largest image side foton accepts, and the largest pixel count.
 const MAX_SIDE: i64 = 1 << 16;
 const MAX_PIXELS: i64 = 1 << 26;
 
+/// `hdrfilm`, and Mitsuba 0.6's `ldrfilm` (8-bit PNG or JPEG through a gamma curve).
 fn build_film(e: &Element) -> SceneResult<FilmSettings> {
     let p = plugin(e)?;
     let props = &p.props;
-    if props.plugin != "hdrfilm" {
-        return Err(unsupported(e));
-    }
+    let ldr = match props.plugin.as_str() {
+        "hdrfilm" => false,
+        "ldrfilm" => true,
+        _ => return Err(unsupported(e)),
+    };
     let width = props.get_int("width", 768)?;
     let height = props.get_int("height", 576)?;
     for (n, v) in [("width", width), ("height", height)] {
@@ -442,19 +448,56 @@ fn build_film(e: &Element) -> SceneResult<FilmSettings> {
             return Err(props.error("pixel_format", format!("pixel_format '{other}' is not supported (only 'rgb')")));
         }
     }
-    let component_format = match props.get_string("component_format", "float32")?.as_str() {
-        "float32" => ComponentFormat::Float32,
-        "float16" => ComponentFormat::Float16,
-        other => {
-            return Err(
-                props.error("component_format", format!("unknown component_format '{other}' (float16, float32)"))
-            );
+    let (component_format, file_extension, tonemap) = if ldr {
+        let ext = match props.get_string("file_format", "png")?.as_str() {
+            "png" => "png",
+            "jpeg" | "jpg" => "jpg",
+            other => return Err(props.error("file_format", format!("unsupported file_format '{other}' (png, jpeg)"))),
+        };
+        match props.get_string("tonemap_method", "gamma")?.as_str() {
+            "gamma" => {}
+            other => {
+                return Err(props.error("tonemap_method", format!("tonemap_method '{other}' is not supported (gamma)")));
+            }
         }
-    };
-    let file_extension = match props.get_string("file_format", "openexr")?.as_str() {
-        "openexr" | "exr" => "exr",
-        "pfm" => "pfm",
-        other => return Err(props.error("file_format", format!("unsupported file_format '{other}' (openexr, pfm)"))),
+        // γ = −1 (the default) is the sRGB curve.
+        let gamma = props.get_float("gamma", -1.0)?;
+        let gamma = if gamma == -1.0 {
+            None
+        } else if gamma > 0.0 && gamma.is_finite() {
+            Some(gamma)
+        } else {
+            return Err(props.invalid("gamma", format!("must be positive or −1 (sRGB), not {gamma}")));
+        };
+        let exposure = props.get_float("exposure", 0.0)?;
+        if !exposure.is_finite() {
+            return Err(props.invalid("exposure", "must be finite"));
+        }
+        // Mitsuba 0.6 draws its banner by default; foton draws none, and has no other edges.
+        for (name, default) in [("banner", true), ("high_quality_edges", false)] {
+            if props.has(name) && props.get_bool(name, default)? {
+                return Err(props.invalid(name, "is not drawn by foton (set it to false)"));
+            }
+        }
+        (ComponentFormat::Float32, ext, Some(Tonemap { gamma, exposure }))
+    } else {
+        let component_format = match props.get_string("component_format", "float32")?.as_str() {
+            "float32" => ComponentFormat::Float32,
+            "float16" => ComponentFormat::Float16,
+            other => {
+                return Err(
+                    props.error("component_format", format!("unknown component_format '{other}' (float16, float32)"))
+                );
+            }
+        };
+        let ext = match props.get_string("file_format", "openexr")?.as_str() {
+            "openexr" | "exr" => "exr",
+            "pfm" => "pfm",
+            other => {
+                return Err(props.error("file_format", format!("unsupported file_format '{other}' (openexr, pfm)")));
+            }
+        };
+        (component_format, ext, None)
     };
     let mut filter = Filter::Gaussian { stddev: 0.5 };
     for c in &p.objects {
@@ -474,7 +517,14 @@ fn build_film(e: &Element) -> SceneResult<FilmSettings> {
         fp.props.finish()?;
     }
     props.finish()?;
-    Ok(FilmSettings { width: width as u32, height: height as u32, filter, component_format, file_extension })
+    Ok(FilmSettings {
+        width: width as u32,
+        height: height as u32,
+        filter,
+        component_format,
+        file_extension,
+        ldr: tonemap,
+    })
 }
 
 fn positive(props: &Props, name: &str, default: f32) -> SceneResult<f32> {
@@ -482,12 +532,13 @@ fn positive(props: &Props, name: &str, default: f32) -> SceneResult<f32> {
     if v > 0.0 && v <= 64.0 { Ok(v) } else { Err(props.invalid(name, format!("must lie in (0, 64], not {v}"))) }
 }
 
-fn build_sampler(e: &Element) -> SceneResult<(u32, u64)> {
+/// Samples per pixel, seed, and where samples fall in their pixels (`crate::sampler`).
+type Sampling = (u32, u64, PixelSampler);
+
+fn build_sampler(e: &Element) -> SceneResult<Sampling> {
     let p = plugin(e)?;
     let props = &p.props;
-    if props.plugin != "independent" {
-        return Err(unsupported(e));
-    }
+    let Some(kind) = PixelSampler::from_name(&props.plugin) else { return Err(unsupported(e)) };
     if let Some(c) = p.objects.first() {
         return Err(unexpected(props, c));
     }
@@ -500,5 +551,5 @@ fn build_sampler(e: &Element) -> SceneResult<(u32, u64)> {
         return Err(props.invalid("seed", "must not be negative"));
     }
     props.finish()?;
-    Ok((spp as u32, seed as u64))
+    Ok((spp as u32, seed as u64, kind))
 }

@@ -70,17 +70,8 @@ pub fn decode_image(bytes: &[u8], ext: &str, raw: bool) -> Result<(usize, usize,
     }
     let one_line = |e: &dyn std::fmt::Display| e.to_string().trim().replace('\n', " ");
     let reader = || image::ImageReader::new(std::io::Cursor::new(bytes)).with_guessed_format();
-    // A header that declares far more pixels than the file could hold (PNG's deflate and
-    // JPEG's entropy coding stay well under 1024 pixels per byte) is a lie told before the
-    // decoder allocates for it.
     let (w, h) = reader().map_err(|e| one_line(&e))?.into_dimensions().map_err(|e| one_line(&e))?;
-    let declared = u64::from(w) * u64::from(h);
-    if declared > 1024 * bytes.len() as u64 + (1 << 20) {
-        return Err(format!(
-            "the header declares {w} × {h} pixels, more than a file of {} bytes can hold",
-            bytes.len()
-        ));
-    }
+    crate::image::declared_size_fits(u64::from(w), u64::from(h), bytes.len())?;
     let mut reader = reader().map_err(|e| one_line(&e))?;
     // The decoders check the header against these before they allocate.
     let mut limits = image::Limits::default();
@@ -90,9 +81,6 @@ pub fn decode_image(bytes: &[u8], ext: &str, raw: bool) -> Result<(usize, usize,
     reader.limits(limits);
     let decoded = reader.decode().map_err(|e| one_line(&e))?;
     let (w, h) = (decoded.width() as usize, decoded.height() as usize);
-    if w * h > MAX_READ_PIXELS {
-        return Err(format!("{w} × {h} pixels is more than the {MAX_READ_PIXELS} foton reads"));
-    }
     let float = matches!(decoded.color(), image::ColorType::Rgb32F | image::ColorType::Rgba32F);
     let rgb = decoded.into_rgb32f();
     let linear = |c: f32| if float || raw { c } else { srgb_to_linear(c) };

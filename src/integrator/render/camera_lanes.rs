@@ -4,17 +4,17 @@
 //! `render.rs`); every function is `#[inline(always)]` and has no closures around SIMD
 //! operations, so that all of it is compiled into its backend's `#[target_feature]` entry.
 
-use super::super::{JITTER_KEY, RenderOptions, Tile, sobol};
+use super::super::{RenderOptions, Tile};
 use super::simd::vector::{mix64, sampler_new};
 use super::simd::{F, I, U64};
 use crate::camera::Camera;
 use crate::geometry::Ray;
 use crate::math::{Vec2, Vec3};
-use crate::sampler::Sampler;
+use crate::sampler::{JITTER_KEY, Sampler, sobol};
 use crate::scene::Scene;
 
 /// The camera samples of the 16 pixels `xy`, pushed onto the three vectors: bitwise
-/// `camera_sample` of each.
+/// `camera_sample` of each, for a scene with the `ldsampler` positions.
 #[inline(always)]
 pub(super) fn camera_samples(
     scene: &Scene,

@@ -16,7 +16,7 @@
         <transform name="to_world">
             <lookat origin="0, 1, 3.9" target="0, 1, 0" up="0, 1, 0"/>
         </transform>
-        <sampler type="independent">
+        <sampler type="ldsampler">
             <integer name="sample_count" value="64"/>
         </sampler>
         <film type="hdrfilm">
