@@ -427,7 +427,7 @@ fn rough_bsdfs_are_reciprocal() {
             let f_ac = b.eval(a, c, TransportMode::Radiance) / c.z;
             let f_ca = b.eval(c, a, TransportMode::Radiance) / a.z;
             assert!(
-                (f_ac - f_ca).max_component().abs() <= 1e-4 * f_ac.max_component().max(1e-3),
+                (f_ac - f_ca).map(f32::abs).max_component() <= 1e-4 * f_ac.max_component().max(1e-3),
                 "{name}: {f_ac:?} vs {f_ca:?}"
             );
         }
@@ -545,7 +545,10 @@ fn plastic_diffuse_lobe_matches_its_pdf_and_the_coating_conserves_energy() {
         // Reciprocity of the diffuse lobe.
         let (a, c) = (dir(30.0, 10.0), dir(65.0, 250.0));
         let (f_ac, f_ca) = (b.eval(a, c, TransportMode::Radiance) / c.z, b.eval(c, a, TransportMode::Radiance) / a.z);
-        assert!((f_ac - f_ca).max_component().abs() < 1e-5 * f_ac.max_component(), "{name}: {f_ac:?} vs {f_ca:?}");
+        assert!(
+            (f_ac - f_ca).map(f32::abs).max_component() < 1e-5 * f_ac.max_component(),
+            "{name}: {f_ac:?} vs {f_ca:?}"
+        );
     }
     // White plastic: the coating's reflection plus what leaves the base is 1 at every angle,
     // to the accuracy of the diffuse Fresnel fits (η² (1 − F_dr,int) = 1 − F_dr,ext).
@@ -619,7 +622,7 @@ fn mixturebsdf_weighs_any_number_of_components() {
     let wi = dir(30.0, 200.0);
     let expect =
         diffuse(0.6).eval(wo, wi, TransportMode::Radiance) * 0.2 + metal.eval(wo, wi, TransportMode::Radiance) * 0.3;
-    assert!((m.eval(wo, wi, TransportMode::Radiance) - expect).max_component().abs() < 1e-6);
+    assert!((m.eval(wo, wi, TransportMode::Radiance) - expect).map(f32::abs).max_component() < 1e-6);
     let sample = |u: f32, u2: Vec2| {
         let x = m.sample(wo, u, u2, TransportMode::Radiance)?;
         if x.lobe.is_specular() {
@@ -670,8 +673,8 @@ fn mask_lets_the_rest_through() {
     let wi = dir(20.0, 100.0);
     assert!(
         (m.eval(wo, wi, TransportMode::Radiance) - diffuse(0.6).eval(wo, wi, TransportMode::Radiance) * 0.3)
+            .map(f32::abs)
             .max_component()
-            .abs()
             < 1e-7
     );
     assert!((m.smooth_probability(wo) - 0.3).abs() < 1e-6);
@@ -785,7 +788,7 @@ fn rough_dielectric_is_the_adjoint_of_itself() {
             assert!(
                 // (Near total internal reflection 1 − F loses digits in single precision; a
                 // missing or extra η² would be off by 2.25×.)
-                (f_rad - f_imp).max_component().abs() <= 1e-2 * f_rad.max_component().max(1e-3),
+                (f_rad - f_imp).map(f32::abs).max_component() <= 1e-2 * f_rad.max_component().max(1e-3),
                 "{name}: {f_rad:?} vs {f_imp:?} at {a}, {c}"
             );
         }

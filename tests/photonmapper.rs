@@ -665,7 +665,10 @@ fn components_add_up_to_the_image() {
     assert_eq!(names, ["direct", "specular", "caustic", "indirect"]);
     for (i, p) in result.image.data.iter().enumerate() {
         let sum = result.components.iter().fold(Rgb::ZERO, |a, (_, c)| a + c.data[i]);
-        assert!((sum - *p).max_component().abs() <= 1e-4 * (1.0 + p.max_component()), "pixel {i}: {sum:?} vs {p:?}");
+        assert!(
+            (sum - *p).map(f32::abs).max_component() <= 1e-4 * (1.0 + p.max_component()),
+            "pixel {i}: {sum:?} vs {p:?}"
+        );
     }
     // Each part is there: the chrome and glass spheres show the specular part, the floor the
     // caustic, the ceiling (lit only by the walls) the indirect part.

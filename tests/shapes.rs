@@ -182,3 +182,52 @@ fn cylinders_are_hit_where_the_algebra_says() {
     let e = cylinder_scene(r#"<scale x="2"/>"#).err().unwrap();
     assert!(e.contains("right circular cylinder"), "{e}");
 }
+
+#[test]
+fn instances_render_as_the_shapes_they_copy() {
+    // A group of a rectangle and a sphere, placed twice, against the same four shapes written
+    // out with the composed transforms: the images agree.
+    let group = r#"<shape type="shapegroup" id="g">
+        <shape type="rectangle"> <transform name="to_world"> <scale value="0.3"/> </transform>
+            <bsdf type="diffuse"> <rgb name="reflectance" value="0.2, 0.5, 0.8"/> </bsdf> </shape>
+        <shape type="sphere"> <point name="center" x="0" y="0" z="0.2"/> <float name="radius" value="0.2"/> </shape>
+    </shape>"#;
+    let instances = format!(
+        r#"{group}
+        <shape type="instance"> <ref id="g"/> <transform name="to_world"> <translate x="-0.5"/> </transform> </shape>
+        <shape type="instance"> <ref id="g"/> <transform name="to_world"> <scale value="1.5"/> <translate x="0.5"/> </transform> </shape>"#
+    );
+    let plain = r#"
+        <shape type="rectangle"> <transform name="to_world"> <scale value="0.3"/> <translate x="-0.5"/> </transform>
+            <bsdf type="diffuse"> <rgb name="reflectance" value="0.2, 0.5, 0.8"/> </bsdf> </shape>
+        <shape type="sphere"> <point name="center" x="-0.5" y="0" z="0.2"/> <float name="radius" value="0.2"/> </shape>
+        <shape type="rectangle"> <transform name="to_world"> <scale value="0.45"/> <translate x="0.5"/> </transform>
+            <bsdf type="diffuse"> <rgb name="reflectance" value="0.2, 0.5, 0.8"/> </bsdf> </shape>
+        <shape type="sphere"> <point name="center" x="0.5" y="0" z="0.3"/> <float name="radius" value="0.3"/> </shape>"#;
+    let d = HashMap::new();
+    let a = mitsuba::load_str(&scene(&instances), "instances.xml", &d).unwrap();
+    let b = mitsuba::load_str(&scene(plain), "plain.xml", &d).unwrap();
+    assert_eq!(a.scene.shapes.len(), b.scene.shapes.len());
+    // (Not bit for bit: the instance's transforms compose in another order and round apart.)
+    let (ia, ib) = (render(&a, 4, 1), render(&b, 4, 1));
+    let worst = ia.data.iter().zip(&ib.data).map(|(p, q)| (*p - *q).map(f32::abs).max_component()).fold(0.0, f32::max);
+    assert!(worst <= 1e-4, "pixels differ by up to {worst}");
+    // Errors: an unknown group, an emitter in a group, a sphere scaled unevenly.
+    for (body, want) in [
+        (r#"<shape type="instance"> <ref id="nope"/> </shape>"#.to_string(), "'nope' is not a shapegroup"),
+        (
+            r#"<shape type="shapegroup" id="h"> <shape type="sphere"> <emitter type="area"/> </shape> </shape>"#.into(),
+            "shapes in a shapegroup cannot carry emitters",
+        ),
+        (
+            format!(
+                r#"{group}<shape type="instance"> <ref id="g"/> <transform name="to_world"> <scale x="2"/> </transform> </shape>"#
+            ),
+            "an instance of a sphere may only translate, rotate and scale it uniformly",
+        ),
+        (r#"<shape type="shapegroup"> <shape type="sphere"/> </shape>"#.into(), "needs the attribute 'id'"),
+    ] {
+        let e = mitsuba::load_str(&scene(&body), "bad.xml", &d).unwrap_err().to_string();
+        assert!(e.contains(want) && e.starts_with("bad.xml:"), "{e}");
+    }
+}

@@ -6,7 +6,7 @@ use super::xml::Element;
 use crate::bsdf::{Bsdf, Diffuse};
 use crate::camera::{Camera, FovAxis};
 use crate::film::Filter;
-use crate::geometry::Shape;
+use crate::geometry::{Shape, ShapeKind};
 use crate::image::{ComponentFormat, Tonemap};
 use crate::light::{Area, Light, LightModel};
 use crate::math::Rgb;
@@ -84,6 +84,8 @@ struct Builder<'a> {
     textures: Vec<Texture>,
     shapes: Vec<Shape>,
     lights: Vec<Light>,
+    /// `shapegroup`s by id: their shapes (kind, BSDF, flip_normals), for `instance`s to copy.
+    groups: HashMap<String, Vec<(ShapeKind, u32, bool)>>,
     /// Area emitters declared at the top level with an id, waiting for a shape to `ref` them.
     pending_area: HashMap<String, &'a Element>,
     default_bsdf: Option<u32>,
@@ -244,7 +246,101 @@ impl<'a> Builder<'a> {
         })
     }
 
+    /// A `shape`: a group of shapes to instance, instances of one, or a shape of its own.
     fn add_shape(&mut self, e: &'a Element) -> SceneResult<()> {
+        match e.attr("type") {
+            Some("shapegroup") => self.add_group(e),
+            Some("instance") => self.add_instance(e),
+            _ => self.add_plain_shape(e),
+        }
+    }
+
+    /// `shapegroup`: shapes (each with its BSDF, no emitters) that only `instance`s place.
+    fn add_group(&mut self, e: &'a Element) -> SceneResult<()> {
+        let p = plugin(e)?;
+        let id = e.required("id")?.to_string();
+        let mut members = Vec::new();
+        for c in &p.objects {
+            if c.tag != "shape" {
+                return Err(unexpected(&p.props, c));
+            }
+            if matches!(c.attr("type"), Some("shapegroup" | "instance")) {
+                return Err(SceneError::new(&c.loc, "a shapegroup holds plain shapes, not groups or instances"));
+            }
+            self.register_id(c)?;
+            let (kind, bsdf, flip, emitter) = self.shape_parts(c)?;
+            if let Some(em) = emitter {
+                return Err(SceneError::new(&em.loc, "shapes in a shapegroup cannot carry emitters"));
+            }
+            members.push((kind, bsdf, flip));
+        }
+        if members.is_empty() {
+            return Err(SceneError::new(&e.loc, "a shapegroup needs at least one shape"));
+        }
+        p.props.finish()?;
+        self.groups.insert(id, members);
+        Ok(())
+    }
+
+    /// `instance`: a copy of a `shapegroup`'s shapes moved by `to_world` (the triangles are
+    /// copied, so memory grows with the number of instances).
+    fn add_instance(&mut self, e: &'a Element) -> SceneResult<()> {
+        let p = plugin(e)?;
+        let props = &p.props;
+        let [r] = p.objects.as_slice() else {
+            return Err(SceneError::new(&e.loc, "an instance needs one <ref> to a shapegroup"));
+        };
+        if r.tag != "ref" {
+            return Err(unexpected(props, r));
+        }
+        let id = r.required("id")?;
+        let Some(members) = self.groups.get(id) else {
+            return Err(SceneError::new(&r.loc, format!("'{id}' is not a shapegroup declared before this instance")));
+        };
+        let m = props.get_transform("to_world")?;
+        props.finish()?;
+        let mut shapes = Vec::with_capacity(members.len());
+        for (kind, bsdf, flip) in members {
+            let kind = shape::transformed(kind, &m).map_err(|msg| props.error("to_world", msg))?;
+            shapes.push(Shape::new(kind, *bsdf, None, *flip));
+        }
+        self.shapes.extend(shapes);
+        Ok(())
+    }
+
+    /// A shape of its own, with its BSDF and area emitter.
+    fn add_plain_shape(&mut self, e: &'a Element) -> SceneResult<()> {
+        let (kind, bsdf, flip_normals, emitter) = self.shape_parts(e)?;
+        let light = match emitter {
+            Some(em) => {
+                let ep = plugin(em)?;
+                if ep.props.plugin != "area" {
+                    return Err(SceneError::new(
+                        &em.loc,
+                        format!("a shape can carry an 'area' emitter, not '{}'", ep.props.plugin),
+                    ));
+                }
+                if let Some(c) = ep.objects.first() {
+                    return Err(unexpected(&ep.props, c));
+                }
+                let mut area = Area::from_props(&ep.props)?;
+                ep.props.finish()?;
+                area.shape = self.shapes.len() as u32;
+                self.lights.push(Light::Area(area));
+                Some(self.lights.len() as u32 - 1)
+            }
+            None => None,
+        };
+        let shape = Shape::new(kind, bsdf, light, flip_normals);
+        if light.is_some() && !(shape.area() > 0.0 && shape.area().is_finite()) {
+            return Err(SceneError::new(&e.loc, "an emitting shape must have a positive, finite area"));
+        }
+        self.shapes.push(shape);
+        Ok(())
+    }
+
+    /// A shape's geometry, BSDF, `flip_normals` and the emitter it carries, if any.
+    fn shape_parts(&mut self, e: &'a Element) -> SceneResult<(ShapeKind, u32, bool, Option<&'a Element>)> {
         let p = plugin(e)?;
         let props = &p.props;
         let mut bsdf = None;
@@ -283,32 +379,7 @@ impl<'a> Builder<'a> {
             Some(b) => b,
             None => self.default_bsdf(),
         };
-        let light = match emitter {
-            Some(em) => {
-                let ep = plugin(em)?;
-                if ep.props.plugin != "area" {
-                    return Err(SceneError::new(
-                        &em.loc,
-                        format!("a shape can carry an 'area' emitter, not '{}'", ep.props.plugin),
-                    ));
-                }
-                if let Some(c) = ep.objects.first() {
-                    return Err(unexpected(&ep.props, c));
-                }
-                let mut area = Area::from_props(&ep.props)?;
-                ep.props.finish()?;
-                area.shape = self.shapes.len() as u32;
-                self.lights.push(Light::Area(area));
-                Some(self.lights.len() as u32 - 1)
-            }
-            None => None,
-        };
-        let shape = Shape::new(kind, bsdf, light, flip_normals);
-        if light.is_some() && !(shape.area() > 0.0 && shape.area().is_finite()) {
-            return Err(SceneError::new(&e.loc, "an emitting shape must have a positive, finite area"));
-        }
-        self.shapes.push(shape);
-        Ok(())
+        Ok((kind, bsdf, flip_normals, emitter))
     }
 
     fn add_light(&mut self, e: &Element) -> SceneResult<()> {

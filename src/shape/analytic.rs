@@ -38,20 +38,23 @@ pub fn cylinder(props: &Props, to_world: &Mat4) -> SceneResult<ShapeKind> {
     }
     let frame = crate::math::Frame::from_normal(axis.normalize());
     let local = Mat4::from_cols((frame.s * r).extend(0.0), (frame.t * r).extend(0.0), axis.extend(0.0), p0.extend(1.0));
-    let m = *to_world * local;
+    right_circular(*to_world * local).ok_or_else(|| props.error("to_world", CYLINDER_TRANSFORM))
+}
+
+/// What a cylinder's transform must keep.
+pub(super) const CYLINDER_TRANSFORM: &str =
+    "a cylinder's to_world must keep it a right circular cylinder (scale its cross-section uniformly)";
+
+/// The cylinder that the unit tube becomes under `m`, if `m` keeps it right circular.
+pub(super) fn right_circular(m: Mat4) -> Option<ShapeKind> {
     let (ex, ey, ez) = (m.transform_vector3(Vec3::X), m.transform_vector3(Vec3::Y), m.transform_vector3(Vec3::Z));
     let (lx, tol) = (ex.length(), 1e-4 * ex.length().max(ez.length()));
-    let right_circular = (ey.length() - lx).abs() <= 1e-4 * lx
+    let round = (ey.length() - lx).abs() <= 1e-4 * lx
         && ex.dot(ey).abs() <= tol * lx
         && ex.dot(ez).abs() <= tol * ez.length()
         && ey.dot(ez).abs() <= tol * ez.length();
-    if !right_circular || !m.is_finite() || m.determinant() == 0.0 {
-        return Err(props.error(
-            "to_world",
-            "a cylinder's to_world must keep it a right circular cylinder (scale its cross-section uniformly)",
-        ));
-    }
-    Ok(ShapeKind::Cylinder { to_world: m, to_local: m.inverse() })
+    (round && m.is_finite() && m.determinant() != 0.0)
+        .then(|| ShapeKind::Cylinder { to_world: m, to_local: m.inverse() })
 }
 
 /// `disk`: the unit disk in the local xy plane, normal +z.
@@ -61,7 +64,7 @@ pub fn disk(to_world: &Mat4) -> ShapeKind {
 }
 
 /// Decomposes translate · rotate · uniform scale applied to a sphere.
-fn sphere_in_world(m: &Mat4, c: Vec3, r: f32) -> Option<(Vec3, f32)> {
+pub(super) fn sphere_in_world(m: &Mat4, c: Vec3, r: f32) -> Option<(Vec3, f32)> {
     let cols = [m.x_axis.truncate(), m.y_axis.truncate(), m.z_axis.truncate()];
     let s = cols[0].length();
     let uniform = cols.iter().all(|a| (a.length() - s).abs() <= 1e-4 * s)

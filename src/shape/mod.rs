@@ -32,6 +32,27 @@ pub fn from_props(props: &Props) -> SceneResult<ShapeKind> {
     }
 }
 
+/// A shape of a `shapegroup` moved by an `instance`'s `to_world`, or why it cannot be.
+pub fn transformed(kind: &ShapeKind, m: &Mat4) -> Result<ShapeKind, String> {
+    Ok(match kind {
+        ShapeKind::Mesh(mesh) => {
+            let mut mesh = mesh.clone();
+            mesh.transform(m);
+            validate(&mesh)?;
+            ShapeKind::Mesh(mesh)
+        }
+        ShapeKind::Sphere { center, radius } => {
+            let (center, radius) = analytic::sphere_in_world(m, *center, *radius)
+                .ok_or("an instance of a sphere may only translate, rotate and scale it uniformly")?;
+            ShapeKind::Sphere { center, radius }
+        }
+        ShapeKind::Disk { to_world, .. } => analytic::disk(&(*m * *to_world)),
+        ShapeKind::Cylinder { to_world, .. } => {
+            analytic::right_circular(*m * *to_world).ok_or(analytic::CYLINDER_TRANSFORM)?
+        }
+    })
+}
+
 /// A mesh read from its file, with normals as the shape asks, in world space.
 fn mesh_file(props: &Props, to_world: &Mat4) -> SceneResult<ShapeKind> {
     let filename = props.get_string("filename", "")?;
