@@ -1,6 +1,8 @@
-//! Shapes: triangle meshes (OBJ, `rectangle`, `cube`) and the analytic `sphere` and `disk`.
-//! All are stored in world space; each primitive (a triangle, or a whole analytic shape) is one
-//! entry of the scene's BVH.
+//! Shapes as the scene holds them: triangle meshes and the analytic sphere, disk and
+//! cylinder, all in world space, each with its BSDF, optional area light and orientation.
+//! Each primitive (a triangle, or a whole analytic shape) is one entry of the scene's BVH.
+//! The plugins that make them (`obj`, `ply`, `serialized`, `rectangle`, `cube`, `sphere`,
+//! `disk`, `cylinder`, `shapegroup` and `instance`) are in `crate::shape`.
 //!
 //! ```xml
 //! <shape type="obj">
@@ -10,10 +12,8 @@
 //!     <transform name="to_world"> <scale value="2"/> </transform>
 //!     <ref id="white"/>                              <!-- or a nested <bsdf> -->
 //! </shape>
-//! <shape type="sphere"> <point name="center" x="0" y="1" z="0"/> <float name="radius" value="0.5"/> </shape>
-//! <shape type="rectangle"/>  <!-- [−1,1]² in local xy, normal +z -->
-//! <shape type="cube"/>       <!-- [−1,1]³ -->
-//! <shape type="disk"/>       <!-- unit disk in local xy, normal +z -->
+//! <shape type="shapegroup" id="tree"> <shape type="ply"> ... </shape> </shape>
+//! <shape type="instance"> <ref id="tree"/> <transform name="to_world"> <translate x="3"/> </transform> </shape>
 //! ```
 
 use super::Aabb;

@@ -1,7 +1,8 @@
-//! Where shapes' triangles come from: the mesh files (`obj`, `ply`, `serialized`, one reader
-//! each) and the built-in `rectangle` and `cube`. Every reader parses bytes, so that bad files
-//! are found by its tests and fuzz targets without touching the disk, and every mesh is
-//! checked by [`validate`] before it reaches the scene.
+//! Shape plugins build themselves here from their properties ([`from_props`]): the mesh files
+//! (`obj`, `ply`, `serialized`, one reader each), the built-in `rectangle` and `cube`, and the
+//! analytic `sphere`, `disk` and `cylinder`; [`transformed`] moves them for an `instance`.
+//! Every reader parses bytes, so that bad files are found by its tests and fuzz targets without
+//! touching the disk, and every mesh is checked by [`validate`] before it reaches the scene.
 
 mod analytic;
 pub mod obj;
