@@ -63,8 +63,10 @@ fn delta_reflectance(bsdf: &Bsdf, wo: Vec3) -> f64 {
     let mut sum = 0.0f64;
     for i in 0..m {
         let u = (i as f32 + 0.5) / m as f32;
+        // (Only what a delta lobe reflects stays in the sphere; what it transmits leaves.)
         if let Some(s) = bsdf.sample(wo, u, foton::math::Vec2::splat(0.5), TransportMode::Radiance)
             && s.lobe.is_specular()
+            && s.wi.z > 0.0
         {
             // Each delta sample stands for its lobe's share of u: E[weight] over u.
             sum += f64::from(s.weight.g) / m as f64;
@@ -85,9 +87,11 @@ fn furnace_with(bsdf_xml: &str, side: u32) -> Loaded {
     load_str(&xml, "scene.xml", &HashMap::new()).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// The walls tested: grey rough metals (Fresnel 1, reflectance 0.8), a rough plastic, and a
-/// smooth plastic (a delta lobe beside a diffuse one).
-const WALLS: [(&str, &str); 4] = [
+/// The walls tested: grey rough metals (Fresnel 1, reflectance 0.8), a rough plastic, a smooth
+/// plastic (a delta lobe beside a diffuse one), a mixture of a diffuse, a rough and a mirror
+/// BSDF, a masked diffuse wall (the light that passes through it leaves the sphere) and rough
+/// glass (its transmission leaves too).
+const WALLS: [(&str, &str); 7] = [
     (
         "GGX α 0.3",
         r#"<bsdf type="roughconductor"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/>
@@ -107,6 +111,23 @@ const WALLS: [(&str, &str); 4] = [
         "plastic int_ior 1.9",
         r#"<bsdf type="plastic"><float name="int_ior" value="1.9"/>
            <rgb name="diffuse_reflectance" value="0.7"/></bsdf>"#,
+    ),
+    (
+        "mixturebsdf",
+        r#"<bsdf type="mixturebsdf"><string name="weights" value="0.4, 0.3, 0.2"/>
+           <bsdf type="diffuse"><rgb name="reflectance" value="0.9"/></bsdf>
+           <bsdf type="roughconductor"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/></bsdf>
+           <bsdf type="conductor"/></bsdf>"#,
+    ),
+    (
+        "mask 0.6",
+        r#"<bsdf type="mask"><float name="opacity" value="0.6"/>
+           <bsdf type="diffuse"><rgb name="reflectance" value="0.9"/></bsdf></bsdf>"#,
+    ),
+    (
+        "roughdielectric GGX α 0.3",
+        r#"<bsdf type="roughdielectric"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/>
+           <float name="int_ior" value="1.5"/></bsdf>"#,
     ),
 ];
 
@@ -169,12 +190,17 @@ fn photonmapper_matches_the_glossy_furnace() {
     // Every gather ray ends in a full k-nearest estimate on glossy walls (the irradiance
     // precomputed for Lambertian ones does not apply), so the film is 64 × 64.
     const RGBE: f64 = 1.0 / 256.0;
-    for (name, xml) in WALLS {
+    // Rough glass is S to the photon mapper: camera paths pass through it, not more than
+    // max_specular_depth times, and walls of nothing else leave no photons to estimate.
+    for (name, xml) in WALLS.iter().copied().filter(|(name, _)| !name.starts_with("roughdielectric")) {
         let loaded = furnace_with(xml, 64);
         let (l, err) = answer(&loaded);
         let pm = integrator::create(&Props::new("integrator", "photonmapper", loaded.integrator.loc.clone())).unwrap();
-        let f1 = pm.render(&loaded.scene, &RenderOptions::new(2, 1)).image;
-        let f2 = pm.render(&loaded.scene, &RenderOptions::new(2, 2)).image;
+        // The mask's camera paths end where its transparent share is chosen (0.4 of them):
+        // it needs more samples for ±2 % to lie beyond its noise.
+        let spp = if name.starts_with("mask") { 8 } else { 2 };
+        let f1 = pm.render(&loaded.scene, &RenderOptions::new(spp, 1)).image;
+        let f2 = pm.render(&loaded.scene, &RenderOptions::new(spp, 2)).image;
         judge_against(name, &f1, &f2, l, means_only(RGBE + err / l), &[Fault::Scaled(1.02), Fault::Scaled(0.98)]);
     }
 }
