@@ -200,10 +200,11 @@ impl PathIntegrator {
         let shape = &scene.shapes[hit.shape as usize];
         let sides = DiffuseSides::of(&scene.bsdfs[shape.bsdf as usize])?;
         // As `arrive`: the shape's area light, unless hidden from the camera.
-        let emitter = match shape.light.map(|li| &scene.lights[li as usize]) {
-            Some(Light::Area(a)) if !(self.hide_emitters && st.depth == 0) => Some((a.radiance, shape.area())),
-            _ => None,
-        };
+        let emitter = shape
+            .light
+            .and_then(|li| scene.lights[li as usize].area())
+            .filter(|_| !(self.hide_emitters && st.depth == 0))
+            .map(|a| (a.radiance, shape.area()));
         let sign = if shape.flip_normals { -1.0 } else { 1.0 };
         Some(Arrival {
             d: st.ray.d,
