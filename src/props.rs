@@ -8,7 +8,7 @@
 use crate::bsdf::Bsdf;
 use crate::math::{Mat4, Rgb, Vec3};
 use crate::spectrum::{SpectrumUse, constant_spectrum_to_rgb, spectrum_to_rgb};
-use crate::texture::Texture;
+use crate::texture::{Param, Texture};
 use std::cell::Cell;
 use std::fmt;
 use std::path::PathBuf;
@@ -221,6 +221,12 @@ impl Props {
         self.entries.iter().any(|e| e.name == name)
     }
 
+    /// True when the property is given as a value or a texture (marks nothing used).
+    #[must_use]
+    pub fn given(&self, name: &str) -> bool {
+        self.has(name) || self.objects.iter().any(|o| matches!(&o.object, Object::Texture(n, _) if n == name))
+    }
+
     /// True when the property is given as a string (does not mark it used).
     #[must_use]
     pub fn is_string(&self, name: &str) -> bool {
@@ -373,6 +379,26 @@ impl Props {
             }
         }
         Ok(Texture::Constant(self.get_color(name, default, usage)?))
+    }
+
+    /// A colour parameter that may be a texture ([`Param`]).
+    pub fn get_param(&self, name: &str, default: Rgb, usage: SpectrumUse) -> SceneResult<Param> {
+        Ok(Param::new(self.get_texture(name, default, usage)?))
+    }
+
+    /// A scalar parameter that may be a texture, read as its luminance; [`Param::value`] holds
+    /// the number (or the texture's mean luminance) in every channel.
+    pub fn get_float_param(&self, name: &str, default: f32) -> SceneResult<Param> {
+        if let Some(e) = self.entries.iter().find(|e| e.name == name)
+            && !matches!(e.value, Value::Float(_) | Value::Integer(_))
+        {
+            return Err(self.wrong_type(e, "a number or a texture"));
+        }
+        let mut p = Param::new(self.get_texture(name, Rgb::splat(default), SpectrumUse::Emission)?);
+        if p.is_textured() {
+            p.value = Rgb::splat(p.value.luminance());
+        }
+        Ok(p)
     }
 
     /// The properties by name and value, in the order they were set, without marking them

@@ -1,13 +1,14 @@
 //! BSDFs: closed forms, sampling against the pdf by a χ² test, and energy (white furnace).
 
 use foton::bsdf::fresnel::fresnel_dielectric;
-use foton::bsdf::microfacet::{Microfacet, MicrofacetKind};
+use foton::bsdf::microfacet::{Microfacet, MicrofacetKind, Roughness};
 use foton::bsdf::{
-    Blend, Bsdf, Conductor, Dielectric, Diffuse, DiffuseSides, Lobe, Plastic, RoughConductor, RoughDielectric,
+    Blend, Bsdf, Conductor, Dielectric, Diffuse, DiffuseSides, Factors, Lobe, Plastic, RoughConductor, RoughDielectric,
     RoughPlastic, ThinDielectric, TransportMode, TwoSided, ior,
 };
 use foton::math::{INV_PI, PI, Rgb, Vec2, Vec3};
 use foton::sampler::Sampler;
+use foton::texture::Param;
 
 fn dir(theta_deg: f32, phi_deg: f32) -> Vec3 {
     let (t, p) = (theta_deg.to_radians(), phi_deg.to_radians());
@@ -19,7 +20,7 @@ fn diffuse(r: f32) -> Bsdf {
 }
 
 fn glass(eta: f32) -> Dielectric {
-    Dielectric { eta, specular_reflectance: Rgb::ONE, specular_transmittance: Rgb::ONE }
+    Dielectric { eta, factors: Factors::one() }
 }
 
 // ---------------------------------------------------------------- closed forms
@@ -60,7 +61,7 @@ fn diffuse_sides_are_bitwise_the_bsdf_they_come_from() {
     assert!(
         DiffuseSides::of(&Bsdf::TwoSided(TwoSided::new(
             diffuse(0.2),
-            Bsdf::Conductor(Conductor { eta: Rgb::ZERO, k: Rgb::ONE, specular_reflectance: Rgb::ONE })
+            Bsdf::Conductor(Conductor { eta: Rgb::ZERO, k: Rgb::ONE, specular_reflectance: Param::constant(Rgb::ONE) })
         )))
         .is_none()
     );
@@ -87,7 +88,7 @@ fn diffuse_sides_are_bitwise_the_bsdf_they_come_from() {
 #[test]
 fn conductor_reflects_about_the_normal_with_fresnel_weight() {
     let (eta, k) = ior::conductor_ior("Au").unwrap();
-    let b = Bsdf::Conductor(Conductor { eta, k, specular_reflectance: Rgb::ONE });
+    let b = Bsdf::Conductor(Conductor { eta, k, specular_reflectance: Param::constant(Rgb::ONE) });
     let wo = dir(0.0, 0.0);
     let s = b.sample(wo, 0.5, Vec2::splat(0.5), TransportMode::Radiance).unwrap();
     assert_eq!(s.lobe, Lobe::SpecularReflection);
@@ -129,11 +130,7 @@ fn dielectric_obeys_snell_and_scales_radiance_by_eta_squared() {
 
 #[test]
 fn thin_dielectric_goes_straight_through() {
-    let b = Bsdf::ThinDielectric(ThinDielectric {
-        eta: 1.5,
-        specular_reflectance: Rgb::ONE,
-        specular_transmittance: Rgb::ONE,
-    });
+    let b = Bsdf::ThinDielectric(ThinDielectric { eta: 1.5, factors: Factors::one() });
     let wo = dir(50.0, 20.0);
     let t = b.sample(wo, 0.999_999, Vec2::ZERO, TransportMode::Radiance).unwrap();
     assert!((t.wi + wo).length() < 1e-6);
@@ -161,14 +158,11 @@ fn albedo(b: &Bsdf, wo: Vec3, mode: TransportMode, n: u32) -> Rgb {
 #[test]
 fn white_furnace_per_bsdf() {
     let n = 20_000;
-    let mirror = Bsdf::Conductor(Conductor { eta: Rgb::ZERO, k: Rgb::ONE, specular_reflectance: Rgb::ONE });
+    let mirror =
+        Bsdf::Conductor(Conductor { eta: Rgb::ZERO, k: Rgb::ONE, specular_reflectance: Param::constant(Rgb::ONE) });
     let (eta, k) = ior::conductor_ior("Cu").unwrap();
-    let copper = Bsdf::Conductor(Conductor { eta, k, specular_reflectance: Rgb::ONE });
-    let thin = Bsdf::ThinDielectric(ThinDielectric {
-        eta: 1.5,
-        specular_reflectance: Rgb::ONE,
-        specular_transmittance: Rgb::ONE,
-    });
+    let copper = Bsdf::Conductor(Conductor { eta, k, specular_reflectance: Param::constant(Rgb::ONE) });
+    let thin = Bsdf::ThinDielectric(ThinDielectric { eta: 1.5, factors: Factors::one() });
     for theta in [0.0, 30.0, 60.0, 85.0] {
         let wo = dir(theta, 20.0);
         // Lossless: exactly 1 (every weight is 1; importance mode has no η² factor).
@@ -352,7 +346,8 @@ fn rough_conductor(kind: MicrofacetKind, au: f32, av: f32, visible: bool) -> Bsd
         distribution: Microfacet::new(kind, au, av, visible),
         eta,
         k,
-        specular_reflectance: Rgb::ONE,
+        specular_reflectance: Param::constant(Rgb::ONE),
+        roughness: Roughness::constant(),
     })
 }
 
@@ -565,7 +560,8 @@ fn plastic_diffuse_lobe_matches_its_pdf_and_the_coating_conserves_energy() {
 #[test]
 fn blendbsdf_mixes_its_components() {
     let gold = rough_conductor(MicrofacetKind::Ggx, 0.3, 0.3, true);
-    let mirror = Bsdf::Conductor(Conductor { eta: Rgb::ZERO, k: Rgb::ONE, specular_reflectance: Rgb::ONE });
+    let mirror =
+        Bsdf::Conductor(Conductor { eta: Rgb::ZERO, k: Rgb::ONE, specular_reflectance: Param::constant(Rgb::ONE) });
     let blend = |a: Bsdf, b: Bsdf, w: f32| Bsdf::Blend(Blend::two(a, b, w));
     let wo = dir(35.0, 20.0);
     // Smooth components: sampling follows the mixture's pdf, and the albedo is the weighted
@@ -713,8 +709,8 @@ fn rough_glass(kind: MicrofacetKind, au: f32, av: f32, visible: bool) -> Bsdf {
     Bsdf::RoughDielectric(RoughDielectric {
         distribution: Microfacet::new(kind, au, av, visible),
         eta: 1.5,
-        specular_reflectance: Rgb::ONE,
-        specular_transmittance: Rgb::ONE,
+        factors: Factors::one(),
+        roughness: Roughness::constant(),
     })
 }
 

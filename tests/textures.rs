@@ -138,14 +138,19 @@ fn broken_images_and_misplaced_textures_are_refused_by_place() {
             assert!(e.contains("declares 8000 × 8000 pixels, more than a file of"), "{file}: {e}");
         }
     }
-    // A texture where the plugin takes none, and one without the parameter's name.
-    let xml = format!(
-        r#"<scene version="3.0.0"><shape type="rectangle"><bsdf type="roughconductor">{}</bsdf></shape></scene>"#,
-        bitmap("ok.png").replace("reflectance", "specular_reflectance")
-    );
-    std::fs::write(d.join("scene.xml"), xml).unwrap();
-    let e = load(&d.join("scene.xml"), &HashMap::new()).unwrap_err().to_string();
-    assert!(e.contains("cannot contain a <texture>"), "{e}");
+    // Textures where the plugin takes none, and one without the parameter's name.
+    for (plugin, param, message) in [
+        ("dielectric", "int_ior", "cannot contain a <texture>"),
+        ("roughplastic", "alpha", "roughness cannot be a texture here"),
+    ] {
+        let xml = format!(
+            r#"<scene version="3.0.0"><shape type="rectangle"><bsdf type="{plugin}">{}</bsdf></shape></scene>"#,
+            bitmap("ok.png").replace("reflectance", param)
+        );
+        std::fs::write(d.join("scene.xml"), xml).unwrap();
+        let e = load(&d.join("scene.xml"), &HashMap::new()).unwrap_err().to_string();
+        assert!(e.contains(message), "{plugin} {param}: {e}");
+    }
     let xml = r#"<scene version="3.0.0"><shape type="rectangle"><bsdf type="diffuse">
         <texture type="checkerboard"/></bsdf></shape></scene>"#;
     std::fs::write(d.join("scene.xml"), xml).unwrap();
@@ -175,4 +180,93 @@ fn blendbsdf_weight_may_be_a_texture() {
     std::fs::write(d.join("scene.xml"), xml).unwrap();
     let e = load(&d.join("scene.xml"), &HashMap::new()).unwrap_err().to_string();
     assert!(e.contains("blendbsdf needs two BSDFs, not 1"), "{e}");
+}
+
+/// The BSDF of the one rectangle in a scene whose `<bsdf>` holds `inner`.
+fn bsdf_of(d: &Path, plugin: &str, inner: &str) -> Bsdf {
+    let xml = format!(
+        r#"<scene version="3.0.0"><shape type="rectangle"><bsdf type="{plugin}">{inner}</bsdf></shape></scene>"#
+    );
+    std::fs::write(d.join("scene.xml"), xml).unwrap();
+    let loaded = load(&d.join("scene.xml"), &HashMap::new()).unwrap_or_else(|e| panic!("{plugin}: {e}"));
+    loaded.scene.bsdfs[0].clone()
+}
+
+#[test]
+fn every_textured_bsdf_parameter_is_the_constant_it_holds_at_each_point() {
+    use foton::bsdf::TransportMode;
+    use foton::math::Vec3;
+    let d = dir("params");
+    // color0 covers (0.25, 0.25), color1 (0.75, 0.25).
+    let (a, b) = ("0.3, 0.6, 0.9", "0.7, 0.2, 0.4");
+    let (fa, fb) = ("0.15", "0.45");
+    let cases: &[(&str, &str, &str, &str, &str)] = &[
+        // (plugin, parameter, its two values, other properties)
+        ("conductor", "specular_reflectance", a, b, r#"<string name="material" value="Au"/>"#),
+        ("roughconductor", "specular_reflectance", a, b, r#"<string name="distribution" value="ggx"/>"#),
+        ("roughconductor", "alpha", fa, fb, r#"<string name="material" value="Cu"/>"#),
+        ("roughconductor", "alpha_u", fa, fb, r#"<float name="alpha_v" value="0.05"/>"#),
+        ("plastic", "diffuse_reflectance", a, b, ""),
+        ("plastic", "specular_reflectance", a, b, ""),
+        ("roughplastic", "diffuse_reflectance", a, b, r#"<float name="alpha" value="0.2"/>"#),
+        ("roughplastic", "specular_reflectance", a, b, ""),
+        ("dielectric", "specular_reflectance", a, b, ""),
+        ("dielectric", "specular_transmittance", a, b, ""),
+        ("thindielectric", "specular_transmittance", a, b, ""),
+        ("roughdielectric", "specular_reflectance", a, b, ""),
+        ("roughdielectric", "specular_transmittance", a, b, r#"<string name="distribution" value="ggx"/>"#),
+        ("roughdielectric", "alpha", fa, fb, ""),
+    ];
+    let dirs = [Vec3::new(0.3, 0.1, 0.95), Vec3::new(-0.6, 0.2, 0.77), Vec3::new(0.1, -0.5, -0.86)];
+    for &(plugin, param, v0, v1, rest) in cases {
+        let float = !v0.contains(',');
+        let value = |v: &str| {
+            let tag = if float { "float" } else { "rgb" };
+            format!(r#"<{tag} name="{param}" value="{v}"/>"#)
+        };
+        let textured = bsdf_of(
+            &d,
+            plugin,
+            &format!(
+                r#"<texture type="checkerboard" name="{param}"><rgb name="color0" value="{v0}"/>
+                   <rgb name="color1" value="{v1}"/></texture>{rest}"#
+            ),
+        );
+        for (uv, v) in [(Vec2::new(0.25, 0.25), v0), (Vec2::new(0.75, 0.25), v1)] {
+            let constant = bsdf_of(&d, plugin, &format!("{}{rest}", value(v)));
+            assert!(constant.at(uv).is_none(), "{plugin}: a constant BSDF has nothing to look up");
+            let here = textured.at(uv).unwrap_or_else(|| panic!("{plugin} {param}: the texture is not looked up"));
+            let close = |x: Rgb, y: Rgb, what: &str| {
+                let err = (x - y).map(f32::abs).max_component();
+                assert!(err <= 1e-5 * (1.0 + y.max_component()), "{plugin} {param} {what} at {uv:?}: {x:?} vs {y:?}");
+            };
+            for &wo in &dirs {
+                for &wi in &dirs {
+                    for mode in [TransportMode::Radiance, TransportMode::Importance] {
+                        close(here.eval(wo, wi, mode), constant.eval(wo, wi, mode), "eval");
+                    }
+                }
+                // The plastics weigh their lobes by the texture's mean (as Mitsuba 3): their
+                // sampling differs from the constant's by design.
+                if !plugin.ends_with("plastic") {
+                    for &wi in &dirs {
+                        let (p, q) = (here.pdf(wo, wi), constant.pdf(wo, wi));
+                        close(Rgb::splat(p), Rgb::splat(q), "pdf");
+                    }
+                    for (u_lobe, u) in [(0.02, Vec2::new(0.3, 0.7)), (0.97, Vec2::new(0.8, 0.1))] {
+                        let s = here.sample(wo, u_lobe, u, TransportMode::Radiance);
+                        let t = constant.sample(wo, u_lobe, u, TransportMode::Radiance);
+                        match (s, t) {
+                            (Some(s), Some(t)) => {
+                                close(s.weight, t.weight, "sample weight");
+                                assert!((s.wi - t.wi).length() < 1e-5, "{plugin} {param}: sampled direction");
+                            }
+                            (None, None) => {}
+                            _ => panic!("{plugin} {param}: one of the two samples failed"),
+                        }
+                    }
+                }
+            }
+        }
+    }
 }

@@ -4,15 +4,16 @@
 //! ```xml
 //! <bsdf type="conductor">
 //!     <string name="material" value="Au"/>        <!-- or eta/k as rgb; default "none" -->
-//!     <rgb name="specular_reflectance" value="1"/>  <!-- default 1 -->
+//!     <rgb name="specular_reflectance" value="1"/>  <!-- default 1; or a texture -->
 //! </bsdf>
 //! ```
 
 use super::fresnel::fresnel_conductor;
-use super::{BsdfModel, BsdfSample, Lobe, TransportMode, ior, reflect, short_rgb};
+use super::{BsdfModel, BsdfSample, Lobe, TransportMode, factor, ior, reflect, short_rgb};
 use crate::math::{Rgb, Vec2, Vec3};
 use crate::props::{Props, SceneResult};
 use crate::spectrum::SpectrumUse;
+use crate::texture::Param;
 
 /// Smooth conductor with complex IOR η + i k per channel.
 #[derive(Clone, Debug)]
@@ -22,14 +23,14 @@ pub struct Conductor {
     /// Imaginary part (absorption).
     pub k: Rgb,
     /// Extra multiplicative factor.
-    pub specular_reflectance: Rgb,
+    pub specular_reflectance: Param,
 }
 
 impl Conductor {
     /// Reflectance F(θ) · specular_reflectance at cos θ.
     #[must_use]
     pub fn reflectance(&self, cos_theta: f32) -> Rgb {
-        fresnel_rgb(cos_theta, self.eta, self.k) * self.specular_reflectance
+        fresnel_rgb(cos_theta, self.eta, self.k) * self.specular_reflectance.value
     }
 }
 
@@ -63,13 +64,23 @@ pub(super) fn conductor_ior(props: &Props) -> SceneResult<(Rgb, Rgb)> {
 
 impl BsdfModel for Conductor {
     fn from_props(props: &Props) -> SceneResult<Conductor> {
-        let specular_reflectance = props.get_color("specular_reflectance", Rgb::ONE, SpectrumUse::Reflectance)?;
+        let specular_reflectance = props.get_param("specular_reflectance", Rgb::ONE, SpectrumUse::Reflectance)?;
         let (eta, k) = conductor_ior(props)?;
         Ok(Conductor { eta, k, specular_reflectance })
     }
 
+    fn at(&self, uv: Vec2) -> Option<Conductor> {
+        let s = &self.specular_reflectance;
+        s.is_textured().then(|| Conductor { specular_reflectance: Param::constant(s.eval(uv)), ..self.clone() })
+    }
+
     fn describe(&self) -> String {
-        format!("eta {}, k {}", short_rgb(self.eta), short_rgb(self.k))
+        format!(
+            "eta {}, k {}{}",
+            short_rgb(self.eta),
+            short_rgb(self.k),
+            factor("specular", &self.specular_reflectance)
+        )
     }
 
     fn sample(&self, wo: Vec3, _u_lobe: f32, _u: Vec2, _mode: TransportMode) -> Option<BsdfSample> {

@@ -5,21 +5,60 @@
 //! <bsdf type="dielectric">
 //!     <float name="int_ior" value="1.5"/>   <!-- or a name such as "bk7" (default) -->
 //!     <string name="ext_ior" value="air"/>  <!-- default "air" -->
+//!     <rgb name="specular_reflectance" value="1"/>    <!-- default 1; or a texture -->
+//!     <rgb name="specular_transmittance" value="1"/>  <!-- default 1; or a texture -->
 //! </bsdf>
 //! ```
 
 use super::fresnel::fresnel_dielectric;
-use super::{BsdfModel, BsdfSample, Lobe, TransportMode, ior, reflect};
+use super::{BsdfModel, BsdfSample, Lobe, TransportMode, factor, ior, reflect};
 use crate::math::{Rgb, Vec2, Vec3};
 use crate::props::{Props, SceneResult};
 use crate::spectrum::SpectrumUse;
+use crate::texture::Param;
 
 /// η = int_ior / ext_ior and the two factors, as `dielectric` and `thindielectric` read them.
-pub(super) fn interface(props: &Props) -> SceneResult<(f32, Rgb, Rgb)> {
+pub(super) fn interface(props: &Props) -> SceneResult<(f32, Factors)> {
     let eta = ior::relative_ior(props, "bk7")?;
-    let r = props.get_color("specular_reflectance", Rgb::ONE, SpectrumUse::Reflectance)?;
-    let t = props.get_color("specular_transmittance", Rgb::ONE, SpectrumUse::Reflectance)?;
-    Ok((eta, r, t))
+    let r = props.get_param("specular_reflectance", Rgb::ONE, SpectrumUse::Reflectance)?;
+    let t = props.get_param("specular_transmittance", Rgb::ONE, SpectrumUse::Reflectance)?;
+    Ok((eta, Factors { r, t }))
+}
+
+/// The factors on a dielectric's reflection and transmission (`specular_reflectance`,
+/// `specular_transmittance`), colours or textures.
+#[derive(Clone, Debug)]
+pub struct Factors {
+    /// On reflection.
+    pub r: Param,
+    /// On transmission.
+    pub t: Param,
+}
+
+impl Factors {
+    /// Both 1: the physical interface.
+    #[must_use]
+    pub fn one() -> Factors {
+        Factors { r: Param::constant(Rgb::ONE), t: Param::constant(Rgb::ONE) }
+    }
+
+    /// True where a texture gives one of them.
+    #[must_use]
+    pub fn is_textured(&self) -> bool {
+        self.r.is_textured() || self.t.is_textured()
+    }
+
+    /// The factors at `uv`.
+    #[must_use]
+    pub fn at(&self, uv: Vec2) -> Factors {
+        Factors { r: Param::constant(self.r.eval(uv)), t: Param::constant(self.t.eval(uv)) }
+    }
+
+    /// The factors other than 1, for `describe`.
+    #[must_use]
+    pub fn describe(&self) -> String {
+        format!("{}{}", factor("reflectance", &self.r), factor("transmittance", &self.t))
+    }
 }
 
 /// Smooth dielectric with relative IOR `eta` = int_ior / ext_ior.
@@ -27,20 +66,22 @@ pub(super) fn interface(props: &Props) -> SceneResult<(f32, Rgb, Rgb)> {
 pub struct Dielectric {
     /// η_int / η_ext.
     pub eta: f32,
-    /// Factor on reflection.
-    pub specular_reflectance: Rgb,
-    /// Factor on transmission.
-    pub specular_transmittance: Rgb,
+    /// Factors on reflection and transmission.
+    pub factors: Factors,
 }
 
 impl BsdfModel for Dielectric {
     fn from_props(props: &Props) -> SceneResult<Dielectric> {
-        let (eta, specular_reflectance, specular_transmittance) = interface(props)?;
-        Ok(Dielectric { eta, specular_reflectance, specular_transmittance })
+        let (eta, factors) = interface(props)?;
+        Ok(Dielectric { eta, factors })
+    }
+
+    fn at(&self, uv: Vec2) -> Option<Dielectric> {
+        self.factors.is_textured().then(|| Dielectric { eta: self.eta, factors: self.factors.at(uv) })
     }
 
     fn describe(&self) -> String {
-        format!("eta {}", self.eta)
+        format!("eta {}{}", self.eta, self.factors.describe())
     }
 
     fn sample(&self, wo: Vec3, u_lobe: f32, _u: Vec2, mode: TransportMode) -> Option<BsdfSample> {
@@ -49,7 +90,7 @@ impl BsdfModel for Dielectric {
         if u_lobe < f.r {
             return Some(BsdfSample {
                 wi: reflect(wo),
-                weight: self.specular_reflectance,
+                weight: self.factors.r.value,
                 pdf: f.r,
                 lobe: Lobe::SpecularReflection,
                 eta: 1.0,
@@ -57,7 +98,7 @@ impl BsdfModel for Dielectric {
         }
         // Refracted direction: wt = −(η_i/η_t) wo⊥ + cos θ_t n.
         let wi = Vec3::new(-f.eta_ti * wo.x, -f.eta_ti * wo.y, f.cos_theta_t).normalize();
-        let mut weight = self.specular_transmittance;
+        let mut weight = self.factors.t.value;
         if mode == TransportMode::Radiance {
             // Radiance is compressed into the denser medium: L_t = (η_i/η_t)² L_i (Veach 1997, eq. 5.12).
             weight *= f.eta_ti * f.eta_ti;
@@ -71,10 +112,8 @@ impl BsdfModel for Dielectric {
 pub struct ThinDielectric {
     /// η_int / η_ext.
     pub eta: f32,
-    /// Factor on reflection.
-    pub specular_reflectance: Rgb,
-    /// Factor on transmission.
-    pub specular_transmittance: Rgb,
+    /// Factors on reflection and transmission.
+    pub factors: Factors,
 }
 
 impl ThinDielectric {
@@ -88,12 +127,16 @@ impl ThinDielectric {
 
 impl BsdfModel for ThinDielectric {
     fn from_props(props: &Props) -> SceneResult<ThinDielectric> {
-        let (eta, specular_reflectance, specular_transmittance) = interface(props)?;
-        Ok(ThinDielectric { eta, specular_reflectance, specular_transmittance })
+        let (eta, factors) = interface(props)?;
+        Ok(ThinDielectric { eta, factors })
+    }
+
+    fn at(&self, uv: Vec2) -> Option<ThinDielectric> {
+        self.factors.is_textured().then(|| ThinDielectric { eta: self.eta, factors: self.factors.at(uv) })
     }
 
     fn describe(&self) -> String {
-        format!("eta {}", self.eta)
+        format!("eta {}{}", self.eta, self.factors.describe())
     }
 
     fn sample(&self, wo: Vec3, u_lobe: f32, _u: Vec2, _mode: TransportMode) -> Option<BsdfSample> {
@@ -101,7 +144,7 @@ impl BsdfModel for ThinDielectric {
         if u_lobe < r {
             return Some(BsdfSample {
                 wi: reflect(wo),
-                weight: self.specular_reflectance,
+                weight: self.factors.r.value,
                 pdf: r,
                 lobe: Lobe::SpecularReflection,
                 eta: 1.0,
@@ -110,7 +153,7 @@ impl BsdfModel for ThinDielectric {
         // Straight through: the two refractions cancel, and so do their η² factors.
         Some(BsdfSample {
             wi: -wo,
-            weight: self.specular_transmittance,
+            weight: self.factors.t.value,
             pdf: 1.0 - r,
             lobe: Lobe::SpecularTransmission,
             eta: 1.0,

@@ -6,6 +6,7 @@
 //! ```xml
 //! <string name="distribution" value="ggx"/>     <!-- or "beckmann" (the default) -->
 //! <float name="alpha" value="0.1"/>              <!-- or alpha_u and alpha_v; default 0.1 -->
+//!                                                 <!-- (a texture in roughconductor, roughdielectric) -->
 //! <boolean name="sample_visible" value="true"/>  <!-- default true -->
 //! ```
 //!
@@ -15,8 +16,9 @@
 //! Beckmann's, within 0.35 % of it); G = G₁(wo) G₁(wi), the separable form Mitsuba uses.
 
 use crate::math::special::{erf, erfinv};
-use crate::math::{PI, Vec2, Vec3};
+use crate::math::{PI, Rgb, Vec2, Vec3};
 use crate::props::{Props, SceneResult};
+use crate::texture::Param;
 
 /// The shape of the slope distribution.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -40,6 +42,44 @@ pub struct Microfacet {
     pub sample_visible: bool,
 }
 
+/// The roughness α_u, α_v of a distribution, where textures may give it.
+#[derive(Clone, Debug)]
+pub struct Roughness {
+    /// α_u.
+    pub u: Param,
+    /// α_v.
+    pub v: Param,
+}
+
+impl Roughness {
+    /// True where a texture gives α_u or α_v.
+    #[must_use]
+    pub fn is_textured(&self) -> bool {
+        self.u.is_textured() || self.v.is_textured()
+    }
+
+    /// Roughness that no texture gives (the distribution's own).
+    #[must_use]
+    pub fn constant() -> Roughness {
+        Roughness { u: Param::constant(Rgb::ZERO), v: Param::constant(Rgb::ZERO) }
+    }
+
+    /// The distribution's parameters in a few words, naming the textures that give them.
+    #[must_use]
+    pub fn describe(&self, md: &Microfacet) -> String {
+        match (&self.u.texture, &self.v.texture) {
+            (None, None) => md.describe(),
+            _ => format!("{} alpha {} × {}", md.kind_name(), self.u.describe(), self.v.describe()),
+        }
+    }
+
+    /// `md` with the roughness at `uv` (the textures' luminance there).
+    #[must_use]
+    pub fn at(&self, md: &Microfacet, uv: Vec2) -> Microfacet {
+        Microfacet::new(md.kind, self.u.eval_1(uv), self.v.eval_1(uv), md.sample_visible)
+    }
+}
+
 /// The smallest roughness kept (as Mitsuba 3): below it D overflows single precision.
 const MIN_ALPHA: f32 = 1e-4;
 
@@ -50,8 +90,20 @@ impl Microfacet {
         Microfacet { kind, alpha_u: alpha_u.max(MIN_ALPHA), alpha_v: alpha_v.max(MIN_ALPHA), sample_visible }
     }
 
-    /// The distribution a rough plugin's properties describe (the XML above).
+    /// The distribution a rough plugin's properties describe (the XML above), with constant
+    /// roughness.
     pub fn from_props(props: &Props) -> SceneResult<Microfacet> {
+        let (md, roughness) = Microfacet::from_props_textured(props)?;
+        match roughness.u.texture.is_some() || roughness.v.texture.is_some() {
+            true => Err(props.error("alpha", "roughness cannot be a texture here (as in Mitsuba)")),
+            false => Ok(md),
+        }
+    }
+
+    /// The distribution a rough plugin's properties describe, where the roughness may be a
+    /// texture (Mitsuba 3's `roughconductor` and `roughdielectric`): the distribution has the
+    /// textures' mean roughness, and [`Roughness::at`] gives it at a hit.
+    pub fn from_props_textured(props: &Props) -> SceneResult<(Microfacet, Roughness)> {
         let kind = match props.get_string("distribution", "beckmann")?.as_str() {
             "beckmann" => MicrofacetKind::Beckmann,
             "ggx" => MicrofacetKind::Ggx,
@@ -59,39 +111,46 @@ impl Microfacet {
                 return Err(props.error("distribution", format!("unknown distribution '{other}' (beckmann, ggx)")));
             }
         };
-        let (alpha_u, alpha_v) = if props.has("alpha_u") || props.has("alpha_v") {
-            if props.has("alpha") {
+        let (u, v) = if props.given("alpha_u") || props.given("alpha_v") {
+            if props.given("alpha") {
                 return Err(props.error("alpha", "give either 'alpha' or 'alpha_u' and 'alpha_v', not both"));
             }
-            if !(props.has("alpha_u") && props.has("alpha_v")) {
+            if !(props.given("alpha_u") && props.given("alpha_v")) {
                 return Err(props.error("alpha_u", "'alpha_u' and 'alpha_v' go together"));
             }
-            (props.get_float("alpha_u", 0.1)?, props.get_float("alpha_v", 0.1)?)
+            (props.get_float_param("alpha_u", 0.1)?, props.get_float_param("alpha_v", 0.1)?)
         } else {
-            let a = props.get_float("alpha", 0.1)?;
-            (a, a)
+            let a = props.get_float_param("alpha", 0.1)?;
+            (a.clone(), a)
         };
-        for (name, a) in [("alpha_u", alpha_u), ("alpha_v", alpha_v)] {
-            if !(a >= 0.0 && a.is_finite()) {
-                let name = if props.has(name) { name } else { "alpha" };
+        for (name, p) in [("alpha_u", &u), ("alpha_v", &v)] {
+            let a = p.value.r;
+            if !(a >= 0.0 && p.max_value().is_finite()) {
+                let name = if props.given(name) { name } else { "alpha" };
                 return Err(props.invalid(name, format!("must be finite and non-negative, not {a}")));
             }
         }
         let sample_visible = props.get_bool("sample_visible", true)?;
-        Ok(Microfacet::new(kind, alpha_u, alpha_v, sample_visible))
+        Ok((Microfacet::new(kind, u.value.r, v.value.r, sample_visible), Roughness { u, v }))
     }
 
     /// The parameters in a few words.
     #[must_use]
     pub fn describe(&self) -> String {
-        let kind = match self.kind {
-            MicrofacetKind::Beckmann => "beckmann",
-            MicrofacetKind::Ggx => "ggx",
-        };
+        let kind = self.kind_name();
         if self.alpha_u == self.alpha_v {
             format!("{kind} alpha {}", self.alpha_u)
         } else {
             format!("{kind} alpha {} × {}", self.alpha_u, self.alpha_v)
+        }
+    }
+
+    /// The distribution's name in scene files.
+    #[must_use]
+    pub fn kind_name(&self) -> &'static str {
+        match self.kind {
+            MicrofacetKind::Beckmann => "beckmann",
+            MicrofacetKind::Ggx => "ggx",
         }
     }
 

@@ -28,7 +28,7 @@ mod twosided;
 
 pub use blend::Blend;
 pub use conductor::Conductor;
-pub use dielectric::{Dielectric, ThinDielectric};
+pub use dielectric::{Dielectric, Factors, ThinDielectric};
 pub use diffuse::Diffuse;
 pub use mask::Mask;
 pub use plastic::Plastic;
@@ -348,6 +348,11 @@ impl DiffuseSide {
 /// A colour in a few characters, for `describe`: one number where the channels agree.
 pub(crate) fn short_rgb(c: Rgb) -> String {
     if c.r == c.g && c.g == c.b { format!("{}", c.r) } else { format!("({}, {}, {})", c.r, c.g, c.b) }
+}
+
+/// ", {name} {value}" where a factor is not the default 1, for `describe`.
+pub(crate) fn factor(name: &str, p: &crate::texture::Param) -> String {
+    if !p.is_textured() && p.value == Rgb::ONE { String::new() } else { format!(", {name} {}", p.describe()) }
 }
 
 /// Mirror reflection about the local normal.

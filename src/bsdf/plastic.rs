@@ -10,18 +10,19 @@
 //!
 //! ```xml
 //! <bsdf type="plastic">
-//!     <rgb name="diffuse_reflectance" value="0.94, 0.27, 0.36"/>  <!-- default 0.5 -->
+//!     <rgb name="diffuse_reflectance" value="0.94, 0.27, 0.36"/>  <!-- default 0.5; or a texture -->
 //!     <float name="int_ior" value="1.9"/>                         <!-- default "polypropylene" -->
-//!     <rgb name="specular_reflectance" value="1"/>                <!-- default 1 -->
+//!     <rgb name="specular_reflectance" value="1"/>                <!-- default 1; or a texture -->
 //!     <boolean name="nonlinear" value="false"/>                   <!-- default false -->
 //! </bsdf>
 //! ```
 
 use super::fresnel::{fresnel_dielectric, fresnel_diffuse_reflectance};
-use super::{BsdfModel, BsdfSample, Lobe, TransportMode, ior, reflect, short_rgb};
+use super::{BsdfModel, BsdfSample, Lobe, TransportMode, factor, ior, reflect};
 use crate::math::{INV_PI, Rgb, Vec2, Vec3, warp};
 use crate::props::{Props, SceneResult};
 use crate::spectrum::SpectrumUse;
+use crate::texture::Param;
 
 /// Diffuse base under a smooth dielectric coating.
 #[derive(Clone, Debug)]
@@ -29,9 +30,9 @@ pub struct Plastic {
     /// η = int_ior / ext_ior.
     pub eta: f32,
     /// ρ_d.
-    pub diffuse_reflectance: Rgb,
+    pub diffuse_reflectance: Param,
     /// ρ_s.
-    pub specular_reflectance: Rgb,
+    pub specular_reflectance: Param,
     /// Internal scattering shifts colours.
     pub nonlinear: bool,
     /// F_dr of the coating seen from inside.
@@ -47,12 +48,17 @@ impl Plastic {
         let (d, s) = (diffuse.mean(), specular.mean());
         Plastic {
             eta,
-            diffuse_reflectance: diffuse,
-            specular_reflectance: specular,
+            diffuse_reflectance: Param::constant(diffuse),
+            specular_reflectance: Param::constant(specular),
             nonlinear,
             fdr_int: fresnel_diffuse_reflectance(1.0 / eta),
             specular_weight: if d + s > 0.0 { s / (d + s) } else { 0.5 },
         }
+    }
+
+    /// The model with these reflectances (the lobe weights kept).
+    fn with_textures(self, diffuse: Param, specular: Param) -> Plastic {
+        Plastic { diffuse_reflectance: diffuse, specular_reflectance: specular, ..self }
     }
 
     /// The probability of the coating's reflection at `wo` (cos θ_o > 0).
@@ -66,10 +72,19 @@ impl Plastic {
 impl BsdfModel for Plastic {
     fn from_props(props: &Props) -> SceneResult<Plastic> {
         let eta = ior::relative_ior(props, "polypropylene")?;
-        let diffuse = props.get_color("diffuse_reflectance", Rgb::splat(0.5), SpectrumUse::Reflectance)?;
-        let specular = props.get_color("specular_reflectance", Rgb::ONE, SpectrumUse::Reflectance)?;
+        let d = props.get_param("diffuse_reflectance", Rgb::splat(0.5), SpectrumUse::Reflectance)?;
+        let s = props.get_param("specular_reflectance", Rgb::ONE, SpectrumUse::Reflectance)?;
         let nonlinear = props.get_bool("nonlinear", false)?;
-        Ok(Plastic::new(eta, diffuse, specular, nonlinear))
+        // The lobe weights come from the textures' means, as in Mitsuba 3.
+        Ok(Plastic::new(eta, d.value, s.value, nonlinear).with_textures(d, s))
+    }
+
+    fn at(&self, uv: Vec2) -> Option<Plastic> {
+        let (d, s) = (&self.diffuse_reflectance, &self.specular_reflectance);
+        (d.is_textured() || s.is_textured()).then(|| {
+            let (d, s) = (Param::constant(d.eval(uv)), Param::constant(s.eval(uv)));
+            self.clone().with_textures(d, s)
+        })
     }
 
     fn eval(&self, wo: Vec3, wi: Vec3, _mode: TransportMode) -> Rgb {
@@ -77,7 +92,7 @@ impl BsdfModel for Plastic {
             return Rgb::ZERO;
         }
         let (f_o, f_i) = (fresnel_dielectric(wo.z, self.eta).r, fresnel_dielectric(wi.z, self.eta).r);
-        let rho = self.diffuse_reflectance;
+        let rho = self.diffuse_reflectance.value;
         let rho = if self.nonlinear { rho.map(|c| c / (1.0 - c * self.fdr_int)) } else { rho / (1.0 - self.fdr_int) };
         // ρ'/(π η²) (1 − F_o)(1 − F_i) cos θ_i.
         rho * (INV_PI * wi.z * (1.0 - f_o) * (1.0 - f_i) / (self.eta * self.eta))
@@ -98,7 +113,7 @@ impl BsdfModel for Plastic {
         if u_lobe < p {
             // The coating's mirror reflection: weight F ρ_s / p.
             let f = fresnel_dielectric(wo.z, self.eta).r;
-            let weight = self.specular_reflectance * (f / p);
+            let weight = self.specular_reflectance.value * (f / p);
             return Some(BsdfSample { wi: reflect(wo), weight, pdf: p, lobe: Lobe::SpecularReflection, eta: 1.0 });
         }
         let wi = warp::square_to_cosine_hemisphere(u);
@@ -119,9 +134,10 @@ impl BsdfModel for Plastic {
 
     fn describe(&self) -> String {
         format!(
-            "eta {}, diffuse {}{}",
+            "eta {}, diffuse {}{}{}",
             self.eta,
-            short_rgb(self.diffuse_reflectance),
+            self.diffuse_reflectance.describe(),
+            factor("specular", &self.specular_reflectance),
             if self.nonlinear { ", nonlinear" } else { "" }
         )
     }

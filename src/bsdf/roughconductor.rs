@@ -5,18 +5,19 @@
 //! ```xml
 //! <bsdf type="roughconductor">
 //!     <string name="distribution" value="ggx"/>    <!-- or "beckmann" (the default) -->
-//!     <float name="alpha" value="0.2"/>             <!-- or alpha_u, alpha_v; default 0.1 -->
+//!     <float name="alpha" value="0.2"/>             <!-- or alpha_u, alpha_v; default 0.1; or textures -->
 //!     <string name="material" value="Au"/>         <!-- or eta/k as rgb; default "none" -->
-//!     <rgb name="specular_reflectance" value="1"/>  <!-- default 1 -->
+//!     <rgb name="specular_reflectance" value="1"/>  <!-- default 1; or a texture -->
 //! </bsdf>
 //! ```
 
 use super::conductor::{conductor_ior, fresnel_rgb};
-use super::microfacet::Microfacet;
-use super::{BsdfModel, BsdfSample, Lobe, TransportMode, reflect_about, short_rgb};
+use super::microfacet::{Microfacet, Roughness};
+use super::{BsdfModel, BsdfSample, Lobe, TransportMode, factor, reflect_about, short_rgb};
 use crate::math::{Rgb, Vec2, Vec3};
 use crate::props::{Props, SceneResult};
 use crate::spectrum::SpectrumUse;
+use crate::texture::Param;
 
 /// Microfacet conductor.
 #[derive(Clone, Debug)]
@@ -28,7 +29,9 @@ pub struct RoughConductor {
     /// Imaginary part (absorption).
     pub k: Rgb,
     /// Extra multiplicative factor.
-    pub specular_reflectance: Rgb,
+    pub specular_reflectance: Param,
+    /// The roughness, where textures give it.
+    pub roughness: Roughness,
 }
 
 impl RoughConductor {
@@ -45,10 +48,20 @@ impl RoughConductor {
 
 impl BsdfModel for RoughConductor {
     fn from_props(props: &Props) -> SceneResult<RoughConductor> {
-        let distribution = Microfacet::from_props(props)?;
-        let specular_reflectance = props.get_color("specular_reflectance", Rgb::ONE, SpectrumUse::Reflectance)?;
+        let (distribution, roughness) = Microfacet::from_props_textured(props)?;
+        let specular_reflectance = props.get_param("specular_reflectance", Rgb::ONE, SpectrumUse::Reflectance)?;
         let (eta, k) = conductor_ior(props)?;
-        Ok(RoughConductor { distribution, eta, k, specular_reflectance })
+        Ok(RoughConductor { distribution, eta, k, specular_reflectance, roughness })
+    }
+
+    fn at(&self, uv: Vec2) -> Option<RoughConductor> {
+        let (s, r) = (&self.specular_reflectance, &self.roughness);
+        (s.is_textured() || r.is_textured()).then(|| RoughConductor {
+            distribution: r.at(&self.distribution, uv),
+            specular_reflectance: Param::constant(s.eval(uv)),
+            roughness: Roughness::constant(),
+            ..self.clone()
+        })
     }
 
     fn eval(&self, wo: Vec3, wi: Vec3, _mode: TransportMode) -> Rgb {
@@ -59,7 +72,7 @@ impl BsdfModel for RoughConductor {
         if value.is_nan() || value <= 0.0 {
             return Rgb::ZERO;
         }
-        fresnel_rgb(wo.dot(m), self.eta, self.k) * self.specular_reflectance * value
+        fresnel_rgb(wo.dot(m), self.eta, self.k) * self.specular_reflectance.value * value
     }
 
     fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
@@ -87,7 +100,7 @@ impl BsdfModel for RoughConductor {
         // Weight f cos θ_i / p: G₁(wi) F for visible normals, F G (wo·m) / (cos θ_o cos θ_m)
         // for all normals (the D's and the Jacobians cancel).
         let g = if md.sample_visible { md.g1(wi, m) } else { md.g(wo, wi, m) * dot / (wo.z * m.z) };
-        let weight = fresnel_rgb(dot, self.eta, self.k) * self.specular_reflectance * g;
+        let weight = fresnel_rgb(dot, self.eta, self.k) * self.specular_reflectance.value * g;
         Some(BsdfSample { wi, weight, pdf, lobe: Lobe::GlossyReflection, eta: 1.0 })
     }
 
@@ -96,6 +109,12 @@ impl BsdfModel for RoughConductor {
     }
 
     fn describe(&self) -> String {
-        format!("{}, eta {}, k {}", self.distribution.describe(), short_rgb(self.eta), short_rgb(self.k))
+        format!(
+            "{}, eta {}, k {}{}",
+            self.roughness.describe(&self.distribution),
+            short_rgb(self.eta),
+            short_rgb(self.k),
+            factor("specular", &self.specular_reflectance)
+        )
     }
 }

@@ -17,16 +17,18 @@
 //! ```xml
 //! <bsdf type="roughdielectric">
 //!     <string name="distribution" value="ggx"/>  <!-- or "beckmann" (the default) -->
-//!     <float name="alpha" value="0.1"/>           <!-- or alpha_u, alpha_v; default 0.1 -->
+//!     <float name="alpha" value="0.1"/>           <!-- or alpha_u, alpha_v; default 0.1; or textures -->
 //!     <float name="int_ior" value="1.5"/>         <!-- or a name such as "bk7" (default) -->
 //!     <string name="ext_ior" value="air"/>        <!-- default "air" -->
+//!     <rgb name="specular_reflectance" value="1"/>    <!-- default 1; or a texture -->
+//!     <rgb name="specular_transmittance" value="1"/>  <!-- default 1; or a texture -->
 //! </bsdf>
 //! ```
 
-use super::dielectric::interface;
+use super::dielectric::{Factors, interface};
 use super::fresnel::fresnel_dielectric;
-use super::microfacet::Microfacet;
-use super::{BsdfModel, BsdfSample, Lobe, TransportMode, short_rgb};
+use super::microfacet::{Microfacet, Roughness};
+use super::{BsdfModel, BsdfSample, Lobe, TransportMode};
 use crate::math::{Rgb, Vec2, Vec3};
 use crate::props::{Props, SceneResult};
 
@@ -37,10 +39,10 @@ pub struct RoughDielectric {
     pub distribution: Microfacet,
     /// η_int / η_ext.
     pub eta: f32,
-    /// Factor on reflection.
-    pub specular_reflectance: Rgb,
-    /// Factor on transmission.
-    pub specular_transmittance: Rgb,
+    /// Factors on reflection and transmission.
+    pub factors: Factors,
+    /// The roughness, where textures give it.
+    pub roughness: Roughness,
 }
 
 /// The microfacet normal of a pair and what it takes to evaluate them.
@@ -88,9 +90,19 @@ impl RoughDielectric {
 
 impl BsdfModel for RoughDielectric {
     fn from_props(props: &Props) -> SceneResult<RoughDielectric> {
-        let distribution = Microfacet::from_props(props)?;
-        let (eta, specular_reflectance, specular_transmittance) = interface(props)?;
-        Ok(RoughDielectric { distribution, eta, specular_reflectance, specular_transmittance })
+        let (distribution, roughness) = Microfacet::from_props_textured(props)?;
+        let (eta, factors) = interface(props)?;
+        Ok(RoughDielectric { distribution, eta, factors, roughness })
+    }
+
+    fn at(&self, uv: Vec2) -> Option<RoughDielectric> {
+        let r = &self.roughness;
+        (self.factors.is_textured() || r.is_textured()).then(|| RoughDielectric {
+            distribution: r.at(&self.distribution, uv),
+            eta: self.eta,
+            factors: self.factors.at(uv),
+            roughness: Roughness::constant(),
+        })
     }
 
     fn eval(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> Rgb {
@@ -110,7 +122,7 @@ impl BsdfModel for RoughDielectric {
         if !(value > 0.0 && value.is_finite()) {
             return Rgb::ZERO;
         }
-        value * if reflect { self.specular_reflectance } else { self.specular_transmittance }
+        value * if reflect { self.factors.r.value } else { self.factors.t.value }
     }
 
     fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
@@ -141,11 +153,11 @@ impl BsdfModel for RoughDielectric {
         }
         let f = fresnel_dielectric(c, self.eta);
         let (wi, lobe, factor) = if u_lobe < f.r {
-            (2.0 * c * m - wo, Lobe::GlossyReflection, self.specular_reflectance)
+            (2.0 * c * m - wo, Lobe::GlossyReflection, self.factors.r.value)
         } else {
             // Snell's law about m: wt = −(η_i/η_t) wo + ((η_i/η_t)(wo·m) + cos θ_t) m.
             let wt = (-f.eta_ti * wo + (f.eta_ti * c + f.cos_theta_t) * m).normalize();
-            (wt, Lobe::GlossyTransmission, self.specular_transmittance)
+            (wt, Lobe::GlossyTransmission, self.factors.t.value)
         };
         let reflect = lobe == Lobe::GlossyReflection;
         if (wi.z * wo.z > 0.0) != reflect || wi.z == 0.0 {
@@ -177,15 +189,6 @@ impl BsdfModel for RoughDielectric {
     }
 
     fn describe(&self) -> String {
-        let factors = if self.specular_reflectance == Rgb::ONE && self.specular_transmittance == Rgb::ONE {
-            String::new()
-        } else {
-            format!(
-                ", reflectance {}, transmittance {}",
-                short_rgb(self.specular_reflectance),
-                short_rgb(self.specular_transmittance)
-            )
-        };
-        format!("{}, eta {}{factors}", self.distribution.describe(), self.eta)
+        format!("{}, eta {}{}", self.roughness.describe(&self.distribution), self.eta, self.factors.describe())
     }
 }

@@ -15,18 +15,19 @@
 //!     <string name="distribution" value="ggx"/>          <!-- or "beckmann" (the default) -->
 //!     <float name="alpha" value="0.1"/>                   <!-- default 0.1 -->
 //!     <float name="int_ior" value="1.5"/>                 <!-- default "polypropylene" -->
-//!     <rgb name="diffuse_reflectance" value="0.2, 0.4, 0.8"/>  <!-- default 0.5 -->
-//!     <rgb name="specular_reflectance" value="1"/>        <!-- default 1 -->
+//!     <rgb name="diffuse_reflectance" value="0.2, 0.4, 0.8"/>  <!-- default 0.5; or a texture -->
+//!     <rgb name="specular_reflectance" value="1"/>        <!-- default 1; or a texture -->
 //!     <boolean name="nonlinear" value="false"/>           <!-- default false -->
 //! </bsdf>
 //! ```
 
 use super::fresnel::fresnel_dielectric;
 use super::microfacet::Microfacet;
-use super::{BsdfModel, BsdfSample, Lobe, TransportMode, ior, reflect_about, short_rgb};
+use super::{BsdfModel, BsdfSample, Lobe, TransportMode, factor, ior, reflect_about};
 use crate::math::{INV_PI, Rgb, Vec2, Vec3, warp};
 use crate::props::{Props, SceneResult};
 use crate::spectrum::SpectrumUse;
+use crate::texture::Param;
 use std::sync::Arc;
 
 /// Points of the transmittance table over cos θ ∈ [0, 1].
@@ -40,9 +41,9 @@ pub struct RoughPlastic {
     /// η = int_ior / ext_ior.
     pub eta: f32,
     /// ρ_d.
-    pub diffuse_reflectance: Rgb,
+    pub diffuse_reflectance: Param,
     /// ρ_s.
-    pub specular_reflectance: Rgb,
+    pub specular_reflectance: Param,
     /// Internal scattering shifts colours (ρ_d / (1 − ρ_d F_int)).
     pub nonlinear: bool,
     /// The share of samples given to the glossy lobe, before the Fresnel weighting.
@@ -69,13 +70,18 @@ impl RoughPlastic {
         RoughPlastic {
             distribution,
             eta,
-            diffuse_reflectance: diffuse,
-            specular_reflectance: specular,
+            diffuse_reflectance: Param::constant(diffuse),
+            specular_reflectance: Param::constant(specular),
             nonlinear,
             specular_weight,
             transmittance: Arc::new(transmittance),
             internal_reflectance: (2.0 * internal / TABLE as f64) as f32,
         }
+    }
+
+    /// The model with these reflectances (the lobe weights and tables kept).
+    fn with_textures(self, diffuse: Param, specular: Param) -> RoughPlastic {
+        RoughPlastic { diffuse_reflectance: diffuse, specular_reflectance: specular, ..self }
     }
 
     /// T(cos θ), interpolated linearly in the table.
@@ -95,7 +101,7 @@ impl RoughPlastic {
 
     /// ρ' of the diffuse lobe.
     fn diffuse_albedo(&self) -> Rgb {
-        let rho = self.diffuse_reflectance;
+        let rho = self.diffuse_reflectance.value;
         let f = self.internal_reflectance;
         if self.nonlinear { rho.map(|c| c / (1.0 - c * f)) } else { rho * (1.0 / (1.0 - f)) }
     }
@@ -111,10 +117,19 @@ impl BsdfModel for RoughPlastic {
         if eta == 1.0 {
             return Err(props.error("int_ior", "the interior and exterior indices of refraction must differ"));
         }
-        let diffuse = props.get_color("diffuse_reflectance", Rgb::splat(0.5), SpectrumUse::Reflectance)?;
-        let specular = props.get_color("specular_reflectance", Rgb::ONE, SpectrumUse::Reflectance)?;
+        let d = props.get_param("diffuse_reflectance", Rgb::splat(0.5), SpectrumUse::Reflectance)?;
+        let s = props.get_param("specular_reflectance", Rgb::ONE, SpectrumUse::Reflectance)?;
         let nonlinear = props.get_bool("nonlinear", false)?;
-        Ok(RoughPlastic::new(distribution, eta, diffuse, specular, nonlinear))
+        // The lobe weights come from the textures' means, as in Mitsuba 3.
+        Ok(RoughPlastic::new(distribution, eta, d.value, s.value, nonlinear).with_textures(d, s))
+    }
+
+    fn at(&self, uv: Vec2) -> Option<RoughPlastic> {
+        let (d, s) = (&self.diffuse_reflectance, &self.specular_reflectance);
+        (d.is_textured() || s.is_textured()).then(|| {
+            let (d, s) = (Param::constant(d.eval(uv)), Param::constant(s.eval(uv)));
+            self.clone().with_textures(d, s)
+        })
     }
 
     fn eval(&self, wo: Vec3, wi: Vec3, _mode: TransportMode) -> Rgb {
@@ -128,7 +143,7 @@ impl BsdfModel for RoughPlastic {
         // Diffuse: ρ' / (π η²) T(θ_o) T(θ_i) cos θ_i.
         let diffuse = INV_PI / (self.eta * self.eta) * self.t(wo.z) * self.t(wi.z) * wi.z;
         let glossy = if glossy.is_finite() { glossy.max(0.0) } else { 0.0 };
-        self.specular_reflectance * glossy + self.diffuse_albedo() * diffuse
+        self.specular_reflectance.value * glossy + self.diffuse_albedo() * diffuse
     }
 
     fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
@@ -166,10 +181,11 @@ impl BsdfModel for RoughPlastic {
 
     fn describe(&self) -> String {
         format!(
-            "{}, eta {}, diffuse {}{}",
+            "{}, eta {}, diffuse {}{}{}",
             self.distribution.describe(),
             self.eta,
-            short_rgb(self.diffuse_reflectance),
+            self.diffuse_reflectance.describe(),
+            factor("specular", &self.specular_reflectance),
             if self.nonlinear { ", nonlinear" } else { "" }
         )
     }

@@ -29,6 +29,70 @@ pub(crate) fn uv_transform(props: &Props) -> SceneResult<Mat3> {
     if t.is_finite() { Ok(t) } else { Err(props.invalid("to_uv", "must be finite")) }
 }
 
+/// A parameter of a plugin as the scene gives it: `value` where it is a constant (a texture's
+/// mean otherwise, standing for it wherever one number is needed: sampling weights, reports),
+/// and the texture, where there is one, that replaces it at each hit.
+#[derive(Clone, Debug)]
+pub struct Param {
+    /// The constant, or the texture's mean.
+    pub value: Rgb,
+    /// The texture.
+    pub texture: Option<Arc<Texture>>,
+}
+
+impl Param {
+    /// The same value everywhere.
+    #[must_use]
+    pub fn constant(value: Rgb) -> Param {
+        Param { value, texture: None }
+    }
+
+    /// A texture (or the constant it is).
+    #[must_use]
+    pub fn new(texture: Texture) -> Param {
+        match texture.constant() {
+            Some(c) => Param::constant(c),
+            None => Param { value: texture.mean(), texture: Some(Arc::new(texture)) },
+        }
+    }
+
+    /// True where a texture gives the value.
+    #[must_use]
+    pub fn is_textured(&self) -> bool {
+        self.texture.is_some()
+    }
+
+    /// The colour at `uv`.
+    #[must_use]
+    #[inline]
+    pub fn eval(&self, uv: Vec2) -> Rgb {
+        self.texture.as_ref().map_or(self.value, |t| t.eval(uv))
+    }
+
+    /// A scalar parameter at `uv`: the colour's luminance, as Mitsuba 3 reads a float from a
+    /// colour texture.
+    #[must_use]
+    #[inline]
+    pub fn eval_1(&self, uv: Vec2) -> f32 {
+        self.texture.as_ref().map_or(self.value.r, |t| t.eval(uv).luminance())
+    }
+
+    /// The largest value of any channel anywhere.
+    #[must_use]
+    pub fn max_value(&self) -> f32 {
+        self.texture.as_ref().map_or(self.value.max_component(), |t| t.max_value())
+    }
+
+    /// The parameter in a few words.
+    #[must_use]
+    pub fn describe(&self) -> String {
+        match &self.texture {
+            Some(t) => t.describe(),
+            None => crate::bsdf::short_rgb(self.value),
+        }
+    }
+}
+
 /// A colour over texture coordinates.
 #[derive(Clone, Debug)]
 pub enum Texture {
