@@ -3,8 +3,8 @@
 use foton::bsdf::fresnel::fresnel_dielectric;
 use foton::bsdf::microfacet::{Microfacet, MicrofacetKind, Roughness};
 use foton::bsdf::{
-    Blend, Bsdf, Conductor, Dielectric, Diffuse, DiffuseSides, Factors, Lobe, Plastic, RoughConductor, RoughDielectric,
-    RoughPlastic, ThinDielectric, TransportMode, TwoSided, ior,
+    Blend, Bsdf, Conductor, Dielectric, Diffuse, DiffuseSides, Factors, Lobe, Phong, Plastic, RoughConductor,
+    RoughDielectric, RoughPlastic, ThinDielectric, TransportMode, TwoSided, ior,
 };
 use foton::math::{INV_PI, PI, Rgb, Vec2, Vec3};
 use foton::sampler::Sampler;
@@ -369,7 +369,45 @@ fn rough_cases() -> Vec<(String, Bsdf)> {
             v.push((format!("roughplastic {kind:?} {alpha} nonlinear {nonlinear}"), Bsdf::RoughPlastic(b)));
         }
     }
+    v.push(("phong 30".into(), Bsdf::Phong(Phong::new(30.0, Rgb::splat(0.2), Rgb::new(0.5, 0.4, 0.3)))));
+    v.push(("phong 300".into(), Bsdf::Phong(Phong::new(300.0, Rgb::new(0.6, 0.7, 0.5), Rgb::splat(0.3)))));
+    // ρ_s + ρ_d = 1.2: scaled by 0.99 / 1.2 as it loads.
+    let phong = r#"<bsdf type="phong"><float name="exponent" value="4"/>
+        <rgb name="specularReflectance" value="0.9"/><rgb name="diffuseReflectance" value="0.3"/></bsdf>"#;
+    v.push(("phong 4 scaled".into(), bsdf_from_xml("0.6.0", phong, "phong").unwrap()));
     v
+}
+
+#[test]
+fn phong_is_mitsuba_0_6_modified_phong() {
+    let b = Bsdf::Phong(Phong::new(20.0, Rgb::splat(0.3), Rgb::splat(0.5)));
+    // At the mirror direction: [ρ_s (n + 2)/(2π) + ρ_d/π] cos θ_i.
+    let wo = dir(40.0, 30.0);
+    let wi = Vec3::new(-wo.x, -wo.y, wo.z);
+    let expected = (0.3 * 22.0 / (2.0 * PI) + 0.5 * INV_PI) * wi.z;
+    assert!((b.eval(wo, wi, TransportMode::Radiance).g - expected).abs() < 1e-5);
+    // From below: black.
+    assert_eq!(b.eval(-wo, wi, TransportMode::Radiance), Rgb::ZERO);
+    let Bsdf::Phong(scaled) = bsdf_from_xml(
+        "0.6.0",
+        r#"<bsdf type="phong"><rgb name="specularReflectance" value="0.9"/><rgb name="diffuseReflectance" value="0.3"/></bsdf>"#,
+        "phong",
+    )
+    .unwrap() else {
+        unreachable!()
+    };
+    assert!((scaled.scale - 0.99 / 1.2).abs() < 1e-6);
+    let e = bsdf_from_xml(
+        "0.6.0",
+        r#"<bsdf type="phong"><rgb name="specularReflectance" value="0.9"/><rgb name="diffuseReflectance" value="0.3"/>
+           <boolean name="ensureEnergyConservation" value="false"/></bsdf>"#,
+        "phong",
+    )
+    .unwrap_err();
+    assert!(e.contains("more than 1"), "{e}");
+    let e = bsdf_from_xml("0.6.0", r#"<bsdf type="phong"><float name="exponent" value="-1"/></bsdf>"#, "phong")
+        .unwrap_err();
+    assert!(e.contains("exponent"), "{e}");
 }
 
 #[test]

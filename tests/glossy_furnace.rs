@@ -90,8 +90,8 @@ fn furnace_with(bsdf_xml: &str, side: u32) -> Loaded {
 /// The walls tested: grey rough metals (Fresnel 1, reflectance 0.8), a rough plastic, a smooth
 /// plastic (a delta lobe beside a diffuse one), a mixture of a diffuse, a rough and a mirror
 /// BSDF, a masked diffuse wall (the light that passes through it leaves the sphere) and rough
-/// glass (its transmission leaves too).
-const WALLS: [(&str, &str); 7] = [
+/// glass (its transmission leaves too), and Mitsuba 0.6's Phong.
+const WALLS: [(&str, &str); 8] = [
     (
         "GGX α 0.3",
         r#"<bsdf type="roughconductor"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/>
@@ -128,6 +128,11 @@ const WALLS: [(&str, &str); 7] = [
         "roughdielectric GGX α 0.3",
         r#"<bsdf type="roughdielectric"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/>
            <float name="int_ior" value="1.5"/></bsdf>"#,
+    ),
+    (
+        "phong 20",
+        r#"<bsdf type="phong"><float name="exponent" value="20"/>
+           <rgb name="specular_reflectance" value="0.3"/><rgb name="diffuse_reflectance" value="0.6"/></bsdf>"#,
     ),
 ];
 

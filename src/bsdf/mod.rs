@@ -20,6 +20,7 @@ pub mod fresnel;
 pub mod ior;
 mod mask;
 pub mod microfacet;
+mod phong;
 mod plastic;
 mod roughconductor;
 mod roughdielectric;
@@ -31,6 +32,7 @@ pub use conductor::Conductor;
 pub use dielectric::{Dielectric, Factors, ThinDielectric};
 pub use diffuse::Diffuse;
 pub use mask::Mask;
+pub use phong::Phong;
 pub use plastic::Plastic;
 pub use roughconductor::RoughConductor;
 pub use roughdielectric::RoughDielectric;
@@ -243,6 +245,8 @@ bsdf_plugins! {
     Conductor(Conductor) = "conductor",
     /// Rough conductor (microfacet reflection).
     RoughConductor(RoughConductor) = "roughconductor",
+    /// Diffuse plus a cosine-power lobe (Mitsuba 0.6).
+    Phong(Phong) = "phong",
     /// Diffuse base under a smooth dielectric coating.
     Plastic(Plastic) = "plastic",
     /// Diffuse base under a rough dielectric coating.

@@ -172,12 +172,6 @@ impl Bitmap {
     pub fn mean(&self) -> Rgb {
         Rgb::average(&self.pixels)
     }
-
-    /// The largest value of any channel.
-    #[must_use]
-    pub fn max_value(&self) -> f32 {
-        self.pixels.iter().map(|p| p.max_component()).fold(0.0, f32::max)
-    }
 }
 
 #[cfg(test)]

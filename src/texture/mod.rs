@@ -77,10 +77,16 @@ impl Param {
         self.texture.as_ref().map_or(self.value.r, |t| t.eval(uv).luminance())
     }
 
+    /// The largest value of each channel anywhere.
+    #[must_use]
+    pub fn max_rgb(&self) -> Rgb {
+        self.texture.as_ref().map_or(self.value, |t| t.max_rgb())
+    }
+
     /// The largest value of any channel anywhere.
     #[must_use]
     pub fn max_value(&self) -> f32 {
-        self.texture.as_ref().map_or(self.value.max_component(), |t| t.max_value())
+        self.max_rgb().max_component()
     }
 
     /// The parameter in a few words.
@@ -156,13 +162,20 @@ impl Texture {
         }
     }
 
+    /// The largest value of each channel anywhere.
+    #[must_use]
+    pub fn max_rgb(&self) -> Rgb {
+        let max = |a: Rgb, b: Rgb| Rgb::new(a.r.max(b.r), a.g.max(b.g), a.b.max(b.b));
+        match self {
+            Texture::Constant(c) => *c,
+            Texture::Checkerboard(t) => max(t.color0, t.color1),
+            Texture::Bitmap(t) => t.pixels.iter().fold(Rgb::ZERO, |m, p| max(m, *p)),
+        }
+    }
+
     /// The largest value of any channel anywhere.
     #[must_use]
     pub fn max_value(&self) -> f32 {
-        match self {
-            Texture::Constant(c) => c.max_component(),
-            Texture::Checkerboard(t) => t.color0.max_component().max(t.color1.max_component()),
-            Texture::Bitmap(t) => t.max_value(),
-        }
+        self.max_rgb().max_component()
     }
 }
