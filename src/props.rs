@@ -165,6 +165,9 @@ pub struct Props {
     pub plugin: String,
     /// Where the plugin was declared.
     pub loc: Location,
+    /// The major version of the scene file that declares it (0 for Mitsuba 0.x): where a
+    /// default changed between Mitsuba versions, the plugin gives the file's.
+    pub major: u32,
     entries: Vec<Entry>,
     objects: Vec<ObjectEntry>,
 }
@@ -173,7 +176,7 @@ impl Props {
     /// An empty bag for `<class type="plugin">` at `loc`.
     #[must_use]
     pub fn new(class: &str, plugin: &str, loc: Location) -> Props {
-        Props { class: class.into(), plugin: plugin.into(), loc, entries: Vec::new(), objects: Vec::new() }
+        Props { class: class.into(), plugin: plugin.into(), loc, major: 3, entries: Vec::new(), objects: Vec::new() }
     }
 
     /// Adds a property; a second one with the same name is an error.
@@ -225,6 +228,12 @@ impl Props {
     #[must_use]
     pub fn given(&self, name: &str) -> bool {
         self.has(name) || self.objects.iter().any(|o| matches!(&o.object, Object::Texture(n, _) if n == name))
+    }
+
+    /// True for plugins declared in a Mitsuba 0.x file.
+    #[must_use]
+    pub fn is_v0(&self) -> bool {
+        self.major < 2
     }
 
     /// True when the property is given as a string (does not mark it used).

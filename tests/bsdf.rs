@@ -876,3 +876,34 @@ fn rough_dielectric_energy_is_its_single_scattering_albedo() {
         }
     }
 }
+
+#[test]
+fn defaults_follow_the_version_of_the_file() {
+    // Mitsuba 0.6's conductors are copper by default, Mitsuba 3's are perfect mirrors.
+    let (cu_eta, cu_k) = ior::conductor_ior("Cu").unwrap();
+    for (version, kind) in [("0.6.0", "conductor"), ("0.5.0", "roughconductor"), ("3.0.0", "conductor")] {
+        let b = bsdf_from_xml(version, &format!(r#"<bsdf type="{kind}"/>"#), kind).unwrap();
+        let (eta, k) = match &b {
+            Bsdf::Conductor(c) => (c.eta, c.k),
+            Bsdf::RoughConductor(c) => (c.eta, c.k),
+            _ => unreachable!(),
+        };
+        let expected = if version.starts_with('0') { (cu_eta, cu_k) } else { (Rgb::ZERO, Rgb::ONE) };
+        assert_eq!((eta, k), expected, "{kind} in a {version} file");
+    }
+    // eta and k given in a 0.6 file replace the copper, as in Mitsuba 0.6.
+    let b = bsdf_from_xml(
+        "0.6.0",
+        r#"<bsdf type="conductor"><rgb name="eta" value="0.2"/><rgb name="k" value="3"/></bsdf>"#,
+        "conductor",
+    )
+    .unwrap();
+    let Bsdf::Conductor(c) = b else { unreachable!() };
+    assert_eq!((c.eta, c.k), (Rgb::splat(0.2), Rgb::splat(3.0)));
+    // Mitsuba 0.6's `diffuse` also reads `diffuseReflectance`; Mitsuba 3's does not.
+    let xml = r#"<bsdf type="diffuse"><rgb name="diffuseReflectance" value="0.3"/></bsdf>"#;
+    let Bsdf::Diffuse(d) = bsdf_from_xml("0.6.0", xml, "diffuse").unwrap() else { unreachable!() };
+    assert_eq!(d.reflectance, Rgb::splat(0.3));
+    let e = bsdf_from_xml("3.0.0", xml, "diffuse").unwrap_err();
+    assert!(e.contains("unused parameter 'diffuseReflectance'"), "{e}");
+}

@@ -3,7 +3,7 @@
 //!
 //! ```xml
 //! <bsdf type="conductor">
-//!     <string name="material" value="Au"/>        <!-- or eta/k as rgb; default "none" -->
+//!     <string name="material" value="Au"/>        <!-- or eta/k as rgb; default "none" ("Cu" in 0.x files) -->
 //!     <rgb name="specular_reflectance" value="1"/>  <!-- default 1; or a texture -->
 //! </bsdf>
 //! ```
@@ -45,9 +45,11 @@ pub(super) fn fresnel_rgb(cos_theta: f32, eta: Rgb, k: Rgb) -> Rgb {
 }
 
 /// A conductor's complex IOR (η, k): a named `material`, or `eta` and `k`, never both (as in
-/// Mitsuba 3); `material="none"` (the default) is η = 0, k = 1, a perfect mirror.
+/// Mitsuba 3); `material="none"` is η = 0, k = 1, a perfect mirror. The default is "none", and
+/// copper ("Cu") in Mitsuba 0.x files, as each version defines it.
 pub(super) fn conductor_ior(props: &Props) -> SceneResult<(Rgb, Rgb)> {
-    let material = props.get_string("material", "none")?;
+    let default = if props.is_v0() && !props.has("eta") && !props.has("k") { "Cu" } else { "none" };
+    let material = props.get_string("material", default)?;
     if props.has("eta") || props.has("k") || material == "none" {
         if material != "none" {
             return Err(props.error("material", "give either 'material' or eta/k, not both"));

@@ -25,9 +25,12 @@ pub struct Diffuse {
 
 impl BsdfModel for Diffuse {
     fn from_props(props: &Props) -> SceneResult<Diffuse> {
-        let t = props.get_texture("reflectance", Rgb::splat(0.5), SpectrumUse::Reflectance)?;
+        // Mitsuba 0.x also reads `diffuseReflectance`.
+        let name =
+            if props.is_v0() && props.given("diffuse_reflectance") { "diffuse_reflectance" } else { "reflectance" };
+        let t = props.get_texture(name, Rgb::splat(0.5), SpectrumUse::Reflectance)?;
         if t.max_value() > 1.0 {
-            return Err(props.invalid("reflectance", "must lie in [0, 1]"));
+            return Err(props.invalid(name, "must lie in [0, 1]"));
         }
         Ok(match t.constant() {
             Some(c) => Diffuse::new(c),

@@ -6,7 +6,7 @@
 //! <bsdf type="roughconductor">
 //!     <string name="distribution" value="ggx"/>    <!-- or "beckmann" (the default) -->
 //!     <float name="alpha" value="0.2"/>             <!-- or alpha_u, alpha_v; default 0.1; or textures -->
-//!     <string name="material" value="Au"/>         <!-- or eta/k as rgb; default "none" -->
+//!     <string name="material" value="Au"/>         <!-- or eta/k as rgb; default "none" ("Cu" in 0.x files) -->
 //!     <rgb name="specular_reflectance" value="1"/>  <!-- default 1; or a texture -->
 //! </bsdf>
 //! ```

@@ -43,6 +43,7 @@ fn plugin<'a>(e: &'a Element) -> SceneResult<Plugin<'a>> {
     e.check_attrs(&["type", "id", "name"])?;
     let ty = e.required("type")?;
     let mut props = Props::new(&e.tag, ty, e.loc.clone());
+    props.major = e.major;
     let mut objects = Vec::new();
     for c in &e.children {
         if VALUE_TAGS.contains(&c.tag.as_str()) {
@@ -415,6 +416,7 @@ fn default_sensor(loc: &Location) -> SceneResult<(Camera, FilmSettings, Sampling
         children: vec![],
         loc: loc.clone(),
         dir: Default::default(),
+        major: 3,
     };
     build_sensor_with_fov(&e, Some(39.3077))
 }

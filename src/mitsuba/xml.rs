@@ -20,6 +20,9 @@ pub struct Element {
     pub loc: Location,
     /// Directory of the file it came from (relative paths resolve against it).
     pub dir: Arc<PathBuf>,
+    /// The major version of the file it came from (0 for Mitsuba 0.x files): plugins whose
+    /// defaults changed between versions read it.
+    pub major: u32,
 }
 
 impl Element {
@@ -131,6 +134,7 @@ fn convert(doc: &roxmltree::Document, node: roxmltree::Node, file: &Arc<PathBuf>
         children: node.children().filter(|c| c.is_element()).map(|c| convert(doc, c, file, dir)).collect(),
         loc: Location { file: file.clone(), line: pos.row, col: pos.col },
         dir: dir.clone(),
+        major: 3,
     }
 }
 
@@ -173,6 +177,7 @@ fn expand(
                 out.extend(expand(inc.children, vars, v, depth + 1, budget)?);
             }
             _ => {
+                e.major = major;
                 if major < 2 {
                     upgrade_v0(&mut e);
                 }
