@@ -262,14 +262,11 @@ fn defines_and_includes_work() {
 #[test]
 fn public_scenes_with_unsupported_features_are_refused_clearly() {
     let Some(root) = common::shared_root() else { return };
-    let cases = [
-        (
-            "bitterli-veach-mis/scene.xml",
-            "unknown integrator 'path_guiding_integrator' (foton has: path, photonmapper; `--integrator NAME` \
+    let cases = [(
+        "bitterli-veach-mis/scene.xml",
+        "unknown integrator 'path_guiding_integrator' (foton has: path, photonmapper; `--integrator NAME` \
              renders the scene with one of them)",
-        ),
-        ("bitterli-cornell-box/scene_v0.6.xml", "unused parameter 'strict_normals' (boolean) in integrator 'path'"),
-    ];
+    )];
     for (file, expect) in cases {
         let d = HashMap::new();
         let msg = match mitsuba::load(&root.join(file), &d) {

@@ -151,6 +151,23 @@ fn bitterli_cornell_box_matches_mitsuba() {
 }
 
 #[test]
+fn bitterli_cornell_box_in_mitsuba_0_6_is_the_same_scene() {
+    // The 0.6 file (strictNormals, sobol, ldrfilm, 1024²) holds the scene judged above: the
+    // same BSDFs, lights and meshes, and a path integrator that loads.
+    let Some(dir) = shared_scene("bitterli-cornell-box") else { return };
+    let v3 = load(&dir.join("scene_v3.xml"), &[]);
+    let v0 = load(&dir.join("scene_v0.6.xml"), &[]);
+    let bsdfs = |l: &foton::mitsuba::Loaded| l.scene.bsdfs.iter().map(|b| b.describe()).collect::<Vec<_>>();
+    let lights =
+        |l: &foton::mitsuba::Loaded| l.scene.lights.iter().map(|b| b.describe(&l.scene.shapes)).collect::<Vec<_>>();
+    assert_eq!(bsdfs(&v0), bsdfs(&v3));
+    assert_eq!(lights(&v0), lights(&v3));
+    assert_eq!(v0.scene.shapes.len(), v3.scene.shapes.len());
+    let integrator = foton::integrator::create(&v0.integrator);
+    assert!(integrator.is_ok(), "{:?}", integrator.err());
+}
+
+#[test]
 fn mitsuba_cbox_matches_mitsuba() {
     let Some(dir) = shared_scene("mitsuba-cbox") else { return };
     // A Gaussian filter: κ ≈ 2.8.

@@ -165,3 +165,40 @@ fn ctrl_c_stops_a_long_render_and_writes_the_finished_passes() {
     assert!(image.data.iter().all(|p| p.is_finite()));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A floor (z = 0, winding up) whose vertex normals lean 63° towards +x, seen from above and
+/// lit by a point light at `light`, rendered by `path` with `strict_normals`.
+fn leaning_floor(light: &str, strict: bool) -> foton::image::Image {
+    let d = std::env::temp_dir().join(format!("foton-strict-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    let obj = "v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nvn 2 0 1\nf 1//1 2//1 3//1\nf 1//1 3//1 4//1\n";
+    std::fs::write(d.join("floor.obj"), obj).unwrap();
+    let xml = format!(
+        r#"<scene version="3.0.0">
+    <integrator type="path"><boolean name="strict_normals" value="{strict}"/></integrator>
+    <sensor type="perspective"><float name="fov" value="30"/>
+        <transform name="to_world"><lookat origin="0, 0, 3" target="0, 0, 0" up="0, 1, 0"/></transform>
+        <film type="hdrfilm"><integer name="width" value="16"/><integer name="height" value="16"/></film>
+    </sensor>
+    <shape type="obj"><string name="filename" value="floor.obj"/></shape>
+    <emitter type="point"><point name="position" value="{light}"/><rgb name="intensity" value="10"/></emitter>
+</scene>"#
+    );
+    std::fs::write(d.join("scene.xml"), xml).unwrap();
+    render(&load(&d.join("scene.xml"), &[]), 4, 1)
+}
+
+#[test]
+fn strict_normals_stop_light_leaking_through_a_surface() {
+    // Below the floor the light is in front of the shading normals only: without strict
+    // normals it leaks through, with them it does not (and there is nothing else to see).
+    let leak = leaning_floor("3, 0, -1", false);
+    let strict = leaning_floor("3, 0, -1", true);
+    eprintln!("light below: {} without strict normals, {} with", leak.mean().g, strict.mean().g);
+    assert!(leak.mean().g > 0.1);
+    assert!(strict.data.iter().all(|c| *c == Rgb::ZERO));
+    // Above the floor both normals face the light: strict normals change nothing.
+    let (a, b) = (leaning_floor("3, 0, 1", false), leaning_floor("3, 0, 1", true));
+    assert!(a.mean().g > 0.1);
+    assert!(a.data.iter().zip(&b.data).all(|(x, y)| (*x - *y).map(f32::abs).max_component() < 1e-6 * (1.0 + x.g)));
+}

@@ -12,8 +12,15 @@
 //!     <integer name="max_depth" value="-1"/>       <!-- default −1 -->
 //!     <integer name="rr_depth" value="5"/>         <!-- default 5 -->
 //!     <boolean name="hide_emitters" value="false"/> <!-- default false -->
+//!     <boolean name="strict_normals" value="false"/> <!-- default false (Mitsuba 0.6) -->
 //! </integrator>
 //! ```
+//!
+//! `strict_normals` (Mitsuba 0.6's `strictNormals`) ends a path, or drops a light sample,
+//! wherever a direction lies on different sides of the geometric and the shading normal: the
+//! arriving ray, the light sample's direction and the sampled direction must each see the
+//! same side of both. It keeps interpolated normals from leaking light through a surface.
+//! Without it, as in Mitsuba 3, the shading normal alone decides.
 
 use super::lanes::{Arrival, Bounce, Lanes, SmallLight};
 use super::{Integrator, RenderOptions, RenderResult, SampleIntegrator, render_samples};
@@ -36,14 +43,17 @@ pub struct PathIntegrator {
     pub rr_depth: u32,
     /// Do not show emitters seen directly by the camera.
     pub hide_emitters: bool,
+    /// Directions must lie on the same side of the geometric and the shading normal.
+    pub strict_normals: bool,
 }
 
 impl PathIntegrator {
-    /// Reads `max_depth`, `rr_depth`, `hide_emitters`.
+    /// Reads `max_depth`, `rr_depth`, `hide_emitters`, `strict_normals`.
     pub fn from_props(props: &Props) -> SceneResult<PathIntegrator> {
         let max_depth = props.get_int("max_depth", -1)?;
         let rr_depth = props.get_int("rr_depth", 5)?;
         let hide_emitters = props.get_bool("hide_emitters", false)?;
+        let strict_normals = props.get_bool("strict_normals", false)?;
         if max_depth < -1 {
             return Err(props.invalid("max_depth", format!("must be −1 (unbounded) or ≥ 0, not {max_depth}")));
         }
@@ -51,7 +61,7 @@ impl PathIntegrator {
             return Err(props.invalid("rr_depth", format!("must be positive, not {rr_depth}")));
         }
         let max_depth = if max_depth == -1 { u32::MAX } else { max_depth.min(i64::from(u32::MAX)) as u32 };
-        Ok(PathIntegrator { max_depth, rr_depth: rr_depth as u32, hide_emitters })
+        Ok(PathIntegrator { max_depth, rr_depth: rr_depth as u32, hide_emitters, strict_normals })
     }
 }
 
@@ -103,6 +113,13 @@ struct Shadow {
     l: Rgb,
 }
 
+/// True when the world direction `d` lies strictly on the same side of the geometric and the
+/// shading normal at `si` (Mitsuba 0.6's strict-normals test).
+#[inline]
+fn same_side(si: &SurfaceInteraction, d: Vec3) -> bool {
+    si.ng.dot(d) * si.frame.n.dot(d) > 0.0
+}
+
 /// Paths whose bounces run phase by phase in `li_batch`: each phase is a loop over this many
 /// independent paths, so the processor overlaps their long chains of dependent arithmetic.
 const GROUP: usize = 64;
@@ -139,19 +156,30 @@ impl PathIntegrator {
             };
             st.l += st.beta * radiance * w;
         }
-        st.depth + 1 < self.max_depth
+        // With strict normals the arriving ray must see one side of both normals.
+        st.depth + 1 < self.max_depth && (!self.strict_normals || same_side(si, si.wo))
     }
 
     /// Next-event estimation at `si`: one light sample, as a shadow ray and what it adds to L
     /// when nothing blocks it.
-    fn next_event(scene: &Scene, st: &PathState, si: &SurfaceInteraction, sampler: &mut Sampler) -> Option<Shadow> {
+    fn next_event(
+        &self,
+        scene: &Scene,
+        st: &PathState,
+        si: &SurfaceInteraction,
+        sampler: &mut Sampler,
+    ) -> Option<Shadow> {
         let bsdf = scene.bsdf(si);
         let bsdf = &*bsdf;
         if !bsdf.has_smooth_lobe() {
             return None;
         }
         let wo = si.frame.to_local(si.wo);
-        light_sample(scene, si, bsdf, wo, sampler, (1.0, 1.0)).map(|(ray, l)| Shadow { ray, l: st.beta * l })
+        let (ray, l) = light_sample(scene, si, bsdf, wo, sampler, (1.0, 1.0))?;
+        if self.strict_normals && !same_side(si, ray.d) {
+            return None;
+        }
+        Some(Shadow { ray, l: st.beta * l })
     }
 
     /// BSDF sampling of the next segment from `si`, and Russian roulette. Returns whether the
@@ -164,6 +192,9 @@ impl PathIntegrator {
         let u_lobe = sampler.next_1d();
         let Some(bs) = bsdf.sample(wo, u_lobe, sampler.next_2d(), TransportMode::Radiance) else { return false };
         let wi = si.frame.to_world(bs.wi);
+        if self.strict_normals && !same_side(si, wi) {
+            return false;
+        }
         st.beta *= bs.weight;
         st.eta *= bs.eta;
         st.prev_pdf = bs.pdf;
@@ -256,7 +287,7 @@ impl SampleIntegrator for PathIntegrator {
                 return st.l;
             }
             let Some(si) = si else { return st.l };
-            if let Some(s) = Self::next_event(scene, &st, &si, sampler)
+            if let Some(s) = self.next_event(scene, &st, &si, sampler)
                 && !scene.occluded(&s.ray)
             {
                 st.l += s.l;
@@ -349,8 +380,9 @@ impl PathIntegrator {
     ) {
         let Scratch { paths, alive, next, keys, scattering, diffuse, lanes, shadow_rays, shadow_l } = scratch;
         let centre = scene.accel.bounds().center();
-        // Lambertian bounces go to `lanes`, whose light samples need a light to pick.
-        let lanes_on = !scene.lights.is_empty() && super::lanes::available(&scene.accel);
+        // Lambertian bounces go to `lanes`, whose light samples need a light to pick (and
+        // which know one normal only).
+        let lanes_on = !scene.lights.is_empty() && super::lanes::available(&scene.accel) && !self.strict_normals;
         // A small mesh as the only light: the lanes draw and pick the light samples themselves.
         let small = if lanes_on { SmallLight::of(scene) } else { None };
         paths.clear();
@@ -441,7 +473,7 @@ impl PathIntegrator {
                 }
                 for (i, si) in scattering.iter() {
                     let (st, sampler) = (&paths[*i as usize], &mut samplers[*i as usize]);
-                    if let Some(s) = Self::next_event(scene, st, si, sampler) {
+                    if let Some(s) = self.next_event(scene, st, si, sampler) {
                         shadow_rays.push(s.ray);
                         shadow_l.push((*i, s.l));
                     }
