@@ -373,6 +373,19 @@ impl Props {
         out
     }
 
+    /// The nested textures whatever their names, in the order written (marks them used).
+    #[must_use]
+    pub fn textures(&self) -> Vec<(&Texture, &Location)> {
+        let mut out = Vec::new();
+        for o in &self.objects {
+            if let Object::Texture(_, t) = &o.object {
+                o.used.set(true);
+                out.push((t, &o.loc));
+            }
+        }
+        out
+    }
+
     /// A colour that may be a texture: the nested or referenced texture named `name`, else
     /// [`Props::get_color`] as a constant texture.
     pub fn get_texture(&self, name: &str, default: Rgb, usage: SpectrumUse) -> SceneResult<Texture> {
@@ -427,6 +440,10 @@ impl Props {
         }
         match self.objects.iter().find(|o| !o.used.get()) {
             None => Ok(()),
+            Some(o) if matches!(&o.object, Object::Texture(n, _) if n.is_empty()) => Err(SceneError::new(
+                &o.loc,
+                format!("a texture inside {} '{}' needs the name of the parameter it gives", self.class, self.plugin),
+            )),
             Some(o) => Err(SceneError::new(
                 &o.loc,
                 format!("{} '{}' cannot contain a <{}>", self.class, self.plugin, o.object.tag()),

@@ -1,7 +1,7 @@
 //! The scene: shapes, materials, lights, the BVH over them, the camera and the film settings.
 //! Built by the loader (`mitsuba`), shared read-only by the integrators.
 
-use crate::bsdf::Bsdf;
+use crate::bsdf::{Bsdf, SurfacePoint};
 use crate::camera::Camera;
 use crate::film::Filter;
 use crate::geometry::{Aabb, Accel, Ray, Shape, SurfaceInteraction};
@@ -91,8 +91,17 @@ impl Scene {
     #[must_use]
     pub fn bsdf(&self, si: &SurfaceInteraction) -> Cow<'_, Bsdf> {
         let b = &self.bsdfs[self.shapes[si.shape as usize].bsdf as usize];
-        // Textured parameters are looked up at the hit's texture coordinates.
-        match b.at(si.uv) {
+        // Textured parameters are looked up at the hit's texture coordinates, perturbed frames
+        // built from its partial derivatives.
+        let f = &si.frame;
+        let p = SurfacePoint {
+            uv: si.uv,
+            dp_du: f.to_local(si.dp_du),
+            dp_dv: f.to_local(si.dp_dv),
+            ng: f.to_local(si.ng),
+            wo: f.to_local(si.wo),
+        };
+        match b.at(p) {
             Some(resolved) => Cow::Owned(resolved),
             None => Cow::Borrowed(b),
         }

@@ -4,7 +4,7 @@ use foton::bsdf::fresnel::fresnel_dielectric;
 use foton::bsdf::microfacet::{Microfacet, MicrofacetKind, Roughness};
 use foton::bsdf::{
     Blend, Bsdf, Conductor, Dielectric, Diffuse, DiffuseSides, Factors, Lobe, Phong, Plastic, RoughConductor,
-    RoughDielectric, RoughPlastic, ThinDielectric, TransportMode, TwoSided, ior,
+    RoughDielectric, RoughPlastic, SurfacePoint, ThinDielectric, TransportMode, TwoSided, ior,
 };
 use foton::math::{INV_PI, PI, Rgb, Vec2, Vec3};
 use foton::sampler::Sampler;
@@ -906,4 +906,94 @@ fn defaults_follow_the_version_of_the_file() {
     assert_eq!(d.reflectance, Rgb::splat(0.3));
     let e = bsdf_from_xml("3.0.0", xml, "diffuse").unwrap_err();
     assert!(e.contains("unused parameter 'diffuseReflectance'"), "{e}");
+}
+
+// ---------------------------------------------------------------- bumpmap, normalmap
+
+/// A normal-mapped BSDF whose map is the constant normal `n` (tangent frame), looked up at a
+/// flat point seen from `wo`.
+fn normal_mapped(n: Vec3, nested: &str, wo: Vec3) -> Bsdf {
+    let c = n.normalize() * 0.5 + Vec3::splat(0.5);
+    let xml =
+        format!(r#"<bsdf type="normalmap"><rgb name="normalmap" value="{}, {}, {}"/>{nested}</bsdf>"#, c.x, c.y, c.z);
+    let b = bsdf_from_xml("3.0.0", &xml, "normalmap").unwrap();
+    let p = SurfacePoint { wo, ..SurfacePoint::from(Vec2::new(0.3, 0.6)) };
+    b.at(p).expect("a normal map is looked up at every point")
+}
+
+#[test]
+fn normalmap_tilts_the_nested_bsdf_to_its_normal() {
+    let diffuse = r#"<bsdf type="diffuse"><rgb name="reflectance" value="0.6"/></bsdf>"#;
+    // The flat normal (0.5, 0.5, 1) changes nothing.
+    let flat = normal_mapped(Vec3::Z, diffuse, Vec3::Z);
+    let mut s = Sampler::new(5, 0, 0);
+    for _ in 0..100 {
+        let (wo, wi) = (
+            foton::math::warp::square_to_cosine_hemisphere(s.next_2d()),
+            foton::math::warp::square_to_cosine_hemisphere(s.next_2d()),
+        );
+        let (a, b) = (flat.eval(wo, wi, TransportMode::Radiance).g, 0.6 * INV_PI * wi.z);
+        assert!((a - b).abs() < 1e-5, "{a} vs {b}");
+    }
+    // A tilted normal: f cos = ρ/π max(0, wi·n) G(wi), G the shadow-terminator term.
+    let n = Vec3::new(0.3, -0.2, 1.0).normalize();
+    let tilted = normal_mapped(n, diffuse, Vec3::Z);
+    let tan2 = |c: f32| (1.0 - c * c) / (c * c);
+    let alpha2 = (0.125 * tan2(n.z)).min(1.0);
+    for theta in [0.0f32, 30.0, 60.0, 85.0] {
+        for phi in [0.0f32, 90.0, 200.0] {
+            let wi = dir(theta, phi);
+            let g = 2.0 / (1.0 + (1.0 + alpha2 * tan2(wi.z)).sqrt());
+            let expected = 0.6 * INV_PI * wi.dot(n).max(0.0) * g;
+            let got = tilted.eval(Vec3::Z, wi, TransportMode::Radiance).g;
+            assert!((got - expected).abs() < 1e-5, "θ {theta} φ {phi}: {got} vs {expected}");
+        }
+    }
+    // Without the shadowing function, G = 1.
+    let xml = format!(
+        r#"<bsdf type="normalmap"><rgb name="normalmap" value="0.65, 0.4, 1"/>
+           <boolean name="use_shadowing_function" value="false"/>{diffuse}</bsdf>"#
+    );
+    let plain = bsdf_from_xml("3.0.0", &xml, "normalmap").unwrap().at(Vec2::ZERO).unwrap();
+    let n = Vec3::new(0.3, -0.2, 1.0).normalize();
+    let wi = dir(60.0, 30.0);
+    assert!((plain.eval(Vec3::Z, wi, TransportMode::Radiance).g - 0.6 * INV_PI * wi.dot(n)).abs() < 1e-5);
+    // A normal that `wo` sees from behind has its tangential part mirrored.
+    let wo = Vec3::new(-0.95, 0.0, 0.31).normalize();
+    let away = normal_mapped(Vec3::new(0.9, 0.0, 0.3), diffuse, wo);
+    let Bsdf::NormalMap(m) = &away else { unreachable!() };
+    assert!(m.tilted.frame.n.x < 0.0 && wo.dot(m.tilted.frame.n) > 0.0, "{:?}", m.tilted.frame.n);
+}
+
+#[test]
+fn tilted_bsdfs_sample_as_their_pdf() {
+    let n = Vec3::new(0.4, 0.25, 1.0);
+    let cases = [
+        ("diffuse", r#"<bsdf type="diffuse"/>"#),
+        (
+            "roughplastic",
+            r#"<bsdf type="roughplastic"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/></bsdf>"#,
+        ),
+    ];
+    let wos = [dir(20.0, 30.0), dir(65.0, 30.0), dir(50.0, 200.0)];
+    let alpha = 0.01 / (cases.len() * wos.len()) as f64;
+    for (name, nested) in cases {
+        for wo in wos {
+            let b = normal_mapped(n, nested, wo);
+            let sample = |u: f32, u2: Vec2| {
+                let x = b.sample(wo, u, u2, TransportMode::Radiance)?;
+                assert!((x.pdf - b.pdf(wo, x.wi)).abs() <= 1e-3 * x.pdf, "{name}: sample's pdf differs from pdf()");
+                let w = b.eval(wo, x.wi, TransportMode::Radiance) / x.pdf;
+                assert!(
+                    (x.weight.g - w.g).abs() <= 1e-3 * w.g.max(1e-3),
+                    "{name}: weight {:?}, f cos/p {w:?}",
+                    x.weight
+                );
+                Some(x.wi)
+            };
+            let p = chi2_bins(sample, |v| b.pdf(wo, v), 1_000_000, 40, 80);
+            eprintln!("normal-mapped {name} at {wo}: p = {p:.4}");
+            assert!(p > alpha, "normal-mapped {name} at {wo}: χ² p-value {p} below {alpha}");
+        }
+    }
 }

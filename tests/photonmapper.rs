@@ -516,6 +516,13 @@ fn cornell_roughglass_matches_its_reference_at_the_default_settings() {
     default_render_against_reference("cornell-roughglass", 16);
 }
 
+#[test]
+fn cornell_bumpy_matches_its_reference_at_the_default_settings() {
+    // Bump- and normal-mapped surfaces: photons are stored with the geometric position and
+    // estimated with the BSDF in its tilted frame; gather rays sample it there.
+    default_render_against_reference("cornell-bumpy", 16);
+}
+
 /// The relative error of the image mean (over the channels) against the reference, averaged
 /// over two seeds, and its standard error: the larger of the one from 32 × 32 block means of
 /// the two renders' difference (`Judge`) and half the two seeds' spread, which also holds where

@@ -122,6 +122,39 @@ fn cornell_roughglass_matches_mitsuba() {
 }
 
 #[test]
+fn cornell_bumpy_matches_mitsuba() {
+    // A bump-mapped floor and sphere and a normal-mapped rough plastic sphere.
+    let dir = test_scene("cornell-bumpy");
+    let spp = 32;
+    let judge = judge(&dir, "scene.xml", &[], spp, Allowance::default(), &STANDARD_FAULTS);
+    let xml = std::fs::read_to_string(dir.join("scene.xml")).unwrap();
+    let normal_map = xml.find(r#"<texture type="bitmap" name="normalmap">"#).unwrap();
+    let end = normal_map + xml[normal_map..].find("</texture>").unwrap() + "</texture>".len();
+    let faults = [
+        ("the sphere's bumps twice as high", xml.replace(r#"value="0.05""#, r#"value="0.1""#)),
+        (
+            "a flat normal map",
+            format!(r#"{}<rgb name="normalmap" value="0.5, 0.5, 1"/>{}"#, &xml[..normal_map], &xml[end..]),
+        ),
+    ];
+    // The faulty files beside copies of the textures.
+    let tmp = std::env::temp_dir().join(format!("foton-bumpy-faults-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).unwrap();
+    for png in ["height.png", "normals.png"] {
+        std::fs::copy(dir.join(png), tmp.join(png)).unwrap();
+    }
+    let faulty = faults
+        .into_iter()
+        .map(|(fault, text)| {
+            assert_ne!(text, xml, "{fault}");
+            std::fs::write(tmp.join("scene.xml"), &text).unwrap();
+            (fault, load(&tmp.join("scene.xml"), &[]))
+        })
+        .collect();
+    assert_faulty_scenes_fail(&judge, spp, faulty);
+}
+
+#[test]
 fn cornell_glossy_matches_mitsuba() {
     // A rough gold floor and two rough plastic boxes (GGX and Beckmann, one `nonlinear`).
     judge(&test_scene("cornell-glossy"), "scene.xml", &[], 32, Allowance::default(), &STANDARD_FAULTS);

@@ -270,3 +270,40 @@ fn every_textured_bsdf_parameter_is_the_constant_it_holds_at_each_point() {
         }
     }
 }
+
+#[test]
+fn bumpmap_tilts_the_normal_against_the_slope_of_its_height() {
+    let d = dir("bump");
+    // A ramp along x: 16 pixels, value 16 x / 255 (raw), so ∂h/∂u = 16 · 16 / 255 inside.
+    let img = image::GrayImage::from_fn(16, 4, |x, _| image::Luma([(x * 16) as u8]));
+    img.save(d.join("ramp.png")).unwrap();
+    let bump = |scale: f32| {
+        bsdf_of(
+            &d,
+            "bumpmap",
+            &format!(
+                r#"<texture type="bitmap" name="h"><string name="filename" value="ramp.png"/>
+                   <boolean name="raw" value="true"/></texture><float name="scale" value="{scale}"/>
+                   <bsdf type="diffuse"/>"#
+            ),
+        )
+    };
+    let slope = 16.0 * 16.0 / 255.0;
+    for scale in [0.0f32, 0.5, 2.0] {
+        let b = bump(scale).at(Vec2::new(0.5, 0.5)).unwrap();
+        let Bsdf::BumpMap(m) = &b else { unreachable!() };
+        // ∂p/∂u' = (1, 0, g), ∂p/∂v' = (0, 1, 0): n' ∝ (−g, 0, 1).
+        let expected = foton::math::Vec3::new(-scale * slope, 0.0, 1.0).normalize();
+        assert!((m.tilted.frame.n - expected).length() < 1e-4, "scale {scale}: {:?} vs {expected:?}", m.tilted.frame.n);
+    }
+    // The height must be a bitmap; one BSDF and one texture.
+    let xml = r#"<scene version="3.0.0"><shape type="rectangle"><bsdf type="bumpmap">
+        <texture type="checkerboard"/><bsdf type="diffuse"/></bsdf></shape></scene>"#;
+    std::fs::write(d.join("scene.xml"), xml).unwrap();
+    let e = load(&d.join("scene.xml"), &HashMap::new()).unwrap_err().to_string();
+    assert!(e.contains("must be a bitmap"), "{e}");
+    let xml = r#"<scene version="3.0.0"><shape type="rectangle"><bsdf type="bumpmap"><bsdf type="diffuse"/></bsdf></shape></scene>"#;
+    std::fs::write(d.join("scene.xml"), xml).unwrap();
+    let e = load(&d.join("scene.xml"), &HashMap::new()).unwrap_err().to_string();
+    assert!(e.contains("needs one BSDF and one texture"), "{e}");
+}

@@ -26,7 +26,7 @@
 //! can reach a direction); a delta sample keeps its component's weight times Σw, with density
 //! (w_i / Σw) p_i.
 
-use super::{Bsdf, BsdfModel, BsdfSample, TransportMode};
+use super::{Bsdf, BsdfModel, BsdfSample, SurfacePoint, TransportMode};
 use crate::math::{Rgb, Vec2, Vec3};
 use crate::props::{Props, SceneError, SceneResult};
 use crate::spectrum::SpectrumUse;
@@ -173,8 +173,9 @@ impl BsdfModel for Blend {
         self.bsdfs.iter().zip(&self.weights).map(|(b, &w)| w * b.smooth_probability(wo)).sum::<f32>() / total
     }
 
-    fn at(&self, uv: Vec2) -> Option<Blend> {
-        let resolved: Vec<Option<Bsdf>> = self.bsdfs.iter().map(|b| b.at(uv)).collect();
+    fn at(&self, p: &SurfacePoint) -> Option<Blend> {
+        let uv = p.uv;
+        let resolved: Vec<Option<Bsdf>> = self.bsdfs.iter().map(|b| b.at(*p)).collect();
         if self.texture.is_none() && resolved.iter().all(Option::is_none) {
             return None;
         }

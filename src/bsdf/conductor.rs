@@ -9,7 +9,7 @@
 //! ```
 
 use super::fresnel::fresnel_conductor;
-use super::{BsdfModel, BsdfSample, Lobe, TransportMode, factor, ior, reflect, short_rgb};
+use super::{BsdfModel, BsdfSample, Lobe, SurfacePoint, TransportMode, factor, ior, reflect, short_rgb};
 use crate::math::{Rgb, Vec2, Vec3};
 use crate::props::{Props, SceneResult};
 use crate::spectrum::SpectrumUse;
@@ -71,7 +71,8 @@ impl BsdfModel for Conductor {
         Ok(Conductor { eta, k, specular_reflectance })
     }
 
-    fn at(&self, uv: Vec2) -> Option<Conductor> {
+    fn at(&self, p: &SurfacePoint) -> Option<Conductor> {
+        let uv = p.uv;
         let s = &self.specular_reflectance;
         s.is_textured().then(|| Conductor { specular_reflectance: Param::constant(s.eval(uv)), ..self.clone() })
     }

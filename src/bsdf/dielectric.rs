@@ -11,7 +11,7 @@
 //! ```
 
 use super::fresnel::fresnel_dielectric;
-use super::{BsdfModel, BsdfSample, Lobe, TransportMode, factor, ior, reflect};
+use super::{BsdfModel, BsdfSample, Lobe, SurfacePoint, TransportMode, factor, ior, reflect};
 use crate::math::{Rgb, Vec2, Vec3};
 use crate::props::{Props, SceneResult};
 use crate::spectrum::SpectrumUse;
@@ -76,7 +76,8 @@ impl BsdfModel for Dielectric {
         Ok(Dielectric { eta, factors })
     }
 
-    fn at(&self, uv: Vec2) -> Option<Dielectric> {
+    fn at(&self, p: &SurfacePoint) -> Option<Dielectric> {
+        let uv = p.uv;
         self.factors.is_textured().then(|| Dielectric { eta: self.eta, factors: self.factors.at(uv) })
     }
 
@@ -131,7 +132,8 @@ impl BsdfModel for ThinDielectric {
         Ok(ThinDielectric { eta, factors })
     }
 
-    fn at(&self, uv: Vec2) -> Option<ThinDielectric> {
+    fn at(&self, p: &SurfacePoint) -> Option<ThinDielectric> {
+        let uv = p.uv;
         self.factors.is_textured().then(|| ThinDielectric { eta: self.eta, factors: self.factors.at(uv) })
     }
 

@@ -7,7 +7,7 @@
 //! </bsdf>
 //! ```
 
-use super::{BsdfModel, BsdfSample, Lobe, TransportMode};
+use super::{BsdfModel, BsdfSample, Lobe, SurfacePoint, TransportMode};
 use crate::math::{INV_PI, Rgb, Vec2, Vec3, warp};
 use crate::props::{Props, SceneResult};
 use crate::spectrum::SpectrumUse;
@@ -38,7 +38,8 @@ impl BsdfModel for Diffuse {
         })
     }
 
-    fn at(&self, uv: Vec2) -> Option<Diffuse> {
+    fn at(&self, p: &SurfacePoint) -> Option<Diffuse> {
+        let uv = p.uv;
         self.texture.as_ref().map(|t| Diffuse::new(t.eval(uv)))
     }
 

@@ -12,7 +12,7 @@
 //! Shadow rays stop at a masked surface as at any other: light through its transparent part
 //! arrives by BSDF sampling (and, in the photon mapper, as photons that passed through it).
 
-use super::{Bsdf, BsdfModel, BsdfSample, Lobe, TransportMode};
+use super::{Bsdf, BsdfModel, BsdfSample, Lobe, SurfacePoint, TransportMode};
 use crate::math::{Rgb, Vec2, Vec3};
 use crate::props::{Props, SceneError, SceneResult};
 use crate::spectrum::SpectrumUse;
@@ -85,8 +85,9 @@ impl BsdfModel for Mask {
         self.opacity * self.bsdf.smooth_probability(wo)
     }
 
-    fn at(&self, uv: Vec2) -> Option<Mask> {
-        let inner = self.bsdf.at(uv);
+    fn at(&self, p: &SurfacePoint) -> Option<Mask> {
+        let uv = p.uv;
+        let inner = self.bsdf.at(*p);
         if self.texture.is_none() && inner.is_none() {
             return None;
         }

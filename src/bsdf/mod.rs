@@ -13,6 +13,7 @@
 //! Adding a plugin is one file that implements [`BsdfModel`] and one line in `bsdf_plugins!`.
 
 mod blend;
+mod bumpmap;
 mod conductor;
 mod dielectric;
 mod diffuse;
@@ -20,6 +21,8 @@ pub mod fresnel;
 pub mod ior;
 mod mask;
 pub mod microfacet;
+mod normalmap;
+pub mod perturbed;
 mod phong;
 mod plastic;
 mod roughconductor;
@@ -28,10 +31,12 @@ mod roughplastic;
 mod twosided;
 
 pub use blend::Blend;
+pub use bumpmap::BumpMap;
 pub use conductor::Conductor;
 pub use dielectric::{Dielectric, Factors, ThinDielectric};
 pub use diffuse::Diffuse;
 pub use mask::Mask;
+pub use normalmap::NormalMap;
 pub use phong::Phong;
 pub use plastic::Plastic;
 pub use roughconductor::RoughConductor;
@@ -89,6 +94,41 @@ pub struct BsdfSample {
     pub eta: f32,
 }
 
+/// Where a BSDF is looked up ([`Bsdf::at`]): the texture coordinates, and for the plugins that
+/// perturb the shading frame (`bumpmap`, `normalmap`) the surface's partial derivatives
+/// ∂p/∂u, ∂p/∂v, its geometric normal and the direction `wo`, all in the local shading frame.
+#[derive(Clone, Copy, Debug)]
+pub struct SurfacePoint {
+    /// Texture coordinates.
+    pub uv: Vec2,
+    /// ∂p/∂u, local.
+    pub dp_du: Vec3,
+    /// ∂p/∂v, local.
+    pub dp_dv: Vec3,
+    /// The geometric normal, local.
+    pub ng: Vec3,
+    /// The direction towards the viewer (or where the photon came from), local.
+    pub wo: Vec3,
+}
+
+impl SurfacePoint {
+    /// The point as the back of a two-sided BSDF sees it: every vector mirrored in the
+    /// tangent plane.
+    #[must_use]
+    pub fn flipped(&self) -> SurfacePoint {
+        let f = |v: Vec3| Vec3::new(v.x, v.y, -v.z);
+        SurfacePoint { uv: self.uv, dp_du: f(self.dp_du), dp_dv: f(self.dp_dv), ng: f(self.ng), wo: f(self.wo) }
+    }
+}
+
+/// Texture coordinates alone: a flat surface parametrised along the local x and y axes, seen
+/// from its normal.
+impl From<Vec2> for SurfacePoint {
+    fn from(uv: Vec2) -> SurfacePoint {
+        SurfacePoint { uv, dp_du: Vec3::X, dp_dv: Vec3::Y, ng: Vec3::Z, wo: Vec3::Z }
+    }
+}
+
 /// What every BSDF plugin provides. [`Bsdf`] holds one of them and dispatches to it; each
 /// plugin lives in its own file with its `from_props`, its XML and its tests.
 pub trait BsdfModel {
@@ -132,9 +172,9 @@ pub trait BsdfModel {
         if self.is_smooth_at(wo) { 1.0 } else { 0.0 }
     }
 
-    /// The BSDF at texture coordinates `uv`, where some parameter is a texture (`None`: the
-    /// same everywhere).
-    fn at(&self, _uv: Vec2) -> Option<Self>
+    /// The BSDF at the surface point `p`, where some parameter is a texture or the shading
+    /// frame is perturbed (`None`: the same everywhere).
+    fn at(&self, _p: &SurfacePoint) -> Option<Self>
     where
         Self: Sized,
     {
@@ -219,8 +259,9 @@ macro_rules! bsdf_plugins {
             /// where it has none.
             #[must_use]
             #[inline]
-            pub fn at(&self, uv: Vec2) -> Option<Bsdf> {
-                match self { $(Bsdf::$variant(b) => b.at(uv).map(Bsdf::$variant),)* }
+            pub fn at(&self, p: impl Into<SurfacePoint>) -> Option<Bsdf> {
+                let p = p.into();
+                match self { $(Bsdf::$variant(b) => b.at(&p).map(Bsdf::$variant),)* }
             }
 
             /// [`BsdfModel::smooth_probability`].
@@ -265,6 +306,10 @@ bsdf_plugins! {
     Mixture(Blend) = "mixturebsdf" from Blend::mixture_from_props,
     /// A BSDF with an opacity: the rest passes straight through.
     Mask(Mask) = "mask",
+    /// A BSDF under a height field.
+    BumpMap(BumpMap) = "bumpmap",
+    /// A BSDF under a normal map.
+    NormalMap(NormalMap) = "normalmap",
 }
 
 /// A BSDF that is Lambertian on each side that reflects: `diffuse`, or `twosided` with a

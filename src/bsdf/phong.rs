@@ -17,7 +17,7 @@
 //! </bsdf>
 //! ```
 
-use super::{BsdfModel, BsdfSample, Lobe, TransportMode, reflect};
+use super::{BsdfModel, BsdfSample, Lobe, SurfacePoint, TransportMode, reflect};
 use crate::math::{Frame, INV_PI, PI, Rgb, Vec2, Vec3, warp};
 
 const TAU: f32 = 2.0 * PI;
@@ -101,7 +101,8 @@ impl BsdfModel for Phong {
         Ok(Phong { exponent, specular_reflectance: s, diffuse_reflectance: d, scale, specular_weight: weights })
     }
 
-    fn at(&self, uv: Vec2) -> Option<Phong> {
+    fn at(&self, p: &SurfacePoint) -> Option<Phong> {
+        let uv = p.uv;
         let (n, s, d) = (&self.exponent, &self.specular_reflectance, &self.diffuse_reflectance);
         (n.is_textured() || s.is_textured() || d.is_textured()).then(|| Phong {
             exponent: Param::constant(Rgb::splat(n.eval(uv).mean())),

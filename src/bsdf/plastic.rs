@@ -18,7 +18,7 @@
 //! ```
 
 use super::fresnel::{fresnel_dielectric, fresnel_diffuse_reflectance};
-use super::{BsdfModel, BsdfSample, Lobe, TransportMode, factor, ior, reflect};
+use super::{BsdfModel, BsdfSample, Lobe, SurfacePoint, TransportMode, factor, ior, reflect};
 use crate::math::{INV_PI, Rgb, Vec2, Vec3, warp};
 use crate::props::{Props, SceneResult};
 use crate::spectrum::SpectrumUse;
@@ -79,7 +79,8 @@ impl BsdfModel for Plastic {
         Ok(Plastic::new(eta, d.value, s.value, nonlinear).with_textures(d, s))
     }
 
-    fn at(&self, uv: Vec2) -> Option<Plastic> {
+    fn at(&self, p: &SurfacePoint) -> Option<Plastic> {
+        let uv = p.uv;
         let (d, s) = (&self.diffuse_reflectance, &self.specular_reflectance);
         (d.is_textured() || s.is_textured()).then(|| {
             let (d, s) = (Param::constant(d.eval(uv)), Param::constant(s.eval(uv)));

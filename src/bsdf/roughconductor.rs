@@ -13,7 +13,7 @@
 
 use super::conductor::{conductor_ior, fresnel_rgb};
 use super::microfacet::{Microfacet, Roughness};
-use super::{BsdfModel, BsdfSample, Lobe, TransportMode, factor, reflect_about, short_rgb};
+use super::{BsdfModel, BsdfSample, Lobe, SurfacePoint, TransportMode, factor, reflect_about, short_rgb};
 use crate::math::{Rgb, Vec2, Vec3};
 use crate::props::{Props, SceneResult};
 use crate::spectrum::SpectrumUse;
@@ -54,7 +54,8 @@ impl BsdfModel for RoughConductor {
         Ok(RoughConductor { distribution, eta, k, specular_reflectance, roughness })
     }
 
-    fn at(&self, uv: Vec2) -> Option<RoughConductor> {
+    fn at(&self, p: &SurfacePoint) -> Option<RoughConductor> {
+        let uv = p.uv;
         let (s, r) = (&self.specular_reflectance, &self.roughness);
         (s.is_textured() || r.is_textured()).then(|| RoughConductor {
             distribution: r.at(&self.distribution, uv),

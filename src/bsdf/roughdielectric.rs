@@ -28,7 +28,7 @@
 use super::dielectric::{Factors, interface};
 use super::fresnel::fresnel_dielectric;
 use super::microfacet::{Microfacet, Roughness};
-use super::{BsdfModel, BsdfSample, Lobe, TransportMode};
+use super::{BsdfModel, BsdfSample, Lobe, SurfacePoint, TransportMode};
 use crate::math::{Rgb, Vec2, Vec3};
 use crate::props::{Props, SceneResult};
 
@@ -95,7 +95,8 @@ impl BsdfModel for RoughDielectric {
         Ok(RoughDielectric { distribution, eta, factors, roughness })
     }
 
-    fn at(&self, uv: Vec2) -> Option<RoughDielectric> {
+    fn at(&self, p: &SurfacePoint) -> Option<RoughDielectric> {
+        let uv = p.uv;
         let r = &self.roughness;
         (self.factors.is_textured() || r.is_textured()).then(|| RoughDielectric {
             distribution: r.at(&self.distribution, uv),

@@ -23,7 +23,7 @@
 
 use super::fresnel::fresnel_dielectric;
 use super::microfacet::Microfacet;
-use super::{BsdfModel, BsdfSample, Lobe, TransportMode, factor, ior, reflect_about};
+use super::{BsdfModel, BsdfSample, Lobe, SurfacePoint, TransportMode, factor, ior, reflect_about};
 use crate::math::{INV_PI, Rgb, Vec2, Vec3, warp};
 use crate::props::{Props, SceneResult};
 use crate::spectrum::SpectrumUse;
@@ -124,7 +124,8 @@ impl BsdfModel for RoughPlastic {
         Ok(RoughPlastic::new(distribution, eta, d.value, s.value, nonlinear).with_textures(d, s))
     }
 
-    fn at(&self, uv: Vec2) -> Option<RoughPlastic> {
+    fn at(&self, p: &SurfacePoint) -> Option<RoughPlastic> {
+        let uv = p.uv;
         let (d, s) = (&self.diffuse_reflectance, &self.specular_reflectance);
         (d.is_textured() || s.is_textured()).then(|| {
             let (d, s) = (Param::constant(d.eval(uv)), Param::constant(s.eval(uv)));

@@ -5,7 +5,7 @@
 //! <bsdf type="twosided"> <bsdf type="diffuse"/> </bsdf>
 //! ```
 
-use super::{Bsdf, BsdfModel, BsdfSample, TransportMode};
+use super::{Bsdf, BsdfModel, BsdfSample, SurfacePoint, TransportMode};
 use crate::math::{Rgb, Vec2, Vec3};
 use crate::props::{Props, SceneError, SceneResult};
 
@@ -90,9 +90,10 @@ impl BsdfModel for TwoSided {
         }
     }
 
-    fn at(&self, uv: Vec2) -> Option<TwoSided> {
+    fn at(&self, p: &SurfacePoint) -> Option<TwoSided> {
+        // The back side sees directions mirrored to its front.
         let [f, b] = &*self.sides;
-        match (f.at(uv), b.at(uv)) {
+        match (f.at(*p), b.at(p.flipped())) {
             (None, None) => None,
             (rf, rb) => Some(TwoSided::new(rf.unwrap_or_else(|| f.clone()), rb.unwrap_or_else(|| b.clone()))),
         }

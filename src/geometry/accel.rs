@@ -230,7 +230,8 @@ impl Accel {
     #[must_use]
     pub fn interaction(&self, shapes: &[Shape], ray: &Ray, hit: &Hit) -> SurfaceInteraction {
         let shape = &shapes[hit.shape as usize];
-        let (p, ng, ns, uv) = match &shape.kind {
+        // ∂p/∂u and ∂p/∂v as Mitsuba 3 defines them for each shape.
+        let (p, ng, ns, uv, (dp_du, dp_dv)) = match &shape.kind {
             ShapeKind::Mesh(m) => {
                 let i = hit.prim as usize;
                 let slot = hit.slot as usize;
@@ -245,13 +246,24 @@ impl Accel {
                     let [n0, n1, n2] = m.indices[i].map(|k| m.normals[k as usize]);
                     (n0 * b0 + n1 * b1 + n2 * b2).try_normalize().unwrap_or(ng)
                 };
-                let uv = if m.uvs.is_empty() {
-                    Vec2::new(b1, b2)
+                let (e1, e2) = (p1 - p0, p2 - p0);
+                let (uv, dp) = if m.uvs.is_empty() {
+                    (Vec2::new(b1, b2), (e1, e2))
                 } else {
                     let [t0, t1, t2] = m.indices[i].map(|k| m.uvs[k as usize]);
-                    t0 * b0 + t1 * b1 + t2 * b2
+                    // Solve [e1 e2] = [∂p/∂u ∂p/∂v] [Δuv₁ Δuv₂] for the partials.
+                    let (d1, d2) = (t1 - t0, t2 - t0);
+                    let det = d1.x * d2.y - d1.y * d2.x;
+                    let dp = if det != 0.0 && det.is_finite() {
+                        let inv = 1.0 / det;
+                        ((e1 * d2.y - e2 * d1.y) * inv, (e2 * d1.x - e1 * d2.x) * inv)
+                    } else {
+                        let f = Frame::from_normal(ng);
+                        (f.s, f.t)
+                    };
+                    (t0 * b0 + t1 * b1 + t2 * b2, dp)
                 };
-                (p, ng, ns, uv)
+                (p, ng, ns, uv, dp)
             }
             ShapeKind::Sphere { center, radius } => {
                 let n = (ray.at(hit.t) - *center).normalize_or_zero();
@@ -260,13 +272,24 @@ impl Accel {
                 let phi = n.y.atan2(n.x);
                 let u = phi * (0.5 / std::f32::consts::PI);
                 let uv = Vec2::new(u - u.floor(), n.z.clamp(-1.0, 1.0).acos() / std::f32::consts::PI);
-                (p, n, n, uv)
+                // p = c + r (sin θ cos φ, sin θ sin φ, cos θ), φ = 2π u, θ = π v.
+                let tau = 2.0 * std::f32::consts::PI;
+                let rd = n.truncate().length();
+                let (cos_phi, sin_phi) = if rd > 0.0 { (n.x / rd, n.y / rd) } else { (1.0, 0.0) };
+                let dp_du = Vec3::new(-n.y, n.x, 0.0) * (tau * *radius);
+                let dp_dv = Vec3::new(n.z * cos_phi, n.z * sin_phi, -rd) * (std::f32::consts::PI * *radius);
+                (p, n, n, uv, (dp_du, dp_dv))
             }
-            ShapeKind::Disk { normal, to_local, .. } => {
+            ShapeKind::Disk { normal, to_local, to_world } => {
                 let p = ray.at(hit.t);
                 let l = to_local.transform_point3(p);
                 let u = l.y.atan2(l.x) * (0.5 / std::f32::consts::PI);
-                (p, *normal, *normal, Vec2::new(l.truncate().length(), u - u.floor()))
+                // p = to_world (r cos φ, r sin φ, 0), φ = 2π v.
+                let r = l.truncate().length();
+                let (cos_phi, sin_phi) = if r > 0.0 { (l.x / r, l.y / r) } else { (1.0, 0.0) };
+                let dp_du = to_world.transform_vector3(Vec3::new(cos_phi, sin_phi, 0.0));
+                let dp_dv = to_world.transform_vector3(Vec3::new(-l.y, l.x, 0.0) * (2.0 * std::f32::consts::PI));
+                (p, *normal, *normal, Vec2::new(r, u - u.floor()), (dp_du, dp_dv))
             }
             ShapeKind::Cylinder { to_world, to_local } => {
                 let l = to_local.transform_point3(ray.at(hit.t));
@@ -278,7 +301,11 @@ impl Accel {
                     + to_world.transform_vector3(Vec3::Y) * radial.y)
                     .normalize_or_zero();
                 let u = radial.y.atan2(radial.x) * (0.5 / std::f32::consts::PI);
-                (p, n, n, Vec2::new(u - u.floor(), l.z))
+                // p = to_world (cos φ, sin φ, z), φ = 2π u.
+                let dp_du =
+                    to_world.transform_vector3(Vec3::new(-radial.y, radial.x, 0.0) * (2.0 * std::f32::consts::PI));
+                let dp_dv = to_world.transform_vector3(Vec3::Z);
+                (p, n, n, Vec2::new(u - u.floor(), l.z), (dp_du, dp_dv))
             }
         };
         let flip = if shape.flip_normals { -1.0 } else { 1.0 };
@@ -290,6 +317,8 @@ impl Accel {
             wo: -ray.d,
             shape: hit.shape,
             uv,
+            dp_du,
+            dp_dv,
         }
     }
 }

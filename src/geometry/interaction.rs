@@ -21,6 +21,10 @@ pub struct SurfaceInteraction {
     /// Texture coordinates: the mesh's, interpolated (its barycentric (b₁, b₂) where it has
     /// none, as in Mitsuba); (φ/2π, θ/π) about the sphere's centre and +z; (r, φ/2π) on a disk.
     pub uv: Vec2,
+    /// ∂p/∂u, world space: how the point moves with the first texture coordinate.
+    pub dp_du: Vec3,
+    /// ∂p/∂v, world space.
+    pub dp_dv: Vec3,
 }
 
 impl SurfaceInteraction {

@@ -204,12 +204,8 @@ impl<'a> Builder<'a> {
                 _ => return Err(unexpected(&props, c)),
             };
             let object = match texture {
-                Some(t) => {
-                    let name = c.attr("name").ok_or_else(|| {
-                        SceneError::new(&c.loc, "a texture inside a BSDF needs the name of the parameter it gives")
-                    })?;
-                    Object::Texture(name.to_string(), t)
-                }
+                // Without a name it is the one texture of a plugin that takes any (`bumpmap`).
+                Some(t) => Object::Texture(c.attr("name").unwrap_or("").to_string(), t),
                 None => Object::Bsdf(self.bsdf(c)?),
             };
             props.insert_object(object, c.loc.clone());

@@ -167,6 +167,30 @@ impl Bitmap {
             + (self.texel(x0, y0 + 1) * (1.0 - fx) + self.texel(x0 + 1, y0 + 1) * fx) * fy
     }
 
+    /// The gradient (∂h/∂u, ∂h/∂v) of the luminance h at `uv`: the exact derivative of the
+    /// bilinear interpolant within its cell (zero for nearest lookup), as Mitsuba 3's
+    /// `eval_1_grad`.
+    #[must_use]
+    pub fn grad_luminance(&self, uv: Vec2) -> Vec2 {
+        let p = self.to_uv.transform_point2(uv);
+        if !self.bilinear || !p.is_finite() {
+            return Vec2::ZERO;
+        }
+        let p = p.clamp(Vec2::splat(-1e6), Vec2::splat(1e6));
+        let (w, h) = (self.width as f32, self.height as f32);
+        let (x, y) = (p.x * w - 0.5, p.y * h - 0.5);
+        let (x0, y0) = (x.floor(), y.floor());
+        let (fx, fy) = (x - x0, y - y0);
+        let (x0, y0) = (x0 as i64, y0 as i64);
+        let f = |dx: i64, dy: i64| self.texel(x0 + dx, y0 + dy).luminance();
+        let (f00, f10, f01, f11) = (f(0, 0), f(1, 0), f(0, 1), f(1, 1));
+        // ∂h/∂x and ∂h/∂y in pixels, then the chain rule through x = W (M uv)_x, y = H (M uv)_y.
+        let dx = (1.0 - fy) * (f10 - f00) + fy * (f11 - f01);
+        let dy = (1.0 - fx) * (f01 - f00) + fx * (f11 - f10);
+        let m = self.to_uv;
+        Vec2::new(dx * w * m.x_axis.x + dy * h * m.x_axis.y, dx * w * m.y_axis.x + dy * h * m.y_axis.y)
+    }
+
     /// The mean of the pixels.
     #[must_use]
     pub fn mean(&self) -> Rgb {
@@ -199,5 +223,27 @@ mod tests {
         assert!((l.g - 0.5).abs() < 1e-6, "{l:?}");
         assert_eq!(srgb_to_linear(1.0), 1.0);
         assert!((srgb_to_linear(0.5) - 0.214_041).abs() < 1e-5);
+    }
+
+    #[test]
+    fn the_gradient_is_the_derivative_of_the_bilinear_lookup() {
+        // A 5 × 3 image under a rotated, scaled `to_uv`: central differences of the luminance
+        // at points inside cells agree with the gradient.
+        let pixels = (0..15).map(|i| Rgb::new((i * 7 % 11) as f32 / 10.0, (i % 4) as f32 / 3.0, 0.2)).collect();
+        let to_uv = Mat3::from_cols(
+            glam::Vec3::new(1.3, 0.4, 0.0),
+            glam::Vec3::new(-0.2, 0.9, 0.0),
+            glam::Vec3::new(0.1, 0.3, 1.0),
+        );
+        let b = Bitmap { width: 5, height: 3, pixels, bilinear: true, wrap: WrapMode::Repeat, to_uv, name: "t".into() };
+        let h = 1e-4;
+        for &(u, v) in &[(0.13, 0.27), (0.41, 0.66), (0.77, 0.52), (0.9, 0.05)] {
+            let g = b.grad_luminance(Vec2::new(u, v));
+            let l = |u: f32, v: f32| b.eval(Vec2::new(u, v)).luminance();
+            let fd = Vec2::new((l(u + h, v) - l(u - h, v)) / (2.0 * h), (l(u, v + h) - l(u, v - h)) / (2.0 * h));
+            assert!((g - fd).length() < 2e-2 * (1.0 + fd.length()), "at ({u}, {v}): {g} vs {fd}");
+        }
+        let nearest = Bitmap { bilinear: false, ..b };
+        assert_eq!(nearest.grad_luminance(Vec2::new(0.3, 0.3)), Vec2::ZERO);
     }
 }
