@@ -15,8 +15,82 @@
 //! `focus_distance` is accepted because Mitsuba reads it for every projective camera; a pinhole
 //! is in focus at every distance, so it changes nothing.
 
+use crate::film::FilmSettings;
 use crate::geometry::Ray;
 use crate::math::{Mat4, Vec2, Vec3};
+use crate::props::{Object, Props, SceneResult};
+use crate::sampler::SamplerSettings;
+
+/// A `<sensor>`: the camera with the film and sampler nested in it.
+#[derive(Clone, Debug)]
+pub struct Sensor {
+    /// The camera.
+    pub camera: Camera,
+    /// The nested film (Mitsuba's default where there is none).
+    pub film: FilmSettings,
+    /// The nested sampler (Mitsuba's default where there is none).
+    pub sampler: SamplerSettings,
+}
+
+impl Sensor {
+    /// The sensor of a scene that has none: Mitsuba's default camera at the origin, with a
+    /// 39.3077° field of view.
+    pub fn default_sensor(props: &Props) -> SceneResult<Sensor> {
+        Sensor::build(props, Some(39.3077))
+    }
+
+    /// Builds `perspective` from its properties and nested objects, and checks that it used
+    /// every property.
+    pub fn from_props(props: &Props) -> SceneResult<Sensor> {
+        Sensor::build(props, None)
+    }
+
+    fn build(props: &Props, default_fov: Option<f32>) -> SceneResult<Sensor> {
+        if props.plugin != "perspective" {
+            return Err(props.unsupported());
+        }
+        let film = match props.single("film")? {
+            Some(Object::Film(f)) => f.clone(),
+            _ => FilmSettings::default_film(),
+        };
+        let sampler = match props.single("sampler")? {
+            Some(Object::Sampler(s)) => *s,
+            _ => SamplerSettings::DEFAULT,
+        };
+        let fov = match default_fov {
+            Some(f) => f,
+            None => props.get_float_required("fov")?,
+        };
+        if !(fov > 0.0 && fov < 180.0) {
+            return Err(props.invalid("fov", format!("must lie in (0, 180) degrees, not {fov}")));
+        }
+        let axis = match props.get_string("fov_axis", "x")?.as_str() {
+            "x" => FovAxis::X,
+            "y" => FovAxis::Y,
+            "diagonal" => FovAxis::Diagonal,
+            "smaller" => FovAxis::Smaller,
+            "larger" => FovAxis::Larger,
+            other => {
+                return Err(
+                    props.error("fov_axis", format!("unknown fov_axis '{other}' (x, y, diagonal, smaller, larger)"))
+                );
+            }
+        };
+        let near = props.get_float("near_clip", 0.01)?;
+        let far = props.get_float("far_clip", 10_000.0)?;
+        if !(near > 0.0 && far > near) {
+            return Err(props.error("near_clip", format!("need 0 < near_clip < far_clip, not {near} and {far}")));
+        }
+        let focus = props.get_float("focus_distance", far)?;
+        if focus.is_nan() || focus <= 0.0 {
+            return Err(props.invalid("focus_distance", "must be positive"));
+        }
+        let to_world = props.get_transform("to_world")?;
+        props.finish()?;
+        let camera = Camera::new(to_world, fov, axis, near, far, film.width, film.height);
+        Ok(Sensor { camera, film, sampler })
+    }
+}
 
 /// Which image axis `fov` spans.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -1,5 +1,5 @@
-//! `hdrfilm` and its reconstruction filters: samples are splatted into blocks with the filter's
-//! weights; a pixel is Σ w L / Σ w.
+//! `hdrfilm`, Mitsuba 0.6's `ldrfilm`, and their reconstruction filters: samples are splatted
+//! into blocks with the filter's weights; a pixel is Σ w L / Σ w.
 //!
 //! ```xml
 //! <film type="hdrfilm">
@@ -10,10 +10,144 @@
 //!     <string name="file_format" value="openexr"/>        <!-- or pfm: the default output -->
 //!     <rfilter type="gaussian"/>               <!-- box | tent | gaussian (default) -->
 //! </film>
+//! <film type="ldrfilm">                        <!-- 8-bit output through a gamma curve -->
+//!     <string name="file_format" value="png"/>            <!-- or jpeg -->
+//!     <string name="tonemap_method" value="gamma"/>       <!-- the only one -->
+//!     <float name="gamma" value="-1"/>                    <!-- −1: sRGB (default) -->
+//!     <float name="exposure" value="0"/>                  <!-- stops -->
+//! </film>
 //! ```
 
-use crate::image::Image;
+use crate::image::{ComponentFormat, Image, Tonemap};
 use crate::math::{Rgb, Vec2, Vec4};
+use crate::props::{Object, Props, SceneResult};
+
+/// What the film says about the output image.
+#[derive(Clone, Debug)]
+pub struct FilmSettings {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Reconstruction filter.
+    pub filter: Filter,
+    /// Precision of EXR output.
+    pub component_format: ComponentFormat,
+    /// Default output extension ("exr", "pfm"; "png" or "jpg" for an `ldrfilm`).
+    pub file_extension: &'static str,
+    /// An `ldrfilm`'s tone mapping for its 8-bit output (`None`: `hdrfilm`).
+    pub ldr: Option<Tonemap>,
+}
+
+/// The largest image side foton accepts, and the largest pixel count.
+const MAX_SIDE: i64 = 1 << 16;
+const MAX_PIXELS: i64 = 1 << 26;
+
+impl FilmSettings {
+    /// Mitsuba's default film: 768 × 576 with a Gaussian filter.
+    #[must_use]
+    pub fn default_film() -> FilmSettings {
+        FilmSettings {
+            width: 768,
+            height: 576,
+            filter: Filter::Gaussian { stddev: 0.5 },
+            component_format: ComponentFormat::Float32,
+            file_extension: "exr",
+            ldr: None,
+        }
+    }
+
+    /// Builds `hdrfilm` or `ldrfilm` from its properties and nested `<rfilter>`, and checks
+    /// that it used every property.
+    pub fn from_props(props: &Props) -> SceneResult<FilmSettings> {
+        let ldr = match props.plugin.as_str() {
+            "hdrfilm" => false,
+            "ldrfilm" => true,
+            _ => return Err(props.unsupported()),
+        };
+        let width = props.get_int("width", 768)?;
+        let height = props.get_int("height", 576)?;
+        for (n, v) in [("width", width), ("height", height)] {
+            if !(1..=MAX_SIDE).contains(&v) {
+                return Err(props.invalid(n, format!("must lie in [1, {MAX_SIDE}], not {v}")));
+            }
+        }
+        if width * height > MAX_PIXELS {
+            return Err(
+                props.error("width", format!("{width} × {height} pixels is more than the {MAX_PIXELS} foton accepts"))
+            );
+        }
+        match props.get_string("pixel_format", "rgb")?.as_str() {
+            "rgb" => {}
+            other => {
+                return Err(
+                    props.error("pixel_format", format!("pixel_format '{other}' is not supported (only 'rgb')"))
+                );
+            }
+        }
+        let (component_format, file_extension, ldr) = if ldr { ldr_output(props)? } else { hdr_output(props)? };
+        let filter = match props.single("rfilter")? {
+            Some(Object::Filter(f)) => *f,
+            _ => Filter::Gaussian { stddev: 0.5 },
+        };
+        props.finish()?;
+        Ok(FilmSettings { width: width as u32, height: height as u32, filter, component_format, file_extension, ldr })
+    }
+}
+
+/// An `hdrfilm`'s output: `component_format` and `file_format`.
+fn hdr_output(props: &Props) -> SceneResult<(ComponentFormat, &'static str, Option<Tonemap>)> {
+    let component_format = match props.get_string("component_format", "float32")?.as_str() {
+        "float32" => ComponentFormat::Float32,
+        "float16" => ComponentFormat::Float16,
+        other => {
+            return Err(
+                props.error("component_format", format!("unknown component_format '{other}' (float16, float32)"))
+            );
+        }
+    };
+    let ext = match props.get_string("file_format", "openexr")?.as_str() {
+        "openexr" | "exr" => "exr",
+        "pfm" => "pfm",
+        other => return Err(props.error("file_format", format!("unsupported file_format '{other}' (openexr, pfm)"))),
+    };
+    Ok((component_format, ext, None))
+}
+
+/// An `ldrfilm`'s output: `file_format` and its gamma tone mapping.
+fn ldr_output(props: &Props) -> SceneResult<(ComponentFormat, &'static str, Option<Tonemap>)> {
+    let ext = match props.get_string("file_format", "png")?.as_str() {
+        "png" => "png",
+        "jpeg" | "jpg" => "jpg",
+        other => return Err(props.error("file_format", format!("unsupported file_format '{other}' (png, jpeg)"))),
+    };
+    match props.get_string("tonemap_method", "gamma")?.as_str() {
+        "gamma" => {}
+        other => {
+            return Err(props.error("tonemap_method", format!("tonemap_method '{other}' is not supported (gamma)")));
+        }
+    }
+    // γ = −1 (the default) is the sRGB curve.
+    let gamma = props.get_float("gamma", -1.0)?;
+    let gamma = if gamma == -1.0 {
+        None
+    } else if gamma > 0.0 && gamma.is_finite() {
+        Some(gamma)
+    } else {
+        return Err(props.invalid("gamma", format!("must be positive or −1 (sRGB), not {gamma}")));
+    };
+    let exposure = props.get_float("exposure", 0.0)?;
+    if !exposure.is_finite() {
+        return Err(props.invalid("exposure", "must be finite"));
+    }
+    // Mitsuba 0.6 draws its banner by default; foton draws none, and has no other edges.
+    for (name, default) in [("banner", true), ("high_quality_edges", false)] {
+        if props.has(name) && props.get_bool(name, default)? {
+            return Err(props.invalid(name, "is not drawn by foton (set it to false)"));
+        }
+    }
+    Ok((ComponentFormat::Float32, ext, Some(Tonemap { gamma, exposure })))
+}
 
 /// A separable reconstruction filter.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -33,6 +167,23 @@ pub enum Filter {
 }
 
 impl Filter {
+    /// Builds `box`, `tent` (`radius`, default 1) or `gaussian` (`stddev`, default 0.5) and
+    /// checks that it used every property.
+    pub fn from_props(props: &Props) -> SceneResult<Filter> {
+        let size = |name: &str, default: f32| {
+            let v = props.get_float(name, default)?;
+            if v > 0.0 && v <= 64.0 { Ok(v) } else { Err(props.invalid(name, format!("must lie in (0, 64], not {v}"))) }
+        };
+        let filter = match props.plugin.as_str() {
+            "box" => Filter::Box,
+            "tent" => Filter::Tent { radius: size("radius", 1.0)? },
+            "gaussian" => Filter::Gaussian { stddev: size("stddev", 0.5)? },
+            _ => return Err(props.unsupported()),
+        };
+        props.finish()?;
+        Ok(filter)
+    }
+
     /// Support radius in pixels.
     #[must_use]
     pub fn radius(&self) -> f32 {

@@ -6,7 +6,9 @@
 //! is an error naming the property's own file:line:col.
 
 use crate::bsdf::Bsdf;
+use crate::film::{FilmSettings, Filter};
 use crate::math::{Mat4, Rgb, Vec3};
+use crate::sampler::SamplerSettings;
 use crate::spectrum::{SpectrumUse, constant_spectrum_to_rgb, spectrum_to_rgb};
 use crate::texture::{Param, Texture};
 use std::cell::Cell;
@@ -136,6 +138,12 @@ pub enum Object {
     Bsdf(Bsdf),
     /// A `<texture>` (or a `<ref>` to one) standing for the parameter of its `name`.
     Texture(String, Texture),
+    /// A sensor's `<film>`.
+    Film(FilmSettings),
+    /// A sensor's `<sampler>`.
+    Sampler(SamplerSettings),
+    /// A film's `<rfilter>`.
+    Filter(Filter),
 }
 
 impl Object {
@@ -145,6 +153,9 @@ impl Object {
         match self {
             Object::Bsdf(_) => "bsdf",
             Object::Texture(..) => "texture",
+            Object::Film(_) => "film",
+            Object::Sampler(_) => "sampler",
+            Object::Filter(_) => "rfilter",
         }
     }
 }
@@ -371,6 +382,20 @@ impl Props {
             }
         }
         out
+    }
+
+    /// The one nested object with the XML tag `tag`, if any (marks it used); a second one is
+    /// an error.
+    pub fn single(&self, tag: &str) -> SceneResult<Option<&Object>> {
+        let mut found = self.objects.iter().filter(|o| o.object.tag() == tag);
+        let first = found.next();
+        if let Some(second) = found.next() {
+            return Err(SceneError::new(&second.loc, format!("a {} has one <{tag}>", self.class)));
+        }
+        Ok(first.map(|o| {
+            o.used.set(true);
+            &o.object
+        }))
     }
 
     /// The nested textures whatever their names, in the order written (marks them used).

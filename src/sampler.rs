@@ -38,6 +38,44 @@ pub enum PixelSampler {
     Halton,
 }
 
+/// What a `<sampler>` says: samples per pixel, seed, and where samples fall in their pixels.
+///
+/// ```xml
+/// <sampler type="independent">                   <!-- stratified | ldsampler | sobol | halton -->
+///     <integer name="sample_count" value="64"/>   <!-- default 4 -->
+///     <integer name="seed" value="0"/>            <!-- default 0 -->
+/// </sampler>
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SamplerSettings {
+    /// Samples per pixel.
+    pub spp: u32,
+    /// Seed of the random numbers.
+    pub seed: u64,
+    /// Where samples fall in their pixels.
+    pub kind: PixelSampler,
+}
+
+impl SamplerSettings {
+    /// Mitsuba's default sampler: `independent` with 4 samples.
+    pub const DEFAULT: SamplerSettings = SamplerSettings { spp: 4, seed: 0, kind: PixelSampler::Independent };
+
+    /// Builds the plugin that `props` names and checks that it used every property.
+    pub fn from_props(props: &crate::props::Props) -> crate::props::SceneResult<SamplerSettings> {
+        let Some(kind) = PixelSampler::from_name(&props.plugin) else { return Err(props.unsupported()) };
+        let spp = props.get_int("sample_count", 4)?;
+        if !(1..=(1 << 24)).contains(&spp) {
+            return Err(props.invalid("sample_count", format!("must lie in [1, 16777216], not {spp}")));
+        }
+        let seed = props.get_int("seed", 0)?;
+        if seed < 0 {
+            return Err(props.invalid("seed", "must not be negative"));
+        }
+        props.finish()?;
+        Ok(SamplerSettings { spp: spp as u32, seed: seed as u64, kind })
+    }
+}
+
 impl PixelSampler {
     /// The sampler that a `<sampler type="…">` names.
     #[must_use]

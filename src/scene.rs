@@ -3,29 +3,11 @@
 
 use crate::bsdf::{Bsdf, SurfacePoint};
 use crate::camera::Camera;
-use crate::film::Filter;
+pub use crate::film::FilmSettings;
 use crate::geometry::{Aabb, Accel, Ray, Shape, SurfaceInteraction};
-use crate::image::{ComponentFormat, Tonemap};
 use crate::light::Light;
-use crate::sampler::PixelSampler;
+use crate::sampler::{PixelSampler, SamplerSettings};
 use std::borrow::Cow;
-
-/// What the film says about the output image.
-#[derive(Clone, Debug)]
-pub struct FilmSettings {
-    /// Width in pixels.
-    pub width: u32,
-    /// Height in pixels.
-    pub height: u32,
-    /// Reconstruction filter.
-    pub filter: Filter,
-    /// Precision of EXR output.
-    pub component_format: ComponentFormat,
-    /// Default output extension ("exr", "pfm"; "png" or "jpg" for an `ldrfilm`).
-    pub file_extension: &'static str,
-    /// An `ldrfilm`'s tone mapping for its 8-bit output (`None`: `hdrfilm`).
-    pub ldr: Option<Tonemap>,
-}
 
 /// A renderable scene.
 #[derive(Clone, Debug)]
@@ -61,8 +43,9 @@ impl Scene {
         lights: Vec<Light>,
         camera: Camera,
         film: FilmSettings,
-        (spp, seed, pixel_sampler): (u32, u64, PixelSampler),
+        sampler: SamplerSettings,
     ) -> Scene {
+        let SamplerSettings { spp, seed, kind: pixel_sampler } = sampler;
         let accel = Accel::build(&shapes);
         let environment = lights.iter().position(Light::is_environment).map(|i| i as u32);
         Scene { shapes, bsdfs, lights, environment, accel, camera, film, spp, seed, pixel_sampler }

@@ -389,3 +389,19 @@ fn samplers_by_name() {
     let e = error_of(&[("scene.xml", &scene("multijitter"))], &[]);
     assert_eq!(e, "scene.xml:1:81: sampler plugin 'multijitter' is not supported");
 }
+
+#[test]
+fn a_sensor_has_one_film_and_sampler_and_a_film_one_filter() {
+    let sensor =
+        |inner: &str| format!("  <sensor type=\"perspective\"><float name=\"fov\" value=\"40\"/>{inner}</sensor>");
+    let e = error_in(&sensor("<film type=\"hdrfilm\"/>\n<film type=\"hdrfilm\"/>"));
+    assert_eq!(e, "scene.xml:3:1: a sensor has one <film>");
+    let e = error_in(&sensor("<sampler type=\"independent\"/>\n<sampler type=\"halton\"/>"));
+    assert_eq!(e, "scene.xml:3:1: a sensor has one <sampler>");
+    let e = error_in(&sensor("<film type=\"hdrfilm\"><rfilter type=\"box\"/>\n<rfilter type=\"tent\"/></film>"));
+    assert_eq!(e, "scene.xml:3:1: a film has one <rfilter>");
+    let e = error_in(&sensor("<film type=\"hdrfilm\"><rfilter type=\"mitchell\"/></film>"));
+    assert!(e.ends_with("rfilter plugin 'mitchell' is not supported"), "{e}");
+    let e = error_in(&sensor("<rfilter type=\"box\"/>"));
+    assert!(e.ends_with("sensor 'perspective' cannot contain a <rfilter>"), "{e}");
+}

@@ -4,15 +4,14 @@ use super::Loaded;
 use super::values::{VALUE_TAGS, parse_value};
 use super::xml::Element;
 use crate::bsdf::{Bsdf, Diffuse};
-use crate::camera::{Camera, FovAxis};
-use crate::film::Filter;
+use crate::camera::Sensor;
+use crate::film::{FilmSettings, Filter};
 use crate::geometry::{Shape, ShapeKind};
-use crate::image::{ComponentFormat, Tonemap};
 use crate::light::{Area, Light, LightModel};
 use crate::math::Rgb;
 use crate::props::{Location, Object, Props, SceneError, SceneResult};
-use crate::sampler::PixelSampler;
-use crate::scene::{FilmSettings, Scene};
+use crate::sampler::SamplerSettings;
+use crate::scene::Scene;
 use crate::shape;
 use crate::texture::Texture;
 use std::collections::HashMap;
@@ -90,7 +89,7 @@ struct Builder<'a> {
     /// Area emitters declared at the top level with an id, waiting for a shape to `ref` them.
     pending_area: HashMap<String, &'a Element>,
     default_bsdf: Option<u32>,
-    sensor: Option<(Camera, FilmSettings, Sampling)>,
+    sensor: Option<Sensor>,
     integrator: Option<Props>,
 }
 
@@ -113,7 +112,7 @@ pub(super) fn build_scene(root: &Element) -> SceneResult<Loaded> {
                 if b.sensor.is_some() {
                     return Err(SceneError::new(&e.loc, "foton renders one <sensor> per scene"));
                 }
-                b.sensor = Some(build_sensor(e)?);
+                b.sensor = Some(Sensor::from_props(&sensor_part(e)?)?);
             }
             "bsdf" => {
                 let i = b.add_bsdf(e)?;
@@ -147,12 +146,12 @@ pub(super) fn build_scene(root: &Element) -> SceneResult<Loaded> {
     if let Some((id, e)) = b.pending_area.iter().min_by_key(|(_, e)| (e.loc.line, e.loc.col)) {
         return Err(SceneError::new(&e.loc, format!("area emitter '{id}' is not attached to any shape")));
     }
-    let (camera, film, sampling) = match b.sensor.take() {
+    let sensor = match b.sensor.take() {
         Some(s) => s,
-        None => default_sensor(&root.loc)?,
+        None => Sensor::default_sensor(&Props::new("sensor", "perspective", root.loc.clone()))?,
     };
     let integrator = b.integrator.take().unwrap_or_else(|| Props::new("integrator", "path", root.loc.clone()));
-    let scene = Scene::new(b.shapes, b.bsdfs, b.lights, camera, film, sampling);
+    let scene = Scene::new(b.shapes, b.bsdfs, b.lights, sensor.camera, sensor.film, sensor.sampler);
     if scene.lights.iter().filter(|l| l.is_environment()).count() > 1 {
         return Err(SceneError::new(&root.loc, "foton supports one environment emitter per scene"));
     }
@@ -405,220 +404,19 @@ fn set_once<T>(slot: &mut Option<T>, v: T, e: &Element, what: &str) -> SceneResu
     Ok(())
 }
 
-fn default_sensor(loc: &Location) -> SceneResult<(Camera, FilmSettings, Sampling)> {
-    let e = Element {
-        tag: "sensor".into(),
-        attrs: vec![("type".into(), "perspective".into())],
-        children: vec![],
-        loc: loc.clone(),
-        dir: Default::default(),
-        major: 3,
-    };
-    build_sensor_with_fov(&e, Some(39.3077))
-}
-
-fn build_sensor(e: &Element) -> SceneResult<(Camera, FilmSettings, Sampling)> {
-    build_sensor_with_fov(e, None)
-}
-
-fn build_sensor_with_fov(e: &Element, default_fov: Option<f32>) -> SceneResult<(Camera, FilmSettings, Sampling)> {
+/// A `<sensor>`, `<film>`, `<sampler>` or `<rfilter>` element's properties, with the film,
+/// sampler and filter nested in it already built.
+fn sensor_part(e: &Element) -> SceneResult<Props> {
     let p = plugin(e)?;
-    let props = &p.props;
-    if props.plugin != "perspective" {
-        return Err(unsupported(e));
-    }
-    let (mut film, mut sampler) = (None, None);
+    let mut props = p.props;
     for c in &p.objects {
-        match c.tag.as_str() {
-            "film" => set_once(&mut film, build_film(c)?, c, "film")
-                .map_err(|_| SceneError::new(&c.loc, "a sensor has one <film>"))?,
-            "sampler" => {
-                set_once(&mut sampler, build_sampler(c)?, c, "sampler")
-                    .map_err(|_| SceneError::new(&c.loc, "a sensor has one <sampler>"))?;
-            }
-            _ => return Err(unexpected(props, c)),
-        }
-    }
-    let film = match film {
-        Some(f) => f,
-        None => FilmSettings {
-            width: 768,
-            height: 576,
-            filter: Filter::Gaussian { stddev: 0.5 },
-            component_format: ComponentFormat::Float32,
-            file_extension: "exr",
-            ldr: None,
-        },
-    };
-    // Mitsuba's default: `independent` with 4 samples.
-    let sampling = sampler.unwrap_or((4, 0, PixelSampler::Independent));
-    let fov = match default_fov {
-        Some(f) => f,
-        None => props.get_float_required("fov")?,
-    };
-    if !(fov > 0.0 && fov < 180.0) {
-        return Err(props.invalid("fov", format!("must lie in (0, 180) degrees, not {fov}")));
-    }
-    let axis = match props.get_string("fov_axis", "x")?.as_str() {
-        "x" => FovAxis::X,
-        "y" => FovAxis::Y,
-        "diagonal" => FovAxis::Diagonal,
-        "smaller" => FovAxis::Smaller,
-        "larger" => FovAxis::Larger,
-        other => {
-            return Err(
-                props.error("fov_axis", format!("unknown fov_axis '{other}' (x, y, diagonal, smaller, larger)"))
-            );
-        }
-    };
-    let near = props.get_float("near_clip", 0.01)?;
-    let far = props.get_float("far_clip", 10_000.0)?;
-    if !(near > 0.0 && far > near) {
-        return Err(props.error("near_clip", format!("need 0 < near_clip < far_clip, not {near} and {far}")));
-    }
-    let focus = props.get_float("focus_distance", far)?;
-    if focus.is_nan() || focus <= 0.0 {
-        return Err(props.invalid("focus_distance", "must be positive"));
-    }
-    let to_world = props.get_transform("to_world")?;
-    props.finish()?;
-    let camera = Camera::new(to_world, fov, axis, near, far, film.width, film.height);
-    Ok((camera, film, sampling))
-}
-
-/// The largest image side foton accepts, and the largest pixel count.
-const MAX_SIDE: i64 = 1 << 16;
-const MAX_PIXELS: i64 = 1 << 26;
-
-/// `hdrfilm`, and Mitsuba 0.6's `ldrfilm` (8-bit PNG or JPEG through a gamma curve).
-fn build_film(e: &Element) -> SceneResult<FilmSettings> {
-    let p = plugin(e)?;
-    let props = &p.props;
-    let ldr = match props.plugin.as_str() {
-        "hdrfilm" => false,
-        "ldrfilm" => true,
-        _ => return Err(unsupported(e)),
-    };
-    let width = props.get_int("width", 768)?;
-    let height = props.get_int("height", 576)?;
-    for (n, v) in [("width", width), ("height", height)] {
-        if !(1..=MAX_SIDE).contains(&v) {
-            return Err(props.invalid(n, format!("must lie in [1, {MAX_SIDE}], not {v}")));
-        }
-    }
-    if width * height > MAX_PIXELS {
-        return Err(
-            props.error("width", format!("{width} × {height} pixels is more than the {MAX_PIXELS} foton accepts"))
-        );
-    }
-    match props.get_string("pixel_format", "rgb")?.as_str() {
-        "rgb" => {}
-        other => {
-            return Err(props.error("pixel_format", format!("pixel_format '{other}' is not supported (only 'rgb')")));
-        }
-    }
-    let (component_format, file_extension, tonemap) = if ldr {
-        let ext = match props.get_string("file_format", "png")?.as_str() {
-            "png" => "png",
-            "jpeg" | "jpg" => "jpg",
-            other => return Err(props.error("file_format", format!("unsupported file_format '{other}' (png, jpeg)"))),
+        let object = match c.tag.as_str() {
+            "film" => Object::Film(FilmSettings::from_props(&sensor_part(c)?)?),
+            "sampler" => Object::Sampler(SamplerSettings::from_props(&sensor_part(c)?)?),
+            "rfilter" => Object::Filter(Filter::from_props(&sensor_part(c)?)?),
+            _ => return Err(unexpected(&props, c)),
         };
-        match props.get_string("tonemap_method", "gamma")?.as_str() {
-            "gamma" => {}
-            other => {
-                return Err(props.error("tonemap_method", format!("tonemap_method '{other}' is not supported (gamma)")));
-            }
-        }
-        // γ = −1 (the default) is the sRGB curve.
-        let gamma = props.get_float("gamma", -1.0)?;
-        let gamma = if gamma == -1.0 {
-            None
-        } else if gamma > 0.0 && gamma.is_finite() {
-            Some(gamma)
-        } else {
-            return Err(props.invalid("gamma", format!("must be positive or −1 (sRGB), not {gamma}")));
-        };
-        let exposure = props.get_float("exposure", 0.0)?;
-        if !exposure.is_finite() {
-            return Err(props.invalid("exposure", "must be finite"));
-        }
-        // Mitsuba 0.6 draws its banner by default; foton draws none, and has no other edges.
-        for (name, default) in [("banner", true), ("high_quality_edges", false)] {
-            if props.has(name) && props.get_bool(name, default)? {
-                return Err(props.invalid(name, "is not drawn by foton (set it to false)"));
-            }
-        }
-        (ComponentFormat::Float32, ext, Some(Tonemap { gamma, exposure }))
-    } else {
-        let component_format = match props.get_string("component_format", "float32")?.as_str() {
-            "float32" => ComponentFormat::Float32,
-            "float16" => ComponentFormat::Float16,
-            other => {
-                return Err(
-                    props.error("component_format", format!("unknown component_format '{other}' (float16, float32)"))
-                );
-            }
-        };
-        let ext = match props.get_string("file_format", "openexr")?.as_str() {
-            "openexr" | "exr" => "exr",
-            "pfm" => "pfm",
-            other => {
-                return Err(props.error("file_format", format!("unsupported file_format '{other}' (openexr, pfm)")));
-            }
-        };
-        (component_format, ext, None)
-    };
-    let mut filter = Filter::Gaussian { stddev: 0.5 };
-    for c in &p.objects {
-        if c.tag != "rfilter" {
-            return Err(unexpected(props, c));
-        }
-        let fp = plugin(c)?;
-        if let Some(x) = fp.objects.first() {
-            return Err(unexpected(&fp.props, x));
-        }
-        filter = match fp.props.plugin.as_str() {
-            "box" => Filter::Box,
-            "tent" => Filter::Tent { radius: positive(&fp.props, "radius", 1.0)? },
-            "gaussian" => Filter::Gaussian { stddev: positive(&fp.props, "stddev", 0.5)? },
-            _ => return Err(unsupported(c)),
-        };
-        fp.props.finish()?;
+        props.insert_object(object, c.loc.clone());
     }
-    props.finish()?;
-    Ok(FilmSettings {
-        width: width as u32,
-        height: height as u32,
-        filter,
-        component_format,
-        file_extension,
-        ldr: tonemap,
-    })
-}
-
-fn positive(props: &Props, name: &str, default: f32) -> SceneResult<f32> {
-    let v = props.get_float(name, default)?;
-    if v > 0.0 && v <= 64.0 { Ok(v) } else { Err(props.invalid(name, format!("must lie in (0, 64], not {v}"))) }
-}
-
-/// Samples per pixel, seed, and where samples fall in their pixels (`crate::sampler`).
-type Sampling = (u32, u64, PixelSampler);
-
-fn build_sampler(e: &Element) -> SceneResult<Sampling> {
-    let p = plugin(e)?;
-    let props = &p.props;
-    let Some(kind) = PixelSampler::from_name(&props.plugin) else { return Err(unsupported(e)) };
-    if let Some(c) = p.objects.first() {
-        return Err(unexpected(props, c));
-    }
-    let spp = props.get_int("sample_count", 4)?;
-    if !(1..=(1 << 24)).contains(&spp) {
-        return Err(props.invalid("sample_count", format!("must lie in [1, 16777216], not {spp}")));
-    }
-    let seed = props.get_int("seed", 0)?;
-    if seed < 0 {
-        return Err(props.invalid("seed", "must not be negative"));
-    }
-    props.finish()?;
-    Ok((spp as u32, seed as u64, kind))
+    Ok(props)
 }
