@@ -410,6 +410,22 @@ fn phong_is_mitsuba_0_6_modified_phong() {
     assert!(e.contains("exponent"), "{e}");
 }
 
+/// Samples of a reflecting BSDF at `wo` against its pdf by a χ² test on 40 × 80 bins at level
+/// `alpha`; every sample's pdf must be `pdf()` and its weight f cos / pdf.
+fn assert_samples_match_pdf(name: &str, b: &Bsdf, wo: Vec3, alpha: f64) {
+    let sample = |u: f32, u2: Vec2| {
+        let x = b.sample(wo, u, u2, TransportMode::Radiance)?;
+        assert!(matches!(x.lobe, Lobe::GlossyReflection | Lobe::DiffuseReflection));
+        assert!((x.pdf - b.pdf(wo, x.wi)).abs() <= 1e-3 * x.pdf, "{name}: sample's pdf differs from pdf()");
+        let w = b.eval(wo, x.wi, TransportMode::Radiance) / x.pdf;
+        assert!((x.weight.g - w.g).abs() <= 1e-3 * w.g.max(1e-3), "{name}: weight {:?}, f cos/p {w:?}", x.weight);
+        Some(x.wi)
+    };
+    let p = chi2_bins(sample, |v| b.pdf(wo, v), 1_000_000, 40, 80);
+    eprintln!("{name} at {wo}: p = {p:.4}");
+    assert!(p > alpha, "{name} at {wo}: χ² p-value {p} below {alpha}");
+}
+
 #[test]
 fn rough_sampling_matches_pdf_by_chi2() {
     let cases = rough_cases();
@@ -418,22 +434,7 @@ fn rough_sampling_matches_pdf_by_chi2() {
     let alpha = 0.01 / (cases.len() * wos.len()) as f64;
     for (name, b) in &cases {
         for wo in wos {
-            let sample = |u: f32, u2: Vec2| {
-                let x = b.sample(wo, u, u2, TransportMode::Radiance)?;
-                assert!(matches!(x.lobe, Lobe::GlossyReflection | Lobe::DiffuseReflection));
-                assert!((x.pdf - b.pdf(wo, x.wi)).abs() <= 1e-3 * x.pdf, "{name}: sample's pdf differs from pdf()");
-                // The weight is f cos / pdf.
-                let w = b.eval(wo, x.wi, TransportMode::Radiance) / x.pdf;
-                assert!(
-                    (x.weight.g - w.g).abs() <= 1e-3 * w.g.max(1e-3),
-                    "{name}: weight {:?}, f cos/p {w:?}",
-                    x.weight
-                );
-                Some(x.wi)
-            };
-            let p = chi2_bins(sample, |v| b.pdf(wo, v), 1_000_000, 40, 80);
-            eprintln!("{name} at {wo}: p = {p:.4}");
-            assert!(p > alpha, "{name} at {wo}: χ² p-value {p} below {alpha}");
+            assert_samples_match_pdf(name, b, wo, alpha);
         }
     }
 }
@@ -641,9 +642,11 @@ fn bsdf_from_xml(version: &str, xml: &str, kind: &str) -> Result<Bsdf, String> {
 
 #[test]
 fn mixturebsdf_weighs_any_number_of_components() {
+    // Mirrors (material "none"): a 0.6 file's conductors are copper by default.
     let parts = r#"<bsdf type="diffuse"><rgb name="reflectance" value="0.6"/></bsdf>
-        <bsdf type="roughconductor"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/></bsdf>
-        <bsdf type="conductor"/>"#;
+        <bsdf type="roughconductor"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/>
+            <string name="material" value="none"/></bsdf>
+        <bsdf type="conductor"><string name="material" value="none"/></bsdf>"#;
     let mixture = |weights: &str| {
         let xml =
             format!(r#"<bsdf type="mixturebsdf" id="m"><string name="weights" value="{weights}"/>{parts}</bsdf>"#);
@@ -979,21 +982,7 @@ fn tilted_bsdfs_sample_as_their_pdf() {
     let alpha = 0.01 / (cases.len() * wos.len()) as f64;
     for (name, nested) in cases {
         for wo in wos {
-            let b = normal_mapped(n, nested, wo);
-            let sample = |u: f32, u2: Vec2| {
-                let x = b.sample(wo, u, u2, TransportMode::Radiance)?;
-                assert!((x.pdf - b.pdf(wo, x.wi)).abs() <= 1e-3 * x.pdf, "{name}: sample's pdf differs from pdf()");
-                let w = b.eval(wo, x.wi, TransportMode::Radiance) / x.pdf;
-                assert!(
-                    (x.weight.g - w.g).abs() <= 1e-3 * w.g.max(1e-3),
-                    "{name}: weight {:?}, f cos/p {w:?}",
-                    x.weight
-                );
-                Some(x.wi)
-            };
-            let p = chi2_bins(sample, |v| b.pdf(wo, v), 1_000_000, 40, 80);
-            eprintln!("normal-mapped {name} at {wo}: p = {p:.4}");
-            assert!(p > alpha, "normal-mapped {name} at {wo}: χ² p-value {p} below {alpha}");
+            assert_samples_match_pdf(&format!("normal-mapped {name}"), &normal_mapped(n, nested, wo), wo, alpha);
         }
     }
 }

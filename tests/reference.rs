@@ -32,6 +32,29 @@ fn judge(dir: &Path, file: &str, defines: &[(&str, &str)], spp: u32, allowance: 
     judge
 }
 
+/// Each of `faults` (a name, and the text of `dir`'s scene.xml, `xml`, with the fault) loaded
+/// from a directory beside copies of the scene's PNG textures.
+fn load_faulty<'a>(dir: &Path, xml: &str, faults: Vec<(&'a str, String)>) -> Vec<(&'a str, foton::mitsuba::Loaded)> {
+    let name = dir.file_name().unwrap().to_string_lossy();
+    let tmp = std::env::temp_dir().join(format!("foton-faults-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&tmp).unwrap();
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "png") {
+            std::fs::copy(&path, tmp.join(path.file_name().unwrap())).unwrap();
+        }
+    }
+    faults
+        .into_iter()
+        .map(|(fault, text)| {
+            assert_ne!(text, xml, "{fault}");
+            let file = tmp.join(format!("{}.xml", fault.replace(|c: char| !c.is_ascii_alphanumeric(), "-")));
+            std::fs::write(&file, &text).unwrap();
+            (fault, load(&file, &[]))
+        })
+        .collect()
+}
+
 /// Asserts that each scene with a fault in its plugins, rendered at `spp`, fails `judge`.
 fn assert_faulty_scenes_fail(judge: &Judge, spp: u32, faulty: Vec<(&str, foton::mitsuba::Loaded)>) {
     for (fault, loaded) in faulty {
@@ -107,18 +130,11 @@ fn cornell_roughglass_matches_mitsuba() {
     let judge = judge(&dir, "scene.xml", &[], spp, Allowance::default(), &STANDARD_FAULTS);
     // Faults in the BSDF itself: the frosted sphere twice as rough, and both with int_ior 1.4.
     let xml = std::fs::read_to_string(dir.join("scene.xml")).unwrap();
-    let faults = [
+    let faults = vec![
         ("α 0.6 for 0.3", xml.replace(r#"name="alpha" value="0.3""#, r#"name="alpha" value="0.6""#)),
         ("int_ior 1.4", xml.replace(r#"name="int_ior" value="1.5""#, r#"name="int_ior" value="1.4""#)),
     ];
-    let faulty = faults
-        .into_iter()
-        .map(|(fault, text)| {
-            assert_ne!(text, xml, "{fault}");
-            (fault, foton::mitsuba::load_str(&text, "scene.xml", &Default::default()).unwrap())
-        })
-        .collect();
-    assert_faulty_scenes_fail(&judge, spp, faulty);
+    assert_faulty_scenes_fail(&judge, spp, load_faulty(&dir, &xml, faults));
 }
 
 #[test]
@@ -130,28 +146,14 @@ fn cornell_bumpy_matches_mitsuba() {
     let xml = std::fs::read_to_string(dir.join("scene.xml")).unwrap();
     let normal_map = xml.find(r#"<texture type="bitmap" name="normalmap">"#).unwrap();
     let end = normal_map + xml[normal_map..].find("</texture>").unwrap() + "</texture>".len();
-    let faults = [
+    let faults = vec![
         ("the sphere's bumps twice as high", xml.replace(r#"value="0.05""#, r#"value="0.1""#)),
         (
             "a flat normal map",
             format!(r#"{}<rgb name="normalmap" value="0.5, 0.5, 1"/>{}"#, &xml[..normal_map], &xml[end..]),
         ),
     ];
-    // The faulty files beside copies of the textures.
-    let tmp = std::env::temp_dir().join(format!("foton-bumpy-faults-{}", std::process::id()));
-    std::fs::create_dir_all(&tmp).unwrap();
-    for png in ["height.png", "normals.png"] {
-        std::fs::copy(dir.join(png), tmp.join(png)).unwrap();
-    }
-    let faulty = faults
-        .into_iter()
-        .map(|(fault, text)| {
-            assert_ne!(text, xml, "{fault}");
-            std::fs::write(tmp.join("scene.xml"), &text).unwrap();
-            (fault, load(&tmp.join("scene.xml"), &[]))
-        })
-        .collect();
-    assert_faulty_scenes_fail(&judge, spp, faulty);
+    assert_faulty_scenes_fail(&judge, spp, load_faulty(&dir, &xml, faults));
 }
 
 #[test]

@@ -71,10 +71,7 @@ impl BsdfModel for BumpMap {
         if n.dot(p.ng) < 0.0 {
             n = -n;
         }
-        let tilted = match self.options.frame(n, p) {
-            Some(frame) => Tilted { bsdf: Box::new(bsdf), frame, shadowing: self.options.use_shadowing_function },
-            None => Tilted::untilted(bsdf),
-        };
+        let tilted = self.options.tilt(bsdf, n, p);
         Some(BumpMap { tilted, ..self.clone() })
     }
 

@@ -55,10 +55,7 @@ impl BsdfModel for NormalMap {
         let (s, z) = (tangent(p), Vec3::Z);
         let t = z.cross(s);
         let n = s * (2.0 * c.r - 1.0) + t * (2.0 * c.g - 1.0) + z * (2.0 * c.b - 1.0);
-        let tilted = match self.options.frame(n, p) {
-            Some(frame) => Tilted { bsdf: Box::new(bsdf), frame, shadowing: self.options.use_shadowing_function },
-            None => Tilted::untilted(bsdf),
-        };
+        let tilted = self.options.tilt(bsdf, n, p);
         Some(NormalMap { tilted, ..self.clone() })
     }
 

@@ -33,6 +33,16 @@ impl TiltOptions {
         })
     }
 
+    /// `bsdf` tilted to the (unnormalised) normal `n` at `p` (left as it is where `n` is
+    /// degenerate).
+    #[must_use]
+    pub fn tilt(&self, bsdf: Bsdf, n: Vec3, p: &SurfacePoint) -> Tilted {
+        match self.frame(n, p) {
+            Some(frame) => Tilted { bsdf: Box::new(bsdf), frame, shadowing: self.use_shadowing_function },
+            None => Tilted::untilted(bsdf),
+        }
+    }
+
     /// The tilted frame around the (unnormalised) normal `n` at `p`, its tangent the
     /// direction of ∂p/∂u as far as `n` allows; `None` where `n` is degenerate.
     #[must_use]

@@ -47,15 +47,7 @@ impl LightModel for Constant {
 
     fn sample_li(&self, _shapes: &[Shape], p: Vec3, _u_sel: f32, u: Vec2) -> Option<LightSample> {
         let wi = warp::square_to_uniform_sphere(u);
-        Some(LightSample {
-            wi,
-            p: p + wi,
-            n: None,
-            distance: f32::INFINITY,
-            li: self.radiance,
-            pdf: INV_FOUR_PI,
-            is_delta: false,
-        })
+        Some(LightSample::at_infinity(p, wi, self.radiance, INV_FOUR_PI, false))
     }
 
     fn pdf_li(&self, _shapes: &[Shape], _p: Vec3, _p_light: Vec3, _n_light: Vec3) -> f32 {

@@ -68,15 +68,7 @@ impl LightModel for Directional {
     /// The light arriving at any point from −d: E, a delta in direction.
     fn sample_li(&self, _shapes: &[Shape], p: Vec3, _u_sel: f32, _u: Vec2) -> Option<LightSample> {
         let wi = -self.d;
-        Some(LightSample {
-            wi,
-            p: p + wi,
-            n: None,
-            distance: f32::INFINITY,
-            li: self.irradiance,
-            pdf: 1.0,
-            is_delta: true,
-        })
+        Some(LightSample::at_infinity(p, wi, self.irradiance, 1.0, true))
     }
 
     fn describe(&self, _shapes: &[Shape]) -> String {

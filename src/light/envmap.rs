@@ -224,7 +224,7 @@ impl LightModel for EnvMap {
     /// The light from the environment at a point: a sampled direction and its radiance.
     fn sample_li(&self, _shapes: &[Shape], p: Vec3, _u_sel: f32, u: Vec2) -> Option<LightSample> {
         let (wi, li, pdf) = self.sample(u)?;
-        Some(LightSample { wi, p: p + wi, n: None, distance: f32::INFINITY, li, pdf, is_delta: false })
+        Some(LightSample::at_infinity(p, wi, li, pdf, false))
     }
 
     fn pdf_li(&self, _shapes: &[Shape], p: Vec3, p_light: Vec3, _n_light: Vec3) -> f32 {

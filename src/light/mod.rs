@@ -285,6 +285,15 @@ pub struct LightSample {
     pub is_delta: bool,
 }
 
+impl LightSample {
+    /// Light from infinitely far away in the direction `wi` from `p` (the shadow ray's target
+    /// stands one unit along it, unused at an infinite distance).
+    #[must_use]
+    pub fn at_infinity(p: Vec3, wi: Vec3, li: Rgb, pdf: f32, is_delta: bool) -> LightSample {
+        LightSample { wi, p: p + wi, n: None, distance: f32::INFINITY, li, pdf, is_delta }
+    }
+}
+
 /// A uniform point (from `u`) of the disk of radius R centred at `center` + R n and
 /// perpendicular to n: where light from infinitely far away in direction n enters the bounding
 /// sphere (`center`, R).

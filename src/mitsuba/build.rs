@@ -378,17 +378,12 @@ impl<'a> Builder<'a> {
         Ok((kind, bsdf, flip_normals, emitter))
     }
 
+    /// An emitter that is not attached to a shape (area emitters wait for their shape).
     fn add_light(&mut self, e: &Element) -> SceneResult<()> {
         let p = plugin(e)?;
         let props = &p.props;
         if let Some(c) = p.objects.first() {
             return Err(unexpected(props, c));
-        }
-        if props.plugin == "area" {
-            return Err(SceneError::new(
-                &e.loc,
-                "an 'area' emitter must be attached to a shape (inside it, or by <ref>)",
-            ));
         }
         let light = Light::from_props(props)?;
         self.lights.push(light);
