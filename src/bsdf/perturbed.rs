@@ -52,7 +52,8 @@ impl TiltOptions {
         }
         let n = n.try_normalize()?;
         // Gram–Schmidt of the surface's tangent against the new normal: t = n × s.
-        let s = (tangent(p) - n * n.dot(tangent(p))).try_normalize();
+        let s0 = tangent(p);
+        let s = (s0 - n * n.dot(s0)).try_normalize();
         Some(match s {
             Some(s) => Frame { s, t: n.cross(s), n },
             None => Frame::from_normal(n),

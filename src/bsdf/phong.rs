@@ -44,13 +44,12 @@ impl Phong {
     /// A constant Phong BRDF (reflectances already scaled).
     #[must_use]
     pub fn new(exponent: f32, specular: Rgb, diffuse: Rgb) -> Phong {
-        let (s, d) = (specular.luminance(), diffuse.luminance());
         Phong {
             exponent: Param::constant(Rgb::splat(exponent)),
             specular_reflectance: Param::constant(specular),
             diffuse_reflectance: Param::constant(diffuse),
             scale: 1.0,
-            specular_weight: if s + d > 0.0 { s / (s + d) } else { 0.0 },
+            specular_weight: specular_weight(specular, diffuse),
         }
     }
 
@@ -69,6 +68,12 @@ impl Phong {
         // The cosine-power density about R: (n + 1)/(2π) cos^n α.
         (p, (n + 1.0) / TAU * p)
     }
+}
+
+/// The probability of sampling the specular lobe: ρ̄_s / (ρ̄_s + ρ̄_d) by luminance.
+fn specular_weight(specular: Rgb, diffuse: Rgb) -> f32 {
+    let (s, d) = (specular.luminance(), diffuse.luminance());
+    if s + d > 0.0 { s / (s + d) } else { 0.0 }
 }
 
 impl BsdfModel for Phong {
@@ -97,8 +102,8 @@ impl BsdfModel for Phong {
         if let Some(t) = &exponent.texture {
             exponent.value = Rgb::splat(t.mean().mean());
         }
-        let weights = Phong::new(1.0, s.value, d.value).specular_weight;
-        Ok(Phong { exponent, specular_reflectance: s, diffuse_reflectance: d, scale, specular_weight: weights })
+        let specular_weight = specular_weight(s.value, d.value);
+        Ok(Phong { exponent, specular_reflectance: s, diffuse_reflectance: d, scale, specular_weight })
     }
 
     fn at(&self, p: &SurfacePoint) -> Option<Phong> {
