@@ -16,6 +16,9 @@ pub struct Scene {
     pub shapes: Vec<Shape>,
     /// Materials, referenced by [`Shape::bsdf`].
     pub bsdfs: Vec<Bsdf>,
+    /// For each of `bsdfs`, whether it varies over the surface (a texture or a perturbed
+    /// frame: [`Bsdf::at`] gives `Some` at every point then, and `None` at none).
+    varies: Vec<bool>,
     /// Lights; area lights refer to their shape and back.
     pub lights: Vec<Light>,
     /// The environment light (`constant`), if any, as an index into `lights`.
@@ -48,7 +51,8 @@ impl Scene {
         let SamplerSettings { spp, seed, kind: pixel_sampler } = sampler;
         let accel = Accel::build(&shapes);
         let environment = lights.iter().position(Light::is_environment).map(|i| i as u32);
-        Scene { shapes, bsdfs, lights, environment, accel, camera, film, spp, seed, pixel_sampler }
+        let varies = bsdfs.iter().map(|b| b.at(crate::math::Vec2::ZERO).is_some()).collect();
+        Scene { shapes, bsdfs, varies, lights, environment, accel, camera, film, spp, seed, pixel_sampler }
     }
 
     /// Bounds of all geometry.
@@ -73,7 +77,11 @@ impl Scene {
     /// The BSDF at an interaction.
     #[must_use]
     pub fn bsdf(&self, si: &SurfaceInteraction) -> Cow<'_, Bsdf> {
-        let b = &self.bsdfs[self.shapes[si.shape as usize].bsdf as usize];
+        let i = self.shapes[si.shape as usize].bsdf as usize;
+        let b = &self.bsdfs[i];
+        if !self.varies[i] {
+            return Cow::Borrowed(b);
+        }
         // Textured parameters are looked up at the hit's texture coordinates, perturbed frames
         // built from its partial derivatives.
         let f = &si.frame;
