@@ -347,7 +347,7 @@ fn rough_conductor(kind: MicrofacetKind, au: f32, av: f32, visible: bool) -> Bsd
         eta,
         k,
         specular_reflectance: Param::constant(Rgb::ONE),
-        roughness: Roughness::constant(),
+        roughness: Roughness::default(),
     })
 }
 
@@ -751,7 +751,7 @@ fn rough_glass(kind: MicrofacetKind, au: f32, av: f32, visible: bool) -> Bsdf {
         distribution: Microfacet::new(kind, au, av, visible),
         eta: 1.5,
         factors: Factors::one(),
-        roughness: Roughness::constant(),
+        roughness: Roughness::default(),
     })
 }
 

@@ -61,8 +61,6 @@ impl BsdfModel for BumpMap {
     }
 
     fn at(&self, p: &SurfacePoint) -> Option<BumpMap> {
-        let nested = &self.tilted.bsdf;
-        let bsdf = nested.at(*p).unwrap_or_else(|| (**nested).clone());
         // The slopes of the height along the normal: ∂p/∂u' = (∂p/∂u)_t + n ∂h/∂u (local).
         let g = self.height.grad_luminance(p.uv) * self.scale;
         let du = Vec3::new(p.dp_du.x, p.dp_du.y, g.x);
@@ -71,7 +69,7 @@ impl BsdfModel for BumpMap {
         if n.dot(p.ng) < 0.0 {
             n = -n;
         }
-        let tilted = self.options.tilt(bsdf, n, p);
+        let tilted = self.options.tilt(&self.tilted.bsdf, n, p);
         Some(BumpMap { tilted, ..self.clone() })
     }
 

@@ -16,9 +16,10 @@
 //! Beckmann's, within 0.35 % of it); G = G₁(wo) G₁(wi), the separable form Mitsuba uses.
 
 use crate::math::special::{erf, erfinv};
-use crate::math::{PI, Rgb, Vec2, Vec3};
+use crate::math::{PI, Vec2, Vec3};
 use crate::props::{Props, SceneResult};
-use crate::texture::Param;
+use crate::texture::Texture;
+use std::sync::Arc;
 
 /// The shape of the slope distribution.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -42,41 +43,38 @@ pub struct Microfacet {
     pub sample_visible: bool,
 }
 
-/// The roughness α_u, α_v of a distribution, where textures may give it.
-#[derive(Clone, Debug)]
+/// The textures that give a distribution's α_u and α_v, where any do (the default: none;
+/// the distribution holds the constants, and the textures' mean luminance where they vary).
+#[derive(Clone, Debug, Default)]
 pub struct Roughness {
     /// α_u.
-    pub u: Param,
+    pub u: Option<Arc<Texture>>,
     /// α_v.
-    pub v: Param,
+    pub v: Option<Arc<Texture>>,
 }
 
 impl Roughness {
     /// True where a texture gives α_u or α_v.
     #[must_use]
     pub fn is_textured(&self) -> bool {
-        self.u.is_textured() || self.v.is_textured()
-    }
-
-    /// Roughness that no texture gives (the distribution's own).
-    #[must_use]
-    pub fn constant() -> Roughness {
-        Roughness { u: Param::constant(Rgb::ZERO), v: Param::constant(Rgb::ZERO) }
+        self.u.is_some() || self.v.is_some()
     }
 
     /// The distribution's parameters in a few words, naming the textures that give them.
     #[must_use]
     pub fn describe(&self, md: &Microfacet) -> String {
-        match (&self.u.texture, &self.v.texture) {
-            (None, None) => md.describe(),
-            _ => format!("{} alpha {} × {}", md.kind_name(), self.u.describe(), self.v.describe()),
+        let alpha = |t: &Option<Arc<Texture>>, a: f32| t.as_ref().map_or(a.to_string(), |t| t.describe());
+        match self.is_textured() {
+            false => md.describe(),
+            true => format!("{} alpha {} × {}", md.kind_name(), alpha(&self.u, md.alpha_u), alpha(&self.v, md.alpha_v)),
         }
     }
 
     /// `md` with the roughness at `uv` (the textures' luminance there).
     #[must_use]
     pub fn at(&self, md: &Microfacet, uv: Vec2) -> Microfacet {
-        Microfacet::new(md.kind, self.u.eval_1(uv), self.v.eval_1(uv), md.sample_visible)
+        let alpha = |t: &Option<Arc<Texture>>, a: f32| t.as_ref().map_or(a, |t| t.eval(uv).luminance());
+        Microfacet::new(md.kind, alpha(&self.u, md.alpha_u), alpha(&self.v, md.alpha_v), md.sample_visible)
     }
 }
 
@@ -94,7 +92,7 @@ impl Microfacet {
     /// roughness.
     pub fn from_props(props: &Props) -> SceneResult<Microfacet> {
         let (md, roughness) = Microfacet::from_props_textured(props)?;
-        match roughness.u.texture.is_some() || roughness.v.texture.is_some() {
+        match roughness.is_textured() {
             true => Err(props.error("alpha", "roughness cannot be a texture here (as in Mitsuba)")),
             false => Ok(md),
         }
@@ -131,7 +129,7 @@ impl Microfacet {
             }
         }
         let sample_visible = props.get_bool("sample_visible", true)?;
-        Ok((Microfacet::new(kind, u.value.r, v.value.r, sample_visible), Roughness { u, v }))
+        Ok((Microfacet::new(kind, u.value.r, v.value.r, sample_visible), Roughness { u: u.texture, v: v.texture }))
     }
 
     /// The parameters in a few words.

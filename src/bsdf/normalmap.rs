@@ -48,14 +48,12 @@ impl BsdfModel for NormalMap {
     }
 
     fn at(&self, p: &SurfacePoint) -> Option<NormalMap> {
-        let nested = &self.tilted.bsdf;
-        let bsdf = nested.at(*p).unwrap_or_else(|| (**nested).clone());
         // n = 2c − 1 in the tangent frame (s along ∂p/∂u, t = z × s, z).
         let c = self.normals.eval(p.uv);
         let (s, z) = (tangent(p), Vec3::Z);
         let t = z.cross(s);
         let n = s * (2.0 * c.r - 1.0) + t * (2.0 * c.g - 1.0) + z * (2.0 * c.b - 1.0);
-        let tilted = self.options.tilt(bsdf, n, p);
+        let tilted = self.options.tilt(&self.tilted.bsdf, n, p);
         Some(NormalMap { tilted, ..self.clone() })
     }
 

@@ -33,14 +33,16 @@ impl TiltOptions {
         })
     }
 
-    /// `bsdf` tilted to the (unnormalised) normal `n` at `p` (left as it is where `n` is
-    /// degenerate).
+    /// `nested`, looked up at `p`, tilted to the (unnormalised) normal `n` (left as it is
+    /// where `n` is degenerate).
     #[must_use]
-    pub fn tilt(&self, bsdf: Bsdf, n: Vec3, p: &SurfacePoint) -> Tilted {
-        match self.frame(n, p) {
-            Some(frame) => Tilted { bsdf: Box::new(bsdf), frame, shadowing: self.use_shadowing_function },
-            None => Tilted::untilted(bsdf),
-        }
+    pub fn tilt(&self, nested: &Bsdf, n: Vec3, p: &SurfacePoint) -> Tilted {
+        let bsdf = nested.at(*p).unwrap_or_else(|| nested.clone());
+        let Some(frame) = self.frame(n, p) else { return Tilted::untilted(bsdf) };
+        // The shadow-terminator roughness α² = min(⅛ tan²θ_n, 1) (0: G = 1).
+        let cos2 = frame.n.z * frame.n.z;
+        let alpha2 = if self.use_shadowing_function { (0.125 * (1.0 - cos2).max(0.0) / cos2).min(1.0) } else { 0.0 };
+        Tilted { bsdf: Box::new(bsdf), frame, alpha2 }
     }
 
     /// The tilted frame around the (unnormalised) normal `n` at `p`, its tangent the
@@ -75,26 +77,24 @@ pub struct Tilted {
     pub bsdf: Box<Bsdf>,
     /// The tilted frame, in the local coordinates of the original shading frame.
     pub frame: Frame,
-    /// Weigh by the shadow-terminator term.
-    pub shadowing: bool,
+    /// α² of the shadow-terminator term (0 without it: G = 1).
+    pub alpha2: f32,
 }
 
 impl Tilted {
     /// The nested BSDF in its own frame, as it is before the lookup at a hit.
     #[must_use]
     pub fn untilted(bsdf: Bsdf) -> Tilted {
-        Tilted { bsdf: Box::new(bsdf), frame: Frame { s: Vec3::X, t: Vec3::Y, n: Vec3::Z }, shadowing: false }
+        Tilted { bsdf: Box::new(bsdf), frame: Frame { s: Vec3::X, t: Vec3::Y, n: Vec3::Z }, alpha2: 0.0 }
     }
 
-    /// G(wi) for this frame's normal, or 1 without shadowing.
+    /// G(wi) = 2 / (1 + √(1 + α² tan²θ_i)), 1 without shadowing.
     fn g(&self, wi: Vec3) -> f32 {
-        if !self.shadowing {
+        if self.alpha2 == 0.0 {
             return 1.0;
         }
-        let tan2 = |c: f32| (1.0 - c * c).max(0.0) / (c * c);
-        // α² = min(⅛ tan²θ_n, 1); G = 2 / (1 + √(1 + α² tan²θ_i)).
-        let alpha2 = (0.125 * tan2(self.frame.n.z)).min(1.0);
-        let g = 2.0 / (1.0 + (1.0 + alpha2 * tan2(wi.z)).sqrt());
+        let tan2 = (1.0 - wi.z * wi.z).max(0.0) / (wi.z * wi.z);
+        let g = 2.0 / (1.0 + (1.0 + self.alpha2 * tan2).sqrt());
         if g.is_finite() { g } else { 0.0 }
     }
 

@@ -60,7 +60,7 @@ impl BsdfModel for RoughConductor {
         (s.is_textured() || r.is_textured()).then(|| RoughConductor {
             distribution: r.at(&self.distribution, uv),
             specular_reflectance: Param::constant(s.eval(uv)),
-            roughness: Roughness::constant(),
+            roughness: Roughness::default(),
             ..self.clone()
         })
     }

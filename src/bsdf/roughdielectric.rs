@@ -102,7 +102,7 @@ impl BsdfModel for RoughDielectric {
             distribution: r.at(&self.distribution, uv),
             eta: self.eta,
             factors: self.factors.at(uv),
-            roughness: Roughness::constant(),
+            roughness: Roughness::default(),
         })
     }
 
