@@ -17,7 +17,7 @@ use foton::integrator::{self, RenderOptions};
 use foton::math::{Rgb, Vec2, Vec3};
 use foton::mitsuba::{Loaded, load_str};
 use foton::photon::trace::light_distribution;
-use foton::photon::{Kernel, Lookup, Neighbours, Photon, PhotonMap, TraceSettings, TracedMap, trace};
+use foton::photon::{IrradianceCache, Kernel, Lookup, Neighbours, Photon, PhotonMap, TraceSettings, TracedMap, trace};
 use foton::props::{Props, Value};
 use foton::sampler::Sampler;
 use std::collections::HashMap;
@@ -297,6 +297,53 @@ fn estimate_stats(map: &PhotonMap, q: &Lookup, m: usize) -> (f64, f64) {
 }
 
 #[test]
+fn precomputed_irradiance_counts_photons_by_path_length() {
+    // Photons of 1, 2 and 3 segments in turn, uniform over the plane: the irradiance from
+    // those of at most s segments is s/3 of the whole, and at s = 3 it is the whole estimate.
+    let n = 30_000u64;
+    let photons = (0..n)
+        .map(|i| {
+            let mut s = Sampler::new(5, 1, i);
+            let u = s.next_2d() * 2.0 - Vec2::ONE;
+            Photon::new(Vec3::new(u.x, u.y, 0.0), Vec3::Z, Vec3::Z, Rgb::ONE, 1 + (i % 3) as u32)
+        })
+        .collect();
+    let map = PhotonMap::new(TracedMap { photons, emitted: 1, closed_early: false });
+    let q = Lookup { k: 300, r_max: 0.5, min_photons: 8, kernel: Kernel::Box, max_segments: u32::MAX };
+    let mut nb = Neighbours::default();
+    let mut sums = [0.0f64; 3];
+    for i in 0..100 {
+        let x = Vec3::new((i % 10) as f32 / 10.0 - 0.45, (i / 10) as f32 / 10.0 - 0.45, 0.0);
+        let by = map.irradiance_by_segments(x, Vec3::Z, &q, 3, &mut nb);
+        assert_eq!(by[2], map.irradiance(x, Vec3::Z, &q, &mut nb), "at {x:?}");
+        assert!(by[0].g <= by[1].g && by[1].g <= by[2].g);
+        for s in 0..3 {
+            sums[s] += f64::from(by[s].g);
+        }
+    }
+    // Each estimate sums ~300 photons of which a share s/3 counts: binomial, relative se of
+    // the share over 100 points √((1 − p)/(p · 300 · 100)) ≤ 0.8 %; bound 4 se.
+    for s in 0..2 {
+        let share = sums[s] / sums[2];
+        let p = (s + 1) as f64 / 3.0;
+        let se = (p * (1.0 - p) / 30_000.0).sqrt();
+        assert!((share - p).abs() < 4.0 * se, "E_{} / E = {share}, expected {p} ± {se}", s + 1);
+    }
+    // The cache: at one of its points (photon 0 of the tree) it returns that point's E_s,
+    // clamped to the longest length it holds; built for any length it holds the whole E.
+    let ph = map.tree().points()[0];
+    let (x, nrm) = (ph.position(), ph.normal());
+    let by = map.irradiance_by_segments(x, nrm, &q, 2, &mut nb);
+    let short = IrradianceCache::build(&map, &q, 4, 2);
+    let rgbe = |e: Rgb| foton::photon::record::rgbe_decode(foton::photon::record::rgbe_encode(e));
+    assert_eq!(short.lookup(x, nrm, 1, &mut nb), Some(rgbe(by[0])));
+    assert_eq!(short.lookup(x, nrm, 2, &mut nb), Some(rgbe(by[1])));
+    assert_eq!(short.lookup(x, nrm, 9, &mut nb), Some(rgbe(by[1])));
+    let all = IrradianceCache::build(&map, &q, 4, u32::MAX);
+    assert_eq!(all.lookup(x, nrm, u32::MAX, &mut nb), Some(rgbe(map.irradiance(x, nrm, &q, &mut nb))));
+}
+
+#[test]
 fn every_kernel_estimates_a_uniform_density_without_bias() {
     let n = 400_000;
     let map = uniform_plane(n);
@@ -485,6 +532,59 @@ fn mitsuba_matpreview_matches_its_reference_at_the_default_settings() {
     // colour), 0.6 % in green and blue, blocks on the object up to 6 % low; allowed 2.5 %.
     let allowance = Allowance { mean_low: 0.025, ..PM_BIAS };
     render_against_reference(&dir, "matpreview.xml", &[("width", "342"), ("height", "256")], 2, allowance);
+}
+
+/// The pixels in which the camera sees an emitter (one of 4 × 4 rays through the pixel meets
+/// an emitting shape) or the reference exceeds `brighter` (in the channels' mean), grown by
+/// `margin` pixels on each side: the reconstruction filter's reach.
+fn bright_pixels(scene: &foton::scene::Scene, r: &Image, brighter: f32, margin: i64) -> Vec<bool> {
+    let (w, h) = (i64::from(scene.film.width), i64::from(scene.film.height));
+    let seen = |x: i64, y: i64| {
+        (0..16).any(|k| {
+            let pos = Vec2::new(x as f32 + (k % 4) as f32 / 4.0 + 0.125, y as f32 + (k / 4) as f32 / 4.0 + 0.125);
+            scene.intersect(&scene.camera.ray(pos)).is_some_and(|si| scene.shapes[si.shape as usize].light.is_some())
+        })
+    };
+    let hit: Vec<bool> = (0..w * h).map(|i| r.data[i as usize].mean() > brighter || seen(i % w, i / w)).collect();
+    (0..w * h)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            (-margin..=margin).any(|dy| {
+                (-margin..=margin).any(|dx| {
+                    let (u, v) = (x + dx, y + dy);
+                    (0..w).contains(&u) && (0..h).contains(&v) && hit[(v * w + u) as usize]
+                })
+            })
+        })
+        .collect()
+}
+
+#[test]
+fn bitterli_veach_mis_matches_its_reference_at_the_default_settings() {
+    let Some(dir) = shared_scene("bitterli-veach-mis") else { return };
+    // Four rough conductors (Beckmann, α 0.01 to 0.25) under four spheres of very different
+    // size and radiance. The conductors are D surfaces to the photon mapper (photons are
+    // stored on them, the camera path gathers there by sampling their lobes). Left out of the
+    // judgement: the spheres seen directly, and the pixels where the reference exceeds 10 (the
+    // image's mean is 0.2 without them), which are the spheres' mirror images in the two
+    // sharpest plates. There a few pixels carry rare, bright samples whose spread two seeds do
+    // not measure: the smallest sphere's image alone moves the image mean by ±0.5 % per render
+    // (measured over seeds, for `path` as for `photonmapper`), against a bound of 0.7 % the
+    // two renders give at 8 spp. A tent filter reaches one pixel further; 2 pixels are left around each.
+    // The reference's path tracer stops at the scene's max_depth (3): so does the photon mapper.
+    let defines = [("integrator", "path"), ("resx", "320"), ("resy", "180")];
+    let loaded = load(&dir.join("scene.xml"), &defines);
+    let max_depth = loaded.integrator.get_int("max_depth", -1).unwrap();
+    assert_eq!(max_depth, 3);
+    let r = reference(&dir);
+    let out = bright_pixels(&loaded.scene, &r, 10.0, 2);
+    let spp = 4;
+    let params = [("max_depth", Value::Integer(max_depth))];
+    let f1 = render_pm(&loaded, &params, spp, 1);
+    let f2 = render_pm(&loaded, &params, spp, 2);
+    let judge = Judge::leaving_out(&f1, &f2, r, ref_rmse_between_halves(&dir), 16, PM_BIAS, &out);
+    eprintln!("left out: {} of {} pixels", out.iter().filter(|&&o| o).count(), out.len());
+    judge.assert_passes_and_rejects("bitterli-veach-mis", &f1, &[Fault::Scaled(1.03), Fault::Scaled(0.97)]);
 }
 
 #[test]

@@ -37,8 +37,8 @@
 //! Every name may also be written in Mitsuba 0.6's camelCase (`globalPhotons`, …).
 //! The scene radius is the radius of the bounding sphere of all geometry. `max_depth` counts
 //! segments from the light to the camera as Mitsuba does; photons remember their light path's
-//! length so that each lookup only takes photons whose whole path fits. With a finite
-//! `max_depth` the precomputed irradiance is not used (it sums photons of every length).
+//! length so that each lookup only takes photons whose whole path fits; with a finite
+//! `max_depth` the precomputed irradiance holds one value per path length.
 
 use super::path::direct_light;
 use super::{Integrator, RenderOptions, RenderResult, SampleIntegrator, render_samples};
@@ -211,8 +211,11 @@ impl PhotonMapper {
             max_segments: u32::MAX,
         };
         let caustic_lookup = Lookup { r_max: self.caustic_lookup_radius * radius, ..global_lookup };
-        let irradiance = (self.precompute_irradiance && self.final_gather && self.max_depth == u32::MAX)
-            .then(|| IrradianceCache::build(&global, &global_lookup, IRRADIANCE_STRIDE));
+        // A gather ray's hit is at least 2 segments from the camera: its lookups take photons of
+        // at most max_depth − 2 segments.
+        let irradiance = (self.precompute_irradiance && self.final_gather && self.max_depth > 2).then(|| {
+            IrradianceCache::build(&global, &global_lookup, IRRADIANCE_STRIDE, self.max_depth.saturating_sub(2))
+        });
         let seconds = [t_trace, t_balance, t0.elapsed().as_secs_f64() - t_trace - t_balance];
         Maps {
             global,
@@ -538,7 +541,7 @@ impl Renderer<'_> {
         // (Lambertian); glossy surfaces take the full estimate with their f_r(ω_o, ω_p).
         if let Some(cache) = &self.maps.irradiance
             && DiffuseSides::of(bsdf).is_some()
-            && let Some(e) = cache.lookup(y.p, n, nb)
+            && let Some(e) = cache.lookup(y.p, n, max_segments, nb)
         {
             // f_r · E, with f_r = eval(ω_o, normal) (the cosine there is 1).
             let normal = Vec3::new(0.0, 0.0, if wo.z >= 0.0 { 1.0 } else { -1.0 });

@@ -132,4 +132,34 @@ impl PhotonMap {
     pub fn irradiance(&self, x: Vec3, n: Vec3, q: &Lookup, nb: &mut Neighbours) -> Rgb {
         self.radiance(x, n, q, nb, |_| Rgb::ONE)
     }
+
+    /// E_s(x) for s = 1, …, `longest`: the irradiance from the photons of at most s segments,
+    /// all from one search for the k nearest photons of any length (`q.max_segments` is not
+    /// used): E_s = 1/(N π r² C) Σ_{segments ≤ s} w Φ_p with r set by all of them, 0 where
+    /// fewer than `min_photons` of the found photons are that short.
+    pub fn irradiance_by_segments(&self, x: Vec3, n: Vec3, q: &Lookup, longest: u32, nb: &mut Neighbours) -> Vec<Rgb> {
+        let q = Lookup { max_segments: u32::MAX, ..*q };
+        let mut out = vec![Rgb::ZERO; longest as usize];
+        let Some((r2, skip)) = self.locate(x, n, &q, nb) else { return out };
+        let mut count = vec![0usize; longest as usize];
+        let inv_r = 1.0 / r2.sqrt();
+        for &(d2, i) in &nb.found[skip..] {
+            let p = self.tree.point(i);
+            let s = (usize::from(p.segments).max(1) - 1).min(out.len());
+            if s < out.len() {
+                let w = if q.kernel == Kernel::Box { 1.0 } else { q.kernel.weight(d2.sqrt() * inv_r) };
+                out[s] += p.flux() * w;
+                count[s] += 1;
+            }
+        }
+        // Σ over segments ≤ s, then 1/(N π r² C).
+        let norm = 1.0 / (self.emitted as f32 * PI * r2 * q.kernel.normalisation());
+        let (mut sum, mut found) = (Rgb::ZERO, 0);
+        for (e, c) in out.iter_mut().zip(count) {
+            sum += *e;
+            found += c;
+            *e = if found + skip < q.min_photons.max(1) { Rgb::ZERO } else { sum * norm };
+        }
+        out
+    }
 }

@@ -175,16 +175,59 @@ pub struct Judge {
     /// (F₁ − F₂)² per pixel and channel, and σ_R²/σ_F², for [`Judge::region`].
     delta2: Vec<[f64; 3]>,
     ratio: f64,
+    /// The pixels left out of every check (`Judge::leaving_out`), if any.
+    left_out: Option<Vec<bool>>,
+}
+
+/// `img` with the pixels of `out` set to 0.
+fn blanked(img: &Image, out: &[bool]) -> Image {
+    let mut img = img.clone();
+    img.data.iter_mut().zip(out).filter(|(_, o)| **o).for_each(|(p, _)| *p = Rgb::ZERO);
+    img
 }
 
 impl Judge {
     /// Measures the noise from foton's renders `f1` and `f2` (independent seeds) and the
     /// reference `r` with its `rmse_between_halves` `h`, with blocks of `block` × `block` pixels.
     pub fn new(f1: &Image, f2: &Image, r: Image, h: f64, block: u32, allowance: Allowance) -> Judge {
+        Judge::with_var_ref(f1, f2, r, h * h / 4.0, block, allowance)
+    }
+
+    /// [`Judge::new`] on the pixels outside `out` only: they are set to 0 in every image judged
+    /// (both renders, the reference and each verdict's image), so they add nothing to any check.
+    /// The reference's noise on the pixels kept is foton's there times σ_R²/σ_F² measured over
+    /// the whole image (the model's assumption that both noises are spread alike).
+    pub fn leaving_out(
+        f1: &Image,
+        f2: &Image,
+        r: Image,
+        h: f64,
+        block: u32,
+        allowance: Allowance,
+        out: &[bool],
+    ) -> Judge {
+        assert_eq!(out.len(), r.data.len(), "mask size");
+        let var_f = |a: &Image, b: &Image| {
+            let s: f64 = a
+                .data
+                .iter()
+                .zip(&b.data)
+                .map(|(p, q)| (0..3).map(|c| (ch(*p, c) - ch(*q, c)).powi(2)).sum::<f64>())
+                .sum();
+            s / (2.0 * 3.0 * a.data.len() as f64)
+        };
+        let ratio = h * h / 4.0 / var_f(f1, f2);
+        let (f1, f2) = (blanked(f1, out), blanked(f2, out));
+        let var_ref = ratio * var_f(&f1, &f2);
+        let judge = Judge::with_var_ref(&f1, &f2, blanked(&r, out), var_ref, block, allowance);
+        Judge { left_out: Some(out.to_vec()), ..judge }
+    }
+
+    /// [`Judge::new`] with the reference's variance per value σ_R² given.
+    fn with_var_ref(f1: &Image, f2: &Image, r: Image, var_ref: f64, block: u32, allowance: Allowance) -> Judge {
         assert_eq!((f1.width, f1.height), (r.width, r.height), "image sizes");
         assert_eq!((f2.width, f2.height), (r.width, r.height), "image sizes");
         let blocks = Blocks { b: block, across: r.width / block, down: r.height / block };
-        let var_ref = h * h / 4.0;
         let delta = |x: u32, y: u32| {
             let (a, b) = (f1.get(x, y), f2.get(x, y));
             std::array::from_fn(|c| ch(a, c) - ch(b, c))
@@ -244,6 +287,7 @@ impl Judge {
                 .map(|(a, b)| std::array::from_fn(|c| (ch(*a, c) - ch(*b, c)).powi(2)))
                 .collect(),
             ratio,
+            left_out: None,
         }
     }
 
@@ -269,6 +313,14 @@ impl Judge {
             .collect()
     }
 
+    /// `f` without the pixels left out.
+    fn kept<'a>(&self, f: &'a Image) -> std::borrow::Cow<'a, Image> {
+        match &self.left_out {
+            Some(out) => std::borrow::Cow::Owned(blanked(f, out)),
+            None => std::borrow::Cow::Borrowed(f),
+        }
+    }
+
     /// The reference.
     pub fn reference(&self) -> &Image {
         &self.r
@@ -287,6 +339,7 @@ impl Judge {
 
     /// Every check on `f` (one of the two renders the noise came from, or a tampered copy).
     pub fn verdict(&self, f: &Image) -> Verdict {
+        let f = &*self.kept(f);
         let mut checks = Vec::new();
         let (mf, mr) = (f.mean().to_array(), self.r.mean().to_array());
         for c in 0..3 {
@@ -337,6 +390,7 @@ impl Judge {
     /// z of each block (row-major) and channel (module docs, check 4); 0 where foton and the
     /// reference agree exactly.
     pub fn block_z(&self, f: &Image) -> Vec<[f64; 3]> {
+        let f = &*self.kept(f);
         let d = self.blocks.means(|x, y| {
             let (p, q) = (f.get(x, y), self.r.get(x, y));
             std::array::from_fn(|c| ch(p, c) - ch(q, c))
@@ -439,7 +493,7 @@ impl Judge {
         let mut missed = Vec::new();
         for &fault in faults {
             let vf = self.verdict(&fault.inject(f, &self.r));
-            eprintln!("{name} with {fault}: fails {:?}", vf.failed());
+            eprintln!("{name} with {fault}: fails {:?}\n{vf}", vf.failed());
             if vf.passed() {
                 eprintln!("{vf}");
                 missed.push(fault.to_string());
