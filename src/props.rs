@@ -190,6 +190,13 @@ impl Props {
         Props { class: class.into(), plugin: plugin.into(), loc, major: 3, entries: Vec::new(), objects: Vec::new() }
     }
 
+    /// An empty bag for another plugin of the same class, at the same place of a file of the
+    /// same version (`--integrator NAME` in place of the file's integrator).
+    #[must_use]
+    pub fn empty_like(&self, plugin: &str) -> Props {
+        Props { major: self.major, ..Props::new(&self.class, plugin, self.loc.clone()) }
+    }
+
     /// Adds a property; a second one with the same name is an error.
     pub fn insert(&mut self, name: &str, value: Value, loc: Location) -> SceneResult<()> {
         if let Some(e) = self.entries.iter().find(|e| e.name == name) {

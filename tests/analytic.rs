@@ -65,8 +65,18 @@ fn max_depth_counts_segments_like_mitsuba() {
 
 #[test]
 fn hide_emitters_removes_only_the_directly_seen_emission() {
+    // A Mitsuba 0.6 file: the emission seen directly is left out, the walls still reflect.
     // Every camera ray sees the emitter (L_e = 1); hiding it leaves 5 − 1 = 4.
-    let m = furnace_mean_with("furnace-cube", -1, 16, r#"<boolean name="hide_emitters" value="true"/>"#);
-    eprintln!("hide_emitters: {m:.5}");
+    let hide = r#"<boolean name="hide_emitters" value="true"/>"#;
+    let xml = std::fs::read_to_string(test_scene("furnace-cube").join("scene.xml")).unwrap();
+    let xml = xml
+        .replace(r#"version="3.0.0""#, r#"version="0.6.0""#)
+        .replace(r#"value="-1"/>"#, &format!(r#"value="-1"/>{hide}"#));
+    let m = f64::from(render(&load_str(&xml, "scene.xml", &HashMap::new()).unwrap(), 16, 7).mean().mean());
+    eprintln!("hide_emitters (0.6): {m:.5}");
     assert!((m - 4.0).abs() < 5.0 * standard_error(16), "mean {m}, expected 4");
+    // A Mitsuba 3 file: camera rays pass through emitting surfaces, and every wall of the
+    // cube emits, so every camera ray leaves the cube: black.
+    let m = furnace_mean_with("furnace-cube", -1, 1, hide);
+    assert_eq!(m, 0.0, "hide_emitters (3.x)");
 }

@@ -228,7 +228,12 @@ fn the_path_tracer_in_packets_gives_the_estimates_of_one_path_at_a_time() {
         let path = if loaded.integrator.plugin == "path" {
             PathIntegrator::from_props(&loaded.integrator).unwrap()
         } else {
-            PathIntegrator { max_depth: u32::MAX, rr_depth: 5, hide_emitters: false, strict_normals: false }
+            PathIntegrator {
+                max_depth: u32::MAX,
+                rr_depth: 5,
+                hide_emitters: foton::integrator::HideEmitters::No,
+                strict_normals: false,
+            }
         };
         let (differ, untied, n, sa, sb) = batch_against_alone(&loaded.scene, &path);
         eprintln!(

@@ -202,3 +202,66 @@ fn strict_normals_stop_light_leaking_through_a_surface() {
     assert!(a.mean().g > 0.1);
     assert!(a.data.iter().zip(&b.data).all(|(x, y)| (*x - *y).map(f32::abs).max_component() < 1e-6 * (1.0 + x.g)));
 }
+
+/// A diffuse wall lit by a point light, and between it and the camera a small emitting square
+/// (radiance 3, black BSDF) that faces the camera, rendered at `version` with `integrator`
+/// and `hide_emitters`; returns the mean of the 4 × 4 pixels at the centre, all on the square.
+fn light_in_front_of_a_wall(version: &str, integrator: &str, hide: bool) -> f64 {
+    let xml = format!(
+        r#"<scene version="{version}">
+    <integrator type="{integrator}"><boolean name="hide_emitters" value="{hide}"/></integrator>
+    <sensor type="perspective"><float name="fov" value="40"/>
+        <transform name="to_world"><lookat origin="0, 0, 5" target="0, 0, 0" up="0, 1, 0"/></transform>
+        <film type="hdrfilm"><integer name="width" value="16"/><integer name="height" value="16"/>
+            <rfilter type="box"/></film>
+    </sensor>
+    <shape type="rectangle"><transform name="to_world"><scale value="4"/></transform>
+        <bsdf type="diffuse"><rgb name="reflectance" value="0.5"/></bsdf></shape>
+    <shape type="rectangle"><transform name="to_world"><scale value="0.5"/><translate z="2"/></transform>
+        <bsdf type="diffuse"><rgb name="reflectance" value="0"/></bsdf>
+        <emitter type="area"><rgb name="radiance" value="3"/></emitter></shape>
+    <emitter type="point"><point name="position" value="0, 0, 1"/><rgb name="intensity" value="1"/></emitter>
+</scene>"#
+    );
+    let loaded = foton::mitsuba::load_str(&xml, "scene.xml", &std::collections::HashMap::new()).unwrap();
+    let img = render(&loaded, 256, 3);
+    let centre: Vec<f64> =
+        (6..10).flat_map(|y| (6..10).map(move |x| (x, y))).map(|(x, y)| f64::from(img.get(x, y).g)).collect();
+    centre.iter().sum::<f64>() / centre.len() as f64
+}
+
+#[test]
+fn hide_emitters_follows_the_version_of_the_file() {
+    // The square's emission faces the camera, away from the wall, and the point light lies
+    // between them, so the wall behind the square is lit as if the square were not there:
+    // L = ρ/π · I cos θ/d² = 0.5/π · (1 + x² + y²)^(−3/2), averaged over the part of the wall
+    // the centre pixels see, |x|, |y| ≤ a = 5 tan 20° / 4. Next-event estimation picks the
+    // square half the time and gets nothing from it, so `path`'s samples are 0 or 2L: σ = L
+    // per sample, over 16 × 256 samples a standard error of 1.6 %; bound 5 se.
+    let a = 5.0 * 20f64.to_radians().tan() / 4.0;
+    let steps = 200;
+    let falloff = (0..steps * steps)
+        .map(|i| {
+            let (x, y) = ((i % steps) as f64 + 0.5, (i / steps) as f64 + 0.5);
+            let (x, y) = (a * (2.0 * x / steps as f64 - 1.0), a * (2.0 * y / steps as f64 - 1.0));
+            (1.0 + x * x + y * y).powf(-1.5)
+        })
+        .sum::<f64>()
+        / f64::from(steps * steps);
+    let wall = 0.5 / std::f64::consts::PI * falloff;
+    for integrator in ["path", "photonmapper"] {
+        for version in ["3.0.0", "0.6.0"] {
+            let shown = light_in_front_of_a_wall(version, integrator, false);
+            assert!((shown - 3.0).abs() < 1e-5, "{integrator} {version}: the square without hiding: {shown}");
+        }
+        // Mitsuba 3: the camera sees the wall through the square.
+        let through = light_in_front_of_a_wall("3.0.0", integrator, true);
+        eprintln!("{integrator}: hidden in a 3.x file {through:.4}, the wall {wall:.4}");
+        assert!(
+            (through / wall - 1.0).abs() < 5.0 * 0.016,
+            "{integrator}: {through} through the square, the wall is {wall}"
+        );
+        // Mitsuba 0.6: the square stays, without its emission, and its BSDF is black.
+        assert_eq!(light_in_front_of_a_wall("0.6.0", integrator, true), 0.0, "{integrator}: hidden in a 0.6 file");
+    }
+}

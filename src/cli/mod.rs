@@ -195,7 +195,7 @@ fn render(args: &RenderArgs) -> Result<()> {
                 bail!("--integrator: unknown integrator '{name}' (foton has: {})", integrator::NAMES.join(", "));
             }
             // No properties: the integrator's defaults. Errors cannot arise from an empty bag.
-            Props::new("integrator", name, loaded.integrator.loc.clone())
+            loaded.integrator.empty_like(name)
         }
         None => loaded.integrator,
     };
@@ -343,7 +343,7 @@ fn photons(args: &PhotonsArgs) -> Result<()> {
     let mut props = if loaded.integrator.plugin == "photonmapper" {
         loaded.integrator
     } else {
-        Props::new("integrator", "photonmapper", loaded.integrator.loc.clone())
+        loaded.integrator.empty_like("photonmapper")
     };
     apply_params(&mut props, &args.params)?;
     let mut pm = PhotonMapper::from_props(&props)?;

@@ -1,11 +1,13 @@
 //! Integrators: the one open set in foton, chosen by name from the scene file or `--integrator`.
 //! Each is built from the `<integrator>`'s [`Props`] and rejects properties it does not know.
 
+mod hide;
 mod lanes;
 mod path;
 mod photonmapper;
 mod render;
 
+pub use hide::HideEmitters;
 pub use path::PathIntegrator;
 pub use photonmapper::{COMPONENTS, Maps, PhotonMapper, Renderer};
 pub use render::{RenderOptions, RenderResult, SampleIntegrator, render_samples};

@@ -11,7 +11,7 @@
 //! <integrator type="path">
 //!     <integer name="max_depth" value="-1"/>       <!-- default −1 -->
 //!     <integer name="rr_depth" value="5"/>         <!-- default 5 -->
-//!     <boolean name="hide_emitters" value="false"/> <!-- default false -->
+//!     <boolean name="hide_emitters" value="false"/> <!-- default false; see `HideEmitters` -->
 //!     <boolean name="strict_normals" value="false"/> <!-- default false (Mitsuba 0.6) -->
 //! </integrator>
 //! ```
@@ -23,7 +23,7 @@
 //! Without it, as in Mitsuba 3, the shading normal alone decides.
 
 use super::lanes::{Arrival, Bounce, Lanes, SmallLight};
-use super::{Integrator, RenderOptions, RenderResult, SampleIntegrator, render_samples};
+use super::{HideEmitters, Integrator, RenderOptions, RenderResult, SampleIntegrator, render_samples};
 use crate::bsdf::TransportMode;
 use crate::bsdf::{Bsdf, DiffuseSides};
 use crate::geometry::SurfaceInteraction;
@@ -41,8 +41,8 @@ pub struct PathIntegrator {
     pub max_depth: u32,
     /// Depth from which Russian roulette may end paths.
     pub rr_depth: u32,
-    /// Do not show emitters seen directly by the camera.
-    pub hide_emitters: bool,
+    /// What the camera sees of the emitters it sees directly.
+    pub hide_emitters: HideEmitters,
     /// Directions must lie on the same side of the geometric and the shading normal.
     pub strict_normals: bool,
 }
@@ -52,7 +52,7 @@ impl PathIntegrator {
     pub fn from_props(props: &Props) -> SceneResult<PathIntegrator> {
         let max_depth = props.get_int("max_depth", -1)?;
         let rr_depth = props.get_int("rr_depth", 5)?;
-        let hide_emitters = props.get_bool("hide_emitters", false)?;
+        let hide_emitters = HideEmitters::from_props(props, "hide_emitters")?;
         let strict_normals = props.get_bool("strict_normals", false)?;
         if max_depth < -1 {
             return Err(props.invalid("max_depth", format!("must be −1 (unbounded) or ≥ 0, not {max_depth}")));
@@ -133,7 +133,7 @@ impl PathIntegrator {
         let Some(si) = si else {
             // Escaped: the environment, weighted against the light sampler's density.
             if let Some(env) = scene.environment
-                && !(self.hide_emitters && st.depth == 0)
+                && !(self.hide_emitters.hides() && st.depth == 0)
             {
                 let light = &scene.lights[env as usize];
                 let d = st.ray.d.normalize();
@@ -144,7 +144,7 @@ impl PathIntegrator {
         };
         // Emission seen along the ray (front side only), MIS-weighted against NEE.
         if let Some(li) = scene.shapes[si.shape as usize].light
-            && !(self.hide_emitters && st.depth == 0)
+            && !(self.hide_emitters.hides() && st.depth == 0)
             && let light = &scene.lights[li as usize]
             && let radiance = light.emitted(si.frame.n, si.wo)
             && !radiance.is_black()
@@ -234,7 +234,7 @@ impl PathIntegrator {
         let emitter = shape
             .light
             .and_then(|li| scene.lights[li as usize].area())
-            .filter(|_| !(self.hide_emitters && st.depth == 0))
+            .filter(|_| !(self.hide_emitters.hides() && st.depth == 0))
             .map(|a| (a.radiance, shape.area()));
         let sign = if shape.flip_normals { -1.0 } else { 1.0 };
         Some(Arrival {
@@ -282,7 +282,14 @@ impl SampleIntegrator for PathIntegrator {
             return st.l;
         }
         loop {
-            let si = scene.intersect(&st.ray);
+            let si = if st.depth == 0 {
+                let first = scene.accel.intersect(&scene.shapes, &st.ray);
+                let (ray, hit) = self.hide_emitters.camera_hit(scene, st.ray, first);
+                st.ray = ray;
+                hit.map(|h| scene.accel.interaction(&scene.shapes, &st.ray, &h))
+            } else {
+                scene.intersect(&st.ray)
+            };
             if !self.arrive(scene, &mut st, si.as_ref()) {
                 return st.l;
             }
@@ -403,6 +410,14 @@ impl PathIntegrator {
                     }
                     let n = part.len();
                     scene.accel.intersect_packet(&scene.shapes, &packet[..n], &mut hits[..n]);
+                }
+                if self.hide_emitters == HideEmitters::Shape {
+                    for (&i, hit) in group.iter().zip(hits.iter_mut()) {
+                        let st = &mut paths[i as usize];
+                        if st.depth == 0 {
+                            (st.ray, *hit) = self.hide_emitters.camera_hit(scene, st.ray, *hit);
+                        }
+                    }
                 }
                 scattering.clear();
                 diffuse.clear();

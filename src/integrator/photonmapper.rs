@@ -41,7 +41,7 @@
 //! `max_depth` the precomputed irradiance holds one value per path length.
 
 use super::path::direct_light;
-use super::{Integrator, RenderOptions, RenderResult, SampleIntegrator, render_samples};
+use super::{HideEmitters, Integrator, RenderOptions, RenderResult, SampleIntegrator, render_samples};
 use crate::bsdf::{Bsdf, BsdfSample, DiffuseSides, TransportMode};
 use crate::geometry::{Ray, SurfaceInteraction};
 use crate::math::{Rgb, Vec3, power_heuristic};
@@ -80,7 +80,7 @@ pub struct PhotonMapper {
     /// Photon segments before Russian roulette starts.
     pub rr_depth: u32,
     /// Do not show emitters seen directly by the camera.
-    pub hide_emitters: bool,
+    pub hide_emitters: HideEmitters,
     /// Estimates from fewer photons are 0.
     pub min_photons: usize,
     /// Density-estimation kernel.
@@ -104,7 +104,7 @@ impl Default for PhotonMapper {
             max_depth: u32::MAX,
             max_specular_depth: 4,
             rr_depth: 5,
-            hide_emitters: false,
+            hide_emitters: HideEmitters::No,
             min_photons: 8,
             kernel: Kernel::Box,
             precompute_irradiance: true,
@@ -167,7 +167,7 @@ impl PhotonMapper {
             max_depth: if max_depth == -1 { u32::MAX } else { max_depth as u32 },
             max_specular_depth: count(props, "max_specular_depth", "maxSpecularDepth", 4, 0)? as u32,
             rr_depth: count(props, "rr_depth", "rrDepth", i64::from(d.rr_depth), 1)? as u32,
-            hide_emitters: props.get_bool(pick(props, "hide_emitters", "hideEmitters")?, false)?,
+            hide_emitters: HideEmitters::from_props(props, pick(props, "hide_emitters", "hideEmitters")?)?,
             min_photons: count(props, "min_photons", "minPhotons", d.min_photons as i64, 1)? as usize,
             kernel,
             precompute_irradiance: props
@@ -322,14 +322,17 @@ impl SampleIntegrator for Renderer<'_> {
         loop {
             // Anything reached through a specular bounce is the specular component.
             let slot = if specular == 0 { 0 } else { 1 };
-            let Some(si) = scene.intersect(&ray) else {
-                if !(pm.hide_emitters && segments == 0) {
+            let hit = scene.accel.intersect(&scene.shapes, &ray);
+            let (ray_in, hit) = if segments == 0 { pm.hide_emitters.camera_hit(scene, ray, hit) } else { (ray, hit) };
+            ray = ray_in;
+            let Some(si) = hit.map(|h| scene.accel.interaction(&scene.shapes, &ray, &h)) else {
+                if !(pm.hide_emitters.hides() && segments == 0) {
                     out[slot] += beta * environment(scene, ray.d);
                 }
                 break;
             };
             segments += 1;
-            if !(pm.hide_emitters && segments == 1) {
+            if !(pm.hide_emitters.hides() && segments == 1) {
                 out[slot] += beta * emitted(scene, &si);
             }
             if segments >= pm.max_depth {
