@@ -351,6 +351,54 @@ fn rough_conductor(kind: MicrofacetKind, au: f32, av: f32, visible: bool) -> Bsd
     })
 }
 
+/// A hit whose ∂p/∂u points 30° from the local x axis, with a part along the normal.
+fn turned_30() -> SurfacePoint {
+    let (s, c) = 30f32.to_radians().sin_cos();
+    SurfacePoint {
+        dp_du: Vec3::new(2.0 * c, 2.0 * s, 0.7),
+        dp_dv: Vec3::new(-s, c, 0.0),
+        ..SurfacePoint::from(Vec2::ZERO)
+    }
+}
+
+#[test]
+fn anisotropic_roughness_follows_dp_du() {
+    // α_u lies along ∂p/∂u, as in Mitsuba's shading frame: with ∂p/∂u along y, the
+    // distribution of α_u × α_v is the one of α_v × α_u in the unturned frame (sampling in a
+    // turned frame is checked by χ² with the other rough cases).
+    let along_y = SurfacePoint { dp_du: Vec3::new(0.0, 3.0, 0.5), ..SurfacePoint::from(Vec2::ZERO) };
+    for (make, name) in [
+        (rough_conductor as fn(MicrofacetKind, f32, f32, bool) -> Bsdf, "roughconductor"),
+        (rough_glass, "roughdielectric"),
+    ] {
+        for kind in [MicrofacetKind::Beckmann, MicrofacetKind::Ggx] {
+            let turned = make(kind, 0.1, 0.5, true).at(along_y).expect("an anisotropic BSDF varies");
+            let swapped = make(kind, 0.5, 0.1, true);
+            let mut s = Sampler::new(3, 0, 0);
+            for _ in 0..500 {
+                let wo = foton::math::warp::square_to_cosine_hemisphere(s.next_2d());
+                let wi = foton::math::warp::square_to_uniform_sphere(s.next_2d());
+                let (a, b) =
+                    (turned.eval(wo, wi, TransportMode::Radiance), swapped.eval(wo, wi, TransportMode::Radiance));
+                assert!(
+                    (a - b).map(f32::abs).max_component() <= 1e-4 * b.max_component().max(1e-3),
+                    "{name} {kind:?}: {a:?} vs {b:?}"
+                );
+                let (p, q) = (turned.pdf(wo, wi), swapped.pdf(wo, wi));
+                assert!((p - q).abs() <= 1e-4 * q.max(1e-3), "{name} {kind:?}: pdf {p} vs {q}");
+            }
+            // Turned by +30°, the distribution's x axis lies at azimuth +30°.
+            let md = Microfacet::new(kind, 0.1, 0.5, true);
+            let at = Roughness::default().at(&md, &turned_30());
+            let m = |phi: f32| Vec3::new(0.3 * phi.to_radians().cos(), 0.3 * phi.to_radians().sin(), 1.0).normalize();
+            assert!((at.d(m(30.0)) / md.d(m(0.0)) - 1.0).abs() < 1e-4, "{kind:?}");
+            assert!((at.d(m(-30.0)) / md.d(m(-60.0)) - 1.0).abs() < 1e-4, "{kind:?}");
+            // Isotropic roughness does not turn, and does not vary.
+            assert!(make(kind, 0.3, 0.3, true).at(along_y).is_none(), "{name} {kind:?}");
+        }
+    }
+}
+
 /// The rough BSDFs under test, with a name.
 fn rough_cases() -> Vec<(String, Bsdf)> {
     let mut v = Vec::new();
@@ -369,6 +417,9 @@ fn rough_cases() -> Vec<(String, Bsdf)> {
             v.push((format!("roughplastic {kind:?} {alpha} nonlinear {nonlinear}"), Bsdf::RoughPlastic(b)));
         }
     }
+    // Anisotropic, looked up where ∂p/∂u turns α_u 30° from the x axis (and out of the plane).
+    let turned = rough_conductor(MicrofacetKind::Beckmann, 0.2, 0.6, true).at(turned_30()).unwrap();
+    v.push(("roughconductor Beckmann 0.2×0.6 turned 30°".into(), turned));
     v.push(("phong 30".into(), Bsdf::Phong(Phong::new(30.0, Rgb::splat(0.2), Rgb::new(0.5, 0.4, 0.3)))));
     v.push(("phong 300".into(), Bsdf::Phong(Phong::new(300.0, Rgb::new(0.6, 0.7, 0.5), Rgb::splat(0.3)))));
     // ρ_s + ρ_d = 1.2: scaled by 0.99 / 1.2 as it loads.
@@ -765,6 +816,8 @@ fn rough_glass_cases() -> Vec<(String, Bsdf)> {
             ));
         }
     }
+    let turned = rough_glass(MicrofacetKind::Ggx, 0.2, 0.5, true).at(turned_30()).unwrap();
+    v.push(("roughdielectric Ggx 0.2×0.5 turned 30°".into(), turned));
     v
 }
 

@@ -157,6 +157,22 @@ fn cornell_bumpy_matches_mitsuba() {
 }
 
 #[test]
+fn anisotropic_metal_matches_mitsuba() {
+    // Anisotropic rough conductors whose α_u lies along ∂p/∂u: the sphere's longitude, the
+    // floor's x axis. α_u turned by 90° (α_u and α_v swapped on both) must fail.
+    let dir = test_scene("anisotropic-metal");
+    let spp = 256;
+    let judge = judge(&dir, "scene.xml", &[], spp, Allowance::default(), &STANDARD_FAULTS);
+    let xml = std::fs::read_to_string(dir.join("scene.xml")).unwrap();
+    let swapped = xml
+        .replace(r#"name="alpha_u""#, r#"name="alpha_w""#)
+        .replace(r#"name="alpha_v""#, r#"name="alpha_u""#)
+        .replace(r#"name="alpha_w""#, r#"name="alpha_v""#);
+    let faults = vec![("α_u and α_v swapped", swapped)];
+    assert_faulty_scenes_fail(&judge, spp, load_faulty(&dir, &xml, faults));
+}
+
+#[test]
 fn cornell_glossy_matches_mitsuba() {
     // A rough gold floor and two rough plastic boxes (GGX and Beckmann, one `nonlinear`).
     judge(&test_scene("cornell-glossy"), "scene.xml", &[], 32, Allowance::default(), &STANDARD_FAULTS);

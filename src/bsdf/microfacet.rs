@@ -1,7 +1,9 @@
 //! Microfacet normal distributions for the rough BSDFs: Beckmann and GGX (Trowbridge–Reitz),
-//! anisotropic with roughness α_u along the local x axis and α_v along y, with Smith's
+//! anisotropic with roughness α_u along a tangent and α_v across it, with Smith's
 //! shadowing-masking and sampling of all normals or of the visible ones only, as Mitsuba 3's
-//! `MicrofacetDistribution`:
+//! `MicrofacetDistribution`. The tangent is the local x axis until the distribution is looked
+//! up at a hit ([`Roughness::at`]), which turns it to ∂p/∂u, the s axis of the shading frame
+//! Mitsuba builds:
 //!
 //! ```xml
 //! <string name="distribution" value="ggx"/>     <!-- or "beckmann" (the default) -->
@@ -15,6 +17,7 @@
 //! G₁ is the exact Smith term for both distributions (Mitsuba 3 uses a rational fit for
 //! Beckmann's, within 0.35 % of it); G = G₁(wo) G₁(wi), the separable form Mitsuba uses.
 
+use super::SurfacePoint;
 use crate::math::special::{erf, erfinv};
 use crate::math::{PI, Vec2, Vec3};
 use crate::props::{Props, SceneResult};
@@ -41,6 +44,8 @@ pub struct Microfacet {
     pub alpha_v: f32,
     /// Sample the normals visible from `wo` (Heitz & d'Eon 2014) rather than all normals.
     pub sample_visible: bool,
+    /// The direction of α_u in the local tangent plane, (cos φ, sin φ) from the x axis.
+    pub tangent: Vec2,
 }
 
 /// The textures that give a distribution's α_u and α_v, where any do (the default: none;
@@ -60,6 +65,13 @@ impl Roughness {
         self.u.is_some() || self.v.is_some()
     }
 
+    /// True where `md` differs from one hit to the next: a texture gives its roughness, or it
+    /// is anisotropic (oriented along each hit's ∂p/∂u).
+    #[must_use]
+    pub fn varies(&self, md: &Microfacet) -> bool {
+        self.is_textured() || md.alpha_u != md.alpha_v
+    }
+
     /// The distribution's parameters in a few words, naming the textures that give them.
     #[must_use]
     pub fn describe(&self, md: &Microfacet) -> String {
@@ -70,11 +82,17 @@ impl Roughness {
         }
     }
 
-    /// `md` with the roughness at `uv` (the textures' luminance there).
+    /// `md` at the hit `p`: the roughness there (the textures' luminance at its uv), and α_u
+    /// along its ∂p/∂u where the two differ.
     #[must_use]
-    pub fn at(&self, md: &Microfacet, uv: Vec2) -> Microfacet {
-        let alpha = |t: &Option<Arc<Texture>>, a: f32| t.as_ref().map_or(a, |t| t.eval(uv).luminance());
-        Microfacet::new(md.kind, alpha(&self.u, md.alpha_u), alpha(&self.v, md.alpha_v), md.sample_visible)
+    pub fn at(&self, md: &Microfacet, p: &SurfacePoint) -> Microfacet {
+        let alpha = |t: &Option<Arc<Texture>>, a: f32| t.as_ref().map_or(a, |t| t.eval(p.uv).luminance());
+        let at = Microfacet::new(md.kind, alpha(&self.u, md.alpha_u), alpha(&self.v, md.alpha_v), md.sample_visible);
+        if at.alpha_u == at.alpha_v {
+            return at;
+        }
+        let s = super::perturbed::tangent(p);
+        Microfacet { tangent: Vec2::new(s.x, s.y), ..at }
     }
 }
 
@@ -85,7 +103,28 @@ impl Microfacet {
     /// A distribution with roughness `alpha_u`, `alpha_v` (clamped to 10⁻⁴ or more).
     #[must_use]
     pub fn new(kind: MicrofacetKind, alpha_u: f32, alpha_v: f32, sample_visible: bool) -> Microfacet {
-        Microfacet { kind, alpha_u: alpha_u.max(MIN_ALPHA), alpha_v: alpha_v.max(MIN_ALPHA), sample_visible }
+        let (alpha_u, alpha_v) = (alpha_u.max(MIN_ALPHA), alpha_v.max(MIN_ALPHA));
+        Microfacet { kind, alpha_u, alpha_v, sample_visible, tangent: Vec2::X }
+    }
+
+    /// `v` (local) in the distribution's own frame, whose x axis is the tangent.
+    #[inline]
+    fn turn_in(&self, v: Vec3) -> Vec3 {
+        let Vec2 { x: c, y: s } = self.tangent;
+        if s == 0.0 && c == 1.0 {
+            return v;
+        }
+        Vec3::new(c * v.x + s * v.y, c * v.y - s * v.x, v.z)
+    }
+
+    /// `v` from the distribution's own frame back to the local one.
+    #[inline]
+    fn turn_out(&self, v: Vec3) -> Vec3 {
+        let Vec2 { x: c, y: s } = self.tangent;
+        if s == 0.0 && c == 1.0 {
+            return v;
+        }
+        Vec3::new(c * v.x - s * v.y, s * v.x + c * v.y, v.z)
     }
 
     /// The distribution a rough plugin's properties describe (the XML above), with constant
@@ -155,6 +194,7 @@ impl Microfacet {
     /// D(m).
     #[must_use]
     pub fn d(&self, m: Vec3) -> f32 {
+        let m = self.turn_in(m);
         let cos2 = m.z * m.z;
         if m.z <= 0.0 {
             return 0.0;
@@ -174,6 +214,7 @@ impl Microfacet {
 
     /// Smith's Λ(v): the masked share of microfacet area seen from v.
     fn lambda(&self, v: Vec3) -> f32 {
+        let v = self.turn_in(v);
         // α² tan²θ along v's azimuth.
         let xy = (self.alpha_u * v.x).powi(2) + (self.alpha_v * v.y).powi(2);
         if xy <= 0.0 {
@@ -213,14 +254,16 @@ impl Microfacet {
     /// D(m) / cos θ_o when `sample_visible`, else from D(m) cos θ_m.
     #[must_use]
     pub fn sample(&self, wo: Vec3, u: Vec2) -> Vec3 {
-        if self.sample_visible {
+        let wo = self.turn_in(wo);
+        let m = if self.sample_visible {
             match self.kind {
                 MicrofacetKind::Ggx => self.sample_visible_ggx(wo, u),
                 MicrofacetKind::Beckmann => self.sample_visible_beckmann(wo, u),
             }
         } else {
             self.sample_all(u)
-        }
+        };
+        self.turn_out(m)
     }
 
     /// The density of [`Microfacet::sample`]'s normal `m` for `wo`.

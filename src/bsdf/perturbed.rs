@@ -37,8 +37,17 @@ impl TiltOptions {
     /// where `n` is degenerate).
     #[must_use]
     pub fn tilt(&self, nested: &Bsdf, n: Vec3, p: &SurfacePoint) -> Tilted {
-        let bsdf = nested.at(*p).unwrap_or_else(|| nested.clone());
-        let Some(frame) = self.frame(n, p) else { return Tilted::untilted(bsdf) };
+        let at = |p: SurfacePoint| nested.at(p).unwrap_or_else(|| nested.clone());
+        let Some(frame) = self.frame(n, p) else { return Tilted::untilted(at(*p)) };
+        // The nested BSDF is looked up in the tilted frame, whose s axis is ∂p/∂u already.
+        let local = |v: Vec3| frame.to_local(v);
+        let bsdf = at(SurfacePoint {
+            uv: p.uv,
+            dp_du: local(p.dp_du),
+            dp_dv: local(p.dp_dv),
+            ng: local(p.ng),
+            wo: local(p.wo),
+        });
         // The shadow-terminator roughness α² = min(⅛ tan²θ_n, 1) (0: G = 1).
         let cos2 = frame.n.z * frame.n.z;
         let alpha2 = if self.use_shadowing_function { (0.125 * (1.0 - cos2).max(0.0) / cos2).min(1.0) } else { 0.0 };

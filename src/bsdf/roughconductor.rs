@@ -57,8 +57,8 @@ impl BsdfModel for RoughConductor {
     fn at(&self, p: &SurfacePoint) -> Option<RoughConductor> {
         let uv = p.uv;
         let (s, r) = (&self.specular_reflectance, &self.roughness);
-        (s.is_textured() || r.is_textured()).then(|| RoughConductor {
-            distribution: r.at(&self.distribution, uv),
+        (s.is_textured() || r.varies(&self.distribution)).then(|| RoughConductor {
+            distribution: r.at(&self.distribution, p),
             specular_reflectance: Param::constant(s.eval(uv)),
             roughness: Roughness::default(),
             ..self.clone()

@@ -98,8 +98,8 @@ impl BsdfModel for RoughDielectric {
     fn at(&self, p: &SurfacePoint) -> Option<RoughDielectric> {
         let uv = p.uv;
         let r = &self.roughness;
-        (self.factors.is_textured() || r.is_textured()).then(|| RoughDielectric {
-            distribution: r.at(&self.distribution, uv),
+        (self.factors.is_textured() || r.varies(&self.distribution)).then(|| RoughDielectric {
+            distribution: r.at(&self.distribution, p),
             eta: self.eta,
             factors: self.factors.at(uv),
             roughness: Roughness::default(),
