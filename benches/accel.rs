@@ -12,7 +12,7 @@ use foton::sampler::Sampler;
 use std::hint::black_box;
 use std::path::Path;
 
-#[path = "../tests/common/meshes.rs"]
+#[path = "../tests/suite/common/meshes.rs"]
 mod meshes;
 use meshes::bumpy_sphere;
 

@@ -197,6 +197,25 @@ impl Camera {
     }
 }
 
+impl Camera {
+    /// Light tracing's connection of the point `p` to the camera: its film position and
+    /// W_e(ω) cos θ_c / d² · (W·H), where W_e(ω) = 1 / (A cos⁴θ_c) is the pinhole's importance
+    /// normalised over the image (A: the image plane's area at distance 1, θ_c: the angle to
+    /// the optical axis, d: the distance), times the pixel count, so that each pixel's
+    /// importance integrates to 1 over its own footprint. `None` where `p` is not seen.
+    #[must_use]
+    pub fn importance(&self, p: Vec3) -> Option<(Vec2, f32)> {
+        let pos = self.project(p)?;
+        let d = p - self.origin;
+        let v = self.from_world.transform_vector3(d);
+        let cos = v.z / v.length();
+        let area = 4.0 * self.tan_half.x * self.tan_half.y;
+        let pixels = 1.0 / (self.inv_size.x * self.inv_size.y);
+        let g = pixels / (area * cos * cos * cos * d.length_squared());
+        g.is_finite().then_some((pos, g))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

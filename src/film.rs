@@ -391,9 +391,120 @@ impl Film {
     }
 }
 
+/// Splats of light paths anywhere in the image (light tracing): each splat's value is shared
+/// among the pixels its filter reaches in proportion to the filter's weights there, which sum
+/// to 1 over the whole footprint (the part beyond the image's edge is lost). No division by
+/// accumulated weights: a splat is already a pixel's share of an estimate.
+#[derive(Clone, Debug)]
+pub struct SplatFilm {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    filter: Filter,
+    sums: Vec<[f64; 3]>,
+}
+
+/// Rows of a [`SplatFilm`] that one thread adds splats to.
+const SPLAT_BAND: u32 = 16;
+
+impl SplatFilm {
+    /// An empty film.
+    #[must_use]
+    pub fn new(width: u32, height: u32, filter: Filter) -> SplatFilm {
+        SplatFilm { width, height, filter, sums: vec![[0.0; 3]; (width * height) as usize] }
+    }
+
+    /// Adds the splats (film position, value) of `lists` in their order, bands of rows in
+    /// parallel: each pixel gets its splats in the order of the lists and within each list,
+    /// so the result is bitwise that of adding them one after the other on one thread.
+    pub fn add_all(&mut self, lists: &[Vec<(Vec2, Rgb)>]) {
+        use rayon::prelude::*;
+        let (w, h) = (self.width as usize, self.height as i32);
+        if w == 0 {
+            return;
+        }
+        let weights = Weights::of(self.filter);
+        let r = self.filter.radius();
+        // Pixels whose centres (i + 0.5) lie within the radius (⌈x⌉ = −⌊−x⌋), and the sum of
+        // the filter's weights over them.
+        let span = |p: f32| (floor(-(p - r - 0.5)).saturating_neg(), floor(p + r - 0.5));
+        let total =
+            |(lo, hi): (i32, i32), p: f32| (lo..=hi).map(|i| f64::from(weights.eval(i as f32 + 0.5 - p))).sum::<f64>();
+        let band_len = SPLAT_BAND as usize * w;
+        self.sums.par_chunks_mut(band_len).enumerate().for_each(|(band, sums)| {
+            let y0 = band as i32 * SPLAT_BAND as i32;
+            let y1 = (y0 + SPLAT_BAND as i32).min(h);
+            for &(pos, v) in lists.iter().flatten() {
+                let (sy, sx) = (span(pos.y), span(pos.x));
+                let (lo_y, hi_y) = (sy.0.max(y0), sy.1.min(y1 - 1));
+                if lo_y > hi_y {
+                    continue;
+                }
+                let norm = total(sx, pos.x) * total(sy, pos.y);
+                if norm <= 0.0 {
+                    continue;
+                }
+                let (lo_x, hi_x) = (sx.0.max(0), sx.1.min(w as i32 - 1));
+                for y in lo_y..=hi_y {
+                    let wy = f64::from(weights.eval(y as f32 + 0.5 - pos.y)) / norm;
+                    let row = &mut sums[(y - y0) as usize * w..][..w];
+                    for x in lo_x..=hi_x {
+                        let wt = wy * f64::from(weights.eval(x as f32 + 0.5 - pos.x));
+                        if wt == 0.0 {
+                            continue;
+                        }
+                        let s = &mut row[x as usize];
+                        for (k, c) in v.to_array().into_iter().enumerate() {
+                            s[k] += wt * f64::from(c);
+                        }
+                    }
+                }
+            }
+        });
+    }
+
+    /// The image: the accumulated splats times `scale`.
+    #[must_use]
+    pub fn develop(&self, scale: f64) -> Image {
+        let data = self
+            .sums
+            .iter()
+            .map(|s| Rgb::new((s[0] * scale) as f32, (s[1] * scale) as f32, (s[2] * scale) as f32))
+            .collect();
+        Image { width: self.width, height: self.height, data }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_splat_adds_its_value_once() {
+        // With every filter, a splat's weights over the pixels sum to 1 wherever it lands
+        // (away from the edges), and the image does not depend on how splats are grouped.
+        // Near an edge the part beyond it is lost.
+        for f in
+            [Filter::Box, Filter::Tent { radius: 1.0 }, Filter::Tent { radius: 2.5 }, Filter::Gaussian { stddev: 0.5 }]
+        {
+            let mut s = crate::sampler::Sampler::new(1, 0, 0);
+            let splats: Vec<(Vec2, Rgb)> =
+                (0..200).map(|_| (Vec2::new(8.0, 20.0) + s.next_2d() * 16.0, Rgb::splat(1.0))).collect();
+            let mut one = SplatFilm::new(32, 40, f);
+            one.add_all(std::slice::from_ref(&splats));
+            let total: f64 = one.develop(1.0).data.iter().map(|p| f64::from(p.g)).sum();
+            assert!((total - 200.0).abs() < 1e-6 * 200.0, "{f:?}: {total}");
+            let mut parts = SplatFilm::new(32, 40, f);
+            parts.add_all(&[splats[..70].to_vec(), splats[70..].to_vec()]);
+            assert_eq!(one.sums, parts.sums, "{f:?}");
+            let mut edge = SplatFilm::new(32, 40, f);
+            edge.add_all(&[vec![(Vec2::new(0.3, 20.3), Rgb::splat(1.0))]]);
+            let kept: f64 = edge.develop(1.0).data.iter().map(|p| f64::from(p.g)).sum();
+            let inside = if f == Filter::Box { (kept - 1.0).abs() < 1e-6 } else { kept > 0.0 && kept < 0.9 };
+            assert!(inside, "{f:?}: {kept} of a splat at the edge");
+        }
+    }
 
     #[test]
     fn floor_is_that_of_f32() {

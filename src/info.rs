@@ -226,6 +226,9 @@ mod tests {
         let loaded = load_str(xml, "scene.xml", &HashMap::new()).unwrap();
         let text = SceneInfo(&loaded).to_string();
         assert!(text.contains("integrator  bdpt — cannot render: "), "{text}");
-        assert!(text.contains("scene.xml:1:24: unknown integrator 'bdpt' (foton has: path, photonmapper;"), "{text}");
+        assert!(
+            text.contains("scene.xml:1:24: unknown integrator 'bdpt' (foton has: path, photonmapper, ptracer;"),
+            "{text}"
+        );
     }
 }

@@ -242,6 +242,27 @@ impl Props {
         self.entries.iter().any(|e| e.name == name)
     }
 
+    /// The name a property is written with: `snake` (Mitsuba 3, and 0.x files after their
+    /// upgrade) or Mitsuba 0.6's `camel`, which its integrators' names keep in any file; both
+    /// at once is an error.
+    pub fn either<'a>(&self, snake: &'a str, camel: &'a str) -> SceneResult<&'a str> {
+        if self.has(snake) && self.has(camel) {
+            return Err(self.error(camel, format!("'{camel}' and '{snake}' are the same parameter; give one")));
+        }
+        Ok(if self.has(camel) { camel } else { snake })
+    }
+
+    /// The integer `snake` or `camel` ([`Props::either`]), `default` if absent, refused outside
+    /// `min..=max`.
+    pub fn get_count(&self, (snake, camel): (&str, &str), default: i64, min: i64, max: i64) -> SceneResult<i64> {
+        let name = self.either(snake, camel)?;
+        let v = self.get_int(name, default)?;
+        if v < min || v > max {
+            return Err(self.invalid(name, format!("must be between {min} and {max}, not {v}")));
+        }
+        Ok(v)
+    }
+
     /// True when the property is given as a value or a texture (marks nothing used).
     #[must_use]
     pub fn given(&self, name: &str) -> bool {

@@ -3,13 +3,17 @@
 
 mod hide;
 mod lanes;
+mod montecarlo;
 mod path;
 mod photonmapper;
+mod ptracer;
 mod render;
 
 pub use hide::HideEmitters;
+pub use montecarlo::MonteCarlo;
 pub use path::PathIntegrator;
 pub use photonmapper::{COMPONENTS, Maps, PhotonMapper, Renderer};
+pub use ptracer::ParticleTracer;
 pub use render::{RenderOptions, RenderResult, SampleIntegrator, render_samples};
 
 use crate::props::{Props, SceneError, SceneResult};
@@ -22,13 +26,14 @@ pub trait Integrator: Send + Sync {
 }
 
 /// The names the registry knows.
-pub const NAMES: [&str; 2] = ["path", "photonmapper"];
+pub const NAMES: [&str; 3] = ["path", "photonmapper", "ptracer"];
 
 /// Builds the integrator that `props` names (its `plugin`), checking every property.
 pub fn create(props: &Props) -> SceneResult<Box<dyn Integrator>> {
     let integrator: Box<dyn Integrator> = match props.plugin.as_str() {
         "path" => Box::new(PathIntegrator::from_props(props)?),
         "photonmapper" => Box::new(PhotonMapper::from_props(props)?),
+        "ptracer" => Box::new(ParticleTracer::from_props(props)?),
         other => {
             return Err(SceneError::new(
                 &props.loc,

@@ -23,7 +23,7 @@
 //! Without it, as in Mitsuba 3, the shading normal alone decides.
 
 use super::lanes::{Arrival, Bounce, Lanes, SmallLight};
-use super::{HideEmitters, Integrator, RenderOptions, RenderResult, SampleIntegrator, render_samples};
+use super::{HideEmitters, Integrator, MonteCarlo, RenderOptions, RenderResult, SampleIntegrator, render_samples};
 use crate::bsdf::TransportMode;
 use crate::bsdf::{Bsdf, DiffuseSides};
 use crate::geometry::SurfaceInteraction;
@@ -37,31 +37,17 @@ use crate::scene::Scene;
 /// The path tracer's settings.
 #[derive(Clone, Debug)]
 pub struct PathIntegrator {
-    /// Longest path in segments (`u32::MAX` for unbounded).
-    pub max_depth: u32,
-    /// Depth from which Russian roulette may end paths.
-    pub rr_depth: u32,
-    /// What the camera sees of the emitters it sees directly.
-    pub hide_emitters: HideEmitters,
+    /// `max_depth`, `rr_depth`, `hide_emitters`.
+    pub mc: MonteCarlo,
     /// Directions must lie on the same side of the geometric and the shading normal.
     pub strict_normals: bool,
 }
 
 impl PathIntegrator {
-    /// Reads `max_depth`, `rr_depth`, `hide_emitters`, `strict_normals`.
+    /// Reads the [`MonteCarlo`] settings and `strict_normals`.
     pub fn from_props(props: &Props) -> SceneResult<PathIntegrator> {
-        let max_depth = props.get_int("max_depth", -1)?;
-        let rr_depth = props.get_int("rr_depth", 5)?;
-        let hide_emitters = HideEmitters::from_props(props, "hide_emitters")?;
-        let strict_normals = props.get_bool("strict_normals", false)?;
-        if max_depth < -1 {
-            return Err(props.invalid("max_depth", format!("must be −1 (unbounded) or ≥ 0, not {max_depth}")));
-        }
-        if !(1..=i64::from(u32::MAX)).contains(&rr_depth) {
-            return Err(props.invalid("rr_depth", format!("must be positive, not {rr_depth}")));
-        }
-        let max_depth = if max_depth == -1 { u32::MAX } else { max_depth.min(i64::from(u32::MAX)) as u32 };
-        Ok(PathIntegrator { max_depth, rr_depth: rr_depth as u32, hide_emitters, strict_normals })
+        let mc = MonteCarlo::from_props(props)?;
+        Ok(PathIntegrator { mc, strict_normals: props.get_bool("strict_normals", false)? })
     }
 }
 
@@ -133,7 +119,7 @@ impl PathIntegrator {
         let Some(si) = si else {
             // Escaped: the environment, weighted against the light sampler's density.
             if let Some(env) = scene.environment
-                && !(self.hide_emitters.hides() && st.depth == 0)
+                && !(self.mc.hide_emitters.hides() && st.depth == 0)
             {
                 let light = &scene.lights[env as usize];
                 let d = st.ray.d.normalize();
@@ -144,7 +130,7 @@ impl PathIntegrator {
         };
         // Emission seen along the ray (front side only), MIS-weighted against NEE.
         if let Some(li) = scene.shapes[si.shape as usize].light
-            && !(self.hide_emitters.hides() && st.depth == 0)
+            && !(self.mc.hide_emitters.hides() && st.depth == 0)
             && let light = &scene.lights[li as usize]
             && let radiance = light.emitted(si.frame.n, si.wo)
             && !radiance.is_black()
@@ -157,7 +143,7 @@ impl PathIntegrator {
             st.l += st.beta * radiance * w;
         }
         // With strict normals the arriving ray must see one side of both normals.
-        st.depth + 1 < self.max_depth && (!self.strict_normals || same_side(si, si.wo))
+        st.depth + 1 < self.mc.max_depth && (!self.strict_normals || same_side(si, si.wo))
     }
 
     /// Next-event estimation at `si`: one light sample, as a shadow ray and what it adds to L
@@ -212,7 +198,7 @@ impl PathIntegrator {
         if beta_max <= 0.0 {
             return false;
         }
-        if st.depth >= self.rr_depth {
+        if st.depth >= self.mc.rr_depth {
             let q = (beta_max * st.eta * st.eta).min(0.95);
             if sampler.next_1d() >= q {
                 return false;
@@ -234,7 +220,7 @@ impl PathIntegrator {
         let emitter = shape
             .light
             .and_then(|li| scene.lights[li as usize].area())
-            .filter(|_| !(self.hide_emitters.hides() && st.depth == 0))
+            .filter(|_| !(self.mc.hide_emitters.hides() && st.depth == 0))
             .map(|a| (a.radiance, shape.area()));
         let sign = if shape.flip_normals { -1.0 } else { 1.0 };
         Some(Arrival {
@@ -278,13 +264,13 @@ impl PathIntegrator {
 impl SampleIntegrator for PathIntegrator {
     fn li(&self, scene: &Scene, camera_ray: &Ray, sampler: &mut Sampler) -> Rgb {
         let mut st = PathState::new(camera_ray);
-        if self.max_depth == 0 {
+        if self.mc.max_depth == 0 {
             return st.l;
         }
         loop {
             let si = if st.depth == 0 {
                 let first = scene.accel.intersect(&scene.shapes, &st.ray);
-                let (ray, hit) = self.hide_emitters.camera_hit(scene, st.ray, first);
+                let (ray, hit) = self.mc.hide_emitters.camera_hit(scene, st.ray, first);
                 st.ray = ray;
                 hit.map(|h| scene.accel.interaction(&scene.shapes, &st.ray, &h))
             } else {
@@ -395,7 +381,7 @@ impl PathIntegrator {
         paths.clear();
         paths.extend(rays.iter().map(PathState::new));
         alive.clear();
-        if self.max_depth > 0 {
+        if self.mc.max_depth > 0 {
             alive.extend(0..rays.len() as u32);
         }
         let mut packet = [Ray::new(Vec3::ZERO, Vec3::Z); LANES];
@@ -411,11 +397,11 @@ impl PathIntegrator {
                     let n = part.len();
                     scene.accel.intersect_packet(&scene.shapes, &packet[..n], &mut hits[..n]);
                 }
-                if self.hide_emitters == HideEmitters::Shape {
+                if self.mc.hide_emitters == HideEmitters::Shape {
                     for (&i, hit) in group.iter().zip(hits.iter_mut()) {
                         let st = &mut paths[i as usize];
                         if st.depth == 0 {
-                            (st.ray, *hit) = self.hide_emitters.camera_hit(scene, st.ray, *hit);
+                            (st.ray, *hit) = self.mc.hide_emitters.camera_hit(scene, st.ray, *hit);
                         }
                     }
                 }
@@ -432,7 +418,7 @@ impl PathIntegrator {
                         let j = diffuse.len();
                         lanes.arrive(j, &arrival);
                         // As `arrive`: the path scatters if it may have another segment.
-                        let goes_on = st.depth + 1 < self.max_depth;
+                        let goes_on = st.depth + 1 < self.mc.max_depth;
                         if goes_on && small.is_some() {
                             lanes.sampler(j, &samplers[i as usize]);
                         } else if goes_on {

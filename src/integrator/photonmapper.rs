@@ -41,7 +41,7 @@
 //! `max_depth` the precomputed irradiance holds one value per path length.
 
 use super::path::direct_light;
-use super::{HideEmitters, Integrator, RenderOptions, RenderResult, SampleIntegrator, render_samples};
+use super::{Integrator, MonteCarlo, RenderOptions, RenderResult, SampleIntegrator, render_samples};
 use crate::bsdf::{Bsdf, BsdfSample, DiffuseSides, TransportMode};
 use crate::geometry::{Ray, SurfaceInteraction};
 use crate::math::{Rgb, Vec3, power_heuristic};
@@ -73,14 +73,11 @@ pub struct PhotonMapper {
     pub direct_samples: u32,
     /// Final-gather rays per camera sample.
     pub glossy_samples: u32,
-    /// Longest path in segments (`u32::MAX` unbounded).
-    pub max_depth: u32,
+    /// `max_depth` (segments from the light to the camera), `rr_depth` (photon segments
+    /// before Russian roulette), `hide_emitters`.
+    pub mc: MonteCarlo,
     /// Most specular bounces followed from the camera or a gather ray.
     pub max_specular_depth: u32,
-    /// Photon segments before Russian roulette starts.
-    pub rr_depth: u32,
-    /// Do not show emitters seen directly by the camera.
-    pub hide_emitters: HideEmitters,
     /// Estimates from fewer photons are 0.
     pub min_photons: usize,
     /// Density-estimation kernel.
@@ -101,10 +98,8 @@ impl Default for PhotonMapper {
             caustic_lookup_radius: 0.0125,
             direct_samples: 16,
             glossy_samples: 32,
-            max_depth: u32::MAX,
+            mc: MonteCarlo::default(),
             max_specular_depth: 4,
-            rr_depth: 5,
-            hide_emitters: HideEmitters::No,
             min_photons: 8,
             kernel: Kernel::Box,
             precompute_irradiance: true,
@@ -113,26 +108,8 @@ impl Default for PhotonMapper {
     }
 }
 
-/// The name a property is written with: `snake` (Mitsuba 3 style, and 0.x files after their
-/// upgrade) or Mitsuba 0.6's `camel`; both at once is an error.
-fn pick<'a>(props: &Props, snake: &'a str, camel: &'a str) -> SceneResult<&'a str> {
-    if props.has(snake) && props.has(camel) {
-        return Err(props.error(camel, format!("'{camel}' and '{snake}' are the same parameter; give one")));
-    }
-    Ok(if props.has(camel) { camel } else { snake })
-}
-
-fn count(props: &Props, snake: &str, camel: &str, default: i64, min: i64) -> SceneResult<i64> {
-    count_to(props, snake, camel, default, min, i64::from(u32::MAX))
-}
-
-fn count_to(props: &Props, snake: &str, camel: &str, default: i64, min: i64, max: i64) -> SceneResult<i64> {
-    let name = pick(props, snake, camel)?;
-    let v = props.get_int(name, default)?;
-    if v < min || v > max {
-        return Err(props.invalid(name, format!("must be between {min} and {max}, not {v}")));
-    }
-    Ok(v)
+fn count(props: &Props, names: (&str, &str), default: i64, min: i64) -> SceneResult<i64> {
+    props.get_count(names, default, min, i64::from(u32::MAX))
 }
 
 impl PhotonMapper {
@@ -140,7 +117,7 @@ impl PhotonMapper {
     pub fn from_props(props: &Props) -> SceneResult<PhotonMapper> {
         let d = PhotonMapper::default();
         let radius = |snake: &str, camel: &str, default: f32| -> SceneResult<f32> {
-            let name = pick(props, snake, camel)?;
+            let name = props.either(snake, camel)?;
             let r = props.get_float(name, default)?;
             if !(r > 0.0 && r.is_finite()) {
                 return Err(props.invalid(name, format!("must be positive, not {r}")));
@@ -149,9 +126,9 @@ impl PhotonMapper {
         };
         // A map holds at most a kd-tree's worth.
         let photons = |snake: &str, camel: &str, default: usize| -> SceneResult<usize> {
-            Ok(count_to(props, snake, camel, default as i64, 0, MAX_POINTS as i64)? as usize)
+            Ok(props.get_count((snake, camel), default as i64, 0, MAX_POINTS as i64)? as usize)
         };
-        let max_depth = count(props, "max_depth", "maxDepth", -1, -1)?;
+        let mc = MonteCarlo::from_props(props)?;
         let kernel_str = props.get_string("kernel", "box")?;
         let kernel = Kernel::from_name(&kernel_str).ok_or_else(|| {
             props.error("kernel", format!("unknown kernel '{kernel_str}' (use box, cone or gaussian)"))
@@ -159,23 +136,21 @@ impl PhotonMapper {
         let pm = PhotonMapper {
             global_photons: photons("global_photons", "globalPhotons", d.global_photons)?,
             caustic_photons: photons("caustic_photons", "causticPhotons", d.caustic_photons)?,
-            lookup_size: count(props, "lookup_size", "lookupSize", d.lookup_size as i64, 1)? as usize,
+            lookup_size: count(props, ("lookup_size", "lookupSize"), d.lookup_size as i64, 1)? as usize,
             global_lookup_radius: radius("global_lookup_radius", "globalLookupRadius", d.global_lookup_radius)?,
             caustic_lookup_radius: radius("caustic_lookup_radius", "causticLookupRadius", d.caustic_lookup_radius)?,
-            direct_samples: count(props, "direct_samples", "directSamples", i64::from(d.direct_samples), 0)? as u32,
-            glossy_samples: count(props, "glossy_samples", "glossySamples", i64::from(d.glossy_samples), 0)? as u32,
-            max_depth: if max_depth == -1 { u32::MAX } else { max_depth as u32 },
-            max_specular_depth: count(props, "max_specular_depth", "maxSpecularDepth", 4, 0)? as u32,
-            rr_depth: count(props, "rr_depth", "rrDepth", i64::from(d.rr_depth), 1)? as u32,
-            hide_emitters: HideEmitters::from_props(props, pick(props, "hide_emitters", "hideEmitters")?)?,
-            min_photons: count(props, "min_photons", "minPhotons", d.min_photons as i64, 1)? as usize,
+            direct_samples: count(props, ("direct_samples", "directSamples"), i64::from(d.direct_samples), 0)? as u32,
+            glossy_samples: count(props, ("glossy_samples", "glossySamples"), i64::from(d.glossy_samples), 0)? as u32,
+            mc,
+            max_specular_depth: count(props, ("max_specular_depth", "maxSpecularDepth"), 4, 0)? as u32,
+            min_photons: count(props, ("min_photons", "minPhotons"), d.min_photons as i64, 1)? as usize,
             kernel,
             precompute_irradiance: props
-                .get_bool(pick(props, "precompute_irradiance", "precomputeIrradiance")?, d.precompute_irradiance)?,
-            final_gather: props.get_bool(pick(props, "final_gather", "finalGather")?, d.final_gather)?,
+                .get_bool(props.either("precompute_irradiance", "precomputeIrradiance")?, d.precompute_irradiance)?,
+            final_gather: props.get_bool(props.either("final_gather", "finalGather")?, d.final_gather)?,
         };
         if pm.final_gather && pm.glossy_samples == 0 {
-            let name = pick(props, "glossy_samples", "glossySamples")?;
+            let name = props.either("glossy_samples", "glossySamples")?;
             return Err(SceneError::new(
                 props.loc_of(name),
                 "glossy_samples must be at least 1 with final gathering (or set final_gather to false)",
@@ -190,8 +165,8 @@ impl PhotonMapper {
         let settings = TraceSettings {
             global: self.global_photons,
             caustic: self.caustic_photons,
-            max_segments: self.max_depth.saturating_sub(1),
-            rr_depth: self.rr_depth,
+            max_segments: self.mc.max_depth.saturating_sub(1),
+            rr_depth: self.mc.rr_depth,
             seed,
         };
         let t0 = Instant::now();
@@ -213,8 +188,8 @@ impl PhotonMapper {
         let caustic_lookup = Lookup { r_max: self.caustic_lookup_radius * radius, ..global_lookup };
         // A gather ray's hit is at least 2 segments from the camera: its lookups take photons of
         // at most max_depth − 2 segments.
-        let irradiance = (self.precompute_irradiance && self.final_gather && self.max_depth > 2).then(|| {
-            IrradianceCache::build(&global, &global_lookup, IRRADIANCE_STRIDE, self.max_depth.saturating_sub(2))
+        let irradiance = (self.precompute_irradiance && self.final_gather && self.mc.max_depth > 2).then(|| {
+            IrradianceCache::build(&global, &global_lookup, IRRADIANCE_STRIDE, self.mc.max_depth.saturating_sub(2))
         });
         let seconds = [t_trace, t_balance, t0.elapsed().as_secs_f64() - t_trace - t_balance];
         Maps {
@@ -312,7 +287,7 @@ impl SampleIntegrator for Renderer<'_> {
     fn li_components(&self, scene: &Scene, camera_ray: &Ray, sampler: &mut Sampler) -> [Rgb; 4] {
         let mut out = [Rgb::ZERO; 4];
         let pm = self.pm;
-        if pm.max_depth == 0 {
+        if pm.mc.max_depth == 0 {
             return out;
         }
         let mut beta = Rgb::ONE;
@@ -323,19 +298,20 @@ impl SampleIntegrator for Renderer<'_> {
             // Anything reached through a specular bounce is the specular component.
             let slot = if specular == 0 { 0 } else { 1 };
             let hit = scene.accel.intersect(&scene.shapes, &ray);
-            let (ray_in, hit) = if segments == 0 { pm.hide_emitters.camera_hit(scene, ray, hit) } else { (ray, hit) };
+            let (ray_in, hit) =
+                if segments == 0 { pm.mc.hide_emitters.camera_hit(scene, ray, hit) } else { (ray, hit) };
             ray = ray_in;
             let Some(si) = hit.map(|h| scene.accel.interaction(&scene.shapes, &ray, &h)) else {
-                if !(pm.hide_emitters.hides() && segments == 0) {
+                if !(pm.mc.hide_emitters.hides() && segments == 0) {
                     out[slot] += beta * environment(scene, ray.d);
                 }
                 break;
             };
             segments += 1;
-            if !(pm.hide_emitters.hides() && segments == 1) {
+            if !(pm.mc.hide_emitters.hides() && segments == 1) {
                 out[slot] += beta * emitted(scene, &si);
             }
-            if segments >= pm.max_depth {
+            if segments >= pm.mc.max_depth {
                 break;
             }
             let bsdf = scene.bsdf(&si);
@@ -426,7 +402,7 @@ impl Renderer<'_> {
         let pm = self.pm;
         let maps = self.maps;
         let n = si.facing_normal();
-        let budget = pm.max_depth.saturating_sub(segments);
+        let budget = pm.mc.max_depth.saturating_sub(segments);
         NEIGHBOURS.with_borrow_mut(|nb| {
             if !pm.final_gather {
                 let q = Lookup { max_segments: budget, ..maps.global_lookup };
@@ -507,11 +483,11 @@ impl Renderer<'_> {
                 let wo_y = y.frame.to_local(y.wo);
                 let (smooth, delta) = split_lobes(b, wo_y, sampler);
                 if let Some(p_s) = smooth {
-                    let l = self.global_radiance(&y, b, wo_y, pm.max_depth.saturating_sub(seg), nb);
+                    let l = self.global_radiance(&y, b, wo_y, pm.mc.max_depth.saturating_sub(seg), nb);
                     indirect += beta * l * (1.0 / p_s);
                     break;
                 }
-                if specular >= pm.max_specular_depth || seg + 1 >= pm.max_depth {
+                if specular >= pm.max_specular_depth || seg + 1 >= pm.mc.max_depth {
                     break;
                 }
                 let Some(bs2) = delta.or_else(|| sample_delta(b, wo_y, sampler)) else { break };

@@ -329,7 +329,7 @@ unsafe fn camera_samples_16(
     }
 }
 
-fn progress_bar(wanted: bool, len: u64) -> Option<indicatif::ProgressBar> {
+pub(super) fn progress_bar(wanted: bool, len: u64) -> Option<indicatif::ProgressBar> {
     if !wanted || !std::io::stderr().is_terminal() {
         return None;
     }

@@ -197,6 +197,48 @@ struct PhotonPath {
     segments: u32,
 }
 
+/// A photon's stop at a surface with a smooth BSDF, as the walker hands it on.
+#[derive(Clone, Copy, Debug)]
+pub enum Stop<'a> {
+    /// A photon that arrived one at a time: the whole interaction and the flux it brings.
+    Surface {
+        /// Where it arrived (`si.wo` points back along its path).
+        si: &'a SurfaceInteraction,
+        /// Its flux Φ (× N).
+        flux: Rgb,
+        /// Segments of its path so far.
+        segments: u32,
+        /// L S+ D: a caustic photon.
+        caustic: bool,
+    },
+    /// A photon that arrived in a SIMD lane: its record.
+    Record {
+        /// The photon as a map stores it.
+        photon: Photon,
+        /// L S+ D: a caustic photon.
+        caustic: bool,
+    },
+}
+
+impl Stop<'_> {
+    /// The photon as a map stores it.
+    #[must_use]
+    pub fn photon(&self) -> Photon {
+        match *self {
+            Stop::Surface { si, flux, segments, .. } => Photon::new(si.p, si.wo, si.facing_normal(), flux, segments),
+            Stop::Record { photon, .. } => photon,
+        }
+    }
+
+    /// Whether it is a caustic photon (L S+ D).
+    #[must_use]
+    pub fn caustic(&self) -> bool {
+        match *self {
+            Stop::Surface { caustic, .. } | Stop::Record { caustic, .. } => caustic,
+        }
+    }
+}
+
 /// Photons `photons` (indices of their random-number streams): their rays advance together,
 /// 16 at a time through the BVH ([`crate::geometry::Accel::intersect_packet`]), each photon
 /// bouncing with its own random numbers, so each traces the path it traces alone.
@@ -208,21 +250,25 @@ pub fn trace_photons(
     settings: &TraceSettings,
     global: bool,
     photons: std::ops::Range<u64>,
-    store: impl FnMut(Photon, bool, u64),
+    mut store: impl FnMut(Photon, bool, u64),
 ) -> u64 {
-    trace_photons_in(scene, dist, settings, global, photons, true, store)
+    walk(scene, dist, settings, global, photons, true, |stop, i| store(stop.photon(), stop.caustic(), i))
 }
 
-/// [`trace_photons`]; with `simd` false, every photon is emitted and bounces one at a time
-/// (the reference that the lanes are tested against).
-fn trace_photons_in(
+/// The photon walker: photons `photons` leave the lights and bounce as [`trace_photons`]
+/// says, and `visit(stop, i)` gets each stop of photon i at a smooth surface (every one where
+/// `global`, else those of caustic paths). With `simd` the photons on flat Lambertian meshes
+/// bounce in SIMD lanes, which hand on records only ([`Stop::Record`]); without it every
+/// photon is emitted and bounces one at a time and every stop is a [`Stop::Surface`]. The
+/// paths are the same either way. Returns the number of rays cast.
+pub fn walk(
     scene: &Scene,
     dist: &Distribution1D,
     settings: &TraceSettings,
     global: bool,
     photons: std::ops::Range<u64>,
     simd: bool,
-    mut store: impl FnMut(Photon, bool, u64),
+    mut visit: impl FnMut(Stop<'_>, u64),
 ) -> u64 {
     let max_segments = settings.max_segments.min(MAX_SEGMENTS);
     let emitted = photons.end.saturating_sub(photons.start).min(1 << 20);
@@ -269,9 +315,7 @@ fn trace_photons_in(
                 }
                 let (i, mut p, mut sampler) = (*i, *p, sampler.clone());
                 let si = scene.accel.interaction(&scene.shapes, &p.ray, hit);
-                if bounce(scene, settings, global, &mut p, &si, &mut sampler, |photon, caustic| {
-                    store(photon, caustic, i)
-                }) {
+                if bounce(scene, settings, global, &mut p, &si, &mut sampler, |stop| visit(stop, i)) {
                     alive[next] = (i, p, sampler);
                     next += 1;
                 }
@@ -283,7 +327,7 @@ fn trace_photons_in(
             for (k, &(i, segments)) in in_lane[..m].iter().enumerate() {
                 let out = lanes.outcome(k, segments);
                 if let Some((photon, caustic)) = out.stored {
-                    store(photon, caustic, i);
+                    visit(Stop::Record { photon, caustic }, i);
                 }
                 if let Some((ray, flux, sampler)) = out.next {
                     alive[next] = (i, PhotonPath { ray, flux, specular_only: false, segments }, sampler);
@@ -339,8 +383,8 @@ fn emit(scene: &Scene, dist: &Distribution1D, sphere: (Vec3, f32), sampler: &mut
     Some(PhotonPath { ray: Ray::new(o, e.d), flux: e.weight * (1.0 / dist.pmf(li)), specular_only: true, segments: 0 })
 }
 
-/// The photon's segment ended at `si`: stores it there (`store(photon, is_caustic)`) if the
-/// BSDF is smooth, then samples the next segment. Returns whether the photon goes on. With
+/// The photon's segment ended at `si`: hands the stop to `store` if the BSDF is smooth, then
+/// samples the next segment. Returns whether the photon goes on. With
 /// `global` false the photon ends where it can no longer be a caustic photon (L S+ D): at its
 /// first smooth hit, unless it leaves that surface by a delta lobe.
 fn bounce(
@@ -350,7 +394,7 @@ fn bounce(
     p: &mut PhotonPath,
     si: &SurfaceInteraction,
     sampler: &mut Sampler,
-    mut store: impl FnMut(Photon, bool),
+    mut store: impl FnMut(Stop<'_>),
 ) -> bool {
     p.segments += 1;
     let bsdf = scene.bsdf(si);
@@ -360,7 +404,7 @@ fn bounce(
         // Global: L (S|D)* D; caustic: L S+ D. (Encoded only when some map takes it.)
         let caustic = p.segments > 1 && p.specular_only;
         if global || caustic {
-            store(Photon::new(si.p, si.wo, si.facing_normal(), p.flux, p.segments), caustic);
+            store(Stop::Surface { si, flux: p.flux, segments: p.segments, caustic });
         }
         // A caustic photon may still leave by a delta lobe of the same surface (plastic's
         // coating); where there is none it ends here.
@@ -420,7 +464,9 @@ mod tests {
         let dist = light_distribution(scene).expect("a light");
         let settings = TraceSettings { global: 0, caustic: 0, max_segments: 64, rr_depth: 2, seed: 7 };
         let mut out = Vec::new();
-        let rays = trace_photons_in(scene, &dist, &settings, global, 0..4000, simd, |p, c, i| out.push((i, p, c)));
+        let rays = walk(scene, &dist, &settings, global, 0..4000, simd, |stop, i| {
+            out.push((i, stop.photon(), stop.caustic()))
+        });
         out.sort_by_key(|&(i, p, _)| (i, p.segments));
         (out, rays)
     }

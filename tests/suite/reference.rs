@@ -10,9 +10,8 @@
 //! so that each scene passes every check and each fault fails one; where a scene needs more
 //! than 32 spp, its test says why.
 
-mod common;
-use common::judge::{Allowance, Fault, Judge, STANDARD_FAULTS};
-use common::*;
+use crate::common::judge::{Allowance, Fault, Judge, STANDARD_FAULTS};
+use crate::common::*;
 use std::path::Path;
 
 /// Renders `file` twice at `spp`, asserts that the first render passes and that `faults`
@@ -25,11 +24,36 @@ fn judge(dir: &Path, file: &str, defines: &[(&str, &str)], spp: u32, allowance: 
     // estimate too noisy where a light's edge half covers pixels (bitterli-cornell-box at
     // 32 spp: 2.2 against a bound of 1.26). Every sampler is judged on cornell-diffuse below.
     loaded.scene.pixel_sampler = foton::sampler::PixelSampler::LowDiscrepancy;
-    let f1 = render(&loaded, spp, 1);
-    let f2 = render(&loaded, spp, 2);
-    let judge = Judge::new(&f1, &f2, reference(dir), ref_rmse_between_halves(dir), 16, allowance);
-    judge.assert_passes_and_rejects(&format!("{} at {spp} spp", dir.display()), &f1, faults);
+    judge_loaded(dir, &loaded, spp, 16, allowance, faults)
+}
+
+/// [`judge`] of a loaded scene, with blocks of `block` × `block` pixels.
+fn judge_loaded(
+    dir: &Path,
+    loaded: &foton::mitsuba::Loaded,
+    spp: u32,
+    block: u32,
+    allowance: Allowance,
+    faults: &[Fault],
+) -> Judge {
+    let f1 = render(loaded, spp, 1);
+    let f2 = render(loaded, spp, 2);
+    let judge = Judge::new(&f1, &f2, reference(dir), ref_rmse_between_halves(dir), block, allowance);
+    let name = format!("{} with {} at {spp} spp", dir.display(), loaded.integrator.plugin);
+    judge.assert_passes_and_rejects(&name, &f1, faults);
     judge
+}
+
+/// `loaded` with the integrator `name` in place of its own, taking over the integer
+/// parameters `keep` from it.
+fn with_integrator(mut loaded: foton::mitsuba::Loaded, name: &str, keep: &[&str]) -> foton::mitsuba::Loaded {
+    let mut props = loaded.integrator.empty_like(name);
+    for &k in keep {
+        let v = loaded.integrator.get_int(k, 0).unwrap();
+        props.set(k, foton::props::Value::Integer(v), loaded.integrator.loc.clone());
+    }
+    loaded.integrator = props;
+    loaded
 }
 
 /// Each of `faults` (a name, and the text of `dir`'s scene.xml, `xml`, with the fault) loaded
@@ -119,6 +143,66 @@ fn the_caustic_of_cornell_spheres_matches_mitsuba() {
     }
     assert!(checks.iter().all(|c| c.passed()), "the caustic differs: {checks:?}");
     assert!(faulty.iter().any(|c| !c.passed()), "a caustic 3 % too bright passes: {faulty:?}");
+}
+
+#[test]
+fn ptracer_matches_light_tracing_on_caustic_point_floor() {
+    // The reference is Mitsuba 3's ptracer (max_depth 16, rr_depth 5, as the scene's
+    // integrator): the camera sees only the floor, so light tracing is exact here, caustic
+    // included. Most of what the camera sees lies in the sphere's shadow, lit only through the
+    // glass: the pixels' noise is heavy-tailed, and κ measured on 16 × 16 blocks comes out
+    // 0.79 (below 1, which independent paths splatted by a box filter cannot give: an
+    // estimate thrown by a few bright pixels); on 32 × 32 blocks 1.12. The scene is symmetric
+    // about the image's vertical axis: upside down is the fault, not mirrored. Besides, the
+    // caustic (pixels over 3× the reference's median) must match by its mean per channel, and
+    // fail 3 % too bright.
+    let dir = test_scene("caustic-point-floor");
+    let loaded = with_integrator(load(&dir.join("scene.xml"), &[]), "ptracer", &["max_depth", "rr_depth"]);
+    let mut faults = STANDARD_FAULTS;
+    faults[0] = Fault::Flipped;
+    let spp = 256;
+    let judge = judge_loaded(&dir, &loaded, spp, 32, Allowance::default(), &faults);
+    let f1 = render(&loaded, spp, 1);
+    let r = judge.reference();
+    let mut values: Vec<f32> = r.data.iter().map(|p| p.mean()).collect();
+    values.sort_by(f32::total_cmp);
+    let threshold = 3.0 * values[values.len() / 2];
+    let mask: Vec<bool> = r.data.iter().map(|p| p.mean() > threshold).collect();
+    let checks = judge.region(&f1, &mask, "caustic");
+    let brighter = f1.data.iter().zip(&mask).map(|(p, &m)| if m { *p * 1.03 } else { *p }).collect();
+    let faulty = judge.region(&foton::image::Image { data: brighter, ..f1.clone() }, &mask, "caustic");
+    for (c, f) in checks.iter().zip(&faulty) {
+        eprintln!("{}: {:.3} (bound {}); with the caustic ×1.03: {:.3}", c.what, c.value, c.bound, f.value);
+    }
+    assert!(checks.iter().all(|c| c.passed()), "the caustic differs: {checks:?}");
+    assert!(faulty.iter().any(|c| !c.passed()), "a caustic 3 % too bright passes: {faulty:?}");
+}
+
+#[test]
+fn ptracer_matches_mitsuba_on_cornell_diffuse() {
+    // Light tracing where a path tracer is at home: every surface diffuse, the light seen
+    // directly. The light's pixels are judged apart: every light path adds one splat to them
+    // (the emitter seen from the camera), so their sum hardly varies while each pixel's value
+    // does, and with them in, κ comes out 0.66–0.81 where the paths make the other pixels
+    // independent (κ = 1 with a box filter), which would make the block χ² fail without a
+    // fault. Their mean must match and fail 3 % too bright.
+    let dir = test_scene("cornell-diffuse");
+    let loaded = with_integrator(load(&dir.join("scene.xml"), &[]), "ptracer", &["max_depth"]);
+    let spp = 64;
+    let light = emitters_seen(&loaded.scene);
+    let (f1, f2) = (render(&loaded, spp, 1), render(&loaded, spp, 2));
+    let h = ref_rmse_between_halves(&dir);
+    let judge = Judge::leaving_out(&f1, &f2, reference(&dir), h, 16, Allowance::default(), &light);
+    judge.assert_passes_and_rejects("cornell-diffuse with ptracer, without the light", &f1, &STANDARD_FAULTS);
+    let all = Judge::new(&f1, &f2, reference(&dir), h, 16, Allowance::default());
+    let checks = all.region(&f1, &light, "light");
+    let brighter = f1.data.iter().zip(&light).map(|(p, &m)| if m { *p * 1.03 } else { *p }).collect();
+    let faulty = all.region(&foton::image::Image { data: brighter, ..f1.clone() }, &light, "light");
+    for (c, f) in checks.iter().zip(&faulty) {
+        eprintln!("{}: {:.3} (bound {}); with the light ×1.03: {:.3}", c.what, c.value, c.bound, f.value);
+    }
+    assert!(checks.iter().all(|c| c.passed()), "the light differs: {checks:?}");
+    assert!(faulty.iter().any(|c| !c.passed()), "a light 3 % too bright passes: {faulty:?}");
 }
 
 #[test]

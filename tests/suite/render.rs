@@ -1,7 +1,6 @@
 //! The render loop: determinism across thread counts, interruption, and the command line.
 
-mod common;
-use common::*;
+use crate::common::*;
 use foton::geometry::Ray;
 use foton::integrator::{self, RenderOptions, SampleIntegrator, render_samples};
 use foton::math::Rgb;
@@ -29,6 +28,43 @@ fn image_is_bitwise_identical_for_any_thread_count() {
         one.data.iter().zip(&five.data).all(|(a, b)| a.to_array().map(f32::to_bits) == b.to_array().map(f32::to_bits))
     );
     assert!(one.mean().mean() > 0.1);
+}
+
+/// cornell-spheres (a glass and a mirror sphere, an area light seen directly) rendered by
+/// `ptracer` with `params` on `threads` threads.
+fn light_traced(threads: usize, spp: u32, params: &str) -> foton::integrator::RenderResult {
+    let xml = std::fs::read_to_string(test_scene("cornell-spheres").join("scene.xml")).unwrap();
+    let start = xml.find("<integrator").unwrap();
+    let end = xml.find("</integrator>").unwrap() + "</integrator>".len();
+    let xml = format!(r#"{}<integrator type="ptracer">{params}</integrator>{}"#, &xml[..start], &xml[end..]);
+    let loaded = foton::mitsuba::load_str(&xml, "scene.xml", &std::collections::HashMap::new()).unwrap();
+    let integrator = integrator::create(&loaded.integrator).unwrap();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    pool.install(|| integrator.render(&loaded.scene, &RenderOptions::new(spp, 5)))
+}
+
+#[test]
+fn light_tracing_is_bitwise_identical_for_any_thread_count_and_pass_size() {
+    let bits = |r: &foton::integrator::RenderResult| -> Vec<[u32; 3]> {
+        r.image.data.iter().map(|p| p.to_array().map(f32::to_bits)).collect()
+    };
+    let one = light_traced(1, 3, "");
+    assert_eq!(one.spp_done, 3);
+    assert!(one.image.mean().mean() > 0.1);
+    assert_eq!(bits(&one), bits(&light_traced(2, 3, "")));
+    assert_eq!(bits(&one), bits(&light_traced(5, 3, "")));
+    // Passes of 2 and 1 samples per pixel trace the same light paths: the image differs from
+    // one pass per sample by the order of the film's sums only.
+    let two = light_traced(2, 3, r#"<integer name="samples_per_pass" value="2"/>"#);
+    assert_eq!(two.spp_done, 3);
+    let worst = one
+        .image
+        .data
+        .iter()
+        .zip(&two.image.data)
+        .map(|(a, b)| (*a - *b).map(f32::abs).max_component() / (1e-3 + a.max_component()))
+        .fold(0.0, f32::max);
+    assert!(worst < 1e-5, "{worst}");
 }
 
 /// Wraps an integrator and raises the cancel flag after `after` camera samples, as Ctrl-C would.

@@ -2,8 +2,7 @@
 //! duplicated lines, truncation) either load or are refused with an error, and the ones that
 //! load render without panicking.
 
-mod common;
-use common::test_scene;
+use crate::common::test_scene;
 use foton::integrator::{self, RenderOptions};
 use foton::mitsuba::load_str;
 use foton::sampler::Sampler;

@@ -1,7 +1,6 @@
 //! Malformed scenes: each is refused with a message naming file, line and column. The messages
 //! are pinned here so that changing one is a decision, not an accident.
 
-mod common;
 use foton::integrator;
 use foton::mitsuba;
 use std::collections::HashMap;
@@ -162,7 +161,7 @@ fn unknown_integrator() {
     let e = error_in("  <integrator type=\"bdpt\"/>");
     assert_eq!(
         e,
-        "scene.xml:2:3: unknown integrator 'bdpt' (foton has: path, photonmapper; `--integrator NAME` renders the scene \
+        "scene.xml:2:3: unknown integrator 'bdpt' (foton has: path, photonmapper, ptracer; `--integrator NAME` renders the scene \
          with one of them)"
     );
 }
@@ -261,10 +260,10 @@ fn defines_and_includes_work() {
 /// The public scenes that need features foton does not have yet are refused by name and place.
 #[test]
 fn public_scenes_with_unsupported_features_are_refused_clearly() {
-    let Some(root) = common::shared_root() else { return };
+    let Some(root) = crate::common::shared_root() else { return };
     let cases = [(
         "bitterli-veach-mis/scene.xml",
-        "unknown integrator 'path_guiding_integrator' (foton has: path, photonmapper; `--integrator NAME` \
+        "unknown integrator 'path_guiding_integrator' (foton has: path, photonmapper, ptracer; `--integrator NAME` \
              renders the scene with one of them)",
     )];
     for (file, expect) in cases {

@@ -1,8 +1,7 @@
 //! Mesh files: a PLY file renders as the built-in shape it describes, and a broken one is
 //! refused with the place of the `filename` that names it.
 
-mod common;
-use common::render;
+use crate::common::render;
 use foton::mitsuba;
 use std::collections::HashMap;
 
@@ -105,7 +104,7 @@ fn a_broken_ply_file_is_refused_where_it_is_named() {
 fn the_meshes_of_a_serialized_file_load_by_index() {
     // Mitsuba's material-preview object (three meshes in version 3 of the format): the counts
     // are those its file declares, and a fourth index is refused.
-    let Some(dir) = common::shared_scene("mitsuba-matpreview") else { return };
+    let Some(dir) = crate::common::shared_scene("mitsuba-matpreview") else { return };
     let file = dir.join("matpreview.serialized");
     let shape = |index: i64| {
         format!(

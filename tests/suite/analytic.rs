@@ -10,8 +10,7 @@
 //! 0.06 % of 5 — so a 1 % bound is loose and a 0.24 % bias (Mitsuba's on spheres)
 //! is still resolved by the tighter 5σ check below.
 
-mod common;
-use common::*;
+use crate::common::*;
 use foton::mitsuba::load_str;
 use std::collections::HashMap;
 

@@ -94,3 +94,36 @@ pub fn mean_and_se(v: &[f64]) -> (f64, f64) {
     let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
     (mean, (var / n).sqrt())
 }
+
+/// The pixels in which the camera sees an emitter: one of 4 × 4 rays through the pixel meets an
+/// emitting shape.
+pub fn emitters_seen(scene: &foton::scene::Scene) -> Vec<bool> {
+    let (w, h) = (scene.film.width, scene.film.height);
+    (0..w * h)
+        .map(|i| {
+            let (x, y) = ((i % w) as f32, (i / w) as f32);
+            (0..16).any(|k| {
+                let pos = foton::math::Vec2::new(x + (k % 4) as f32 / 4.0 + 0.125, y + (k / 4) as f32 / 4.0 + 0.125);
+                scene
+                    .intersect(&scene.camera.ray(pos))
+                    .is_some_and(|si| scene.shapes[si.shape as usize].light.is_some())
+            })
+        })
+        .collect()
+}
+
+/// `mask` (an image `width` wide, row-major) grown by `margin` pixels on each side.
+pub fn grown(mask: &[bool], width: u32, margin: i64) -> Vec<bool> {
+    let (w, h) = (i64::from(width), (mask.len() as i64) / i64::from(width.max(1)));
+    (0..w * h)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            (-margin..=margin).any(|dy| {
+                (-margin..=margin).any(|dx| {
+                    let (u, v) = (x + dx, y + dy);
+                    (0..w).contains(&u) && (0..h).contains(&v) && mask[(v * w + u) as usize]
+                })
+            })
+        })
+        .collect()
+}

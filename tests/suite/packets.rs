@@ -1,8 +1,7 @@
 //! Ray packets: every lane gives the answer of its ray traced alone, and the path tracer that
 //! traces its paths in packets gives the estimates of the one that traces them one by one.
 
-mod common;
-use common::*;
+use crate::common::*;
 use foton::geometry::{
     Accel, Hit, LANES, Ray, Shape, ShapeKind, TriangleMesh, WatertightRay, intersect_triangle, simd_packets,
 };
@@ -228,12 +227,7 @@ fn the_path_tracer_in_packets_gives_the_estimates_of_one_path_at_a_time() {
         let path = if loaded.integrator.plugin == "path" {
             PathIntegrator::from_props(&loaded.integrator).unwrap()
         } else {
-            PathIntegrator {
-                max_depth: u32::MAX,
-                rr_depth: 5,
-                hide_emitters: foton::integrator::HideEmitters::No,
-                strict_normals: false,
-            }
+            PathIntegrator { mc: foton::integrator::MonteCarlo::default(), strict_normals: false }
         };
         let (differ, untied, n, sa, sb) = batch_against_alone(&loaded.scene, &path);
         eprintln!(

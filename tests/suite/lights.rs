@@ -1,8 +1,7 @@
 //! Lights against answers by hand: a diffuse plane under a point and a spot light, and a
 //! diffuse sphere under a uniform environment (`constant`, and an `envmap` of one value).
 
-mod common;
-use common::render;
+use crate::common::render;
 use foton::image::{ComponentFormat, Image};
 use foton::math::Rgb;
 use foton::mitsuba::load_str;

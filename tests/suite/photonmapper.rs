@@ -9,9 +9,8 @@
 //! stated bias allowance ([`PM_BIAS`]), and check that the bias shrinks when the photon count
 //! grows (consistency).
 
-mod common;
-use common::judge::{Allowance, Fault, Judge};
-use common::*;
+use crate::common::judge::{Allowance, Fault, Judge};
+use crate::common::*;
 use foton::image::Image;
 use foton::integrator::{self, RenderOptions};
 use foton::math::{Rgb, Vec2, Vec3};
@@ -534,31 +533,6 @@ fn mitsuba_matpreview_matches_its_reference_at_the_default_settings() {
     render_against_reference(&dir, "matpreview.xml", &[("width", "342"), ("height", "256")], 2, allowance);
 }
 
-/// The pixels in which the camera sees an emitter (one of 4 × 4 rays through the pixel meets
-/// an emitting shape) or the reference exceeds `brighter` (in the channels' mean), grown by
-/// `margin` pixels on each side: the reconstruction filter's reach.
-fn bright_pixels(scene: &foton::scene::Scene, r: &Image, brighter: f32, margin: i64) -> Vec<bool> {
-    let (w, h) = (i64::from(scene.film.width), i64::from(scene.film.height));
-    let seen = |x: i64, y: i64| {
-        (0..16).any(|k| {
-            let pos = Vec2::new(x as f32 + (k % 4) as f32 / 4.0 + 0.125, y as f32 + (k / 4) as f32 / 4.0 + 0.125);
-            scene.intersect(&scene.camera.ray(pos)).is_some_and(|si| scene.shapes[si.shape as usize].light.is_some())
-        })
-    };
-    let hit: Vec<bool> = (0..w * h).map(|i| r.data[i as usize].mean() > brighter || seen(i % w, i / w)).collect();
-    (0..w * h)
-        .map(|i| {
-            let (x, y) = (i % w, i / w);
-            (-margin..=margin).any(|dy| {
-                (-margin..=margin).any(|dx| {
-                    let (u, v) = (x + dx, y + dy);
-                    (0..w).contains(&u) && (0..h).contains(&v) && hit[(v * w + u) as usize]
-                })
-            })
-        })
-        .collect()
-}
-
 #[test]
 fn bitterli_veach_mis_matches_its_reference_at_the_default_settings() {
     let Some(dir) = shared_scene("bitterli-veach-mis") else { return };
@@ -577,7 +551,9 @@ fn bitterli_veach_mis_matches_its_reference_at_the_default_settings() {
     let max_depth = loaded.integrator.get_int("max_depth", -1).unwrap();
     assert_eq!(max_depth, 3);
     let r = reference(&dir);
-    let out = bright_pixels(&loaded.scene, &r, 10.0, 2);
+    let bright: Vec<bool> =
+        emitters_seen(&loaded.scene).iter().zip(&r.data).map(|(&e, p)| e || p.mean() > 10.0).collect();
+    let out = grown(&bright, r.width, 2);
     let spp = 4;
     let params = [("max_depth", Value::Integer(max_depth))];
     let f1 = render_pm(&loaded, &params, spp, 1);

@@ -234,7 +234,13 @@ fn every_textured_bsdf_parameter_is_the_constant_it_holds_at_each_point() {
         );
         for (uv, v) in [(Vec2::new(0.25, 0.25), v0), (Vec2::new(0.75, 0.25), v1)] {
             let constant = bsdf_of(&d, plugin, &format!("{}{rest}", value(v)));
-            assert!(constant.at(uv).is_none(), "{plugin}: a constant BSDF has nothing to look up");
+            // A constant BSDF has nothing to look up, unless its roughness is anisotropic: that
+            // is turned to each point's ∂p/∂u.
+            let constant = match constant.at(uv) {
+                None => constant,
+                Some(c) if param == "alpha_u" => c,
+                Some(_) => panic!("{plugin}: a constant BSDF has nothing to look up"),
+            };
             let here = textured.at(uv).unwrap_or_else(|| panic!("{plugin} {param}: the texture is not looked up"));
             let close = |x: Rgb, y: Rgb, what: &str| {
                 let err = (x - y).map(f32::abs).max_component();

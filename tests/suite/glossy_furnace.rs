@@ -9,9 +9,8 @@
 //! the transport of glossy light (sampling, MIS, photons stored on glossy walls and their
 //! estimate with the full f); the BSDFs' own tests check `eval` against their sampling.
 
-mod common;
-use common::judge::{Allowance, Fault, Judge};
-use common::*;
+use crate::common::judge::{Allowance, Fault, Judge};
+use crate::common::*;
 use foton::bsdf::{Bsdf, TransportMode};
 use foton::image::Image;
 use foton::integrator::{self, RenderOptions};
