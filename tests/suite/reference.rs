@@ -24,10 +24,11 @@ fn judge(dir: &Path, file: &str, defines: &[(&str, &str)], spp: u32, allowance: 
     // estimate too noisy where a light's edge half covers pixels (bitterli-cornell-box at
     // 32 spp: 2.2 against a bound of 1.26). Every sampler is judged on cornell-diffuse below.
     loaded.scene.pixel_sampler = foton::sampler::PixelSampler::LowDiscrepancy;
-    judge_loaded(dir, &loaded, spp, 16, allowance, faults)
+    judge_loaded(dir, &loaded, spp, 16, allowance, faults).0
 }
 
-/// [`judge`] of a loaded scene, with blocks of `block` × `block` pixels.
+/// [`judge`] of a loaded scene, with blocks of `block` × `block` pixels; returns the judge and
+/// the first render.
 fn judge_loaded(
     dir: &Path,
     loaded: &foton::mitsuba::Loaded,
@@ -35,13 +36,13 @@ fn judge_loaded(
     block: u32,
     allowance: Allowance,
     faults: &[Fault],
-) -> Judge {
+) -> (Judge, foton::image::Image) {
     let f1 = render(loaded, spp, 1);
     let f2 = render(loaded, spp, 2);
     let judge = Judge::new(&f1, &f2, reference(dir), ref_rmse_between_halves(dir), block, allowance);
     let name = format!("{} with {} at {spp} spp", dir.display(), loaded.integrator.plugin);
     judge.assert_passes_and_rejects(&name, &f1, faults);
-    judge
+    (judge, f1)
 }
 
 /// `loaded` with the integrator `name` in place of its own, taking over the integer
@@ -54,6 +55,19 @@ fn with_integrator(mut loaded: foton::mitsuba::Loaded, name: &str, keep: &[&str]
     }
     loaded.integrator = props;
     loaded
+}
+
+/// Asserts that the mean of `f` over the pixels of `mask` matches the reference
+/// ([`Judge::region`]) and that the same pixels 3 % brighter do not.
+fn assert_region_matches(judge: &Judge, f: &foton::image::Image, mask: &[bool], name: &str) {
+    let checks = judge.region(f, mask, name);
+    let brighter = f.data.iter().zip(mask).map(|(p, &m)| if m { *p * 1.03 } else { *p }).collect();
+    let faulty = judge.region(&foton::image::Image { data: brighter, ..f.clone() }, mask, name);
+    for (c, x) in checks.iter().zip(&faulty) {
+        eprintln!("{}: {:.3} (bound {}); with the {name} ×1.03: {:.3}", c.what, c.value, c.bound, x.value);
+    }
+    assert!(checks.iter().all(|c| c.passed()), "the {name} differs: {checks:?}");
+    assert!(faulty.iter().any(|c| !c.passed()), "the {name} 3 % too bright passes: {faulty:?}");
 }
 
 /// Each of `faults` (a name, and the text of `dir`'s scene.xml, `xml`, with the fault) loaded
@@ -135,14 +149,7 @@ fn the_caustic_of_cornell_spheres_matches_mitsuba() {
     let loaded = load(&dir.join("scene.xml"), &[]);
     let (f1, f2) = (render(&loaded, 1024, 1), render(&loaded, 1024, 2));
     let judge = Judge::new(&f1, &f2, reference(&dir), ref_rmse_between_halves(&dir), 16, Allowance::default());
-    let mask = CORNELL_SPHERES_CAUSTIC.mask(judge.reference());
-    let checks = judge.region(&f1, &mask, "caustic");
-    let faulty = judge.region(&CORNELL_SPHERES_CAUSTIC.inject(&f1, judge.reference()), &mask, "caustic");
-    for (c, f) in checks.iter().zip(&faulty) {
-        eprintln!("{}: {:.3} (bound {}); with the caustic ×1.03: {:.3}", c.what, c.value, c.bound, f.value);
-    }
-    assert!(checks.iter().all(|c| c.passed()), "the caustic differs: {checks:?}");
-    assert!(faulty.iter().any(|c| !c.passed()), "a caustic 3 % too bright passes: {faulty:?}");
+    assert_region_matches(&judge, &f1, &CORNELL_SPHERES_CAUSTIC.mask(judge.reference()), "caustic");
 }
 
 #[test]
@@ -161,21 +168,13 @@ fn ptracer_matches_light_tracing_on_caustic_point_floor() {
     let mut faults = STANDARD_FAULTS;
     faults[0] = Fault::Flipped;
     let spp = 256;
-    let judge = judge_loaded(&dir, &loaded, spp, 32, Allowance::default(), &faults);
-    let f1 = render(&loaded, spp, 1);
+    let (judge, f1) = judge_loaded(&dir, &loaded, spp, 32, Allowance::default(), &faults);
     let r = judge.reference();
     let mut values: Vec<f32> = r.data.iter().map(|p| p.mean()).collect();
     values.sort_by(f32::total_cmp);
     let threshold = 3.0 * values[values.len() / 2];
     let mask: Vec<bool> = r.data.iter().map(|p| p.mean() > threshold).collect();
-    let checks = judge.region(&f1, &mask, "caustic");
-    let brighter = f1.data.iter().zip(&mask).map(|(p, &m)| if m { *p * 1.03 } else { *p }).collect();
-    let faulty = judge.region(&foton::image::Image { data: brighter, ..f1.clone() }, &mask, "caustic");
-    for (c, f) in checks.iter().zip(&faulty) {
-        eprintln!("{}: {:.3} (bound {}); with the caustic ×1.03: {:.3}", c.what, c.value, c.bound, f.value);
-    }
-    assert!(checks.iter().all(|c| c.passed()), "the caustic differs: {checks:?}");
-    assert!(faulty.iter().any(|c| !c.passed()), "a caustic 3 % too bright passes: {faulty:?}");
+    assert_region_matches(&judge, &f1, &mask, "caustic");
 }
 
 #[test]
@@ -195,14 +194,7 @@ fn ptracer_matches_mitsuba_on_cornell_diffuse() {
     let judge = Judge::leaving_out(&f1, &f2, reference(&dir), h, 16, Allowance::default(), &light);
     judge.assert_passes_and_rejects("cornell-diffuse with ptracer, without the light", &f1, &STANDARD_FAULTS);
     let all = Judge::new(&f1, &f2, reference(&dir), h, 16, Allowance::default());
-    let checks = all.region(&f1, &light, "light");
-    let brighter = f1.data.iter().zip(&light).map(|(p, &m)| if m { *p * 1.03 } else { *p }).collect();
-    let faulty = all.region(&foton::image::Image { data: brighter, ..f1.clone() }, &light, "light");
-    for (c, f) in checks.iter().zip(&faulty) {
-        eprintln!("{}: {:.3} (bound {}); with the light ×1.03: {:.3}", c.what, c.value, c.bound, f.value);
-    }
-    assert!(checks.iter().all(|c| c.passed()), "the light differs: {checks:?}");
-    assert!(faulty.iter().any(|c| !c.passed()), "a light 3 % too bright passes: {faulty:?}");
+    assert_region_matches(&all, &f1, &light, "light");
 }
 
 #[test]
