@@ -6,8 +6,8 @@
 //! - **Mitsuba 0.x** (`hideEmitters`): the emitting surface stays where it is and reflects
 //!   light by its BSDF; only its own emission is left out.
 //!
-//! Either way an environment the camera sees directly is black, and emitters seen through a
-//! specular bounce or lit by one stay as they are.
+//! Either way an environment the camera sees directly is black, and an emitter seen after a
+//! bounce (in a mirror, through glass) is shown.
 
 use crate::geometry::{Hit, Ray};
 use crate::props::{Props, SceneResult};
