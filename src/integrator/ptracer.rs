@@ -101,8 +101,9 @@ impl ParticleTracer {
         if ls.is_delta || ls.pdf.is_nan() || ls.pdf <= 0.0 || ls.li.is_black() {
             return None;
         }
-        // A point on the light, or one along the direction to an environment.
-        let d = if ls.distance.is_finite() { ls.distance } else { 1.0 };
+        // A point on the light, or one along the direction to an environment, between the
+        // clip planes (their geometric mean: within them for any direction in the view).
+        let d = if ls.distance.is_finite() { ls.distance } else { (camera.near * camera.far).sqrt() };
         let (pos, g) = camera.importance(camera.origin + ls.wi * d)?;
         let ray = Ray {
             o: camera.origin,
