@@ -67,6 +67,31 @@ fn light_tracing_is_bitwise_identical_for_any_thread_count_and_pass_size() {
     assert!(worst < 1e-5, "{worst}");
 }
 
+#[test]
+fn light_tracing_sees_an_environment_beyond_a_far_near_plane() {
+    // A constant environment of radiance 0.5 around a diffuse sphere, the near clip plane 5
+    // away: where the camera sees the environment, light tracing's pixels average 0.5 within
+    // 5 standard errors (pixels are independent with a box filter: se = σ/√n over them).
+    let xml = r#"<scene version="3.0.0"> <integrator type="ptracer"/>
+        <sensor type="perspective"> <float name="fov" value="40"/> <float name="near_clip" value="5"/>
+            <transform name="to_world"> <lookat origin="0, 0, 8" target="0, 0, 0" up="0, 1, 0"/> </transform>
+            <film type="hdrfilm"> <integer name="width" value="16"/> <integer name="height" value="16"/>
+                <rfilter type="box"/> </film> </sensor>
+        <shape type="sphere"> <bsdf type="diffuse"/> </shape>
+        <emitter type="constant"> <rgb name="radiance" value="0.5"/> </emitter> </scene>"#;
+    let loaded = foton::mitsuba::load_str(xml, "scene.xml", &std::collections::HashMap::new()).unwrap();
+    let img = render(&loaded, 8192, 1);
+    // The corners' 3 × 3 pixels see only the environment.
+    let v: Vec<f64> = [(0, 0), (13, 0), (0, 13), (13, 13)]
+        .iter()
+        .flat_map(|&(x0, y0)| (0..9).map(move |k| (x0 + k % 3, y0 + k / 3)))
+        .map(|(x, y)| f64::from(img.get(x, y).g))
+        .collect();
+    let (m, se) = mean_and_se(&v);
+    eprintln!("environment seen by light tracing: {m:.4} ± {se:.4}");
+    assert!((m - 0.5).abs() < 5.0 * se && se < 0.01, "{m} ± {se}");
+}
+
 /// Wraps an integrator and raises the cancel flag after `after` camera samples, as Ctrl-C would.
 struct Interrupting<'a, I> {
     inner: &'a I,
