@@ -30,7 +30,7 @@ use crate::bsdf::TransportMode;
 use crate::film::SplatFilm;
 use crate::geometry::{Ray, SurfaceInteraction};
 use crate::math::{Rgb, Vec2};
-use crate::photon::trace::{CHUNK, Stop, TraceSettings, light_distribution, walk};
+use crate::photon::trace::{CHUNK, Stop, TraceSettings, light_distribution, shading_correction, walk};
 use crate::props::{Props, SceneResult};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
@@ -71,20 +71,12 @@ impl ParticleTracer {
         let wc = (camera.origin - si.p).normalize();
         let bsdf = scene.bsdf(si);
         let (wo, wi) = (si.frame.to_local(si.wo), si.frame.to_local(wc));
-        // f(ω_o, ω_c) |cos θ_c| of the adjoint BSDF.
-        let mut f = bsdf.eval(wo, wi, TransportMode::Importance);
+        // f(ω_o, ω_c) |cos θ_c| of the adjoint BSDF, with the walker's shading-normal factor.
+        let f = bsdf.eval(wo, wi, TransportMode::Importance);
         if f.is_black() {
             return None;
         }
-        if si.frame.n != si.ng {
-            // Shading normals, as the walker's bounces: Veach's correction |wo·ns wi·ng| /
-            // |wo·ng wi·ns| (1997, eq. 5.19), and no path through the surface.
-            let (wo_ng, wi_ng) = (si.wo.dot(si.ng), wc.dot(si.ng));
-            if wo_ng * wo.z <= 0.0 || wi_ng * wi.z <= 0.0 {
-                return None;
-            }
-            f *= ((wo.z * wi_ng) / (wo_ng * wi.z)).abs();
-        }
+        let f = f * shading_correction(si, wo, wc, wi)?;
         if scene.occluded(&si.spawn_ray_to(camera.origin, None)) {
             return None;
         }

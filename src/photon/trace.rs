@@ -383,6 +383,23 @@ fn emit(scene: &Scene, dist: &Distribution1D, sphere: (Vec3, f32), sampler: &mut
     Some(PhotonPath { ray: Ray::new(o, e.d), flux: e.weight * (1.0 / dist.pmf(li)), specular_only: true, segments: 0 })
 }
 
+/// The factor of the adjoint BSDF at `si` for light arriving from `wo` and leaving along `wi`
+/// (world; `wo_local`, `wi_local` in the shading frame): 1 where the shading normal is the
+/// geometric one, else |wo·ns| |wi·ng| / (|wo·ng| |wi·ns|) (Veach 1997, eq. 5.19). `None`
+/// where a direction lies on different sides of the two normals: that would leak light
+/// through the surface, so the path ends (Mitsuba 0.6 does both).
+#[must_use]
+pub fn shading_correction(si: &SurfaceInteraction, wo_local: Vec3, wi: Vec3, wi_local: Vec3) -> Option<f32> {
+    if si.frame.n == si.ng {
+        return Some(1.0);
+    }
+    let (wo_ng, wi_ng) = (si.wo.dot(si.ng), wi.dot(si.ng));
+    if wo_ng * wo_local.z <= 0.0 || wi_ng * wi_local.z <= 0.0 {
+        return None;
+    }
+    Some(((wo_local.z * wi_ng) / (wo_ng * wi_local.z)).abs())
+}
+
 /// The photon's segment ended at `si`: hands the stop to `store` if the BSDF is smooth, then
 /// samples the next segment. Returns whether the photon goes on. With
 /// `global` false the photon ends where it can no longer be a caustic photon (L S+ D): at its
@@ -423,17 +440,8 @@ fn bounce(
         return false;
     }
     let wi = si.frame.to_world(bs.wi);
-    let mut f_new = p.flux * bs.weight;
-    if si.frame.n != si.ng {
-        // Shading normals: the adjoint BSDF is f · |wo·ns| |wi·ng| / (|wo·ng| |wi·ns|)
-        // (Veach 1997, eq. 5.19); directions on opposite sides of the two normals would
-        // leak light through the surface, so they end the photon (Mitsuba 0.6 does both).
-        let (wo_ng, wi_ng) = (si.wo.dot(si.ng), wi.dot(si.ng));
-        if wo_ng * wo.z <= 0.0 || wi_ng * bs.wi.z <= 0.0 {
-            return false;
-        }
-        f_new *= ((wo.z * wi_ng) / (wo_ng * bs.wi.z)).abs();
-    }
+    let Some(correction) = shading_correction(si, wo, wi, bs.wi) else { return false };
+    let f_new = p.flux * bs.weight * correction;
     p.specular_only &= specular;
     // Russian roulette: q = min(1, max F′ / max F), F ← F′/q keeps the flux.
     let (m_old, m_new) = (p.flux.max_component(), f_new.max_component());
