@@ -10,7 +10,7 @@
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group};
 use foton::math::{Rgb, Vec3, warp};
-use foton::photon::{KdTree, Photon};
+use foton::photon::{HashGrid, KdTree, Photon};
 use foton::sampler::Sampler;
 use std::hint::black_box;
 use std::num::NonZero;
@@ -101,6 +101,34 @@ fn bench_size(c: &mut Criterion, n: usize, label: &str) {
         });
     }
     q.finish();
+    // Every point within a fixed radius, as progressive photon mapping asks: the kd-tree's
+    // descent against a hashed grid of cells two radii wide, at radii that find about 50 and
+    // 100 points (the points cover an area of about 6.8).
+    let mut f = c.benchmark_group(format!("fixed radius {label}"));
+    f.throughput(Throughput::Elements(QUERIES as u64));
+    for found in [50.0f32, 100.0] {
+        let r = (found / (n as f32 / 6.8) / std::f32::consts::PI).sqrt();
+        let grid = HashGrid::build(ph.clone(), 2.0 * r);
+        f.bench_function(format!("foton kd-tree ~{found}"), |b| {
+            b.iter(|| {
+                let mut sum = 0.0f32;
+                for x in &queries {
+                    foton.within(Vec3::from_array(*x), r * r, |_, d2| sum += d2);
+                }
+                sum
+            })
+        });
+        f.bench_function(format!("hashed grid ~{found}"), |b| {
+            b.iter(|| {
+                let mut sum = 0.0f32;
+                for x in &queries {
+                    grid.within(Vec3::from_array(*x), r * r, |_, d2| sum += d2);
+                }
+                sum
+            })
+        });
+    }
+    f.finish();
     drop((foton, kiddo, kdt));
 
     let pool = one_thread();
@@ -111,6 +139,10 @@ fn bench_size(c: &mut Criterion, n: usize, label: &str) {
         bch.iter_batched(|| ph.clone(), |v| pool.install(|| KdTree::build(v)), BatchSize::LargeInput)
     });
     b.bench_function("foton rayon", |bch| bch.iter_batched(|| ph.clone(), KdTree::build, BatchSize::LargeInput));
+    let cell = 2.0 * (50.0 / (n as f32 / 6.8) / std::f32::consts::PI).sqrt();
+    b.bench_function("hashed grid 1 thread", |bch| {
+        bch.iter_batched(|| ph.clone(), |v| HashGrid::build(v, cell), BatchSize::LargeInput)
+    });
     b.bench_function("kiddo 1 thread", |bch| {
         bch.iter(|| kiddo::ImmutableKdTree::<f32, 3>::new_from_slice(black_box(&pts)).expect("kiddo builds"))
     });

@@ -194,6 +194,49 @@ impl Filter {
         }
     }
 
+    /// An offset from the pixel's centre (pixels, 1D: the filter is separable) distributed
+    /// in proportion to the filter, for `u` ∈ [0, 1): the inverse of the filter's CDF. A
+    /// camera sample at this offset stands for the filtered pixel with weight 1 (filter
+    /// importance sampling). The Gaussian's CDF, σ √(π/2) erf(x / (σ √2)) − g(r) x on each
+    /// half, is inverted by Newton's method kept inside a shrinking bracket.
+    #[must_use]
+    pub fn sample(&self, u: f32) -> f32 {
+        match *self {
+            Filter::Box => u - 0.5,
+            // F(x) = (x + r)² / (2r²) left of 0, 1 − (r − x)² / (2r²) right of it.
+            Filter::Tent { radius } => {
+                if u < 0.5 {
+                    radius * ((2.0 * u).sqrt() - 1.0)
+                } else {
+                    radius * (1.0 - (2.0 * (1.0 - u)).sqrt())
+                }
+            }
+            Filter::Gaussian { stddev } => {
+                let (r, s2) = (4.0 * stddev, std::f32::consts::SQRT_2 * stddev);
+                let g_r = (-8.0f32).exp();
+                // ∫₀ᵗ (g − g(r)) and the target share of the half, |2u − 1|.
+                let area =
+                    |t: f32| stddev * (std::f32::consts::PI / 2.0).sqrt() * crate::math::special::erf(t / s2) - g_r * t;
+                let target = (2.0 * u - 1.0).abs() * area(r);
+                let (mut lo, mut hi) = (0.0f32, r);
+                let mut t =
+                    s2 * crate::math::special::erfinv((2.0 * u - 1.0).abs() * crate::math::special::erf(r / s2));
+                for _ in 0..12 {
+                    let f = area(t) - target;
+                    if f > 0.0 {
+                        hi = t;
+                    } else {
+                        lo = t;
+                    }
+                    let density = (-(t * t) / (2.0 * stddev * stddev)).exp() - g_r;
+                    let step = t - f / density;
+                    t = if density > 0.0 && step > lo && step < hi { step } else { 0.5 * (lo + hi) };
+                }
+                if u < 0.5 { -t } else { t }
+            }
+        }
+    }
+
     /// The 1D filter at offset `x` (pixels).
     #[must_use]
     pub fn eval(&self, x: f32) -> f32 {

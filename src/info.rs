@@ -227,7 +227,7 @@ mod tests {
         let text = SceneInfo(&loaded).to_string();
         assert!(text.contains("integrator  bdpt — cannot render: "), "{text}");
         assert!(
-            text.contains("scene.xml:1:24: unknown integrator 'bdpt' (foton has: path, photonmapper, ptracer;"),
+            text.contains("scene.xml:1:24: unknown integrator 'bdpt' (foton has: path, photonmapper, ptracer, sppm;"),
             "{text}"
         );
     }

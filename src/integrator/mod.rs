@@ -8,6 +8,8 @@ mod path;
 mod photonmapper;
 mod ptracer;
 mod render;
+mod sppm;
+pub mod transport;
 
 pub use hide::HideEmitters;
 pub use montecarlo::MonteCarlo;
@@ -15,6 +17,7 @@ pub use path::PathIntegrator;
 pub use photonmapper::{COMPONENTS, Maps, PhotonMapper, Renderer};
 pub use ptracer::ParticleTracer;
 pub use render::{RenderOptions, RenderResult, SampleIntegrator, render_samples};
+pub use sppm::{PhotonLookup, PixelStats, Sppm};
 
 use crate::props::{Props, SceneError, SceneResult};
 use crate::scene::Scene;
@@ -26,7 +29,7 @@ pub trait Integrator: Send + Sync {
 }
 
 /// The names the registry knows.
-pub const NAMES: [&str; 3] = ["path", "photonmapper", "ptracer"];
+pub const NAMES: [&str; 4] = ["path", "photonmapper", "ptracer", "sppm"];
 
 /// Builds the integrator that `props` names (its `plugin`), checking every property.
 pub fn create(props: &Props) -> SceneResult<Box<dyn Integrator>> {
@@ -34,6 +37,7 @@ pub fn create(props: &Props) -> SceneResult<Box<dyn Integrator>> {
         "path" => Box::new(PathIntegrator::from_props(props)?),
         "photonmapper" => Box::new(PhotonMapper::from_props(props)?),
         "ptracer" => Box::new(ParticleTracer::from_props(props)?),
+        "sppm" => Box::new(Sppm::from_props(props)?),
         other => {
             return Err(SceneError::new(
                 &props.loc,

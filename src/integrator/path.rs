@@ -23,13 +23,13 @@
 //! Without it, as in Mitsuba 3, the shading normal alone decides.
 
 use super::lanes::{Arrival, Bounce, Lanes, SmallLight};
+use super::transport::{light_sample, light_sample_on, radiance_roulette};
 use super::{HideEmitters, Integrator, MonteCarlo, RenderOptions, RenderResult, SampleIntegrator, render_samples};
+use crate::bsdf::DiffuseSides;
 use crate::bsdf::TransportMode;
-use crate::bsdf::{Bsdf, DiffuseSides};
 use crate::geometry::SurfaceInteraction;
 use crate::geometry::{Hit, LANES, Ray};
-use crate::light::{Light, LightSample};
-use crate::math::{Rgb, Vec2, Vec3, power_heuristic};
+use crate::math::{Rgb, Vec3, power_heuristic};
 use crate::props::{Props, SceneResult};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
@@ -191,21 +191,15 @@ impl PathIntegrator {
         self.roulette(st, sampler)
     }
 
-    /// Russian roulette after a bounce; returns whether the path goes on.
+    /// Russian roulette after a bounce ([`radiance_roulette`]); returns whether the path goes on.
     fn roulette(&self, st: &mut PathState, sampler: &mut Sampler) -> bool {
-        // Russian roulette: continue with q = min(max β · η², 0.95), as Mitsuba.
-        let beta_max = st.beta.max_component();
-        if beta_max <= 0.0 {
-            return false;
-        }
-        if st.depth >= self.mc.rr_depth {
-            let q = (beta_max * st.eta * st.eta).min(0.95);
-            if sampler.next_1d() >= q {
-                return false;
+        match radiance_roulette(st.beta, st.eta, st.depth, self.mc.rr_depth, sampler) {
+            Some(inv_q) => {
+                st.beta *= inv_q;
+                true
             }
-            st.beta *= 1.0 / q;
+            None => false,
         }
-        true
     }
 }
 
@@ -501,72 +495,4 @@ impl PathIntegrator {
             *o = p.l;
         }
     }
-}
-
-/// Next-event estimation at `si`: one light sample, L_d = f cos L_e / p_light, weighted by the
-/// power heuristic against BSDF sampling (delta lights get weight 1). `(n_l, n_b)` are the
-/// numbers of light and BSDF samples taken at this point (Veach 1997, eq. 9.13 with counts):
-/// (1, 1) for the path tracer.
-pub(super) fn direct_light(
-    scene: &Scene,
-    si: &SurfaceInteraction,
-    bsdf: &Bsdf,
-    wo: Vec3,
-    sampler: &mut Sampler,
-    counts: (f32, f32),
-) -> Rgb {
-    match light_sample(scene, si, bsdf, wo, sampler, counts) {
-        Some((shadow, l)) if !scene.occluded(&shadow) => l,
-        _ => Rgb::ZERO,
-    }
-}
-
-/// The light sample of [`direct_light`]: its shadow ray and what it adds when unblocked.
-fn light_sample(
-    scene: &Scene,
-    si: &SurfaceInteraction,
-    bsdf: &Bsdf,
-    wo: Vec3,
-    sampler: &mut Sampler,
-    counts: (f32, f32),
-) -> Option<(Ray, Rgb)> {
-    let (light, u) = scene.pick_light(sampler.next_1d())?;
-    let u2 = sampler.next_2d();
-    light_sample_on(scene, si, bsdf, wo, light, (u, u2), counts)
-}
-
-/// [`light_sample`] once the light is chosen: `u` picks the point or direction on it.
-fn light_sample_on(
-    scene: &Scene,
-    si: &SurfaceInteraction,
-    bsdf: &Bsdf,
-    wo: Vec3,
-    light: &Light,
-    (u_sel, u): (f32, Vec2),
-    counts: (f32, f32),
-) -> Option<(Ray, Rgb)> {
-    let ls = light.sample_li(&scene.shapes, si.p, u_sel, u)?;
-    let wi = si.frame.to_local(ls.wi);
-    let f = bsdf.eval(wo, wi, TransportMode::Radiance);
-    weigh_light_sample(scene.light_pmf(), si, &ls, f, bsdf.pdf(wo, wi), counts)
-}
-
-/// The shadow ray of the light sample `ls` at `si` and what it adds when unblocked:
-/// f L_e / p_light weighted by the power heuristic (`pmf`: the probability of the light,
-/// `f` and `bsdf_pdf`: the BSDF's value and density in its direction).
-fn weigh_light_sample(
-    pmf: f32,
-    si: &SurfaceInteraction,
-    ls: &LightSample,
-    f: Rgb,
-    bsdf_pdf: f32,
-    (n_l, n_b): (f32, f32),
-) -> Option<(Ray, Rgb)> {
-    if f.is_black() || ls.pdf <= 0.0 || ls.li.is_black() {
-        return None;
-    }
-    let shadow = if ls.distance.is_finite() { si.spawn_ray_to(ls.p, ls.n) } else { si.spawn_ray(ls.wi) };
-    let p_light = pmf * ls.pdf;
-    let w = if ls.is_delta { 1.0 } else { power_heuristic(n_l * p_light, n_b * bsdf_pdf) };
-    Some((shadow, f * ls.li * (w / p_light)))
 }

@@ -40,7 +40,7 @@
 //! length so that each lookup only takes photons whose whole path fits; with a finite
 //! `max_depth` the precomputed irradiance holds one value per path length.
 
-use super::path::direct_light;
+use super::transport::{direct_light, emitted, environment};
 use super::{Integrator, MonteCarlo, RenderOptions, RenderResult, SampleIntegrator, render_samples};
 use crate::bsdf::{Bsdf, BsdfSample, DiffuseSides, TransportMode};
 use crate::geometry::{Ray, SurfaceInteraction};
@@ -350,7 +350,7 @@ impl SampleIntegrator for Renderer<'_> {
 /// delta lobe was sampled instead; `(None, None)` at a purely specular surface (sampled later,
 /// once the specular depth allows it) or when sampling failed. Purely smooth surfaces draw no
 /// random numbers here.
-fn split_lobes(bsdf: &Bsdf, wo: Vec3, sampler: &mut Sampler) -> (Option<f32>, Option<BsdfSample>) {
+pub(super) fn split_lobes(bsdf: &Bsdf, wo: Vec3, sampler: &mut Sampler) -> (Option<f32>, Option<BsdfSample>) {
     if !bsdf.is_smooth_at(wo) {
         return (None, None);
     }
@@ -367,23 +367,13 @@ fn split_lobes(bsdf: &Bsdf, wo: Vec3, sampler: &mut Sampler) -> (Option<f32>, Op
 }
 
 /// A sample of a surface that photon mapping follows rather than estimates (delta lobes, rough glass).
-fn sample_delta(bsdf: &Bsdf, wo: Vec3, sampler: &mut Sampler) -> Option<BsdfSample> {
+pub(super) fn sample_delta(bsdf: &Bsdf, wo: Vec3, sampler: &mut Sampler) -> Option<BsdfSample> {
     let u_lobe = sampler.next_1d();
     bsdf.sample(wo, u_lobe, sampler.next_2d(), TransportMode::Radiance)
 }
 
-/// Radiance of the environment for a ray escaping along `d`.
-fn environment(scene: &Scene, d: Vec3) -> Rgb {
-    scene.environment.map_or(Rgb::ZERO, |e| scene.lights[e as usize].environment(d.normalize()))
-}
-
-/// Radiance emitted by the surface at `si` towards `si.wo` (front side of area lights).
-fn emitted(scene: &Scene, si: &SurfaceInteraction) -> Rgb {
-    scene.shapes[si.shape as usize].light.map_or(Rgb::ZERO, |l| scene.lights[l as usize].emitted(si.frame.n, si.wo))
-}
-
 /// f_r(ω_o, ω_p) without the cosine, for a photon direction `wp` (world).
-fn f_r(bsdf: &Bsdf, si: &SurfaceInteraction, wo: Vec3, wp: Vec3) -> Rgb {
+pub(super) fn f_r(bsdf: &Bsdf, si: &SurfaceInteraction, wo: Vec3, wp: Vec3) -> Rgb {
     let wi = si.frame.to_local(wp);
     if wi.z.abs() < 1e-6 { Rgb::ZERO } else { bsdf.eval(wo, wi, TransportMode::Radiance) * (1.0 / wi.z.abs()) }
 }

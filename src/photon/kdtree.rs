@@ -271,6 +271,64 @@ impl<T: KdPoint> KdTree<T> {
     }
 }
 
+impl<T: KdPoint> KdTree<T> {
+    /// Calls `each(point, d²)` for every point closer to `x` than √`r2`, in an order that
+    /// depends only on the tree and `x` (the descent of [`KdTree::knn`] with a fixed radius).
+    pub fn within(&self, x: Vec3, r2: f32, mut each: impl FnMut(&T, f32)) {
+        let n = self.len();
+        if n == 0 {
+            return;
+        }
+        let (items, order) = (&self.items[..], self.order);
+        let x = x.to_array();
+        let mut offer = |j: usize| {
+            let p = items[j].pos();
+            let d2 = (p[0] - x[0]).powi(2) + (p[1] - x[1]).powi(2) + (p[2] - x[2]).powi(2);
+            if d2 < r2 {
+                each(&items[j], d2);
+            }
+        };
+        let scan_from = scan_from(n);
+        let axes = &self.axes[..=scan_from];
+        let mut stack = [Pending::default(); 32];
+        let mut top = 0usize;
+        let (mut i, mut rd, mut off2) = (1usize, 0.0f32, [0.0f32; 3]);
+        loop {
+            // Down from node i, nearer child first; a farther child whose cell lies within
+            // the radius waits on the stack (rd' = rd − off²[a] + δ², as in `knn`).
+            while i <= scan_from {
+                let j = order.of(i);
+                offer(j);
+                let a = usize::from(axes[i]) % 3;
+                let delta = x[a] - items[j].pos()[a];
+                let (near, far) = if delta < 0.0 { (2 * i, 2 * i + 1) } else { (2 * i + 1, 2 * i) };
+                let rd_far = rd - off2[a] + delta * delta;
+                if rd_far < r2 {
+                    let mut o = off2;
+                    o[a] = delta * delta;
+                    stack[top] = Pending { node: far as u32, rd: rd_far, off2: o };
+                    top += 1;
+                }
+                i = near;
+            }
+            // A bucket: a run of the in-order.
+            let (mut first, mut last) = (i, i);
+            while 2 * first <= n {
+                first *= 2;
+            }
+            while 2 * last < n {
+                last = 2 * last + 1;
+            }
+            for j in order.of(first)..=order.of(last) {
+                offer(j);
+            }
+            let Some(e) = stack[..top].last().copied() else { return };
+            top -= 1;
+            (i, rd, off2) = (e.node as usize, e.rd, e.off2);
+        }
+    }
+}
+
 /// Adds (d2, i) to the max-heap `h` of at most `k` entries; returns the new search radius².
 #[inline]
 fn heap_insert(h: &mut Vec<(f32, u32)>, k: usize, d2: f32, i: u32, r2: f32) -> f32 {

@@ -16,6 +16,7 @@
 //! the k-th included it would be k/(k − 1) too high). When fewer than k are found, r is the
 //! maximum radius and every photon found counts.
 
+pub mod grid;
 pub mod irradiance;
 pub mod kdtree;
 pub mod kernel;
@@ -24,6 +25,7 @@ pub mod record;
 pub mod trace;
 pub mod view;
 
+pub use grid::HashGrid;
 pub use irradiance::IrradianceCache;
 pub use kdtree::{KdPoint, KdTree};
 pub use kernel::Kernel;

@@ -6,7 +6,7 @@
 //! 0.6's particle tracer), so that photons carry what the radiance transport of `path` does.
 //!
 //! Photons are traced in chunks of [`CHUNK`] in parallel; photon i draws its random numbers
-//! from (seed, i) and the chunks are joined in order, so the maps are the same for any number
+//! from (seed, i) (of pass j: [`pass_photons`]) and the chunks are joined in order, so the maps are the same for any number
 //! of threads. A map is full when it *stores* its target count; the number of photons *emitted*
 //! until then is what its estimates divide by. Within a chunk the photons' rays go through the
 //! BVH 16 at a time, and photons on flat Lambertian meshes (and, from a small emitting mesh,
@@ -17,6 +17,7 @@ use super::Photon;
 use super::lanes::{self, Arrival, Emitted, Emitter, PhotonLanes};
 use crate::bsdf::TransportMode;
 use crate::geometry::{LANES, Ray, SurfaceInteraction, offset_origin};
+use crate::integrator::transport::flux_roulette;
 use crate::math::{Distribution1D, Rgb, Vec3};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
@@ -28,6 +29,18 @@ use std::path::Path;
 pub const CHUNK: u64 = 4096;
 /// The sampler stream of photon i is (seed, `PHOTON_STREAM`, i); pixels use streams below it.
 const PHOTON_STREAM: u64 = u64::MAX;
+/// Photons per pass at most: photon i of pass j is photon j · 2³² + i of the stream.
+pub const PASS_PHOTONS: u64 = 1 << 32;
+
+/// The walker's indices of photons `photons` (< [`PASS_PHOTONS`]) of pass `pass`: photon i
+/// of pass j draws its random numbers from (seed, j · 2³² + i), so that a pass depends only on
+/// (seed, j) and no two passes share a photon. The photon mapper's maps are pass 0.
+#[must_use]
+pub fn pass_photons(pass: u32, photons: std::ops::Range<u64>) -> std::ops::Range<u64> {
+    debug_assert!(photons.end <= PASS_PHOTONS, "a pass holds at most 2³² photons");
+    let first = u64::from(pass) * PASS_PHOTONS;
+    first + photons.start..first + photons.end
+}
 /// A photon path never has more segments than this (a closed box of perfect mirrors would
 /// otherwise keep a photon forever).
 pub const MAX_SEGMENTS: u32 = 1024;
@@ -444,18 +457,8 @@ fn bounce(
     let f_new = p.flux * bs.weight * correction;
     p.specular_only &= specular;
     // Russian roulette: q = min(1, max F′ / max F), F ← F′/q keeps the flux.
-    let (m_old, m_new) = (p.flux.max_component(), f_new.max_component());
-    if m_new <= 0.0 || !m_new.is_finite() {
-        return false;
-    }
-    p.flux = f_new;
-    if p.segments >= settings.rr_depth {
-        let q = (m_new / m_old).min(1.0);
-        if sampler.next_1d() >= q {
-            return false;
-        }
-        p.flux = f_new * (1.0 / q);
-    }
+    let Some(flux) = flux_roulette(p.flux, f_new, p.segments, settings.rr_depth, sampler) else { return false };
+    p.flux = flux;
     p.ray = si.spawn_ray(wi);
     true
 }

@@ -1,11 +1,12 @@
 //! The photon kd-tree against brute force: every query's k nearest distances must equal those
 //! of a full sort (as multisets, so that ties may pick any of the tied points), the result must
 //! be a max-heap, and the tree itself must be a valid left-balanced kd-tree
-//! above its buckets.
+//! above its buckets. Each query with a finite radius also asks for every point within it
+//! (`KdTree::within`), which must find exactly the points that brute force finds, each once.
 
 use foton::math::{Rgb, Vec3};
 use foton::photon::kdtree::NARROW_MIN;
-use foton::photon::{KdPoint, KdTree, Photon};
+use foton::photon::{HashGrid, KdPoint, KdTree, Photon};
 use foton::sampler::Sampler;
 
 /// A test point: a position and an id.
@@ -62,6 +63,15 @@ fn check(tree: &KdTree<P>, pts: &[P], x: [f32; 3], k: usize, r2_max: f32, accept
     // A max-heap on distance: no child farther than its parent.
     for c in 1..out.len() {
         assert!(out[(c - 1) / 2].0 >= out[c].0, "not a max-heap at {c}: {ctx}");
+    }
+
+    // Every point within the radius, each once, at its distance.
+    if r2_max.is_finite() {
+        let mut got: Vec<(u32, f32)> = Vec::new();
+        tree.within(Vec3::from_array(x), r2_max, |p, d| got.push((p.id, d)));
+        got.sort_by_key(|e| e.0);
+        let want: Vec<(u32, f32)> = pts.iter().map(|p| (p.id, d2(p.p, x))).filter(|&(_, d)| d < r2_max).collect();
+        assert_eq!(got, want, "points within the radius differ: {ctx}");
     }
 
     // The k-th distance when k were found, else the maximum radius.
@@ -441,4 +451,36 @@ fn photons_are_kd_points() {
         let a = tree.axis(i);
         assert_eq!(a == 3, !tree.is_split(i), "node {i}: axis {a}");
     }
+}
+
+/// The hashed grid's fixed-radius query against brute force: uniform points, points on planes,
+/// duplicates and non-finite points, with radii from a fraction of a cell to many cells (where
+/// a sphere's cells share buckets, and where it covers more cells than there are points).
+#[test]
+fn the_hashed_grid_finds_every_point_within_the_radius_once() {
+    let mut s = Sampler::new(11, 0, 0);
+    let mut pts = points((0..5000).map(|i| match i % 3 {
+        0 => uniform(&mut s),
+        1 => [s.next_1d(), 0.25, s.next_1d()],
+        _ => [0.5, 0.5, (s.next_u32() % 7) as f32 * 0.1],
+    }));
+    pts.push(P { p: [f32::NAN, 0.0, 0.0], id: 5000 });
+    pts.push(P { p: [0.0, f32::INFINITY, 0.0], id: 5001 });
+    for cell in [0.01, 0.05, 0.2, 3.0] {
+        let grid = HashGrid::build(pts.clone(), cell);
+        assert_eq!(grid.len(), 5000, "non-finite points are left out");
+        for q in 0..60 {
+            let x = if q % 4 == 0 { pts[q].p } else { uniform(&mut s).map(|c| c * 1.2 - 0.1) };
+            for r in [0.3 * cell, 0.5 * cell, 2.5 * cell, 0.8, 40.0] {
+                let r2 = r * r;
+                let mut got: Vec<(u32, f32)> = Vec::new();
+                grid.within(Vec3::from_array(x), r2, |p, d| got.push((p.id, d)));
+                got.sort_by_key(|e| e.0);
+                let want: Vec<(u32, f32)> = pts.iter().map(|p| (p.id, d2(p.p, x))).filter(|&(_, d)| d < r2).collect();
+                assert_eq!(got, want, "cell {cell}, x = {x:?}, r = {r}");
+            }
+        }
+    }
+    let empty: HashGrid<P> = HashGrid::build(Vec::new(), 1.0);
+    empty.within(Vec3::ZERO, 1.0, |_, _| panic!("an empty grid has no points"));
 }

@@ -18,4 +18,5 @@ mod photons_view;
 mod reference;
 mod render;
 mod shapes;
+mod sppm;
 mod textures;

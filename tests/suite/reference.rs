@@ -45,18 +45,6 @@ fn judge_loaded(
     (judge, f1)
 }
 
-/// `loaded` with the integrator `name` in place of its own, taking over the integer
-/// parameters `keep` from it.
-fn with_integrator(mut loaded: foton::mitsuba::Loaded, name: &str, keep: &[&str]) -> foton::mitsuba::Loaded {
-    let mut props = loaded.integrator.empty_like(name);
-    for &k in keep {
-        let v = loaded.integrator.get_int(k, 0).unwrap();
-        props.set(k, foton::props::Value::Integer(v), loaded.integrator.loc.clone());
-    }
-    loaded.integrator = props;
-    loaded
-}
-
 /// Asserts that the mean of `f` over the pixels of `mask` matches the reference
 /// ([`Judge::region`]) and that the same pixels 3 % brighter do not.
 fn assert_region_matches(judge: &Judge, f: &foton::image::Image, mask: &[bool], name: &str) {

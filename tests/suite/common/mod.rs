@@ -67,6 +67,18 @@ pub fn render(loaded: &Loaded, spp: u32, seed: u64) -> Image {
     integrator.render(&loaded.scene, &RenderOptions::new(spp, seed)).image
 }
 
+/// `loaded` with the integrator `name` in place of its own, taking over the integer
+/// parameters `keep` from it.
+pub fn with_integrator(mut loaded: foton::mitsuba::Loaded, name: &str, keep: &[&str]) -> foton::mitsuba::Loaded {
+    let mut props = loaded.integrator.empty_like(name);
+    for &k in keep {
+        let v = loaded.integrator.get_int(k, 0).unwrap();
+        props.set(k, foton::props::Value::Integer(v), loaded.integrator.loc.clone());
+    }
+    loaded.integrator = props;
+    loaded
+}
+
 /// The reference's `rmse_between_halves` from its ref.json.
 pub fn ref_rmse_between_halves(dir: &Path) -> f64 {
     let text = std::fs::read_to_string(dir.join("ref.json")).expect("ref.json");

@@ -1,0 +1,491 @@
+//! `sppm`: stochastic progressive photon mapping (Hachisuka & Jensen 2009). Each pass traces
+//! one camera path per pixel to its *visible point*, the first surface with a smooth (diffuse
+//! or glossy) lobe, through any chain of specular bounces; adds the emission seen on the way
+//! and direct light by one light sample at the visible point; then gathers the photons of the
+//! pass's own photon map that lie within the pixel's radius r. With M photons found there,
+//! carrying Φ = β Σ f_r(ω_o, ω_p) Φ_p, the pixel's statistics shrink (Hachisuka & Jensen,
+//! eqs. 6–8 with Knaus & Zwicker's α):
+//!
+//!   N ← N + αM,   r² ← r² (N + αM) / (N + M),   τ ← (τ + Φ) r²_new / r²_old,
+//!
+//! and after P passes of `photon_count` photons each the pixel is
+//! L = (Σ direct) / P + τ / (π r² P · photon_count). As r shrinks the bias of the density
+//! estimate goes to zero while its variance stays bounded: the image converges to the right
+//! answer, which a photon map of any fixed size does not.
+//!
+//! ```xml
+//! <integrator type="sppm">
+//!     <integer name="photon_count" value="250000"/>  <!-- photons emitted per pass; photonCount -->
+//!     <float name="initial_radius" value="0"/>       <!-- world units, 0: a pixel footprint; initialRadius -->
+//!     <float name="alpha" value="0.7"/>              <!-- in (0, 1]; the share of new photons kept -->
+//!     <integer name="granularity" value="0"/>        <!-- photons per parallel work item, 0: 4096 -->
+//!     <integer name="max_depth" value="-1"/>         <!-- segments light → camera; maxDepth -->
+//!     <integer name="rr_depth" value="5"/>           <!-- rrDepth -->
+//!     <boolean name="hide_emitters" value="false"/>  <!-- hideEmitters -->
+//!     <integer name="max_passes" value="-1"/>        <!-- −1: as many as --spp; maxPasses -->
+//!     <string name="lookup" value="grid"/>           <!-- grid | kdtree (foton) -->
+//! </integrator>
+//! ```
+//! Every name may also be written in Mitsuba 0.6's camelCase. A render runs one pass per sample
+//! per pixel (`--spp`, or the scene's sampler), at most `max_passes`, and stops early at
+//! `--time-limit` or Ctrl-C with the passes it finished.
+//!
+//! **Glossy surfaces** get visible points and photon estimates, as in Mitsuba 0.6 (and as in
+//! `photonmapper`, which stores photons on the same surfaces); pbrt-v4 instead follows glossy
+//! bounces by BSDF sampling and makes visible points on diffuse surfaces only. Both converge
+//! to the same image; foton keeps one rule for where light is estimated from photons, so that
+//! its photon integrators agree on every surface, and it makes caustics seen on glossy
+//! surfaces (rough metal under glass) a density estimate rather than a path-traced one. The
+//! price is blur on sharp glossy reflections while r is large: the estimate averages f_r over
+//! the photons' directions within r, which shrinks with r.
+//!
+//! **Photons** are those of `photon::trace::walk`: photon i of pass j draws its random numbers
+//! from (seed, j · 2³² + i); photons of one segment (direct light) are not kept, since light
+//! sampling at the visible point counts it. Camera sample j of pixel p draws from (seed, p, j),
+//! at a film position distributed as the film's reconstruction filter (filter importance
+//! sampling, weight 1). Each pixel's statistics change only in its own pass of the loop over
+//! pixels, and the photons of a pass are kept in photon order, so the image is bitwise the same
+//! for any thread count and any `granularity`.
+//!
+//! **Lookups**: `grid` (default) hashes the photons into cubes of side 2 r_m (r_m: the pixels'
+//! median radius), so a query of that radius visits at most 8 cells; `kdtree` balances them into
+//! foton's left-balanced kd-tree and descends it with a fixed radius. BENCHMARKS.md compares
+//! the two.
+
+use super::photonmapper::{f_r, sample_delta, split_lobes};
+use super::transport::{direct_light, emitted, environment, radiance_roulette};
+use super::{Integrator, MonteCarlo, RenderOptions, RenderResult};
+use crate::geometry::SurfaceInteraction;
+use crate::image::Image;
+use crate::math::{PI, Rgb, Vec2, Vec3};
+use crate::photon::trace::{CHUNK, MAX_SEGMENTS, PASS_PHOTONS, TraceSettings, light_distribution, pass_photons, walk};
+use crate::photon::{HashGrid, KdTree, NORMAL_COS_MIN, Photon};
+use crate::props::{Props, SceneResult};
+use crate::sampler::Sampler;
+use crate::scene::Scene;
+use rayon::prelude::*;
+use std::sync::atomic::Ordering;
+use std::time::Instant;
+
+/// The structure the photons of a pass are looked up in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PhotonLookup {
+    /// A hashed grid of cells two radii wide.
+    Grid,
+    /// The left-balanced kd-tree.
+    KdTree,
+}
+
+/// The progressive photon mapper's settings.
+#[derive(Clone, Copy, Debug)]
+pub struct Sppm {
+    /// Photons emitted per pass.
+    pub photon_count: u64,
+    /// The radius every pixel starts with (world units; 0: from the scene and the film).
+    pub initial_radius: f32,
+    /// The share α of a pass's photons that the statistics keep.
+    pub alpha: f32,
+    /// Photons per parallel work item.
+    pub granularity: u64,
+    /// `max_depth`, `rr_depth`, `hide_emitters`.
+    pub mc: MonteCarlo,
+    /// Most passes (`u32::MAX`: as many as samples per pixel).
+    pub max_passes: u32,
+    /// Where photons are looked up.
+    pub lookup: PhotonLookup,
+}
+
+impl Default for Sppm {
+    fn default() -> Sppm {
+        Sppm {
+            photon_count: 250_000,
+            initial_radius: 0.0,
+            alpha: 0.7,
+            granularity: CHUNK,
+            mc: MonteCarlo::default(),
+            max_passes: u32::MAX,
+            lookup: PhotonLookup::Grid,
+        }
+    }
+}
+
+impl Sppm {
+    /// Reads the parameters of the module docs.
+    pub fn from_props(props: &Props) -> SceneResult<Sppm> {
+        let d = Sppm::default();
+        let photon_count =
+            props.get_count(("photon_count", "photonCount"), d.photon_count as i64, 1, PASS_PHOTONS as i64)? as u64;
+        let radius_name = props.either("initial_radius", "initialRadius")?;
+        let initial_radius = props.get_float(radius_name, 0.0)?;
+        if !(initial_radius >= 0.0 && initial_radius.is_finite()) {
+            return Err(props.invalid(radius_name, format!("must be 0 (chosen) or positive, not {initial_radius}")));
+        }
+        let alpha = props.get_float("alpha", d.alpha)?;
+        if !(alpha > 0.0 && alpha <= 1.0) {
+            return Err(props.invalid("alpha", format!("must lie in (0, 1], not {alpha}")));
+        }
+        let granularity = props.get_int("granularity", 0)?;
+        if !(0..=1 << 24).contains(&granularity) {
+            return Err(props.invalid("granularity", format!("must be between 0 and {}, not {granularity}", 1 << 24)));
+        }
+        let granularity = granularity as u64;
+        let mc = MonteCarlo::from_props(props)?;
+        let max_passes = props.get_count(("max_passes", "maxPasses"), -1, -1, i64::from(u32::MAX - 1))?;
+        if max_passes == 0 {
+            return Err(
+                props.invalid(props.either("max_passes", "maxPasses")?, "must be −1 (unbounded) or at least 1, not 0")
+            );
+        }
+        let lookup = match props.get_string("lookup", "grid")?.as_str() {
+            "grid" => PhotonLookup::Grid,
+            "kdtree" => PhotonLookup::KdTree,
+            other => return Err(props.error("lookup", format!("unknown lookup '{other}' (use grid or kdtree)"))),
+        };
+        Ok(Sppm {
+            photon_count,
+            initial_radius,
+            alpha,
+            granularity: if granularity == 0 { CHUNK } else { granularity },
+            mc,
+            max_passes: if max_passes == -1 { u32::MAX } else { max_passes as u32 },
+            lookup,
+        })
+    }
+
+    /// The radius every pixel starts with: `initial_radius`, or else [`FOOTPRINTS`] times the
+    /// median footprint of a pixel (below), or where the camera sees no surface, 5 × the
+    /// scene's bounding radius over the film's larger side (Mitsuba 0.6's choice).
+    #[must_use]
+    pub fn first_radius(&self, scene: &Scene) -> f32 {
+        if self.initial_radius > 0.0 {
+            return self.initial_radius;
+        }
+        median_footprint(scene).map_or_else(
+            || 5.0 * scene.bounds().bounding_sphere().1 / scene.film.width.max(scene.film.height) as f32,
+            |f| FOOTPRINTS * f,
+        )
+    }
+
+    /// The photons of pass `pass` that have more than one segment, in photon order; `None`
+    /// when the render was cancelled meanwhile.
+    fn photons(&self, scene: &Scene, seed: u64, pass: u32, opts: &RenderOptions) -> Option<Vec<Photon>> {
+        let Some(dist) = light_distribution(scene) else { return Some(Vec::new()) };
+        let settings = TraceSettings {
+            global: 0,
+            caustic: 0,
+            // A visible point is at least one segment from the camera.
+            max_segments: self.mc.max_depth.saturating_sub(1),
+            rr_depth: self.mc.rr_depth,
+            seed,
+        };
+        let chunks: Option<Vec<Vec<Photon>>> = (0..self.photon_count.div_ceil(self.granularity))
+            .into_par_iter()
+            .map(|c| {
+                if opts.cancel.load(Ordering::Relaxed) {
+                    return None;
+                }
+                let range = c * self.granularity..((c + 1) * self.granularity).min(self.photon_count);
+                let mut out: Vec<(u64, Photon)> = Vec::new();
+                walk(scene, &dist, &settings, true, pass_photons(pass, range), true, |stop, i| {
+                    let photon = stop.photon();
+                    if photon.segments >= 2 {
+                        out.push((i, photon));
+                    }
+                });
+                // In the order of the photons, each one's in the order of its segments.
+                out.sort_by_key(|&(i, p)| (i, p.segments));
+                Some(out.into_iter().map(|(_, p)| p).collect())
+            })
+            .collect();
+        chunks.map(|c| c.concat())
+    }
+}
+
+/// The radius chosen for `initial_radius` 0, in pixel footprints.
+pub const FOOTPRINTS: f32 = 1.0;
+
+/// A pixel's footprint: the median, over a grid of at most 64 × 64 pixels, of the distance
+/// between the first surface points that the centres of a pixel and of its right and lower
+/// neighbours see (the larger of the two), over the pixels where all three see one; `None`
+/// where none does. The median keeps the jumps at silhouettes out.
+#[must_use]
+pub fn median_footprint(scene: &Scene) -> Option<f32> {
+    let (w, h) = (scene.film.width, scene.film.height);
+    let point = |x: u32, y: u32| {
+        let ray = scene.camera.ray(Vec2::new(x as f32 + 0.5, y as f32 + 0.5));
+        scene.intersect(&ray).map(|si| si.p)
+    };
+    let step = |n: u32| (n / 64).max(1);
+    let mut sizes: Vec<f32> = (0..h.saturating_sub(1))
+        .step_by(step(h) as usize)
+        .flat_map(|y| (0..w.saturating_sub(1)).step_by(step(w) as usize).map(move |x| (x, y)))
+        .filter_map(|(x, y)| {
+            let p = point(x, y)?;
+            let d = (p - point(x + 1, y)?).length().max((p - point(x, y + 1)?).length());
+            (d > 0.0 && d.is_finite()).then_some(d)
+        })
+        .collect();
+    if sizes.is_empty() {
+        return None;
+    }
+    let mid = sizes.len() / 2;
+    Some(*sizes.select_nth_unstable_by(mid, f32::total_cmp).1)
+}
+
+/// The median of the pixels' radii (positive: a radius never reaches 0).
+fn median_radius(stats: &[PixelStats]) -> f32 {
+    let mut r2: Vec<f32> = stats.iter().map(|s| s.r2).collect();
+    if r2.is_empty() {
+        return 1.0;
+    }
+    let mid = r2.len() / 2;
+    r2.select_nth_unstable_by(mid, f32::total_cmp).1.sqrt().max(f32::MIN_POSITIVE)
+}
+
+/// What a pixel has gathered over the passes so far.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PixelStats {
+    /// N: the photons kept.
+    pub n: f32,
+    /// r².
+    pub r2: f32,
+    /// τ: the flux gathered within r (× photons per pass).
+    pub tau: [f64; 3],
+    /// Σ over passes of the emission and direct light seen.
+    pub direct: [f64; 3],
+}
+
+/// A pass's photons in the structure chosen for them.
+enum Photons {
+    Grid(HashGrid<Photon>),
+    Tree(KdTree<Photon>),
+}
+
+impl Photons {
+    fn within(&self, x: Vec3, r2: f32, each: impl FnMut(&Photon, f32)) {
+        match self {
+            Photons::Grid(g) => g.within(x, r2, each),
+            Photons::Tree(t) => t.within(x, r2, each),
+        }
+    }
+}
+
+/// What one camera sample found: the emission and direct light it saw (× β), and where it
+/// found a visible point, the photons there (M) and their Φ = β Σ f_r Φ_p.
+struct Gathered {
+    direct: Rgb,
+    m: u32,
+    phi: Rgb,
+}
+
+impl Sppm {
+    /// Camera sample `pass` of pixel (x, y): its path to the visible point and the photons
+    /// within √`r2` of it.
+    #[allow(clippy::too_many_arguments)]
+    fn gather(
+        &self,
+        scene: &Scene,
+        photons: &Photons,
+        opts: &RenderOptions,
+        (x, y): (u32, u32),
+        pass: u32,
+        r2: f32,
+    ) -> Gathered {
+        let mut out = Gathered { direct: Rgb::ZERO, m: 0, phi: Rgb::ZERO };
+        let pixel = u64::from(y) * u64::from(scene.film.width) + u64::from(x);
+        let mut sampler = Sampler::new(opts.seed, pixel, u64::from(pass));
+        let u = scene.pixel_sampler.position(opts.seed, pixel, pass, opts.spp);
+        let filter = scene.film.filter;
+        let pos = Vec2::new(x as f32 + 0.5 + filter.sample(u.x), y as f32 + 0.5 + filter.sample(u.y));
+        let mc = &self.mc;
+        if mc.max_depth == 0 {
+            return out;
+        }
+        let (mut ray, mut beta, mut eta) = (scene.camera.ray(pos), Rgb::ONE, 1.0f32);
+        let mut segments = 0u32;
+        loop {
+            let hit = scene.accel.intersect(&scene.shapes, &ray);
+            let (ray_in, hit) = if segments == 0 { mc.hide_emitters.camera_hit(scene, ray, hit) } else { (ray, hit) };
+            ray = ray_in;
+            let Some(si) = hit.map(|h| scene.accel.interaction(&scene.shapes, &ray, &h)) else {
+                if !(mc.hide_emitters.hides() && segments == 0) {
+                    out.direct += beta * environment(scene, ray.d);
+                }
+                return out;
+            };
+            segments += 1;
+            if !(mc.hide_emitters.hides() && segments == 1) {
+                out.direct += beta * emitted(scene, &si);
+            }
+            if segments >= mc.max_depth {
+                return out;
+            }
+            let bsdf = scene.bsdf(&si);
+            let bsdf = &*bsdf;
+            let wo = si.frame.to_local(si.wo);
+            // The smooth lobes are estimated here with probability p_s (weight 1/p_s), else
+            // the delta sample is followed (plastic's coating).
+            let (smooth, delta) = split_lobes(bsdf, wo, &mut sampler);
+            if let Some(p_s) = smooth {
+                let beta = beta * (1.0 / p_s);
+                out.direct += beta * direct_light(scene, &si, bsdf, wo, &mut sampler, (1.0, 0.0));
+                let (m, phi) = self.density(photons, &si, bsdf, wo, mc.max_depth - segments, r2);
+                out.m = m;
+                out.phi = beta * phi;
+                return out;
+            }
+            if segments >= MAX_SEGMENTS {
+                return out;
+            }
+            let Some(bs) = delta.or_else(|| sample_delta(bsdf, wo, &mut sampler)) else { return out };
+            beta *= bs.weight;
+            eta *= bs.eta;
+            match radiance_roulette(beta, eta, segments, mc.rr_depth, &mut sampler) {
+                Some(inv_q) => beta *= inv_q,
+                None => return out,
+            }
+            ray = si.spawn_ray(si.frame.to_world(bs.wi));
+        }
+    }
+
+    /// The photons within √`r2` of the visible point `si` that the estimate takes (of at most
+    /// `max_segments` segments, stored on a surface facing the same way, arriving from its
+    /// side): their number M and Σ f_r(ω_o, ω_p) Φ_p.
+    fn density(
+        &self,
+        photons: &Photons,
+        si: &SurfaceInteraction,
+        bsdf: &crate::bsdf::Bsdf,
+        wo: Vec3,
+        max_segments: u32,
+        r2: f32,
+    ) -> (u32, Rgb) {
+        let n = si.facing_normal();
+        let (mut m, mut phi) = (0u32, Rgb::ZERO);
+        photons.within(si.p, r2, |p, _| {
+            if u32::from(p.segments) > max_segments || p.normal().dot(n) < NORMAL_COS_MIN {
+                return;
+            }
+            let wp = p.wi();
+            if wp.dot(n) <= 0.0 {
+                return;
+            }
+            m += 1;
+            phi += f_r(bsdf, si, wo, wp) * p.flux();
+        });
+        (m, phi)
+    }
+
+    /// One pass over the pixels: their statistics after it, or `None` when cancelled; adds
+    /// the seconds spent tracing photons, building their lookup structure and gathering to
+    /// `seconds`.
+    fn pass(
+        &self,
+        scene: &Scene,
+        opts: &RenderOptions,
+        pass: u32,
+        stats: &[PixelStats],
+        seconds: &mut [f64; 3],
+    ) -> Option<Vec<PixelStats>> {
+        let t0 = Instant::now();
+        let photons = self.photons(scene, opts.seed, pass, opts)?;
+        let t1 = Instant::now();
+        let photons = match self.lookup {
+            PhotonLookup::Grid => Photons::Grid(HashGrid::build(photons, 2.0 * median_radius(stats))),
+            PhotonLookup::KdTree => Photons::Tree(KdTree::build(photons)),
+        };
+        let t2 = Instant::now();
+        let w = scene.film.width as usize;
+        let alpha = self.alpha;
+        let mut next = stats.to_vec();
+        let done = next.par_chunks_mut(w).enumerate().all(|(y, row)| {
+            if opts.cancel.load(Ordering::Relaxed) {
+                return false;
+            }
+            for (x, s) in row.iter_mut().enumerate() {
+                let g = self.gather(scene, &photons, opts, (x as u32, y as u32), pass, s.r2);
+                if g.direct.is_finite() {
+                    for (d, c) in s.direct.iter_mut().zip([g.direct.r, g.direct.g, g.direct.b]) {
+                        *d += f64::from(c);
+                    }
+                }
+                if g.m > 0 && g.phi.is_finite() {
+                    // N ← N + αM, r² ← r² (N + αM)/(N + M), τ ← (τ + Φ) r²_new/r²_old.
+                    let m = g.m as f32;
+                    let n_new = s.n + alpha * m;
+                    let shrink = n_new / (s.n + m);
+                    for (t, c) in s.tau.iter_mut().zip([g.phi.r, g.phi.g, g.phi.b]) {
+                        *t = (*t + f64::from(c)) * f64::from(shrink);
+                    }
+                    s.n = n_new;
+                    s.r2 *= shrink;
+                }
+            }
+            true
+        });
+        let t3 = Instant::now();
+        for (s, (a, b)) in seconds.iter_mut().zip([(t0, t1), (t1, t2), (t2, t3)]) {
+            *s += (b - a).as_secs_f64();
+        }
+        done.then_some(next)
+    }
+
+    /// The image after `passes` passes with these statistics.
+    #[must_use]
+    pub fn develop(&self, scene: &Scene, stats: &[PixelStats], passes: u32) -> Image {
+        let (width, height) = (scene.film.width, scene.film.height);
+        let (p, photons) = (f64::from(passes), f64::from(passes) * self.photon_count as f64);
+        let data = stats
+            .iter()
+            .map(|s| {
+                if passes == 0 {
+                    return Rgb::ZERO;
+                }
+                // L = Σ direct / P + τ / (π r² P N_p).
+                let density = 1.0 / (f64::from(PI) * f64::from(s.r2) * photons);
+                let l = |c: usize| (s.direct[c] / p + s.tau[c] * density) as f32;
+                Rgb::new(l(0), l(1), l(2))
+            })
+            .collect();
+        Image { width, height, data }
+    }
+}
+
+impl Integrator for Sppm {
+    fn render(&self, scene: &Scene, opts: &RenderOptions) -> RenderResult {
+        let t0 = Instant::now();
+        let pixels = scene.film.width as usize * scene.film.height as usize;
+        let r0 = self.first_radius(scene);
+        let mut stats = vec![PixelStats { n: 0.0, r2: r0 * r0, tau: [0.0; 3], direct: [0.0; 3] }; pixels];
+        let passes = opts.spp.min(self.max_passes);
+        let bar = super::render::progress_bar(opts.progress, u64::from(passes));
+        let (mut done, mut seconds) = (0, [0.0; 3]);
+        while done < passes && !opts.cancel.load(Ordering::Relaxed) {
+            let Some(next) = self.pass(scene, opts, done, &stats, &mut seconds) else { break };
+            stats = next;
+            done += 1;
+            if let Some(b) = &bar {
+                b.inc(1);
+            }
+        }
+        if let Some(b) = bar {
+            b.finish_and_clear();
+        }
+        let mean_r = stats.iter().map(|s| f64::from(s.r2.sqrt())).sum::<f64>() / pixels.max(1) as f64;
+        let log = vec![format!(
+            "sppm: {done} passes of {} photons in {:.2} s (photons {:.2}, lookup structure {:.2}, camera paths and gathering {:.2}); radius {r0:.4} → mean {mean_r:.4}",
+            self.photon_count,
+            t0.elapsed().as_secs_f64(),
+            seconds[0],
+            seconds[1],
+            seconds[2],
+        )];
+        RenderResult {
+            image: self.develop(scene, &stats, done),
+            spp_done: done,
+            invalid_samples: 0,
+            log,
+            components: Vec::new(),
+        }
+    }
+}
