@@ -549,6 +549,40 @@ mod tests {
         }
     }
 
+    /// `Filter::sample` inverts the filter's CDF: at stratified u the offsets' CDF, read at 40
+    /// points across the support, is the filter's own (integrated by the midpoint rule on
+    /// 20 000 steps) within 2 · 10⁻³, and the offsets are monotone in u and within the radius.
+    #[test]
+    fn filter_samples_follow_the_filter() {
+        for f in [
+            Filter::Box,
+            Filter::Tent { radius: 1.0 },
+            Filter::Tent { radius: 2.5 },
+            Filter::Gaussian { stddev: 0.5 },
+            Filter::Gaussian { stddev: 1.3 },
+        ] {
+            let r = f.radius();
+            let n = 20_000;
+            let xs: Vec<f32> = (0..n).map(|i| f.sample((i as f32 + 0.5) / n as f32)).collect();
+            assert!(xs.windows(2).all(|w| w[0] <= w[1]), "{f:?}: not monotone");
+            assert!(xs.iter().all(|x| x.abs() <= r), "{f:?}: beyond the radius");
+            // The filter's CDF by the midpoint rule.
+            let dx = 2.0 * f64::from(r) / f64::from(n);
+            let density: Vec<f64> =
+                (0..n).map(|i| f64::from(f.eval((-f64::from(r) + (f64::from(i) + 0.5) * dx) as f32))).collect();
+            let total: f64 = density.iter().sum();
+            for k in 1..40 {
+                let at = -f64::from(r) + 2.0 * f64::from(r) * f64::from(k) / 40.0;
+                let want: f64 = density.iter().take(((at + f64::from(r)) / dx).round() as usize).sum::<f64>() / total;
+                let got = xs.iter().filter(|&&x| f64::from(x) < at).count() as f64 / f64::from(n);
+                assert!(
+                    (got - want).abs() < 2e-3,
+                    "{f:?} at {at:.3}: {got:.5} of the samples below, the filter's CDF {want:.5}"
+                );
+            }
+        }
+    }
+
     #[test]
     fn floor_is_that_of_f32() {
         let edges = [-2.5e9, -3.0, -2.5, -1.0, -0.5, -0.0, 0.0, 0.3, 1.0, 255.999, 2.5e9, f32::NAN, f32::INFINITY];
