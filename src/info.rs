@@ -227,7 +227,9 @@ mod tests {
         let text = SceneInfo(&loaded).to_string();
         assert!(text.contains("integrator  bdpt — cannot render: "), "{text}");
         assert!(
-            text.contains("scene.xml:1:24: unknown integrator 'bdpt' (foton has: path, photonmapper, ptracer, sppm;"),
+            text.contains(
+                "scene.xml:1:24: unknown integrator 'bdpt' (foton has: path, photonmapper, pmpasses, ptracer, sppm;"
+            ),
             "{text}"
         );
     }

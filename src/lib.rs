@@ -16,6 +16,7 @@ pub mod integrator;
 pub mod light;
 pub mod math;
 pub mod mitsuba;
+pub mod passes;
 pub mod photon;
 pub mod props;
 pub mod sampler;

@@ -37,6 +37,17 @@ pub enum Command {
         /// The reference.
         reference: PathBuf,
     },
+    /// Merge parts of a `pmpasses` render (EXRs from `foton render --passes A..B`) into the
+    /// image of all their passes: bitwise what one run of those passes gives.
+    Merge {
+        /// The parts, EXRs written by `pmpasses`.
+        #[arg(required = true)]
+        parts: Vec<PathBuf>,
+        /// Output image (.exr keeps the passes' sums for further merging; .pfm, .png, .jpg);
+        /// repeatable.
+        #[arg(short, long, required = true)]
+        output: Vec<PathBuf>,
+    },
     /// Load a scene and print what it holds (film, camera, integrator, shapes and triangles,
     /// BSDFs, lights with their power, bounds, memory) without rendering it.
     Info {
@@ -85,6 +96,10 @@ pub struct RenderArgs {
     /// for equal-time comparisons, with a large --spp.
     #[arg(long, value_name = "SECONDS")]
     pub time_limit: Option<f64>,
+    /// Render passes A to B (both included, counted from 1) of a `pmpasses` render, instead
+    /// of --spp passes from the first; its EXR records them for `foton merge`.
+    #[arg(long, value_name = "A..B")]
+    pub passes: Option<String>,
     /// No progress bar or messages.
     #[arg(short, long)]
     pub quiet: bool,
@@ -160,6 +175,7 @@ pub fn main() -> i32 {
         Command::Photons(args) => photons(&args),
         Command::Compare { image, reference } => compare_cmd(&image, &reference),
         Command::Info { scene, defines } => info(&scene, &defines),
+        Command::Merge { parts, output } => merge(&parts, &output),
     };
     match result {
         Ok(()) => 0,
@@ -168,6 +184,42 @@ pub fn main() -> i32 {
             1
         }
     }
+}
+
+/// Parses `--passes A..B`: 1 ≤ A ≤ B.
+fn parse_passes(text: &str) -> Result<(u32, u32)> {
+    let parsed =
+        text.split_once("..").and_then(|(a, b)| Some((a.trim().parse::<u32>().ok()?, b.trim().parse::<u32>().ok()?)));
+    match parsed {
+        Some((a, b)) if a >= 1 && a <= b => Ok((a, b)),
+        _ => bail!("--passes needs A..B with 1 ≤ A ≤ B (passes counted from 1, both included), not '{text}'"),
+    }
+}
+
+/// Whether `path` names an EXR file.
+fn is_exr(path: &Path) -> bool {
+    path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("exr"))
+}
+
+/// `foton merge`: the union of the parts' passes.
+fn merge(parts: &[PathBuf], outputs: &[PathBuf]) -> Result<()> {
+    let sums: Vec<crate::passes::PassSums> =
+        parts.iter().map(|p| crate::passes::PassSums::read_exr(p)).collect::<Result<_>>()?;
+    let merged = crate::passes::PassSums::merge(&sums)?;
+    for o in outputs {
+        if is_exr(o) {
+            merged.write_exr(o)?;
+        } else {
+            merged.image().write(o, crate::image::ComponentFormat::Float32)?;
+        }
+    }
+    eprintln!(
+        "merged passes {} from {} parts → {}",
+        merged.passes_text(),
+        parts.len(),
+        outputs.iter().map(|o| o.display().to_string()).collect::<Vec<_>>().join(", ")
+    );
+    Ok(())
 }
 
 /// Parses `-D name=value` pairs.
@@ -202,7 +254,19 @@ fn render(args: &RenderArgs) -> Result<()> {
     let mut props = props;
     apply_params(&mut props, &args.params)?;
     let integrator = integrator::create(&props)?;
-    let spp = args.spp.unwrap_or(scene.spp);
+    let (first_pass, spp) = match &args.passes {
+        Some(range) => {
+            if props.plugin != "pmpasses" {
+                bail!("--passes needs the pmpasses integrator (passes of '{}' are not independent)", props.plugin);
+            }
+            if args.spp.is_some() {
+                bail!("--passes and --spp both say how many passes to render; give one");
+            }
+            let (a, b) = parse_passes(range)?;
+            (a - 1, b - a + 1)
+        }
+        None => (0, args.spp.unwrap_or(scene.spp)),
+    };
     if spp == 0 {
         bail!("--spp must be at least 1");
     }
@@ -253,6 +317,7 @@ fn render(args: &RenderArgs) -> Result<()> {
         progress: !args.quiet,
         cancel,
         components: args.components,
+        first_pass,
     };
     if !args.quiet {
         eprintln!(
@@ -280,7 +345,10 @@ fn render(args: &RenderArgs) -> Result<()> {
         }
     };
     for o in &outputs {
-        write(&result.image, o)?;
+        match &result.passes {
+            Some(sums) if is_exr(o) => sums.write_exr(o)?,
+            _ => write(&result.image, o)?,
+        }
         for (name, image) in &result.components {
             write(image, &component_path(o, name))?;
         }

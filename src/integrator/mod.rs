@@ -6,6 +6,7 @@ mod lanes;
 mod montecarlo;
 mod path;
 mod photonmapper;
+mod pmpasses;
 mod ptracer;
 mod render;
 mod sppm;
@@ -15,6 +16,7 @@ pub use hide::HideEmitters;
 pub use montecarlo::MonteCarlo;
 pub use path::PathIntegrator;
 pub use photonmapper::{COMPONENTS, Maps, PhotonMapper, Renderer};
+pub use pmpasses::PmPasses;
 pub use ptracer::ParticleTracer;
 pub use render::{RenderOptions, RenderResult, SampleIntegrator, render_samples};
 pub use sppm::{PhotonLookup, PixelStats, Sppm};
@@ -29,13 +31,14 @@ pub trait Integrator: Send + Sync {
 }
 
 /// The names the registry knows.
-pub const NAMES: [&str; 4] = ["path", "photonmapper", "ptracer", "sppm"];
+pub const NAMES: [&str; 5] = ["path", "photonmapper", "pmpasses", "ptracer", "sppm"];
 
 /// Builds the integrator that `props` names (its `plugin`), checking every property.
 pub fn create(props: &Props) -> SceneResult<Box<dyn Integrator>> {
     let integrator: Box<dyn Integrator> = match props.plugin.as_str() {
         "path" => Box::new(PathIntegrator::from_props(props)?),
         "photonmapper" => Box::new(PhotonMapper::from_props(props)?),
+        "pmpasses" => Box::new(PmPasses::from_props(props)?),
         "ptracer" => Box::new(ParticleTracer::from_props(props)?),
         "sppm" => Box::new(Sppm::from_props(props)?),
         other => {

@@ -175,6 +175,7 @@ impl Integrator for ParticleTracer {
             invalid_samples: invalid,
             log: vec![format!("light paths: {paths}")],
             components: Vec::new(),
+            passes: None,
         }
     }
 }

@@ -29,13 +29,23 @@ pub struct RenderOptions {
     pub cancel: Arc<AtomicBool>,
     /// Also develop each component of the integrator (if it has any) as an image.
     pub components: bool,
+    /// The first pass to render, from 0: integrators whose passes are independent
+    /// (`pmpasses`) render passes `first_pass..first_pass + spp`; the others start at 0.
+    pub first_pass: u32,
 }
 
 impl RenderOptions {
     /// Options for a quiet render that runs to the end.
     #[must_use]
     pub fn new(spp: u32, seed: u64) -> RenderOptions {
-        RenderOptions { spp, seed, progress: false, cancel: Arc::new(AtomicBool::new(false)), components: false }
+        RenderOptions {
+            spp,
+            seed,
+            progress: false,
+            cancel: Arc::new(AtomicBool::new(false)),
+            components: false,
+            first_pass: 0,
+        }
     }
 }
 
@@ -52,6 +62,8 @@ pub struct RenderResult {
     pub log: Vec<String>,
     /// Component images (name, image) when [`RenderOptions::components`] asked for them.
     pub components: Vec<(&'static str, Image)>,
+    /// The exact sums of the passes rendered, from integrators whose passes merge (`pmpasses`).
+    pub passes: Option<crate::passes::PassSums>,
 }
 
 /// Estimates the radiance arriving along one camera ray.
@@ -151,6 +163,7 @@ pub fn render_samples(scene: &Scene, opts: &RenderOptions, integrator: &impl Sam
         invalid_samples: invalid.into_inner(),
         log: Vec::new(),
         components,
+        passes: None,
     }
 }
 

@@ -168,7 +168,7 @@ impl Sppm {
 
     /// The photons of pass `pass` that have more than one segment, in photon order; `None`
     /// when the render was cancelled meanwhile.
-    fn photons(&self, scene: &Scene, seed: u64, pass: u32, opts: &RenderOptions) -> Option<Vec<Photon>> {
+    pub(super) fn photons(&self, scene: &Scene, seed: u64, pass: u32, opts: &RenderOptions) -> Option<Vec<Photon>> {
         let Some(dist) = light_distribution(scene) else { return Some(Vec::new()) };
         let settings = TraceSettings {
             global: 0,
@@ -256,12 +256,20 @@ pub struct PixelStats {
 }
 
 /// A pass's photons in the structure chosen for them.
-enum Photons {
+pub(super) enum Photons {
     Grid(HashGrid<Photon>),
     Tree(KdTree<Photon>),
 }
 
 impl Photons {
+    /// `photons` in the structure `lookup` names; a grid's cells are 2 `radius` wide.
+    pub(super) fn new(photons: Vec<Photon>, lookup: PhotonLookup, radius: f32) -> Photons {
+        match lookup {
+            PhotonLookup::Grid => Photons::Grid(HashGrid::build(photons, 2.0 * radius)),
+            PhotonLookup::KdTree => Photons::Tree(KdTree::build(photons)),
+        }
+    }
+
     fn within(&self, x: Vec3, r2: f32, each: impl FnMut(&Photon, f32)) {
         match self {
             Photons::Grid(g) => g.within(x, r2, each),
@@ -272,29 +280,29 @@ impl Photons {
 
 /// What one camera sample found: the emission and direct light it saw (× β), and where it
 /// found a visible point, the photons there (M) and their Φ = β Σ f_r Φ_p.
-struct Gathered {
-    direct: Rgb,
-    m: u32,
-    phi: Rgb,
+pub(super) struct Gathered {
+    pub(super) direct: Rgb,
+    pub(super) m: u32,
+    pub(super) phi: Rgb,
 }
 
 impl Sppm {
-    /// Camera sample `pass` of pixel (x, y): its path to the visible point and the photons
-    /// within √`r2` of it.
+    /// Camera sample `pass` of pixel (x, y), of `spp` (for stratified positions): its path to
+    /// the visible point and the photons within √`r2` of it.
     #[allow(clippy::too_many_arguments)]
-    fn gather(
+    pub(super) fn gather(
         &self,
         scene: &Scene,
         photons: &Photons,
         opts: &RenderOptions,
         (x, y): (u32, u32),
-        pass: u32,
+        (pass, spp): (u32, u32),
         r2: f32,
     ) -> Gathered {
         let mut out = Gathered { direct: Rgb::ZERO, m: 0, phi: Rgb::ZERO };
         let pixel = u64::from(y) * u64::from(scene.film.width) + u64::from(x);
         let mut sampler = Sampler::new(opts.seed, pixel, u64::from(pass));
-        let u = scene.pixel_sampler.position(opts.seed, pixel, pass, opts.spp);
+        let u = scene.pixel_sampler.position(opts.seed, pixel, pass, spp);
         let filter = scene.film.filter;
         let pos = Vec2::new(x as f32 + 0.5 + filter.sample(u.x), y as f32 + 0.5 + filter.sample(u.y));
         let mc = &self.mc;
@@ -390,10 +398,7 @@ impl Sppm {
         let t0 = Instant::now();
         let photons = self.photons(scene, opts.seed, pass, opts)?;
         let t1 = Instant::now();
-        let photons = match self.lookup {
-            PhotonLookup::Grid => Photons::Grid(HashGrid::build(photons, 2.0 * median_radius(stats))),
-            PhotonLookup::KdTree => Photons::Tree(KdTree::build(photons)),
-        };
+        let photons = Photons::new(photons, self.lookup, median_radius(stats));
         let t2 = Instant::now();
         let w = scene.film.width as usize;
         let alpha = self.alpha;
@@ -403,7 +408,7 @@ impl Sppm {
                 return false;
             }
             for (x, s) in row.iter_mut().enumerate() {
-                let g = self.gather(scene, &photons, opts, (x as u32, y as u32), pass, s.r2);
+                let g = self.gather(scene, &photons, opts, (x as u32, y as u32), (pass, opts.spp), s.r2);
                 if g.direct.is_finite() {
                     for (d, c) in s.direct.iter_mut().zip([g.direct.r, g.direct.g, g.direct.b]) {
                         *d += f64::from(c);
@@ -486,6 +491,7 @@ impl Integrator for Sppm {
             invalid_samples: 0,
             log,
             components: Vec::new(),
+            passes: None,
         }
     }
 }

@@ -161,7 +161,7 @@ fn unknown_integrator() {
     let e = error_in("  <integrator type=\"bdpt\"/>");
     assert_eq!(
         e,
-        "scene.xml:2:3: unknown integrator 'bdpt' (foton has: path, photonmapper, ptracer, sppm; `--integrator NAME` renders the scene \
+        "scene.xml:2:3: unknown integrator 'bdpt' (foton has: path, photonmapper, pmpasses, ptracer, sppm; `--integrator NAME` renders the scene \
          with one of them)"
     );
 }
@@ -263,7 +263,7 @@ fn public_scenes_with_unsupported_features_are_refused_clearly() {
     let Some(root) = crate::common::shared_root() else { return };
     let cases = [(
         "bitterli-veach-mis/scene.xml",
-        "unknown integrator 'path_guiding_integrator' (foton has: path, photonmapper, ptracer, sppm; `--integrator NAME` \
+        "unknown integrator 'path_guiding_integrator' (foton has: path, photonmapper, pmpasses, ptracer, sppm; `--integrator NAME` \
              renders the scene with one of them)",
     )];
     for (file, expect) in cases {

@@ -1,10 +1,12 @@
-//! `sppm` (stochastic progressive photon mapping): its error against the references falls with
-//! passes as the theory says, it reaches the furnaces' analytic value, and its image does not
-//! depend on the thread count, the work items' size or the lookup structure.
+//! Progressive photon mapping, `sppm` (per-pixel radii) and `pmpasses` (independent passes with
+//! a global radius): the error against the references falls with passes as the theory says,
+//! both reach the furnaces' analytic value, the images do not depend on the thread count, the
+//! work items' size or the lookup structure, and `pmpasses`' parts merge into bitwise the image
+//! of one run.
 //!
 //! ## How fast the error may fall
-//! After P passes with shrinking factor α, a pixel's radius has r² ∝ P^(α−1) and its variance
-//! falls as P^(−α) (Knaus & Zwicker 2011, §4). The bias of a density estimate over a disk of
+//! After P passes with shrinking factor α, the radius has r² ∝ P^(α−1) (per pixel in `sppm`,
+//! r_P² = r_1² P^(α−1) in `pmpasses`) and the variance falls as P^(−α) (Knaus & Zwicker 2011, §4). The bias of a density estimate over a disk of
 //! radius r is O(r²) where the irradiance is smooth, but O(r) within r of a discontinuity (a
 //! caustic's or a shadow's edge), where a share ∝ r of the pixels lies: there the mean squared
 //! bias is ∝ r³ ∝ P^(−1.5 (1 − α)). So the excess MSE (over the reference's own noise) falls at
@@ -28,9 +30,14 @@ const BETA: f64 = 0.45;
 
 /// `name`'s scene with `sppm` as its integrator, keeping its `max_depth`, plus `params`.
 fn sppm_scene(name: &str, params: &[(&str, Value)]) -> Loaded {
+    progressive_scene("sppm", name, params)
+}
+
+/// `name`'s scene with the integrator `integrator`, keeping its `max_depth`, plus `params`.
+fn progressive_scene(integrator: &str, name: &str, params: &[(&str, Value)]) -> Loaded {
     let loaded = load(&test_scene(name).join("scene.xml"), &[]);
     let keep: &[&str] = if loaded.integrator.has("max_depth") { &["max_depth"] } else { &[] };
-    let mut loaded = with_integrator(loaded, "sppm", keep);
+    let mut loaded = with_integrator(loaded, integrator, keep);
     for (k, v) in params {
         loaded.integrator.set(k, v.clone(), loaded.integrator.loc.clone());
     }
@@ -90,12 +97,18 @@ fn falls_as_theory_says(name: &str, dir: &std::path::Path, loaded: &Loaded, pass
     (d2 <= bound, d2)
 }
 
-/// The error falls as the theory says from 4 to 16 passes and reaches `rmse` (the excess RMSE,
-/// √D, at 16 passes, stated with the value measured when the bound was set).
+/// The error of `integrator` falls as the theory says from 4 to 16 passes and reaches `rmse`
+/// (the excess RMSE, √D, at 16 passes, stated with the value measured when the bound was set).
+fn assert_converges_with(integrator: &str, name: &str, rmse: f64) {
+    let what = format!("{integrator} on {name}");
+    let (falls, d) = falls_as_theory_says(&what, &test_scene(name), &progressive_scene(integrator, name, &[]), 4);
+    assert!(falls, "{what}: the error falls more slowly than the theory allows");
+    assert!(d.max(0.0).sqrt() <= rmse, "{what}: excess RMSE {:.4} at 16 passes, above {rmse}", d.max(0.0).sqrt());
+}
+
+/// [`assert_converges_with`] for `sppm`.
 fn assert_converges(name: &str, rmse: f64) {
-    let (falls, d) = falls_as_theory_says(name, &test_scene(name), &sppm_scene(name, &[]), 4);
-    assert!(falls, "{name}: the error falls more slowly than the theory allows");
-    assert!(d.max(0.0).sqrt() <= rmse, "{name}: excess RMSE {:.4} at 16 passes, above {rmse}", d.max(0.0).sqrt());
+    assert_converges_with("sppm", name, rmse);
 }
 
 /// Measured: D 8.9e-3 → 8.5e-4 (ratio 0.10), excess RMSE 0.029 at 16 passes.
@@ -133,6 +146,17 @@ fn sppm_converges_on_caustic_point_floor_and_not_without_shrinking() {
 /// the cube's edges, is below 0.4 % by then (measured: sphere 4.995, cube 4.981).
 #[test]
 fn sppm_reaches_five_in_both_furnaces() {
+    assert_furnaces_reach_five("sppm");
+}
+
+/// As [`sppm_reaches_five_in_both_furnaces`], for `pmpasses`.
+#[test]
+fn pmpasses_reaches_five_in_both_furnaces() {
+    assert_furnaces_reach_five("pmpasses");
+}
+
+/// The furnaces at 64 × 64 with 50 000 photons per pass: within 0.5 % of 5 after 32 passes.
+fn assert_furnaces_reach_five(integrator: &str) {
     for name in ["furnace", "furnace-cube"] {
         let xml = std::fs::read_to_string(test_scene(name).join("scene.xml")).unwrap();
         let xml = xml
@@ -140,11 +164,14 @@ fn sppm_reaches_five_in_both_furnaces() {
             .replace(r#"name="height" value="256""#, r#"name="height" value="64""#);
         let file = test_scene(name).join("scene.xml");
         let mut loaded = load_str(&xml, &file.to_string_lossy(), &HashMap::new()).unwrap_or_else(|e| panic!("{e}"));
-        loaded = with_integrator(loaded, "sppm", &[]);
+        loaded = with_integrator(loaded, integrator, &[]);
         loaded.integrator.set("photon_count", Value::Integer(50_000), loaded.integrator.loc.clone());
         let mean = render(&loaded, 32, 1).mean().mean();
-        eprintln!("{name}: {mean:.4}");
-        assert!((f64::from(mean) / 5.0 - 1.0).abs() <= 0.005, "{name}: {mean} after 32 passes, not 5 ± 0.5 %");
+        eprintln!("{integrator} in {name}: {mean:.4}");
+        assert!(
+            (f64::from(mean) / 5.0 - 1.0).abs() <= 0.005,
+            "{integrator} in {name}: {mean} after 32 passes, not 5 ± 0.5 %"
+        );
     }
 }
 
@@ -234,4 +261,84 @@ fn sppm_stops_at_max_passes_and_when_cancelled() {
     let none = sppm.render(&loaded.scene, &opts);
     assert_eq!(none.spp_done, 0);
     assert!(none.image.data.iter().all(|p| *p == foton::math::Rgb::ZERO));
+}
+
+/// Measured: D 8.9e-3 → 8.4e-4 (ratio 0.095), excess RMSE 0.029 at 16 passes.
+#[test]
+fn pmpasses_converges_on_cornell_diffuse() {
+    assert_converges_with("pmpasses", "cornell-diffuse", 0.04);
+}
+
+/// Measured: D 1.29e-2 → 1.83e-3 (ratio 0.14), excess RMSE 0.043 at 16 passes.
+#[test]
+fn pmpasses_converges_on_cornell_spheres() {
+    assert_converges_with("pmpasses", "cornell-spheres", 0.06);
+}
+
+/// Measured: D 5.1e-2 → 1.39e-2 (ratio 0.27), excess RMSE 0.118 at 16 passes.
+#[test]
+fn pmpasses_converges_on_mirror_caustic() {
+    assert_converges_with("pmpasses", "mirror-caustic", 0.15);
+}
+
+/// Measured: D 2.34 → 1.24 (ratio 0.53, against a bound of 0.59 with the noise), excess RMSE
+/// 1.11 at 16 passes: the global radius shrinks more slowly than the caustic's pixels' own
+/// radii do in `sppm`.
+#[test]
+fn pmpasses_converges_on_caustic_point_floor() {
+    assert_converges_with("pmpasses", "caustic-point-floor", 1.4);
+}
+
+/// Parts of a `pmpasses` render, passes 1–2 and 3–5 (and 3–5 as 3 and 4–5), merge into bitwise
+/// the sums and image of one run of passes 1–5, in any order; the EXR keeps the sums exactly;
+/// parts that overlap or come from another seed or other settings are refused.
+#[test]
+fn pmpasses_parts_merge_into_the_image_of_one_run() {
+    use foton::passes::PassSums;
+    let loaded = progressive_scene("pmpasses", "mirror-caustic", &[("photon_count", Value::Integer(30_000))]);
+    let pm = integrator::create(&loaded.integrator).unwrap();
+    let run = |first: u32, count: u32, seed: u64| {
+        let opts = RenderOptions { first_pass: first - 1, ..RenderOptions::new(count, seed) };
+        let result = pm.render(&loaded.scene, &opts);
+        assert_eq!(result.spp_done, count);
+        let sums = result.passes.expect("pmpasses returns its sums");
+        assert!(result.image == sums.image());
+        sums
+    };
+    let whole = run(1, 5, 1);
+    assert_eq!(whole.passes, vec![(1, 5)]);
+    assert!(whole.image().mean().mean() > 0.0);
+    let (a, b, b1, b2) = (run(1, 2, 1), run(3, 3, 1), run(3, 1, 1), run(4, 2, 1));
+    for parts in [vec![a.clone(), b.clone()], vec![b.clone(), a.clone()], vec![b2.clone(), a.clone(), b1.clone()]] {
+        let merged = PassSums::merge(&parts).unwrap();
+        assert!(merged == whole, "merged passes {} differ from one run", merged.passes_text());
+    }
+    // Through EXR files.
+    let dir = std::env::temp_dir().join(format!("foton-passes-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (fa, fb) = (dir.join("a.exr"), dir.join("b.exr"));
+    a.write_exr(&fa).unwrap();
+    b.write_exr(&fb).unwrap();
+    let read = PassSums::read_exr(&fa).unwrap();
+    assert!(read == a, "the EXR does not keep the sums");
+    let merged = PassSums::merge(&[read, PassSums::read_exr(&fb).unwrap()]).unwrap();
+    assert!(merged == whole);
+    assert!(foton::image::Image::read(&fa).unwrap() == a.image(), "viewers see the parts' image");
+    // What does not merge.
+    let overlap = PassSums::merge(&[a.clone(), run(2, 2, 1)]).unwrap_err().to_string();
+    assert!(overlap.contains("overlap"), "{overlap}");
+    let seed = PassSums::merge(&[a.clone(), run(3, 1, 2)]).unwrap_err().to_string();
+    assert!(seed.contains("seed"), "{seed}");
+    let other = progressive_scene("pmpasses", "mirror-caustic", &[("photon_count", Value::Integer(20_000))]);
+    let other = integrator::create(&other.integrator).unwrap();
+    let c = other.render(&loaded.scene, &RenderOptions { first_pass: 2, ..RenderOptions::new(1, 1) }).passes.unwrap();
+    let settings = PassSums::merge(&[a, c]).unwrap_err().to_string();
+    assert!(settings.contains("settings"), "{settings}");
+    let plain = dir.join("plain.exr");
+    foton::image::Image { width: 2, height: 2, data: vec![foton::math::Rgb::ONE; 4] }
+        .write(&plain, foton::image::ComponentFormat::Float32)
+        .unwrap();
+    let e = PassSums::read_exr(&plain).unwrap_err().to_string();
+    assert!(e.contains("no passes"), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
 }

@@ -1,0 +1,137 @@
+//! `pmpasses`: progressive photon mapping as independent passes (Knaus & Zwicker 2011). Pass j
+//! (from 1) is a whole photon-mapping image: each pixel's camera sample j finds its visible
+//! point and direct light as in `sppm`, and the photons of pass j within the global radius
+//!
+//!   r_j = r_1 · j^((α − 1)/2)
+//!
+//! give the rest, L_j = direct + Φ / (π r_j² · photon_count). The image is the mean of the
+//! passes' images. Each pass depends only on (seed, j), so passes can be rendered anywhere,
+//! in any groups, and merged: `foton render --passes A..B` renders passes A to B, and
+//! `foton merge` adds parts exactly (`crate::passes`: bitwise one run of all their passes).
+//! The variance of the mean falls as P^(−α) and the bias with r_P², as in `sppm`.
+//!
+//! It takes `sppm`'s parameters (`photon_count`, `initial_radius`, `alpha`, `granularity`,
+//! `max_depth`, `rr_depth`, `hide_emitters`, `max_passes`, `lookup`). r_1 is `initial_radius`,
+//! or one pixel footprint (`sppm::median_footprint`), which depends on the scene alone. With
+//! the `stratified` pixel sampler a pass's film position is drawn as if it were the only
+//! sample (strata need the total number of passes, which a part does not know).
+
+use super::sppm::{Photons, Sppm};
+use super::{Integrator, RenderOptions, RenderResult};
+use crate::math::PI;
+use crate::passes::PassSums;
+use crate::props::{Props, SceneResult};
+use crate::scene::Scene;
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Instant;
+
+/// The settings: those of `sppm`.
+#[derive(Clone, Copy, Debug)]
+pub struct PmPasses {
+    /// Photons per pass, radius, α, and the rest.
+    pub sppm: Sppm,
+}
+
+impl PmPasses {
+    /// Reads `sppm`'s parameters.
+    pub fn from_props(props: &Props) -> SceneResult<PmPasses> {
+        Ok(PmPasses { sppm: Sppm::from_props(props)? })
+    }
+
+    /// r_j for pass `j` (from 1) and r_1 = `r1`.
+    #[must_use]
+    pub fn radius(&self, r1: f32, j: u32) -> f32 {
+        r1 * (j as f32).powf((self.sppm.alpha - 1.0) / 2.0)
+    }
+
+    /// The settings as the text that parts must share to merge.
+    fn settings(&self, scene: &Scene, r1: f32) -> String {
+        let s = &self.sppm;
+        format!(
+            "pmpasses photon_count={} radius={r1:e} alpha={} max_depth={} rr_depth={} hide_emitters={:?} lookup={:?} film={}x{} sampler={} filter={:?}",
+            s.photon_count,
+            s.alpha,
+            s.mc.max_depth,
+            s.mc.rr_depth,
+            s.mc.hide_emitters,
+            s.lookup,
+            scene.film.width,
+            scene.film.height,
+            scene.pixel_sampler.name(),
+            scene.film.filter,
+        )
+    }
+
+    /// Adds pass `j` (from 1) to `sums`; `None` when cancelled (with `sums` unchanged).
+    /// Returns the number of pixel values dropped as not finite.
+    fn pass(&self, scene: &Scene, opts: &RenderOptions, j: u32, r1: f32, sums: &mut PassSums) -> Option<u64> {
+        let photons = self.sppm.photons(scene, opts.seed, j - 1, opts)?;
+        let r = self.radius(r1, j);
+        let photons = Photons::new(photons, self.sppm.lookup, r);
+        let w = scene.film.width as usize;
+        let norm = 1.0 / (PI * r * r * self.sppm.photon_count as f32);
+        let bad = AtomicU64::new(0);
+        let rows: Option<Vec<Vec<[i128; 3]>>> = (0..scene.film.height)
+            .into_par_iter()
+            .map(|y| {
+                if opts.cancel.load(Ordering::Relaxed) {
+                    return None;
+                }
+                let mut row = vec![[0i128; 3]; w];
+                for (x, s) in row.iter_mut().enumerate() {
+                    let g = self.sppm.gather(scene, &photons, opts, (x as u32, y), (j - 1, 1), r * r);
+                    // L_j = direct + Φ / (π r_j² N_p).
+                    if !PassSums::add(s, g.direct + g.phi * norm) {
+                        bad.fetch_add(1, Ordering::Relaxed);
+                    }
+                }
+                Some(row)
+            })
+            .collect();
+        for (sum, add) in sums.sums.iter_mut().zip(rows?.into_iter().flatten()) {
+            for c in 0..3 {
+                sum[c] = sum[c].saturating_add(add[c]);
+            }
+        }
+        sums.record(j, j);
+        Some(bad.into_inner())
+    }
+}
+
+impl Integrator for PmPasses {
+    fn render(&self, scene: &Scene, opts: &RenderOptions) -> RenderResult {
+        let t0 = Instant::now();
+        let r1 = self.sppm.first_radius(scene);
+        let mut sums = PassSums::new(scene.film.width, scene.film.height, opts.seed, self.settings(scene, r1));
+        let passes = opts.spp.min(self.sppm.max_passes.saturating_sub(opts.first_pass));
+        let bar = super::render::progress_bar(opts.progress, u64::from(passes));
+        let (mut done, mut invalid) = (0u32, 0u64);
+        while done < passes && !opts.cancel.load(Ordering::Relaxed) {
+            let Some(bad) = self.pass(scene, opts, opts.first_pass + done + 1, r1, &mut sums) else { break };
+            invalid += bad;
+            done += 1;
+            if let Some(b) = &bar {
+                b.inc(1);
+            }
+        }
+        if let Some(b) = bar {
+            b.finish_and_clear();
+        }
+        let last = self.radius(r1, (opts.first_pass + done).max(1));
+        let log = vec![format!(
+            "pmpasses: passes {} of {} photons in {:.2} s; radius {r1:.4} → {last:.4}",
+            if done == 0 { "none".to_string() } else { sums.passes_text() },
+            self.sppm.photon_count,
+            t0.elapsed().as_secs_f64()
+        )];
+        RenderResult {
+            image: sums.image(),
+            spp_done: done,
+            invalid_samples: invalid,
+            log,
+            components: Vec::new(),
+            passes: Some(sums),
+        }
+    }
+}

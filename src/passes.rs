@@ -1,0 +1,238 @@
+//! Independent passes held exactly: the per-pixel sums of a set of `pmpasses` passes, written
+//! into an EXR beside the image they average, and merged with the sums of other sets.
+//!
+//! Each pass's pixel value L_j enters its pixel's sum as the integer round(L_j · 2⁴⁰) (i128),
+//! so sums are exact and their order does not matter: merging any parts that hold passes
+//! 1 to P gives bitwise the sums, and so the image, of one run of passes 1 to P, however the
+//! passes were split. (2⁻⁴⁰ ≈ 9 · 10⁻¹³ is far below any radiance an image shows; a sum
+//! saturates at ±2⁸⁷.) The image is Σ / (2⁴⁰ · passes), rounded to f32.
+//!
+//! In the EXR the channels R, G, B hold that image, so every viewer shows it; the sums are 12
+//! more channels `foton.sum.R.0` … `foton.sum.B.3` (u32, the i128's words from the lowest),
+//! and the attributes `foton.passes` (e.g. `1..16,33..48`, ranges counted from 1 with both
+//! ends included), `foton.seed` and `foton.settings` (the integrator's settings: parts merge
+//! only with parts of the same settings, seed and size).
+
+use crate::image::Image;
+use crate::math::Rgb;
+use anyhow::{Context, Result, bail};
+use std::path::Path;
+
+/// The sums' fixed point: 2^40 units per 1.
+const UNITS: f64 = (1u64 << 40) as f64;
+
+/// The exact sums of some passes of one render setup.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PassSums {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// The passes held, as ascending, disjoint ranges (first, last), counted from 1.
+    pub passes: Vec<(u32, u32)>,
+    /// The seed of the render's random numbers.
+    pub seed: u64,
+    /// The integrator's settings, as text.
+    pub settings: String,
+    /// Per pixel (row-major) and channel: Σ over the passes of round(L · 2⁴⁰).
+    pub sums: Vec<[i128; 3]>,
+}
+
+impl PassSums {
+    /// No passes yet, for a `width` × `height` image.
+    #[must_use]
+    pub fn new(width: u32, height: u32, seed: u64, settings: String) -> PassSums {
+        let n = width as usize * height as usize;
+        PassSums { width, height, passes: Vec::new(), seed, settings, sums: vec![[0; 3]; n] }
+    }
+
+    /// The number of passes held.
+    #[must_use]
+    pub fn count(&self) -> u64 {
+        self.passes.iter().map(|&(a, b)| u64::from(b - a) + 1).sum()
+    }
+
+    /// Adds one pass's value `l` to a pixel's sums `sum`; `false` (and nothing added) where `l` is not
+    /// finite.
+    pub fn add(sum: &mut [i128; 3], l: Rgb) -> bool {
+        if !l.is_finite() {
+            return false;
+        }
+        for (s, c) in sum.iter_mut().zip([l.r, l.g, l.b]) {
+            // (A float-to-integer cast saturates.)
+            *s = s.saturating_add((f64::from(c) * UNITS).round() as i128);
+        }
+        true
+    }
+
+    /// Records that passes `first..=last` were added.
+    pub fn record(&mut self, first: u32, last: u32) {
+        self.passes.push((first, last));
+        self.passes.sort_unstable();
+        // Join touching ranges.
+        let mut joined: Vec<(u32, u32)> = Vec::new();
+        for &(a, b) in &self.passes {
+            match joined.last_mut() {
+                Some(last) if last.1.checked_add(1) == Some(a) => last.1 = b,
+                _ => joined.push((a, b)),
+            }
+        }
+        self.passes = joined;
+    }
+
+    /// The image: each pixel's sums over 2⁴⁰ times the number of passes.
+    #[must_use]
+    pub fn image(&self) -> Image {
+        let n = self.count();
+        let scale = if n == 0 { 0.0 } else { 1.0 / (UNITS * n as f64) };
+        let data = self
+            .sums
+            .iter()
+            .map(|s| Rgb::new((s[0] as f64 * scale) as f32, (s[1] as f64 * scale) as f32, (s[2] as f64 * scale) as f32))
+            .collect();
+        Image { width: self.width, height: self.height, data }
+    }
+
+    /// The passes as text: `1..16,33..48`.
+    #[must_use]
+    pub fn passes_text(&self) -> String {
+        self.passes.iter().map(|(a, b)| format!("{a}..{b}")).collect::<Vec<_>>().join(",")
+    }
+
+    /// The union of `parts`: they must have the same size, seed and settings and hold
+    /// disjoint passes.
+    pub fn merge(parts: &[PassSums]) -> Result<PassSums> {
+        let Some(first) = parts.first() else { bail!("nothing to merge") };
+        let mut out = PassSums::new(first.width, first.height, first.seed, first.settings.clone());
+        for (k, p) in parts.iter().enumerate() {
+            if (p.width, p.height) != (first.width, first.height) {
+                bail!("part {} is {}×{}, part 1 {}×{}", k + 1, p.width, p.height, first.width, first.height);
+            }
+            if p.seed != first.seed {
+                bail!(
+                    "part {} has seed {}, part 1 seed {}: passes of different seeds are not one render",
+                    k + 1,
+                    p.seed,
+                    first.seed
+                );
+            }
+            if p.settings != first.settings {
+                bail!(
+                    "part {} was rendered with other settings:\n  {}\nthan part 1:\n  {}",
+                    k + 1,
+                    p.settings,
+                    first.settings
+                );
+            }
+            for &(a, b) in &p.passes {
+                if let Some(&(c, d)) = out.passes.iter().find(|&&(c, d)| a <= d && c <= b) {
+                    bail!("part {} holds passes {a}..{b}, which overlap passes {c}..{d} of an earlier part", k + 1);
+                }
+                out.record(a, b);
+            }
+            for (o, s) in out.sums.iter_mut().zip(&p.sums) {
+                for c in 0..3 {
+                    o[c] = o[c].saturating_add(s[c]);
+                }
+            }
+        }
+        Ok(out)
+    }
+
+    /// Writes the image and the sums into an EXR (module docs).
+    pub fn write_exr(&self, path: &Path) -> Result<()> {
+        use exr::prelude::{
+            AnyChannel, AnyChannels, AttributeValue, Encoding, FlatSamples, Layer, LayerAttributes, SmallVec, Text,
+            WritableImage,
+        };
+        let image = self.image();
+        let channel = |c: usize| FlatSamples::F32(image.data.iter().map(|p| p.to_array()[c]).collect());
+        let mut list: SmallVec<[AnyChannel<FlatSamples>; 4]> = SmallVec::new();
+        for (c, name) in ["R", "G", "B"].iter().enumerate() {
+            list.push(AnyChannel::new(*name, channel(c)));
+            for word in 0..4 {
+                let words = self.sums.iter().map(|s| (s[c] as u128 >> (32 * word)) as u32).collect();
+                list.push(AnyChannel::new(format!("foton.sum.{name}.{word}").as_str(), FlatSamples::U32(words)));
+            }
+        }
+        let mut attributes = LayerAttributes::default();
+        let text = |s: &str| Text::new_or_none(s).with_context(|| format!("'{s}' cannot be an EXR attribute"));
+        for (key, value) in [
+            ("foton.passes", self.passes_text()),
+            ("foton.seed", self.seed.to_string()),
+            ("foton.settings", self.settings.clone()),
+        ] {
+            attributes.other.insert(text(key)?, AttributeValue::Text(text(&value)?));
+        }
+        let layer = Layer::new(
+            (self.width as usize, self.height as usize),
+            attributes,
+            Encoding::FAST_LOSSLESS,
+            AnyChannels::sort(list),
+        );
+        exr::prelude::Image::from_layer(layer)
+            .write()
+            .to_file(path)
+            .with_context(|| format!("writing {}", path.display()))
+    }
+
+    /// Reads the sums from an EXR that [`PassSums::write_exr`] wrote.
+    pub fn read_exr(path: &Path) -> Result<PassSums> {
+        use exr::prelude::{AttributeValue, FlatSamples, ReadChannels, ReadLayers, Text, read};
+        let bytes = crate::file::read(path).map_err(anyhow::Error::msg)?;
+        let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(&bytes), false)
+            .with_context(|| format!("reading {}", path.display()))?;
+        for h in &meta.headers {
+            crate::image::declared_size_fits(h.layer_size.width() as u64, h.layer_size.height() as u64, bytes.len())
+                .map_err(anyhow::Error::msg)?;
+        }
+        let image = read()
+            .no_deep_data()
+            .largest_resolution_level()
+            .all_channels()
+            .first_valid_layer()
+            .all_attributes()
+            .from_buffered(std::io::Cursor::new(&bytes))
+            .with_context(|| format!("reading {}", path.display()))?;
+        let layer = image.layer_data;
+        let not_passes = || format!("{} holds no passes of foton's pmpasses (no foton.passes in it)", path.display());
+        let attr = |key: &str| -> Result<String> {
+            match layer.attributes.other.get(&Text::from(key)) {
+                Some(AttributeValue::Text(t)) => Ok(t.to_string()),
+                _ => bail!("{}", not_passes()),
+            }
+        };
+        let (width, height) = (layer.size.width() as u32, layer.size.height() as u32);
+        let mut out = PassSums::new(width, height, 0, attr("foton.settings")?);
+        out.seed = attr("foton.seed")?.parse().with_context(not_passes)?;
+        for range in attr("foton.passes")?.split(',').filter(|r| !r.is_empty()) {
+            let parsed =
+                range.split_once("..").and_then(|(a, b)| Some((a.parse::<u32>().ok()?, b.parse::<u32>().ok()?)));
+            match parsed {
+                Some((a, b)) if 1 <= a && a <= b => out.record(a, b),
+                _ => bail!("{}: foton.passes has '{range}', not FIRST..LAST", path.display()),
+            }
+        }
+        for (c, name) in ["R", "G", "B"].iter().enumerate() {
+            for word in 0..4 {
+                let key = format!("foton.sum.{name}.{word}");
+                let channel = layer.channel_data.list.iter().find(|ch| ch.name == *key.as_str());
+                let Some(FlatSamples::U32(words)) = channel.map(|ch| &ch.sample_data) else {
+                    bail!("{}: channel {key} is missing or not u32", path.display());
+                };
+                if words.len() != out.sums.len() {
+                    bail!(
+                        "{}: channel {key} has {} samples for {} pixels",
+                        path.display(),
+                        words.len(),
+                        out.sums.len()
+                    );
+                }
+                for (s, &w) in out.sums.iter_mut().zip(words) {
+                    s[c] = (s[c] as u128 | (u128::from(w) << (32 * word))) as i128;
+                }
+            }
+        }
+        Ok(out)
+    }
+}
