@@ -100,6 +100,15 @@ pub struct RenderArgs {
     /// of --spp passes from the first; its EXR records them for `foton merge`.
     #[arg(long, value_name = "A..B")]
     pub passes: Option<String>,
+    /// Go on with a `pmpasses` render from its EXR (written by an earlier run, also one that
+    /// was stopped): renders the passes after the last it holds, up to --spp in all, as if it
+    /// had not stopped.
+    #[arg(long, value_name = "FILE.exr")]
+    pub resume: Option<PathBuf>,
+    /// Write the outputs every this many seconds while a `pmpasses` render runs (and at the
+    /// end, or at Ctrl-C, as always).
+    #[arg(long, value_name = "SECONDS")]
+    pub write_every: Option<f64>,
     /// No progress bar or messages.
     #[arg(short, long)]
     pub quiet: bool,
@@ -270,6 +279,24 @@ fn render(args: &RenderArgs) -> Result<()> {
     if spp == 0 {
         bail!("--spp must be at least 1");
     }
+    let is_pmpasses = props.plugin == "pmpasses";
+    let resume = match &args.resume {
+        Some(path) => {
+            if !is_pmpasses {
+                bail!("--resume needs the pmpasses integrator (not '{}')", props.plugin);
+            }
+            if args.passes.is_some() {
+                bail!("--resume goes on after the passes its file holds; it takes no --passes");
+            }
+            Some(crate::passes::PassSums::read_exr(path)?)
+        }
+        None => None,
+    };
+    if let Some(t) = args.write_every
+        && !(is_pmpasses && t > 0.0 && t < 1e9)
+    {
+        bail!("--write-every needs the pmpasses integrator and a positive number of seconds (not {t})");
+    }
     let outputs = if args.output.is_empty() {
         let stem = args.scene.file_stem().map_or("render".into(), |s| s.to_string_lossy().into_owned());
         match scene.film.ldr {
@@ -318,7 +345,44 @@ fn render(args: &RenderArgs) -> Result<()> {
         cancel,
         components: args.components,
         first_pass,
+        resume,
+        on_pass: None,
     };
+    let mut opts = opts;
+    if is_pmpasses {
+        // Refuse a file of other settings before rendering anything.
+        integrator::PmPasses::from_props(&props)?
+            .start(&scene, &opts)
+            .map_err(|e| anyhow!("--resume {}: {e}", args.resume.as_deref().unwrap_or(Path::new("")).display()))?;
+    }
+    if let Some(every) = args.write_every {
+        let outputs = outputs.clone();
+        let last = std::sync::Mutex::new(Instant::now());
+        let (component_format, ldr) = (scene.film.component_format, scene.film.ldr);
+        opts.on_pass = Some(integrator::PassHook(Arc::new(move |sums: &crate::passes::PassSums| {
+            let Ok(mut last) = last.lock() else { return };
+            if last.elapsed().as_secs_f64() < every {
+                return;
+            }
+            *last = Instant::now();
+            for o in &outputs {
+                let written = if is_exr(o) {
+                    sums.write_exr(o)
+                } else {
+                    let image = sums.image();
+                    match ldr {
+                        Some(t) if !o.extension().is_some_and(|e| e.eq_ignore_ascii_case("pfm")) => {
+                            image.write_ldr(o, t)
+                        }
+                        _ => image.write(o, component_format),
+                    }
+                };
+                if let Err(e) = written {
+                    eprintln!("warning: {e:#}");
+                }
+            }
+        })));
+    }
     if !args.quiet {
         eprintln!(
             "loaded {} in {:.2} s: {} shapes, {} lights, {}×{} pixels, {} spp; SIMD: {}",

@@ -18,7 +18,7 @@ pub use path::PathIntegrator;
 pub use photonmapper::{COMPONENTS, Maps, PhotonMapper, Renderer};
 pub use pmpasses::PmPasses;
 pub use ptracer::ParticleTracer;
-pub use render::{RenderOptions, RenderResult, SampleIntegrator, render_samples};
+pub use render::{PassHook, RenderOptions, RenderResult, SampleIntegrator, render_samples};
 pub use sppm::{PhotonLookup, PixelStats, Sppm};
 
 use crate::props::{Props, SceneError, SceneResult};

@@ -99,29 +99,77 @@ impl PmPasses {
     }
 }
 
+impl PmPasses {
+    /// The sums to start from and the first pass to render (from 1): `opts.resume`'s, going
+    /// on after its last pass, or none before `opts.first_pass`. `Err` where the passes to
+    /// resume were rendered otherwise.
+    pub fn start(&self, scene: &Scene, opts: &RenderOptions) -> Result<(PassSums, u32), String> {
+        let r1 = self.sppm.first_radius(scene);
+        let fresh = PassSums::new(scene.film.width, scene.film.height, opts.seed, self.settings(scene, r1));
+        let Some(prev) = &opts.resume else { return Ok((fresh, opts.first_pass + 1)) };
+        if (prev.width, prev.height, prev.seed, &prev.settings)
+            != (fresh.width, fresh.height, fresh.seed, &fresh.settings)
+        {
+            return Err(format!(
+                "the passes to resume were rendered with seed {} and\n  {}\nnot seed {} and\n  {}",
+                prev.seed, prev.settings, fresh.seed, fresh.settings
+            ));
+        }
+        let last = prev.passes.last().map_or(0, |p| p.1);
+        Ok((prev.clone(), last + 1))
+    }
+}
+
 impl Integrator for PmPasses {
     fn render(&self, scene: &Scene, opts: &RenderOptions) -> RenderResult {
         let t0 = Instant::now();
         let r1 = self.sppm.first_radius(scene);
-        let mut sums = PassSums::new(scene.film.width, scene.film.height, opts.seed, self.settings(scene, r1));
-        let passes = opts.spp.min(self.sppm.max_passes.saturating_sub(opts.first_pass));
+        let (mut sums, first) = match self.start(scene, opts) {
+            Ok(s) => s,
+            Err(e) => {
+                let empty = PassSums::new(scene.film.width, scene.film.height, opts.seed, String::new());
+                return RenderResult {
+                    image: empty.image(),
+                    spp_done: 0,
+                    invalid_samples: 0,
+                    log: vec![format!("error: {e}")],
+                    components: Vec::new(),
+                    passes: None,
+                };
+            }
+        };
+        // Passes to render: up to `spp` in all with a resumed render, else `spp` from `first`.
+        let held = u32::try_from(sums.count()).unwrap_or(u32::MAX);
+        let wanted = if opts.resume.is_some() { opts.spp.saturating_sub(held) } else { opts.spp };
+        let passes = wanted.min(self.sppm.max_passes.saturating_sub(first - 1));
         let bar = super::render::progress_bar(opts.progress, u64::from(passes));
         let (mut done, mut invalid) = (0u32, 0u64);
         while done < passes && !opts.cancel.load(Ordering::Relaxed) {
-            let Some(bad) = self.pass(scene, opts, opts.first_pass + done + 1, r1, &mut sums) else { break };
+            let j = first + done;
+            let Some(bad) = self.pass(scene, opts, j, r1, &mut sums) else { break };
             invalid += bad;
             done += 1;
+            if let Some(hook) = &opts.on_pass {
+                (hook.0)(&sums);
+            }
             if let Some(b) = &bar {
+                let secs = t0.elapsed().as_secs_f64();
+                b.set_message(format!(
+                    "pass {j}: {:.2} passes/s, {:.2} M photons/s, radius {:.4}",
+                    f64::from(done) / secs,
+                    f64::from(done) * self.sppm.photon_count as f64 / secs * 1e-6,
+                    self.radius(r1, j)
+                ));
                 b.inc(1);
             }
         }
         if let Some(b) = bar {
             b.finish_and_clear();
         }
-        let last = self.radius(r1, (opts.first_pass + done).max(1));
+        let last = self.radius(r1, (first + done).saturating_sub(1).max(1));
         let log = vec![format!(
-            "pmpasses: passes {} of {} photons in {:.2} s; radius {r1:.4} → {last:.4}",
-            if done == 0 { "none".to_string() } else { sums.passes_text() },
+            "pmpasses: passes {} of {} photons ({done} now, in {:.2} s); radius {r1:.4} → {last:.4}",
+            if sums.passes.is_empty() { "none".to_string() } else { sums.passes_text() },
             self.sppm.photon_count,
             t0.elapsed().as_secs_f64()
         )];

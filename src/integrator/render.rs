@@ -32,6 +32,21 @@ pub struct RenderOptions {
     /// The first pass to render, from 0: integrators whose passes are independent
     /// (`pmpasses`) render passes `first_pass..first_pass + spp`; the others start at 0.
     pub first_pass: u32,
+    /// Passes rendered before, to go on from (`pmpasses`): the render adds passes after the
+    /// last of them until it holds `spp`, as if it had never stopped.
+    pub resume: Option<crate::passes::PassSums>,
+    /// Called with the sums after each pass (`pmpasses`), e.g. to write the image now and then.
+    pub on_pass: Option<PassHook>,
+}
+
+/// A function called after each pass with the passes' sums so far.
+#[derive(Clone)]
+pub struct PassHook(pub Arc<dyn Fn(&crate::passes::PassSums) + Send + Sync>);
+
+impl std::fmt::Debug for PassHook {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("PassHook")
+    }
 }
 
 impl RenderOptions {
@@ -45,6 +60,8 @@ impl RenderOptions {
             cancel: Arc::new(AtomicBool::new(false)),
             components: false,
             first_pass: 0,
+            resume: None,
+            on_pass: None,
         }
     }
 }
@@ -348,7 +365,7 @@ pub(super) fn progress_bar(wanted: bool, len: u64) -> Option<indicatif::Progress
     }
     let bar = indicatif::ProgressBar::new(len);
     let style =
-        indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {percent}% ETA {eta}")
+        indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {percent}% ETA {eta} {msg}")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
     bar.set_style(style);
     Some(bar)

@@ -342,3 +342,36 @@ fn pmpasses_parts_merge_into_the_image_of_one_run() {
     assert!(e.contains("no passes"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A `pmpasses` render stopped after its second pass (as Ctrl-C stops it: the flag set while it
+/// runs) keeps those two passes, and resumed to 5 passes gives bitwise the sums of a run that
+/// never stopped; a resumed render of other settings renders nothing.
+#[test]
+fn pmpasses_resumed_equals_a_run_that_never_stopped() {
+    use foton::integrator::PassHook;
+    use std::sync::Arc;
+    use std::sync::atomic::Ordering;
+    let loaded = progressive_scene("pmpasses", "mirror-caustic", &[("photon_count", Value::Integer(30_000))]);
+    let pm = integrator::create(&loaded.integrator).unwrap();
+    let whole = pm.render(&loaded.scene, &RenderOptions::new(5, 3)).passes.unwrap();
+    let mut opts = RenderOptions::new(5, 3);
+    let cancel = opts.cancel.clone();
+    opts.on_pass = Some(PassHook(Arc::new(move |sums: &foton::passes::PassSums| {
+        if sums.count() == 2 {
+            cancel.store(true, Ordering::Relaxed);
+        }
+    })));
+    let stopped = pm.render(&loaded.scene, &opts);
+    assert_eq!(stopped.spp_done, 2);
+    let stopped = stopped.passes.unwrap();
+    assert_eq!(stopped.passes, vec![(1, 2)]);
+    let resumed =
+        pm.render(&loaded.scene, &RenderOptions { resume: Some(stopped.clone()), ..RenderOptions::new(5, 3) });
+    assert_eq!(resumed.spp_done, 3);
+    assert!(resumed.passes.unwrap() == whole, "the resumed render differs from the whole one");
+    let other = progressive_scene("pmpasses", "mirror-caustic", &[("photon_count", Value::Integer(20_000))]);
+    let other = integrator::create(&other.integrator).unwrap();
+    let refused = other.render(&loaded.scene, &RenderOptions { resume: Some(stopped), ..RenderOptions::new(5, 3) });
+    assert_eq!(refused.spp_done, 0);
+    assert!(refused.log.iter().any(|l| l.contains("other") || l.contains("rendered with")), "{:?}", refused.log);
+}

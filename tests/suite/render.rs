@@ -326,3 +326,61 @@ fn hide_emitters_follows_the_version_of_the_file() {
         assert_eq!(light_in_front_of_a_wall("0.6.0", integrator, true), 0.0, "{integrator}: hidden in a 0.6 file");
     }
 }
+
+/// `pmpasses` from the command line: two parts rendered with `--passes` merge into the EXR of
+/// one run (its pixels and sums bitwise; the files' attribute order may differ), a render
+/// resumed from a part's EXR gives the same, and the options' misuse is refused.
+#[test]
+fn cli_renders_passes_merges_and_resumes_them() {
+    let dir = std::env::temp_dir().join(format!("foton-cli-passes-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/mirror-caustic/scene.xml");
+    let run = |args: &[&str]| {
+        let out = foton()
+            .args(["render", "-q", "--integrator", "pmpasses", "-p", "photon_count=20000"])
+            .args(args)
+            .arg(&scene)
+            .current_dir(&dir)
+            .output()
+            .unwrap();
+        (out.status.success(), String::from_utf8_lossy(&out.stderr).into_owned())
+    };
+    for args in [
+        &["--spp", "4", "-o", "all.exr"][..],
+        &["--passes", "1..1", "-o", "a.exr"],
+        &["--passes", "2..4", "-o", "b.exr"],
+    ] {
+        let (ok, err) = run(args);
+        assert!(ok, "{args:?}: {err}");
+    }
+    let merge =
+        foton().args(["merge", "b.exr", "a.exr", "-o", "m.exr", "-o", "m.png"]).current_dir(&dir).output().unwrap();
+    assert!(merge.status.success(), "{}", String::from_utf8_lossy(&merge.stderr));
+    let sums = |f: &str| foton::passes::PassSums::read_exr(&dir.join(f)).unwrap();
+    assert!(sums("m.exr") == sums("all.exr"), "the merged parts differ from one run");
+    assert!(dir.join("m.png").is_file());
+    let (ok, err) = run(&["--spp", "4", "--resume", "a.exr", "-o", "r.exr"]);
+    assert!(ok, "{err}");
+    assert!(sums("r.exr") == sums("all.exr"), "the resumed render differs from one run");
+    for (args, says) in [
+        (&["--passes", "0..3", "-o", "x.exr"][..], "1 ≤ A ≤ B"),
+        (&["--passes", "3..2", "-o", "x.exr"], "1 ≤ A ≤ B"),
+        (&["--passes", "1..2", "--spp", "2", "-o", "x.exr"], "give one"),
+        (&["--resume", "a.exr", "--passes", "2..3", "-o", "x.exr"], "no --passes"),
+        (&["--spp", "4", "--resume", "m.png", "-o", "x.exr"], "m.png"),
+        (&["--spp", "4", "-p", "photon_count=30000", "--resume", "a.exr", "-o", "x.exr"], "rendered with"),
+    ] {
+        let (ok, err) = run(args);
+        assert!(!ok && err.contains(says), "{args:?}: {err}");
+    }
+    let merge = foton().args(["merge", "a.exr", "all.exr", "-o", "x.exr"]).current_dir(&dir).output().unwrap();
+    assert!(!merge.status.success() && String::from_utf8_lossy(&merge.stderr).contains("overlap"));
+    let path = foton()
+        .args(["render", "-q", "--integrator", "path", "--passes", "1..2", "-o", "x.exr"])
+        .arg(&scene)
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    assert!(!path.status.success() && String::from_utf8_lossy(&path.stderr).contains("needs the pmpasses"));
+    std::fs::remove_dir_all(&dir).ok();
+}
