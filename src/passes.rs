@@ -2,16 +2,23 @@
 //! into an EXR beside the image they average, and merged with the sums of other sets.
 //!
 //! Each pass's pixel value L_j enters its pixel's sum as the integer round(L_j · 2⁴⁰) (i128),
-//! so sums are exact and their order does not matter: merging any parts that hold passes
-//! 1 to P gives bitwise the sums, and so the image, of one run of passes 1 to P, however the
-//! passes were split. (2⁻⁴⁰ ≈ 9 · 10⁻¹³ is far below any radiance an image shows; a sum
-//! saturates at ±2⁸⁷.) The image is Σ / (2⁴⁰ · passes), rounded to f32.
+//! and its square as round(L_j² · 2⁴⁰), so sums are exact and their order does not matter:
+//! merging any parts that hold passes 1 to P gives bitwise the sums, and so the image, of one
+//! run of passes 1 to P, however the passes were split. (2⁻⁴⁰ ≈ 9 · 10⁻¹³ is far below any
+//! radiance an image shows; a sum saturates at ±2⁸⁷.) The image is Σ / (2⁴⁰ · passes), rounded
+//! to f32.
 //!
-//! In the EXR the channels R, G, B hold that image, so every viewer shows it; the sums are 12
-//! more channels `foton.sum.R.0` … `foton.sum.B.3` (u32, the i128's words from the lowest),
-//! and the attributes `foton.passes` (e.g. `1..16,33..48`, ranges counted from 1 with both
-//! ends included), `foton.seed` and `foton.settings` (the integrator's settings: parts merge
-//! only with parts of the same settings, seed and size).
+//! **The error estimate.** The passes are independent, so their spread measures the noise of
+//! their mean: per pixel and channel s² = (Σ L² − (Σ L)²/P) / (P − 1), the standard error of the
+//! mean s/√P, and for the image √(mean of s²/P), the RMSE the noise alone leaves. (The bias of
+//! the density estimate, which shrinks with the radius, is not in it.)
+//!
+//! In the EXR the channels R, G, B hold that image, so every viewer shows it; `foton.se.R`, `.G`,
+//! `.B` (f32) the pixels' standard errors; the sums are 24 channels `foton.sum.C.W` (u32: C one
+//! of R, G, B and the squares' R2, G2, B2; W = 0…3 the i128's words from the lowest); the
+//! attributes are `foton.passes` (e.g. `1..16,33..48`, ranges counted from 1 with both ends
+//! included), `foton.seed`, `foton.settings` (the integrator's settings: parts merge only with
+//! parts of the same settings, seed and size) and `foton.noise` (the image's noise RMSE).
 
 use crate::image::Image;
 use crate::math::Rgb;
@@ -34,16 +41,20 @@ pub struct PassSums {
     pub seed: u64,
     /// The integrator's settings, as text.
     pub settings: String,
-    /// Per pixel (row-major) and channel: Σ over the passes of round(L · 2⁴⁰).
-    pub sums: Vec<[i128; 3]>,
+    /// Per pixel (row-major): Σ over the passes of round(L · 2⁴⁰) for R, G, B, then of
+    /// round(L² · 2⁴⁰).
+    pub sums: Vec<[i128; 6]>,
 }
+
+/// The names of the six sums in the EXR.
+const SUM_NAMES: [&str; 6] = ["R", "G", "B", "R2", "G2", "B2"];
 
 impl PassSums {
     /// No passes yet, for a `width` × `height` image.
     #[must_use]
     pub fn new(width: u32, height: u32, seed: u64, settings: String) -> PassSums {
         let n = width as usize * height as usize;
-        PassSums { width, height, passes: Vec::new(), seed, settings, sums: vec![[0; 3]; n] }
+        PassSums { width, height, passes: Vec::new(), seed, settings, sums: vec![[0; 6]; n] }
     }
 
     /// The number of passes held.
@@ -52,17 +63,56 @@ impl PassSums {
         self.passes.iter().map(|&(a, b)| u64::from(b - a) + 1).sum()
     }
 
-    /// Adds one pass's value `l` to a pixel's sums `sum`; `false` (and nothing added) where `l` is not
-    /// finite.
-    pub fn add(sum: &mut [i128; 3], l: Rgb) -> bool {
+    /// Adds one pass's value `l` to a pixel's sums `sum`; `false` (and nothing added) where
+    /// `l` is not finite.
+    pub fn add(sum: &mut [i128; 6], l: Rgb) -> bool {
         if !l.is_finite() {
             return false;
         }
-        for (s, c) in sum.iter_mut().zip([l.r, l.g, l.b]) {
+        let c = [l.r, l.g, l.b].map(f64::from);
+        for (s, v) in sum.iter_mut().zip([c[0], c[1], c[2], c[0] * c[0], c[1] * c[1], c[2] * c[2]]) {
             // (A float-to-integer cast saturates.)
-            *s = s.saturating_add((f64::from(c) * UNITS).round() as i128);
+            *s = s.saturating_add((v * UNITS).round() as i128);
         }
         true
+    }
+
+    /// Adds the sums `b` to `a`.
+    pub fn add_sums(a: &mut [i128; 6], b: &[i128; 6]) {
+        for (x, y) in a.iter_mut().zip(b) {
+            *x = x.saturating_add(*y);
+        }
+    }
+
+    /// The standard error of each pixel's mean per channel (module docs); 0 with fewer than two
+    /// passes.
+    #[must_use]
+    pub fn standard_errors(&self) -> Vec<[f64; 3]> {
+        let p = self.count() as f64;
+        self.sums
+            .iter()
+            .map(|s| {
+                if p < 2.0 {
+                    return [0.0; 3];
+                }
+                // s² = (Σ L² − (Σ L)²/P) / (P − 1), then s/√P.
+                [0, 1, 2].map(|c| {
+                    let (sum, sq) = (s[c] as f64 / UNITS, s[c + 3] as f64 / UNITS);
+                    ((sq - sum * sum / p).max(0.0) / (p - 1.0) / p).sqrt()
+                })
+            })
+            .collect()
+    }
+
+    /// The RMSE that the image's noise leaves, √(mean of the squared standard errors); `None`
+    /// with fewer than two passes.
+    #[must_use]
+    pub fn noise(&self) -> Option<f64> {
+        if self.count() < 2 || self.sums.is_empty() {
+            return None;
+        }
+        let se = self.standard_errors();
+        Some((se.iter().flatten().map(|e| e * e).sum::<f64>() / (3 * se.len()) as f64).sqrt())
     }
 
     /// Records that passes `first..=last` were added.
@@ -131,9 +181,7 @@ impl PassSums {
                 out.record(a, b);
             }
             for (o, s) in out.sums.iter_mut().zip(&p.sums) {
-                for c in 0..3 {
-                    o[c] = o[c].saturating_add(s[c]);
-                }
+                PassSums::add_sums(o, s);
             }
         }
         Ok(out)
@@ -148,8 +196,13 @@ impl PassSums {
         let image = self.image();
         let channel = |c: usize| FlatSamples::F32(image.data.iter().map(|p| p.to_array()[c]).collect());
         let mut list: SmallVec<[AnyChannel<FlatSamples>; 4]> = SmallVec::new();
+        let se = self.standard_errors();
         for (c, name) in ["R", "G", "B"].iter().enumerate() {
             list.push(AnyChannel::new(*name, channel(c)));
+            let errors = FlatSamples::F32(se.iter().map(|e| e[c] as f32).collect());
+            list.push(AnyChannel::new(format!("foton.se.{name}").as_str(), errors));
+        }
+        for (c, name) in SUM_NAMES.iter().enumerate() {
             for word in 0..4 {
                 let words = self.sums.iter().map(|s| (s[c] as u128 >> (32 * word)) as u32).collect();
                 list.push(AnyChannel::new(format!("foton.sum.{name}.{word}").as_str(), FlatSamples::U32(words)));
@@ -213,7 +266,7 @@ impl PassSums {
                 _ => bail!("{}: foton.passes has '{range}', not FIRST..LAST", path.display()),
             }
         }
-        for (c, name) in ["R", "G", "B"].iter().enumerate() {
+        for (c, name) in SUM_NAMES.iter().enumerate() {
             for word in 0..4 {
                 let key = format!("foton.sum.{name}.{word}");
                 let channel = layer.channel_data.list.iter().find(|ch| ch.name == *key.as_str());

@@ -109,6 +109,10 @@ pub struct RenderArgs {
     /// end, or at Ctrl-C, as always).
     #[arg(long, value_name = "SECONDS")]
     pub write_every: Option<f64>,
+    /// Stop a `pmpasses` render once its noise, estimated from the spread of its passes, is
+    /// at most this RMSE (or at --spp passes, --time-limit or Ctrl-C, whichever comes first).
+    #[arg(long, value_name = "RMSE")]
+    pub target_error: Option<f64>,
     /// No progress bar or messages.
     #[arg(short, long)]
     pub quiet: bool,
@@ -297,6 +301,11 @@ fn render(args: &RenderArgs) -> Result<()> {
     {
         bail!("--write-every needs the pmpasses integrator and a positive number of seconds (not {t})");
     }
+    if let Some(e) = args.target_error
+        && !(is_pmpasses && e > 0.0 && e.is_finite())
+    {
+        bail!("--target-error needs the pmpasses integrator and a positive RMSE (not {e})");
+    }
     let outputs = if args.output.is_empty() {
         let stem = args.scene.file_stem().map_or("render".into(), |s| s.to_string_lossy().into_owned());
         match scene.film.ldr {
@@ -347,6 +356,7 @@ fn render(args: &RenderArgs) -> Result<()> {
         first_pass,
         resume,
         on_pass: None,
+        target_error: args.target_error,
     };
     let mut opts = opts;
     if is_pmpasses {

@@ -72,13 +72,13 @@ impl PmPasses {
         let w = scene.film.width as usize;
         let norm = 1.0 / (PI * r * r * self.sppm.photon_count as f32);
         let bad = AtomicU64::new(0);
-        let rows: Option<Vec<Vec<[i128; 3]>>> = (0..scene.film.height)
+        let rows: Option<Vec<Vec<[i128; 6]>>> = (0..scene.film.height)
             .into_par_iter()
             .map(|y| {
                 if opts.cancel.load(Ordering::Relaxed) {
                     return None;
                 }
-                let mut row = vec![[0i128; 3]; w];
+                let mut row = vec![[0i128; 6]; w];
                 for (x, s) in row.iter_mut().enumerate() {
                     let g = self.sppm.gather(scene, &photons, opts, (x as u32, y), (j - 1, 1), r * r);
                     // L_j = direct + Φ / (π r_j² N_p).
@@ -90,9 +90,7 @@ impl PmPasses {
             })
             .collect();
         for (sum, add) in sums.sums.iter_mut().zip(rows?.into_iter().flatten()) {
-            for c in 0..3 {
-                sum[c] = sum[c].saturating_add(add[c]);
-            }
+            PassSums::add_sums(sum, &add);
         }
         sums.record(j, j);
         Some(bad.into_inner())
@@ -143,7 +141,8 @@ impl Integrator for PmPasses {
         let wanted = if opts.resume.is_some() { opts.spp.saturating_sub(held) } else { opts.spp };
         let passes = wanted.min(self.sppm.max_passes.saturating_sub(first - 1));
         let bar = super::render::progress_bar(opts.progress, u64::from(passes));
-        let (mut done, mut invalid) = (0u32, 0u64);
+        let (mut done, mut invalid, mut reached) = (0u32, 0u64, false);
+        let noise_text = |sums: &PassSums| sums.noise().map_or("–".to_string(), |n| format!("{n:.3e}"));
         while done < passes && !opts.cancel.load(Ordering::Relaxed) {
             let j = first + done;
             let Some(bad) = self.pass(scene, opts, j, r1, &mut sums) else { break };
@@ -155,24 +154,35 @@ impl Integrator for PmPasses {
             if let Some(b) = &bar {
                 let secs = t0.elapsed().as_secs_f64();
                 b.set_message(format!(
-                    "pass {j}: {:.2} passes/s, {:.2} M photons/s, radius {:.4}",
+                    "pass {j}: {:.2} passes/s, {:.2} M photons/s, radius {:.4}, noise RMSE {}",
                     f64::from(done) / secs,
                     f64::from(done) * self.sppm.photon_count as f64 / secs * 1e-6,
-                    self.radius(r1, j)
+                    self.radius(r1, j),
+                    noise_text(&sums),
                 ));
                 b.inc(1);
+            }
+            if let Some(target) = opts.target_error
+                && sums.noise().is_some_and(|n| n <= target)
+            {
+                reached = true;
+                break;
             }
         }
         if let Some(b) = bar {
             b.finish_and_clear();
         }
         let last = self.radius(r1, (first + done).saturating_sub(1).max(1));
-        let log = vec![format!(
-            "pmpasses: passes {} of {} photons ({done} now, in {:.2} s); radius {r1:.4} → {last:.4}",
+        let mut log = vec![format!(
+            "pmpasses: passes {} of {} photons ({done} now, in {:.2} s); radius {r1:.4} → {last:.4}; noise RMSE {}",
             if sums.passes.is_empty() { "none".to_string() } else { sums.passes_text() },
             self.sppm.photon_count,
-            t0.elapsed().as_secs_f64()
+            t0.elapsed().as_secs_f64(),
+            noise_text(&sums),
         )];
+        if reached {
+            log.push(format!("reached the target error {:e}", opts.target_error.unwrap_or(0.0)));
+        }
         RenderResult {
             image: sums.image(),
             spp_done: done,

@@ -37,6 +37,9 @@ pub struct RenderOptions {
     pub resume: Option<crate::passes::PassSums>,
     /// Called with the sums after each pass (`pmpasses`), e.g. to write the image now and then.
     pub on_pass: Option<PassHook>,
+    /// Stop once the image's noise, estimated from the spread of the passes, is at most this
+    /// RMSE (`pmpasses`).
+    pub target_error: Option<f64>,
 }
 
 /// A function called after each pass with the passes' sums so far.
@@ -62,6 +65,7 @@ impl RenderOptions {
             first_pass: 0,
             resume: None,
             on_pass: None,
+            target_error: None,
         }
     }
 }

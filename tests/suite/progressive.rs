@@ -375,3 +375,48 @@ fn pmpasses_resumed_equals_a_run_that_never_stopped() {
     assert_eq!(refused.spp_done, 0);
     assert!(refused.log.iter().any(|l| l.contains("other") || l.contains("rendered with")), "{:?}", refused.log);
 }
+
+/// The noise estimated from the spread of one render's 8 passes against the noise measured
+/// from two renders with different seeds, √(mean (F₁ − F₂)² / 2), on cornell-diffuse. With
+/// `independent` pixel positions the passes are independent and the two agree (each is a
+/// mean of 2 · 10⁵ values, so their own sampling errors are about 1 %; the bias that changes
+/// from pass to pass with the radius adds to the spread: allowed −10 % and +15 %). With
+/// `ldsampler` positions the passes' positions are stratified together, the mean is better than
+/// independent passes would make it, and the estimate is an upper bound. `--target-error` stops
+/// a render at the first pass whose estimate reaches it.
+#[test]
+fn pmpasses_estimates_its_noise_and_stops_at_a_target() {
+    use foton::sampler::PixelSampler;
+    let mut loaded = progressive_scene("pmpasses", "cornell-diffuse", &[("photon_count", Value::Integer(50_000))]);
+    let pm = integrator::create(&loaded.integrator).unwrap();
+    for (sampler, low, high) in
+        [(PixelSampler::Independent, 0.9, 1.15), (PixelSampler::LowDiscrepancy, 1.0, f64::INFINITY)]
+    {
+        loaded.scene.pixel_sampler = sampler;
+        let a = pm.render(&loaded.scene, &RenderOptions::new(8, 1)).passes.unwrap();
+        let b = pm.render(&loaded.scene, &RenderOptions::new(8, 2)).passes.unwrap();
+        let (fa, fb) = (a.image(), b.image());
+        let n = (3 * fa.data.len()) as f64;
+        let actual = (fa
+            .data
+            .iter()
+            .zip(&fb.data)
+            .map(|(p, q)| f64::from((p.r - q.r).powi(2) + (p.g - q.g).powi(2) + (p.b - q.b).powi(2)))
+            .sum::<f64>()
+            / n
+            / 2.0)
+            .sqrt();
+        let estimate = a.noise().unwrap();
+        eprintln!("{sampler:?}: estimated {estimate:.4}, measured {actual:.4}");
+        assert!(
+            estimate >= low * actual && estimate <= high * actual,
+            "{sampler:?}: estimated {estimate}, measured {actual}"
+        );
+    }
+    loaded.scene.pixel_sampler = PixelSampler::Independent;
+    let six = pm.render(&loaded.scene, &RenderOptions::new(6, 1)).passes.unwrap().noise().unwrap();
+    let opts = RenderOptions { target_error: Some(six), ..RenderOptions::new(100, 1) };
+    let r = pm.render(&loaded.scene, &opts);
+    assert!(r.spp_done <= 6 && r.passes.as_ref().unwrap().noise().unwrap() <= six, "{} passes", r.spp_done);
+    assert!(r.log.iter().any(|l| l.contains("reached the target error")), "{:?}", r.log);
+}
