@@ -12,7 +12,8 @@ use crate::scene::Scene;
 /// Next-event estimation at `si`: one light sample, L_d = f cos L_e / p_light, weighted by the
 /// power heuristic against BSDF sampling (delta lights get weight 1). `(n_l, n_b)` are the
 /// numbers of light and BSDF samples taken at this point (Veach 1997, eq. 9.13 with counts):
-/// (1, 1) for the path tracer.
+/// (1, 1) for the path tracer, (1, 0) at `sppm`'s visible points (no BSDF sample to weigh
+/// against).
 pub fn direct_light(
     scene: &Scene,
     si: &SurfaceInteraction,

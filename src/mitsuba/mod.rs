@@ -36,7 +36,10 @@ pub fn load(path: &Path, defines: &HashMap<String, String>) -> SceneResult<Loade
 pub fn load_str(text: &str, name: &str, defines: &HashMap<String, String>) -> SceneResult<Loaded> {
     let dir = std::env::temp_dir().join(format!("foton-load-{}-{}", std::process::id(), unique()));
     std::fs::create_dir_all(&dir).map_err(|e| io_error(name, &e))?;
-    let path = dir.join(name);
+    // Only the name's last component: a name with directories (or an absolute one) must not
+    // lead the write out of the temporary directory.
+    let file = std::path::Path::new(name).file_name().map_or_else(|| "scene.xml".into(), std::ffi::OsStr::to_owned);
+    let path = dir.join(file);
     std::fs::write(&path, text).map_err(|e| io_error(name, &e))?;
     let result = load(&path, defines);
     let _ = std::fs::remove_dir_all(&dir);

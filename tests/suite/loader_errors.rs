@@ -404,3 +404,25 @@ fn a_sensor_has_one_film_and_sampler_and_a_film_one_filter() {
     let e = error_in(&sensor("<rfilter type=\"box\"/>"));
     assert!(e.ends_with("sensor 'perspective' cannot contain a <rfilter>"), "{e}");
 }
+
+/// `load_str` writes its text to a temporary file named after the name's last component only:
+/// a name with directories, even an existing file's absolute path, leaves that file alone, and
+/// messages still name it as given.
+#[test]
+fn load_str_never_writes_outside_its_temporary_directory() {
+    let dir = std::env::temp_dir().join(format!("foton-load-str-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let victim = dir.join("scene.xml");
+    std::fs::write(&victim, "keep me").unwrap();
+    let name = victim.to_string_lossy().into_owned();
+    let e =
+        foton::mitsuba::load_str("<scene version=\"3.0.0\"><shape type=\"teapot\"/></scene>", &name, &HashMap::new())
+            .err()
+            .expect("a teapot is refused");
+    assert!(e.to_string().starts_with(&name), "{e}");
+    assert_eq!(std::fs::read_to_string(&victim).unwrap(), "keep me");
+    for odd in ["..", "/", "a/../.."] {
+        assert!(foton::mitsuba::load_str("<scene version=\"3.0.0\"/>", odd, &HashMap::new()).is_ok(), "{odd}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

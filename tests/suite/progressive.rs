@@ -162,8 +162,7 @@ fn assert_furnaces_reach_five(integrator: &str) {
         let xml = xml
             .replace(r#"name="width" value="256""#, r#"name="width" value="64""#)
             .replace(r#"name="height" value="256""#, r#"name="height" value="64""#);
-        let file = test_scene(name).join("scene.xml");
-        let mut loaded = load_str(&xml, &file.to_string_lossy(), &HashMap::new()).unwrap_or_else(|e| panic!("{e}"));
+        let mut loaded = load_str(&xml, "scene.xml", &HashMap::new()).unwrap_or_else(|e| panic!("{e}"));
         loaded = with_integrator(loaded, integrator, &[]);
         loaded.integrator.set("photon_count", Value::Integer(50_000), loaded.integrator.loc.clone());
         let mean = render(&loaded, 32, 1).mean().mean();
