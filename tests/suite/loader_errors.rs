@@ -415,10 +415,8 @@ fn load_str_never_writes_outside_its_temporary_directory() {
     let victim = dir.join("scene.xml");
     std::fs::write(&victim, "keep me").unwrap();
     let name = victim.to_string_lossy().into_owned();
-    let e =
-        foton::mitsuba::load_str("<scene version=\"3.0.0\"><shape type=\"teapot\"/></scene>", &name, &HashMap::new())
-            .err()
-            .expect("a teapot is refused");
+    let teapot = "<scene version=\"3.0.0\"><shape type=\"teapot\"/></scene>";
+    let Err(e) = foton::mitsuba::load_str(teapot, &name, &HashMap::new()) else { panic!("a teapot is refused") };
     assert!(e.to_string().starts_with(&name), "{e}");
     assert_eq!(std::fs::read_to_string(&victim).unwrap(), "keep me");
     for odd in ["..", "/", "a/../.."] {
