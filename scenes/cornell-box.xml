@@ -2,7 +2,7 @@
 <!-- cornell-box (a copy of the test scene cornell-spheres): Jensen's Cornell box with a chrome (perfect mirror) and a glass (ior 1.5) sphere, same box and light as cornell-diffuse.
      Box interior: x in [-1,1] (red wall at x=-1, green at x=+1), y in [0,2] (floor y=0, ceiling y=2),
      z in [-1,1] (back wall z=-1, front open). Units arbitrary (metres).
-     Rendered by stochastic progressive photon mapping, 128 passes of 250 000 photons. -->
+     Rendered by stochastic progressive photon mapping, 64 passes of 250 000 photons. -->
 <scene version="3.0.0">
     <integrator type="sppm">
         <integer name="max_depth" value="16"/>
@@ -18,7 +18,7 @@
             <lookat origin="0, 1, 3.9" target="0, 1, 0" up="0, 1, 0"/>
         </transform>
         <sampler type="ldsampler">
-            <integer name="sample_count" value="128"/>
+            <integer name="sample_count" value="64"/>
         </sampler>
         <film type="hdrfilm">
             <integer name="width" value="256"/>
