@@ -25,4 +25,5 @@ pub mod shape;
 pub mod simd;
 pub mod spectrum;
 mod spectrum_data;
+pub mod state_exr;
 pub mod texture;

@@ -22,6 +22,7 @@
 
 use crate::image::Image;
 use crate::math::Rgb;
+use crate::state_exr::StateExr;
 use anyhow::{Context, Result, bail};
 use std::path::Path;
 
@@ -189,74 +190,36 @@ impl PassSums {
 
     /// Writes the image and the sums into an EXR (module docs).
     pub fn write_exr(&self, path: &Path) -> Result<()> {
-        use exr::prelude::{
-            AnyChannel, AnyChannels, AttributeValue, Encoding, FlatSamples, Layer, LayerAttributes, SmallVec, Text,
-            WritableImage,
-        };
-        let image = self.image();
-        let channel = |c: usize| FlatSamples::F32(image.data.iter().map(|p| p.to_array()[c]).collect());
-        let mut list: SmallVec<[AnyChannel<FlatSamples>; 4]> = SmallVec::new();
         let se = self.standard_errors();
-        for (c, name) in ["R", "G", "B"].iter().enumerate() {
-            list.push(AnyChannel::new(*name, channel(c)));
-            let errors = FlatSamples::F32(se.iter().map(|e| e[c] as f32).collect());
-            list.push(AnyChannel::new(format!("foton.se.{name}").as_str(), errors));
-        }
-        for (c, name) in SUM_NAMES.iter().enumerate() {
-            for word in 0..4 {
-                let words = self.sums.iter().map(|s| (s[c] as u128 >> (32 * word)) as u32).collect();
-                list.push(AnyChannel::new(format!("foton.sum.{name}.{word}").as_str(), FlatSamples::U32(words)));
-            }
-        }
-        let mut attributes = LayerAttributes::default();
-        let text = |s: &str| Text::new_or_none(s).with_context(|| format!("'{s}' cannot be an EXR attribute"));
-        for (key, value) in [
-            ("foton.passes", self.passes_text()),
-            ("foton.seed", self.seed.to_string()),
-            ("foton.settings", self.settings.clone()),
-        ] {
-            attributes.other.insert(text(key)?, AttributeValue::Text(text(&value)?));
-        }
-        let layer = Layer::new(
-            (self.width as usize, self.height as usize),
-            attributes,
-            Encoding::FAST_LOSSLESS,
-            AnyChannels::sort(list),
-        );
-        exr::prelude::Image::from_layer(layer)
-            .write()
-            .to_file(path)
-            .with_context(|| format!("writing {}", path.display()))
+        let f32s = ["R", "G", "B"]
+            .iter()
+            .enumerate()
+            .map(|(c, name)| (format!("foton.se.{name}"), se.iter().map(|e| e[c] as f32).collect()))
+            .collect();
+        let u32s = SUM_NAMES
+            .iter()
+            .enumerate()
+            .flat_map(|(c, name)| {
+                (0..4).map(move |word| {
+                    let words = self.sums.iter().map(|s| (s[c] as u128 >> (32 * word)) as u32).collect();
+                    (format!("foton.sum.{name}.{word}"), words)
+                })
+            })
+            .collect();
+        let attributes = vec![
+            ("foton.passes".to_string(), self.passes_text()),
+            ("foton.seed".to_string(), self.seed.to_string()),
+            ("foton.settings".to_string(), self.settings.clone()),
+        ];
+        StateExr { width: self.width, height: self.height, attributes, f32s, u32s }.write(&self.image(), path)
     }
 
     /// Reads the sums from an EXR that [`PassSums::write_exr`] wrote.
     pub fn read_exr(path: &Path) -> Result<PassSums> {
-        use exr::prelude::{AttributeValue, FlatSamples, ReadChannels, ReadLayers, Text, read};
-        let bytes = crate::file::read(path).map_err(anyhow::Error::msg)?;
-        let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(&bytes), false)
-            .with_context(|| format!("reading {}", path.display()))?;
-        for h in &meta.headers {
-            crate::image::declared_size_fits(h.layer_size.width() as u64, h.layer_size.height() as u64, bytes.len())
-                .map_err(anyhow::Error::msg)?;
-        }
-        let image = read()
-            .no_deep_data()
-            .largest_resolution_level()
-            .all_channels()
-            .first_valid_layer()
-            .all_attributes()
-            .from_buffered(std::io::Cursor::new(&bytes))
-            .with_context(|| format!("reading {}", path.display()))?;
-        let layer = image.layer_data;
+        let file = StateExr::read(path)?;
         let not_passes = || format!("{} holds no passes of foton's pmpasses (no foton.passes in it)", path.display());
-        let attr = |key: &str| -> Result<String> {
-            match layer.attributes.other.get(&Text::from(key)) {
-                Some(AttributeValue::Text(t)) => Ok(t.to_string()),
-                _ => bail!("{}", not_passes()),
-            }
-        };
-        let (width, height) = (layer.size.width() as u32, layer.size.height() as u32);
-        let mut out = PassSums::new(width, height, 0, attr("foton.settings")?);
+        let attr = |key: &str| -> Result<String> { file.attribute(key).map(str::to_string).with_context(not_passes) };
+        let mut out = PassSums::new(file.width, file.height, 0, attr("foton.settings")?);
         out.seed = attr("foton.seed")?.parse().with_context(not_passes)?;
         for range in attr("foton.passes")?.split(',').filter(|r| !r.is_empty()) {
             let parsed =
@@ -268,19 +231,7 @@ impl PassSums {
         }
         for (c, name) in SUM_NAMES.iter().enumerate() {
             for word in 0..4 {
-                let key = format!("foton.sum.{name}.{word}");
-                let channel = layer.channel_data.list.iter().find(|ch| ch.name == *key.as_str());
-                let Some(FlatSamples::U32(words)) = channel.map(|ch| &ch.sample_data) else {
-                    bail!("{}: channel {key} is missing or not u32", path.display());
-                };
-                if words.len() != out.sums.len() {
-                    bail!(
-                        "{}: channel {key} has {} samples for {} pixels",
-                        path.display(),
-                        words.len(),
-                        out.sums.len()
-                    );
-                }
+                let words = file.u32_channel(&format!("foton.sum.{name}.{word}"), path)?;
                 for (s, &w) in out.sums.iter_mut().zip(words) {
                     s[c] = (s[c] as u128 | (u128::from(w) << (32 * word))) as i128;
                 }

@@ -286,20 +286,21 @@ fn render(args: &RenderArgs) -> Result<()> {
     let is_pmpasses = props.plugin == "pmpasses";
     let resume = match &args.resume {
         Some(path) => {
-            if !is_pmpasses {
-                bail!("--resume needs the pmpasses integrator (not '{}')", props.plugin);
-            }
             if args.passes.is_some() {
                 bail!("--resume goes on after the passes its file holds; it takes no --passes");
             }
-            Some(crate::passes::PassSums::read_exr(path)?)
+            match props.plugin.as_str() {
+                "pmpasses" => Some(integrator::Resume::Passes(crate::passes::PassSums::read_exr(path)?)),
+                "sppm" => Some(integrator::Resume::Sppm(integrator::SppmState::read_exr(path)?)),
+                other => bail!("--resume needs the pmpasses or sppm integrator (not '{other}')"),
+            }
         }
         None => None,
     };
     if let Some(t) = args.write_every
-        && !(is_pmpasses && t > 0.0 && t < 1e9)
+        && !(t > 0.0 && t < 1e9)
     {
-        bail!("--write-every needs the pmpasses integrator and a positive number of seconds (not {t})");
+        bail!("--write-every needs a positive number of seconds (not {t})");
     }
     if let Some(e) = args.target_error
         && !(is_pmpasses && e > 0.0 && e.is_finite())
@@ -337,17 +338,19 @@ fn render(args: &RenderArgs) -> Result<()> {
             cancel.store(true, Ordering::SeqCst);
         });
     }
+    let mut deadline = None;
     if let Some(t) = args.time_limit {
         if !(t > 0.0 && t < 1e9) {
             bail!("--time-limit must be a positive number of seconds, not {t}");
         }
         let cancel = cancel.clone();
+        deadline = Some(Instant::now() + std::time::Duration::from_secs_f64(t));
         std::thread::spawn(move || {
             std::thread::sleep(std::time::Duration::from_secs_f64(t));
             cancel.store(true, Ordering::SeqCst);
         });
     }
-    let opts = RenderOptions {
+    let mut opts = RenderOptions {
         spp,
         seed: args.seed.unwrap_or(scene.seed),
         progress: !args.quiet,
@@ -357,35 +360,38 @@ fn render(args: &RenderArgs) -> Result<()> {
         resume,
         on_pass: None,
         target_error: args.target_error,
+        deadline,
     };
-    let mut opts = opts;
-    if is_pmpasses {
-        // Refuse a file of other settings before rendering anything.
-        integrator::PmPasses::from_props(&props)?
-            .start(&scene, &opts)
-            .map_err(|e| anyhow!("--resume {}: {e}", args.resume.as_deref().unwrap_or(Path::new("")).display()))?;
+    // Refuse a file of other settings before rendering anything.
+    let resume_name = || args.resume.as_deref().unwrap_or(Path::new("")).display().to_string();
+    match props.plugin.as_str() {
+        "pmpasses" => {
+            integrator::PmPasses::from_props(&props)?
+                .start(&scene, &opts)
+                .map_err(|e| anyhow!("--resume {}: {e}", resume_name()))?;
+        }
+        "sppm" => {
+            integrator::Sppm::from_props(&props)?
+                .start(&scene, &opts)
+                .map_err(|e| anyhow!("--resume {}: {e}", resume_name()))?;
+        }
+        _ => {}
     }
     if let Some(every) = args.write_every {
         let outputs = outputs.clone();
         let last = std::sync::Mutex::new(Instant::now());
-        let (component_format, ldr) = (scene.film.component_format, scene.film.ldr);
-        opts.on_pass = Some(integrator::PassHook(Arc::new(move |sums: &crate::passes::PassSums| {
+        let film = scene.film.clone();
+        opts.on_pass = Some(integrator::PassHook(Arc::new(move |snapshot: &integrator::Snapshot<'_>| {
             let Ok(mut last) = last.lock() else { return };
             if last.elapsed().as_secs_f64() < every {
                 return;
             }
             *last = Instant::now();
+            let image = (snapshot.image)();
             for o in &outputs {
-                let written = if is_exr(o) {
-                    sums.write_exr(o)
-                } else {
-                    let image = sums.image();
-                    match ldr {
-                        Some(t) if !o.extension().is_some_and(|e| e.eq_ignore_ascii_case("pfm")) => {
-                            image.write_ldr(o, t)
-                        }
-                        _ => image.write(o, component_format),
-                    }
+                let written = match snapshot.exr {
+                    Some(exr) if is_exr(o) => exr(o),
+                    _ => write_image(&film, &image, o),
                 };
                 if let Err(e) = written {
                     eprintln!("warning: {e:#}");
@@ -410,21 +416,14 @@ fn render(args: &RenderArgs) -> Result<()> {
     let t1 = Instant::now();
     let result = pool.install(|| integrator.render(&scene, &opts));
     let secs = t1.elapsed().as_secs_f64();
-    // 8-bit outputs go through an `ldrfilm`'s tone mapping, where the scene has one.
-    let write = |image: &Image, path: &Path| {
-        let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
-        match scene.film.ldr {
-            Some(t) if ["png", "jpg", "jpeg"].contains(&ext.as_str()) => image.write_ldr(path, t),
-            _ => image.write(path, scene.film.component_format),
-        }
-    };
     for o in &outputs {
-        match &result.passes {
-            Some(sums) if is_exr(o) => sums.write_exr(o)?,
-            _ => write(&result.image, o)?,
+        match (&result.passes, &result.sppm) {
+            (Some(sums), _) if is_exr(o) => sums.write_exr(o)?,
+            (_, Some(state)) if is_exr(o) => state.write_exr(&result.image, o)?,
+            _ => write_image(&scene.film, &result.image, o)?,
         }
         for (name, image) in &result.components {
-            write(image, &component_path(o, name))?;
+            write_image(&scene.film, image, &component_path(o, name))?;
         }
     }
     if args.components && result.components.is_empty() {
@@ -444,6 +443,16 @@ fn render(args: &RenderArgs) -> Result<()> {
         eprintln!("stopped early at {} of {spp} spp", result.spp_done);
     }
     Ok(())
+}
+
+/// Writes `image` to `path` in the type its extension names; 8-bit outputs go through an
+/// `ldrfilm`'s tone mapping, where the scene has one.
+fn write_image(film: &crate::film::FilmSettings, image: &Image, path: &Path) -> Result<()> {
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    match film.ldr {
+        Some(t) if ["png", "jpg", "jpeg"].contains(&ext.as_str()) => image.write_ldr(path, t),
+        _ => image.write(path, film.component_format),
+    }
 }
 
 /// Applies `-p name=value` pairs to an integrator's properties.

@@ -10,6 +10,7 @@ mod pmpasses;
 mod ptracer;
 mod render;
 mod sppm;
+mod sppm_state;
 pub mod transport;
 
 pub use hide::HideEmitters;
@@ -18,8 +19,11 @@ pub use path::PathIntegrator;
 pub use photonmapper::{COMPONENTS, Maps, PhotonMapper, Renderer};
 pub use pmpasses::PmPasses;
 pub use ptracer::ParticleTracer;
-pub use render::{PassHook, RenderOptions, RenderResult, SampleIntegrator, render_samples};
+pub use render::{
+    PassHook, RenderOptions, RenderResult, Resume, SampleIntegrator, Snapshot, pass_message, render_samples,
+};
 pub use sppm::{PhotonLookup, PixelStats, Sppm};
+pub use sppm_state::SppmState;
 
 use crate::props::{Props, SceneError, SceneResult};
 use crate::scene::Scene;

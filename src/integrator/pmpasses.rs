@@ -17,7 +17,7 @@
 //! sample (strata need the total number of passes, which a part does not know).
 
 use super::sppm::{Photons, Sppm};
-use super::{Integrator, RenderOptions, RenderResult};
+use super::{Integrator, PassHook, RenderOptions, RenderResult, Resume, Snapshot, pass_message};
 use crate::math::PI;
 use crate::passes::PassSums;
 use crate::props::{Props, SceneResult};
@@ -104,7 +104,11 @@ impl PmPasses {
     pub fn start(&self, scene: &Scene, opts: &RenderOptions) -> Result<(PassSums, u32), String> {
         let r1 = self.sppm.first_radius(scene);
         let fresh = PassSums::new(scene.film.width, scene.film.height, opts.seed, self.settings(scene, r1));
-        let Some(prev) = &opts.resume else { return Ok((fresh, opts.first_pass + 1)) };
+        let prev = match &opts.resume {
+            None => return Ok((fresh, opts.first_pass + 1)),
+            Some(Resume::Passes(prev)) => prev,
+            Some(Resume::Sppm(_)) => return Err("the file holds an sppm render, not pmpasses' passes".to_string()),
+        };
         if (prev.width, prev.height, prev.seed, &prev.settings)
             != (fresh.width, fresh.height, fresh.seed, &fresh.settings)
         {
@@ -133,6 +137,7 @@ impl Integrator for PmPasses {
                     log: vec![format!("error: {e}")],
                     components: Vec::new(),
                     passes: None,
+                    sppm: None,
                 };
             }
         };
@@ -148,18 +153,20 @@ impl Integrator for PmPasses {
             let Some(bad) = self.pass(scene, opts, j, r1, &mut sums) else { break };
             invalid += bad;
             done += 1;
-            if let Some(hook) = &opts.on_pass {
-                (hook.0)(&sums);
-            }
+            let exr = |path: &std::path::Path| sums.write_exr(path);
+            PassHook::call(
+                opts.on_pass.as_ref(),
+                &Snapshot { passes: sums.count() as u32, image: &|| sums.image(), exr: Some(&exr) },
+            );
             if let Some(b) = &bar {
                 let secs = t0.elapsed().as_secs_f64();
-                b.set_message(format!(
-                    "pass {j}: {:.2} passes/s, {:.2} M photons/s, radius {:.4}, noise RMSE {}",
-                    f64::from(done) / secs,
+                let extra = format!(
+                    "{:.2} M photons/s, radius {:.4}, noise RMSE {}",
                     f64::from(done) * self.sppm.photon_count as f64 / secs * 1e-6,
                     self.radius(r1, j),
                     noise_text(&sums),
-                ));
+                );
+                b.set_message(pass_message(opts, t0, (j, done, passes), &extra));
                 b.inc(1);
             }
             if let Some(target) = opts.target_error
@@ -190,6 +197,7 @@ impl Integrator for PmPasses {
             log,
             components: Vec::new(),
             passes: Some(sums),
+            sppm: None,
         }
     }
 }

@@ -25,7 +25,7 @@
 //! differs from Mitsuba: lights are chosen in proportion to their power, and Russian roulette
 //! is the photon walker's, q = min(1, max Φ′/max Φ) (Mitsuba: min(max Φ′ η², 0.95)).
 
-use super::{Integrator, MonteCarlo, RenderOptions, RenderResult};
+use super::{Integrator, MonteCarlo, PassHook, RenderOptions, RenderResult, Snapshot};
 use crate::bsdf::TransportMode;
 use crate::film::SplatFilm;
 use crate::geometry::{Ray, SurfaceInteraction};
@@ -161,6 +161,8 @@ impl Integrator for ParticleTracer {
             film.add_all(&splats);
             spp_done += spp;
             paths += n;
+            let image = || film.develop(1.0 / paths as f64);
+            PassHook::call(opts.on_pass.as_ref(), &Snapshot { passes: spp_done, image: &image, exr: None });
             if let Some(b) = &bar {
                 b.inc(u64::from(spp));
             }
@@ -176,6 +178,7 @@ impl Integrator for ParticleTracer {
             log: vec![format!("light paths: {paths}")],
             components: Vec::new(),
             passes: None,
+            sppm: None,
         }
     }
 }

@@ -15,6 +15,7 @@ use rayon::prelude::*;
 use std::io::IsTerminal;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::Instant;
 
 /// How to render.
 #[derive(Clone, Debug)]
@@ -32,23 +33,81 @@ pub struct RenderOptions {
     /// The first pass to render, from 0: integrators whose passes are independent
     /// (`pmpasses`) render passes `first_pass..first_pass + spp`; the others start at 0.
     pub first_pass: u32,
-    /// Passes rendered before, to go on from (`pmpasses`): the render adds passes after the
-    /// last of them until it holds `spp`, as if it had never stopped.
-    pub resume: Option<crate::passes::PassSums>,
-    /// Called with the sums after each pass (`pmpasses`), e.g. to write the image now and then.
+    /// A render stopped before, to go on from (`pmpasses`, `sppm`): the render adds passes
+    /// after the last it holds until it holds `spp`, as if it had never stopped.
+    pub resume: Option<Resume>,
+    /// Called after each pass with what the render holds, e.g. to write the image now and then.
     pub on_pass: Option<PassHook>,
     /// Stop once the image's noise, estimated from the spread of the passes, is at most this
     /// RMSE (`pmpasses`).
     pub target_error: Option<f64>,
+    /// When the render will be stopped (`--time-limit`), for the progress message's ETA.
+    pub deadline: Option<Instant>,
 }
 
-/// A function called after each pass with the passes' sums so far.
+/// The state of a stopped render, read from its EXR.
+#[derive(Clone, Debug)]
+pub enum Resume {
+    /// `pmpasses`' passes.
+    Passes(crate::passes::PassSums),
+    /// `sppm`'s pixel statistics.
+    Sppm(super::SppmState),
+}
+
+/// What a render holds after a pass, for a [`PassHook`].
+pub struct Snapshot<'a> {
+    /// Passes finished (for `sppm` and `pmpasses` with those resumed; samples per pixel for
+    /// the others).
+    pub passes: u32,
+    /// Develops the image so far.
+    pub image: &'a dyn Fn() -> Image,
+    /// Writes the EXR that `--resume` (and for `pmpasses`, `foton merge`) reads, where the
+    /// integrator can go on from its state.
+    pub exr: Option<&'a WriteExr<'a>>,
+}
+
+/// Writes a render's state into the EXR at a path.
+pub type WriteExr<'a> = dyn Fn(&std::path::Path) -> anyhow::Result<()> + 'a;
+
+/// A function called after each pass with the render's [`Snapshot`].
 #[derive(Clone)]
-pub struct PassHook(pub Arc<dyn Fn(&crate::passes::PassSums) + Send + Sync>);
+pub struct PassHook(pub Arc<dyn Fn(&Snapshot<'_>) + Send + Sync>);
+
+impl PassHook {
+    /// Calls the hook, if there is one.
+    pub fn call(hook: Option<&PassHook>, snapshot: &Snapshot<'_>) {
+        if let Some(h) = hook {
+            (h.0)(snapshot);
+        }
+    }
+}
 
 impl std::fmt::Debug for PassHook {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str("PassHook")
+    }
+}
+
+/// The progress message of a render in passes: pass `j`, `done` of `total` passes in this run
+/// since `t0`, with an ETA bounded by the deadline; `extra` follows.
+#[must_use]
+pub fn pass_message(opts: &RenderOptions, t0: Instant, (j, done, total): (u32, u32, u32), extra: &str) -> String {
+    let secs = t0.elapsed().as_secs_f64();
+    let rate = f64::from(done) / secs.max(1e-9);
+    let mut eta = f64::from(total.saturating_sub(done)) / rate.max(1e-300);
+    if let Some(d) = opts.deadline {
+        eta = eta.min(d.saturating_duration_since(Instant::now()).as_secs_f64());
+    }
+    format!("pass {j}: {rate:.2} passes/s, ETA {}, {extra}", seconds_text(eta))
+}
+
+/// Seconds as "42 s", "3 min 5 s" or "2 h 10 min".
+fn seconds_text(s: f64) -> String {
+    let s = s.clamp(0.0, 1e9).round() as u64;
+    match s {
+        0..60 => format!("{s} s"),
+        60..3600 => format!("{} min {} s", s / 60, s % 60),
+        _ => format!("{} h {} min", s / 3600, s % 3600 / 60),
     }
 }
 
@@ -66,6 +125,7 @@ impl RenderOptions {
             resume: None,
             on_pass: None,
             target_error: None,
+            deadline: None,
         }
     }
 }
@@ -85,6 +145,8 @@ pub struct RenderResult {
     pub components: Vec<(&'static str, Image)>,
     /// The exact sums of the passes rendered, from integrators whose passes merge (`pmpasses`).
     pub passes: Option<crate::passes::PassSums>,
+    /// `sppm`'s state after its last pass, to resume from.
+    pub sppm: Option<super::SppmState>,
 }
 
 /// Estimates the radiance arriving along one camera ray.
@@ -173,6 +235,7 @@ pub fn render_samples(scene: &Scene, opts: &RenderOptions, integrator: &impl Sam
             film.merge_all(&of_film);
         }
         spp_done = pass + 1;
+        PassHook::call(opts.on_pass.as_ref(), &Snapshot { passes: spp_done, image: &|| films[0].develop(), exr: None });
     }
     if let Some(b) = bar {
         b.finish_and_clear();
@@ -185,6 +248,7 @@ pub fn render_samples(scene: &Scene, opts: &RenderOptions, integrator: &impl Sam
         log: Vec::new(),
         components,
         passes: None,
+        sppm: None,
     }
 }
 

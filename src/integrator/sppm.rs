@@ -54,7 +54,7 @@
 
 use super::photonmapper::{f_r, sample_delta, split_lobes};
 use super::transport::{direct_light, emitted, environment, radiance_roulette};
-use super::{Integrator, MonteCarlo, RenderOptions, RenderResult};
+use super::{Integrator, MonteCarlo, PassHook, RenderOptions, RenderResult, Resume, Snapshot, SppmState, pass_message};
 use crate::geometry::SurfaceInteraction;
 use crate::image::Image;
 use crate::math::{PI, Rgb, Vec2, Vec3};
@@ -456,29 +456,110 @@ impl Sppm {
     }
 }
 
+impl Sppm {
+    /// The settings as the text that a resumed render must share: all that the next pass
+    /// depends on besides the seed (with `stratified` positions, also the number of passes).
+    fn settings(&self, scene: &Scene, r0: f32, spp: u32) -> String {
+        let strata = if scene.pixel_sampler == crate::sampler::PixelSampler::Stratified {
+            format!(" passes={spp}")
+        } else {
+            String::new()
+        };
+        format!(
+            "sppm photon_count={} radius={r0:e} alpha={} max_depth={} rr_depth={} hide_emitters={:?} lookup={:?} film={}x{} sampler={} filter={:?}{strata}",
+            self.photon_count,
+            self.alpha,
+            self.mc.max_depth,
+            self.mc.rr_depth,
+            self.mc.hide_emitters,
+            self.lookup,
+            scene.film.width,
+            scene.film.height,
+            scene.pixel_sampler.name(),
+            scene.film.filter,
+        )
+    }
+
+    /// The state to start from: `opts.resume`'s, or no passes with every pixel at the initial
+    /// radius. `Err` where the state to resume was rendered otherwise.
+    pub fn start(&self, scene: &Scene, opts: &RenderOptions) -> Result<SppmState, String> {
+        let r0 = self.first_radius(scene);
+        let (width, height) = (scene.film.width, scene.film.height);
+        let settings = self.settings(scene, r0, opts.spp);
+        let fresh = PixelStats { n: 0.0, r2: r0 * r0, tau: [0.0; 3], direct: [0.0; 3] };
+        match &opts.resume {
+            None => Ok(SppmState {
+                width,
+                height,
+                passes: 0,
+                seed: opts.seed,
+                stats: vec![fresh; width as usize * height as usize],
+                settings,
+            }),
+            Some(Resume::Sppm(prev)) => {
+                if (prev.width, prev.height, prev.seed, &prev.settings) != (width, height, opts.seed, &settings) {
+                    return Err(format!(
+                        "the render to resume was made with seed {} and\n  {}\nnot seed {} and\n  {}",
+                        prev.seed, prev.settings, opts.seed, settings
+                    ));
+                }
+                Ok(prev.clone())
+            }
+            Some(Resume::Passes(_)) => Err("the file holds pmpasses' passes, not an sppm render".to_string()),
+        }
+    }
+}
+
 impl Integrator for Sppm {
     fn render(&self, scene: &Scene, opts: &RenderOptions) -> RenderResult {
         let t0 = Instant::now();
-        let pixels = scene.film.width as usize * scene.film.height as usize;
         let r0 = self.first_radius(scene);
-        let mut stats = vec![PixelStats { n: 0.0, r2: r0 * r0, tau: [0.0; 3], direct: [0.0; 3] }; pixels];
-        let passes = opts.spp.min(self.max_passes);
+        let mut state = match self.start(scene, opts) {
+            Ok(s) => s,
+            Err(e) => {
+                let (w, h) = (scene.film.width, scene.film.height);
+                return RenderResult {
+                    image: Image { width: w, height: h, data: vec![Rgb::ZERO; w as usize * h as usize] },
+                    spp_done: 0,
+                    invalid_samples: 0,
+                    log: vec![format!("error: {e}")],
+                    components: Vec::new(),
+                    passes: None,
+                    sppm: None,
+                };
+            }
+        };
+        let first = state.passes;
+        let passes = opts.spp.min(self.max_passes).saturating_sub(first);
         let bar = super::render::progress_bar(opts.progress, u64::from(passes));
         let (mut done, mut seconds) = (0, [0.0; 3]);
         while done < passes && !opts.cancel.load(Ordering::Relaxed) {
-            let Some(next) = self.pass(scene, opts, done, &stats, &mut seconds) else { break };
-            stats = next;
+            let Some(next) = self.pass(scene, opts, first + done, &state.stats, &mut seconds) else { break };
+            state.stats = next;
+            state.passes += 1;
             done += 1;
+            let image = || self.develop(scene, &state.stats, state.passes);
+            let exr = |path: &std::path::Path| state.write_exr(&image(), path);
+            PassHook::call(opts.on_pass.as_ref(), &Snapshot { passes: state.passes, image: &image, exr: Some(&exr) });
             if let Some(b) = &bar {
+                let secs = t0.elapsed().as_secs_f64();
+                let extra = format!(
+                    "{:.2} M photons/s, median radius {:.4}",
+                    f64::from(done) * self.photon_count as f64 / secs * 1e-6,
+                    median_radius(&state.stats),
+                );
+                b.set_message(pass_message(opts, t0, (state.passes, done, passes), &extra));
                 b.inc(1);
             }
         }
         if let Some(b) = bar {
             b.finish_and_clear();
         }
-        let mean_r = stats.iter().map(|s| f64::from(s.r2.sqrt())).sum::<f64>() / pixels.max(1) as f64;
+        let pixels = state.stats.len();
+        let mean_r = state.stats.iter().map(|s| f64::from(s.r2.sqrt())).sum::<f64>() / pixels.max(1) as f64;
         let log = vec![format!(
-            "sppm: {done} passes of {} photons in {:.2} s (photons {:.2}, lookup structure {:.2}, camera paths and gathering {:.2}); radius {r0:.4} → mean {mean_r:.4}",
+            "sppm: {} passes of {} photons ({done} now, in {:.2} s: photons {:.2}, lookup structure {:.2}, camera paths and gathering {:.2}); radius {r0:.4} → mean {mean_r:.4}",
+            state.passes,
             self.photon_count,
             t0.elapsed().as_secs_f64(),
             seconds[0],
@@ -486,12 +567,13 @@ impl Integrator for Sppm {
             seconds[2],
         )];
         RenderResult {
-            image: self.develop(scene, &stats, done),
+            image: self.develop(scene, &state.stats, state.passes),
             spp_done: done,
             invalid_samples: 0,
             log,
             components: Vec::new(),
             passes: None,
+            sppm: Some(state),
         }
     }
 }

@@ -20,7 +20,7 @@
 
 use crate::common::*;
 use foton::image::Image;
-use foton::integrator::{self, RenderOptions};
+use foton::integrator::{self, RenderOptions, Resume};
 use foton::mitsuba::{Loaded, load_str};
 use foton::props::Value;
 use std::collections::HashMap;
@@ -355,8 +355,8 @@ fn pmpasses_resumed_equals_a_run_that_never_stopped() {
     let whole = pm.render(&loaded.scene, &RenderOptions::new(5, 3)).passes.unwrap();
     let mut opts = RenderOptions::new(5, 3);
     let cancel = opts.cancel.clone();
-    opts.on_pass = Some(PassHook(Arc::new(move |sums: &foton::passes::PassSums| {
-        if sums.count() == 2 {
+    opts.on_pass = Some(PassHook(Arc::new(move |snapshot: &foton::integrator::Snapshot<'_>| {
+        if snapshot.passes == 2 {
             cancel.store(true, Ordering::Relaxed);
         }
     })));
@@ -364,15 +364,93 @@ fn pmpasses_resumed_equals_a_run_that_never_stopped() {
     assert_eq!(stopped.spp_done, 2);
     let stopped = stopped.passes.unwrap();
     assert_eq!(stopped.passes, vec![(1, 2)]);
-    let resumed =
-        pm.render(&loaded.scene, &RenderOptions { resume: Some(stopped.clone()), ..RenderOptions::new(5, 3) });
+    let resumed = pm.render(
+        &loaded.scene,
+        &RenderOptions { resume: Some(Resume::Passes(stopped.clone())), ..RenderOptions::new(5, 3) },
+    );
     assert_eq!(resumed.spp_done, 3);
     assert!(resumed.passes.unwrap() == whole, "the resumed render differs from the whole one");
     let other = progressive_scene("pmpasses", "mirror-caustic", &[("photon_count", Value::Integer(20_000))]);
     let other = integrator::create(&other.integrator).unwrap();
-    let refused = other.render(&loaded.scene, &RenderOptions { resume: Some(stopped), ..RenderOptions::new(5, 3) });
+    let refused = other
+        .render(&loaded.scene, &RenderOptions { resume: Some(Resume::Passes(stopped)), ..RenderOptions::new(5, 3) });
     assert_eq!(refused.spp_done, 0);
     assert!(refused.log.iter().any(|l| l.contains("other") || l.contains("rendered with")), "{:?}", refused.log);
+}
+
+/// An `sppm` render stopped after its second pass, written to an EXR and read back (its state
+/// bitwise), and resumed to 5 passes gives bitwise the statistics and image of a run that
+/// never stopped; a resumed render of other settings renders nothing.
+#[test]
+fn sppm_resumed_from_its_exr_equals_a_run_that_never_stopped() {
+    use foton::integrator::{PassHook, SppmState};
+    use std::sync::Arc;
+    use std::sync::atomic::Ordering;
+    let loaded = progressive_scene("sppm", "mirror-caustic", &[("photon_count", Value::Integer(30_000))]);
+    let sppm = integrator::create(&loaded.integrator).unwrap();
+    let whole = sppm.render(&loaded.scene, &RenderOptions::new(5, 3));
+    let mut opts = RenderOptions::new(5, 3);
+    let cancel = opts.cancel.clone();
+    opts.on_pass = Some(PassHook(Arc::new(move |snapshot: &foton::integrator::Snapshot<'_>| {
+        if snapshot.passes == 2 {
+            cancel.store(true, Ordering::Relaxed);
+        }
+    })));
+    let stopped = sppm.render(&loaded.scene, &opts);
+    assert_eq!(stopped.spp_done, 2);
+    let state = stopped.sppm.unwrap();
+    assert_eq!(state.passes, 2);
+    let dir = std::env::temp_dir().join(format!("foton-sppm-resume-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("stopped.exr");
+    state.write_exr(&stopped.image, &file).unwrap();
+    let read = SppmState::read_exr(&file).unwrap();
+    assert!(read == state, "the state read back differs from the state written");
+    let resumed =
+        sppm.render(&loaded.scene, &RenderOptions { resume: Some(Resume::Sppm(read)), ..RenderOptions::new(5, 3) });
+    assert_eq!(resumed.spp_done, 3);
+    assert!(resumed.sppm == whole.sppm, "the resumed statistics differ from the whole run's");
+    let bits = |i: &Image| i.data.iter().flat_map(|p| p.to_array().map(f32::to_bits)).collect::<Vec<_>>();
+    assert!(bits(&resumed.image) == bits(&whole.image), "the resumed image differs from the whole run's");
+    let other = progressive_scene("sppm", "mirror-caustic", &[("photon_count", Value::Integer(20_000))]);
+    let other = integrator::create(&other.integrator).unwrap();
+    let refused =
+        other.render(&loaded.scene, &RenderOptions { resume: Some(Resume::Sppm(state)), ..RenderOptions::new(5, 3) });
+    assert_eq!(refused.spp_done, 0);
+    assert!(refused.log.iter().any(|l| l.contains("made with")), "{:?}", refused.log);
+    let e = SppmState::read_exr(&dir.join("missing.exr")).unwrap_err().to_string();
+    assert!(e.contains("missing.exr"), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The image a render hands its pass hook after pass k is bitwise the image of a render of k
+/// passes (the scene's positions do not depend on the number of passes), for `path`,
+/// `ptracer`, `sppm` and `pmpasses`.
+#[test]
+fn each_pass_hands_over_the_image_of_a_shorter_render() {
+    use foton::integrator::PassHook;
+    use std::sync::{Arc, Mutex};
+    let bits = |i: &Image| i.data.iter().flat_map(|p| p.to_array().map(f32::to_bits)).collect::<Vec<_>>();
+    for name in ["path", "ptracer", "sppm", "pmpasses"] {
+        let photons = [("photon_count", Value::Integer(20_000))];
+        let loaded =
+            progressive_scene(name, "mirror-caustic", if matches!(name, "sppm" | "pmpasses") { &photons } else { &[] });
+        let it = integrator::create(&loaded.integrator).unwrap();
+        // (passes, the image's bits) of each snapshot.
+        type Seen = Vec<(u32, Vec<u32>)>;
+        let seen: Arc<Mutex<Seen>> = Arc::default();
+        let mut opts = RenderOptions::new(3, 5);
+        let keep = seen.clone();
+        opts.on_pass = Some(PassHook(Arc::new(move |s: &foton::integrator::Snapshot<'_>| {
+            keep.lock().unwrap().push((s.passes, bits(&(s.image)())));
+        })));
+        let last = it.render(&loaded.scene, &opts);
+        let seen = seen.lock().unwrap();
+        assert_eq!(seen.iter().map(|s| s.0).collect::<Vec<_>>(), [1, 2, 3], "{name}");
+        assert!(seen[2].1 == bits(&last.image), "{name}: the last snapshot is not the image");
+        let two = it.render(&loaded.scene, &RenderOptions::new(2, 5));
+        assert!(seen[1].1 == bits(&two.image), "{name}: the snapshot after pass 2 is not a 2-pass image");
+    }
 }
 
 /// The noise estimated from the spread of one render's 8 passes against the noise measured

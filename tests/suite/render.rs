@@ -327,6 +327,56 @@ fn hide_emitters_follows_the_version_of_the_file() {
     }
 }
 
+/// `sppm` from the command line: a render of 2 passes resumed to 4 holds bitwise the state of
+/// one run of 4; `--write-every` works with any integrator; misuse is refused.
+#[test]
+fn cli_resumes_sppm_and_writes_every_few_seconds() {
+    let dir = std::env::temp_dir().join(format!("foton-cli-sppm-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/mirror-caustic/scene.xml");
+    let run = |integrator: &str, args: &[&str]| {
+        let out = foton()
+            .args(["render", "-q", "--integrator", integrator])
+            .args(if integrator == "path" { &[][..] } else { &["-p", "photon_count=20000"] })
+            .args(args)
+            .arg(&scene)
+            .current_dir(&dir)
+            .output()
+            .unwrap();
+        (out.status.success(), String::from_utf8_lossy(&out.stderr).into_owned())
+    };
+    for args in [
+        &["--spp", "4", "-o", "all.exr"][..],
+        &["--spp", "2", "-o", "a.exr"],
+        &["--spp", "4", "--resume", "a.exr", "--write-every", "0.001", "-o", "r.exr", "-o", "r.png"],
+    ] {
+        let (ok, err) = run("sppm", args);
+        assert!(ok, "{args:?}: {err}");
+    }
+    let state = |f: &str| foton::integrator::SppmState::read_exr(&dir.join(f)).unwrap();
+    assert_eq!(state("a.exr").passes, 2);
+    assert!(state("r.exr") == state("all.exr"), "the resumed render differs from one run");
+    assert!(dir.join("r.png").is_file());
+    let out = foton()
+        .args(["render", "-q", "--integrator", "path", "--spp", "2", "--write-every", "0.001", "-o", "p.exr"])
+        .arg(&scene)
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for (integrator, args, says) in [
+        ("sppm", &["--spp", "4", "-p", "alpha=0.5", "--resume", "a.exr", "-o", "x.exr"][..], "made with"),
+        ("sppm", &["--spp", "4", "--resume", "p.exr", "-o", "x.exr"], "no state of foton's sppm"),
+        ("pmpasses", &["--spp", "4", "--resume", "a.exr", "-o", "x.exr"], "no passes"),
+        ("path", &["--spp", "4", "--resume", "a.exr", "-o", "x.exr"], "needs the pmpasses or sppm"),
+        ("path", &["--spp", "4", "--write-every", "0", "-o", "x.exr"], "positive number of seconds"),
+    ] {
+        let (ok, err) = run(integrator, args);
+        assert!(!ok && err.contains(says), "{integrator} {args:?}: {err}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 /// `pmpasses` from the command line: two parts rendered with `--passes` merge into the EXR of
 /// one run (its pixels and sums bitwise; the files' attribute order may differ), a render
 /// resumed from a part's EXR gives the same, and the options' misuse is refused.
@@ -381,6 +431,6 @@ fn cli_renders_passes_merges_and_resumes_them() {
         .current_dir(&dir)
         .output()
         .unwrap();
-    assert!(!path.status.success() && String::from_utf8_lossy(&path.stderr).contains("needs the pmpasses"));
+    assert!(!path.status.success() && String::from_utf8_lossy(&path.stderr).contains("pmpasses"));
     std::fs::remove_dir_all(&dir).ok();
 }
