@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Install Mitsuba 3 (reference renderer) for foton's benchmarks and fact extraction.
+# Install Mitsuba 3 (reference renderer) and matplotlib for foton's benchmarks and fact extraction.
 # Idempotent. Usage:  bash bench/setup_mitsuba.sh   (as root; needs apt + PyPI)
 # Afterwards:        source bench/mitsuba_env.sh   (sets DRJIT_LIBLLVM_PATH)
 #                    bench/.venv/bin/python bench/mitsuba_render.py SCENE.xml --spp 64
@@ -43,6 +43,11 @@ if ! "$VENV/bin/python" -c "import mitsuba, sys; sys.exit(0 if mitsuba.__version
     "$VENV/bin/pip" install "mitsuba==$MITSUBA_VERSION" drjit numpy
 else
     echo "[setup_mitsuba] mitsuba $MITSUBA_VERSION already installed in venv"
+fi
+# matplotlib draws the convergence plot (bench/convergence.py).
+if ! "$VENV/bin/python" -c "import matplotlib" >/dev/null 2>&1; then
+    echo "[setup_mitsuba] pip install matplotlib"
+    "$VENV/bin/pip" install matplotlib
 fi
 
 # 3. Env file for later shells.

@@ -58,13 +58,17 @@ impl Image {
     }
 
     /// Writes the image; the format follows the extension (.exr, .pfm, .png).
+    /// The file appears whole or not at all ([`crate::file::write_atomically`]).
     pub fn write(&self, path: &Path, format: ComponentFormat) -> Result<()> {
-        match extension(path).as_str() {
-            "exr" => self.write_exr(path, format),
-            "pfm" => self.write_pfm(path),
-            "png" | "jpg" | "jpeg" => self.write_ldr(path, Tonemap::SRGB),
-            other => bail!("{}: unknown image type '{other}' (use .exr, .pfm, .png or .jpg)", path.display()),
+        let ext = extension(path);
+        if !["exr", "pfm", "png", "jpg", "jpeg"].contains(&ext.as_str()) {
+            bail!("{}: unknown image type '{ext}' (use .exr, .pfm, .png or .jpg)", path.display());
         }
+        crate::file::write_atomically(path, |tmp| match ext.as_str() {
+            "exr" => self.write_exr(tmp, format),
+            "pfm" => self.write_pfm(tmp),
+            _ => self.write_ldr_now(tmp, Tonemap::SRGB),
+        })
         .with_context(|| format!("writing {}", path.display()))
     }
 
@@ -100,8 +104,14 @@ impl Image {
         Ok(())
     }
 
-    /// Writes 8-bit PNG or JPEG (by the extension) through `tonemap`.
+    /// Writes 8-bit PNG or JPEG (by the extension) through `tonemap`; the file appears whole
+    /// or not at all.
     pub fn write_ldr(&self, path: &Path, tonemap: Tonemap) -> Result<()> {
+        crate::file::write_atomically(path, |tmp| self.write_ldr_now(tmp, tonemap))
+            .with_context(|| format!("writing {}", path.display()))
+    }
+
+    fn write_ldr_now(&self, path: &Path, tonemap: Tonemap) -> Result<()> {
         let mut buf = Vec::with_capacity(self.data.len() * 3);
         for p in &self.data {
             for c in p.to_array() {

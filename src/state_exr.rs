@@ -23,7 +23,8 @@ pub struct StateExr {
 }
 
 impl StateExr {
-    /// Writes `image` as R, G, B with the state's channels and attributes.
+    /// Writes `image` as R, G, B with the state's channels and attributes; the file appears
+    /// whole or not at all.
     pub fn write(&self, image: &Image, path: &Path) -> Result<()> {
         use exr::prelude::{
             AnyChannel, AnyChannels, AttributeValue, Encoding, FlatSamples, Layer, LayerAttributes, SmallVec, Text,
@@ -50,9 +51,7 @@ impl StateExr {
             Encoding::FAST_LOSSLESS,
             AnyChannels::sort(list),
         );
-        exr::prelude::Image::from_layer(layer)
-            .write()
-            .to_file(path)
+        crate::file::write_atomically(path, |tmp| Ok(exr::prelude::Image::from_layer(layer).write().to_file(tmp)?))
             .with_context(|| format!("writing {}", path.display()))
     }
 
