@@ -2,13 +2,15 @@
 """Thread scaling and memory over passes of foton's renders.
 
 Usage (after cargo build --release):
-  python3 bench/scaling.py threads   # each render on 1 and on 2 threads: speed-up, same image?
-  python3 bench/scaling.py memory    # peak RSS of sppm and pmpasses runs of 10 and 1000 passes
+  python3 bench/scaling.py threads [REPEATS]  # each render on 1 and 2 threads: speed-up, same image?
+  python3 bench/scaling.py memory    # RSS of sppm and pmpasses runs of 10 and 1000 passes
 
-Times are the render's own ("rendered N spp in X s", loading left out); the images of the two
-thread counts are compared with `foton compare` (RMSE 0 when bitwise the same). Peak RSS is
-the child's ru_maxrss from wait4.
+Times are the render's own ("rendered N spp in X s", loading left out), the least of REPEATS
+(default 3) runs taken by turns on 1 and 2 threads: on a shared VM whose hypervisor steals
+time, the least is the least disturbed. The images of the two thread counts are compared with `foton compare` (RMSE 0 when bitwise the same). The memory is what
+`foton render` prints at its end: the resident set after the last pass and its peak.
 """
+import math
 import os
 import re
 import subprocess
@@ -27,49 +29,70 @@ RENDERS = [
 ]
 
 
+last_steal = 0.0
+
+
+def cpu_ticks():
+    """The machine's CPU time so far (/proc/stat's cpu line: user ... steal)."""
+    with open("/proc/stat") as f:
+        return [int(x) for x in f.readline().split()[1:]]
+
+
 def render(integrator, scene, spp, params, threads, out):
     cmd = [FOTON, "render", os.path.join(ROOT, "tests", "scenes", scene, "scene.xml"), "--integrator",
            integrator, "--spp", str(spp), "--seed", "1", "-o", out]
     cmd += [x for p in params for x in ("-p", p)]
     if threads:
         cmd += ["-t", str(threads)]
+    before = cpu_ticks()
     proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
     err = proc.stderr.read()
     _, status, usage = os.wait4(proc.pid, 0)
+    after = cpu_ticks()
+    global last_steal
+    # The share of the machine's CPU time that the hypervisor took while the render ran.
+    last_steal = (after[7] - before[7]) / max(1, sum(after[:8]) - sum(before[:8]))
     if status != 0:
         sys.exit(f"{' '.join(cmd)} failed:\n{err}")
     secs = float(re.search(r"^rendered \d+ spp in ([0-9.]+) s", err, re.M).group(1))
-    return secs, usage.ru_maxrss
+    rss = re.search(r"^memory: ([0-9.]+) MiB resident after the last pass, at most ([0-9.]+) MiB", err, re.M)
+    return secs, (float(rss.group(1)), float(rss.group(2)))
 
 
-def threads():
-    print("| integrator | scene | spp | 1 thread s | 2 threads s | speed-up | images |")
-    print("|---|---|---:|---:|---:|---:|---|")
+def threads(repeats):
+    print(f"| integrator | scene | spp | 1 thread s (least of {repeats}) | 2 threads s | speed-up | images "
+          "| CPU stolen in those runs |")
+    print("|---|---|---:|---:|---:|---:|---|---|")
     for integrator, scene, spp, params in RENDERS:
         files = [os.path.join(OUT, f"{scene}-{integrator}-t{t}.exr") for t in (1, 2)]
-        t1, _ = render(integrator, scene, spp, params, 1, files[0])
-        t2, _ = render(integrator, scene, spp, params, 2, files[1])
+        (t1, s1), (t2, s2) = (math.inf, 0.0), (math.inf, 0.0)
+        for _ in range(repeats):
+            t = render(integrator, scene, spp, params, 1, files[0])[0]
+            (t1, s1) = min((t1, s1), (t, last_steal))
+            t = render(integrator, scene, spp, params, 2, files[1])[0]
+            (t2, s2) = min((t2, s2), (t, last_steal))
         cmp = subprocess.run([FOTON, "compare", *files], capture_output=True, text=True, check=True).stdout
         same = float(re.search(r"^rmse\s+(\S+)", cmp, re.M).group(1)) == 0.0
         print(f"| {integrator} | {scene} | {spp} | {t1:.2f} | {t2:.2f} | {t1 / t2:.2f} | "
-              f"{'the same' if same else 'DIFFERENT'} |", flush=True)
+              f"{'the same' if same else 'DIFFERENT'} | {100 * s1:.0f} %, {100 * s2:.0f} % |", flush=True)
 
 
 def memory():
-    print("| integrator | scene | passes | render s | peak RSS MiB |")
-    print("|---|---|---:|---:|---:|")
+    print("| integrator | scene | passes | render s | RSS after the last pass, MiB | peak RSS, MiB |")
+    print("|---|---|---:|---:|---:|---:|")
     for integrator in ("sppm", "pmpasses"):
         for passes in (10, 1000):
             out = os.path.join(OUT, f"memory-{integrator}-{passes}.exr")
             secs, rss = render(integrator, "cornell-spheres", passes, ["photon_count=50000"], None, out)
-            print(f"| {integrator} | cornell-spheres | {passes} | {secs:.1f} | {rss / 1024:.1f} |", flush=True)
+            print(f"| {integrator} | cornell-spheres | {passes} | {secs:.1f} | {rss[0]:.1f} | {rss[1]:.1f} |",
+                  flush=True)
 
 
 def main():
     os.makedirs(OUT, exist_ok=True)
     what = sys.argv[1] if len(sys.argv) > 1 else ""
     if what == "threads":
-        threads()
+        threads(int(sys.argv[2]) if len(sys.argv) > 2 else 3)
     elif what == "memory":
         memory()
     else:

@@ -143,6 +143,9 @@ fn bench_size(c: &mut Criterion, n: usize, label: &str) {
     b.bench_function("hashed grid 1 thread", |bch| {
         bch.iter_batched(|| ph.clone(), |v| pool.install(|| HashGrid::build(v, cell)), BatchSize::LargeInput)
     });
+    b.bench_function("hashed grid rayon", |bch| {
+        bch.iter_batched(|| ph.clone(), |v| HashGrid::build(v, cell), BatchSize::LargeInput)
+    });
 
     b.bench_function("kiddo 1 thread", |bch| {
         bch.iter(|| kiddo::ImmutableKdTree::<f32, 3>::new_from_slice(black_box(&pts)).expect("kiddo builds"))

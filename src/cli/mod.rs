@@ -387,11 +387,12 @@ fn render(args: &RenderArgs) -> Result<()> {
                 return;
             }
             *last = Instant::now();
-            let image = (snapshot.image)();
+            // Developed once, and only for outputs that do not hold the integrator's state.
+            let image = std::cell::OnceCell::new();
             for o in &outputs {
                 let written = match snapshot.exr {
                     Some(exr) if is_exr(o) => exr(o),
-                    _ => write_image(&film, &image, o),
+                    _ => write_image(&film, image.get_or_init(|| (snapshot.image)()), o),
                 };
                 if let Err(e) = written {
                     eprintln!("warning: {e:#}");
@@ -416,6 +417,7 @@ fn render(args: &RenderArgs) -> Result<()> {
     let t1 = Instant::now();
     let result = pool.install(|| integrator.render(&scene, &opts));
     let secs = t1.elapsed().as_secs_f64();
+    let memory = memory_mib();
     for o in &outputs {
         match (&result.passes, &result.sppm) {
             (Some(sums), _) if is_exr(o) => sums.write_exr(o)?,
@@ -435,6 +437,9 @@ fn render(args: &RenderArgs) -> Result<()> {
         }
         let names: Vec<String> = outputs.iter().map(|o| o.display().to_string()).collect();
         eprintln!("rendered {} spp in {secs:.2} s → {}", result.spp_done, names.join(", "));
+        if let Some((now, peak)) = memory {
+            eprintln!("memory: {now:.1} MiB resident after the last pass, at most {peak:.1} MiB");
+        }
         if result.invalid_samples > 0 {
             eprintln!("warning: {} samples were NaN or infinite and were dropped", result.invalid_samples);
         }
@@ -443,6 +448,17 @@ fn render(args: &RenderArgs) -> Result<()> {
         eprintln!("stopped early at {} of {spp} spp", result.spp_done);
     }
     Ok(())
+}
+
+/// The process's resident memory now and at its highest, in MiB (Linux: `VmRSS` and `VmHWM`
+/// of /proc/self/status).
+fn memory_mib() -> Option<(f64, f64)> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let kib = |key: &str| -> Option<f64> {
+        let line = status.lines().find(|l| l.starts_with(key))?;
+        line[key.len()..].trim().trim_end_matches("kB").trim().parse::<f64>().ok()
+    };
+    Some((kib("VmRSS:")? / 1024.0, kib("VmHWM:")? / 1024.0))
 }
 
 /// Writes `image` to `path` in the type its extension names; 8-bit outputs go through an

@@ -9,6 +9,7 @@
 
 use super::KdPoint;
 use crate::math::Vec3;
+use rayon::prelude::*;
 
 /// Points in a hashed grid.
 #[derive(Clone, Debug)]
@@ -48,34 +49,40 @@ fn scan<T: KdPoint>(items: &[T], x: [f32; 3], r2: f32, each: &mut impl FnMut(&T,
 
 impl<T: KdPoint> HashGrid<T> {
     /// A grid of cubes of side `cell` (> 0) over `points`; points with a non-finite coordinate
-    /// are left out.
+    /// are left out. Built in parallel: the points' (bucket, index) keys are sorted, which
+    /// gives each bucket its points in input order whatever the thread count.
     ///
     /// # Panics
     /// With 2³² points or more, or a cell that is not positive and finite.
     #[must_use]
-    pub fn build(points: Vec<T>, cell: f32) -> HashGrid<T> {
+    pub fn build(points: Vec<T>, cell: f32) -> HashGrid<T>
+    where
+        T: Send + Sync,
+    {
         assert!(cell > 0.0 && cell.is_finite(), "a grid cell must have a positive size, not {cell}");
-        let points: Vec<T> = points.into_iter().filter(|p| p.pos().iter().all(|x| x.is_finite())).collect();
         assert!(u32::try_from(points.len()).is_ok(), "too many points for a hashed grid: {}", points.len());
+        let finite = |p: &T| p.pos().iter().all(|x| x.is_finite());
         let inv_cell = 1.0 / cell;
-        let buckets = points.len().max(1).next_power_of_two();
+        let buckets = points.par_iter().filter(|p| finite(p)).count().max(1).next_power_of_two();
         let mask = (buckets - 1) as u32;
-        let keys: Vec<u32> = points.iter().map(|p| hash(p.pos().map(|x| cell_of(x, inv_cell))) & mask).collect();
-        // Counting sort by bucket: counts, their prefix sums, then each point to its place.
+        // (bucket << 32 | index) of each finite point, sorted: bucket after bucket, each in
+        // input order.
+        let mut keys: Vec<u64> = points
+            .par_iter()
+            .enumerate()
+            .filter(|(_, p)| finite(p))
+            .map(|(i, p)| u64::from(hash(p.pos().map(|x| cell_of(x, inv_cell))) & mask) << 32 | i as u64)
+            .collect();
+        keys.par_sort_unstable();
+        // Bucket b starts after the points of the buckets before it.
         let mut starts = vec![0u32; buckets + 1];
         for &k in &keys {
-            starts[k as usize + 1] += 1;
+            starts[(k >> 32) as usize + 1] += 1;
         }
         for b in 0..buckets {
             starts[b + 1] += starts[b];
         }
-        let mut next = starts.clone();
-        let mut order = vec![0u32; points.len()];
-        for (i, &k) in keys.iter().enumerate() {
-            order[next[k as usize] as usize] = i as u32;
-            next[k as usize] += 1;
-        }
-        let items = order.iter().map(|&i| points[i as usize]).collect();
+        let items = keys.par_iter().map(|&k| points[(k & 0xffff_ffff) as usize]).collect();
         HashGrid { inv_cell, mask, starts, items }
     }
 
