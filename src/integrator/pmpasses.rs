@@ -128,18 +128,7 @@ impl Integrator for PmPasses {
         let r1 = self.sppm.first_radius(scene);
         let (mut sums, first) = match self.start(scene, opts) {
             Ok(s) => s,
-            Err(e) => {
-                let empty = PassSums::new(scene.film.width, scene.film.height, opts.seed, String::new());
-                return RenderResult {
-                    image: empty.image(),
-                    spp_done: 0,
-                    invalid_samples: 0,
-                    log: vec![format!("error: {e}")],
-                    components: Vec::new(),
-                    passes: None,
-                    sppm: None,
-                };
-            }
+            Err(e) => return RenderResult::refused(scene.film.width, scene.film.height, &e),
         };
         // Passes to render: up to `spp` in all with a resumed render, else `spp` from `first`.
         let held = u32::try_from(sums.count()).unwrap_or(u32::MAX);

@@ -149,6 +149,22 @@ pub struct RenderResult {
     pub sppm: Option<super::SppmState>,
 }
 
+impl RenderResult {
+    /// A render that did not start: a black `width` × `height` image and `error` in the log.
+    #[must_use]
+    pub fn refused(width: u32, height: u32, error: &str) -> RenderResult {
+        RenderResult {
+            image: Image { width, height, data: vec![Rgb::ZERO; width as usize * height as usize] },
+            spp_done: 0,
+            invalid_samples: 0,
+            log: vec![format!("error: {error}")],
+            components: Vec::new(),
+            passes: None,
+            sppm: None,
+        }
+    }
+}
+
 /// Estimates the radiance arriving along one camera ray.
 pub trait SampleIntegrator: Sync {
     /// L(ray), drawing random numbers from `sampler`.

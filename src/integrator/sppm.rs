@@ -516,18 +516,7 @@ impl Integrator for Sppm {
         let r0 = self.first_radius(scene);
         let mut state = match self.start(scene, opts) {
             Ok(s) => s,
-            Err(e) => {
-                let (w, h) = (scene.film.width, scene.film.height);
-                return RenderResult {
-                    image: Image { width: w, height: h, data: vec![Rgb::ZERO; w as usize * h as usize] },
-                    spp_done: 0,
-                    invalid_samples: 0,
-                    log: vec![format!("error: {e}")],
-                    components: Vec::new(),
-                    passes: None,
-                    sppm: None,
-                };
-            }
+            Err(e) => return RenderResult::refused(scene.film.width, scene.film.height, &e),
         };
         let first = state.passes;
         let passes = opts.spp.min(self.max_passes).saturating_sub(first);
