@@ -3,7 +3,7 @@
 
 Usage (after cargo build --release):
   python3 bench/scaling.py threads [REPEATS]  # each render on 1 and 2 threads: speed-up, same image?
-  python3 bench/scaling.py memory    # RSS of sppm and pmpasses runs of 10 and 1000 passes
+  python3 bench/scaling.py memory    # RSS of sppm and pmpasses runs of 10 and 1000 passes (~20 min)
 
 Times are the render's own ("rendered N spp in X s", loading left out), the least of REPEATS
 (default 3) runs taken by turns on 1 and 2 threads: on a shared VM whose hypervisor steals
@@ -78,14 +78,16 @@ def threads(repeats):
 
 
 def memory():
-    print("| integrator | scene | passes | render s | RSS after the last pass, MiB | peak RSS, MiB |")
-    print("|---|---|---:|---:|---:|---:|")
-    for integrator in ("sppm", "pmpasses"):
-        for passes in (10, 1000):
-            out = os.path.join(OUT, f"memory-{integrator}-{passes}.exr")
-            secs, rss = render(integrator, "cornell-spheres", passes, ["photon_count=50000"], None, out)
-            print(f"| {integrator} | cornell-spheres | {passes} | {secs:.1f} | {rss[0]:.1f} | {rss[1]:.1f} |",
-                  flush=True)
+    print("| integrator | scene | photons per pass | passes | render s | RSS after the last pass, MiB "
+          "| peak RSS, MiB |")
+    print("|---|---|---:|---:|---:|---:|---:|")
+    for photons in (50000, 250000):
+        for integrator in ("sppm", "pmpasses"):
+            for passes in (10, 1000):
+                out = os.path.join(OUT, f"memory-{integrator}-{photons}-{passes}.exr")
+                secs, rss = render(integrator, "cornell-spheres", passes, [f"photon_count={photons}"], None, out)
+                print(f"| {integrator} | cornell-spheres | {photons} | {passes} | {secs:.1f} | {rss[0]:.1f} "
+                      f"| {rss[1]:.1f} |", flush=True)
 
 
 def main():

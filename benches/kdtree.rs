@@ -108,7 +108,7 @@ fn bench_size(c: &mut Criterion, n: usize, label: &str) {
     f.throughput(Throughput::Elements(QUERIES as u64));
     for found in [50.0f32, 100.0] {
         let r = (found / (n as f32 / 6.8) / std::f32::consts::PI).sqrt();
-        let grid = HashGrid::build(ph.clone(), 2.0 * r);
+        let grid = HashGrid::build(&ph, 2.0 * r);
         f.bench_function(format!("foton kd-tree ~{found}"), |b| {
             b.iter(|| {
                 let mut sum = 0.0f32;
@@ -140,12 +140,10 @@ fn bench_size(c: &mut Criterion, n: usize, label: &str) {
     });
     b.bench_function("foton rayon", |bch| bch.iter_batched(|| ph.clone(), KdTree::build, BatchSize::LargeInput));
     let cell = 2.0 * (50.0 / (n as f32 / 6.8) / std::f32::consts::PI).sqrt();
-    b.bench_function("hashed grid 1 thread", |bch| {
-        bch.iter_batched(|| ph.clone(), |v| pool.install(|| HashGrid::build(v, cell)), BatchSize::LargeInput)
-    });
-    b.bench_function("hashed grid rayon", |bch| {
-        bch.iter_batched(|| ph.clone(), |v| HashGrid::build(v, cell), BatchSize::LargeInput)
-    });
+    // Rebuilt in the memory of the last build, as a progressive render's passes do.
+    let mut grid = HashGrid::build(&ph, cell);
+    b.bench_function("hashed grid 1 thread", |bch| bch.iter(|| pool.install(|| grid.rebuild(&ph, cell))));
+    b.bench_function("hashed grid rayon", |bch| bch.iter(|| grid.rebuild(&ph, cell)));
 
     b.bench_function("kiddo 1 thread", |bch| {
         bch.iter(|| kiddo::ImmutableKdTree::<f32, 3>::new_from_slice(black_box(&pts)).expect("kiddo builds"))

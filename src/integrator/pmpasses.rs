@@ -16,7 +16,7 @@
 //! the `stratified` pixel sampler a pass's film position is drawn as if it were the only
 //! sample (strata need the total number of passes, which a part does not know).
 
-use super::sppm::{Photons, Sppm};
+use super::sppm::{PassPhotons, Sppm};
 use super::{Integrator, PassHook, RenderOptions, RenderResult, Resume, Snapshot, pass_message};
 use crate::math::PI;
 use crate::passes::PassSums;
@@ -63,34 +63,46 @@ impl PmPasses {
         )
     }
 
-    /// Adds pass `j` (from 1) to `sums`; `None` when cancelled (with `sums` unchanged).
-    /// Returns the number of pixel values dropped as not finite.
-    fn pass(&self, scene: &Scene, opts: &RenderOptions, j: u32, r1: f32, sums: &mut PassSums) -> Option<u64> {
-        let photons = self.sppm.photons(scene, opts.seed, j - 1, opts)?;
+    /// Adds pass `j` (from 1) to `sums`, with `photons` and `rows` (each pixel's sums) as the
+    /// pass's memory; `None` when cancelled (with `sums` unchanged). Returns the number of
+    /// pixel values dropped as not finite.
+    fn pass(
+        &self,
+        scene: &Scene,
+        opts: &RenderOptions,
+        (j, r1): (u32, f32),
+        (photons, rows): (&mut PassPhotons, &mut Vec<[i128; 6]>),
+        sums: &mut PassSums,
+    ) -> Option<u64> {
+        if !photons.trace(&self.sppm, scene, opts, j - 1) {
+            return None;
+        }
         let r = self.radius(r1, j);
-        let photons = Photons::new(photons, self.sppm.lookup, r);
+        photons.build(r);
+        let photons = &*photons;
         let w = scene.film.width as usize;
         let norm = 1.0 / (PI * r * r * self.sppm.photon_count as f32);
         let bad = AtomicU64::new(0);
-        let rows: Option<Vec<Vec<[i128; 6]>>> = (0..scene.film.height)
-            .into_par_iter()
-            .map(|y| {
-                if opts.cancel.load(Ordering::Relaxed) {
-                    return None;
+        rows.clear();
+        rows.resize(sums.sums.len(), [0; 6]);
+        let done = rows.par_chunks_mut(w).enumerate().all(|(y, row)| {
+            if opts.cancel.load(Ordering::Relaxed) {
+                return false;
+            }
+            for (x, s) in row.iter_mut().enumerate() {
+                let g = self.sppm.gather(scene, photons, opts, (x as u32, y as u32), (j - 1, 1), r * r);
+                // L_j = direct + Φ / (π r_j² N_p).
+                if !PassSums::add(s, g.direct + g.phi * norm) {
+                    bad.fetch_add(1, Ordering::Relaxed);
                 }
-                let mut row = vec![[0i128; 6]; w];
-                for (x, s) in row.iter_mut().enumerate() {
-                    let g = self.sppm.gather(scene, &photons, opts, (x as u32, y), (j - 1, 1), r * r);
-                    // L_j = direct + Φ / (π r_j² N_p).
-                    if !PassSums::add(s, g.direct + g.phi * norm) {
-                        bad.fetch_add(1, Ordering::Relaxed);
-                    }
-                }
-                Some(row)
-            })
-            .collect();
-        for (sum, add) in sums.sums.iter_mut().zip(rows?.into_iter().flatten()) {
-            PassSums::add_sums(sum, &add);
+            }
+            true
+        });
+        if !done {
+            return None;
+        }
+        for (sum, add) in sums.sums.iter_mut().zip(rows.iter()) {
+            PassSums::add_sums(sum, add);
         }
         sums.record(j, j);
         Some(bad.into_inner())
@@ -137,9 +149,10 @@ impl Integrator for PmPasses {
         let bar = super::render::progress_bar(opts.progress, u64::from(passes));
         let (mut done, mut invalid, mut reached) = (0u32, 0u64, false);
         let noise_text = |sums: &PassSums| sums.noise().map_or("–".to_string(), |n| format!("{n:.3e}"));
+        let (mut photons, mut rows) = (PassPhotons::new(self.sppm.lookup), Vec::new());
         while done < passes && !opts.cancel.load(Ordering::Relaxed) {
             let j = first + done;
-            let Some(bad) = self.pass(scene, opts, j, r1, &mut sums) else { break };
+            let Some(bad) = self.pass(scene, opts, (j, r1), (&mut photons, &mut rows), &mut sums) else { break };
             invalid += bad;
             done += 1;
             let exr = |path: &std::path::Path| sums.write_exr(path);

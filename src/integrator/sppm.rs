@@ -165,40 +165,6 @@ impl Sppm {
             |f| FOOTPRINTS * f,
         )
     }
-
-    /// The photons of pass `pass` that have more than one segment, in photon order; `None`
-    /// when the render was cancelled meanwhile.
-    pub(super) fn photons(&self, scene: &Scene, seed: u64, pass: u32, opts: &RenderOptions) -> Option<Vec<Photon>> {
-        let Some(dist) = light_distribution(scene) else { return Some(Vec::new()) };
-        let settings = TraceSettings {
-            global: 0,
-            caustic: 0,
-            // A visible point is at least one segment from the camera.
-            max_segments: self.mc.max_depth.saturating_sub(1),
-            rr_depth: self.mc.rr_depth,
-            seed,
-        };
-        let chunks: Option<Vec<Vec<Photon>>> = (0..self.photon_count.div_ceil(self.granularity))
-            .into_par_iter()
-            .map(|c| {
-                if opts.cancel.load(Ordering::Relaxed) {
-                    return None;
-                }
-                let range = c * self.granularity..((c + 1) * self.granularity).min(self.photon_count);
-                let mut out: Vec<(u64, Photon)> = Vec::new();
-                walk(scene, &dist, &settings, true, pass_photons(pass, range), true, |stop, i| {
-                    let photon = stop.photon();
-                    if photon.segments >= 2 {
-                        out.push((i, photon));
-                    }
-                });
-                // In the order of the photons, each one's in the order of its segments.
-                out.sort_by_key(|&(i, p)| (i, p.segments));
-                Some(out.into_iter().map(|(_, p)| p).collect())
-            })
-            .collect();
-        chunks.map(|c| c.concat())
-    }
 }
 
 /// The radius chosen for `initial_radius` 0, in pixel footprints.
@@ -255,25 +221,84 @@ pub struct PixelStats {
     pub direct: [f64; 3],
 }
 
-/// A pass's photons in the structure chosen for them.
-pub(super) enum Photons {
-    Grid(HashGrid<Photon>),
-    Tree(KdTree<Photon>),
+/// A pass's photons in the structure chosen for them, kept from pass to pass: each pass
+/// fills the memory of the one before, so that the heap holds one pass's photons however many
+/// passes run.
+pub(super) struct PassPhotons {
+    lookup: PhotonLookup,
+    /// Each work item's photons, with their numbers.
+    chunks: Vec<Vec<(u64, Photon)>>,
+    /// The photons as traced (the grid copies them; the tree takes them).
+    traced: Vec<Photon>,
+    grid: HashGrid<Photon>,
+    tree: KdTree<Photon>,
 }
 
-impl Photons {
-    /// `photons` in the structure `lookup` names; a grid's cells are 2 `radius` wide.
-    pub(super) fn new(photons: Vec<Photon>, lookup: PhotonLookup, radius: f32) -> Photons {
-        match lookup {
-            PhotonLookup::Grid => Photons::Grid(HashGrid::build(photons, 2.0 * radius)),
-            PhotonLookup::KdTree => Photons::Tree(KdTree::build(photons)),
+impl PassPhotons {
+    pub(super) fn new(lookup: PhotonLookup) -> PassPhotons {
+        PassPhotons {
+            lookup,
+            chunks: Vec::new(),
+            traced: Vec::new(),
+            grid: HashGrid::default(),
+            tree: KdTree::build(Vec::new()),
+        }
+    }
+
+    /// Traces the photons of pass `pass` that have more than one segment, in photon order, in
+    /// work items of `granularity` photons; false when the render was cancelled meanwhile.
+    pub(super) fn trace(&mut self, sppm: &Sppm, scene: &Scene, opts: &RenderOptions, pass: u32) -> bool {
+        if self.lookup == PhotonLookup::KdTree {
+            // The last pass's tree gives back its memory.
+            self.traced = std::mem::replace(&mut self.tree, KdTree::build(Vec::new())).into_points();
+        }
+        self.traced.clear();
+        let Some(dist) = light_distribution(scene) else { return true };
+        let settings = TraceSettings {
+            global: 0,
+            caustic: 0,
+            // A visible point is at least one segment from the camera.
+            max_segments: sppm.mc.max_depth.saturating_sub(1),
+            rr_depth: sppm.mc.rr_depth,
+            seed: opts.seed,
+        };
+        let (count, granularity) = (sppm.photon_count, sppm.granularity);
+        self.chunks.resize_with(count.div_ceil(granularity) as usize, Vec::new);
+        let done = self.chunks.par_iter_mut().enumerate().all(|(c, chunk)| {
+            if opts.cancel.load(Ordering::Relaxed) {
+                return false;
+            }
+            let c = c as u64;
+            let range = c * granularity..((c + 1) * granularity).min(count);
+            chunk.clear();
+            walk(scene, &dist, &settings, true, pass_photons(pass, range), true, |stop, i| {
+                let photon = stop.photon();
+                if photon.segments >= 2 {
+                    chunk.push((i, photon));
+                }
+            });
+            // In the order of the photons, each one's in the order of its segments.
+            chunk.sort_by_key(|&(i, p)| (i, p.segments));
+            true
+        });
+        if done {
+            self.traced.extend(self.chunks.iter().flatten().map(|&(_, p)| p));
+        }
+        done
+    }
+
+    /// Puts the traced photons into the lookup structure; a grid's cells are 2 `radius` wide.
+    pub(super) fn build(&mut self, radius: f32) {
+        match self.lookup {
+            PhotonLookup::Grid => self.grid.rebuild(&self.traced, 2.0 * radius),
+            PhotonLookup::KdTree => self.tree = KdTree::build(std::mem::take(&mut self.traced)),
         }
     }
 
     fn within(&self, x: Vec3, r2: f32, each: impl FnMut(&Photon, f32)) {
-        match self {
-            Photons::Grid(g) => g.within(x, r2, each),
-            Photons::Tree(t) => t.within(x, r2, each),
+        match self.lookup {
+            PhotonLookup::Grid => self.grid.within(x, r2, each),
+            PhotonLookup::KdTree => self.tree.within(x, r2, each),
         }
     }
 }
@@ -293,7 +318,7 @@ impl Sppm {
     pub(super) fn gather(
         &self,
         scene: &Scene,
-        photons: &Photons,
+        photons: &PassPhotons,
         opts: &RenderOptions,
         (x, y): (u32, u32),
         (pass, spp): (u32, u32),
@@ -361,7 +386,7 @@ impl Sppm {
     /// side): their number M and Σ f_r(ω_o, ω_p) Φ_p.
     fn density(
         &self,
-        photons: &Photons,
+        photons: &PassPhotons,
         si: &SurfaceInteraction,
         bsdf: &crate::bsdf::Bsdf,
         wo: Vec3,
@@ -384,31 +409,37 @@ impl Sppm {
         (m, phi)
     }
 
-    /// One pass over the pixels: their statistics after it, or `None` when cancelled; adds
-    /// the seconds spent tracing photons, building their lookup structure and gathering to
-    /// `seconds`.
+    /// One pass over the pixels: `next` becomes their statistics after it (in its own memory;
+    /// false when cancelled, with `next` unspecified); adds the seconds spent tracing photons,
+    /// building their lookup structure and gathering to `seconds`.
+    #[allow(clippy::too_many_arguments)]
     fn pass(
         &self,
         scene: &Scene,
         opts: &RenderOptions,
         pass: u32,
-        stats: &[PixelStats],
+        photons: &mut PassPhotons,
+        (stats, next): (&[PixelStats], &mut Vec<PixelStats>),
         seconds: &mut [f64; 3],
-    ) -> Option<Vec<PixelStats>> {
+    ) -> bool {
         let t0 = Instant::now();
-        let photons = self.photons(scene, opts.seed, pass, opts)?;
+        if !photons.trace(self, scene, opts, pass) {
+            return false;
+        }
         let t1 = Instant::now();
-        let photons = Photons::new(photons, self.lookup, median_radius(stats));
+        photons.build(median_radius(stats));
+        let photons = &*photons;
         let t2 = Instant::now();
         let w = scene.film.width as usize;
         let alpha = self.alpha;
-        let mut next = stats.to_vec();
+        next.clear();
+        next.extend_from_slice(stats);
         let done = next.par_chunks_mut(w).enumerate().all(|(y, row)| {
             if opts.cancel.load(Ordering::Relaxed) {
                 return false;
             }
             for (x, s) in row.iter_mut().enumerate() {
-                let g = self.gather(scene, &photons, opts, (x as u32, y as u32), (pass, opts.spp), s.r2);
+                let g = self.gather(scene, photons, opts, (x as u32, y as u32), (pass, opts.spp), s.r2);
                 if g.direct.is_finite() {
                     for (d, c) in s.direct.iter_mut().zip([g.direct.r, g.direct.g, g.direct.b]) {
                         *d += f64::from(c);
@@ -432,7 +463,7 @@ impl Sppm {
         for (s, (a, b)) in seconds.iter_mut().zip([(t0, t1), (t1, t2), (t2, t3)]) {
             *s += (b - a).as_secs_f64();
         }
-        done.then_some(next)
+        done
     }
 
     /// The image after `passes` passes with these statistics.
@@ -522,9 +553,12 @@ impl Integrator for Sppm {
         let passes = opts.spp.min(self.max_passes).saturating_sub(first);
         let bar = super::render::progress_bar(opts.progress, u64::from(passes));
         let (mut done, mut seconds) = (0, [0.0; 3]);
+        let (mut photons, mut next) = (PassPhotons::new(self.lookup), Vec::new());
         while done < passes && !opts.cancel.load(Ordering::Relaxed) {
-            let Some(next) = self.pass(scene, opts, first + done, &state.stats, &mut seconds) else { break };
-            state.stats = next;
+            if !self.pass(scene, opts, first + done, &mut photons, (&state.stats, &mut next), &mut seconds) {
+                break;
+            }
+            std::mem::swap(&mut state.stats, &mut next);
             state.passes += 1;
             done += 1;
             let image = || self.develop(scene, &state.stats, state.passes);

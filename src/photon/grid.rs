@@ -20,6 +20,8 @@ pub struct HashGrid<T> {
     mask: u32,
     /// Bucket b holds `items[starts[b]..starts[b + 1]]`.
     starts: Vec<u32>,
+    /// The sorted (bucket, index) keys the grid was built from, kept for the next build.
+    keys: Vec<u64>,
     items: Vec<T>,
 }
 
@@ -47,43 +49,71 @@ fn scan<T: KdPoint>(items: &[T], x: [f32; 3], r2: f32, each: &mut impl FnMut(&T,
     }
 }
 
+impl<T> Default for HashGrid<T> {
+    fn default() -> HashGrid<T> {
+        HashGrid { inv_cell: 1.0, mask: 0, starts: vec![0, 0], keys: Vec::new(), items: Vec::new() }
+    }
+}
+
 impl<T: KdPoint> HashGrid<T> {
-    /// A grid of cubes of side `cell` (> 0) over `points`; points with a non-finite coordinate
-    /// are left out. Built in parallel: the points' (bucket, index) keys are sorted, which
-    /// gives each bucket its points in input order whatever the thread count.
+    /// A grid of cubes of side `cell` (> 0) over `points`; see [`HashGrid::rebuild`].
     ///
     /// # Panics
     /// With 2³² points or more, or a cell that is not positive and finite.
     #[must_use]
-    pub fn build(points: Vec<T>, cell: f32) -> HashGrid<T>
+    pub fn build(points: &[T], cell: f32) -> HashGrid<T>
     where
-        T: Send + Sync,
+        T: Copy + Send + Sync,
+    {
+        let mut grid = HashGrid::default();
+        grid.rebuild(points, cell);
+        grid
+    }
+
+    /// Makes this the grid of cubes of side `cell` (> 0) over `points`, in the memory of the
+    /// grid it was, so that a grid rebuilt over as many points allocates nothing; points with
+    /// a non-finite coordinate are left out. Built in parallel: the points' (bucket, index)
+    /// keys are sorted, which gives each bucket its points in input order whatever the thread
+    /// count.
+    ///
+    /// # Panics
+    /// With 2³² points or more, or a cell that is not positive and finite.
+    pub fn rebuild(&mut self, points: &[T], cell: f32)
+    where
+        T: Copy + Send + Sync,
     {
         assert!(cell > 0.0 && cell.is_finite(), "a grid cell must have a positive size, not {cell}");
         assert!(u32::try_from(points.len()).is_ok(), "too many points for a hashed grid: {}", points.len());
         let finite = |p: &T| p.pos().iter().all(|x| x.is_finite());
-        let inv_cell = 1.0 / cell;
-        let buckets = points.par_iter().filter(|p| finite(p)).count().max(1).next_power_of_two();
-        let mask = (buckets - 1) as u32;
+        self.inv_cell = 1.0 / cell;
+        let inv_cell = self.inv_cell;
+        let kept = points.par_iter().filter(|p| finite(p)).count();
+        let buckets = kept.max(1).next_power_of_two();
+        self.mask = (buckets - 1) as u32;
+        let mask = self.mask;
         // (bucket << 32 | index) of each finite point, sorted: bucket after bucket, each in
-        // input order.
-        let mut keys: Vec<u64> = points
-            .par_iter()
-            .enumerate()
-            .filter(|(_, p)| finite(p))
-            .map(|(i, p)| u64::from(hash(p.pos().map(|x| cell_of(x, inv_cell))) & mask) << 32 | i as u64)
-            .collect();
-        keys.par_sort_unstable();
+        // input order; a point left out sorts last as u64::MAX (no index reaches 2³² − 1).
+        self.keys.clear();
+        self.keys.par_extend(points.par_iter().enumerate().map(|(i, p)| {
+            if finite(p) {
+                u64::from(hash(p.pos().map(|x| cell_of(x, inv_cell))) & mask) << 32 | i as u64
+            } else {
+                u64::MAX
+            }
+        }));
+        self.keys.par_sort_unstable();
+        self.keys.truncate(kept);
         // Bucket b starts after the points of the buckets before it.
-        let mut starts = vec![0u32; buckets + 1];
-        for &k in &keys {
-            starts[(k >> 32) as usize + 1] += 1;
+        self.starts.clear();
+        self.starts.resize(buckets + 1, 0);
+        for &k in &self.keys {
+            self.starts[(k >> 32) as usize + 1] += 1;
         }
         for b in 0..buckets {
-            starts[b + 1] += starts[b];
+            self.starts[b + 1] += self.starts[b];
         }
-        let items = keys.par_iter().map(|&k| points[(k & 0xffff_ffff) as usize]).collect();
-        HashGrid { inv_cell, mask, starts, items }
+        self.items.clear();
+        self.items.par_extend(self.keys.par_iter().map(|&k| points[(k & 0xffff_ffff) as usize]));
     }
 
     /// Points held.

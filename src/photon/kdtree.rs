@@ -133,6 +133,12 @@ impl<T: KdPoint> KdTree<T> {
         KdTree { items: points, axes, order: InOrder::new(n) }
     }
 
+    /// The points, in the tree's order, to be reused.
+    #[must_use]
+    pub fn into_points(self) -> Vec<T> {
+        self.items
+    }
+
     /// Number of points.
     #[must_use]
     pub fn len(&self) -> usize {

@@ -467,7 +467,7 @@ fn the_hashed_grid_finds_every_point_within_the_radius_once() {
     pts.push(P { p: [f32::NAN, 0.0, 0.0], id: 5000 });
     pts.push(P { p: [0.0, f32::INFINITY, 0.0], id: 5001 });
     for cell in [0.01, 0.05, 0.2, 3.0] {
-        let grid = HashGrid::build(pts.clone(), cell);
+        let grid = HashGrid::build(&pts, cell);
         assert_eq!(grid.len(), 5000, "non-finite points are left out");
         for q in 0..60 {
             let x = if q % 4 == 0 { pts[q].p } else { uniform(&mut s).map(|c| c * 1.2 - 0.1) };
@@ -481,6 +481,27 @@ fn the_hashed_grid_finds_every_point_within_the_radius_once() {
             }
         }
     }
-    let empty: HashGrid<P> = HashGrid::build(Vec::new(), 1.0);
+    let empty: HashGrid<P> = HashGrid::build(&[], 1.0);
     empty.within(Vec3::ZERO, 1.0, |_, _| panic!("an empty grid has no points"));
+}
+
+#[test]
+fn a_rebuilt_hashed_grid_is_the_grid_built_afresh() {
+    let mut s = Sampler::new(12, 0, 0);
+    let many = points((0..3000).map(|_| uniform(&mut s)));
+    let few = points((0..700).map(|_| uniform(&mut s).map(|c| c * 0.5)));
+    let mut grid = HashGrid::build(&many, 0.02);
+    for (pts, cell) in [(&few, 0.1), (&many, 0.05), (&few, 0.01)] {
+        grid.rebuild(pts, cell);
+        let fresh = HashGrid::build(pts, cell);
+        assert_eq!(grid.len(), fresh.len());
+        for q in 0..40 {
+            let x = Vec3::from_array(uniform(&mut s));
+            let r2 = (cell * (0.2 + 0.02 * q as f32)).powi(2);
+            let (mut a, mut b) = (Vec::new(), Vec::new());
+            grid.within(x, r2, |p, d| a.push((p.id, d)));
+            fresh.within(x, r2, |p, d| b.push((p.id, d)));
+            assert_eq!(a, b, "the same points in the same order, cell {cell}");
+        }
+    }
 }
