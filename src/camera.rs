@@ -207,12 +207,19 @@ impl Camera {
     pub fn importance(&self, p: Vec3) -> Option<(Vec2, f32)> {
         let pos = self.project(p)?;
         let d = p - self.origin;
+        let g = self.pdf_dir(d) / d.length_squared();
+        g.is_finite().then_some((pos, g))
+    }
+
+    /// The solid-angle density of the direction `d` (world, any length) of a camera ray
+    /// through a uniformly chosen film position, times the pixel count: W·H / (A cos³θ_c).
+    #[must_use]
+    pub fn pdf_dir(&self, d: Vec3) -> f32 {
         let v = self.from_world.transform_vector3(d);
         let cos = v.z / v.length();
         let area = 4.0 * self.tan_half.x * self.tan_half.y;
         let pixels = 1.0 / (self.inv_size.x * self.inv_size.y);
-        let g = pixels / (area * cos * cos * cos * d.length_squared());
-        g.is_finite().then_some((pos, g))
+        pixels / (area * cos * cos * cos)
     }
 }
 

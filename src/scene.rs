@@ -107,12 +107,18 @@ impl Scene {
     /// Picks a light for next-event estimation from `u` ∈ [0,1); returns it and `u` rescaled.
     #[must_use]
     pub fn pick_light(&self, u: f32) -> Option<(&Light, f32)> {
+        self.pick_light_index(u).map(|(i, u)| (&self.lights[i], u))
+    }
+
+    /// [`Scene::pick_light`], giving the light's index.
+    #[must_use]
+    pub fn pick_light_index(&self, u: f32) -> Option<(usize, f32)> {
         let n = self.lights.len();
         if n == 0 {
             return None;
         }
         let x = u * n as f32;
         let i = (x as usize).min(n - 1);
-        Some((&self.lights[i], (x - i as f32).min(1.0 - f32::EPSILON)))
+        Some((i, (x - i as f32).min(1.0 - f32::EPSILON)))
     }
 }

@@ -1,6 +1,7 @@
 //! Integrators: the one open set in foton, chosen by name from the scene file or `--integrator`.
 //! Each is built from the `<integrator>`'s [`Props`] and rejects properties it does not know.
 
+mod bdpt;
 mod hide;
 mod lanes;
 mod montecarlo;
@@ -13,6 +14,7 @@ mod sppm;
 mod sppm_state;
 pub mod transport;
 
+pub use bdpt::Bdpt;
 pub use hide::HideEmitters;
 pub use montecarlo::MonteCarlo;
 pub use path::PathIntegrator;
@@ -35,11 +37,12 @@ pub trait Integrator: Send + Sync {
 }
 
 /// The names the registry knows.
-pub const NAMES: [&str; 5] = ["path", "photonmapper", "pmpasses", "ptracer", "sppm"];
+pub const NAMES: [&str; 6] = ["bdpt", "path", "photonmapper", "pmpasses", "ptracer", "sppm"];
 
 /// Builds the integrator that `props` names (its `plugin`), checking every property.
 pub fn create(props: &Props) -> SceneResult<Box<dyn Integrator>> {
     let integrator: Box<dyn Integrator> = match props.plugin.as_str() {
+        "bdpt" => Box::new(Bdpt::from_props(props)?),
         "path" => Box::new(PathIntegrator::from_props(props)?),
         "photonmapper" => Box::new(PhotonMapper::from_props(props)?),
         "pmpasses" => Box::new(PmPasses::from_props(props)?),

@@ -8,7 +8,7 @@
 use super::{EmissionSample, LightModel, LightSample, area_li};
 use crate::geometry::Shape;
 use crate::info::{num, rgb, shape};
-use crate::math::{Frame, PI, Rgb, Vec2, Vec3, warp};
+use crate::math::{Frame, INV_PI, PI, Rgb, Vec2, Vec3, warp};
 use crate::props::{Props, SceneResult};
 use crate::spectrum::SpectrumUse;
 
@@ -43,7 +43,22 @@ impl LightModel for Area {
         let s = shapes[self.shape as usize].sample_area(u_sel, u_pos);
         // p_x = 1/A, p_ω = cos θ/π: weight = L cos θ A π / cos θ = π A L.
         let d = Frame::from_normal(s.n).to_world(warp::square_to_cosine_hemisphere(u_dir));
-        (s.pdf > 0.0).then(|| EmissionSample { o: s.p, n: Some(s.n), d, weight: self.radiance * (PI / s.pdf) })
+        let pdf_dir = d.dot(s.n).max(0.0) * INV_PI;
+        (s.pdf > 0.0).then(|| EmissionSample {
+            o: s.p,
+            n: Some(s.n),
+            d,
+            weight: self.radiance * (PI / s.pdf),
+            pdf_pos: s.pdf,
+            pdf_dir,
+            delta: false,
+            at_infinity: false,
+        })
+    }
+
+    /// p_x = 1/A, p_ω = cos θ/π on the front side.
+    fn pdf_emission(&self, shapes: &[Shape], _: (Vec3, f32), _p: Vec3, n: Vec3, d: Vec3) -> (f32, f32) {
+        (1.0 / shapes[self.shape as usize].area(), d.dot(n).max(0.0) * INV_PI)
     }
 
     fn sample_li(&self, shapes: &[Shape], p: Vec3, u_sel: f32, u: Vec2) -> Option<LightSample> {

@@ -42,7 +42,21 @@ impl LightModel for Constant {
     ) -> Option<EmissionSample> {
         let w = warp::square_to_uniform_sphere(u_dir);
         let o = facing_disk_point((center, radius), w, u_pos);
-        Some(EmissionSample { o, n: None, d: -w, weight: self.radiance * (4.0 * PI * PI * radius * radius) })
+        Some(EmissionSample {
+            o,
+            n: None,
+            d: -w,
+            weight: self.radiance * (4.0 * PI * PI * radius * radius),
+            pdf_pos: 1.0 / (PI * radius * radius),
+            pdf_dir: INV_FOUR_PI,
+            delta: false,
+            at_infinity: true,
+        })
+    }
+
+    /// A point of the disk facing the direction, directions uniform on the sphere.
+    fn pdf_emission(&self, _: &[Shape], (_, radius): (Vec3, f32), _p: Vec3, _n: Vec3, _d: Vec3) -> (f32, f32) {
+        (1.0 / (PI * radius * radius), INV_FOUR_PI)
     }
 
     fn sample_li(&self, _shapes: &[Shape], p: Vec3, _u_sel: f32, u: Vec2) -> Option<LightSample> {

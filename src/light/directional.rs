@@ -62,7 +62,22 @@ impl LightModel for Directional {
         _u_dir: Vec2,
     ) -> Option<EmissionSample> {
         let o = super::facing_disk_point((center, radius), -self.d, u_pos);
-        Some(EmissionSample { o, n: None, d: self.d, weight: self.power(&[], radius) })
+        let pdf_pos = 1.0 / (PI * radius * radius);
+        Some(EmissionSample {
+            o,
+            n: None,
+            d: self.d,
+            weight: self.power(&[], radius),
+            pdf_pos,
+            pdf_dir: 1.0,
+            delta: true,
+            at_infinity: true,
+        })
+    }
+
+    /// A point of the bounding sphere's disk, the one direction.
+    fn pdf_emission(&self, _: &[Shape], (_, radius): (Vec3, f32), _p: Vec3, _n: Vec3, _d: Vec3) -> (f32, f32) {
+        (1.0 / (PI * radius * radius), 1.0)
     }
 
     /// The light arriving at any point from −d: E, a delta in direction.

@@ -218,7 +218,21 @@ impl LightModel for EnvMap {
     ) -> Option<EmissionSample> {
         let (w, l, pdf) = self.sample(u_dir)?;
         let o = facing_disk_point((center, radius), w, u_pos);
-        Some(EmissionSample { o, n: None, d: -w, weight: l * (PI * radius * radius / pdf) })
+        Some(EmissionSample {
+            o,
+            n: None,
+            d: -w,
+            weight: l * (PI * radius * radius / pdf),
+            pdf_pos: 1.0 / (PI * radius * radius),
+            pdf_dir: pdf,
+            delta: false,
+            at_infinity: true,
+        })
+    }
+
+    /// A point of the disk facing the direction, the direction −d as the image is sampled.
+    fn pdf_emission(&self, _: &[Shape], (_, radius): (Vec3, f32), _p: Vec3, _n: Vec3, d: Vec3) -> (f32, f32) {
+        (1.0 / (PI * radius * radius), self.pdf(-d))
     }
 
     /// The light from the environment at a point: a sampled direction and its radiance.

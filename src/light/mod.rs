@@ -65,6 +65,11 @@ pub trait LightModel {
         u_dir: Vec2,
     ) -> Option<EmissionSample>;
 
+    /// The densities (p_x, p_ω) with which [`LightModel::sample_emission`] starts a photon at
+    /// `p` (normal `n`; for lights at infinity: any point of the disk) along `d`, as in the
+    /// sample's `pdf_pos` and `pdf_dir`.
+    fn pdf_emission(&self, shapes: &[Shape], sphere: (Vec3, f32), p: Vec3, n: Vec3, d: Vec3) -> (f32, f32);
+
     /// Samples incident light at `p`: `u_sel` picks the triangle of an area light, `u` the point
     /// or direction. `None` when the sample carries no light.
     fn sample_li(&self, shapes: &[Shape], p: Vec3, u_sel: f32, u: Vec2) -> Option<LightSample>;
@@ -119,6 +124,9 @@ impl<T: LightModel> LightModel for Arc<T> {
         u_dir: Vec2,
     ) -> Option<EmissionSample> {
         (**self).sample_emission(shapes, sphere, u_sel, u_pos, u_dir)
+    }
+    fn pdf_emission(&self, shapes: &[Shape], sphere: (Vec3, f32), p: Vec3, n: Vec3, d: Vec3) -> (f32, f32) {
+        (**self).pdf_emission(shapes, sphere, p, n, d)
     }
     fn sample_li(&self, shapes: &[Shape], p: Vec3, u_sel: f32, u: Vec2) -> Option<LightSample> {
         (**self).sample_li(shapes, p, u_sel, u)
@@ -179,6 +187,12 @@ macro_rules! light_plugins {
             #[must_use]
             pub fn sample_emission(&self, shapes: &[Shape], sphere: (Vec3, f32), u_sel: f32, u_pos: Vec2, u_dir: Vec2) -> Option<EmissionSample> {
                 match self { $(Light::$variant(l) => l.sample_emission(shapes, sphere, u_sel, u_pos, u_dir),)* }
+            }
+
+            /// [`LightModel::pdf_emission`].
+            #[must_use]
+            pub fn pdf_emission(&self, shapes: &[Shape], sphere: (Vec3, f32), p: Vec3, n: Vec3, d: Vec3) -> (f32, f32) {
+                match self { $(Light::$variant(l) => l.pdf_emission(shapes, sphere, p, n, d),)* }
             }
 
             /// [`LightModel::sample_li`].
@@ -264,6 +278,14 @@ pub struct EmissionSample {
     pub d: Vec3,
     /// L_e |cos θ| / (p_x p_ω): the photon's flux before dividing by p_light and N.
     pub weight: Rgb,
+    /// p_x: the area density of `o` (1 for a point's delta position).
+    pub pdf_pos: f32,
+    /// p_ω: the solid-angle density of `d` (1 for a delta direction).
+    pub pdf_dir: f32,
+    /// True where `o` or `d` is a delta (point, spot, directional): no other strategy finds it.
+    pub delta: bool,
+    /// True where the light is infinitely far away and `o` stands in for it on a disk.
+    pub at_infinity: bool,
 }
 
 /// A light sample seen from a reference point: direction, distance and incident radiance.

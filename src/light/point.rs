@@ -8,7 +8,7 @@
 use super::{EmissionSample, LightModel, LightSample};
 use crate::geometry::Shape;
 use crate::info::{rgb, triple};
-use crate::math::{PI, Rgb, Vec2, Vec3, warp};
+use crate::math::{INV_FOUR_PI, PI, Rgb, Vec2, Vec3, warp};
 use crate::props::{Props, SceneResult};
 use crate::spectrum::SpectrumUse;
 
@@ -54,7 +54,15 @@ impl LightModel for Point {
             n: None,
             d: warp::square_to_uniform_sphere(u_dir),
             weight: self.intensity * (4.0 * PI),
+            pdf_pos: 1.0,
+            pdf_dir: INV_FOUR_PI,
+            delta: true,
+            at_infinity: false,
         })
+    }
+
+    fn pdf_emission(&self, _: &[Shape], _: (Vec3, f32), _p: Vec3, _n: Vec3, _d: Vec3) -> (f32, f32) {
+        (1.0, INV_FOUR_PI)
     }
 
     fn sample_li(&self, _shapes: &[Shape], p: Vec3, _u_sel: f32, _u: Vec2) -> Option<LightSample> {

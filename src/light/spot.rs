@@ -95,7 +95,18 @@ impl LightModel for Spot {
             n: None,
             d: self.to_world.transform_vector3(local).normalize(),
             weight: self.intensity * (falloff * 2.0 * PI * (1.0 - cos_max)),
+            pdf_pos: 1.0,
+            pdf_dir: warp::uniform_cone_pdf(cos_max),
+            delta: true,
+            at_infinity: false,
         })
+    }
+
+    /// Directions uniform in the cone of `cutoff_angle`.
+    fn pdf_emission(&self, _: &[Shape], _: (Vec3, f32), _p: Vec3, _n: Vec3, d: Vec3) -> (f32, f32) {
+        let cos_max = self.cutoff.cos();
+        let inside = self.to_local.transform_vector3(d).normalize().z > cos_max;
+        (1.0, if inside { warp::uniform_cone_pdf(cos_max) } else { 0.0 })
     }
 
     fn sample_li(&self, _shapes: &[Shape], p: Vec3, _u_sel: f32, _u: Vec2) -> Option<LightSample> {

@@ -98,6 +98,12 @@ pub fn square_to_uniform_cone(u: Vec2, cos_max: f32) -> Vec3 {
     Vec3::new(r * phi.cos(), r * phi.sin(), z)
 }
 
+/// Density of [`square_to_uniform_cone`]: 1/(2π(1 − cos_max)).
+#[must_use]
+pub fn uniform_cone_pdf(cos_max: f32) -> f32 {
+    1.0 / (2.0 * PI * (1.0 - cos_max))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

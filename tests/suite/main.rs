@@ -6,6 +6,7 @@ mod common;
 
 mod analytic;
 mod bad_input;
+mod bdpt;
 mod bsdf;
 mod geometry;
 mod glossy_furnace;

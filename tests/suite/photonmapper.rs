@@ -103,6 +103,35 @@ fn emitted_flux_sums_to_the_light_power() {
 }
 
 #[test]
+fn each_light_gives_the_densities_it_emits_with() {
+    // `pdf_emission` at a photon's start and direction is the (p_x, p_ω) of its sample, for
+    // every kind of light (bidirectional weights rest on the two agreeing), and 0 in a
+    // direction the light does not emit into.
+    let loaded = scene_with(LIGHTS);
+    let scene = &loaded.scene;
+    let sphere = scene.bounds().bounding_sphere();
+    let close = |a: f32, b: f32| (a - b).abs() <= 1e-4 * a.abs().max(b.abs());
+    for (l, light) in scene.lights.iter().enumerate() {
+        for i in 0..200 {
+            let mut s = Sampler::new(4, l as u64, i);
+            let (u_sel, u_pos, u_dir) = (s.next_1d(), s.next_2d(), s.next_2d());
+            let Some(e) = light.sample_emission(&scene.shapes, sphere, u_sel, u_pos, u_dir) else { continue };
+            let n = e.n.unwrap_or(-e.d);
+            let (pos, dir) = light.pdf_emission(&scene.shapes, sphere, e.o, n, e.d);
+            assert!(close(pos, e.pdf_pos) && close(dir, e.pdf_dir), "{}: ({pos}, {dir}) against {e:?}", light.kind());
+            assert!(e.pdf_pos > 0.0 && e.pdf_dir > 0.0, "{}: {e:?}", light.kind());
+        }
+    }
+    let area = scene.lights.iter().find(|l| l.kind() == "area").unwrap();
+    let e = area.sample_emission(&scene.shapes, sphere, 0.5, Vec2::new(0.5, 0.5), Vec2::new(0.5, 0.5)).unwrap();
+    let n = e.n.unwrap();
+    assert_eq!(area.pdf_emission(&scene.shapes, sphere, e.o, n, -n).1, 0.0, "an area light emits from its front only");
+    let spot = scene.lights.iter().find(|l| l.kind() == "spot").unwrap();
+    let e = spot.sample_emission(&scene.shapes, sphere, 0.5, Vec2::ZERO, Vec2::new(0.5, 0.5)).unwrap();
+    assert_eq!(spot.pdf_emission(&scene.shapes, sphere, e.o, e.d, -e.d).1, 0.0, "a spot light emits within its cone");
+}
+
+#[test]
 fn an_environment_map_emits_its_power() {
     // A map with a bright patch and a gradient, turned: photons leave the disk facing each
     // sampled direction with L π R² / p_ω, and their sum must be π R² ∫ L dω.

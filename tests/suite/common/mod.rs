@@ -110,15 +110,22 @@ pub fn mean_and_se(v: &[f64]) -> (f64, f64) {
 /// The pixels in which the camera sees an emitter: one of 4 × 4 rays through the pixel meets an
 /// emitting shape.
 pub fn emitters_seen(scene: &foton::scene::Scene) -> Vec<bool> {
+    shapes_seen(scene, |scene, si| scene.shapes[si.shape as usize].light.is_some())
+}
+
+/// The pixels where the camera sees, at any of 16 positions within the pixel, a surface for
+/// which `pred` holds.
+pub fn shapes_seen(
+    scene: &foton::scene::Scene,
+    pred: impl Fn(&foton::scene::Scene, &foton::geometry::SurfaceInteraction) -> bool,
+) -> Vec<bool> {
     let (w, h) = (scene.film.width, scene.film.height);
     (0..w * h)
         .map(|i| {
             let (x, y) = ((i % w) as f32, (i / w) as f32);
             (0..16).any(|k| {
                 let pos = foton::math::Vec2::new(x + (k % 4) as f32 / 4.0 + 0.125, y + (k / 4) as f32 / 4.0 + 0.125);
-                scene
-                    .intersect(&scene.camera.ray(pos))
-                    .is_some_and(|si| scene.shapes[si.shape as usize].light.is_some())
+                scene.intersect(&scene.camera.ray(pos)).is_some_and(|si| pred(scene, &si))
             })
         })
         .collect()

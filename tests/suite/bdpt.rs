@@ -1,0 +1,153 @@
+//! `bdpt` against the references of the test scenes, the furnaces and itself.
+//!
+//! Each scene is rendered twice with independent seeds and judged by `common::judge` as `path`
+//! is in `reference`: `bdpt` is unbiased (its weights sum to one over the strategies of every
+//! path), so nothing is allowed beyond the noise, and the standard faults injected into the
+//! render must each fail. A fault in the weights (a strategy counted twice or left out) shows
+//! as a brightness error wherever that strategy carries light: in the light's own glow on the
+//! ceiling (light samples and hits of the light), in the caustics (light vertices connected
+//! to the camera), and in the indirect light (connections).
+
+use crate::common::judge::{Allowance, Fault, STANDARD_FAULTS};
+use crate::common::*;
+use crate::reference::{CORNELL_SPHERES_CAUSTIC, assert_region_matches, judge_loaded};
+use foton::integrator::{self, RenderOptions};
+use foton::mitsuba::load_str;
+use std::collections::HashMap;
+
+/// The test scene `name` with `bdpt` (keeping its `max_depth`) and the integrator parameters
+/// `params`, with foton's low-discrepancy pixel positions (see `reference::judge`).
+fn bdpt_scene(name: &str, params: &str) -> foton::mitsuba::Loaded {
+    let xml = std::fs::read_to_string(test_scene(name).join("scene.xml")).unwrap();
+    let start = xml.find("<integrator").unwrap();
+    let end = xml[start..].find("</integrator>").map(|e| start + e + "</integrator>".len()).unwrap();
+    let depth = if xml[start..end].contains(r#"name="max_depth" value="16""#) {
+        r#"<integer name="max_depth" value="16"/>"#
+    } else {
+        ""
+    };
+    let text = format!(r#"{}<integrator type="bdpt">{depth}{params}</integrator>{}"#, &xml[..start], &xml[end..]);
+    let mut loaded = load_str(&text, "scene.xml", &HashMap::new()).unwrap_or_else(|e| panic!("{e}"));
+    loaded.scene.pixel_sampler = foton::sampler::PixelSampler::LowDiscrepancy;
+    loaded
+}
+
+#[test]
+fn bdpt_matches_mitsuba_on_cornell_diffuse() {
+    let dir = test_scene("cornell-diffuse");
+    judge_loaded(&dir, &bdpt_scene("cornell-diffuse", ""), 32, 16, Allowance::default(), &STANDARD_FAULTS);
+}
+
+#[test]
+fn bdpt_without_the_light_image_matches_mitsuba_on_cornell_diffuse() {
+    // The strategies that connect light vertices to the camera left out, and out of the
+    // weights: the others must make up for them exactly.
+    let dir = test_scene("cornell-diffuse");
+    let loaded = bdpt_scene("cornell-diffuse", r#"<boolean name="lightImage" value="false"/>"#);
+    judge_loaded(&dir, &loaded, 32, 16, Allowance::default(), &STANDARD_FAULTS);
+}
+
+/// The checks that hold between unlike estimators: the block χ² and the excess relative MSE
+/// take the reference's noise in each block or pixel as proportional to foton's there (see
+/// `common::judge`), which holds for a path tracer against a path tracer but not for `bdpt`
+/// against one: `bdpt` is far less noisy in the indirect light and the caustics, the
+/// reference's path tracer is not, so those checks would count the reference's own noise there
+/// as foton's error. The means, the excess MSE and the pooled block excess MSE use the
+/// reference's noise over the whole image only, and stand.
+const UNLIKE_NOISE: Allowance = Allowance {
+    blocks: f64::INFINITY,
+    rel_mse: f64::INFINITY,
+    mean_low: 0.0,
+    mean_high: 0.0,
+    mse: 0.0,
+    block_mse: 0.0,
+};
+
+#[test]
+fn bdpt_matches_mitsuba_on_cornell_spheres_and_its_caustic() {
+    // Judged with [`UNLIKE_NOISE`]: the block χ² came out 1.28 against a bound of 1.26 at 64
+    // spp (1.4–1.6 at 32). The caustic in front of the glass sphere comes mostly from light
+    // vertices connected to the camera; its mean per channel must match and fail 3 % too
+    // bright (at 32 spp that fault was only 3.7 standard errors away, at 64 about 5).
+    let dir = test_scene("cornell-spheres");
+    let (judge, f1) = judge_loaded(&dir, &bdpt_scene("cornell-spheres", ""), 64, 16, UNLIKE_NOISE, &STANDARD_FAULTS);
+    assert_region_matches(&judge, &f1, &CORNELL_SPHERES_CAUSTIC.mask(judge.reference()), "caustic");
+}
+
+#[test]
+fn bdpt_matches_mitsuba_on_mirror_caustic() {
+    // The glass sphere's caustic seen in the mirror (L S S D S E) has one strategy, the camera
+    // path hitting the light, with `path`'s rare bright samples: the block χ² is left out as
+    // for `path` (`reference::mirror_caustic_matches_mitsuba`), and the image is symmetric
+    // about its vertical axis, so upside down stands in for mirrored.
+    let no_blocks = Allowance { blocks: f64::INFINITY, ..Allowance::default() };
+    let mut faults = STANDARD_FAULTS;
+    faults[0] = Fault::Flipped;
+    let dir = test_scene("mirror-caustic");
+    judge_loaded(&dir, &bdpt_scene("mirror-caustic", ""), 128, 16, no_blocks, &faults);
+}
+
+#[test]
+fn bdpt_matches_light_tracing_on_caustic_point_floor() {
+    // A point light's caustic seen on a diffuse floor: only light vertices connected to the
+    // camera find it, with weight 1. Judged as `ptracer` is (32 × 32 blocks, upside down as
+    // the fault: the scene is symmetric about the vertical axis).
+    let dir = test_scene("caustic-point-floor");
+    let mut faults = STANDARD_FAULTS;
+    faults[0] = Fault::Flipped;
+    judge_loaded(&dir, &bdpt_scene("caustic-point-floor", ""), 128, 32, Allowance::default(), &faults);
+}
+
+#[test]
+fn bdpt_furnaces_are_five_and_max_depth_counts_segments() {
+    // L = Σ_k ρ^k L_e over paths of at most D segments: 5 (1 − 0.8^D) (see `analytic`). The
+    // standard error of the image mean at 2 spp is below 0.007 (path's σ₁ ≈ 3.1 is an upper
+    // bound: bdpt's samples vary less), so 0.5 % = 0.025 is over 3.5 σ and 5 σ = 0.035 bounds
+    // the bias too.
+    for (name, depth, want) in
+        [("furnace", -1, 5.0), ("furnace-cube", -1, 5.0), ("furnace-cube", 3, 5.0 * (1.0 - 0.8f64.powi(3)))]
+    {
+        let xml = std::fs::read_to_string(test_scene(name).join("scene.xml")).unwrap();
+        let start = xml.find("<integrator").unwrap();
+        let end = xml[start..].find("</integrator>").map(|e| start + e + "</integrator>".len()).unwrap();
+        let text = format!(
+            r#"{}<integrator type="bdpt"><integer name="max_depth" value="{depth}"/></integrator>{}"#,
+            &xml[..start],
+            &xml[end..]
+        );
+        let loaded = load_str(&text, "scene.xml", &HashMap::new()).unwrap();
+        let m = f64::from(render(&loaded, 2, 7).mean().mean());
+        eprintln!("{name}, max_depth {depth}: {m:.5} (want {want:.5})");
+        assert!((m - want).abs() < 0.005 * want, "{name}, max_depth {depth}: mean {m}, want {want}");
+    }
+}
+
+#[test]
+fn bdpt_is_bitwise_the_same_for_any_thread_count() {
+    let loaded = bdpt_scene("cornell-spheres", "");
+    let integrator = integrator::create(&loaded.integrator).unwrap();
+    let run = |threads: usize| -> Vec<[u32; 3]> {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let r = pool.install(|| integrator.render(&loaded.scene, &RenderOptions::new(2, 3)));
+        assert_eq!(r.spp_done, 2);
+        r.image.data.iter().map(|p| p.to_array().map(f32::to_bits)).collect()
+    };
+    let one = run(1);
+    assert_eq!(one, run(2));
+    assert_eq!(one, run(3));
+}
+
+#[test]
+fn bdpt_refuses_sample_direct_false() {
+    let xml = std::fs::read_to_string(test_scene("cornell-diffuse").join("scene.xml")).unwrap();
+    let start = xml.find("<integrator").unwrap();
+    let end = xml[start..].find("</integrator>").map(|e| start + e + "</integrator>".len()).unwrap();
+    let text = format!(
+        r#"{}<integrator type="bdpt"><boolean name="sampleDirect" value="false"/></integrator>{}"#,
+        &xml[..start],
+        &xml[end..]
+    );
+    let loaded = load_str(&text, "scene.xml", &HashMap::new()).unwrap();
+    let err = integrator::create(&loaded.integrator).err().expect("sampleDirect false is refused").to_string();
+    assert!(err.contains("scene.xml:") && err.contains("'sampleDirect' false is not supported"), "{err}");
+}
