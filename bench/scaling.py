@@ -3,7 +3,7 @@
 
 Usage (after cargo build --release):
   python3 bench/scaling.py threads [REPEATS]  # each render on 1 and 2 threads: speed-up, same image?
-  python3 bench/scaling.py memory    # RSS of sppm and pmpasses runs of 10 and 1000 passes (~20 min)
+  python3 bench/scaling.py memory    # RSS of sppm and pmpasses runs of 10 and 1000 passes (~13 min)
 
 Times are the render's own ("rendered N spp in X s", loading left out), the least of REPEATS
 (default 3) runs taken by turns on 1 and 2 threads: on a shared VM whose hypervisor steals

@@ -6,7 +6,7 @@
 //! power heuristic against all the others, with Georgiev's recursive weights ("Implementing
 //! Vertex Connection and Merging", 2012; SmallVCM's BPT): each subpath carries two numbers,
 //! d_VCM and d_VC, from which the weight of a connection follows in constant time, without
-//! storing or revisiting the path.
+//! revisiting the subpaths' earlier vertices.
 //!
 //! ```xml
 //! <integrator type="bdpt">
@@ -360,7 +360,7 @@ impl Bdpt {
         let to = si.p - last;
         let d2 = to.length_squared();
         let direct =
-            scene.light_pmf() * light.pdf_li(&scene.shapes, last, si.p, si.ng) * n.dot(to).abs() / (d2.sqrt() * d2);
+            scene.light_pmf() * light.pdf_li(&scene.shapes, last, si.p, si.ng) * si.ng.dot(to).abs() / (d2.sqrt() * d2);
         let emission = lights.emission_pdf(l, light.pdf_emission(&scene.shapes, lights.sphere, si.p, n, si.wo));
         // w_camera = p_direct d_VCM + p_emit d_VC.
         le * (1.0 / (1.0 + direct * path.d_vcm + emission * path.d_vc))

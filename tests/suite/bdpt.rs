@@ -6,11 +6,12 @@
 //! render must each fail. A fault in the weights (a strategy counted twice or left out) shows
 //! as a brightness error wherever that strategy carries light: in the light's own glow on the
 //! ceiling (light samples and hits of the light), in the caustics (light vertices connected
-//! to the camera), and in the indirect light (connections).
+//! to the camera), in the indirect light (connections), and in the furnaces, where every
+//! strategy carries light.
 
 use crate::common::judge::{Allowance, Fault, STANDARD_FAULTS};
 use crate::common::*;
-use crate::reference::{CORNELL_SPHERES_CAUSTIC, assert_region_matches, judge_loaded};
+use crate::reference::judge_loaded;
 use foton::integrator::{self, RenderOptions};
 use foton::mitsuba::load_str;
 use std::collections::HashMap;
@@ -38,15 +39,6 @@ fn bdpt_matches_mitsuba_on_cornell_diffuse() {
     judge_loaded(&dir, &bdpt_scene("cornell-diffuse", ""), 32, 16, Allowance::default(), &STANDARD_FAULTS);
 }
 
-#[test]
-fn bdpt_without_the_light_image_matches_mitsuba_on_cornell_diffuse() {
-    // The strategies that connect light vertices to the camera left out, and out of the
-    // weights: the others must make up for them exactly.
-    let dir = test_scene("cornell-diffuse");
-    let loaded = bdpt_scene("cornell-diffuse", r#"<boolean name="lightImage" value="false"/>"#);
-    judge_loaded(&dir, &loaded, 32, 16, Allowance::default(), &STANDARD_FAULTS);
-}
-
 /// The checks that hold between unlike estimators: the block χ² and the excess relative MSE
 /// take the reference's noise in each block or pixel as proportional to foton's there (see
 /// `common::judge`), which holds for a path tracer against a path tracer but not for `bdpt`
@@ -64,14 +56,12 @@ const UNLIKE_NOISE: Allowance = Allowance {
 };
 
 #[test]
-fn bdpt_matches_mitsuba_on_cornell_spheres_and_its_caustic() {
-    // Judged with [`UNLIKE_NOISE`]: the block χ² came out 1.28 against a bound of 1.26 at 64
-    // spp (1.4–1.6 at 32). The caustic in front of the glass sphere comes mostly from light
-    // vertices connected to the camera; its mean per channel must match and fail 3 % too
-    // bright (at 32 spp that fault was only 3.7 standard errors away, at 64 about 5).
+fn bdpt_matches_mitsuba_on_cornell_spheres() {
+    // Judged with [`UNLIKE_NOISE`]: with every check the block χ² came out 1.4–1.6 at 32 spp
+    // and 1.28 at 64 (bound 1.26), while the pooled block excess MSE passed. The caustic of a
+    // point light on its own is judged on caustic-point-floor below.
     let dir = test_scene("cornell-spheres");
-    let (judge, f1) = judge_loaded(&dir, &bdpt_scene("cornell-spheres", ""), 64, 16, UNLIKE_NOISE, &STANDARD_FAULTS);
-    assert_region_matches(&judge, &f1, &CORNELL_SPHERES_CAUSTIC.mask(judge.reference()), "caustic");
+    judge_loaded(&dir, &bdpt_scene("cornell-spheres", ""), 32, 16, UNLIKE_NOISE, &STANDARD_FAULTS);
 }
 
 #[test]
@@ -100,25 +90,31 @@ fn bdpt_matches_light_tracing_on_caustic_point_floor() {
 
 #[test]
 fn bdpt_furnaces_are_five_and_max_depth_counts_segments() {
-    // L = Σ_k ρ^k L_e over paths of at most D segments: 5 (1 − 0.8^D) (see `analytic`). The
+    // L = Σ_k ρ^k L_e over paths of at most D segments: 5 (1 − 0.8^D) (see `analytic`). Every
+    // strategy carries light here, so a weight that does not sum to one over them moves the
+    // mean; so does leaving out the light image without taking it out of the weights. The
     // standard error of the image mean at 2 spp is below 0.007 (path's σ₁ ≈ 3.1 is an upper
-    // bound: bdpt's samples vary less), so 0.5 % = 0.025 is over 3.5 σ and 5 σ = 0.035 bounds
-    // the bias too.
-    for (name, depth, want) in
-        [("furnace", -1, 5.0), ("furnace-cube", -1, 5.0), ("furnace-cube", 3, 5.0 * (1.0 - 0.8f64.powi(3)))]
-    {
+    // bound: bdpt's samples vary less), so 0.5 % = 0.025 is over 3.5 standard errors.
+    let image = r#"<boolean name="light_image" value="false"/>"#;
+    let cases = [
+        ("furnace", -1, "", 5.0),
+        ("furnace-cube", -1, "", 5.0),
+        ("furnace-cube", -1, image, 5.0),
+        ("furnace-cube", 3, "", 5.0 * (1.0 - 0.8f64.powi(3))),
+    ];
+    for (name, depth, extra, want) in cases {
         let xml = std::fs::read_to_string(test_scene(name).join("scene.xml")).unwrap();
         let start = xml.find("<integrator").unwrap();
         let end = xml[start..].find("</integrator>").map(|e| start + e + "</integrator>".len()).unwrap();
         let text = format!(
-            r#"{}<integrator type="bdpt"><integer name="max_depth" value="{depth}"/></integrator>{}"#,
+            r#"{}<integrator type="bdpt"><integer name="max_depth" value="{depth}"/>{extra}</integrator>{}"#,
             &xml[..start],
             &xml[end..]
         );
         let loaded = load_str(&text, "scene.xml", &HashMap::new()).unwrap();
         let m = f64::from(render(&loaded, 2, 7).mean().mean());
-        eprintln!("{name}, max_depth {depth}: {m:.5} (want {want:.5})");
-        assert!((m - want).abs() < 0.005 * want, "{name}, max_depth {depth}: mean {m}, want {want}");
+        eprintln!("{name}, max_depth {depth} {extra}: {m:.5} (want {want:.5})");
+        assert!((m - want).abs() < 0.005 * want, "{name}, max_depth {depth} {extra}: mean {m}, want {want}");
     }
 }
 

@@ -116,8 +116,8 @@ fn spot_light_cuts_off_at_its_angle() {
 
 /// How many standard errors the mean radiance of a diffuse sphere (ρ = 0.5) under a uniform
 /// environment of radiance `le` lies from ρ · 1 = 0.5, the answer for `le` = 1: a `constant`
-/// emitter, or with `map` an `envmap` whose every pixel is `le`.
-fn sphere_under_environment(le: f32, map: bool) -> f64 {
+/// emitter, or with `map` an `envmap` whose every pixel is `le`, rendered by `integrator`.
+fn sphere_under_environment(le: f32, map: bool, integrator: &str) -> f64 {
     let emitter = if map {
         let dir = std::env::temp_dir().join(format!("foton-envmap-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
@@ -132,7 +132,7 @@ fn sphere_under_environment(le: f32, map: bool) -> f64 {
     // background shows the environment, le.
     let xml = format!(
         r#"<scene version="3.0.0">
-        <integrator type="path"/>
+        <integrator type="{integrator}"/>
         <sensor type="perspective">
             <float name="fov" value="30"/>
             <transform name="to_world"><lookat origin="0, 0, 5" target="0, 0, 0" up="0, 1, 0"/></transform>
@@ -169,7 +169,7 @@ fn sphere_under_environment(le: f32, map: bool) -> f64 {
     let mean = on.iter().map(|(p, q)| p + q).sum::<f64>() / (2.0 * count);
     let var = on.iter().map(|(p, q)| (p - q) * (p - q)).sum::<f64>() / (2.0 * count);
     let se = (var / (2.0 * count)).sqrt();
-    eprintln!("environment {le}: sphere mean {mean} over {count} pixels, standard error {se}");
+    eprintln!("{integrator}, environment {le}: sphere mean {mean} over {count} pixels, standard error {se}");
     (mean - 0.5) / se
 }
 
@@ -177,12 +177,19 @@ fn sphere_under_environment(le: f32, map: bool) -> f64 {
 fn uniform_environment_on_a_diffuse_sphere() {
     // A normal deviate exceeds 4.5 with probability 7 · 10⁻⁶; the same check rejects an
     // environment 2 % too bright. The uniform envmap is sampled by its own distribution (∝ sin θ
-    // per cell), not uniformly, and must give the same answer.
-    for map in [false, true] {
-        let z = sphere_under_environment(1.0, map);
-        assert!(z.abs() < 4.5, "envmap {map}: the sphere's mean lies {z} standard errors from 0.5");
-        let z = sphere_under_environment(1.02, map);
-        assert!(z.abs() > 4.5, "envmap {map}: an environment of 1.02 passes, only {z} standard errors from 0.5");
+    // per cell), not uniformly, and must give the same answer. `bdpt` also starts light
+    // subpaths from the environment (on the bounding sphere's disk) and weighs them against
+    // the light samples and the camera paths that escape.
+    for integrator in ["path", "bdpt"] {
+        for map in [false, true] {
+            let z = sphere_under_environment(1.0, map, integrator);
+            assert!(z.abs() < 4.5, "{integrator}, envmap {map}: the sphere's mean lies {z} standard errors from 0.5");
+            let z = sphere_under_environment(1.02, map, integrator);
+            assert!(
+                z.abs() > 4.5,
+                "{integrator}, envmap {map}: an environment of 1.02 passes, only {z} standard errors from 0.5"
+            );
+        }
     }
 }
 

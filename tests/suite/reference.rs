@@ -47,7 +47,7 @@ pub(crate) fn judge_loaded(
 
 /// Asserts that the mean of `f` over the pixels of `mask` matches the reference
 /// ([`Judge::region`]) and that the same pixels 3 % brighter do not.
-pub(crate) fn assert_region_matches(judge: &Judge, f: &foton::image::Image, mask: &[bool], name: &str) {
+fn assert_region_matches(judge: &Judge, f: &foton::image::Image, mask: &[bool], name: &str) {
     let checks = judge.region(f, mask, name);
     let brighter = f.data.iter().zip(mask).map(|(p, &m)| if m { *p * 1.03 } else { *p }).collect();
     let faulty = judge.region(&foton::image::Image { data: brighter, ..f.clone() }, mask, name);
@@ -126,7 +126,7 @@ fn cornell_spheres_matches_mitsuba() {
 
 /// The caustic in front of the glass sphere of cornell-spheres: the pixels of this rectangle
 /// brighter than 3× its median (168 pixels).
-pub(crate) const CORNELL_SPHERES_CAUSTIC: Fault = Fault::Caustic { x0: 150, y0: 205, x1: 215, y1: 250, factor: 1.03 };
+const CORNELL_SPHERES_CAUSTIC: Fault = Fault::Caustic { x0: 150, y0: 205, x1: 215, y1: 250, factor: 1.03 };
 
 #[test]
 fn the_caustic_of_cornell_spheres_matches_mitsuba() {
