@@ -56,6 +56,13 @@ pub const LIGHT_STREAM: u64 = u64::MAX - 2;
 /// A film position and the value splatted there.
 type Splat = (Vec2, Rgb);
 
+/// The power heuristic's exponent 2 (Veach 1997, eq. 9.13), applied to every ratio of
+/// densities the weights are made of: w_s = p_s² / Σ_i p_i².
+#[inline]
+fn mis(ratio: f32) -> f32 {
+    ratio * ratio
+}
+
 /// The bidirectional path tracer's settings.
 #[derive(Clone, Copy, Debug)]
 pub struct Bdpt {
@@ -80,7 +87,8 @@ impl Bdpt {
 }
 
 /// A subpath as it grows: its throughput β and Georgiev's d_VCM and d_VC, the running sums
-/// from which the weights of the strategies that end at its next vertex follow.
+/// from which the weights of the strategies that end at its next vertex follow (every density
+/// ratio in them passed through [`mis`]).
 #[derive(Clone, Copy, Debug)]
 struct SubPath {
     beta: Rgb,
@@ -95,10 +103,10 @@ impl SubPath {
     /// (`far`: not a light at infinity's first segment), with shading cosine `cos` there.
     fn arrive(&mut self, d2: f32, far: bool, cos: f32) {
         if far {
-            self.d_vcm *= d2;
+            self.d_vcm *= mis(d2);
         }
-        self.d_vcm /= cos;
-        self.d_vc /= cos;
+        self.d_vcm /= mis(cos);
+        self.d_vc /= mis(cos);
         self.segments += 1;
     }
 
@@ -122,12 +130,12 @@ impl SubPath {
         if bs.lobe.is_specular() {
             // A delta lobe's densities both ways cancel: d_VCM ← 0, d_VC ← cos · d_VC.
             self.d_vcm = 0.0;
-            self.d_vc *= cos;
+            self.d_vc *= mis(cos);
         } else {
             // d_VC ← cos/p→ (d_VC p← + d_VCM), d_VCM ← 1/p→ (Georgiev 2012, eqs. 34–35 without merging).
             let rev = bsdf.pdf(bs.wi, wo);
-            self.d_vc = cos / bs.pdf * (self.d_vc * rev + self.d_vcm);
-            self.d_vcm = 1.0 / bs.pdf;
+            self.d_vc = mis(cos / bs.pdf) * (self.d_vc * mis(rev) + self.d_vcm);
+            self.d_vcm = mis(1.0 / bs.pdf);
         }
         self.beta *= bs.weight * correction;
         Some((wi, bs.eta))
@@ -197,8 +205,8 @@ impl Bdpt {
         // d_VCM = p_direct / p_emit, d_VC = cos / p_emit (0 for delta lights).
         let mut path = SubPath {
             beta: e.weight * (1.0 / lights.power.pmf(l)),
-            d_vcm: direct / emission,
-            d_vc: if e.delta { 0.0 } else { cos_light / emission },
+            d_vcm: mis(direct / emission),
+            d_vc: if e.delta { 0.0 } else { mis(cos_light / emission) },
             segments: 0,
         };
         let mut ray = Ray::new(e.n.map_or(e.o, |n| offset_origin(e.o, n, e.d)), e.d);
@@ -257,7 +265,7 @@ impl Bdpt {
         let f = f * shading_correction(si, wo, to_camera, wc)?;
         // The camera's density of this vertex, per unit area and light path: g |cos| / N.
         let camera_pdf = g * wc.z.abs() / lights.paths;
-        let w_light = camera_pdf * (path.d_vcm + path.d_vc * bsdf.pdf(wc, wo));
+        let w_light = mis(camera_pdf) * (path.d_vcm + path.d_vc * mis(bsdf.pdf(wc, wo)));
         if scene.occluded(&si.spawn_ray_to(camera.origin, None)) {
             return None;
         }
@@ -289,7 +297,8 @@ impl Bdpt {
         let mut ray = camera.ray(pos);
         // d_VCM = N / p_camera: the light tracer's strategy (none without a light image).
         let light_tracing = if self.light_image { lights.paths } else { 0.0 };
-        let mut path = SubPath { beta: Rgb::ONE, d_vcm: light_tracing / camera.pdf_dir(ray.d), d_vc: 0.0, segments: 0 };
+        let mut path =
+            SubPath { beta: Rgb::ONE, d_vcm: mis(light_tracing / camera.pdf_dir(ray.d)), d_vc: 0.0, segments: 0 };
         let (mut l, mut eta, mut last) = (Rgb::ZERO, 1.0f32, camera.origin);
         let hides = mc.hide_emitters.hides();
         loop {
@@ -363,7 +372,7 @@ impl Bdpt {
             scene.light_pmf() * light.pdf_li(&scene.shapes, last, si.p, si.ng) * si.ng.dot(to).abs() / (d2.sqrt() * d2);
         let emission = lights.emission_pdf(l, light.pdf_emission(&scene.shapes, lights.sphere, si.p, n, si.wo));
         // w_camera = p_direct d_VCM + p_emit d_VC.
-        le * (1.0 / (1.0 + direct * path.d_vcm + emission * path.d_vc))
+        le * (1.0 / (1.0 + mis(direct) * path.d_vcm + mis(emission) * path.d_vc))
     }
 
     /// The environment's radiance along `d`, weighted as [`Bdpt::emitted_weighted`].
@@ -377,7 +386,7 @@ impl Bdpt {
         let d = d.normalize();
         let direct = scene.light_pmf() * light.environment_pdf(d);
         let emission = lights.emission_pdf(l, light.pdf_emission(&scene.shapes, lights.sphere, Vec3::ZERO, -d, -d));
-        le * (1.0 / (1.0 + direct * path.d_vcm + emission * path.d_vc))
+        le * (1.0 / (1.0 + mis(direct) * path.d_vcm + mis(emission) * path.d_vc))
     }
 
     /// One light sample at camera vertex `si`: f L_e / p_light, weighted against the camera
@@ -416,9 +425,9 @@ impl Bdpt {
         let direct = if ls.is_delta && ls.distance.is_finite() { ls.distance * ls.distance } else { ls.pdf };
         let bsdf_pdf = if ls.is_delta { 0.0 } else { bsdf.pdf(wo, wi) };
         // w_light = p_bsdf / p_direct, w_camera = p_emit cos θ / (p_direct cos θ_l) (d_VCM + d_VC p←).
-        let w_light = bsdf_pdf / (pick * direct);
+        let w_light = mis(bsdf_pdf / (pick * direct));
         let w_camera =
-            emission * wi.z.abs() / (pick * direct * cos_light) * (path.d_vcm + path.d_vc * bsdf.pdf(wi, wo));
+            mis(emission * wi.z.abs() / (pick * direct * cos_light)) * (path.d_vcm + path.d_vc * mis(bsdf.pdf(wi, wo)));
         let shadow = if ls.distance.is_finite() { si.spawn_ray_to(ls.p, ls.n) } else { si.spawn_ray(ls.wi) };
         if scene.occluded(&shadow) {
             return Rgb::ZERO;
@@ -487,8 +496,8 @@ fn connect(scene: &Scene, (si, bsdf, wo, path): (&SurfaceInteraction, &Bsdf, Vec
     // Each side's density of the other's vertex per unit area: p_ω |cos| / d².
     let camera_pdf = bsdf.pdf(wo, wc) * wl.z.abs() / d2;
     let light_pdf = light_bsdf.pdf(wo_l, wl) * wc.z.abs() / d2;
-    let w_light = camera_pdf * (v.path.d_vcm + v.path.d_vc * light_bsdf.pdf(wl, wo_l));
-    let w_camera = light_pdf * (path.d_vcm + path.d_vc * bsdf.pdf(wc, wo));
+    let w_light = mis(camera_pdf) * (v.path.d_vcm + v.path.d_vc * mis(light_bsdf.pdf(wl, wo_l)));
+    let w_camera = mis(light_pdf) * (path.d_vcm + path.d_vc * mis(bsdf.pdf(wc, wo)));
     if scene.occluded(&si.spawn_ray_to(v.si.p, Some(v.si.ng))) {
         return Rgb::ZERO;
     }
