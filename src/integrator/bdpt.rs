@@ -27,7 +27,9 @@
 //! probability. Russian roulette (the camera path's as `path`, the light path's as the photon
 //! walker's) is left out of the weights: they still sum to 1 over the strategies of a path, so
 //! the estimate stays unbiased. Delta lobes (mirrors, glass, plastic's coating) are followed and
-//! never connected. Light vertices carry the adjoint BSDF with Veach's shading-normal factor,
+//! never connected; every vertex with a non-delta lobe is connected, rough glass included
+//! (which the photon integrators follow as if it were smooth), since the weights count a
+//! connection wherever a non-delta lobe was sampled. Light vertices carry the adjoint BSDF with Veach's shading-normal factor,
 //! as photons do.
 //!
 //! **Determinism.** Sample j of pixel p draws its camera subpath from (seed, p, j) and its
@@ -142,7 +144,7 @@ impl SubPath {
     }
 }
 
-/// A light subpath's vertex on a surface with a smooth lobe, where connections end.
+/// A light subpath's vertex on a surface with a non-delta lobe, where connections end.
 #[derive(Clone, Copy, Debug)]
 struct LightVertex {
     si: SurfaceInteraction,
@@ -219,7 +221,7 @@ impl Bdpt {
             path.arrive((si.p - last).length_squared(), far, wo.z.abs());
             let bsdf = scene.bsdf(&si);
             let bsdf = &*bsdf;
-            if bsdf.is_smooth_at(wo) {
+            if bsdf.has_smooth_lobe() {
                 vertices.push(LightVertex { si, path });
                 match self.camera_splat(scene, lights, &si, bsdf, wo, &path) {
                     Some(s) if s.1.is_finite() => splats.push(s),
@@ -326,7 +328,7 @@ impl Bdpt {
             }
             let bsdf = scene.bsdf(&si);
             let bsdf = &*bsdf;
-            if bsdf.is_smooth_at(wo) {
+            if bsdf.has_smooth_lobe() {
                 l += path.beta * self.light_sample(scene, lights, &si, bsdf, wo, &path, &mut sampler);
                 for v in vertices {
                     if v.path.segments + 1 + path.segments > max_segments {

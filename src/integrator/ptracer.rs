@@ -147,7 +147,7 @@ impl Integrator for ParticleTracer {
                     }
                     if let Some(dist) = &dist {
                         walk(scene, dist, &settings, true, range, false, |stop, _| {
-                            if let Stop::Surface { si, flux, .. } = stop {
+                            if let Stop::Surface { si, flux, .. } | Stop::Glossy { si, flux } = stop {
                                 keep(Self::connect(scene, si, flux));
                             }
                         });

@@ -272,8 +272,7 @@ impl PassPhotons {
             let range = c * granularity..((c + 1) * granularity).min(count);
             chunk.clear();
             walk(scene, &dist, &settings, true, pass_photons(pass, range), true, |stop, i| {
-                let photon = stop.photon();
-                if photon.segments >= 2 {
+                if let Some(photon) = stop.photon().filter(|p| p.segments >= 2) {
                     chunk.push((i, photon));
                 }
             });

@@ -231,15 +231,27 @@ pub enum Stop<'a> {
         /// L S+ D: a caustic photon.
         caustic: bool,
     },
+    /// A photon passing a surface with a non-delta lobe that stores no photons (rough glass,
+    /// which photon mapping follows as if it were specular): no photon, but a light tracer
+    /// connects it to the camera.
+    Glossy {
+        /// Where it arrived (`si.wo` points back along its path).
+        si: &'a SurfaceInteraction,
+        /// Its flux Φ (× N).
+        flux: Rgb,
+    },
 }
 
 impl Stop<'_> {
-    /// The photon as a map stores it.
+    /// The photon as a map stores it (`None` at a [`Stop::Glossy`]).
     #[must_use]
-    pub fn photon(&self) -> Photon {
+    pub fn photon(&self) -> Option<Photon> {
         match *self {
-            Stop::Surface { si, flux, segments, .. } => Photon::new(si.p, si.wo, si.facing_normal(), flux, segments),
-            Stop::Record { photon, .. } => photon,
+            Stop::Surface { si, flux, segments, .. } => {
+                Some(Photon::new(si.p, si.wo, si.facing_normal(), flux, segments))
+            }
+            Stop::Record { photon, .. } => Some(photon),
+            Stop::Glossy { .. } => None,
         }
     }
 
@@ -248,6 +260,7 @@ impl Stop<'_> {
     pub fn caustic(&self) -> bool {
         match *self {
             Stop::Surface { caustic, .. } | Stop::Record { caustic, .. } => caustic,
+            Stop::Glossy { .. } => false,
         }
     }
 }
@@ -265,7 +278,11 @@ pub fn trace_photons(
     photons: std::ops::Range<u64>,
     mut store: impl FnMut(Photon, bool, u64),
 ) -> u64 {
-    walk(scene, dist, settings, global, photons, true, |stop, i| store(stop.photon(), stop.caustic(), i))
+    walk(scene, dist, settings, global, photons, true, |stop, i| {
+        if let Some(photon) = stop.photon() {
+            store(photon, stop.caustic(), i);
+        }
+    })
 }
 
 /// The photon walker: photons `photons` leave the lights and bounce as [`trace_photons`]
@@ -441,6 +458,8 @@ fn bounce(
         if !global && bsdf.smooth_probability(wo) >= 1.0 {
             return false;
         }
+    } else if global && bsdf.has_smooth_lobe() {
+        store(Stop::Glossy { si, flux: p.flux });
     }
     if p.segments >= settings.max_segments.min(MAX_SEGMENTS) {
         return false;
@@ -476,7 +495,9 @@ mod tests {
         let settings = TraceSettings { global: 0, caustic: 0, max_segments: 64, rr_depth: 2, seed: 7 };
         let mut out = Vec::new();
         let rays = walk(scene, &dist, &settings, global, 0..4000, simd, |stop, i| {
-            out.push((i, stop.photon(), stop.caustic()))
+            if let Some(photon) = stop.photon() {
+                out.push((i, photon, stop.caustic()));
+            }
         });
         out.sort_by_key(|&(i, p, _)| (i, p.segments));
         (out, rays)

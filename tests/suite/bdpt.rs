@@ -9,7 +9,7 @@
 //! to the camera), in the indirect light (connections), and in the furnaces, where every
 //! strategy carries light.
 
-use crate::common::judge::{Allowance, Fault, STANDARD_FAULTS};
+use crate::common::judge::{Allowance, Fault, STANDARD_FAULTS, UNLIKE_NOISE};
 use crate::common::*;
 use crate::reference::judge_loaded;
 use foton::integrator::{self, RenderOptions};
@@ -39,22 +39,6 @@ fn bdpt_matches_mitsuba_on_cornell_diffuse() {
     judge_loaded(&dir, &bdpt_scene("cornell-diffuse", ""), 32, 16, Allowance::default(), &STANDARD_FAULTS);
 }
 
-/// The checks that hold between unlike estimators: the block χ² and the excess relative MSE
-/// take the reference's noise in each block or pixel as proportional to foton's there (see
-/// `common::judge`), which holds for a path tracer against a path tracer but not for `bdpt`
-/// against one: `bdpt` is far less noisy in the indirect light and the caustics, the
-/// reference's path tracer is not, so those checks would count the reference's own noise there
-/// as foton's error. The means, the excess MSE and the pooled block excess MSE use the
-/// reference's noise over the whole image only, and stand.
-const UNLIKE_NOISE: Allowance = Allowance {
-    blocks: f64::INFINITY,
-    rel_mse: f64::INFINITY,
-    mean_low: 0.0,
-    mean_high: 0.0,
-    mse: 0.0,
-    block_mse: 0.0,
-};
-
 #[test]
 fn bdpt_matches_mitsuba_on_cornell_spheres() {
     // Judged with [`UNLIKE_NOISE`]: with every check the block χ² came out 1.4–1.6 at 32 spp
@@ -62,6 +46,15 @@ fn bdpt_matches_mitsuba_on_cornell_spheres() {
     // point light on its own is judged on caustic-point-floor below.
     let dir = test_scene("cornell-spheres");
     judge_loaded(&dir, &bdpt_scene("cornell-spheres", ""), 32, 16, UNLIKE_NOISE, &STANDARD_FAULTS);
+}
+
+#[test]
+fn bdpt_matches_mitsuba_on_cornell_roughglass() {
+    // Rough glass, which the photon integrators follow as if it were specular, has a glossy
+    // lobe that bdpt samples and connects: a weight that counted connections there without
+    // making them left the spheres 9–12 % dark. Judged with [`UNLIKE_NOISE`].
+    let dir = test_scene("cornell-roughglass");
+    judge_loaded(&dir, &bdpt_scene("cornell-roughglass", ""), 32, 16, UNLIKE_NOISE, &STANDARD_FAULTS);
 }
 
 #[test]

@@ -10,7 +10,7 @@
 //! so that each scene passes every check and each fault fails one; where a scene needs more
 //! than 32 spp, its test says why.
 
-use crate::common::judge::{Allowance, Fault, Judge, STANDARD_FAULTS};
+use crate::common::judge::{Allowance, Fault, Judge, STANDARD_FAULTS, UNLIKE_NOISE};
 use crate::common::*;
 use std::path::Path;
 
@@ -183,6 +183,36 @@ fn ptracer_matches_mitsuba_on_cornell_diffuse() {
     judge.assert_passes_and_rejects("cornell-diffuse with ptracer, without the light", &f1, &STANDARD_FAULTS);
     let all = Judge::new(&f1, &f2, reference(&dir), h, 16, Allowance::default());
     assert_region_matches(&all, &f1, &light, "light");
+}
+
+#[test]
+fn ptracer_sees_rough_glass_on_cornell_roughglass() {
+    // Rough glass seen directly: light tracing connects the light's paths to the camera where
+    // they pass the glass (which stores no photons); without that the spheres were 35 % dark.
+    // The image without the light's pixels must pass the checks that hold between unlike
+    // estimators (`judge::UNLIKE_NOISE`: the light tracer is least noisy where the
+    // reference's path tracer is most, under the spheres); at 64 spp its mean's bound is
+    // 2.5 %, too wide for the ±2 % faults, so the spheres' own pixels are judged by their
+    // mean, which must match and fail 25 % too dark (10 % is only 3 standard errors away at
+    // this count; the missing connections made them 35 % dark).
+    let dir = test_scene("cornell-roughglass");
+    let loaded = with_integrator(load(&dir.join("scene.xml"), &[]), "ptracer", &["max_depth"]);
+    let light = emitters_seen(&loaded.scene);
+    let (f1, f2) = (render(&loaded, 64, 1), render(&loaded, 64, 2));
+    let h = ref_rmse_between_halves(&dir);
+    let judge = Judge::leaving_out(&f1, &f2, reference(&dir), h, 16, UNLIKE_NOISE, &light);
+    let v = judge.verdict(&f1);
+    assert!(v.passed(), "cornell-roughglass with ptracer fails {:?}", v.failed());
+    let glass = shapes_seen(&loaded.scene, |scene, si| scene.bsdf(si).kind() == "roughdielectric");
+    let all = Judge::new(&f1, &f2, reference(&dir), h, 16, UNLIKE_NOISE);
+    let checks = all.region(&f1, &glass, "rough glass");
+    let darker = f1.data.iter().zip(&glass).map(|(p, &m)| if m { *p * 0.75 } else { *p }).collect();
+    let faulty = all.region(&foton::image::Image { data: darker, ..f1.clone() }, &glass, "rough glass");
+    for (c, x) in checks.iter().zip(&faulty) {
+        eprintln!("{}: {:.3} (bound {}); 25 % darker: {:.3}", c.what, c.value, c.bound, x.value);
+    }
+    assert!(checks.iter().all(|c| c.passed()), "the rough glass differs: {checks:?}");
+    assert!(faulty.iter().any(|c| !c.passed()), "the rough glass 25 % too dark passes: {faulty:?}");
 }
 
 #[test]

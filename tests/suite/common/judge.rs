@@ -57,6 +57,22 @@ pub struct Allowance {
     pub block_mse: f64,
 }
 
+/// The checks that hold between unlike estimators: the block χ² and the excess relative MSE
+/// take the reference's noise in each block or pixel as proportional to foton's there (module
+/// docs), which holds for a path tracer against a path tracer but not for `bdpt` or `ptracer`
+/// against one: they are far less noisy in the indirect light and the caustics, where the
+/// reference's path tracer is not, so those checks would count the reference's own noise
+/// there as foton's error. The means, the excess MSE and the pooled block excess MSE use the
+/// reference's noise over the whole image only, and stand.
+pub const UNLIKE_NOISE: Allowance = Allowance {
+    blocks: f64::INFINITY,
+    rel_mse: f64::INFINITY,
+    mean_low: 0.0,
+    mean_high: 0.0,
+    mse: 0.0,
+    block_mse: 0.0,
+};
+
 /// A check's value against its bound; it passes when `value <= bound`.
 #[derive(Clone, Debug)]
 pub struct Check {
