@@ -28,15 +28,16 @@
 //! walker's) is left out of the weights: they still sum to 1 over the strategies of a path, so
 //! the estimate stays unbiased. Delta lobes (mirrors, glass, plastic's coating) are followed and
 //! never connected; every vertex with a non-delta lobe is connected, rough glass included
-//! (which the photon integrators follow as if it were smooth), since the weights count a
-//! connection wherever a non-delta lobe was sampled. Light vertices carry the adjoint BSDF with Veach's shading-normal factor,
-//! as photons do.
+//! (which the photon integrators follow as they follow specular surfaces), since the weights
+//! count a connection wherever a non-delta lobe was sampled. Light vertices carry the adjoint
+//! BSDF with Veach's shading-normal factor, as photons do.
 //!
 //! **Determinism.** Sample j of pixel p draws its camera subpath from (seed, p, j) and its
 //! light subpath from (seed, [`LIGHT_STREAM`], j · W·H + p); the splats of a pass are added in
 //! pixel order, so the image is the same for any thread count. A stopped render keeps its
 //! whole passes (one sample per pixel each).
 
+use super::transport::{emitted, environment, flux_roulette, radiance_roulette};
 use super::{Integrator, MonteCarlo, PassHook, RenderOptions, RenderResult, Snapshot};
 use crate::bsdf::{Bsdf, TransportMode};
 use crate::film::SplatFilm;
@@ -49,8 +50,6 @@ use crate::sampler::Sampler;
 use crate::scene::Scene;
 use rayon::prelude::*;
 use std::sync::atomic::Ordering;
-
-use super::transport::{emitted, environment, flux_roulette, radiance_roulette};
 
 /// The sampler stream of light subpaths; camera subpaths use the pixels' streams, below it.
 pub const LIGHT_STREAM: u64 = u64::MAX - 2;
