@@ -16,18 +16,22 @@ use foton::integrator::{self, RenderOptions};
 use foton::mitsuba::load_str;
 use std::collections::HashMap;
 
-/// The test scene `name` with `bdpt` (keeping its `max_depth`) and the integrator parameters
-/// `params`, with foton's low-discrepancy pixel positions (see `reference::judge`).
-fn bdpt_scene(name: &str, params: &str) -> foton::mitsuba::Loaded {
+/// The text of the test scene `name` with its `<integrator>` element replaced by `bdpt` with
+/// the parameters `params`, and whether the scene's own integrator had `max_depth` 16.
+fn with_bdpt(name: &str, params: &str) -> (String, bool) {
     let xml = std::fs::read_to_string(test_scene(name).join("scene.xml")).unwrap();
     let start = xml.find("<integrator").unwrap();
     let end = xml[start..].find("</integrator>").map(|e| start + e + "</integrator>".len()).unwrap();
-    let depth = if xml[start..end].contains(r#"name="max_depth" value="16""#) {
-        r#"<integer name="max_depth" value="16"/>"#
-    } else {
-        ""
-    };
-    let text = format!(r#"{}<integrator type="bdpt">{depth}{params}</integrator>{}"#, &xml[..start], &xml[end..]);
+    let depth16 = xml[start..end].contains(r#"name="max_depth" value="16""#);
+    (format!(r#"{}<integrator type="bdpt">{params}</integrator>{}"#, &xml[..start], &xml[end..]), depth16)
+}
+
+/// The test scene `name` with `bdpt` (keeping its `max_depth`) and the integrator parameters
+/// `params`, with foton's low-discrepancy pixel positions (see `reference::judge`).
+fn bdpt_scene(name: &str, params: &str) -> foton::mitsuba::Loaded {
+    let (_, depth16) = with_bdpt(name, "");
+    let depth = if depth16 { r#"<integer name="max_depth" value="16"/>"# } else { "" };
+    let (text, _) = with_bdpt(name, &format!("{depth}{params}"));
     let mut loaded = load_str(&text, "scene.xml", &HashMap::new()).unwrap_or_else(|e| panic!("{e}"));
     loaded.scene.pixel_sampler = foton::sampler::PixelSampler::LowDiscrepancy;
     loaded
@@ -96,14 +100,7 @@ fn bdpt_furnaces_are_five_and_max_depth_counts_segments() {
         ("furnace-cube", 3, "", 5.0 * (1.0 - 0.8f64.powi(3))),
     ];
     for (name, depth, extra, want) in cases {
-        let xml = std::fs::read_to_string(test_scene(name).join("scene.xml")).unwrap();
-        let start = xml.find("<integrator").unwrap();
-        let end = xml[start..].find("</integrator>").map(|e| start + e + "</integrator>".len()).unwrap();
-        let text = format!(
-            r#"{}<integrator type="bdpt"><integer name="max_depth" value="{depth}"/>{extra}</integrator>{}"#,
-            &xml[..start],
-            &xml[end..]
-        );
+        let (text, _) = with_bdpt(name, &format!(r#"<integer name="max_depth" value="{depth}"/>{extra}"#));
         let loaded = load_str(&text, "scene.xml", &HashMap::new()).unwrap();
         let m = f64::from(render(&loaded, 2, 7).mean().mean());
         eprintln!("{name}, max_depth {depth} {extra}: {m:.5} (want {want:.5})");
@@ -128,14 +125,7 @@ fn bdpt_is_bitwise_the_same_for_any_thread_count() {
 
 #[test]
 fn bdpt_refuses_sample_direct_false() {
-    let xml = std::fs::read_to_string(test_scene("cornell-diffuse").join("scene.xml")).unwrap();
-    let start = xml.find("<integrator").unwrap();
-    let end = xml[start..].find("</integrator>").map(|e| start + e + "</integrator>".len()).unwrap();
-    let text = format!(
-        r#"{}<integrator type="bdpt"><boolean name="sampleDirect" value="false"/></integrator>{}"#,
-        &xml[..start],
-        &xml[end..]
-    );
+    let (text, _) = with_bdpt("cornell-diffuse", r#"<boolean name="sampleDirect" value="false"/>"#);
     let loaded = load_str(&text, "scene.xml", &HashMap::new()).unwrap();
     let err = integrator::create(&loaded.integrator).err().expect("sampleDirect false is refused").to_string();
     assert!(err.contains("scene.xml:") && err.contains("'sampleDirect' false is not supported"), "{err}");
