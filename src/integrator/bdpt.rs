@@ -372,8 +372,7 @@ impl Bdpt {
         let direct =
             scene.light_pmf() * light.pdf_li(&scene.shapes, last, si.p, si.ng) * si.ng.dot(to).abs() / (d2.sqrt() * d2);
         let emission = lights.emission_pdf(l, light.pdf_emission(&scene.shapes, lights.sphere, si.p, n, si.wo));
-        // w_camera = p_direct d_VCM + p_emit d_VC.
-        le * (1.0 / (1.0 + mis(direct) * path.d_vcm + mis(emission) * path.d_vc))
+        le * hit_weight(direct, emission, path)
     }
 
     /// The environment's radiance along `d`, weighted as [`Bdpt::emitted_weighted`].
@@ -387,7 +386,7 @@ impl Bdpt {
         let d = d.normalize();
         let direct = scene.light_pmf() * light.environment_pdf(d);
         let emission = lights.emission_pdf(l, light.pdf_emission(&scene.shapes, lights.sphere, Vec3::ZERO, -d, -d));
-        le * (1.0 / (1.0 + mis(direct) * path.d_vcm + mis(emission) * path.d_vc))
+        le * hit_weight(direct, emission, path)
     }
 
     /// One light sample at camera vertex `si`: f L_e / p_light, weighted against the camera
@@ -473,6 +472,13 @@ impl Bdpt {
         });
         done.then(|| bad.into_inner())
     }
+}
+
+/// The weight of a camera path that hit a light, whose light sample would have found the point
+/// with density `direct` and whose emission starts there with density `emission`:
+/// 1 / (1 + w_camera), w_camera = p_direct d_VCM + p_emit d_VC.
+fn hit_weight(direct: f32, emission: f32, path: &SubPath) -> f32 {
+    1.0 / (1.0 + mis(direct) * path.d_vcm + mis(emission) * path.d_vc)
 }
 
 /// Camera vertex `si` (with its BSDF, local ω_o and subpath) connected to light vertex `v`:

@@ -1,6 +1,7 @@
 //! `ptracer`: light tracing (Mitsuba 3's particle tracer). Light paths leave the lights and
 //! bounce as photons do (the photon walker, `photon::trace::walk`), and every vertex with a
-//! smooth BSDF is connected to the camera: a splat of Φ f(ω_o, ω_c) |cos θ| · W_e cos θ_c / d²
+//! non-delta lobe (smooth BSDFs, and rough glass, where photons are not stored) is connected
+//! to the camera: a splat of Φ f(ω_o, ω_c) |cos θ| · W_e cos θ_c / d²
 //! at the film position it projects to (Veach 1997, §10.2: the strategy with one camera
 //! vertex). It finds what a path tracer cannot: caustics of point lights seen on diffuse
 //! surfaces.

@@ -287,9 +287,10 @@ pub fn trace_photons(
 
 /// The photon walker: photons `photons` leave the lights and bounce as [`trace_photons`]
 /// says, and `visit(stop, i)` gets each stop of photon i at a smooth surface (every one where
-/// `global`, else those of caustic paths). With `simd` the photons on flat Lambertian meshes
-/// bounce in SIMD lanes, which hand on records only ([`Stop::Record`]); without it every
-/// photon is emitted and bounces one at a time and every stop is a [`Stop::Surface`]. The
+/// `global`, else those of caustic paths), and where `global` each pass of rough glass
+/// ([`Stop::Glossy`]). With `simd` the photons on flat Lambertian meshes bounce in SIMD lanes,
+/// which hand on records only ([`Stop::Record`]); without it every photon is emitted and
+/// bounces one at a time and every stop that holds a photon is a [`Stop::Surface`]. The
 /// paths are the same either way. Returns the number of rays cast.
 pub fn walk(
     scene: &Scene,
@@ -430,7 +431,8 @@ pub fn shading_correction(si: &SurfaceInteraction, wo_local: Vec3, wi: Vec3, wi_
     Some(((wo_local.z * wi_ng) / (wo_ng * wi_local.z)).abs())
 }
 
-/// The photon's segment ended at `si`: hands the stop to `store` if the BSDF is smooth, then
+/// The photon's segment ended at `si`: hands the stop to `store` if the BSDF is smooth (with
+/// `global`, also a [`Stop::Glossy`] where it has a non-delta lobe but stores no photons), then
 /// samples the next segment. Returns whether the photon goes on. With
 /// `global` false the photon ends where it can no longer be a caustic photon (L S+ D): at its
 /// first smooth hit, unless it leaves that surface by a delta lobe.
