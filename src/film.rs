@@ -461,7 +461,7 @@ impl SplatFilm {
     /// Adds the splats (film position, value) of `lists` in their order, bands of rows in
     /// parallel: each pixel gets its splats in the order of the lists and within each list,
     /// so the result is bitwise that of adding them one after the other on one thread.
-    pub fn add_all(&mut self, lists: &[Vec<(Vec2, Rgb)>]) {
+    pub fn add_all<L: AsRef<[(Vec2, Rgb)]> + Sync>(&mut self, lists: &[L]) {
         use rayon::prelude::*;
         let (w, h) = (self.width as usize, self.height as i32);
         if w == 0 {
@@ -478,7 +478,7 @@ impl SplatFilm {
         self.sums.par_chunks_mut(band_len).enumerate().for_each(|(band, sums)| {
             let y0 = band as i32 * SPLAT_BAND as i32;
             let y1 = (y0 + SPLAT_BAND as i32).min(h);
-            for &(pos, v) in lists.iter().flatten() {
+            for &(pos, v) in lists.iter().flat_map(|l| l.as_ref()) {
                 let (sy, sx) = (span(pos.y), span(pos.x));
                 let (lo_y, hi_y) = (sy.0.max(y0), sy.1.min(y1 - 1));
                 if lo_y > hi_y {
@@ -505,6 +505,11 @@ impl SplatFilm {
                 }
             }
         });
+    }
+
+    /// Takes every splat away.
+    pub fn clear(&mut self) {
+        self.sums.fill([0.0; 3]);
     }
 
     /// The image: the accumulated splats times `scale`.

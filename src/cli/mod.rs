@@ -37,10 +37,10 @@ pub enum Command {
         /// The reference.
         reference: PathBuf,
     },
-    /// Merge parts of a `pmpasses` render (EXRs from `foton render --passes A..B`) into the
+    /// Merge parts of a `pmpasses`, `bdpt` or `vcm` render (EXRs from `foton render --passes A..B`) into the
     /// image of all their passes: bitwise what one run of those passes gives.
     Merge {
-        /// The parts, EXRs written by `pmpasses`.
+        /// The parts, EXRs written by `pmpasses`, `bdpt` or `vcm`.
         #[arg(required = true)]
         parts: Vec<PathBuf>,
         /// Output image (.exr keeps the passes' sums for further merging; .pfm, .png, .jpg);
@@ -96,20 +96,20 @@ pub struct RenderArgs {
     /// for equal-time comparisons, with a large --spp.
     #[arg(long, value_name = "SECONDS")]
     pub time_limit: Option<f64>,
-    /// Render passes A to B (both included, counted from 1) of a `pmpasses` render, instead
+    /// Render passes A to B (both included, counted from 1) of a `pmpasses`, `bdpt` or `vcm` render, instead
     /// of --spp passes from the first; its EXR records them for `foton merge`.
     #[arg(long, value_name = "A..B")]
     pub passes: Option<String>,
-    /// Go on with a `pmpasses` render from its EXR (written by an earlier run, also one that
+    /// Go on with a `pmpasses`, `bdpt`, `vcm` or `sppm` render from its EXR (written by an earlier run, also one that
     /// was stopped): renders the passes after the last it holds, up to --spp in all, as if it
     /// had not stopped.
     #[arg(long, value_name = "FILE.exr")]
     pub resume: Option<PathBuf>,
-    /// Write the outputs every this many seconds while a `pmpasses` render runs (and at the
+    /// Write the outputs every this many seconds while a render runs (and at the
     /// end, or at Ctrl-C, as always).
     #[arg(long, value_name = "SECONDS")]
     pub write_every: Option<f64>,
-    /// Stop a `pmpasses` render once its noise, estimated from the spread of its passes, is
+    /// Stop a `pmpasses`, `bdpt` or `vcm` render once its noise, estimated from the spread of its passes, is
     /// at most this RMSE (or at --spp passes, --time-limit or Ctrl-C, whichever comes first).
     #[arg(long, value_name = "RMSE")]
     pub target_error: Option<f64>,
@@ -267,10 +267,15 @@ fn render(args: &RenderArgs) -> Result<()> {
     let mut props = props;
     apply_params(&mut props, &args.params)?;
     let integrator = integrator::create(&props)?;
+    let independent = integrator::INDEPENDENT_PASSES.contains(&props.plugin.as_str());
     let (first_pass, spp) = match &args.passes {
         Some(range) => {
-            if props.plugin != "pmpasses" {
-                bail!("--passes needs the pmpasses integrator (passes of '{}' are not independent)", props.plugin);
+            if !independent {
+                bail!(
+                    "--passes needs an integrator whose passes are independent ({}; not '{}')",
+                    integrator::INDEPENDENT_PASSES.join(", "),
+                    props.plugin
+                );
             }
             if args.spp.is_some() {
                 bail!("--passes and --spp both say how many passes to render; give one");
@@ -283,16 +288,18 @@ fn render(args: &RenderArgs) -> Result<()> {
     if spp == 0 {
         bail!("--spp must be at least 1");
     }
-    let is_pmpasses = props.plugin == "pmpasses";
     let resume = match &args.resume {
         Some(path) => {
             if args.passes.is_some() {
                 bail!("--resume goes on after the passes its file holds; it takes no --passes");
             }
             match props.plugin.as_str() {
-                "pmpasses" => Some(integrator::Resume::Passes(crate::passes::PassSums::read_exr(path)?)),
+                _ if independent => Some(integrator::Resume::Passes(crate::passes::PassSums::read_exr(path)?)),
                 "sppm" => Some(integrator::Resume::Sppm(integrator::SppmState::read_exr(path)?)),
-                other => bail!("--resume needs the pmpasses or sppm integrator (not '{other}')"),
+                other => bail!(
+                    "--resume needs sppm or an integrator whose passes are independent ({}; not '{other}')",
+                    integrator::INDEPENDENT_PASSES.join(", ")
+                ),
             }
         }
         None => None,
@@ -303,9 +310,12 @@ fn render(args: &RenderArgs) -> Result<()> {
         bail!("--write-every needs a positive number of seconds (not {t})");
     }
     if let Some(e) = args.target_error
-        && !(is_pmpasses && e > 0.0 && e.is_finite())
+        && !(independent && e > 0.0 && e.is_finite())
     {
-        bail!("--target-error needs the pmpasses integrator and a positive RMSE (not {e})");
+        bail!(
+            "--target-error needs an integrator whose passes are independent ({}) and a positive RMSE (not {e})",
+            integrator::INDEPENDENT_PASSES.join(", ")
+        );
     }
     let outputs = if args.output.is_empty() {
         let stem = args.scene.file_stem().map_or("render".into(), |s| s.to_string_lossy().into_owned());
@@ -372,6 +382,11 @@ fn render(args: &RenderArgs) -> Result<()> {
         }
         "sppm" => {
             integrator::Sppm::from_props(&props)?
+                .start(&scene, &opts)
+                .map_err(|e| anyhow!("--resume {}: {e}", resume_name()))?;
+        }
+        "bdpt" | "vcm" => {
+            integrator::Vcm::from_named_props(&props)?
                 .start(&scene, &opts)
                 .map_err(|e| anyhow!("--resume {}: {e}", resume_name()))?;
         }

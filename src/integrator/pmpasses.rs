@@ -16,8 +16,9 @@
 //! the `stratified` pixel sampler a pass's film position is drawn as if it were the only
 //! sample (strata need the total number of passes, which a part does not know).
 
+use super::independent;
 use super::sppm::{PassPhotons, Sppm};
-use super::{Integrator, PassHook, RenderOptions, RenderResult, Resume, Snapshot, pass_message};
+use super::{Integrator, RenderOptions, RenderResult};
 use crate::math::PI;
 use crate::passes::PassSums;
 use crate::props::{Props, SceneResult};
@@ -110,27 +111,13 @@ impl PmPasses {
 }
 
 impl PmPasses {
-    /// The sums to start from and the first pass to render (from 1): `opts.resume`'s, going
-    /// on after its last pass, or none before `opts.first_pass`. `Err` where the passes to
-    /// resume were rendered otherwise.
+    /// The sums to start from and the first pass to render ([`independent::start`]).
     pub fn start(&self, scene: &Scene, opts: &RenderOptions) -> Result<(PassSums, u32), String> {
         let r1 = self.sppm.first_radius(scene);
-        let fresh = PassSums::new(scene.film.width, scene.film.height, opts.seed, self.settings(scene, r1));
-        let prev = match &opts.resume {
-            None => return Ok((fresh, opts.first_pass + 1)),
-            Some(Resume::Passes(prev)) => prev,
-            Some(Resume::Sppm(_)) => return Err("the file holds an sppm render, not pmpasses' passes".to_string()),
-        };
-        if (prev.width, prev.height, prev.seed, &prev.settings)
-            != (fresh.width, fresh.height, fresh.seed, &fresh.settings)
-        {
-            return Err(format!(
-                "the passes to resume were rendered with seed {} and\n  {}\nnot seed {} and\n  {}",
-                prev.seed, prev.settings, fresh.seed, fresh.settings
-            ));
-        }
-        let last = prev.passes.last().map_or(0, |p| p.1);
-        Ok((prev.clone(), last + 1))
+        independent::start(
+            PassSums::new(scene.film.width, scene.film.height, opts.seed, self.settings(scene, r1)),
+            opts,
+        )
     }
 }
 
@@ -138,68 +125,35 @@ impl Integrator for PmPasses {
     fn render(&self, scene: &Scene, opts: &RenderOptions) -> RenderResult {
         let t0 = Instant::now();
         let r1 = self.sppm.first_radius(scene);
-        let (mut sums, first) = match self.start(scene, opts) {
+        let start = match self.start(scene, opts) {
             Ok(s) => s,
             Err(e) => return RenderResult::refused(scene.film.width, scene.film.height, &e),
         };
-        // Passes to render: up to `spp` in all with a resumed render, else `spp` from `first`.
-        let held = u32::try_from(sums.count()).unwrap_or(u32::MAX);
-        let wanted = if opts.resume.is_some() { opts.spp.saturating_sub(held) } else { opts.spp };
-        let passes = wanted.min(self.sppm.max_passes.saturating_sub(first - 1));
-        let bar = super::render::progress_bar(opts.progress, u64::from(passes));
-        let (mut done, mut invalid, mut reached) = (0u32, 0u64, false);
-        let noise_text = |sums: &PassSums| sums.noise().map_or("–".to_string(), |n| format!("{n:.3e}"));
         let (mut photons, mut rows) = (PassPhotons::new(self.sppm.lookup), Vec::new());
-        while done < passes && !opts.cancel.load(Ordering::Relaxed) {
-            let j = first + done;
-            let Some(bad) = self.pass(scene, opts, (j, r1), (&mut photons, &mut rows), &mut sums) else { break };
-            invalid += bad;
-            done += 1;
-            let exr = |path: &std::path::Path| sums.write_exr(path);
-            PassHook::call(
-                opts.on_pass.as_ref(),
-                &Snapshot { passes: sums.count() as u32, image: &|| sums.image(), exr: Some(&exr) },
-            );
-            if let Some(b) = &bar {
-                let secs = t0.elapsed().as_secs_f64();
-                let extra = format!(
+        let photon_count = self.sppm.photon_count as f64;
+        let run = independent::run(
+            opts,
+            start,
+            self.sppm.max_passes,
+            |j, sums| self.pass(scene, opts, (j, r1), (&mut photons, &mut rows), sums),
+            |j, done, sums| {
+                format!(
                     "{:.2} M photons/s, radius {:.4}, noise RMSE {}",
-                    f64::from(done) * self.sppm.photon_count as f64 / secs * 1e-6,
+                    f64::from(done) * photon_count / t0.elapsed().as_secs_f64() * 1e-6,
                     self.radius(r1, j),
-                    noise_text(&sums),
-                );
-                b.set_message(pass_message(opts, t0, (j, done, passes), &extra));
-                b.inc(1);
-            }
-            if let Some(target) = opts.target_error
-                && sums.noise().is_some_and(|n| n <= target)
-            {
-                reached = true;
-                break;
-            }
-        }
-        if let Some(b) = bar {
-            b.finish_and_clear();
-        }
-        let last = self.radius(r1, (first + done).saturating_sub(1).max(1));
-        let mut log = vec![format!(
+                    independent::noise_text(sums),
+                )
+            },
+        );
+        let (sums, done) = (&run.sums, run.done);
+        let last = self.radius(r1, (run.first + done).saturating_sub(1).max(1));
+        let head = format!(
             "pmpasses: passes {} of {} photons ({done} now, in {:.2} s); radius {r1:.4} → {last:.4}; noise RMSE {}",
             if sums.passes.is_empty() { "none".to_string() } else { sums.passes_text() },
             self.sppm.photon_count,
             t0.elapsed().as_secs_f64(),
-            noise_text(&sums),
-        )];
-        if reached {
-            log.push(format!("reached the target error {:e}", opts.target_error.unwrap_or(0.0)));
-        }
-        RenderResult {
-            image: sums.image(),
-            spp_done: done,
-            invalid_samples: invalid,
-            log,
-            components: Vec::new(),
-            passes: Some(sums),
-            sppm: None,
-        }
+            independent::noise_text(sums),
+        );
+        run.into_result(opts, head)
     }
 }

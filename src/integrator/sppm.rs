@@ -76,6 +76,17 @@ pub enum PhotonLookup {
     KdTree,
 }
 
+impl PhotonLookup {
+    /// Reads the `lookup` parameter: `grid` (the default) or `kdtree`.
+    pub fn from_props(props: &Props) -> SceneResult<PhotonLookup> {
+        match props.get_string("lookup", "grid")?.as_str() {
+            "grid" => Ok(PhotonLookup::Grid),
+            "kdtree" => Ok(PhotonLookup::KdTree),
+            other => Err(props.error("lookup", format!("unknown lookup '{other}' (use grid or kdtree)"))),
+        }
+    }
+}
+
 /// The progressive photon mapper's settings.
 #[derive(Clone, Copy, Debug)]
 pub struct Sppm {
@@ -136,11 +147,7 @@ impl Sppm {
                 props.invalid(props.either("max_passes", "maxPasses")?, "must be −1 (unbounded) or at least 1, not 0")
             );
         }
-        let lookup = match props.get_string("lookup", "grid")?.as_str() {
-            "grid" => PhotonLookup::Grid,
-            "kdtree" => PhotonLookup::KdTree,
-            other => return Err(props.error("lookup", format!("unknown lookup '{other}' (use grid or kdtree)"))),
-        };
+        let lookup = PhotonLookup::from_props(props)?;
         Ok(Sppm {
             photon_count,
             initial_radius,

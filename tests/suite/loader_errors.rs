@@ -158,10 +158,10 @@ fn unknown_integrator_parameter() {
 
 #[test]
 fn unknown_integrator() {
-    let e = error_in("  <integrator type=\"vcm\"/>");
+    let e = error_in("  <integrator type=\"vcmx\"/>");
     assert_eq!(
         e,
-        "scene.xml:2:3: unknown integrator 'vcm' (foton has: bdpt, path, photonmapper, pmpasses, ptracer, sppm; `--integrator NAME` renders \
+        "scene.xml:2:3: unknown integrator 'vcmx' (foton has: bdpt, path, photonmapper, pmpasses, ptracer, sppm, vcm; `--integrator NAME` renders \
          the scene with one of them)"
     );
 }
@@ -263,7 +263,7 @@ fn public_scenes_with_unsupported_features_are_refused_clearly() {
     let Some(root) = crate::common::shared_root() else { return };
     let cases = [(
         "bitterli-veach-mis/scene.xml",
-        "unknown integrator 'path_guiding_integrator' (foton has: bdpt, path, photonmapper, pmpasses, ptracer, sppm; \
+        "unknown integrator 'path_guiding_integrator' (foton has: bdpt, path, photonmapper, pmpasses, ptracer, sppm, vcm; \
              `--integrator NAME` renders the scene with one of them)",
     )];
     for (file, expect) in cases {

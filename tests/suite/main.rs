@@ -6,7 +6,6 @@ mod common;
 
 mod analytic;
 mod bad_input;
-mod bdpt;
 mod bsdf;
 mod geometry;
 mod glossy_furnace;
@@ -21,3 +20,4 @@ mod reference;
 mod render;
 mod shapes;
 mod textures;
+mod vcm;

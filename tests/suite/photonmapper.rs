@@ -602,7 +602,7 @@ fn cornell_spheres_matches_its_reference_at_the_default_settings() {
 
 #[test]
 fn cornell_diffuse_matches_its_reference_at_the_default_settings() {
-    default_render_against_reference("cornell-diffuse", 16);
+    default_render_against_reference("cornell-diffuse", 8);
 }
 
 #[test]
@@ -618,14 +618,14 @@ fn cornell_glossy_matches_its_reference_at_the_default_settings() {
 fn cornell_roughglass_matches_its_reference_at_the_default_settings() {
     // Rough glass is S to the photon mapper: the camera and gather paths pass through it by
     // sampling, and the light it refracts onto the floor is in the caustic map.
-    default_render_against_reference("cornell-roughglass", 16);
+    default_render_against_reference("cornell-roughglass", 8);
 }
 
 #[test]
 fn cornell_bumpy_matches_its_reference_at_the_default_settings() {
     // Bump- and normal-mapped surfaces: photons are stored with the geometric position and
     // estimated with the BSDF in its tilted frame; gather rays sample it there.
-    default_render_against_reference("cornell-bumpy", 16);
+    default_render_against_reference("cornell-bumpy", 8);
 }
 
 /// The relative error of the image mean (over the channels) against the reference, averaged
@@ -677,7 +677,8 @@ fn the_bias_shrinks_with_more_photons() {
                 ("global_lookup_radius", Value::Float(1.0)),
                 ("caustic_lookup_radius", Value::Float(1.0)),
             ];
-            mean_bias(&dir, &params, 4)
+            // Final gathering's bias lies far beyond its noise: half the samples do.
+            mean_bias(&dir, &params, if gather { 2 } else { 4 })
         };
         let ((b1, se1), (b16, se16)) = (bias(n), bias(16 * n));
         let (drop, se) = (b1.abs() - b16.abs(), se1.hypot(se16));

@@ -368,7 +368,11 @@ fn cli_resumes_sppm_and_writes_every_few_seconds() {
         ("sppm", &["--spp", "4", "-p", "alpha=0.5", "--resume", "a.exr", "-o", "x.exr"][..], "made with"),
         ("sppm", &["--spp", "4", "--resume", "p.exr", "-o", "x.exr"], "no state of foton's sppm"),
         ("pmpasses", &["--spp", "4", "--resume", "a.exr", "-o", "x.exr"], "no passes"),
-        ("path", &["--spp", "4", "--resume", "a.exr", "-o", "x.exr"], "needs the pmpasses or sppm"),
+        (
+            "path",
+            &["--spp", "4", "--resume", "a.exr", "-o", "x.exr"],
+            "needs sppm or an integrator whose passes are independent",
+        ),
         ("path", &["--spp", "4", "--write-every", "0", "-o", "x.exr"], "positive number of seconds"),
     ] {
         let (ok, err) = run(integrator, args);
