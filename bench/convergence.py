@@ -34,7 +34,7 @@ import time
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 FOTON = os.path.join(ROOT, "target", "release", "foton")
 SCENES = ["cornell-diffuse", "cornell-spheres", "mirror-caustic", "caustic-point-floor"]
-FOTON_INTEGRATORS = ["path", "photonmapper", "ptracer", "sppm", "pmpasses", "bdpt"]
+FOTON_INTEGRATORS = ["path", "photonmapper", "ptracer", "sppm", "pmpasses", "bdpt", "vcm"]
 MITSUBA_INTEGRATORS = ["path", "ptracer"]
 
 

@@ -523,6 +523,10 @@ struct PassMemory {
     /// Each pixel's camera sample.
     pixels: Vec<Rgb>,
     film: SplatFilm,
+    /// Seconds spent on the light subpaths, the lookup structure and the camera subpaths.
+    seconds: [f64; 3],
+    /// Light vertices stored, over the passes.
+    vertices: u64,
 }
 
 impl Vcm {
@@ -856,7 +860,9 @@ impl Vcm {
     }
 
     /// Pass `j` (from 1) added to `sums`, in `mem`; `None` when cancelled (with `sums`
-    /// unchanged). Returns the pixel values and splats dropped as not finite.
+    /// unchanged). Returns the pixel values and splats dropped as not finite; adds the seconds
+    /// spent on the light subpaths, the merges' lookup structure and the camera subpaths to
+    /// `mem.seconds`.
     fn pass(
         &self,
         scene: &Scene,
@@ -872,6 +878,7 @@ impl Vcm {
         let r = self.radius(r1, j);
         let f = PassWeights::new(self.mode, r, lights.paths);
         let cancelled = || opts.cancel.load(Ordering::Relaxed);
+        let t0 = Instant::now();
         // The light subpaths, one per pixel.
         let traced = mem.rows.par_iter_mut().enumerate().all(|(y, row)| {
             if cancelled() {
@@ -892,9 +899,12 @@ impl Vcm {
         if !traced {
             return None;
         }
+        let t1 = Instant::now();
+        mem.vertices += mem.rows.iter().map(|r| r.vertices.len() as u64).sum::<u64>();
         if self.mode.merges() {
             mem.merging.build(self.lookup, &mem.rows, r);
         }
+        let t2 = Instant::now();
         // The camera subpaths.
         let (rows, merging) = (&mem.rows, &mem.merging);
         let bad = AtomicU64::new(rows.iter().map(|r| r.dropped).sum());
@@ -920,6 +930,10 @@ impl Vcm {
         });
         if !done {
             return None;
+        }
+        let t3 = Instant::now();
+        for (s, (a, b)) in mem.seconds.iter_mut().zip([(t0, t1), (t1, t2), (t2, t3)]) {
+            *s += (b - a).as_secs_f64();
         }
         // The pass's pixel values: the camera sample and the light image.
         mem.film.clear();
@@ -990,6 +1004,8 @@ impl Integrator for Vcm {
             merging: Merging::default(),
             pixels: vec![Rgb::ZERO; count],
             film: SplatFilm::new(w, h, scene.film.filter),
+            seconds: [0.0; 3],
+            vertices: 0,
         };
         let power = light_distribution(scene);
         let lights = power.map(|power| Lights { power, sphere: scene.bounds().bounding_sphere(), paths: count as f32 });
@@ -1019,13 +1035,16 @@ impl Integrator for Vcm {
         } else {
             String::new()
         };
+        let [light, lookup, camera] = mem.seconds;
         let head = format!(
-            "{} ({}): passes {} ({} now, in {:.2} s){radius}; noise RMSE {}",
+            "{} ({}): passes {} ({} now, in {:.2} s: light subpaths {light:.2}, lookup structure {lookup:.2}, camera subpaths {camera:.2}); {} light vertices ({:.2} M/s){radius}; noise RMSE {}",
             self.name,
             self.mode.name(),
             if sums.passes.is_empty() { "none".to_string() } else { sums.passes_text() },
             run.done,
             t0.elapsed().as_secs_f64(),
+            mem.vertices,
+            mem.vertices as f64 / light.max(1e-9) * 1e-6,
             independent::noise_text(sums),
         );
         run.into_result(opts, head)

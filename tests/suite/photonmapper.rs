@@ -655,8 +655,8 @@ fn the_bias_shrinks_with_more_photons() {
     // the difference, and to less than half, in the preview (the map's estimate seen directly)
     // and with final gathering (the map seen through one diffuse bounce), on both boxes.
     // Measured (cornell-diffuse, cornell-spheres): −12.1 % → −2.6 % and −6.1 % → −1.4 % in the
-    // preview (8.3 σ and 4.1 σ), −9.9 % → −2.2 % and −4.2 % → −0.6 % with final gathering
-    // (21 σ and 27 σ). A photon count that were read and ignored would give the same images at
+    // preview (8.3 σ and 4.1 σ, at 4 spp), −10.1 % → −2.4 % and −4.3 % → −0.7 % with final
+    // gathering (18.5 σ and 14.0 σ, at 2 spp). A photon count that were read and ignored would give the same images at
     // both counts, a drop of 0.
     for (name, gather, n) in [
         ("cornell-diffuse", false, 5_000),
