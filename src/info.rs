@@ -222,13 +222,13 @@ mod tests {
 
     #[test]
     fn names_an_integrator_it_cannot_render() {
-        let xml = r#"<scene version="3.0.0"><integrator type="vcm"/></scene>"#;
+        let xml = r#"<scene version="3.0.0"><integrator type="guided"/></scene>"#;
         let loaded = load_str(xml, "scene.xml", &HashMap::new()).unwrap();
         let text = SceneInfo(&loaded).to_string();
-        assert!(text.contains("integrator  vcm — cannot render: "), "{text}");
+        assert!(text.contains("integrator  guided — cannot render: "), "{text}");
         assert!(
             text.contains(
-                "scene.xml:1:24: unknown integrator 'vcm' (foton has: bdpt, path, photonmapper, pmpasses, ptracer, sppm;"
+                "scene.xml:1:24: unknown integrator 'guided' (foton has: bdpt, path, photonmapper, pmpasses, ptracer, sppm, vcm;"
             ),
             "{text}"
         );
