@@ -1,7 +1,7 @@
 //! `vcm` and `bdpt`: vertex connection and merging (Georgiev, Křivánek, Davidovič & Slusallek
 //! 2012) and bidirectional path tracing (Veach 1997, ch. 10), one code as SmallVCM's. Each
-//! pass traces one light subpath per pixel, stores its vertices, then one camera subpath per
-//! pixel, and counts the ways of making a path of them that the mode uses:
+//! pass traces one light subpath per pixel, stores its vertices (except in `lt`), then one
+//! camera subpath per pixel, and counts the ways of making a path of them that the mode uses:
 //!
 //! | mode | strategies |
 //! |---|---|
@@ -42,7 +42,8 @@
 //! photons), for light samples uniformly (as `path`); the weights use each strategy's own
 //! probability. Russian roulette (the camera path's as `path`, the light path's as the photon
 //! walker's) is left out of the weights: they still sum to 1 over the strategies of a path, so
-//! the estimate stays unbiased. Delta lobes (mirrors, glass, plastic's coating) are followed,
+//! the connections stay unbiased; merging is consistent, its bias shrinking with the radius.
+//! Delta lobes (mirrors, glass, plastic's coating) are followed,
 //! never connected or merged; every vertex with a non-delta lobe is, rough glass included. In
 //! `ppm` the camera path merges where `sppm` gathers, and follows delta lobes and rough glass
 //! as `sppm` does. Light vertices carry the adjoint BSDF with Veach's shading-normal factor, as
@@ -62,7 +63,7 @@ use super::transport::{emitted, environment, flux_roulette, radiance_roulette};
 use super::{Integrator, MonteCarlo, PhotonLookup, RenderOptions, RenderResult};
 use crate::bsdf::{Bsdf, TransportMode};
 use crate::film::SplatFilm;
-use crate::geometry::{Ray, SurfaceInteraction, offset_origin};
+use crate::geometry::{LANES, Ray, SurfaceInteraction, offset_origin};
 use crate::math::{Distribution1D, PI, Rgb, Vec2, Vec3};
 use crate::passes::PassSums;
 use crate::photon::KdPoint;
@@ -394,9 +395,10 @@ fn hit_weight(direct: f32, emission: f32, path: &SubPath) -> f32 {
     1.0 / (1.0 + mis(direct) * path.d_vcm + mis(emission) * path.d_vc)
 }
 
-/// The weight 1 / (1 + Σ w) of a strategy whose alternatives on either side add up to `w`.
+/// The weight 1 / (1 + w) of a strategy whose alternatives' ratios (each through [`mis`]) add
+/// up to `w` (Georgiev 2012, eq. 37).
 #[inline]
-fn balance(w: f32) -> f32 {
+fn mis_weight(w: f32) -> f32 {
     1.0 / (1.0 + w)
 }
 
@@ -503,6 +505,40 @@ impl Lights {
     }
 }
 
+/// Shadow rays with the values they carry, traced as packets of up to [`LANES`] rays: each
+/// value is handed on where its ray is not blocked, in the order the rays came.
+#[derive(Clone, Debug, Default)]
+struct Shadows<T> {
+    rays: Vec<Ray>,
+    values: Vec<T>,
+}
+
+impl<T: Copy> Shadows<T> {
+    /// Holds `value` behind `ray`, tracing the packet once it is full.
+    fn push(&mut self, scene: &Scene, (ray, value): (Ray, T), each: &mut impl FnMut(T)) {
+        self.rays.push(ray);
+        self.values.push(value);
+        if self.rays.len() == LANES {
+            self.flush(scene, each);
+        }
+    }
+
+    /// Traces the rays held and hands on the values of those not blocked.
+    fn flush(&mut self, scene: &Scene, each: &mut impl FnMut(T)) {
+        if self.rays.is_empty() {
+            return;
+        }
+        let blocked = scene.accel.occluded_packet(&scene.shapes, &self.rays);
+        for (i, &v) in self.values.iter().enumerate() {
+            if blocked & (1 << i) == 0 {
+                each(v);
+            }
+        }
+        self.rays.clear();
+        self.values.clear();
+    }
+}
+
 /// One image row's light subpaths in a pass.
 #[derive(Clone, Debug, Default)]
 struct Row {
@@ -514,6 +550,32 @@ struct Row {
     splats: Vec<Splat>,
     /// Splats dropped as not finite.
     dropped: u64,
+    /// Splats whose rays to the camera are not traced yet.
+    pending: Shadows<Splat>,
+}
+
+impl Row {
+    /// Keeps the splat behind `ray` where the camera sees it (where it is finite; else it is
+    /// counted as dropped).
+    fn splat(&mut self, scene: &Scene, shadow: (Ray, Splat)) {
+        let Row { pending, splats, dropped, .. } = self;
+        pending.push(scene, shadow, &mut |s| keep(splats, dropped, s));
+    }
+
+    /// Traces the splats' rays still held.
+    fn flush(&mut self, scene: &Scene) {
+        let Row { pending, splats, dropped, .. } = self;
+        pending.flush(scene, &mut |s| keep(splats, dropped, s));
+    }
+}
+
+/// Adds `s` to `splats` where it is finite, else counts it in `dropped`.
+fn keep(splats: &mut Vec<Splat>, dropped: &mut u64, s: Splat) {
+    if s.1.is_finite() {
+        splats.push(s);
+    } else {
+        *dropped += 1;
+    }
 }
 
 /// What one pass fills, kept from pass to pass.
@@ -531,7 +593,7 @@ struct PassMemory {
 
 impl Vcm {
     /// Traces the light subpath of `sampler`: its vertices into `row.vertices` and, where the
-    /// mode splats, their connections to the camera into `row.splats`.
+    /// mode splats, their connections to the camera into `row` (some still untraced).
     fn light_path(&self, scene: &Scene, lights: &Lights, f: &PassWeights, sampler: &mut Sampler, row: &mut Row) {
         let max_segments = self.mc.max_depth.min(MAX_SEGMENTS);
         if max_segments < 2 {
@@ -573,12 +635,10 @@ impl Vcm {
                 if stores {
                     row.vertices.push(LightVertex { si, path });
                 }
-                if self.splats() {
-                    match self.camera_splat(scene, lights, f, (&si, bsdf, wo), &path) {
-                        Some(s) if s.1.is_finite() => row.splats.push(s),
-                        Some(_) => row.dropped += 1,
-                        None => {}
-                    }
+                if self.splats()
+                    && let Some(shadow) = self.camera_splat(scene, lights, f, (&si, bsdf, wo), &path)
+                {
+                    row.splat(scene, shadow);
                 }
             }
             // A further vertex and the camera would make more than max_depth segments.
@@ -594,8 +654,9 @@ impl Vcm {
         }
     }
 
-    /// The splat of light vertex `si` connected to the camera: w β f(ω_o, ω_c) |cos| W_e
-    /// cos θ_c / d², weighted against the strategies with more camera vertices.
+    /// The splat of light vertex `si` connected to the camera, w β f(ω_o, ω_c) |cos| W_e
+    /// cos θ_c / d² weighted against the strategies with more camera vertices, behind its
+    /// shadow ray.
     fn camera_splat(
         &self,
         scene: &Scene,
@@ -603,7 +664,7 @@ impl Vcm {
         f: &PassWeights,
         (si, bsdf, wo): (&SurfaceInteraction, &Bsdf, Vec3),
         path: &SubPath,
-    ) -> Option<Splat> {
+    ) -> Option<(Ray, Splat)> {
         let camera = &scene.camera;
         let (pos, g) = camera.importance(si.p)?;
         let to_camera = (camera.origin - si.p).normalize();
@@ -616,14 +677,11 @@ impl Vcm {
         let weight = if self.mode.weighs() {
             // The camera's density of this vertex, per unit area and light path: g |cos| / N.
             let camera_pdf = g * wc.z.abs() / lights.paths;
-            balance(path.connection_w(camera_pdf, bsdf.pdf(wc, wo), f))
+            mis_weight(path.connection_w(camera_pdf, bsdf.pdf(wc, wo), f))
         } else {
             1.0
         };
-        if scene.occluded(&si.spawn_ray_to(camera.origin, None)) {
-            return None;
-        }
-        Some((pos, path.beta * fc * (g * weight)))
+        Some((si.spawn_ray_to(camera.origin, None), (pos, path.beta * fc * (g * weight))))
     }
 
     /// Camera sample j − 1 of pixel (x, y): the radiance of every strategy of the mode that ends
@@ -637,7 +695,7 @@ impl Vcm {
         opts: &RenderOptions,
         (x, y): (u32, u32),
         pass: u32,
-        vertices: &[LightVertex],
+        (vertices, shadows): (&[LightVertex], &mut Shadows<Rgb>),
     ) -> Rgb {
         let mc = &self.mc;
         let max_segments = mc.max_depth.min(MAX_SEGMENTS);
@@ -695,13 +753,21 @@ impl Vcm {
             } else {
                 if bsdf.has_smooth_lobe() {
                     if self.mode.connects() {
-                        l += path.beta * self.light_sample(scene, lights, f, (&si, bsdf, wo), &path, &mut sampler);
+                        // The light sample and the connections, their shadow rays in packets.
+                        let mut add = |c: Rgb| l += c;
+                        let light = self.light_sample(scene, lights, f, (&si, bsdf, wo), &path, &mut sampler);
+                        if let Some((ray, c)) = light {
+                            shadows.push(scene, (ray, path.beta * c), &mut add);
+                        }
                         for v in vertices {
                             if v.path.segments + 1 + path.segments > max_segments {
                                 break;
                             }
-                            l += path.beta * v.path.beta * connect(scene, f, (&si, bsdf, wo, &path), v);
+                            if let Some((ray, c)) = connect(scene, f, (&si, bsdf, wo, &path), v) {
+                                shadows.push(scene, (ray, path.beta * v.path.beta * c), &mut add);
+                            }
                         }
+                        shadows.flush(scene, &mut add);
                     }
                     if self.mode.merges() {
                         l += path.beta * self.merge(merging, f, (&si, bsdf, wo), &path, max_segments);
@@ -782,8 +848,9 @@ impl Vcm {
         })
     }
 
-    /// One light sample at camera vertex `si`: f L_e / p_light, weighted against the camera
-    /// path hitting the light (w_light) and the strategies with more light vertices (w_camera).
+    /// One light sample at camera vertex `si`, f L_e / p_light weighted against the camera path
+    /// hitting the light (w_light) and the strategies with more light vertices (w_camera),
+    /// behind its shadow ray.
     fn light_sample(
         &self,
         scene: &Scene,
@@ -792,21 +859,21 @@ impl Vcm {
         (si, bsdf, wo): (&SurfaceInteraction, &Bsdf, Vec3),
         path: &SubPath,
         sampler: &mut Sampler,
-    ) -> Rgb {
+    ) -> Option<(Ray, Rgb)> {
         let (u_light, u_sel, u) = (sampler.next_1d(), sampler.next_1d(), sampler.next_2d());
         if path.segments + 1 > self.mc.max_depth {
-            return Rgb::ZERO;
+            return None;
         }
-        let Some((l, _)) = scene.pick_light_index(u_light) else { return Rgb::ZERO };
+        let (l, _) = scene.pick_light_index(u_light)?;
         let light = &scene.lights[l];
-        let Some(ls) = light.sample_li(&scene.shapes, si.p, u_sel, u) else { return Rgb::ZERO };
+        let ls = light.sample_li(&scene.shapes, si.p, u_sel, u)?;
         if ls.pdf.is_nan() || ls.pdf <= 0.0 || ls.li.is_black() {
-            return Rgb::ZERO;
+            return None;
         }
         let wi = si.frame.to_local(ls.wi);
         let fc = bsdf.eval(wo, wi, TransportMode::Radiance);
         if fc.is_black() {
-            return Rgb::ZERO;
+            return None;
         }
         let pick = scene.light_pmf();
         let n_light = ls.n.unwrap_or(-ls.wi);
@@ -819,10 +886,7 @@ impl Vcm {
         let w_light = mis(bsdf_pdf / (pick * direct));
         let w_camera = path.connection_w(emission * wi.z.abs() / (pick * direct * cos_light), bsdf.pdf(wi, wo), f);
         let shadow = if ls.distance.is_finite() { si.spawn_ray_to(ls.p, ls.n) } else { si.spawn_ray(ls.wi) };
-        if scene.occluded(&shadow) {
-            return Rgb::ZERO;
-        }
-        fc * ls.li * (balance(w_light + w_camera) / (pick * ls.pdf))
+        Some((shadow, fc * ls.li * (mis_weight(w_light + w_camera) / (pick * ls.pdf))))
     }
 
     /// The light vertices within r of camera vertex `si` merged with it: Σ w f_r(ω_o, ω_l) β_l
@@ -850,7 +914,7 @@ impl Vcm {
                 return;
             }
             let weight = if weighs {
-                balance(v.path().merge_w(bsdf.pdf(wo, wi), f) + path.merge_w(bsdf.pdf(wi, wo), f))
+                mis_weight(v.path().merge_w(bsdf.pdf(wo, wi), f) + path.merge_w(bsdf.pdf(wi, wo), f))
             } else {
                 1.0
             };
@@ -894,6 +958,7 @@ impl Vcm {
                 self.light_path(scene, lights, &f, &mut sampler, row);
                 row.ends.push(row.vertices.len() as u32);
             }
+            row.flush(scene);
             true
         });
         if !traced {
@@ -912,11 +977,12 @@ impl Vcm {
             if cancelled() {
                 return false;
             }
-            let mut dropped = 0;
+            let (mut dropped, mut shadows) = (0, Shadows::default());
             for (x, out) in pixels.iter_mut().enumerate() {
                 let start = if x == 0 { 0 } else { row.ends[x - 1] as usize };
                 let vertices = &row.vertices[start..row.ends[x] as usize];
-                let l = self.camera_path(scene, lights, (&f, merging), opts, (x as u32, y as u32), pass, vertices);
+                let at = (x as u32, y as u32);
+                let l = self.camera_path(scene, lights, (&f, merging), opts, at, pass, (vertices, &mut shadows));
                 // Samples that are not finite are dropped (and counted).
                 *out = if l.is_finite() {
                     l
@@ -954,39 +1020,38 @@ impl Vcm {
     }
 }
 
-/// Camera vertex `si` (with its BSDF, local ω_o and subpath) connected to light vertex `v`:
-/// f_c f_l / d² (each f with its cosine), weighted against every other strategy.
+/// Camera vertex `si` (with its BSDF, local ω_o and subpath) connected to light vertex `v`,
+/// f_c f_l / d² (each f with its cosine) weighted against every other strategy, behind its
+/// shadow ray.
 fn connect(
     scene: &Scene,
     f: &PassWeights,
     (si, bsdf, wo, path): (&SurfaceInteraction, &Bsdf, Vec3, &SubPath),
     v: &LightVertex,
-) -> Rgb {
+) -> Option<(Ray, Rgb)> {
     let to = v.si.p - si.p;
     let d2 = to.length_squared();
     let dir = to * (1.0 / d2.sqrt());
     let wc = si.frame.to_local(dir);
     let f_c = bsdf.eval(wo, wc, TransportMode::Radiance);
     if f_c.is_black() || d2.is_nan() || d2 <= 0.0 {
-        return Rgb::ZERO;
+        return None;
     }
     let light_bsdf = scene.bsdf(&v.si);
     let light_bsdf = &*light_bsdf;
     let (wo_l, wl) = (v.si.frame.to_local(v.si.wo), v.si.frame.to_local(-dir));
     let f_l = light_bsdf.eval(wo_l, wl, TransportMode::Importance);
     if f_l.is_black() {
-        return Rgb::ZERO;
+        return None;
     }
-    let Some(correction) = shading_correction(&v.si, wo_l, -dir, wl) else { return Rgb::ZERO };
+    let correction = shading_correction(&v.si, wo_l, -dir, wl)?;
     // Each side's density of the other's vertex per unit area: p_ω |cos| / d².
     let camera_pdf = bsdf.pdf(wo, wc) * wl.z.abs() / d2;
     let light_pdf = light_bsdf.pdf(wo_l, wl) * wc.z.abs() / d2;
     let w_light = v.path.connection_w(camera_pdf, light_bsdf.pdf(wl, wo_l), f);
     let w_camera = path.connection_w(light_pdf, bsdf.pdf(wc, wo), f);
-    if scene.occluded(&si.spawn_ray_to(v.si.p, Some(v.si.ng))) {
-        return Rgb::ZERO;
-    }
-    f_c * f_l * (correction * balance(w_light + w_camera) / d2)
+    let shadow = si.spawn_ray_to(v.si.p, Some(v.si.ng));
+    Some((shadow, f_c * f_l * (correction * mis_weight(w_light + w_camera) / d2)))
 }
 
 impl Integrator for Vcm {
@@ -1158,7 +1223,7 @@ mod tests {
                     let direct = self.d2(0, 1) / (AREA * self.cos(0, 1));
                     let w_light = mis(self.pdf(1, 0) / direct);
                     let ratio = self.emission() * self.cos(1, 0) / (direct * self.cos(0, 1));
-                    w.push(balance(w_light + c.connection_w(ratio, self.pdf(1, 2), f)));
+                    w.push(mis_weight(w_light + c.connection_w(ratio, self.pdf(1, 2), f)));
                 }
                 // Light vertex x_{s−1} connected to camera vertex x_s.
                 for s in 2..k {
@@ -1171,20 +1236,20 @@ mod tests {
                     let light_pdf = self.pdf(s - 1, s) * self.cos(s, s - 1) / d2;
                     let w_light = l.connection_w(camera_pdf, self.pdf(s - 1, s - 2), f);
                     let w_camera = c.connection_w(light_pdf, self.pdf(s, s + 1), f);
-                    w.push(balance(w_light + w_camera));
+                    w.push(mis_weight(w_light + w_camera));
                 }
                 // Light vertex x_{k−1} connected to the camera.
                 if vcm.splats() && !self.specular[k - 1] {
                     let l = self.light(k - 1, f);
                     let camera_pdf = CAMERA_PDF * self.cos(k - 1, k) / (self.d2(k - 1, k) * PATHS);
-                    w.push(balance(l.connection_w(camera_pdf, self.pdf(k - 1, k - 2), f)));
+                    w.push(mis_weight(l.connection_w(camera_pdf, self.pdf(k - 1, k - 2), f)));
                 }
             }
             if vcm.mode.merges() {
                 for i in (1..k).filter(|&i| !self.specular[i]) {
                     let (l, c) = (self.light(i, f), self.camera(i, light_paths, f));
                     let v = MergeVertex { segments: l.segments, d_vcm: l.d_vcm, d_vm: l.d_vm, ..merge_vertex() };
-                    w.push(balance(v.path().merge_w(self.pdf(i, i - 1), f) + c.merge_w(self.pdf(i, i + 1), f)));
+                    w.push(mis_weight(v.path().merge_w(self.pdf(i, i - 1), f) + c.merge_w(self.pdf(i, i + 1), f)));
                 }
             }
             w
@@ -1208,7 +1273,7 @@ mod tests {
             (Vcm::new(Mode::Bpt), 0.02),
             (Vcm { light_image: false, ..Vcm::new(Mode::Bpt) }, 0.02),
         ];
-        let mut merges_matter = 0;
+        let mut several = 0;
         for trial in 0..4000 {
             let path = Path::random(2 + trial % 7, &mut sampler);
             for (vcm, r) in &modes {
@@ -1218,11 +1283,11 @@ mod tests {
                 assert!(w.iter().all(|w| (0.0..=1.0 + 1e-6).contains(w)), "{:?}: weights {w:?}", vcm.mode);
                 assert!((sum - 1.0).abs() < 2e-4, "{:?} r {r}: weights {w:?} sum to {sum}", vcm.mode);
                 if vcm.mode == Mode::Vcm && w.len() > 4 && w.iter().filter(|&&w| w > 0.01).count() > 2 {
-                    merges_matter += 1;
+                    several += 1;
                 }
             }
         }
         // Most paths have several strategies that count.
-        assert!(merges_matter > 1000, "{merges_matter}");
+        assert!(several > 1000, "{several}");
     }
 }
