@@ -127,18 +127,19 @@ fn bdpt_furnaces_are_five_and_max_depth_counts_segments() {
 }
 
 #[test]
-fn bdpt_is_bitwise_the_same_for_any_thread_count() {
-    let loaded = bdpt_scene("cornell-spheres", "");
-    let integrator = integrator::create(&loaded.integrator).unwrap();
-    let run = |threads: usize| -> Vec<[u32; 3]> {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        let r = pool.install(|| integrator.render(&loaded.scene, &RenderOptions::new(2, 3)));
-        assert_eq!(r.spp_done, 2);
-        r.image.data.iter().map(|p| p.to_array().map(f32::to_bits)).collect()
-    };
-    let one = run(1);
-    assert_eq!(one, run(2));
-    assert_eq!(one, run(3));
+fn bdpt_and_vcm_are_bitwise_the_same_for_any_thread_count() {
+    for loaded in [bdpt_scene("cornell-spheres", ""), vcm_scene("cornell-spheres", "vcm", "")] {
+        let integrator = integrator::create(&loaded.integrator).unwrap();
+        let run = |threads: usize| -> Vec<[u32; 3]> {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let r = pool.install(|| integrator.render(&loaded.scene, &RenderOptions::new(2, 3)));
+            assert_eq!(r.spp_done, 2);
+            r.image.data.iter().map(|p| p.to_array().map(f32::to_bits)).collect()
+        };
+        let one = run(1);
+        assert_eq!(one, run(2), "{}", loaded.integrator.plugin);
+        assert_eq!(one, run(3), "{}", loaded.integrator.plugin);
+    }
 }
 
 #[test]
@@ -209,21 +210,6 @@ fn every_mode_gives_five_in_both_furnaces() {
             assert!((m - 5.0).abs() < 0.025, "{name}, {mode}: mean {m}, want 5");
         }
     }
-}
-
-#[test]
-fn vcm_is_bitwise_the_same_for_any_thread_count() {
-    let loaded = vcm_scene("cornell-spheres", "vcm", "");
-    let integrator = integrator::create(&loaded.integrator).unwrap();
-    let run = |threads: usize| -> Vec<[u32; 3]> {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        let r = pool.install(|| integrator.render(&loaded.scene, &RenderOptions::new(2, 3)));
-        assert_eq!(r.spp_done, 2);
-        r.image.data.iter().map(|p| p.to_array().map(f32::to_bits)).collect()
-    };
-    let one = run(1);
-    assert_eq!(one, run(2));
-    assert_eq!(one, run(3));
 }
 
 #[test]
