@@ -63,6 +63,18 @@ impl Run {
     }
 }
 
+/// The passes' global radius r_j = r_1 · j^((α−1)/2) for pass `j` (from 1): one schedule for
+/// every pixel, so that a pass depends only on its number (Knaus & Zwicker 2011, eq. 20).
+#[must_use]
+pub fn radius(r1: f32, alpha: f32, j: u32) -> f32 {
+    r1 * (j as f32).powf((alpha - 1.0) / 2.0)
+}
+
+/// The passes `sums` holds as text ("none", or ranges such as `1..16,33..48`).
+pub fn held_text(sums: &PassSums) -> String {
+    if sums.passes.is_empty() { "none".to_string() } else { sums.passes_text() }
+}
+
 /// The noise RMSE of `sums` as text ("–" before two passes).
 pub fn noise_text(sums: &PassSums) -> String {
     sums.noise().map_or("–".to_string(), |n| format!("{n:.3e}"))

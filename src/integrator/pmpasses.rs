@@ -43,7 +43,7 @@ impl PmPasses {
     /// r_j for pass `j` (from 1) and r_1 = `r1`.
     #[must_use]
     pub fn radius(&self, r1: f32, j: u32) -> f32 {
-        r1 * (j as f32).powf((self.sppm.alpha - 1.0) / 2.0)
+        independent::radius(r1, self.sppm.alpha, j)
     }
 
     /// The settings as the text that parts must share to merge.
@@ -149,7 +149,7 @@ impl Integrator for PmPasses {
         let last = self.radius(r1, (run.first + done).saturating_sub(1).max(1));
         let head = format!(
             "pmpasses: passes {} of {} photons ({done} now, in {:.2} s); radius {r1:.4} → {last:.4}; noise RMSE {}",
-            if sums.passes.is_empty() { "none".to_string() } else { sums.passes_text() },
+            independent::held_text(sums),
             self.sppm.photon_count,
             t0.elapsed().as_secs_f64(),
             independent::noise_text(sums),

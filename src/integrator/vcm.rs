@@ -217,7 +217,7 @@ impl Vcm {
     /// r_j for pass `j` (from 1) with r_1 = `r1`.
     #[must_use]
     pub fn radius(&self, r1: f32, j: u32) -> f32 {
-        (r1 * (j as f32).powf((self.radius_alpha - 1.0) / 2.0)).max(1e-7)
+        independent::radius(r1, self.radius_alpha, j).max(1e-7)
     }
 
     /// The settings as the text that parts must share to merge.
@@ -1086,11 +1086,10 @@ impl Integrator for Vcm {
                     Some(0)
                 }
             },
-            |j, done, sums| {
-                let rate = f64::from(done) / t0.elapsed().as_secs_f64();
+            |j, _, sums| {
                 let radius =
-                    if self.mode.merges() { format!(", radius {:.4}", self.radius(r1, j)) } else { String::new() };
-                format!("{rate:.2} passes/s{radius}, noise RMSE {}", independent::noise_text(sums))
+                    if self.mode.merges() { format!("radius {:.4}, ", self.radius(r1, j)) } else { String::new() };
+                format!("{radius}noise RMSE {}", independent::noise_text(sums))
             },
         );
         let sums = &run.sums;
@@ -1105,7 +1104,7 @@ impl Integrator for Vcm {
             "{} ({}): passes {} ({} now, in {:.2} s: light subpaths {light:.2}, lookup structure {lookup:.2}, camera subpaths {camera:.2}); {} light vertices ({:.2} M/s){radius}; noise RMSE {}",
             self.name,
             self.mode.name(),
-            if sums.passes.is_empty() { "none".to_string() } else { sums.passes_text() },
+            independent::held_text(sums),
             run.done,
             t0.elapsed().as_secs_f64(),
             mem.vertices,
