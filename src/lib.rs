@@ -13,6 +13,7 @@ pub mod geometry;
 pub mod image;
 pub mod info;
 pub mod integrator;
+pub mod job;
 pub mod light;
 pub mod math;
 pub mod mitsuba;

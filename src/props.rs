@@ -122,7 +122,7 @@ impl Value {
     }
 }
 
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 struct Entry {
     name: String,
     value: Value,
@@ -160,7 +160,7 @@ impl Object {
     }
 }
 
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 struct ObjectEntry {
     object: Object,
     loc: Location,
@@ -168,7 +168,7 @@ struct ObjectEntry {
 }
 
 /// The properties of one plugin instance, e.g. `<bsdf type="diffuse">`.
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 pub struct Props {
     /// Object class: "bsdf", "shape", "integrator", ...
     pub class: String,

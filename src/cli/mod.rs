@@ -1,16 +1,17 @@
 //! Command-line front end: `foton render`, `foton photons`, `foton compare`, `foton info`.
 
 use crate::image::{Image, compare};
-use crate::integrator::{self, PhotonMapper, RenderOptions};
+use crate::integrator::{self, PhotonMapper};
+use crate::job::{Job, Request, parse_value};
 use crate::mitsuba;
 use crate::photon::view::{self, MapChoice, ViewOptions};
-use crate::props::{Props, Value};
+use crate::props::Value;
 use anyhow::{Context, Result, anyhow, bail};
 use clap::{Parser, Subcommand, ValueEnum};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 /// foton — a photon-mapping renderer for Mitsuba 3 scenes.
@@ -254,68 +255,25 @@ fn render(args: &RenderArgs) -> Result<()> {
     let t0 = Instant::now();
     let loaded = mitsuba::load(&args.scene, &defines)?;
     let scene = loaded.scene;
-    let props = match &args.integrator {
-        Some(name) => {
-            if !integrator::NAMES.contains(&name.as_str()) {
-                bail!("--integrator: unknown integrator '{name}' (foton has: {})", integrator::NAMES.join(", "));
-            }
-            // No properties: the integrator's defaults. Errors cannot arise from an empty bag.
-            loaded.integrator.empty_like(name)
-        }
-        None => loaded.integrator,
-    };
-    let mut props = props;
-    apply_params(&mut props, &args.params)?;
-    let integrator = integrator::create(&props)?;
-    let independent = integrator::INDEPENDENT_PASSES.contains(&props.plugin.as_str());
-    let (first_pass, spp) = match &args.passes {
-        Some(range) => {
-            if !independent {
-                bail!(
-                    "--passes needs an integrator whose passes are independent ({}; not '{}')",
-                    integrator::INDEPENDENT_PASSES.join(", "),
-                    props.plugin
-                );
-            }
-            if args.spp.is_some() {
-                bail!("--passes and --spp both say how many passes to render; give one");
-            }
-            let (a, b) = parse_passes(range)?;
-            (a - 1, b - a + 1)
-        }
-        None => (0, args.spp.unwrap_or(scene.spp)),
-    };
-    if spp == 0 {
-        bail!("--spp must be at least 1");
+    if let Some(name) = &args.integrator
+        && !integrator::NAMES.contains(&name.as_str())
+    {
+        bail!("--integrator: unknown integrator '{name}' (foton has: {})", integrator::NAMES.join(", "));
     }
-    let resume = match &args.resume {
-        Some(path) => {
-            if args.passes.is_some() {
-                bail!("--resume goes on after the passes its file holds; it takes no --passes");
-            }
-            match props.plugin.as_str() {
-                _ if independent => Some(integrator::Resume::Passes(crate::passes::PassSums::read_exr(path)?)),
-                "sppm" => Some(integrator::Resume::Sppm(integrator::SppmState::read_exr(path)?)),
-                other => bail!(
-                    "--resume needs sppm or an integrator whose passes are independent ({}; not '{other}')",
-                    integrator::INDEPENDENT_PASSES.join(", ")
-                ),
-            }
-        }
-        None => None,
+    let request = Request {
+        integrator: args.integrator.clone(),
+        params: parse_params(&args.params)?,
+        spp: args.spp,
+        passes: args.passes.as_deref().map(parse_passes).transpose()?,
+        seed: args.seed,
+        resume: args.resume.clone(),
+        target_error: args.target_error,
+        time_limit: args.time_limit,
     };
     if let Some(t) = args.write_every
         && !(t > 0.0 && t < 1e9)
     {
         bail!("--write-every needs a positive number of seconds (not {t})");
-    }
-    if let Some(e) = args.target_error
-        && !(independent && e > 0.0 && e.is_finite())
-    {
-        bail!(
-            "--target-error needs an integrator whose passes are independent ({}) and a positive RMSE (not {e})",
-            integrator::INDEPENDENT_PASSES.join(", ")
-        );
     }
     let outputs = if args.output.is_empty() {
         let stem = args.scene.file_stem().map_or("render".into(), |s| s.to_string_lossy().into_owned());
@@ -336,9 +294,12 @@ fn render(args: &RenderArgs) -> Result<()> {
             bail!("{}: unknown image type '{ext}' (use .exr, .pfm, .png or .jpg)", o.display());
         }
     }
-    let cancel = Arc::new(AtomicBool::new(false));
+    let mut job = Job::new(&scene, loaded.integrator, &request)?;
+    job.opts.progress = !args.quiet;
+    job.opts.components = args.components;
+    let spp = job.opts.spp;
     {
-        let cancel = cancel.clone();
+        let cancel = job.opts.cancel.clone();
         let quiet = args.quiet;
         // A second Ctrl-C falls through to the default action only after the flag is set.
         let _ = ctrlc::set_handler(move || {
@@ -348,55 +309,11 @@ fn render(args: &RenderArgs) -> Result<()> {
             cancel.store(true, Ordering::SeqCst);
         });
     }
-    let mut deadline = None;
-    if let Some(t) = args.time_limit {
-        if !(t > 0.0 && t < 1e9) {
-            bail!("--time-limit must be a positive number of seconds, not {t}");
-        }
-        let cancel = cancel.clone();
-        deadline = Some(Instant::now() + std::time::Duration::from_secs_f64(t));
-        std::thread::spawn(move || {
-            std::thread::sleep(std::time::Duration::from_secs_f64(t));
-            cancel.store(true, Ordering::SeqCst);
-        });
-    }
-    let mut opts = RenderOptions {
-        spp,
-        seed: args.seed.unwrap_or(scene.seed),
-        progress: !args.quiet,
-        cancel,
-        components: args.components,
-        first_pass,
-        resume,
-        on_pass: None,
-        target_error: args.target_error,
-        deadline,
-    };
-    // Refuse a file of other settings before rendering anything.
-    let resume_name = || args.resume.as_deref().unwrap_or(Path::new("")).display().to_string();
-    match props.plugin.as_str() {
-        "pmpasses" => {
-            integrator::PmPasses::from_props(&props)?
-                .start(&scene, &opts)
-                .map_err(|e| anyhow!("--resume {}: {e}", resume_name()))?;
-        }
-        "sppm" => {
-            integrator::Sppm::from_props(&props)?
-                .start(&scene, &opts)
-                .map_err(|e| anyhow!("--resume {}: {e}", resume_name()))?;
-        }
-        "bdpt" | "vcm" => {
-            integrator::Vcm::from_named_props(&props)?
-                .start(&scene, &opts)
-                .map_err(|e| anyhow!("--resume {}: {e}", resume_name()))?;
-        }
-        _ => {}
-    }
     if let Some(every) = args.write_every {
         let outputs = outputs.clone();
         let last = std::sync::Mutex::new(Instant::now());
         let film = scene.film.clone();
-        opts.on_pass = Some(integrator::PassHook(Arc::new(move |snapshot: &integrator::Snapshot<'_>| {
+        job.opts.on_pass = Some(integrator::PassHook(Arc::new(move |snapshot: &integrator::Snapshot<'_>| {
             let Ok(mut last) = last.lock() else { return };
             if last.elapsed().as_secs_f64() < every {
                 return;
@@ -428,9 +345,8 @@ fn render(args: &RenderArgs) -> Result<()> {
             crate::simd::level().name()
         );
     }
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads.unwrap_or(0)).build()?;
     let t1 = Instant::now();
-    let result = pool.install(|| integrator.render(&scene, &opts));
+    let result = job.render(&scene, args.threads)?;
     let secs = t1.elapsed().as_secs_f64();
     let memory = memory_mib();
     for o in &outputs {
@@ -486,17 +402,18 @@ fn write_image(film: &crate::film::FilmSettings, image: &Image, path: &Path) -> 
     }
 }
 
-/// Applies `-p name=value` pairs to an integrator's properties.
-fn apply_params(props: &mut Props, params: &[String]) -> Result<()> {
-    for p in params {
-        let (k, v) = p.split_once('=').ok_or_else(|| anyhow!("-p needs name=value, not '{p}'"))?;
-        if k.is_empty() {
-            bail!("-p needs a parameter name, not '{p}'");
-        }
-        let loc = props.loc.clone();
-        props.set(k, parse_param(v), loc);
-    }
-    Ok(())
+/// Reads `-p name=value` pairs.
+fn parse_params(params: &[String]) -> Result<Vec<(String, Value)>> {
+    params
+        .iter()
+        .map(|p| {
+            let (k, v) = p.split_once('=').ok_or_else(|| anyhow!("-p needs name=value, not '{p}'"))?;
+            if k.is_empty() {
+                bail!("-p needs a parameter name, not '{p}'");
+            }
+            Ok((k.to_string(), parse_value(v)))
+        })
+        .collect()
 }
 
 fn photons(args: &PhotonsArgs) -> Result<()> {
@@ -527,7 +444,10 @@ fn photons(args: &PhotonsArgs) -> Result<()> {
     } else {
         loaded.integrator.empty_like("photonmapper")
     };
-    apply_params(&mut props, &args.params)?;
+    for (k, v) in parse_params(&args.params)? {
+        let loc = props.loc.clone();
+        props.set(&k, v, loc);
+    }
     let mut pm = PhotonMapper::from_props(&props)?;
     props.finish()?;
     // Only the photons are drawn: no irradiance to precompute.
@@ -576,19 +496,6 @@ fn component_path(o: &Path, name: &str) -> PathBuf {
     let stem = o.file_stem().map_or("render".into(), |s| s.to_string_lossy().into_owned());
     let ext = o.extension().map_or("exr".into(), |e| e.to_string_lossy().into_owned());
     o.with_file_name(format!("{stem}.{name}.{ext}"))
-}
-
-/// A `-p` value: boolean, integer, float or string, by its text.
-fn parse_param(v: &str) -> Value {
-    match v {
-        "true" => Value::Boolean(true),
-        "false" => Value::Boolean(false),
-        _ => v
-            .parse::<i64>()
-            .map(Value::Integer)
-            .or_else(|_| v.parse::<f64>().map(Value::Float))
-            .unwrap_or_else(|_| Value::String(v.to_string())),
-    }
 }
 
 fn info(scene: &Path, defines: &[String]) -> Result<()> {

@@ -420,7 +420,7 @@ fn cli_renders_passes_merges_and_resumes_them() {
         (&["--passes", "0..3", "-o", "x.exr"][..], "1 ≤ A ≤ B"),
         (&["--passes", "3..2", "-o", "x.exr"], "1 ≤ A ≤ B"),
         (&["--passes", "1..2", "--spp", "2", "-o", "x.exr"], "give one"),
-        (&["--resume", "a.exr", "--passes", "2..3", "-o", "x.exr"], "no --passes"),
+        (&["--resume", "a.exr", "--passes", "2..3", "-o", "x.exr"], "no passes"),
         (&["--spp", "4", "--resume", "m.png", "-o", "x.exr"], "m.png"),
         (&["--spp", "4", "-p", "photon_count=30000", "--resume", "a.exr", "-o", "x.exr"], "rendered with"),
     ] {
