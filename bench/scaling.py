@@ -2,7 +2,8 @@
 """Thread scaling and memory over passes of foton's renders.
 
 Usage (after cargo build --release):
-  python3 bench/scaling.py threads [REPEATS]  # each render on 1 and 2 threads: speed-up, same image?
+  python3 bench/scaling.py threads [REPEATS] [INTEGRATOR ...]  # each render (or those of these
+                                             # integrators) on 1 and 2 threads: speed-up, same image?
   python3 bench/scaling.py memory    # RSS of sppm and pmpasses runs of 10 and 1000 passes (~13 min)
 
 Times are the render's own ("rendered N spp in X s", loading left out), the least of REPEATS
@@ -59,11 +60,13 @@ def render(integrator, scene, spp, params, threads, out):
     return secs, (float(rss.group(1)), float(rss.group(2)))
 
 
-def threads(repeats):
+def threads(repeats, only):
     print(f"| integrator | scene | spp | 1 thread s (least of {repeats}) | 2 threads s | speed-up | images "
           "| CPU stolen in those runs |")
     print("|---|---|---:|---:|---:|---:|---|---|")
     for integrator, scene, spp, params in RENDERS:
+        if only and integrator not in only:
+            continue
         files = [os.path.join(OUT, f"{scene}-{integrator}-t{t}.exr") for t in (1, 2)]
         (t1, s1), (t2, s2) = (math.inf, 0.0), (math.inf, 0.0)
         for _ in range(repeats):
@@ -94,7 +97,7 @@ def main():
     os.makedirs(OUT, exist_ok=True)
     what = sys.argv[1] if len(sys.argv) > 1 else ""
     if what == "threads":
-        threads(int(sys.argv[2]) if len(sys.argv) > 2 else 3)
+        threads(int(sys.argv[2]) if len(sys.argv) > 2 else 3, sys.argv[3:])
     elif what == "memory":
         memory()
     else:

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import os
 import warnings
-from typing import Callable, Mapping, Optional, Tuple, Union
+from typing import Callable, Optional, Tuple, Union
 
 import numpy as np
 
@@ -119,7 +119,7 @@ class Scene:
         finished are returned, with a warning saying how many.
         """
         native_params = [(k, _text(v)) for k, v in params.items()]
-        data, w, h, done, dropped, _log, interrupted = self._native.render(
+        data, w, h, done, dropped, interrupted = self._native.render(
             integrator,
             spp,
             None if passes is None else (int(passes[0]), int(passes[1])),

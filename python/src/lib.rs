@@ -16,7 +16,7 @@ use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyBytes;
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::time::Duration;
@@ -32,20 +32,14 @@ create_exception!(
 /// location `None` for errors that are not in a file.
 fn error(py: Python<'_>, e: &anyhow::Error) -> PyErr {
     let err = SceneError::new_err(format!("{e:#}"));
-    let value = err.value(py);
     let loc = e.downcast_ref::<LoadError>().map(|s| &s.loc);
-    let set = |name: &str, v: Option<Py<PyAny>>| value.setattr(name, v);
-    let file = loc.map(|l| l.file.display().to_string().into_pyobject(py).map(|o| o.into_any().unbind()));
+    let value = err.value(py);
     let fields = (|| -> PyResult<()> {
-        set("file", file.transpose()?)?;
-        set("line", loc.map(|l| l.line.into_pyobject(py).map(|o| o.into_any().unbind())).transpose()?)?;
-        set("column", loc.map(|l| l.col.into_pyobject(py).map(|o| o.into_any().unbind())).transpose()?)?;
-        Ok(())
+        value.setattr("file", loc.map(|l| l.file.display().to_string()))?;
+        value.setattr("line", loc.map(|l| l.line))?;
+        value.setattr("column", loc.map(|l| l.col))
     })();
-    match fields {
-        Ok(()) => err,
-        Err(e) => e,
-    }
+    fields.err().unwrap_or(err)
 }
 
 /// An image as float32 bytes, row-major (height, width, 3).
@@ -82,9 +76,9 @@ struct Scene_ {
     info: String,
 }
 
-/// What a render gives back: the image, passes done, samples dropped, the log lines, and
-/// whether a KeyboardInterrupt stopped it.
-type Rendered<'py> = (Bound<'py, PyBytes>, u32, u32, u32, u64, Vec<String>, bool);
+/// What a render gives back: the image (bytes, width, height), the passes done, the samples
+/// dropped as not finite, and whether a KeyboardInterrupt stopped it.
+type Rendered<'py> = (Bound<'py, PyBytes>, u32, u32, u32, u64, bool);
 
 #[pymethods]
 impl Scene_ {
@@ -207,7 +201,7 @@ impl Scene_ {
         }
         let image = image_bytes(py, &result.image);
         let (w, h) = (result.image.width, result.image.height);
-        Ok((image, w, h, result.spp_done, result.invalid_samples, result.log, interrupted))
+        Ok((image, w, h, result.spp_done, result.invalid_samples, interrupted))
     }
 }
 
@@ -248,9 +242,8 @@ fn merge<'py>(
     parts: Vec<PathBuf>,
     output: Option<PathBuf>,
 ) -> PyResult<(Bound<'py, PyBytes>, u32, u32, String)> {
-    let read = |p: &Path| PassSums::read_exr(p);
     let sums: Vec<PassSums> =
-        parts.iter().map(|p| read(p)).collect::<anyhow::Result<_>>().map_err(|e| error(py, &e))?;
+        parts.iter().map(|p| PassSums::read_exr(p)).collect::<anyhow::Result<_>>().map_err(|e| error(py, &e))?;
     let merged = PassSums::merge(&sums).map_err(|e| error(py, &e))?;
     if let Some(o) = output {
         merged.write_exr(&o).map_err(|e| error(py, &e))?;

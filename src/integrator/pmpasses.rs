@@ -84,12 +84,12 @@ impl PmPasses {
         let w = scene.film.width as usize;
         let norm = 1.0 / (PI * r * r * self.sppm.photon_count as f32);
         let bad = AtomicU64::new(0);
-        rows.clear();
         rows.resize(sums.sums.len(), [0; 6]);
         let done = rows.par_chunks_mut(w).enumerate().all(|(y, row)| {
             if opts.cancel.load(Ordering::Relaxed) {
                 return false;
             }
+            row.fill([0; 6]);
             for (x, s) in row.iter_mut().enumerate() {
                 let g = self.sppm.gather(scene, photons, opts, (x as u32, y as u32), (j - 1, 1), r * r);
                 // L_j = direct + Φ / (π r_j² N_p).
@@ -102,9 +102,7 @@ impl PmPasses {
         if !done {
             return None;
         }
-        for (sum, add) in sums.sums.iter_mut().zip(rows.iter()) {
-            PassSums::add_sums(sum, add);
-        }
+        sums.sums.par_iter_mut().zip(rows.par_iter()).for_each(|(sum, add)| PassSums::add_sums(sum, add));
         sums.record(j, j);
         Some(bad.into_inner())
     }

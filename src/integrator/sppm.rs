@@ -288,7 +288,7 @@ impl PassPhotons {
             true
         });
         if done {
-            self.traced.extend(self.chunks.iter().flatten().map(|&(_, p)| p));
+            self.traced.par_extend(self.chunks.par_iter().flat_map_iter(|c| c.iter().map(|&(_, p)| p)));
         }
         done
     }
@@ -438,12 +438,16 @@ impl Sppm {
         let t2 = Instant::now();
         let w = scene.film.width as usize;
         let alpha = self.alpha;
-        next.clear();
-        next.extend_from_slice(stats);
-        let done = next.par_chunks_mut(w).enumerate().all(|(y, row)| {
+        // Each row starts from its statistics before the pass, copied in parallel.
+        if next.len() != stats.len() {
+            next.clear();
+            next.extend_from_slice(stats);
+        }
+        let done = next.par_chunks_mut(w).zip(stats.par_chunks(w)).enumerate().all(|(y, (row, before))| {
             if opts.cancel.load(Ordering::Relaxed) {
                 return false;
             }
+            row.copy_from_slice(before);
             for (x, s) in row.iter_mut().enumerate() {
                 let g = self.gather(scene, photons, opts, (x as u32, y as u32), (pass, opts.spp), s.r2);
                 if g.direct.is_finite() {
