@@ -2,6 +2,10 @@
 //!
 //! `cargo run --release --example big_mesh -- 10000000` writes a bumpy sphere of about that many
 //! triangles to a temporary OBJ file, loads it as a scene, and traces 1 M incoherent rays.
+//! With a folder as second argument the files stay there, with the mesh, the rays and foton's
+//! hit distances as raw little-endian arrays for another ray tracer to take the same rays
+//! (`bench/embree_rays.py`): `vertices.f32` (x y z), `triangles.u32` (three indices from 0),
+//! `rays.f32` (origin, direction) and `hits.f32` (t, infinite for a miss).
 
 use foton::geometry::Ray;
 use foton::math::{Vec3, warp};
@@ -22,11 +26,13 @@ fn peak_rss_gib() -> f64 {
 
 fn main() -> anyhow::Result<()> {
     let n: usize = std::env::args().nth(1).map_or(Ok(10_000_000), |a| a.parse())?;
-    let dir = std::env::temp_dir().join("foton-big-mesh");
+    let keep = std::env::args().nth(2).map(std::path::PathBuf::from);
+    let dir = keep.clone().unwrap_or_else(|| std::env::temp_dir().join("foton-big-mesh"));
     std::fs::create_dir_all(&dir)?;
     let obj = dir.join("mesh.obj");
     let t = Instant::now();
     let rings = ((n / 2) as f64).sqrt() as u32;
+    let (mut vertices, mut triangles) = (Vec::<f32>::new(), Vec::<u32>::new());
     {
         let mut w = std::io::BufWriter::new(std::fs::File::create(&obj)?);
         for i in 0..=rings {
@@ -34,18 +40,17 @@ fn main() -> anyhow::Result<()> {
             for j in 0..rings {
                 let phi = 2.0 * std::f64::consts::PI * f64::from(j) / f64::from(rings);
                 let r = 1.0 + 0.05 * (12.0 * theta).sin() * (9.0 * phi).cos();
-                writeln!(
-                    w,
-                    "v {:.6} {:.6} {:.6}",
-                    r * theta.sin() * phi.cos(),
-                    r * theta.sin() * phi.sin(),
-                    r * theta.cos()
-                )?;
+                let p = [r * theta.sin() * phi.cos(), r * theta.sin() * phi.sin(), r * theta.cos()];
+                writeln!(w, "v {:.6} {:.6} {:.6}", p[0], p[1], p[2])?;
+                // The raw copy holds what the OBJ's text gives the loader.
+                vertices.extend(p.map(|c| format!("{c:.6}").parse::<f32>().unwrap_or(f32::NAN)));
             }
         }
         for i in 0..rings {
             for j in 0..rings {
                 let v = |i: u32, j: u32| i * rings + (j % rings) + 1;
+                let (a, b, c, d) = (v(i, j), v(i + 1, j), v(i + 1, j + 1), v(i, j + 1));
+                triangles.extend([a, b, c, a, c, d].map(|k| k - 1));
                 writeln!(
                     w,
                     "f {} {} {}\nf {} {} {}",
@@ -89,14 +94,27 @@ fn main() -> anyhow::Result<()> {
         })
         .collect();
     let t = Instant::now();
-    let hits = rays.iter().filter(|r| scene.accel.intersect(&scene.shapes, r).is_some()).count();
+    let found: Vec<f32> =
+        rays.iter().map(|r| scene.accel.intersect(&scene.shapes, r).map_or(f32::INFINITY, |h| h.t)).collect();
     let secs = t.elapsed().as_secs_f64();
+    let hits = found.iter().filter(|t| t.is_finite()).count();
     println!(
         "traced {} rays on one core in {secs:.2} s ({:.2} Mrays/s), {hits} hits; peak RSS {:.2} GiB",
         rays.len(),
         rays.len() as f64 / secs / 1e6,
         peak_rss_gib()
     );
-    std::fs::remove_dir_all(&dir)?;
+    match keep {
+        Some(dir) => {
+            let raw = |name: &str, values: Vec<[u8; 4]>| std::fs::write(dir.join(name), values.concat());
+            raw("vertices.f32", vertices.iter().map(|x| x.to_le_bytes()).collect())?;
+            raw("triangles.u32", triangles.iter().map(|x| x.to_le_bytes()).collect())?;
+            let ray_floats = rays.iter().flat_map(|r| [r.o.x, r.o.y, r.o.z, r.d.x, r.d.y, r.d.z]);
+            raw("rays.f32", ray_floats.map(f32::to_le_bytes).collect())?;
+            raw("hits.f32", found.iter().map(|x| x.to_le_bytes()).collect())?;
+            println!("kept the mesh, the rays and the hits in {}", dir.display());
+        }
+        None => std::fs::remove_dir_all(&dir)?,
+    }
     Ok(())
 }

@@ -255,11 +255,6 @@ fn render(args: &RenderArgs) -> Result<()> {
     let t0 = Instant::now();
     let loaded = mitsuba::load(&args.scene, &defines)?;
     let scene = loaded.scene;
-    if let Some(name) = &args.integrator
-        && !integrator::NAMES.contains(&name.as_str())
-    {
-        bail!("--integrator: unknown integrator '{name}' (foton has: {})", integrator::NAMES.join(", "));
-    }
     let request = Request {
         integrator: args.integrator.clone(),
         params: parse_params(&args.params)?,
