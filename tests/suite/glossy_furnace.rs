@@ -178,8 +178,10 @@ fn path_matches_the_glossy_furnace() {
     // the ray origins' offset: 0.59 % for a sphere of radius 0.05, 0.13 % at 1 and 0.095 % at
     // 20 (the offset is 9 · 10⁻⁵ (1 + |p|)). The coating's mirror keeps grazing paths running
     // along the wall in short chords, and each offset origin shifts their angle a little.
+    // A 128 × 128 film at 16 spp: the bounds (the two seeds' noise and the quadrature's
+    // error) are then at most 0.54 % of the answer, so the ±1 % faults stand outside them.
     for (name, xml) in WALLS.iter().copied().filter(|(name, _)| !name.starts_with("plastic")) {
-        let loaded = furnace_with(xml, 256);
+        let loaded = furnace_with(xml, 128);
         let (l, err) = answer(&loaded);
         let (f1, f2) = (render(&loaded, 16, 1), render(&loaded, 16, 2));
         // Unbiased: nothing allowed beyond the noise and the quadrature's error; ±1 % must fail.
