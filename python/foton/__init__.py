@@ -26,11 +26,11 @@ from ._foton import SceneError
 __all__ = ["INDEPENDENT_PASSES", "INTEGRATORS", "Scene", "SceneError", "compare", "load", "merge", "read_image", "write_image"]
 
 #: The integrators foton has, by the names scene files use.
-INTEGRATORS = ("bdpt", "path", "photonmapper", "pmpasses", "ptracer", "sppm", "vcm")
+INTEGRATORS = tuple(_foton.INTEGRATORS)
 
 #: Those whose passes are independent: they render ``passes=(a, b)`` and merge
 #: (``foton merge``, :func:`foton.ray.render`).
-INDEPENDENT_PASSES = ("bdpt", "pmpasses", "vcm")
+INDEPENDENT_PASSES = tuple(_foton.INDEPENDENT_PASSES)
 
 PathLike = Union[str, "os.PathLike[str]"]
 ImageLike = Union[np.ndarray, PathLike]

@@ -2,6 +2,9 @@
 
 from typing import Callable, Dict, List, Optional, Tuple
 
+INTEGRATORS: List[str]
+INDEPENDENT_PASSES: List[str]
+
 class SceneError(ValueError):
     """A scene or render request foton cannot take."""
 

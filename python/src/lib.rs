@@ -256,6 +256,8 @@ fn merge<'py>(
 #[pymodule]
 fn _foton(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SceneError", m.py().get_type::<SceneError>())?;
+    m.add("INTEGRATORS", foton::integrator::NAMES.to_vec())?;
+    m.add("INDEPENDENT_PASSES", foton::integrator::INDEPENDENT_PASSES.to_vec())?;
     m.add_class::<Scene_>()?;
     m.add_function(wrap_pyfunction!(load, m)?)?;
     m.add_function(wrap_pyfunction!(compare, m)?)?;
