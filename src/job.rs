@@ -1,15 +1,17 @@
 //! A render job: the integrator (the scene's, or one named with its defaults), parameters set
 //! over its properties, how many samples or which passes, the seed, a state to resume from, a
-//! time limit and a target error, all checked before anything renders. The command line and
-//! the Python module build their renders here, so that one request gives the same image from
-//! either.
+//! time limit and a target error, all checked before anything renders, and the files a
+//! render writes. The command line and the Python module build and write their renders
+//! here, so that one request gives the same image and files from either.
 
+use crate::film::FilmSettings;
+use crate::image::Image;
 use crate::integrator::{self, Integrator, RenderOptions, RenderResult, Resume};
 use crate::passes::PassSums;
 use crate::props::{Props, Value};
 use crate::scene::Scene;
 use anyhow::{Result, anyhow, bail};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -141,13 +143,16 @@ impl Job {
             deadline,
         };
         // A state of other settings is refused before anything renders.
-        let resumed =
-            |e: String| anyhow!("resuming {}: {e}", request.resume.as_deref().unwrap_or("".as_ref()).display());
-        match plugin.as_str() {
-            "pmpasses" => drop(integrator::PmPasses::from_props(&props)?.start(scene, &opts).map_err(resumed)?),
-            "sppm" => drop(integrator::Sppm::from_props(&props)?.start(scene, &opts).map_err(resumed)?),
-            "bdpt" | "vcm" => drop(integrator::Vcm::from_named_props(&props)?.start(scene, &opts).map_err(resumed)?),
-            _ => {}
+        if let Some(path) = &request.resume {
+            let resumed = |e: String| anyhow!("resuming {}: {e}", path.display());
+            match plugin.as_str() {
+                "pmpasses" => drop(integrator::PmPasses::from_props(&props)?.start(scene, &opts).map_err(resumed)?),
+                "sppm" => drop(integrator::Sppm::from_props(&props)?.start(scene, &opts).map_err(resumed)?),
+                "bdpt" | "vcm" => {
+                    drop(integrator::Vcm::from_named_props(&props)?.start(scene, &opts).map_err(resumed)?);
+                }
+                _ => {}
+            }
         }
         Ok(Job { plugin, integrator, opts })
     }
@@ -156,6 +161,32 @@ impl Job {
     pub fn render(&self, scene: &Scene, threads: Option<usize>) -> Result<RenderResult> {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build()?;
         Ok(pool.install(|| self.integrator.render(scene, &self.opts)))
+    }
+}
+
+/// Whether `path` names an EXR file.
+#[must_use]
+pub fn is_exr(path: &Path) -> bool {
+    path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("exr"))
+}
+
+/// Writes `image` to `path` in the type its extension names; 8-bit outputs go through an
+/// `ldrfilm`'s tone mapping, where the scene has one.
+pub fn write_image(film: &FilmSettings, image: &Image, path: &Path) -> Result<()> {
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    match film.ldr {
+        Some(t) if ["png", "jpg", "jpeg"].contains(&ext.as_str()) => image.write_ldr(path, t),
+        _ => image.write(path, film.component_format),
+    }
+}
+
+/// Writes a render's image to `path`; an EXR also holds the state that merging and resuming
+/// read, where the integrator has one (independent passes' sums, `sppm`'s statistics).
+pub fn write_result(film: &FilmSettings, result: &RenderResult, path: &Path) -> Result<()> {
+    match (&result.passes, &result.sppm) {
+        (Some(sums), _) if is_exr(path) => sums.write_exr(path),
+        (_, Some(state)) if is_exr(path) => state.write_exr(&result.image, path),
+        _ => write_image(film, &result.image, path),
     }
 }
 

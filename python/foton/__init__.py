@@ -49,6 +49,11 @@ def _array(data: bytes, width: int, height: int) -> np.ndarray:
     return np.frombuffer(data, dtype="<f4").reshape(height, width, 3).copy()
 
 
+def _bytes(image: np.ndarray) -> bytes:
+    """An image's float32 values as the native module takes them."""
+    return np.ascontiguousarray(image, dtype="<f4").tobytes()
+
+
 def _image(image: ImageLike) -> np.ndarray:
     """An image as a (H, W, 3) float32 array: an array as it is, a path read from its file."""
     if isinstance(image, (str, os.PathLike)):
@@ -111,8 +116,9 @@ class Scene:
         threads: threads to render on (default: all cores).
         progress: called as ``progress(done, total)`` on this thread as passes finish
             (e.g. a tqdm bar's update); an exception it raises stops the render and is raised.
-        state: an EXR path to write the render's state to, as ``foton render -o x.exr`` does
-            (the passes' sums, which ``foton merge`` and ``foton render --resume`` read).
+        state: a path to write the render to, as ``foton render -o PATH`` does: an EXR
+            holds the passes' sums (or ``sppm``'s statistics), which ``foton merge`` and
+            ``foton render --resume`` read.
         params: integrator parameters by their scene-file names, e.g. ``photon_count=100000``.
 
         Ctrl-C (KeyboardInterrupt) stops the render after its current pass; the passes
@@ -154,9 +160,7 @@ def compare(image: ImageLike, reference: ImageLike) -> dict:
     if a.shape != b.shape:
         raise ValueError(f"the images differ in size: {a.shape} and {b.shape}")
     h, w, _ = a.shape
-    rmse, rel_mse, mean_ratio = _foton.compare(
-        np.ascontiguousarray(a, dtype="<f4").tobytes(), np.ascontiguousarray(b, dtype="<f4").tobytes(), w, h
-    )
+    rmse, rel_mse, mean_ratio = _foton.compare(_bytes(a), _bytes(b), w, h)
     return {"rmse": rmse, "rel_mse": rel_mse, "mean_ratio": mean_ratio}
 
 
@@ -170,7 +174,7 @@ def write_image(path: PathLike, image: np.ndarray) -> None:
     """Writes a (height, width, 3) image as EXR (float32), PFM or PNG, by the extension."""
     a = _image(image)
     h, w, _ = a.shape
-    _foton.write_image(os.fspath(path), np.ascontiguousarray(a, dtype="<f4").tobytes(), w, h)
+    _foton.write_image(os.fspath(path), _bytes(a), w, h)
 
 
 def merge(parts, output: Optional[PathLike] = None) -> Tuple[np.ndarray, str]:

@@ -82,14 +82,10 @@ def render(
 
     scene_path = os.fspath(scene_path)
     defines = dict(defines or {})
-    # Refuse a request the tasks would refuse before sending any.
+    # Refuse a request the tasks would refuse (passes of an integrator whose passes depend on
+    # each other, an unknown parameter) before sending any.
     local = foton.load(scene_path, **defines)
-    name = integrator or local.integrator
-    if name not in foton.INDEPENDENT_PASSES:
-        raise foton.SceneError(
-            f"foton.ray.render needs an integrator whose passes are independent "
-            f"({', '.join(foton.INDEPENDENT_PASSES)}; not '{name}')"
-        )
+    local._native.check(integrator, (1, passes), [(k, foton._text(v)) for k, v in params.items()])
     if not ray.is_initialized():
         ray.init()
     task = ray.remote(render_range).options(num_cpus=threads, max_retries=max_retries, retry_exceptions=False)

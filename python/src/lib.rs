@@ -5,7 +5,7 @@
 //! them NumPy arrays.
 
 use foton::image::{ComponentFormat, Image};
-use foton::job::{Job, Request, parse_value};
+use foton::job::{Job, Request, parse_value, write_result};
 use foton::math::Rgb;
 use foton::mitsuba;
 use foton::passes::PassSums;
@@ -76,6 +76,24 @@ struct Scene_ {
     info: String,
 }
 
+/// A request for `integrator` (the scene's when `None`) with `params` as (name, text) pairs,
+/// read as `-p name=text` is.
+fn request(integrator: Option<String>, params: Vec<(String, String)>) -> Request {
+    Request {
+        integrator,
+        params: params.into_iter().map(|(k, v)| (k, parse_value(&v))).collect(),
+        ..Request::default()
+    }
+}
+
+impl Scene_ {
+    /// The checked job of `request` on this scene.
+    fn job(&self, py: Python<'_>, request: &Request) -> PyResult<Job> {
+        let props = self.integrator.lock().map_err(|_| PyRuntimeError::new_err("scene lock poisoned"))?.clone();
+        Job::new(&self.scene, props, request).map_err(|e| error(py, &e))
+    }
+}
+
 /// What a render gives back: the image (bytes, width, height), the passes done, the samples
 /// dropped as not finite, and whether a KeyboardInterrupt stopped it.
 type Rendered<'py> = (Bound<'py, PyBytes>, u32, u32, u32, u64, bool);
@@ -99,9 +117,22 @@ impl Scene_ {
         self.info.clone()
     }
 
+    /// Checks a request for passes `passes` as `render` would, without rendering; returns
+    /// the integrator's name.
+    #[pyo3(signature = (integrator, passes, params))]
+    fn check(
+        &self,
+        py: Python<'_>,
+        integrator: Option<String>,
+        passes: (u32, u32),
+        params: Vec<(String, String)>,
+    ) -> PyResult<String> {
+        Ok(self.job(py, &Request { passes: Some(passes), ..request(integrator, params) })?.plugin)
+    }
+
     /// Renders; see `foton.Scene.render`. `params` are (name, text) pairs read as `-p
-    /// name=text` is; `state` is an EXR path to write the render's state to (passes' sums or
-    /// `sppm`'s statistics), as the CLI writes its EXR.
+    /// name=text` is; `state` is a path to write the render to as the CLI writes its output
+    /// (an EXR holds the passes' sums or `sppm`'s statistics).
     #[pyo3(signature = (integrator, spp, passes, seed, time_limit, target_error, threads, params, progress, state))]
     #[allow(clippy::too_many_arguments)]
     fn render<'py>(
@@ -118,18 +149,8 @@ impl Scene_ {
         progress: Option<Py<PyAny>>,
         state: Option<PathBuf>,
     ) -> PyResult<Rendered<'py>> {
-        let request = Request {
-            integrator,
-            params: params.into_iter().map(|(k, v)| (k, parse_value(&v))).collect(),
-            spp,
-            passes,
-            seed,
-            resume: None,
-            target_error,
-            time_limit,
-        };
-        let props = self.integrator.lock().map_err(|_| PyRuntimeError::new_err("scene lock poisoned"))?.clone();
-        let mut job = Job::new(&self.scene, props, &request).map_err(|e| error(py, &e))?;
+        let request = Request { spp, passes, seed, target_error, time_limit, ..request(integrator, params) };
+        let mut job = self.job(py, &request)?;
         let done = std::sync::Arc::new(AtomicU32::new(0));
         {
             let done = done.clone();
@@ -192,12 +213,7 @@ impl Scene_ {
             Err(_) => return Err(PyRuntimeError::new_err("the render panicked")),
         };
         if let Some(path) = state {
-            let written = match (&result.passes, &result.sppm) {
-                (Some(sums), _) => sums.write_exr(&path),
-                (_, Some(sppm)) => sppm.write_exr(&result.image, &path),
-                _ => result.image.write(&path, ComponentFormat::Float32),
-            };
-            written.map_err(|e| error(py, &e))?;
+            write_result(&self.scene.film, &result, &path).map_err(|e| error(py, &e))?;
         }
         let image = image_bytes(py, &result.image);
         let (w, h) = (result.image.width, result.image.height);

@@ -2,7 +2,7 @@
 
 use crate::image::{Image, compare};
 use crate::integrator::{self, PhotonMapper};
-use crate::job::{Job, Request, parse_value};
+use crate::job::{Job, Request, is_exr, parse_value, write_image, write_result};
 use crate::mitsuba;
 use crate::photon::view::{self, MapChoice, ViewOptions};
 use crate::props::Value;
@@ -210,11 +210,6 @@ fn parse_passes(text: &str) -> Result<(u32, u32)> {
     }
 }
 
-/// Whether `path` names an EXR file.
-fn is_exr(path: &Path) -> bool {
-    path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("exr"))
-}
-
 /// `foton merge`: the union of the parts' passes.
 fn merge(parts: &[PathBuf], outputs: &[PathBuf]) -> Result<()> {
     let sums: Vec<crate::passes::PassSums> =
@@ -345,11 +340,7 @@ fn render(args: &RenderArgs) -> Result<()> {
     let secs = t1.elapsed().as_secs_f64();
     let memory = memory_mib();
     for o in &outputs {
-        match (&result.passes, &result.sppm) {
-            (Some(sums), _) if is_exr(o) => sums.write_exr(o)?,
-            (_, Some(state)) if is_exr(o) => state.write_exr(&result.image, o)?,
-            _ => write_image(&scene.film, &result.image, o)?,
-        }
+        write_result(&scene.film, &result, o)?;
         for (name, image) in &result.components {
             write_image(&scene.film, image, &component_path(o, name))?;
         }
@@ -385,16 +376,6 @@ fn memory_mib() -> Option<(f64, f64)> {
         line[key.len()..].trim().trim_end_matches("kB").trim().parse::<f64>().ok()
     };
     Some((kib("VmRSS:")? / 1024.0, kib("VmHWM:")? / 1024.0))
-}
-
-/// Writes `image` to `path` in the type its extension names; 8-bit outputs go through an
-/// `ldrfilm`'s tone mapping, where the scene has one.
-fn write_image(film: &crate::film::FilmSettings, image: &Image, path: &Path) -> Result<()> {
-    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
-    match film.ldr {
-        Some(t) if ["png", "jpg", "jpeg"].contains(&ext.as_str()) => image.write_ldr(path, t),
-        _ => image.write(path, film.component_format),
-    }
 }
 
 /// Reads `-p name=value` pairs.
