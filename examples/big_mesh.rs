@@ -1,7 +1,8 @@
 //! Loads and traces a large OBJ mesh through the real loader, reporting time and peak memory.
 //!
 //! `cargo run --release --example big_mesh -- 10000000` writes a bumpy sphere of about that many
-//! triangles to a temporary OBJ file, loads it as a scene, and traces 1 M incoherent rays.
+//! triangles to a temporary OBJ file, loads it as a scene, and traces 1 M incoherent rays
+//! three times (the best time counts).
 //! With a folder as second argument the files stay there, with the mesh, the rays and foton's
 //! hit distances as raw little-endian arrays for another ray tracer to take the same rays
 //! (`bench/embree_rays.py`): `vertices.f32` (x y z), `triangles.u32` (three indices from 0),
@@ -93,13 +94,17 @@ fn main() -> anyhow::Result<()> {
             )
         })
         .collect();
-    let t = Instant::now();
-    let found: Vec<f32> =
-        rays.iter().map(|r| scene.accel.intersect(&scene.shapes, r).map_or(f32::INFINITY, |h| h.t)).collect();
-    let secs = t.elapsed().as_secs_f64();
+    // The best of three runs over the same rays: the machine's speed drifts.
+    let mut found = Vec::new();
+    let mut secs = f64::INFINITY;
+    for _ in 0..3 {
+        let t = Instant::now();
+        found = rays.iter().map(|r| scene.accel.intersect(&scene.shapes, r).map_or(f32::INFINITY, |h| h.t)).collect();
+        secs = secs.min(t.elapsed().as_secs_f64());
+    }
     let hits = found.iter().filter(|t| t.is_finite()).count();
     println!(
-        "traced {} rays on one core in {secs:.2} s ({:.2} Mrays/s), {hits} hits; peak RSS {:.2} GiB",
+        "traced {} rays on one core in {secs:.2} s (best of 3) ({:.2} Mrays/s), {hits} hits; peak RSS {:.2} GiB",
         rays.len(),
         rays.len() as f64 / secs / 1e6,
         peak_rss_gib()

@@ -36,17 +36,35 @@ pub(super) const PACKET: usize = 4;
 /// The primitive of a padding slot (between leaves, see `Bvh::pack_leaves`): none.
 const NO_PRIM: PrimRef = PrimRef { shape: u32::MAX, index: 0 };
 
+/// Four consecutive leaf slots: their triangles, their primitives and which of them are
+/// analytic, side by side so that the cache lines a leaf test loads hold all it reads.
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(64))]
+pub(super) struct Block {
+    /// Triangle vertices: slot s is lane s % 4 of block s / 4 (lanes of analytic primitives and
+    /// padding hold no triangle).
+    pub(super) tris: Triangle4,
+    /// Primitive by lane (padding lanes hold none).
+    pub(super) prims: [PrimRef; PACKET],
+    /// The lanes that hold analytic primitives (bit i for lane i).
+    pub(super) analytic: u32,
+    /// Fills the block to its three cache lines, so that no byte of it is uninitialised.
+    padding: [u32; 3],
+}
+
+/// Floats per [`Block`] in [`Accel::triangle_floats`].
+pub const BLOCK_FLOATS: usize = 48;
+
+impl Block {
+    const EMPTY: Block = Block { tris: Triangle4::EMPTY, prims: [NO_PRIM; PACKET], analytic: 0, padding: [0; 3] };
+}
+
 /// BVH plus the primitive data it indexes, laid out in leaf order.
 #[derive(Clone, Debug, Default)]
 pub struct Accel {
     pub(super) bvh: Bvh,
-    /// Primitive by leaf slot (padding slots hold none).
-    pub(super) prims: Vec<PrimRef>,
-    /// Triangle vertices by leaf slot, in packets: slot s is lane s % 4 of packet s / 4 (lanes of
-    /// analytic primitives and padding hold no triangle).
-    pub(super) tris: Vec<Triangle4>,
-    /// Per packet, its lanes that hold analytic primitives (bit i for lane i).
-    pub(super) analytic: Vec<u8>,
+    /// The leaf slots in blocks of [`PACKET`].
+    pub(super) blocks: Vec<Block>,
     /// Unit geometric normals (p1 − p0) × (p2 − p0) by leaf slot, before `flip_normals`.
     normals: Vec<Vec3>,
 }
@@ -66,23 +84,28 @@ impl Accel {
         }
         let mut bvh = Bvh::build(&bounds);
         bvh.pack_leaves(PACKET as u32);
-        let prims: Vec<PrimRef> =
-            bvh.prim_order.iter().map(|&i| if i == PADDING { NO_PRIM } else { refs[i as usize] }).collect();
-        let mut tris = vec![Triangle4::EMPTY; prims.len() / PACKET];
-        let mut analytic = vec![0u8; tris.len()];
-        let mut normals = vec![Vec3::ZERO; prims.len()];
-        for (slot, r) in prims.iter().enumerate().filter(|(_, r)| r.shape != NO_PRIM.shape) {
-            let (k, lane) = (slot / PACKET, slot % PACKET);
+        let mut blocks = vec![Block::EMPTY; bvh.prim_order.len() / PACKET];
+        let mut normals = vec![Vec3::ZERO; bvh.prim_order.len()];
+        for (slot, &i) in bvh.prim_order.iter().enumerate().filter(|(_, i)| **i != PADDING) {
+            let (block, lane) = (&mut blocks[slot / PACKET], slot % PACKET);
+            let r = refs[i as usize];
+            block.prims[lane] = r;
             match &shapes[(r.shape & !ANALYTIC) as usize].kind {
                 ShapeKind::Mesh(m) if r.shape & ANALYTIC == 0 => {
                     let [p0, p1, p2] = m.triangle(r.index as usize);
-                    tris[k].set(lane, [p0, p1, p2]);
+                    block.tris.set(lane, [p0, p1, p2]);
                     normals[slot] = (p1 - p0).cross(p2 - p0).normalize_or_zero();
                 }
-                _ => analytic[k] |= 1 << lane,
+                _ => block.analytic |= 1 << lane,
             }
         }
-        Accel { bvh, prims, tris, analytic, normals }
+        Accel { bvh, blocks, normals }
+    }
+
+    /// The primitive in leaf slot `slot`.
+    #[inline]
+    pub(super) fn prim(&self, slot: usize) -> PrimRef {
+        self.blocks[slot / PACKET].prims[slot % PACKET]
     }
 
     /// Bounds of the whole scene.
@@ -94,11 +117,7 @@ impl Accel {
     /// Bytes held by the BVH and its primitive arrays.
     #[must_use]
     pub fn memory_bytes(&self) -> usize {
-        self.bvh.memory_bytes()
-            + self.prims.len() * size_of::<PrimRef>()
-            + self.tris.len() * size_of::<Triangle4>()
-            + self.analytic.len()
-            + self.normals.len() * size_of::<Vec3>()
+        self.bvh.memory_bytes() + self.blocks.len() * size_of::<Block>() + self.normals.len() * size_of::<Vec3>()
     }
 
     /// The closest hit along `ray` within (0, ray.tmax).
@@ -144,7 +163,8 @@ impl Accel {
             let lo = first.saturating_sub(k * PACKET);
             let hi = (end - k * PACKET).min(PACKET);
             let leaf_lanes = (1u32 << hi) - (1 << lo);
-            let mut h = intersect_triangle4(wr, &self.tris[k], tmax);
+            let block = &self.blocks[k];
+            let mut h = intersect_triangle4(wr, &block.tris, tmax);
             h.mask &= leaf_lanes;
             if h.mask != 0 {
                 // The nearest lane; of equals the lowest, i.e. the first slot, as one at a time.
@@ -158,7 +178,7 @@ impl Accel {
                     }
                 }
                 let slot = k * PACKET + lane;
-                let r = self.prims[slot];
+                let r = block.prims[lane];
                 tmax = h.t[lane];
                 let b = Vec2::new(h.b1[lane], h.b2[lane]);
                 best = Some(Hit { t: tmax, shape: r.shape, prim: r.index, b, slot: slot as u32 });
@@ -166,7 +186,7 @@ impl Accel {
                     return best;
                 }
             }
-            let mut lanes = u32::from(self.analytic[k]) & leaf_lanes;
+            let mut lanes = block.analytic & leaf_lanes;
             while lanes != 0 {
                 let slot = k * PACKET + lanes.trailing_zeros() as usize;
                 lanes &= lanes - 1;
@@ -184,7 +204,7 @@ impl Accel {
 
     /// The hit below `tmax` on the analytic shape in `slot`.
     pub(super) fn intersect_analytic(&self, shapes: &[Shape], ray: &Ray, slot: usize, tmax: f32) -> Option<Hit> {
-        let shape = (self.prims[slot].shape & !ANALYTIC) as usize;
+        let shape = (self.prim(slot).shape & !ANALYTIC) as usize;
         let t = match &shapes[shape].kind {
             ShapeKind::Sphere { center, radius } => intersect_sphere(ray, *center, *radius, tmax)?,
             ShapeKind::Disk { to_local, .. } => {
@@ -211,16 +231,18 @@ impl Accel {
 
     /// The triangles by leaf slot as flat floats, for code that gathers them (the SIMD lanes
     /// of the path tracer): coordinate a of vertex v of slot s is
-    /// `vertices[36 (s / 4) + 12 v + 4 a + s % 4]`, and of its unit geometric normal (before
-    /// `flip_normals`, as [`Accel::interaction`] takes it) `normals[3 s + a]`.
+    /// `vertices[BLOCK_FLOATS (s / 4) + 12 v + 4 a + s % 4]`, and of its unit geometric normal
+    /// (before `flip_normals`, as [`Accel::interaction`] takes it) `normals[3 s + a]`.
     #[must_use]
     pub fn triangle_floats(&self) -> (&[f32], &[f32]) {
-        const { assert!(size_of::<Triangle4>() == 36 * 4 && size_of::<Vec3>() == 3 * 4) };
-        // SAFETY: `Triangle4` is `repr(C)` of nine `Vec4`s, each four `f32`s with no padding
-        // (sizes checked above), and `Vec3` is `repr(C)` of three `f32`s.
+        const { assert!(size_of::<Block>() == BLOCK_FLOATS * 4 && size_of::<Triangle4>() == 36 * 4) };
+        const { assert!(size_of::<Vec3>() == 3 * 4) };
+        // SAFETY: `Block` is `repr(C)` of 48 four-byte fields with no padding (sizes checked
+        // above), each a valid `f32` bit pattern, its triangle first: nine `Vec4`s, each four
+        // `f32`s. `Vec3` is `repr(C)` of three `f32`s.
         unsafe {
             (
-                std::slice::from_raw_parts(self.tris.as_ptr().cast::<f32>(), self.tris.len() * 36),
+                std::slice::from_raw_parts(self.blocks.as_ptr().cast::<f32>(), self.blocks.len() * BLOCK_FLOATS),
                 std::slice::from_raw_parts(self.normals.as_ptr().cast::<f32>(), self.normals.len() * 3),
             )
         }
@@ -235,7 +257,7 @@ impl Accel {
             ShapeKind::Mesh(m) => {
                 let i = hit.prim as usize;
                 let slot = hit.slot as usize;
-                let [p0, p1, p2] = self.tris[slot / PACKET].get(slot % PACKET);
+                let [p0, p1, p2] = self.blocks[slot / PACKET].tris.get(slot % PACKET);
                 let (b1, b2) = (hit.b.x, hit.b.y);
                 let b0 = 1.0 - b1 - b2;
                 let p = p0 * b0 + p1 * b1 + p2 * b2;

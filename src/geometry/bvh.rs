@@ -1,5 +1,5 @@
-//! A 4-wide BVH over primitive bounding boxes: built as a binary tree by binned SAH (Wald
-//! 2007), then collapsed so that each node holds the boxes of up to four children in SIMD
+//! An 8-wide BVH over primitive bounding boxes: built as a binary tree by binned SAH (Wald
+//! 2007), then collapsed so that each node holds the boxes of up to eight children in SIMD
 //! layout (Dammertz et al. 2008, "Shallow bounding volume hierarchies"); one ray is tested
 //! against four boxes at once. It knows nothing of primitives: traversal calls a closure for
 //! each leaf it reaches, so triangles and analytic shapes share one tree. Leaves can be packed
@@ -10,20 +10,20 @@ use super::{Aabb, Ray};
 use glam::{Vec3, Vec4};
 use std::mem::MaybeUninit;
 
-/// Four child boxes in structure-of-arrays form. Child `i` is a leaf of `count[i] > 0`
-/// primitives starting at slot `child[i]`, an interior node `child[i]` when `count[i] == 0`,
-/// or empty when `child[i] == EMPTY` (its box is inverted, so it is never hit).
+/// Children per node.
+pub(super) const WIDTH: usize = 8;
+
+/// The boxes of up to [`WIDTH`] children in structure-of-arrays form: `min[axis][i]`,
+/// `max[axis][i]`. Child `i` is a leaf of `count[i] > 0` primitives starting at slot
+/// `child[i]`, an interior node `child[i]` when `count[i] == 0`, or empty when
+/// `child[i] == EMPTY` (its box is inverted, so it is never hit).
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
 pub(super) struct Node {
-    pub(super) min_x: Vec4,
-    pub(super) min_y: Vec4,
-    pub(super) min_z: Vec4,
-    pub(super) max_x: Vec4,
-    pub(super) max_y: Vec4,
-    pub(super) max_z: Vec4,
-    pub(super) child: [u32; 4],
-    pub(super) count: [u32; 4],
+    pub(super) min: [[f32; WIDTH]; 3],
+    pub(super) max: [[f32; WIDTH]; 3],
+    pub(super) child: [u32; WIDTH],
+    pub(super) count: [u32; WIDTH],
 }
 
 /// The `child` of an empty slot of a [`Node`].
@@ -34,8 +34,8 @@ pub const PADDING: u32 = u32::MAX;
 impl Node {
     fn child_box(&self, i: usize) -> Aabb {
         Aabb {
-            min: Vec3::new(self.min_x[i], self.min_y[i], self.min_z[i]),
-            max: Vec3::new(self.max_x[i], self.max_y[i], self.max_z[i]),
+            min: Vec3::new(self.min[0][i], self.min[1][i], self.min[2][i]),
+            max: Vec3::new(self.max[0][i], self.max[1][i], self.max[2][i]),
         }
     }
 }
@@ -53,15 +53,18 @@ pub struct Bvh {
 }
 
 const BINS: usize = 16;
-/// Deepest level of the binary tree (so also of the 4-wide one): deeper nodes become leaves.
+/// Deepest level of the binary tree (so also of the wide one): deeper nodes become leaves.
 const MAX_DEPTH: usize = 64;
-/// Traversal stack size: 3 pushes per level plus the root.
-pub(super) const STACK: usize = 3 * MAX_DEPTH + 2;
+/// Traversal stack size: WIDTH − 1 pushes per level plus the root.
+pub(super) const STACK: usize = (WIDTH - 1) * MAX_DEPTH + 2;
 /// Nodes of at most this many primitives become leaves; the SAH may make leaves of up to twice
-/// as many. 3 rather than 2 since leaves are tested four triangles at a time: +4 % rays/s on
-/// the 1 M-triangle mesh, the same on the Cornell box; 4 gave +15 % on the mesh and −5 % on the
-/// box (`cargo bench --bench accel`).
+/// as many. 3 rather than 2 since leaves are tested four triangles at a time; 4 traces the
+/// 1 M-triangle mesh about 10 % faster and the Cornell box about 10 % slower
+/// (`cargo bench --bench accel`, noisy).
 const MAX_LEAF: usize = 3;
+/// A box is met when its entry distance is at most its exit distance (or the closest hit)
+/// times this: the slab distances are rounded, so the comparison is widened by pbrt's γ(3).
+pub(super) const WIDEN: f32 = 1.0 + 2.0 * 3.0 * f32::EPSILON;
 /// Subtrees larger than this are built in parallel.
 const PARALLEL_THRESHOLD: usize = 32 * 1024;
 /// SAH cost of one traversal step relative to one primitive test.
@@ -135,7 +138,7 @@ impl Bvh {
         let (ox, oy, oz) = (Vec4::splat(ray.o.x), Vec4::splat(ray.o.y), Vec4::splat(ray.o.z));
         // Stack of (interior node, entry distance), left uninitialised: zeroing it cost 5 % of
         // a render (`cargo bench --bench accel`). The tree is at most MAX_DEPTH deep and each
-        // node pushes at most 3 more than it pops, so STACK entries always suffice.
+        // node pushes at most WIDTH − 1 more than it pops, so STACK entries always suffice.
         let mut stack = [MaybeUninit::<(u32, f32)>::uninit(); STACK];
         stack[0].write((0, 0.0));
         let mut sp = 1usize;
@@ -144,49 +147,66 @@ impl Bvh {
             // SAFETY: slots 0..sp (before the decrement) were each written (`write` above or
             // below) before sp grew past them, so slot sp holds an initialised value.
             let (index, entry) = unsafe { stack[sp].assume_init() };
-            if entry > tmax {
+            if entry > tmax * WIDEN {
                 continue;
             }
             let node = &self.nodes[index as usize];
-            // Slab test of four boxes: t = (bound − o) / d per axis, the near plane chosen by
-            // the direction's sign (so an inverted, empty box stays empty); entry = max of nears.
-            let (nx, fx) = if neg[0] { (node.max_x, node.min_x) } else { (node.min_x, node.max_x) };
-            let (ny, fy) = if neg[1] { (node.max_y, node.min_y) } else { (node.min_y, node.max_y) };
-            let (nz, fz) = if neg[2] { (node.max_z, node.min_z) } else { (node.min_z, node.max_z) };
-            // (bound − o) · (1/d), subtracting first: b/d − o/d would cancel catastrophically
-            // where d is small and let rays slip past boxes that touch at shared vertices.
-            let near = ((nx - ox) * ix).max((ny - oy) * iy).max((nz - oz) * iz).max(Vec4::ZERO);
-            let far = ((fx - ox) * ix).min((fy - oy) * iy).min((fz - oz) * iz).min(Vec4::splat(tmax));
-            // Conservative: the slab distances are rounded, so widen by pbrt's γ(3).
-            let mut mask = near.cmple(far * (1.0 + 2.0 * 3.0 * f32::EPSILON)).bitmask();
-            // Visit leaves now; queue interior children, the nearest on top.
-            let mut queued = [(0u32, 0.0f32); 4];
-            let mut nq = 0;
+            // Slab test of the children's boxes, four at a time: t = (bound − o) / d per axis,
+            // the near plane chosen by the direction's sign (so an inverted, empty box stays
+            // empty); entry = max of nears.
+            let mut near = [0.0f32; WIDTH];
+            let mut mask = 0u32;
+            for q in 0..WIDTH / 4 {
+                let planes = |axis: usize| {
+                    let lo = Vec4::from_slice(&node.min[axis][4 * q..]);
+                    let hi = Vec4::from_slice(&node.max[axis][4 * q..]);
+                    if neg[axis] { (hi, lo) } else { (lo, hi) }
+                };
+                let ((nx, fx), (ny, fy), (nz, fz)) = (planes(0), planes(1), planes(2));
+                // (bound − o) · (1/d), subtracting first: b/d − o/d would cancel catastrophically
+                // where d is small and let rays slip past boxes that touch at shared vertices.
+                let n = ((nx - ox) * ix).max((ny - oy) * iy).max((nz - oz) * iz).max(Vec4::ZERO);
+                let f = ((fx - ox) * ix).min((fy - oy) * iy).min((fz - oz) * iz).min(Vec4::splat(tmax));
+                mask |= n.cmple(f * WIDEN).bitmask() << (4 * q);
+                n.write_to_slice(&mut near[4 * q..]);
+            }
+            // Split the children met into leaves and interior nodes, and ask for the interior
+            // nodes' cache lines now, so that their misses overlap with the leaf tests and
+            // each other.
+            let (mut leaves, mut nl) = ([(0u32, 0u32, 0.0f32); WIDTH], 0);
+            let (mut queued, mut nq) = ([(0u32, 0.0f32); WIDTH], 0);
             while mask != 0 {
                 let i = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
-                let (child, count) = (node.child[i], node.count[i]);
-                if count > 0 {
-                    if let Some(t) = hit(child, count, tmax) {
-                        tmax = t;
-                        found = Some(t);
-                        if any_hit {
-                            return found;
-                        }
-                    }
+                if node.count[i] > 0 {
+                    leaves[nl] = (node.child[i], node.count[i], near[i]);
+                    nl += 1;
                 } else {
-                    queued[nq] = (child, near[i]);
+                    prefetch(&self.nodes[node.child[i] as usize]);
+                    queued[nq] = (node.child[i], near[i]);
                     nq += 1;
                 }
             }
-            // Insertion sort, farthest first, so that the nearest is popped first (any hit
-            // needs no order).
-            for a in if any_hit { nq } else { 1 }..nq {
-                let mut b = a;
-                while b > 0 && queued[b - 1].1 < queued[b].1 {
-                    queued.swap(b - 1, b);
-                    b -= 1;
+            // Visit the leaves now, nearest first, until one begins beyond the closest hit (any
+            // hit needs no order).
+            if !any_hit {
+                insertion_sort(&mut leaves[..nl], |a, b| a.2 > b.2);
+            }
+            for &(first, count, entry) in &leaves[..nl] {
+                if entry > tmax * WIDEN {
+                    break;
                 }
+                if let Some(t) = hit(first, count, tmax) {
+                    tmax = t;
+                    found = Some(t);
+                    if any_hit {
+                        return found;
+                    }
+                }
+            }
+            // Queue the interior children farthest first, so that the nearest is popped first.
+            if !any_hit {
+                insertion_sort(&mut queued[..nq], |a, b| a.1 < b.1);
             }
             for q in &queued[..nq] {
                 stack[sp].write(*q);
@@ -208,7 +228,7 @@ impl Bvh {
             order.clone_from(&self.prim_order);
         }
         for node in &mut self.nodes {
-            for i in 0..4 {
+            for i in 0..WIDTH {
                 let (first, count) = (node.child[i] as usize, node.count[i] as usize);
                 if node.child[i] == EMPTY || count == 0 {
                     continue;
@@ -248,13 +268,13 @@ impl Bvh {
             leaf(0, self.root_leaf, self.bounds, &mut seen)?;
         }
         for (n, node) in self.nodes.iter().enumerate() {
-            for i in 0..4 {
+            for i in 0..WIDTH {
                 let b = node.child_box(i);
                 match (node.child[i], node.count[i]) {
                     (EMPTY, _) => {}
                     (c, 0) => {
                         let sub = &self.nodes[c as usize];
-                        for j in 0..4 {
+                        for j in 0..WIDTH {
                             if sub.child[j] != EMPTY && b.union(sub.child_box(j)) != b {
                                 return Err(format!("node {c} child {j} outside its parent {n}"));
                             }
@@ -267,6 +287,32 @@ impl Bvh {
         match seen.iter().zip(bounds).position(|(&s, b)| !s && !b.is_empty()) {
             Some(p) => Err(format!("primitive {p} missing")),
             None => Ok(()),
+        }
+    }
+}
+
+/// Sorts a few elements so that `before(a, b)` never holds for a before b.
+#[inline(always)]
+fn insertion_sort<T: Copy>(v: &mut [T], before: impl Fn(&T, &T) -> bool) {
+    for a in 1..v.len() {
+        let mut b = a;
+        while b > 0 && before(&v[b - 1], &v[b]) {
+            v.swap(b - 1, b);
+            b -= 1;
+        }
+    }
+}
+
+/// Asks the cache for the lines of `node` without waiting for them.
+#[inline(always)]
+fn prefetch(node: &Node) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        let p = std::ptr::from_ref(node).cast::<i8>();
+        for line in (0..size_of::<Node>()).step_by(64) {
+            // SAFETY: prefetching reads nothing; every line lies within `node`.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.add(line)) };
         }
     }
 }
@@ -377,11 +423,11 @@ impl BuildNode {
 
 /// Writes the 4-wide node for the binary subtree `node` (an interior node) and its descendants;
 /// returns its index. Children are gathered by opening the interior child of largest surface
-/// area until there are four (the SAH's choice of what to flatten).
+/// area until there are [`WIDTH`] (the SAH's choice of what to flatten).
 fn collapse(node: &BuildNode, nodes: &mut Vec<Node>) -> u32 {
     let BuildNode::Interior { children, .. } = node else { unreachable!("collapse starts at interior nodes") };
     let mut kids: Vec<&BuildNode> = vec![&children[0], &children[1]];
-    while kids.len() < 4 {
+    while kids.len() < WIDTH {
         let open = kids
             .iter()
             .enumerate()
@@ -394,16 +440,11 @@ fn collapse(node: &BuildNode, nodes: &mut Vec<Node>) -> u32 {
         kids.push(&children[1]);
     }
     let at = nodes.len();
-    let inf = Vec4::splat(f32::INFINITY);
     nodes.push(Node {
-        min_x: inf,
-        min_y: inf,
-        min_z: inf,
-        max_x: -inf,
-        max_y: -inf,
-        max_z: -inf,
-        child: [EMPTY; 4],
-        count: [0; 4],
+        min: [[f32::INFINITY; WIDTH]; 3],
+        max: [[f32::NEG_INFINITY; WIDTH]; 3],
+        child: [EMPTY; WIDTH],
+        count: [0; WIDTH],
     });
     for (i, k) in kids.iter().enumerate() {
         let b = k.bounds();
@@ -412,12 +453,10 @@ fn collapse(node: &BuildNode, nodes: &mut Vec<Node>) -> u32 {
             BuildNode::Interior { .. } => (collapse(k, nodes), 0),
         };
         let n = &mut nodes[at];
-        n.min_x[i] = b.min.x;
-        n.min_y[i] = b.min.y;
-        n.min_z[i] = b.min.z;
-        n.max_x[i] = b.max.x;
-        n.max_y[i] = b.max.y;
-        n.max_z[i] = b.max.z;
+        for axis in 0..3 {
+            n.min[axis][i] = b.min[axis];
+            n.max[axis][i] = b.max[axis];
+        }
         n.child[i] = child;
         n.count[i] = count;
     }
@@ -456,7 +495,7 @@ mod tests {
             bvh.validate(&boxes).unwrap();
             assert_eq!(bvh.prim_order.len() % 4, 0);
             for node in &bvh.nodes {
-                for i in 0..4 {
+                for i in 0..WIDTH {
                     let (first, count) = (node.child[i], node.count[i]);
                     if first != EMPTY && count > 0 {
                         let straddles = first / 4 != (first + count - 1) / 4;

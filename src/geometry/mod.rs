@@ -10,7 +10,7 @@ mod shape;
 mod triangle;
 
 pub use aabb::Aabb;
-pub use accel::{Accel, Hit};
+pub use accel::{Accel, BLOCK_FLOATS, Hit};
 pub use bvh::Bvh;
 pub use interaction::SurfaceInteraction;
 pub use packet::{LANES, simd_packets};

@@ -6,7 +6,7 @@
 
 use super::super::{V3, W};
 use super::{F, I, M, U64, select};
-use crate::geometry::RAY_EPSILON;
+use crate::geometry::{BLOCK_FLOATS, RAY_EPSILON};
 use crate::math::warp::{COS_QUARTER, SIN_QUARTER};
 use crate::math::{INV_PI, PI};
 use crate::sampler::PCG_MULT;
@@ -176,8 +176,8 @@ pub unsafe fn gather_v3(floats: &[f32], offset: usize, stride: usize, index: I, 
 /// lengths are at most `i32::MAX`.
 #[inline(always)]
 pub unsafe fn gather_triangles(slot: I, (vertices, normals): (&[f32], &[f32]), live: M) -> ([V; 3], V) {
-    // Slot s: packet s / 4, lane s % 4, 36 floats per packet.
-    let packet = slot.shr::<2>() * I::splat(36) + (slot & I::splat(3));
+    // Slot s: block s / 4, lane s % 4.
+    let packet = slot.shr::<2>() * I::splat(BLOCK_FLOATS as i32) + (slot & I::splat(3));
     let three = slot * I::splat(3);
     // SAFETY: as the caller promises; only the live lanes are read.
     unsafe {

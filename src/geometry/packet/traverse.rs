@@ -2,7 +2,7 @@
 //! for each backend (see `mod.rs`): every function is `#[inline(always)]`, so that it is
 //! compiled into its backend's `#[target_feature]` entry point.
 
-use super::super::super::bvh::{EMPTY, STACK};
+use super::super::super::bvh::{EMPTY, STACK, WIDEN, WIDTH};
 use super::super::super::triangle::Triangle4;
 use super::super::super::{Accel, Ray, Shape};
 use super::super::{ANALYTIC, Hit, LANES, PACKET};
@@ -135,7 +135,7 @@ fn box_mask(p: &Packet, min: [f32; 3], max: [f32; 3], mask: M) -> (M, F) {
         near = near.max(t0.min(t1));
         far = far.min(t0.max(t1));
     }
-    let widened = far * F::splat(1.0 + 2.0 * 3.0 * f32::EPSILON);
+    let widened = far * F::splat(WIDEN);
     (mask & near.le(widened), near)
 }
 
@@ -238,8 +238,9 @@ fn leaf(
     let lanes = M::from_bits(mask);
     for slot in first..first + count {
         let (k, lane) = (slot as usize / PACKET, slot as usize % PACKET);
-        if accel.analytic[k] & (1 << lane) == 0 {
-            hits |= triangle(p, best, vertices(&accel.tris[k], lane), slot, lanes);
+        let block = &accel.blocks[k];
+        if block.analytic & (1 << lane) == 0 {
+            hits |= triangle(p, best, vertices(&block.tris, lane), slot, lanes);
             continue;
         }
         // Analytic shapes, lane by lane.
@@ -289,14 +290,14 @@ fn traverse(accel: &Accel, shapes: &[Shape], rays: &[Ray], p: &mut Packet, best:
             continue;
         }
         let node = &nodes[index as usize];
-        let mut queued = [(0u32, 0u16, 0.0f32); 4];
+        let mut queued = [(0u32, 0u16, 0.0f32); WIDTH];
         let mut nq = 0;
-        for i in 0..4 {
+        for i in 0..WIDTH {
             if node.child[i] == EMPTY {
                 break;
             }
-            let min = [node.min_x[i], node.min_y[i], node.min_z[i]];
-            let max = [node.max_x[i], node.max_y[i], node.max_z[i]];
+            let min = [node.min[0][i], node.min[1][i], node.min[2][i]];
+            let max = [node.max[0][i], node.max[1][i], node.max[2][i]];
             let (m, near) = box_mask(p, min, max, M::from_bits(lanes & live));
             let bits = m.bits();
             if bits == 0 {
@@ -347,7 +348,7 @@ pub(in super::super) fn intersect(accel: &Accel, shapes: &[Shape], rays: &[Ray],
     for (l, hit) in hits.iter_mut().enumerate() {
         let slot = best.slot[l];
         *hit = (slot != u32::MAX).then(|| {
-            let r = accel.prims[slot as usize];
+            let r = accel.prim(slot as usize);
             // Slots of analytic shapes carry the tag in their primitive's shape index.
             let is_triangle = r.shape & ANALYTIC == 0;
             Hit {
