@@ -1,6 +1,6 @@
 //! The scene's acceleration structure: one BVH over every triangle and analytic shape.
 
-use super::bvh::PADDING;
+use super::bvh::{PADDING, prefetch};
 use super::triangle::{Triangle4, WatertightRay, intersect_triangle4};
 use super::{Aabb, Bvh, Ray, Shape, ShapeKind, SurfaceInteraction};
 use crate::math::{Frame, Mat4, Vec2, Vec3};
@@ -125,11 +125,16 @@ impl Accel {
     pub fn intersect(&self, shapes: &[Shape], ray: &Ray) -> Option<Hit> {
         let wr = WatertightRay::new(ray);
         let mut best: Option<Hit> = None;
-        self.bvh.traverse(ray, false, |first, count, tmax| {
-            let h = self.intersect_leaf(shapes, ray, &wr, (first, count), tmax, false)?;
-            best = Some(h);
-            Some(h.t)
-        });
+        self.bvh.traverse(
+            ray,
+            false,
+            |first, _| prefetch(&self.blocks[first as usize / PACKET]),
+            |first, count, tmax| {
+                let h = self.intersect_leaf(shapes, ray, &wr, (first, count), tmax, false)?;
+                best = Some(h);
+                Some(h.t)
+            },
+        );
         best
     }
 
@@ -138,9 +143,12 @@ impl Accel {
     pub fn occluded(&self, shapes: &[Shape], ray: &Ray) -> bool {
         let wr = WatertightRay::new(ray);
         self.bvh
-            .traverse(ray, true, |first, count, tmax| {
-                self.intersect_leaf(shapes, ray, &wr, (first, count), tmax, true).map(|h| h.t)
-            })
+            .traverse(
+                ray,
+                true,
+                |first, _| prefetch(&self.blocks[first as usize / PACKET]),
+                |first, count, tmax| self.intersect_leaf(shapes, ray, &wr, (first, count), tmax, true).map(|h| h.t),
+            )
             .is_some()
     }
 

@@ -124,9 +124,16 @@ impl Bvh {
     /// Visits leaves near to far: `hit(first, count, tmax)` returns the closest distance below
     /// `tmax` at which one of the primitives in slots `first..first + count` (indices into
     /// `prim_order`) is hit. With `any_hit`, stops at the first hit. Returns the closest
-    /// distance found below `ray.tmax`.
+    /// distance found below `ray.tmax`. `prefetch_leaf(first, count)` may ask the cache for
+    /// a leaf's primitives a little before `hit` reads them.
     #[inline]
-    pub fn traverse(&self, ray: &Ray, any_hit: bool, mut hit: impl FnMut(u32, u32, f32) -> Option<f32>) -> Option<f32> {
+    pub fn traverse(
+        &self,
+        ray: &Ray,
+        any_hit: bool,
+        prefetch_leaf: impl Fn(u32, u32),
+        mut hit: impl FnMut(u32, u32, f32) -> Option<f32>,
+    ) -> Option<f32> {
         let mut tmax = ray.tmax;
         let mut found = None;
         if self.nodes.is_empty() {
@@ -179,6 +186,7 @@ impl Bvh {
                 let i = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
                 if node.count[i] > 0 {
+                    prefetch_leaf(node.child[i], node.count[i]);
                     leaves[nl] = (node.child[i], node.count[i], near[i]);
                     nl += 1;
                 } else {
@@ -303,15 +311,15 @@ fn insertion_sort<T: Copy>(v: &mut [T], before: impl Fn(&T, &T) -> bool) {
     }
 }
 
-/// Asks the cache for the lines of `node` without waiting for them.
+/// Asks the cache for the lines of `value` without waiting for them.
 #[inline(always)]
-fn prefetch(node: &Node) {
+pub(super) fn prefetch<T>(value: &T) {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
-        let p = std::ptr::from_ref(node).cast::<i8>();
-        for line in (0..size_of::<Node>()).step_by(64) {
-            // SAFETY: prefetching reads nothing; every line lies within `node`.
+        let p = std::ptr::from_ref(value).cast::<i8>();
+        for line in (0..size_of::<T>()).step_by(64) {
+            // SAFETY: prefetching reads nothing; every line lies within `value`.
             unsafe { _mm_prefetch::<_MM_HINT_T0>(p.add(line)) };
         }
     }
@@ -526,12 +534,17 @@ mod tests {
             };
             let brute = boxes.iter().filter_map(entry).fold(f32::INFINITY, f32::min);
             let got = bvh
-                .traverse(&ray, false, |first, count, tmax| {
-                    (first..first + count)
-                        .filter_map(|slot| entry(&boxes[bvh.prim_order[slot as usize] as usize]))
-                        .filter(|&t| t < tmax)
-                        .reduce(f32::min)
-                })
+                .traverse(
+                    &ray,
+                    false,
+                    |_, _| {},
+                    |first, count, tmax| {
+                        (first..first + count)
+                            .filter_map(|slot| entry(&boxes[bvh.prim_order[slot as usize] as usize]))
+                            .filter(|&t| t < tmax)
+                            .reduce(f32::min)
+                    },
+                )
                 .unwrap_or(f32::INFINITY);
             assert_eq!(got, brute);
         }
