@@ -5,8 +5,8 @@
     taskset -c 0 bench/.venv-embree/bin/python bench/embree_rays.py bench/out/big-mesh-1m
 
 Prints Embree's build time and ray rate (closest hits, one ray at a time through
-rtcIntersect1, as foton's example traces them), and how many of the rays both find at the
-same distance (relative difference below 1e-4) or both miss.
+rtcIntersect1, as foton's example traces them; the best of three runs), and how many of
+the rays both find at the same distance (relative difference below 1e-4) or both miss.
 """
 
 import os
@@ -32,9 +32,12 @@ def main():
     # The first query commits the scene, which builds the BVH.
     scene.run(origins[:1], directions[:1])
     build = time.perf_counter() - t
-    t = time.perf_counter()
-    result = scene.run(origins, directions, output=1)
-    secs = time.perf_counter() - t
+    # The best of three runs over the same rays, as foton's example takes.
+    secs = float("inf")
+    for _ in range(3):
+        t = time.perf_counter()
+        result = scene.run(origins, directions, output=1)
+        secs = min(secs, time.perf_counter() - t)
     embree_t = np.where(result["geomID"] >= 0, result["tfar"], np.inf).astype(np.float32)
     both_miss = np.isinf(embree_t) & np.isinf(foton_t)
     both_hit = np.isfinite(embree_t) & np.isfinite(foton_t)

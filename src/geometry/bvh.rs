@@ -109,7 +109,7 @@ impl Bvh {
         self.bounds
     }
 
-    /// The 4-wide nodes (root first; none for a tree of one leaf) and the primitive count of
+    /// The wide nodes (root first; none for a tree of one leaf) and the primitive count of
     /// a tree of one leaf.
     pub(super) fn nodes(&self) -> (&[Node], u32) {
         (&self.nodes, self.root_leaf)
@@ -429,7 +429,7 @@ impl BuildNode {
     }
 }
 
-/// Writes the 4-wide node for the binary subtree `node` (an interior node) and its descendants;
+/// Writes the wide node for the binary subtree `node` (an interior node) and its descendants;
 /// returns its index. Children are gathered by opening the interior child of largest surface
 /// area until there are [`WIDTH`] (the SAH's choice of what to flatten).
 fn collapse(node: &BuildNode, nodes: &mut Vec<Node>) -> u32 {
