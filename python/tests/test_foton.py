@@ -177,8 +177,16 @@ def test_ctrl_c_returns_the_finished_passes():
             sent.append(done)
             os.kill(os.getpid(), signal.SIGINT)
 
-    with pytest.warns(UserWarning, match="interrupted") as w:
-        image = scene.render(integrator="pmpasses", spp=10000, seed=1, photon_count=5000, progress=interrupt_after_two)
+    # A Python started with SIGINT ignored (as a background job of a non-interactive shell
+    # starts it) keeps ignoring it: give it Python's usual handler for this test.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.warns(UserWarning, match="interrupted") as w:
+            image = scene.render(
+                integrator="pmpasses", spp=10000, seed=1, photon_count=5000, progress=interrupt_after_two
+            )
+    finally:
+        signal.signal(signal.SIGINT, previous)
     kept = int(re.search(r"holds the (\d+) passes", str(w[0].message)).group(1))
     assert sent[0] <= kept < 10000
     # Those passes are exactly a render of that many passes.

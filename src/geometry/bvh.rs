@@ -195,8 +195,8 @@ impl Bvh {
                     nq += 1;
                 }
             }
-            // Visit the leaves now, nearest first, until one begins beyond the closest hit (any
-            // hit needs no order).
+            // Visit the leaves now, nearest first, until one begins beyond the closest hit. Any
+            // hit needs no order: its tmax stays that of the box test until it returns.
             if !any_hit {
                 insertion_sort(&mut leaves[..nl], |a, b| a.2 > b.2);
             }
@@ -299,12 +299,12 @@ impl Bvh {
     }
 }
 
-/// Sorts a few elements so that `before(a, b)` never holds for a before b.
+/// Sorts a few elements so that no two neighbours `a, b` are `out_of_order(a, b)`.
 #[inline(always)]
-fn insertion_sort<T: Copy>(v: &mut [T], before: impl Fn(&T, &T) -> bool) {
+fn insertion_sort<T: Copy>(v: &mut [T], out_of_order: impl Fn(&T, &T) -> bool) {
     for a in 1..v.len() {
         let mut b = a;
-        while b > 0 && before(&v[b - 1], &v[b]) {
+        while b > 0 && out_of_order(&v[b - 1], &v[b]) {
             v.swap(b - 1, b);
             b -= 1;
         }
