@@ -261,7 +261,7 @@ fn leaf(
 }
 
 /// Packet traversal: a stack of (node, lanes that entered it); each popped node tests its
-/// four children against those lanes, visits the leaves they reach at once and pushes
+/// children against those lanes, visits the leaves they reach at once and pushes
 /// the interior children, the nearest (by its lanes' nearest entry) on top. Any hit
 /// retires the lanes that found one.
 #[inline(always)]
