@@ -243,9 +243,14 @@ impl Accel {
     /// (before `flip_normals`, as [`Accel::interaction`] takes it) `normals[3 s + a]`.
     #[must_use]
     pub fn triangle_floats(&self) -> (&[f32], &[f32]) {
-        const { assert!(size_of::<Block>() == BLOCK_FLOATS * 4 && size_of::<Triangle4>() == 36 * 4) };
-        const { assert!(size_of::<Vec3>() == 3 * 4) };
-        // SAFETY: `Block` is `repr(C)` of 48 four-byte fields with no padding (sizes checked
+        // The fields fill the block: no padding byte, inside a field or between or after them.
+        const {
+            let fields = size_of::<Triangle4>() + size_of::<[PrimRef; PACKET]>() + size_of::<[u32; 4]>();
+            assert!(size_of::<Triangle4>() == 36 * 4 && size_of::<PrimRef>() == 2 * 4);
+            assert!(fields == size_of::<Block>() && size_of::<Block>() == BLOCK_FLOATS * 4);
+            assert!(size_of::<Vec3>() == 3 * 4);
+        };
+        // SAFETY: `Block` is `repr(C)` of 48 four-byte values with no padding (sizes checked
         // above), each a valid `f32` bit pattern, its triangle first: nine `Vec4`s, each four
         // `f32`s. `Vec3` is `repr(C)` of three `f32`s.
         unsafe {

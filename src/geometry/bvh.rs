@@ -92,7 +92,8 @@ impl Bvh {
         let info = PrimInfo { bounds, centroids: &centroids };
         let root = build_recursive(&info, &mut order, 0, 0);
         let bounds = root.bounds();
-        let mut nodes = Vec::with_capacity(order.len() / 2 + 1);
+        // Each node has up to WIDTH children, and leaves hold about two primitives or more.
+        let mut nodes = Vec::with_capacity(order.len() / WIDTH + 1);
         let root_leaf = match &root {
             BuildNode::Leaf { count, .. } => *count as u32,
             BuildNode::Interior { .. } => {
