@@ -17,6 +17,7 @@
 
 use crate::film::FilmSettings;
 use crate::geometry::Ray;
+use crate::lane::{Float, V3};
 use crate::math::{Mat4, Vec2, Vec3};
 use crate::props::{Object, Props, SceneResult};
 use crate::sampler::SamplerSettings;
@@ -162,14 +163,28 @@ impl Camera {
     /// corner), starting on the near plane and ending on the far plane.
     #[must_use]
     pub fn ray(&self, pos: Vec2) -> Ray {
-        let ndc = pos * self.inv_size;
-        let local = Vec3::new((1.0 - 2.0 * ndc.x) * self.tan_half.x, (1.0 - 2.0 * ndc.y) * self.tan_half.y, 1.0);
-        let dl = local.normalize();
-        let d = self.to_world.transform_vector3(dl).normalize();
+        let (o, d, tmax) = self.rays(pos.x, pos.y);
+        Ray { o: o.into(), d: d.into(), tmax }
+    }
+
+    /// [`Camera::ray`] at the film positions (x, y) of any lanes: origins, directions and tmax.
+    #[inline(always)]
+    pub(crate) fn rays<F: Float>(&self, x: F, y: F) -> (V3<F>, V3<F>, F) {
+        let (k, one) = (F::splat, F::splat(1.0));
+        // local = ((1 − 2 ndc) tan_half, 1), normalised: its z is 1/|local|.
+        let lx = (one - k(2.0) * (x * k(self.inv_size.x))) * k(self.tan_half.x);
+        let ly = (one - k(2.0) * (y * k(self.inv_size.y))) * k(self.tan_half.y);
+        let r = one / (lx * lx + ly * ly + one).sqrt();
+        let dl = V3::new(lx * r, ly * r, r);
+        // to_world.transform_vector3: x_axis dx + y_axis dy + z_axis dz, then normalised.
+        let m = &self.to_world;
+        let [ax, ay, az] = [m.x_axis.truncate(), m.y_axis.truncate(), m.z_axis.truncate()].map(V3::splat);
+        let w = ax.scale(dl.x) + ay.scale(dl.y) + az.scale(dl.z);
+        let d = w.scale(one / w.dot(w).sqrt());
         // Clip distances are measured along the optical axis: t = clip / cos θ.
-        let inv_z = 1.0 / dl.z;
-        let (near_t, far_t) = (self.near * inv_z, self.far * inv_z);
-        Ray { o: self.origin + d * near_t, d, tmax: far_t - near_t }
+        let inv_z = one / dl.z;
+        let (near_t, far_t) = (k(self.near) * inv_z, k(self.far) * inv_z);
+        (V3::splat(self.origin) + d.scale(near_t), d, far_t - near_t)
     }
 
     /// The film position (pixels; (0,0) is the top-left corner) at which the point `p` is seen:

@@ -14,6 +14,7 @@ pub mod image;
 pub mod info;
 pub mod integrator;
 pub mod job;
+pub mod lane;
 pub mod light;
 pub mod math;
 pub mod mitsuba;

@@ -17,6 +17,7 @@
 //! </sampler>
 //! ```
 
+use crate::lane::{Float, Int, Word};
 use glam::Vec2;
 
 /// Where the samples of a pixel fall in it.
@@ -143,7 +144,13 @@ pub(crate) const JITTER_KEY: u64 = 0x005e_ed0f_b1e5;
 /// A uniform number in [0, 1) from the top 24 of 32 random bits.
 #[inline]
 pub(crate) fn to_unit(b: u32) -> f32 {
-    (b >> 8) as f32 * (1.0 / 16_777_216.0)
+    unit(b as i32)
+}
+
+/// [`to_unit`] of each lane: 24 random mantissa bits, exactly representable, never 1.0.
+#[inline(always)]
+pub(crate) fn unit<I: Int>(b: I) -> I::Float {
+    b.shr::<8>().to_f32() * I::Float::splat(1.0 / 16_777_216.0)
 }
 
 /// Point `s` of the first two dimensions of the Sobol sequence, as 32-bit fractions.
@@ -207,35 +214,37 @@ fn permute(mut i: u32, l: u32, p: u32) -> u32 {
     }
 }
 
-/// The `independent` sampler: uniform, independent random numbers for each dimension.
+/// The `independent` sampler: uniform, independent random numbers for each dimension. One
+/// PCG32 generator per lane of `U`: `u64` for one, the 64-bit lanes of [`crate::simd`] for
+/// sixteen, with the same arithmetic.
 #[derive(Clone, Debug)]
-pub struct Sampler {
-    state: u64,
-    inc: u64,
+pub struct Sampler<U = u64> {
+    state: U,
+    inc: U,
 }
 
 /// SplitMix64 finaliser: a bijective 64-bit mix (Steele et al. 2014).
 #[must_use]
-pub fn mix64(mut z: u64) -> u64 {
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
+pub fn mix64(z: u64) -> u64 {
+    mix(z)
+}
+
+/// [`mix64`] of each lane.
+#[inline(always)]
+pub(crate) fn mix<U: Word>(z: U) -> U {
+    let z = z.xor(z.shr(30)).mul(U::splat(0xbf58_476d_1ce4_e5b9));
+    let z = z.xor(z.shr(27)).mul(U::splat(0x94d0_49bb_1331_11eb));
+    z.xor(z.shr(31))
 }
 
 /// The PCG32 multiplier.
-pub(crate) const PCG_MULT: u64 = 6_364_136_223_846_793_005;
+const PCG_MULT: u64 = 6_364_136_223_846_793_005;
 
 impl Sampler {
     /// A generator for one (seed, stream, index) triple, e.g. (seed, pixel, sample index).
     #[must_use]
     pub fn new(seed: u64, stream: u64, index: u64) -> Sampler {
-        let h1 = mix64(seed ^ mix64(stream.wrapping_add(0x9e37_79b9_7f4a_7c15)));
-        let h2 = mix64(h1 ^ mix64(index.wrapping_mul(0xd1b5_4a32_d192_ed03).wrapping_add(1)));
-        let mut s = Sampler { state: 0, inc: (mix64(h2 ^ 0x5851_f42d_4c95_7f2d) << 1) | 1 };
-        s.next_u32();
-        s.state = s.state.wrapping_add(h2);
-        s.next_u32();
-        s
+        Sampler::seeded(seed, stream, index)
     }
 
     /// The generator's state and increment, for code that advances it elsewhere (the SIMD
@@ -253,23 +262,60 @@ impl Sampler {
 
     /// The next 32 random bits.
     pub fn next_u32(&mut self) -> u32 {
-        let old = self.state;
-        self.state = old.wrapping_mul(PCG_MULT).wrapping_add(self.inc);
-        let xorshifted = (((old >> 18) ^ old) >> 27) as u32;
-        let rot = (old >> 59) as u32;
-        xorshifted.rotate_right(rot)
+        self.next_bits() as u32
     }
 
     /// A uniform number in [0, 1).
     pub fn next_1d(&mut self) -> f32 {
-        // 24 random mantissa bits: exactly representable, never 1.0.
-        (self.next_u32() >> 8) as f32 * (1.0 / 16_777_216.0)
+        self.next_unit()
     }
-
     /// A uniform point in [0, 1)².
     pub fn next_2d(&mut self) -> Vec2 {
         let x = self.next_1d();
         Vec2::new(x, self.next_1d())
+    }
+}
+
+impl<U: Word> Sampler<U> {
+    /// The generators of the (seed, stream, index) triples of the lanes.
+    #[inline(always)]
+    pub(crate) fn seeded(seed: u64, stream: U, index: U) -> Sampler<U> {
+        let h1 = mix(U::splat(seed).xor(mix(stream.add(U::splat(0x9e37_79b9_7f4a_7c15)))));
+        let h2 = mix(h1.xor(mix(index.mul(U::splat(0xd1b5_4a32_d192_ed03)).add(U::splat(1)))));
+        let mut s =
+            Sampler { state: U::splat(0), inc: mix(h2.xor(U::splat(0x5851_f42d_4c95_7f2d))).shl(1).or(U::splat(1)) };
+        s.next_bits();
+        s.state = s.state.add(h2);
+        s.next_bits();
+        s
+    }
+
+    /// The generators of the lanes' `(state, inc)` ([`Sampler::to_raw`]), and back.
+    #[inline(always)]
+    pub(crate) fn from_lanes(state: U, inc: U) -> Sampler<U> {
+        Sampler { state, inc }
+    }
+
+    /// See [`Sampler::from_lanes`].
+    #[inline(always)]
+    pub(crate) fn lanes(&self) -> (U, U) {
+        (self.state, self.inc)
+    }
+
+    /// The next 32 random bits of each lane (O'Neill's XSH-RR output of the old state).
+    #[inline(always)]
+    pub(crate) fn next_bits(&mut self) -> U::Int {
+        let old = self.state;
+        self.state = old.mul(U::splat(PCG_MULT)).add(self.inc);
+        let xorshifted = old.shr(18).xor(old).shr(27).low32();
+        let rot = old.shr(59).low32();
+        xorshifted.rotate_right(rot)
+    }
+
+    /// A uniform number in [0, 1) per lane ([`unit`]).
+    #[inline(always)]
+    pub(crate) fn next_unit(&mut self) -> <U::Int as Int>::Float {
+        unit(self.next_bits())
     }
 }
 

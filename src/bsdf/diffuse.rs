@@ -8,6 +8,7 @@
 //! ```
 
 use super::{BsdfModel, BsdfSample, Lobe, SurfacePoint, TransportMode};
+use crate::lane::{Float, V3, select};
 use crate::math::{INV_PI, Rgb, Vec2, Vec3, warp};
 use crate::props::{Props, SceneResult};
 use crate::spectrum::SpectrumUse;
@@ -80,31 +81,45 @@ impl Diffuse {
     /// f cos θ_i.
     #[inline]
     pub(crate) fn f_cos(&self, wo: Vec3, wi: Vec3) -> Rgb {
-        if wo.z <= 0.0 || wi.z <= 0.0 {
-            return Rgb::ZERO;
-        }
-        // f cos θ_i = ρ/π cos θ_i.
-        self.reflectance * (INV_PI * wi.z)
+        lambert_f_cos(self.reflectance.into(), wo.z, wi.z).into()
     }
 
     /// The cosine-weighted density.
     #[inline]
     pub(crate) fn cosine_pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
-        if wo.z <= 0.0 { 0.0 } else { warp::cosine_hemisphere_pdf(wi) }
+        lambert_pdf(wo.z, wi.z)
     }
 
     /// Cosine-weighted sampling.
     #[inline]
     pub(crate) fn sample_cosine(&self, wo: Vec3, u: Vec2) -> Option<BsdfSample> {
-        if wo.z <= 0.0 {
-            return None;
-        }
-        let wi = warp::square_to_cosine_hemisphere(u);
-        let pdf = warp::cosine_hemisphere_pdf(wi);
-        if pdf <= 0.0 {
-            return None;
-        }
+        let (wi, pdf, ok) = lambert_sample(wo.z, u.x, u.y);
         // (ρ/π cos θ) / (cos θ/π) = ρ.
-        Some(BsdfSample { wi, weight: self.reflectance, pdf, lobe: Lobe::DiffuseReflection, eta: 1.0 })
+        ok.then(|| BsdfSample { wi: wi.into(), weight: self.reflectance, pdf, lobe: Lobe::DiffuseReflection, eta: 1.0 })
     }
+}
+
+/// The Lambertian lobe's f cos θ_i = ρ/π cos θ_i for albedos `rho` and local directions with
+/// z = `zo`, `zi` (0 where either is below the surface), in any lanes.
+#[inline(always)]
+pub(crate) fn lambert_f_cos<F: Float>(rho: V3<F>, zo: F, zi: F) -> V3<F> {
+    let zero = F::splat(0.0);
+    let lit = !zo.le(zero) & !zi.le(zero);
+    V3::select(lit, rho.scale(F::splat(INV_PI) * zi), V3::zero())
+}
+
+/// The Lambertian lobe's density of `zi` seen from `zo`: cos θ_i/π, 0 where `zo` is below.
+#[inline(always)]
+pub(crate) fn lambert_pdf<F: Float>(zo: F, zi: F) -> F {
+    select(!zo.le(F::splat(0.0)), warp::cosine_pdf(zi), F::splat(0.0))
+}
+
+/// A cosine-weighted local direction from (u0, u1) for `zo`: the direction, its density, and
+/// whether the sample counts (`zo` above the surface and a positive density).
+#[inline(always)]
+pub(crate) fn lambert_sample<F: Float>(zo: F, u0: F, u1: F) -> (V3<F>, F, F::Mask) {
+    let zero = F::splat(0.0);
+    let wi = warp::cosine_hemisphere(u0, u1);
+    let pdf = warp::cosine_pdf(wi.z);
+    (wi, pdf, !zo.le(zero) & !pdf.le(zero))
 }

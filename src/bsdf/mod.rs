@@ -35,6 +35,7 @@ pub use bumpmap::BumpMap;
 pub use conductor::Conductor;
 pub use dielectric::{Dielectric, Factors, ThinDielectric};
 pub use diffuse::Diffuse;
+pub(crate) use diffuse::{lambert_f_cos, lambert_pdf, lambert_sample};
 pub use mask::Mask;
 pub use normalmap::NormalMap;
 pub use phong::Phong;

@@ -14,6 +14,6 @@ pub use accel::{Accel, BLOCK_FLOATS, Hit};
 pub use bvh::Bvh;
 pub use interaction::SurfaceInteraction;
 pub use packet::{LANES, simd_packets};
-pub use ray::{RAY_EPSILON, Ray, offset_origin};
+pub use ray::{RAY_EPSILON, Ray, offset_origin, offset_origins};
 pub use shape::{AreaSample, EmitterTriangle, Shape, ShapeKind, TriangleMesh};
 pub use triangle::{WatertightRay, intersect_triangle};

@@ -1,5 +1,6 @@
 //! Rays and the origin offset that keeps secondary rays from hitting their own surface.
 
+use crate::lane::{Float, V3};
 use glam::Vec3;
 
 /// A ray o + t d for t ∈ (0, tmax); `d` is unit length.
@@ -33,7 +34,14 @@ pub const RAY_EPSILON: f32 = f32::EPSILON * 0.5 * 1500.0;
 /// p + sign(n·d) n ε (1 + max|p_i|).
 #[must_use]
 pub fn offset_origin(p: Vec3, n: Vec3, d: Vec3) -> Vec3 {
-    let scale = RAY_EPSILON * (1.0 + p.abs().max_element());
-    let offset = n * scale;
-    if n.dot(d) >= 0.0 { p + offset } else { p - offset }
+    offset_origins(p.into(), n.into(), d.into()).into()
+}
+
+/// [`offset_origin`] of any lanes.
+#[inline(always)]
+pub fn offset_origins<F: Float>(p: V3<F>, n: V3<F>, d: V3<F>) -> V3<F> {
+    let max = p.x.abs().max(p.y.abs()).max(p.z.abs());
+    let scale = F::splat(RAY_EPSILON) * (F::splat(1.0) + max);
+    let offset = n.scale(scale);
+    V3::select(n.dot(d).ge(F::splat(0.0)), p + offset, p - offset)
 }

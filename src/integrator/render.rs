@@ -370,78 +370,10 @@ fn component_tile(
     bad
 }
 
-/// [`camera_sample`] for 16 pixels at once (`camera_lanes.rs`), compiled for AVX-512 (F and
-/// DQ, for the 64-bit products).
 #[cfg(target_arch = "x86_64")]
-#[path = "render"]
-mod avx512 {
-    use super::{Ray, RenderOptions, Sampler, Scene, Tile, Vec2};
-    use crate::simd::avx512 as simd;
-
-    #[allow(clippy::duplicate_mod, reason = "one copy of the kernels per backend, on purpose")]
-    #[path = "camera_lanes.rs"]
-    mod camera_lanes;
-
-    /// See [`camera_lanes::camera_samples`]; needs AVX-512 F and DQ.
-    #[target_feature(enable = "avx512f,avx512dq")]
-    pub(super) fn camera_samples_16(
-        scene: &Scene,
-        opts: &RenderOptions,
-        tile: &Tile,
-        xy: &[(u32, u32)],
-        out: (&mut Vec<Ray>, &mut Vec<Vec2>, &mut Vec<Sampler>),
-    ) {
-        camera_lanes::camera_samples(scene, opts, tile, xy, out);
-    }
-}
-
-/// [`camera_sample`] for 16 pixels at once (`camera_lanes.rs`), compiled for AVX2.
+mod camera_lanes;
 #[cfg(target_arch = "x86_64")]
-#[path = "render"]
-mod avx2 {
-    use super::{Ray, RenderOptions, Sampler, Scene, Tile, Vec2};
-    use crate::simd::avx2 as simd;
-
-    #[allow(clippy::duplicate_mod, reason = "one copy of the kernels per backend, on purpose")]
-    #[path = "camera_lanes.rs"]
-    mod camera_lanes;
-
-    /// See [`camera_lanes::camera_samples`]; needs AVX2.
-    #[target_feature(enable = "avx2")]
-    pub(super) fn camera_samples_16(
-        scene: &Scene,
-        opts: &RenderOptions,
-        tile: &Tile,
-        xy: &[(u32, u32)],
-        out: (&mut Vec<Ray>, &mut Vec<Vec2>, &mut Vec<Sampler>),
-    ) {
-        camera_lanes::camera_samples(scene, opts, tile, xy, out);
-    }
-}
-
-/// The camera samples of the 16 pixels `xy` at `level` (AVX2 or AVX-512), pushed onto the
-/// three vectors: bitwise [`camera_sample`] of each.
-///
-/// # Safety
-/// The CPU has `level`'s features.
-#[cfg(target_arch = "x86_64")]
-unsafe fn camera_samples_16(
-    level: crate::simd::Level,
-    scene: &Scene,
-    opts: &RenderOptions,
-    tile: &Tile,
-    xy: &[(u32, u32)],
-    out: (&mut Vec<Ray>, &mut Vec<Vec2>, &mut Vec<Sampler>),
-) {
-    // SAFETY: as the caller promises.
-    unsafe {
-        match level {
-            crate::simd::Level::Avx512 => avx512::camera_samples_16(scene, opts, tile, xy, out),
-            crate::simd::Level::Avx2 => avx2::camera_samples_16(scene, opts, tile, xy, out),
-            crate::simd::Level::Scalar => unreachable!("no SIMD camera samples without AVX2"),
-        }
-    }
-}
+use camera_lanes::camera_samples_16;
 
 pub(super) fn progress_bar(wanted: bool, len: u64) -> Option<indicatif::ProgressBar> {
     if !wanted || !std::io::stderr().is_terminal() {

@@ -8,7 +8,7 @@
 //! - a "local" direction is expressed in a shading [`Frame`] whose z axis is the normal.
 
 mod distribution;
-mod frame;
+pub mod frame;
 mod rgb;
 pub mod special;
 pub mod warp;
@@ -18,6 +18,8 @@ pub use frame::Frame;
 pub use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
 pub use rgb::Rgb;
 
+use crate::lane::{Float, select};
+
 /// π as `f32`.
 pub const PI: f32 = std::f32::consts::PI;
 /// 1/π.
@@ -25,15 +27,12 @@ pub const INV_PI: f32 = std::f32::consts::FRAC_1_PI;
 /// 1/(4π).
 pub const INV_FOUR_PI: f32 = 0.25 * std::f32::consts::FRAC_1_PI;
 
-/// Power heuristic with β = 2 (Veach 1997, eq. 9.13) for two strategies with pdfs `a`, `b`.
+/// Power heuristic with β = 2 (Veach 1997, eq. 9.13) for two strategies with pdfs `a`, `b`:
+/// a²/(a² + b²), 1 where a² is infinite, 0 where both are zero.
 #[must_use]
-pub fn power_heuristic(a: f32, b: f32) -> f32 {
+#[inline(always)]
+pub fn power_heuristic<F: Float>(a: F, b: F) -> F {
     let (a2, b2) = (a * a, b * b);
-    if a2 + b2 > 0.0 && a2.is_finite() {
-        a2 / (a2 + b2)
-    } else if a2.is_infinite() {
-        1.0
-    } else {
-        0.0
-    }
+    let fallback = select(a2.is_infinite(), F::splat(1.0), F::splat(0.0));
+    select((a2 + b2).gt(F::splat(0.0)) & a2.is_finite(), a2 / (a2 + b2), fallback)
 }

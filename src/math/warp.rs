@@ -1,6 +1,7 @@
 //! Sampling warps: maps from the unit square to directions and points, with their densities.
 
 use super::{INV_FOUR_PI, INV_PI, PI};
+use crate::lane::{Float, V3, select};
 use glam::{Vec2, Vec3};
 
 /// Uniform direction on the unit sphere; density 1/(4π) per steradian.
@@ -21,24 +22,25 @@ pub fn uniform_sphere_pdf() -> f32 {
 /// Concentric map of the unit square onto the unit disk (Shirley & Chiu 1997), area-preserving.
 #[must_use]
 pub fn square_to_uniform_disk_concentric(u: Vec2) -> Vec2 {
-    let (r, cos_phi, sin_phi) = concentric_polar(u);
+    let (r, cos_phi, sin_phi) = concentric_polar(u.x, u.y);
     Vec2::new(r * cos_phi, r * sin_phi)
 }
 
 /// The concentric map in polar form: (r, cos φ, sin φ), r signed (the point is r (cos φ, sin φ)).
-#[inline]
-fn concentric_polar(u: Vec2) -> (f32, f32, f32) {
-    let a = 2.0 * u - Vec2::ONE;
-    if a.x == 0.0 && a.y == 0.0 {
-        return (0.0, 1.0, 0.0);
-    }
+#[inline(always)]
+fn concentric_polar<F: Float>(u0: F, u1: F) -> (F, F, F) {
+    let (zero, one, two) = (F::splat(0.0), F::splat(1.0), F::splat(2.0));
+    let (ax, ay) = (two * u0 - one, two * u1 - one);
+    let centre = ax.eq(zero) & ay.eq(zero);
     // The wedge |y| < |x| maps to (r, φ) = (x, π/4 · y/x), the other to (y, π/2 − π/4 · x/y);
     // cos(π/2 − θ) = sin θ and sin(π/2 − θ) = cos θ, so one small-angle sin/cos serves both.
     // (Branch-free: which wedge a sample falls in is a coin toss.)
-    let wedge_x = a.x.abs() > a.y.abs();
-    let (r, other) = (select(wedge_x, a.x, a.y), select(wedge_x, a.y, a.x));
-    let (s, c) = sin_cos_quarter(PI / 4.0 * (other / r));
-    (r, select(wedge_x, c, s), select(wedge_x, s, c))
+    let wedge_x = ax.abs().gt(ay.abs());
+    let (r, other) = (select(wedge_x, ax, ay), select(wedge_x, ay, ax));
+    let (s, c) = sin_cos_quarter(F::splat(PI / 4.0) * (other / r));
+    let (cos_phi, sin_phi) = (select(wedge_x, c, s), select(wedge_x, s, c));
+    // The centre, where the wedges' ratio is 0/0: (0, 1, 0).
+    (select(centre, zero, r), select(centre, one, cos_phi), select(centre, zero, sin_phi))
 }
 
 /// (sin θ, cos θ) for |θ| ≤ π/4: polynomials of degree 7 and 8 that keep the Taylor series'
@@ -46,47 +48,59 @@ fn concentric_polar(u: Vec2) -> (f32, f32, f32) {
 /// [0, π/4] (Lawson's iteration); within 10⁻⁷ in f32 there. Shorter and quicker than libm's `sincosf`, which must
 /// reduce any angle: this sits on the critical path of every diffuse bounce.
 #[must_use]
-#[inline]
-fn sin_cos_quarter(theta: f32) -> (f32, f32) {
-    let ([s1, s2, s3], [c1, c2, c3]) = (SIN_QUARTER, COS_QUARTER);
+#[inline(always)]
+fn sin_cos_quarter<F: Float>(theta: F) -> (F, F) {
+    let ([s1, s2, s3], [c1, c2, c3]) = (SIN_QUARTER.map(F::splat), COS_QUARTER.map(F::splat));
     let x2 = theta * theta;
     let sin = theta + theta * x2 * (s1 + x2 * (s2 + x2 * s3));
-    let cos = 1.0 - 0.5 * x2 + x2 * x2 * (c1 + x2 * (c2 + x2 * c3));
+    let cos = F::splat(1.0) - F::splat(0.5) * x2 + x2 * x2 * (c1 + x2 * (c2 + x2 * c3));
     (sin, cos)
 }
 
 /// The coefficients of θ³, θ⁵, θ⁷ in [`sin_cos_quarter`]'s sine, and of θ⁴, θ⁶, θ⁸ in its cosine.
-pub(crate) const SIN_QUARTER: [f32; 3] = [-1.666_665_1e-1, 8.331_979e-3, -1.949_563_6e-4];
-pub(crate) const COS_QUARTER: [f32; 3] = [4.166_664_7e-2, -1.388_736_8e-3, 2.443_845_1e-5];
-
-/// `if c { a } else { b }` without a branch, for conditions that are unpredictable.
-#[must_use]
-#[inline]
-fn select(c: bool, a: f32, b: f32) -> f32 {
-    let mask = 0u32.wrapping_sub(u32::from(c));
-    f32::from_bits((a.to_bits() & mask) | (b.to_bits() & !mask))
-}
+const SIN_QUARTER: [f32; 3] = [-1.666_665_1e-1, 8.331_979e-3, -1.949_563_6e-4];
+const COS_QUARTER: [f32; 3] = [4.166_664_7e-2, -1.388_736_8e-3, 2.443_845_1e-5];
 
 /// Cosine-weighted direction on the +z hemisphere (Malley's method); density cos θ / π.
 #[must_use]
 pub fn square_to_cosine_hemisphere(u: Vec2) -> Vec3 {
-    let (r, cos_phi, sin_phi) = concentric_polar(u);
+    cosine_hemisphere(u.x, u.y).into()
+}
+
+/// [`square_to_cosine_hemisphere`] of the points (u0, u1) of any lanes.
+#[inline(always)]
+pub fn cosine_hemisphere<F: Float>(u0: F, u1: F) -> V3<F> {
+    let (r, cos_phi, sin_phi) = concentric_polar(u0, u1);
     // z from r, not from the disk point, so that the square root need not wait for φ.
-    let z = (1.0 - r * r).max(0.0).sqrt();
-    Vec3::new(r * cos_phi, r * sin_phi, z)
+    let z = (F::splat(1.0) - r * r).max_num(F::splat(0.0)).sqrt();
+    V3::new(r * cos_phi, r * sin_phi, z)
 }
 
 /// Density of [`square_to_cosine_hemisphere`] for a local direction `v`.
 #[must_use]
 pub fn cosine_hemisphere_pdf(v: Vec3) -> f32 {
-    if v.z > 0.0 { v.z * INV_PI } else { 0.0 }
+    cosine_pdf(v.z)
+}
+
+/// [`cosine_hemisphere_pdf`] of directions with these z: z/π where z > 0, else 0.
+#[inline(always)]
+pub fn cosine_pdf<F: Float>(z: F) -> F {
+    select(z.gt(F::splat(0.0)), z * F::splat(INV_PI), F::splat(0.0))
 }
 
 /// Uniform barycentric coordinates (b1, b2) on a triangle; the point is (1-b1-b2) p0 + b1 p1 + b2 p2.
 #[must_use]
 pub fn square_to_uniform_triangle(u: Vec2) -> Vec2 {
-    let t = (1.0 - u.x).sqrt();
-    Vec2::new(1.0 - t, u.y * t)
+    let (b1, b2) = uniform_triangle(u.x, u.y);
+    Vec2::new(b1, b2)
+}
+
+/// [`square_to_uniform_triangle`] of the points (u0, u1) of any lanes: b = (1 − √(1 − u0), u1 √(1 − u0)).
+#[inline(always)]
+pub fn uniform_triangle<F: Float>(u0: F, u1: F) -> (F, F) {
+    let one = F::splat(1.0);
+    let t = (one - u0).sqrt();
+    (one - t, u1 * t)
 }
 
 /// Uniform direction within a cone of half-angle acos(`cos_max`) around +z; density 1/(2π(1 − cos_max)).

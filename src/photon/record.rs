@@ -13,6 +13,7 @@
 //! 10 M records take 229 MiB. A balanced map adds one byte per split node of its kd-tree (a
 //! sixteenth of the photons) for the split axes: 230 MiB for 10 M photons.
 
+use crate::lane::{Float, Int, V3, select};
 use crate::math::{Rgb, Vec3, Vec4};
 
 /// A stored photon.
@@ -92,21 +93,36 @@ impl Photon {
 /// Negative and non-finite channels encode as 0.
 #[must_use]
 pub fn rgbe_encode(c: Rgb) -> [u8; 4] {
-    // (Comparisons are false for NaN; `if` rather than f32::max: no NaN logic.)
-    let clean = |x: f32| if x > 0.0 && x < f32::INFINITY { x } else { 0.0 };
-    let (r, g, b) = (clean(c.r), clean(c.g), clean(c.b));
-    let m = if r > g { r } else { g };
-    let m = if b > m { b } else { m };
-    if m < 1e-32 {
-        return [0; 4];
-    }
+    (rgbe_code(c.into()) as u32).to_le_bytes()
+}
+
+/// [`rgbe_encode`] of the colours of any lanes: the four bytes as a little-endian `u32`.
+#[inline(always)]
+pub(crate) fn rgbe_code<F: Float>(c: V3<F>) -> F::Int {
+    let (r, g, b) = (clean(c.x), clean(c.y), clean(c.z));
+    let m = select(r.gt(g), r, g);
+    let m = select(b.gt(m), b, m);
     // m = f · 2^e with f ∈ [0.5, 1): mantissas are channel · 256 / 2^e, in [0, 256). For a
     // normal float, e is its biased exponent − 126, read from the bits (m ≥ 1e-32 is normal).
-    let e = ((m.to_bits() >> 23) & 0xff) as i32 - 126;
+    let e = (m.to_bits().shr::<23>() & F::Int::splat(0xff)) - F::Int::splat(126);
     // 2^(8 − e), built from its bits (the exponent stays within the normal range here).
-    let scale = f32::from_bits(((127 + 8 - e).clamp(1, 254) as u32) << 23);
-    let q = |x: f32| (x * scale) as u8;
-    [q(r), q(g), q(b), (e + 128).clamp(0, 255) as u8]
+    let scale = (F::Int::splat(127 + 8) - e).max(F::Int::splat(1)).min(F::Int::splat(254)).shl::<23>().bits_to_f32();
+    let exponent = (e + F::Int::splat(128)).max(F::Int::splat(0)).min(F::Int::splat(255));
+    let code = byte(r * scale) | byte(g * scale).shl::<8>() | byte(b * scale).shl::<16>() | exponent.shl::<24>();
+    F::Int::select(m.lt(F::splat(1e-32)), F::Int::splat(0), code)
+}
+
+/// `x` where it is positive and finite, else 0 (comparisons are false for NaN).
+#[inline(always)]
+fn clean<F: Float>(x: F) -> F {
+    let zero = F::splat(0.0);
+    select(x.gt(zero) & x.lt(F::splat(f32::INFINITY)), x, zero)
+}
+
+/// `x as u8` for x in [0, 256).
+#[inline(always)]
+fn byte<F: Float>(x: F) -> F::Int {
+    x.to_i32().max(F::Int::splat(0)).min(F::Int::splat(255))
 }
 
 /// Inverse of [`rgbe_encode`], reconstructing at the centre of each mantissa step.
@@ -125,26 +141,18 @@ pub fn rgbe_decode(v: [u8; 4]) -> Rgb {
 pub trait OctBits: Copy {
     /// Largest code.
     const MAX: f32;
-    /// The nearest code to `x` ∈ [0, MAX] (a value a little outside rounds to 0 or MAX).
-    fn round(x: f32) -> Self;
+    /// The code `c` (0 to MAX).
+    fn from_code(c: i32) -> Self;
     /// To a code.
     fn to_f32(self) -> f32;
-}
-
-/// round(x) for x < 2²² (negative and NaN give 0): after adding 2²³ the sum's mantissa bits are
-/// the integer, rounded to nearest (ties to even) by the addition itself. Cheaper than a
-/// saturating float-to-integer cast.
-#[inline]
-fn round_small(x: f32) -> u32 {
-    ((x.max(0.0) + 8_388_608.0).to_bits()) & 0x7f_ffff
 }
 
 // The largest codes are even so that 0 (the axes) is exactly representable.
 impl OctBits for u8 {
     const MAX: f32 = 254.0;
     #[inline]
-    fn round(x: f32) -> u8 {
-        round_small(x).min(254) as u8
+    fn from_code(c: i32) -> u8 {
+        c as u8
     }
     fn to_f32(self) -> f32 {
         f32::from(self)
@@ -154,8 +162,8 @@ impl OctBits for u8 {
 impl OctBits for u16 {
     const MAX: f32 = 65534.0;
     #[inline]
-    fn round(x: f32) -> u16 {
-        round_small(x).min(65534) as u16
+    fn from_code(c: i32) -> u16 {
+        c as u16
     }
     fn to_f32(self) -> f32 {
         f32::from(self)
@@ -167,14 +175,32 @@ impl OctBits for u16 {
 /// a zero vector gets some code, never a panic.)
 #[must_use]
 pub fn oct_encode<B: OctBits>(v: Vec3) -> [B; 2] {
+    let (c0, c1) = oct_codes(v.into(), B::MAX);
+    [B::from_code(c0), B::from_code(c1)]
+}
+
+/// [`oct_encode`] of the unit vectors of any lanes, to the codes 0 to `max` (an even integer).
+#[inline(always)]
+pub(crate) fn oct_codes<F: Float>(v: V3<F>, max: f32) -> (F::Int, F::Int) {
+    let (zero, one, half) = (F::splat(0.0), F::splat(1.0), F::splat(0.5));
     // Project onto the octahedron |x| + |y| + |z| = 1.
-    let inv_l1 = 1.0 / (v.x.abs() + v.y.abs() + v.z.abs());
+    let inv_l1 = one / (v.x.abs() + v.y.abs() + v.z.abs());
     let (x, y) = (v.x * inv_l1, v.y * inv_l1);
     // The lower hemisphere folds over the diagonals: (x, y) → ((1 − |y|) sgn x, (1 − |x|) sgn y).
-    let lower = v.z < 0.0;
-    let fx = if lower { (1.0 - y.abs()).copysign(x) } else { x };
-    let fy = if lower { (1.0 - x.abs()).copysign(y) } else { y };
-    [B::round((fx * 0.5 + 0.5) * B::MAX), B::round((fy * 0.5 + 0.5) * B::MAX)]
+    let lower = v.z.lt(zero);
+    let fx = select(lower, (one - y.abs()).copysign(x), x);
+    let fy = select(lower, (one - x.abs()).copysign(y), y);
+    let scale = F::splat(max);
+    (round_small((fx * half + half) * scale, max), round_small((fy * half + half) * scale, max))
+}
+
+/// round(x) for x < 2²² (negative and NaN give 0), at most `max`: after adding 2²³ the sum's
+/// mantissa bits are the integer, rounded to nearest (ties to even) by the addition itself.
+/// Cheaper than a saturating float-to-integer cast.
+#[inline(always)]
+fn round_small<F: Float>(x: F, max: f32) -> F::Int {
+    let bits = (x.max(F::splat(0.0)) + F::splat(8_388_608.0)).to_bits() & F::Int::splat(0x7f_ffff);
+    bits.min(F::Int::splat(max as i32))
 }
 
 /// [`oct_encode`] of `a` to 16-bit and of `b` to 8-bit codes at once, in the four lanes of one

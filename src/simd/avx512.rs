@@ -5,8 +5,8 @@
 //! [`super::level`] is [`super::Level::Avx512`]; that is the safety argument of each
 //! `unsafe` block below.
 
-use super::W;
-use crate::sampler::PCG_MULT;
+use super::{W, Wide, WideInt, WideMask, WideWord};
+use crate::lane::{Float, Int, Mask, Word};
 use std::arch::x86_64::*;
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
@@ -78,72 +78,56 @@ impl Not for M {
     }
 }
 
-impl M {
-    /// The flags of the set bits of `bits`.
+impl Mask for M {}
+
+impl WideMask for M {
     #[inline(always)]
-    pub fn from_bits(bits: u16) -> M {
+    fn from_bits(bits: u16) -> M {
         M(bits)
     }
-    /// Lane k's flag in bit k.
     #[inline(always)]
-    pub fn bits(self) -> u16 {
+    fn bits(self) -> u16 {
         self.0
     }
 }
 
+/// 16 `u64` lanes, in two registers (the products need AVX-512 DQ: only in kernels compiled
+/// with it).
+#[derive(Clone, Copy)]
+pub struct U64([__m512i; 2]);
+
 macro_rules! compare {
     ($method:ident, $predicate:ident) => {
         #[inline(always)]
-        pub fn $method(self, o: F) -> M {
+        fn $method(self, o: F) -> M {
             // SAFETY: see the module's docs.
             M(unsafe { _mm512_cmp_ps_mask::<$predicate>(self.0, o.0) })
         }
     };
 }
 
-impl F {
+impl Float for F {
+    type Mask = M;
+    type Int = I;
     /// `x` in every lane.
     #[inline(always)]
-    pub fn splat(x: f32) -> F {
+    fn splat(x: f32) -> F {
         // SAFETY: see the module's docs.
         F(unsafe { _mm512_set1_ps(x) })
     }
     #[inline(always)]
-    pub fn load(a: &[f32; W]) -> F {
-        // SAFETY: see the module's docs; `a` holds 16 floats.
-        F(unsafe { _mm512_loadu_ps(a.as_ptr()) })
-    }
-    #[inline(always)]
-    pub fn store(self, a: &mut [f32; W]) {
-        // SAFETY: see the module's docs; `a` holds 16 floats.
-        unsafe { _mm512_storeu_ps(a.as_mut_ptr(), self.0) }
-    }
-    /// The lanes as an array.
-    #[inline(always)]
-    pub fn array(self) -> [f32; W] {
-        let mut a = [0.0; W];
-        self.store(&mut a);
-        a
-    }
-    /// Stores the lanes of `m` only.
-    #[inline(always)]
-    pub fn store_masked(self, a: &mut [f32; W], m: M) {
-        // SAFETY: see the module's docs; `a` holds 16 floats.
-        unsafe { _mm512_mask_storeu_ps(a.as_mut_ptr(), m.0, self.0) }
-    }
-    #[inline(always)]
-    pub fn sqrt(self) -> F {
+    fn sqrt(self) -> F {
         // SAFETY: see the module's docs.
         F(unsafe { _mm512_sqrt_ps(self.0) })
     }
     #[inline(always)]
-    pub fn abs(self) -> F {
+    fn abs(self) -> F {
         // SAFETY: see the module's docs.
         F(unsafe { _mm512_castsi512_ps(_mm512_and_si512(_mm512_castps_si512(self.0), _mm512_set1_epi32(i32::MAX))) })
     }
     /// `self` with the sign of `s` (`f32::copysign`).
     #[inline(always)]
-    pub fn copysign(self, s: F) -> F {
+    fn copysign(self, s: F) -> F {
         // SAFETY: see the module's docs.
         F(unsafe {
             let sign = _mm512_set1_epi32(i32::MIN);
@@ -155,44 +139,81 @@ impl F {
     }
     /// The instruction's minimum: `o` where the lanes compare unordered or equal.
     #[inline(always)]
-    pub fn min(self, o: F) -> F {
+    fn min(self, o: F) -> F {
         // SAFETY: see the module's docs.
         F(unsafe { _mm512_min_ps(self.0, o.0) })
     }
     /// The instruction's maximum: `o` where the lanes compare unordered or equal.
     #[inline(always)]
-    pub fn max(self, o: F) -> F {
+    fn max(self, o: F) -> F {
         // SAFETY: see the module's docs.
         F(unsafe { _mm512_max_ps(self.0, o.0) })
     }
     /// `f32::max`: the other operand where one is NaN.
     #[inline(always)]
-    pub fn max_num(self, o: F) -> F {
-        select(o.is_nan(), self, self.max(o))
+    fn max_num(self, o: F) -> F {
+        F::select(o.is_nan(), self, self.max(o))
     }
     compare!(eq, _CMP_EQ_OQ);
-    compare!(gt, _CMP_GT_OQ);
-    compare!(le, _CMP_LE_OQ);
-    compare!(ge, _CMP_GE_OQ);
     compare!(lt, _CMP_LT_OQ);
+    compare!(le, _CMP_LE_OQ);
+    compare!(gt, _CMP_GT_OQ);
+    compare!(ge, _CMP_GE_OQ);
     #[inline(always)]
-    pub fn is_nan(self) -> M {
+    fn is_nan(self) -> M {
         // SAFETY: see the module's docs.
         M(unsafe { _mm512_cmp_ps_mask::<_CMP_UNORD_Q>(self.0, self.0) })
     }
     /// `f32::is_finite`: |x| < ∞.
     #[inline(always)]
-    pub fn is_finite(self) -> M {
+    fn is_finite(self) -> M {
         self.abs().lt(F::splat(f32::INFINITY))
     }
     /// `f32::is_infinite`: |x| = ∞.
     #[inline(always)]
-    pub fn is_infinite(self) -> M {
+    fn is_infinite(self) -> M {
         self.abs().eq(F::splat(f32::INFINITY))
+    }
+    #[inline(always)]
+    fn select(m: M, a: F, b: F) -> F {
+        // SAFETY: see the module's docs.
+        F(unsafe { _mm512_mask_blend_ps(m.0, b.0, a.0) })
+    }
+    /// The lanes' bits (`f32::to_bits`).
+    #[inline(always)]
+    fn to_bits(self) -> I {
+        // SAFETY: see the module's docs.
+        I(unsafe { _mm512_castps_si512(self.0) })
+    }
+    /// Each lane truncated to an `i32` (as `as i32` for values within its range).
+    #[inline(always)]
+    fn to_i32(self) -> I {
+        // SAFETY: see the module's docs.
+        I(unsafe { _mm512_cvttps_epi32(self.0) })
+    }
+}
+
+impl Wide for F {
+    type Word = U64;
+    #[inline(always)]
+    fn load(a: &[f32; W]) -> F {
+        // SAFETY: see the module's docs; `a` holds 16 floats.
+        F(unsafe { _mm512_loadu_ps(a.as_ptr()) })
+    }
+    #[inline(always)]
+    fn store(self, a: &mut [f32; W]) {
+        // SAFETY: see the module's docs; `a` holds 16 floats.
+        unsafe { _mm512_storeu_ps(a.as_mut_ptr(), self.0) }
+    }
+    /// Stores the lanes of `m` only.
+    #[inline(always)]
+    fn store_masked(self, a: &mut [f32; W], m: M) {
+        // SAFETY: see the module's docs; `a` holds 16 floats.
+        unsafe { _mm512_mask_storeu_ps(a.as_mut_ptr(), m.0, self.0) }
     }
     /// The least of the lanes of `m` (+∞ where `m` has none).
     #[inline(always)]
-    pub fn reduce_min(self, m: M) -> f32 {
+    fn reduce_min(self, m: M) -> f32 {
         // SAFETY: see the module's docs.
         unsafe { _mm512_mask_reduce_min_ps(m.0, self.0) }
     }
@@ -201,136 +222,121 @@ impl F {
     /// # Safety
     /// Each index of a lane of `m` points at a float that may be read.
     #[inline(always)]
-    pub unsafe fn gather(base: *const f32, index: I, m: M, fallback: F) -> F {
+    unsafe fn gather(base: *const f32, index: I, m: M, fallback: F) -> F {
         // SAFETY: as the caller promises, and see the module's docs.
         F(unsafe { _mm512_mask_i32gather_ps::<4>(fallback.0, m.0, index.0, base) })
     }
-}
-
-impl I {
-    /// `x` in every lane.
-    #[inline(always)]
-    pub fn splat(x: i32) -> I {
-        // SAFETY: see the module's docs.
-        I(unsafe { _mm512_set1_epi32(x) })
-    }
-    /// Lane k holds k.
-    #[inline(always)]
-    pub fn iota() -> I {
-        // SAFETY: see the module's docs.
-        I(unsafe { _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15) })
-    }
-    /// The lanes of `a`, as two's-complement bits.
-    #[inline(always)]
-    pub fn load(a: &[u32; W]) -> I {
-        // SAFETY: see the module's docs; `a` holds 16 integers.
-        I(unsafe { _mm512_loadu_si512(a.as_ptr().cast()) })
-    }
-    /// Stores the lanes of `m` only.
-    #[inline(always)]
-    pub fn store_masked(self, a: &mut [u32; W], m: M) {
-        // SAFETY: see the module's docs; `a` holds 16 integers.
-        unsafe { _mm512_mask_storeu_epi32(a.as_mut_ptr().cast(), m.0, self.0) }
-    }
-    /// Logical shift right by `N`.
-    #[inline(always)]
-    pub fn shr<const N: u32>(self) -> I {
-        // SAFETY: see the module's docs.
-        I(unsafe { _mm512_srli_epi32::<N>(self.0) })
-    }
-}
-
-impl I {
-    /// `if m { a } else { b }` per lane.
-    #[inline(always)]
-    pub fn select(m: M, a: I, b: I) -> I {
-        // SAFETY: see the module's docs.
-        I(unsafe { _mm512_mask_blend_epi32(m.0, b.0, a.0) })
-    }
-    /// The lesser of each pair of lanes.
-    #[inline(always)]
-    pub fn min(self, o: I) -> I {
-        // SAFETY: see the module's docs.
-        I(unsafe { _mm512_min_epi32(self.0, o.0) })
-    }
-}
-
-impl F {
-    /// The lanes' bits (`f32::to_bits`).
-    #[inline(always)]
-    pub fn to_bits(self) -> I {
-        // SAFETY: see the module's docs.
-        I(unsafe { _mm512_castps_si512(self.0) })
-    }
-    /// Each lane truncated to an `i32` (as `as i32` for values within its range).
-    #[inline(always)]
-    pub fn to_i32(self) -> I {
-        // SAFETY: see the module's docs.
-        I(unsafe { _mm512_cvttps_epi32(self.0) })
-    }
     /// Lane k: `table`'s lane `index[k]` (0 to 15).
     #[inline(always)]
-    pub fn permute(table: F, index: I) -> F {
+    fn permute(table: F, index: I) -> F {
         // SAFETY: see the module's docs.
         F(unsafe { _mm512_permutexvar_ps(index.0, table.0) })
     }
 }
 
-/// 16 `u64` lanes, in two registers (the products need AVX-512 DQ: only in kernels compiled
-/// with it).
-#[derive(Clone, Copy)]
-pub struct U64([__m512i; 2]);
-
-impl I {
-    /// Stores the lanes.
+impl Int for I {
+    type Mask = M;
+    type Float = F;
+    /// `x` in every lane.
     #[inline(always)]
-    pub fn store(self, a: &mut [u32; W]) {
-        // SAFETY: see the module's docs; `a` holds 16 integers.
-        unsafe { _mm512_storeu_si512(a.as_mut_ptr().cast(), self.0) }
+    fn splat(x: i32) -> I {
+        // SAFETY: see the module's docs.
+        I(unsafe { _mm512_set1_epi32(x) })
+    }
+    /// Logical shift right by `N`.
+    #[inline(always)]
+    fn shr<const N: u32>(self) -> I {
+        // SAFETY: see the module's docs.
+        I(unsafe { _mm512_srli_epi32::<N>(self.0) })
     }
     /// Shift left by `N`.
     #[inline(always)]
-    pub fn shl<const N: u32>(self) -> I {
+    fn shl<const N: u32>(self) -> I {
         // SAFETY: see the module's docs.
         I(unsafe { _mm512_slli_epi32::<N>(self.0) })
     }
-    /// The greater of each pair of lanes.
-    #[inline(always)]
-    pub fn max(self, o: I) -> I {
-        // SAFETY: see the module's docs.
-        I(unsafe { _mm512_max_epi32(self.0, o.0) })
-    }
-    /// The lanes' bits as `f32` (`f32::from_bits`).
-    #[inline(always)]
-    pub fn bits_to_f32(self) -> F {
-        // SAFETY: see the module's docs.
-        F(unsafe { _mm512_castsi512_ps(self.0) })
-    }
     /// Bitwise exclusive or.
     #[inline(always)]
-    pub fn xor(self, o: I) -> I {
+    fn xor(self, o: I) -> I {
         // SAFETY: see the module's docs.
         I(unsafe { _mm512_xor_si512(self.0, o.0) })
     }
+    /// The lesser of each pair of lanes.
+    #[inline(always)]
+    fn min(self, o: I) -> I {
+        // SAFETY: see the module's docs.
+        I(unsafe { _mm512_min_epi32(self.0, o.0) })
+    }
+    /// The greater of each pair of lanes.
+    #[inline(always)]
+    fn max(self, o: I) -> I {
+        // SAFETY: see the module's docs.
+        I(unsafe { _mm512_max_epi32(self.0, o.0) })
+    }
+    #[inline(always)]
+    fn rotate_right(self, r: I) -> I {
+        // SAFETY: see the module's docs.
+        I(unsafe { _mm512_rorv_epi32(self.0, r.0) })
+    }
+    /// `if m { a } else { b }` per lane.
+    #[inline(always)]
+    fn select(m: M, a: I, b: I) -> I {
+        // SAFETY: see the module's docs.
+        I(unsafe { _mm512_mask_blend_epi32(m.0, b.0, a.0) })
+    }
     /// Each lane converted to `f32` (rounded as `as f32` rounds).
     #[inline(always)]
-    pub fn to_f32(self) -> F {
+    fn to_f32(self) -> F {
         // SAFETY: see the module's docs.
         F(unsafe { _mm512_cvtepi32_ps(self.0) })
     }
+    /// The lanes' bits as `f32` (`f32::from_bits`).
+    #[inline(always)]
+    fn bits_to_f32(self) -> F {
+        // SAFETY: see the module's docs.
+        F(unsafe { _mm512_castsi512_ps(self.0) })
+    }
 }
 
-impl U64 {
+impl WideInt for I {
+    /// Lane k holds k.
+    #[inline(always)]
+    fn iota() -> I {
+        // SAFETY: see the module's docs.
+        I(unsafe { _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15) })
+    }
+    /// The lanes of `a`, as two's-complement bits.
+    #[inline(always)]
+    fn load(a: &[u32; W]) -> I {
+        // SAFETY: see the module's docs; `a` holds 16 integers.
+        I(unsafe { _mm512_loadu_si512(a.as_ptr().cast()) })
+    }
+    /// Stores the lanes.
+    #[inline(always)]
+    fn store(self, a: &mut [u32; W]) {
+        // SAFETY: see the module's docs; `a` holds 16 integers.
+        unsafe { _mm512_storeu_si512(a.as_mut_ptr().cast(), self.0) }
+    }
+    /// Stores the lanes of `m` only.
+    #[inline(always)]
+    fn store_masked(self, a: &mut [u32; W], m: M) {
+        // SAFETY: see the module's docs; `a` holds 16 integers.
+        unsafe { _mm512_mask_storeu_epi32(a.as_mut_ptr().cast(), m.0, self.0) }
+    }
+}
+
+impl Word for U64 {
+    type Int = I;
     /// `x` in every lane.
     #[inline(always)]
-    pub fn splat(x: u64) -> U64 {
+    fn splat(x: u64) -> U64 {
         // SAFETY: see the module's docs.
         let v = unsafe { _mm512_set1_epi64(x as i64) };
         U64([v, v])
     }
     /// The lanes of `i` as unsigned 32-bit numbers, widened.
     #[inline(always)]
-    pub fn from_u32(i: I) -> U64 {
+    fn from_u32(i: I) -> U64 {
         // SAFETY: see the module's docs.
         unsafe {
             U64([
@@ -341,31 +347,31 @@ impl U64 {
     }
     /// Wrapping sum.
     #[inline(always)]
-    pub fn add(self, o: U64) -> U64 {
+    fn add(self, o: U64) -> U64 {
         // SAFETY: see the module's docs.
         unsafe { U64([_mm512_add_epi64(self.0[0], o.0[0]), _mm512_add_epi64(self.0[1], o.0[1])]) }
     }
     /// Wrapping product.
     #[inline(always)]
-    pub fn mul(self, o: U64) -> U64 {
+    fn mul(self, o: U64) -> U64 {
         // SAFETY: see the module's docs and the type's.
         unsafe { U64([_mm512_mullo_epi64(self.0[0], o.0[0]), _mm512_mullo_epi64(self.0[1], o.0[1])]) }
     }
     /// Bitwise exclusive or.
     #[inline(always)]
-    pub fn xor(self, o: U64) -> U64 {
+    fn xor(self, o: U64) -> U64 {
         // SAFETY: see the module's docs.
         unsafe { U64([_mm512_xor_si512(self.0[0], o.0[0]), _mm512_xor_si512(self.0[1], o.0[1])]) }
     }
     /// Bitwise or.
     #[inline(always)]
-    pub fn or(self, o: U64) -> U64 {
+    fn or(self, o: U64) -> U64 {
         // SAFETY: see the module's docs.
         unsafe { U64([_mm512_or_si512(self.0[0], o.0[0]), _mm512_or_si512(self.0[1], o.0[1])]) }
     }
     /// Logical shift right by `n` (< 64).
     #[inline(always)]
-    pub fn shr(self, n: u32) -> U64 {
+    fn shr(self, n: u32) -> U64 {
         // SAFETY: see the module's docs.
         unsafe {
             let n = _mm_cvtsi32_si128(n as i32);
@@ -374,7 +380,7 @@ impl U64 {
     }
     /// Shift left by `n` (< 64).
     #[inline(always)]
-    pub fn shl(self, n: u32) -> U64 {
+    fn shl(self, n: u32) -> U64 {
         // SAFETY: see the module's docs.
         unsafe {
             let n = _mm_cvtsi32_si128(n as i32);
@@ -383,15 +389,23 @@ impl U64 {
     }
     /// The low 32 bits of each lane.
     #[inline(always)]
-    pub fn low32(self) -> I {
+    fn low32(self) -> I {
         // SAFETY: see the module's docs.
         unsafe {
             let (lo, hi) = (_mm512_cvtepi64_epi32(self.0[0]), _mm512_cvtepi64_epi32(self.0[1]));
             I(_mm512_inserti64x4::<1>(_mm512_castsi256_si512(lo), hi))
         }
     }
+}
+
+impl WideWord for U64 {
     #[inline(always)]
-    pub fn store(self, a: &mut [u64; W]) {
+    fn load(a: &[u64; W]) -> U64 {
+        // SAFETY: see the module's docs; `a` holds 16 u64.
+        unsafe { U64([_mm512_loadu_si512(a.as_ptr().cast()), _mm512_loadu_si512(a.as_ptr().add(8).cast())]) }
+    }
+    #[inline(always)]
+    fn store(self, a: &mut [u64; W]) {
         // SAFETY: see the module's docs; `a` holds 16 u64.
         unsafe {
             _mm512_storeu_si512(a.as_mut_ptr().cast(), self.0[0]);
@@ -399,71 +413,3 @@ impl U64 {
         }
     }
 }
-
-/// 16 PCG32 generators ([`crate::sampler::Sampler`]), each in a 64-bit lane of two registers
-/// (this needs AVX-512 DQ for the 64-bit products: only in kernels compiled with it).
-pub struct Pcg {
-    state: [__m512i; 2],
-    inc: [__m512i; 2],
-}
-
-impl Pcg {
-    /// The generators of `(state, inc)` (`Sampler::to_raw`).
-    #[inline(always)]
-    pub fn load(state: &[u64; W], inc: &[u64; W]) -> Pcg {
-        // SAFETY: see the module's docs; 16 u64 each.
-        unsafe {
-            let (s, i) = (state.as_ptr(), inc.as_ptr());
-            Pcg {
-                state: [_mm512_loadu_si512(s.cast()), _mm512_loadu_si512(s.add(8).cast())],
-                inc: [_mm512_loadu_si512(i.cast()), _mm512_loadu_si512(i.add(8).cast())],
-            }
-        }
-    }
-    /// Writes the states back.
-    #[inline(always)]
-    pub fn store_state(&self, state: &mut [u64; W]) {
-        // SAFETY: see the module's docs; 16 u64.
-        unsafe {
-            _mm512_storeu_si512(state.as_mut_ptr().cast(), self.state[0]);
-            _mm512_storeu_si512(state.as_mut_ptr().add(8).cast(), self.state[1]);
-        }
-    }
-    /// One step of eight generators: the XSH-RR output's two halves (the shifted bits and
-    /// the rotation, as 32-bit lanes) and the new state (`Sampler::next_u32`).
-    #[inline(always)]
-    fn step(state: &mut __m512i, inc: __m512i) -> (__m256i, __m256i) {
-        // SAFETY: see the module's docs and the type's.
-        unsafe {
-            let old = *state;
-            *state = _mm512_add_epi64(_mm512_mullo_epi64(old, _mm512_set1_epi64(PCG_MULT as i64)), inc);
-            let xorshifted = _mm512_srli_epi64::<27>(_mm512_xor_si512(_mm512_srli_epi64::<18>(old), old));
-            (_mm512_cvtepi64_epi32(xorshifted), _mm512_cvtepi64_epi32(_mm512_srli_epi64::<59>(old)))
-        }
-    }
-    /// `Sampler::next_1d` of each generator.
-    #[inline(always)]
-    pub fn next_1d(&mut self) -> F {
-        let (x0, r0) = Pcg::step(&mut self.state[0], self.inc[0]);
-        let (x1, r1) = Pcg::step(&mut self.state[1], self.inc[1]);
-        // SAFETY: see the module's docs.
-        F(unsafe {
-            let bits = _mm512_rorv_epi32(
-                _mm512_inserti64x4::<1>(_mm512_castsi256_si512(x0), x1),
-                _mm512_inserti64x4::<1>(_mm512_castsi256_si512(r0), r1),
-            );
-            _mm512_mul_ps(_mm512_cvtepi32_ps(_mm512_srli_epi32::<8>(bits)), _mm512_set1_ps(1.0 / 16_777_216.0))
-        })
-    }
-}
-
-/// `if m { a } else { b }` per lane.
-#[inline(always)]
-pub fn select(m: M, a: F, b: F) -> F {
-    // SAFETY: see the module's docs.
-    F(unsafe { _mm512_mask_blend_ps(m.0, b.0, a.0) })
-}
-
-#[allow(clippy::duplicate_mod, reason = "one copy of the vector functions per backend, on purpose")]
-#[path = "vector.rs"]
-pub mod vector;

@@ -10,13 +10,16 @@
 //! Each lane gives the closest hit of its ray: the same distance as [`Accel::intersect`], with
 //! the same watertight triangle test lane for lane. Only where a ray meets two primitives at
 //! exactly the same distance (an edge shared by two triangles) may the packet report the other
-//! one, since it visits leaves in another order. The traversal (`traverse.rs`) is written once
-//! for the 16 lanes of [`crate::simd`] and compiled for AVX-512 and for AVX2; without either,
+//! one, since it visits leaves in another order. The traversal (`traverse.rs`) is generic over
+//! the 16 lanes of [`crate::simd`] and compiled for AVX-512 and for AVX2; without either,
 //! the packet functions trace the rays one at a time.
 
 use super::accel::{ANALYTIC, Hit, PACKET};
 use super::{Accel, Ray, Shape};
 use crate::simd::Level;
+
+#[cfg(target_arch = "x86_64")]
+mod traverse;
 
 /// Rays per packet.
 pub const LANES: usize = 16;
@@ -27,9 +30,7 @@ impl Accel {
         assert!(rays.len() <= LANES && hits.len() == rays.len(), "a packet holds at most {LANES} rays");
         #[cfg(target_arch = "x86_64")]
         match crate::simd::level() {
-            // SAFETY: the CPU has the features that each backend is compiled for.
-            Level::Avx512 => return unsafe { avx512::intersect(self, shapes, rays, hits) },
-            Level::Avx2 => return unsafe { avx2::intersect(self, shapes, rays, hits) },
+            Level::Avx512 | Level::Avx2 => return traverse::intersect(self, shapes, rays, hits),
             Level::Scalar => {}
         }
         for (ray, hit) in rays.iter().zip(hits) {
@@ -43,9 +44,7 @@ impl Accel {
         assert!(rays.len() <= LANES, "a packet holds at most {LANES} rays");
         #[cfg(target_arch = "x86_64")]
         match crate::simd::level() {
-            // SAFETY: as above.
-            Level::Avx512 => return unsafe { avx512::occluded(self, shapes, rays) },
-            Level::Avx2 => return unsafe { avx2::occluded(self, shapes, rays) },
+            Level::Avx512 | Level::Avx2 => return traverse::occluded(self, shapes, rays),
             Level::Scalar => {}
         }
         self.occluded_one_at_a_time(shapes, rays)
@@ -63,54 +62,4 @@ impl Accel {
 #[must_use]
 pub fn simd_packets() -> bool {
     crate::simd::level() >= Level::Avx2
-}
-
-/// The traversal compiled for AVX-512.
-#[cfg(target_arch = "x86_64")]
-#[path = "."]
-mod avx512 {
-    use super::super::{Accel, Ray, Shape};
-    use super::Hit;
-    use crate::simd::avx512 as simd;
-
-    #[allow(clippy::duplicate_mod, reason = "one copy of the kernels per backend, on purpose")]
-    #[path = "traverse.rs"]
-    mod traverse;
-
-    /// See [`Accel::intersect_packet`]; needs AVX-512 F.
-    #[target_feature(enable = "avx512f")]
-    pub(super) fn intersect(accel: &Accel, shapes: &[Shape], rays: &[Ray], hits: &mut [Option<Hit>]) {
-        traverse::intersect(accel, shapes, rays, hits);
-    }
-
-    /// See [`Accel::occluded_packet`]; needs AVX-512 F.
-    #[target_feature(enable = "avx512f")]
-    pub(super) fn occluded(accel: &Accel, shapes: &[Shape], rays: &[Ray]) -> u32 {
-        traverse::occluded(accel, shapes, rays)
-    }
-}
-
-/// The traversal compiled for AVX2.
-#[cfg(target_arch = "x86_64")]
-#[path = "."]
-mod avx2 {
-    use super::super::{Accel, Ray, Shape};
-    use super::Hit;
-    use crate::simd::avx2 as simd;
-
-    #[allow(clippy::duplicate_mod, reason = "one copy of the kernels per backend, on purpose")]
-    #[path = "traverse.rs"]
-    mod traverse;
-
-    /// See [`Accel::intersect_packet`]; needs AVX2.
-    #[target_feature(enable = "avx2")]
-    pub(super) fn intersect(accel: &Accel, shapes: &[Shape], rays: &[Ray], hits: &mut [Option<Hit>]) {
-        traverse::intersect(accel, shapes, rays, hits);
-    }
-
-    /// See [`Accel::occluded_packet`]; needs AVX2.
-    #[target_feature(enable = "avx2")]
-    pub(super) fn occluded(accel: &Accel, shapes: &[Shape], rays: &[Ray]) -> u32 {
-        traverse::occluded(accel, shapes, rays)
-    }
 }

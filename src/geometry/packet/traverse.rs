@@ -1,24 +1,26 @@
-//! The packet traversal, written once for the 16-lane types of [`crate::simd`] and compiled
-//! for each backend (see `mod.rs`): every function is `#[inline(always)]`, so that it is
-//! compiled into its backend's `#[target_feature]` entry point.
+//! The packet traversal, generic over the 16-lane floats of [`crate::simd`] and compiled per
+//! backend by [`simd_entry`]: every function is `#[inline(always)]`, so that it is compiled
+//! into its backend's `#[target_feature]` entry point.
 
-use super::super::super::bvh::{EMPTY, STACK, WIDEN, WIDTH};
-use super::super::super::triangle::Triangle4;
-use super::super::super::{Accel, Ray, Shape};
-use super::super::{ANALYTIC, Hit, LANES, PACKET};
-use super::simd::{F, I, M, select};
+use super::super::bvh::{EMPTY, STACK, WIDEN, WIDTH};
+use super::super::triangle::Triangle4;
+use super::super::{Accel, Ray, Shape};
+use super::{ANALYTIC, Hit, LANES, PACKET};
+use crate::lane::{Int, select};
 use crate::math::{Vec2, Vec3, Vec4};
+use crate::simd::vector::first;
+use crate::simd::{Wide, WideInt, WideMask, simd_entry};
 use std::mem::MaybeUninit;
 
 /// The packet's rays in structure-of-arrays form, with the constants of the slab test and
 /// of the watertight triangle test (see `triangle.rs`) per lane.
-struct Packet {
+struct Packet<F: Wide> {
     o: [F; 3],
     /// 1/d, with zero components made tiny as in `Bvh::traverse`.
     inv: [F; 3],
     /// The permutation kx, ky, kz: the lanes where it is 1, and where it is 2 (else 0).
-    k1: [M; 3],
-    k2: [M; 3],
+    k1: [F::Mask; 3],
+    k2: [F::Mask; 3],
     /// The permutation (kx, ky, kz) where every lane has the same one.
     uniform: Option<[usize; 3]>,
     /// The shear d[kx]/d[kz], d[ky]/d[kz] and 1/d[kz].
@@ -49,11 +51,11 @@ impl Best {
 /// are those of `safe_inverse` and `WatertightRay::new`, computed lane-parallel with the
 /// same operations.
 #[inline(always)]
-fn packet(rays: &[Ray]) -> Packet {
-    let lanes = if rays.len() >= LANES { u16::MAX } else { (1u16 << rays.len()) - 1 };
-    let live = M::from_bits(lanes);
+fn packet<F: Wide>(rays: &[Ray]) -> Packet<F> {
+    let live = first::<F::Mask>(rays.len());
+    let lanes = live.bits();
     // Lane l reads ray l's float at `offset` bytes; missing lanes keep ray 0's.
-    let index = I::iota() * I::splat((size_of::<Ray>() / 4) as i32);
+    let index = F::Int::iota() * F::Int::splat((size_of::<Ray>() / 4) as i32);
     let (o, d, t) = (std::mem::offset_of!(Ray, o), std::mem::offset_of!(Ray, d), std::mem::offset_of!(Ray, tmax));
     let o = [field(rays, o, index, live), field(rays, o + 4, index, live), field(rays, o + 8, index, live)];
     let d = [field(rays, d, index, live), field(rays, d + 4, index, live), field(rays, d + 8, index, live)];
@@ -83,7 +85,7 @@ fn packet(rays: &[Ray]) -> Packet {
 /// (This file has no closures around SIMD operations: a closure is compiled without the
 /// entry point's target features, and the intrinsics inside it would stay calls.)
 #[inline(always)]
-fn field(rays: &[Ray], offset: usize, index: I, live: M) -> F {
+fn field<F: Wide>(rays: &[Ray], offset: usize, index: F::Int, live: F::Mask) -> F {
     // SAFETY: `offset` is that of an f32 inside `Ray`; the lanes of `live` read rays
     // 0..rays.len() only.
     unsafe {
@@ -94,7 +96,7 @@ fn field(rays: &[Ray], offset: usize, index: I, live: M) -> F {
 
 /// `x`, its zero components made tiny with their sign (`safe_inverse`).
 #[inline(always)]
-fn safe(x: F) -> F {
+fn safe<F: Wide>(x: F) -> F {
     let tiny = F::splat(1e-30);
     select(x.abs().lt(tiny), tiny.copysign(x), x)
 }
@@ -102,7 +104,7 @@ fn safe(x: F) -> F {
 /// The permutation of the lanes `lanes` where they all have the same one (the lanes of 1
 /// are `k1`, of 2 `k2`, per component).
 #[inline(always)]
-fn uniform(k1: [M; 3], k2: [M; 3], lanes: u16) -> Option<[usize; 3]> {
+fn uniform<M: WideMask>(k1: [M; 3], k2: [M; 3], lanes: u16) -> Option<[usize; 3]> {
     let mut k = [0; 3];
     for a in 0..3 {
         let (one, two) = (k1[a].bits() & lanes, k2[a].bits() & lanes);
@@ -118,14 +120,14 @@ fn uniform(k1: [M; 3], k2: [M; 3], lanes: u16) -> Option<[usize; 3]> {
 
 /// `a` where `m`, else `b`, for flags.
 #[inline(always)]
-fn pick(m: M, a: M, b: M) -> M {
+fn pick<M: WideMask>(m: M, a: M, b: M) -> M {
     (m & a) | (!m & b)
 }
 
 /// Lanes of `p` (within `mask`) whose ray meets the box within (0, tmax), and each lane's
 /// entry distance: the slab test of `Bvh::traverse`, widened by γ(3) in the same way.
 #[inline(always)]
-fn box_mask(p: &Packet, min: [f32; 3], max: [f32; 3], mask: M) -> (M, F) {
+fn box_mask<F: Wide>(p: &Packet<F>, min: [f32; 3], max: [f32; 3], mask: F::Mask) -> (F::Mask, F) {
     let mut near = F::splat(0.0);
     let mut far = p.tmax;
     for a in 0..3 {
@@ -141,14 +143,14 @@ fn box_mask(p: &Packet, min: [f32; 3], max: [f32; 3], mask: M) -> (M, F) {
 
 /// Per lane, component k ∈ {0, 1, 2} of (x, y, z), where `k1`/`k2` mark the lanes of 1 and 2.
 #[inline(always)]
-fn select3(v: [F; 3], k1: M, k2: M) -> F {
+fn select3<F: Wide>(v: [F; 3], k1: F::Mask, k2: F::Mask) -> F {
     select(k2, v[2], select(k1, v[1], v[0]))
 }
 
 /// The vertex `v` relative to the rays' origins, permuted and sheared (paper, Fig. 4): the
 /// lanes' (x, y, z).
 #[inline(always)]
-fn relative(p: &Packet, v: Vec3) -> (F, F, F) {
+fn relative<F: Wide>(p: &Packet<F>, v: Vec3) -> (F, F, F) {
     let r = [F::splat(v.x) - p.o[0], F::splat(v.y) - p.o[1], F::splat(v.z) - p.o[2]];
     let (x, y, z) = match p.uniform {
         Some([kx, ky, kz]) => (r[kx], r[ky], r[kz]),
@@ -161,7 +163,7 @@ fn relative(p: &Packet, v: Vec3) -> (F, F, F) {
 /// arithmetic of `intersect_triangle` (Woop et al. 2013); hits closer than the lane's
 /// current tmax update `best` and `p.tmax`; returns those lanes.
 #[inline(always)]
-fn triangle(p: &mut Packet, best: &mut Best, tri: [Vec3; 3], slot: u32, mask: M) -> u16 {
+fn triangle<F: Wide>(p: &mut Packet<F>, best: &mut Best, tri: [Vec3; 3], slot: u32, mask: F::Mask) -> u16 {
     let ((ax, ay, az), (bx, by, bz), (cx, cy, cz)) = (relative(p, tri[0]), relative(p, tri[1]), relative(p, tri[2]));
     // Scaled barycentrics: 2D edge functions.
     let (mut u, mut v, mut w) = (cx * by - cy * bx, ax * cy - ay * cx, bx * ay - by * ax);
@@ -207,7 +209,7 @@ fn triangle(p: &mut Packet, best: &mut Best, tri: [Vec3; 3], slot: u32, mask: M)
     t.store_masked(&mut best.t, hit);
     (v * inv_det).store_masked(&mut best.b1, hit);
     (w * inv_det).store_masked(&mut best.b2, hit);
-    I::splat(slot as i32).store_masked(&mut best.slot, hit);
+    F::Int::splat(slot as i32).store_masked(&mut best.slot, hit);
     hit.bits()
 }
 
@@ -225,17 +227,17 @@ fn vertices(t: &Triangle4, lane: usize) -> [Vec3; 3] {
 /// Tests the leaf of slots `first..first + count` against the lanes `mask`; returns the
 /// lanes that hit something in it.
 #[inline(always)]
-fn leaf(
+fn leaf<F: Wide>(
     accel: &Accel,
     shapes: &[Shape],
     rays: &[Ray],
-    p: &mut Packet,
+    p: &mut Packet<F>,
     best: &mut Best,
     (first, count): (u32, u32),
     mask: u16,
 ) -> u16 {
     let mut hits = 0;
-    let lanes = M::from_bits(mask);
+    let lanes = F::Mask::from_bits(mask);
     for slot in first..first + count {
         let (k, lane) = (slot as usize / PACKET, slot as usize % PACKET);
         let block = &accel.blocks[k];
@@ -265,7 +267,14 @@ fn leaf(
 /// the interior children, the nearest (by its lanes' nearest entry) on top. Any hit
 /// retires the lanes that found one.
 #[inline(always)]
-fn traverse(accel: &Accel, shapes: &[Shape], rays: &[Ray], p: &mut Packet, best: &mut Best, any_hit: bool) -> u16 {
+fn traverse<F: Wide>(
+    accel: &Accel,
+    shapes: &[Shape],
+    rays: &[Ray],
+    p: &mut Packet<F>,
+    best: &mut Best,
+    any_hit: bool,
+) -> u16 {
     let (nodes, root_leaf) = accel.bvh.nodes();
     let mut live = p.lanes;
     if nodes.is_empty() {
@@ -298,7 +307,7 @@ fn traverse(accel: &Accel, shapes: &[Shape], rays: &[Ray], p: &mut Packet, best:
             }
             let min = [node.min[0][i], node.min[1][i], node.min[2][i]];
             let max = [node.max[0][i], node.max[1][i], node.max[2][i]];
-            let (m, near) = box_mask(p, min, max, M::from_bits(lanes & live));
+            let (m, near) = box_mask(p, min, max, F::Mask::from_bits(lanes & live));
             let bits = m.bits();
             if bits == 0 {
                 continue;
@@ -336,13 +345,23 @@ fn traverse(accel: &Accel, shapes: &[Shape], rays: &[Ray], p: &mut Packet, best:
     if any_hit { done } else { 0 }
 }
 
-/// See [`Accel::intersect_packet`].
+simd_entry! {
+    /// See [`Accel::intersect_packet`].
+    pub(super) fn intersect(accel: &Accel, shapes: &[Shape], rays: &[Ray], hits: &mut [Option<Hit>]) = intersect_lanes;
+}
+
+simd_entry! {
+    /// See [`Accel::occluded_packet`].
+    pub(super) fn occluded(accel: &Accel, shapes: &[Shape], rays: &[Ray]) -> u32 = occluded_lanes;
+}
+
+/// [`intersect`] on the lanes of `F`.
 #[inline(always)]
-pub(in super::super) fn intersect(accel: &Accel, shapes: &[Shape], rays: &[Ray], hits: &mut [Option<Hit>]) {
+fn intersect_lanes<F: Wide>(accel: &Accel, shapes: &[Shape], rays: &[Ray], hits: &mut [Option<Hit>]) {
     if rays.is_empty() {
         return;
     }
-    let mut p = packet(rays);
+    let mut p = packet::<F>(rays);
     let mut best = Best::none();
     traverse(accel, shapes, rays, &mut p, &mut best, false);
     for (l, hit) in hits.iter_mut().enumerate() {
@@ -362,13 +381,13 @@ pub(in super::super) fn intersect(accel: &Accel, shapes: &[Shape], rays: &[Ray],
     }
 }
 
-/// See [`Accel::occluded_packet`].
+/// [`occluded`] on the lanes of `F`.
 #[inline(always)]
-pub(in super::super) fn occluded(accel: &Accel, shapes: &[Shape], rays: &[Ray]) -> u32 {
+fn occluded_lanes<F: Wide>(accel: &Accel, shapes: &[Shape], rays: &[Ray]) -> u32 {
     if rays.is_empty() {
         return 0;
     }
-    let mut p = packet(rays);
+    let mut p = packet::<F>(rays);
     let mut best = Best::none();
     u32::from(traverse(accel, shapes, rays, &mut p, &mut best, true))
 }

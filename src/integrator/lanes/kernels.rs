@@ -1,62 +1,60 @@
-//! The kernels of [`super::super::Lanes::run`]: each line is the scalar code's arithmetic on
-//! 16 lanes, in the same order, so that every lane's result is bitwise that of the scalar
-//! functions named in the comments. This file is compiled once per backend of
-//! [`crate::simd`] (see `mod.rs`); every function is `#[inline(always)]` and no closure wraps
-//! a SIMD operation (a closure would not inherit the target features), so that all of it is
-//! compiled into its backend's `#[target_feature]` entry point.
+//! The kernels of [`super::Lanes::run`], generic over the 16-lane floats of [`crate::simd`]
+//! and compiled per backend by [`simd_entry`]: the scalar code's lane math
+//! ([`crate::lane`]) with the loads and stores of the chunks, so that every lane's result is
+//! bitwise that of the scalar functions named in the comments.
 
-use super::super::{Chunk, SmallLight, W};
-use super::simd::vector::{
-    V, bin, cosine_hemisphere_pdf, frame_from_normal, gather_triangles, normalize_or, offset_origin, picked,
-    square_to_cosine_hemisphere, to_local, to_world,
-};
-use super::simd::{F, I, M, Pcg, select};
-use crate::math::INV_PI;
-
-/// `power_heuristic`.
-#[inline(always)]
-fn power_heuristic(a: F, b: F) -> F {
-    let (a2, b2) = (a * a, b * b);
-    let fallback = select(a2.is_infinite(), F::splat(1.0), F::splat(0.0));
-    select((a2 + b2).gt(F::splat(0.0)) & a2.is_finite(), a2 / (a2 + b2), fallback)
-}
+use super::{Chunk, SmallLight, W};
+use crate::bsdf::{lambert_f_cos, lambert_pdf, lambert_sample};
+use crate::geometry::offset_origins;
+use crate::lane::{V3, select};
+use crate::math::{frame, power_heuristic, warp};
+use crate::sampler::Sampler;
+use crate::simd::vector::{bin, first, gather_triangles, picked};
+use crate::simd::{Wide, WideInt, WideMask, WideWord, simd_entry};
 
 /// The surface point, its frame and the side of the BSDF that `wo` sees, as the arrival
 /// kernel left them.
-struct Point {
-    p: V,
-    ng: V,
-    frame: [V; 3],
-    wo_l: V,
-    back: M,
-    albedo: V,
+struct Point<F: Wide> {
+    p: V3<F>,
+    ng: V3<F>,
+    frame: [V3<F>; 3],
+    wo_l: V3<F>,
+    back: F::Mask,
+    albedo: V3<F>,
 }
 
 /// The point of the chunk's lanes; `DiffuseSides::side` for `wo`.
 #[inline(always)]
-fn point(c: &Chunk) -> Point {
-    let (p, ng, wo) = (V::load(&c.p), V::load(&c.ngf), V::load(&c.wo));
-    let frame = [V::load(&c.s), V::load(&c.t), V::load(&c.n)];
-    let wo_l = to_local(wo, &frame);
-    let back = M::from_bits(c.two_sided) & !(wo_l.z.ge(F::splat(0.0)));
-    let albedo = V::select(back, V::load(&c.back), V::load(&c.front));
+fn point<F: Wide>(c: &Chunk) -> Point<F> {
+    let (p, ng, wo) = (V3::load(&c.p), V3::load(&c.ngf), V3::<F>::load(&c.wo));
+    let frame = [V3::load(&c.s), V3::load(&c.t), V3::load(&c.n)];
+    let wo_l = frame::to_local(&frame, wo);
+    let back = F::Mask::from_bits(c.two_sided) & !(wo_l.z.ge(F::splat(0.0)));
+    let albedo = V3::select(back, V3::load(&c.back), V3::load(&c.front));
     Point { p, ng, frame, wo_l, back, albedo }
 }
 
-/// Arrival, next-event estimation and BSDF sampling of every lane of every chunk (the
-/// first `n` lanes hold arrivals).
+simd_entry! {
+    /// Arrival, next-event estimation and BSDF sampling of every lane of every chunk (the
+    /// first `n` lanes hold arrivals).
+    ///
+    /// # Safety
+    /// The first `n` lanes' slots index `triangles` (`Accel::triangle_floats`), whose lengths
+    /// are at most `i32::MAX`.
+    pub(super) unsafe fn run(chunks: &mut [Chunk], n: usize, pmf: f32, triangles: (&[f32], &[f32])) = run_lanes;
+}
+
+/// [`run`] on the lanes of `F`.
 ///
 /// # Safety
-/// The first `n` lanes' slots index `triangles` (`Accel::triangle_floats`), whose lengths
-/// are at most `i32::MAX`.
+/// As for [`run`].
 #[inline(always)]
-pub(super) unsafe fn run(chunks: &mut [Chunk], n: usize, pmf: f32, triangles: (&[f32], &[f32])) {
+unsafe fn run_lanes<F: Wide>(chunks: &mut [Chunk], n: usize, pmf: f32, triangles: (&[f32], &[f32])) {
     for (i, c) in chunks.iter_mut().enumerate() {
-        let active = n.saturating_sub(i * W).min(W);
-        let live = M::from_bits(if active == W { u16::MAX } else { (1u16 << active) - 1 });
+        let live = first(n.saturating_sub(i * W));
         // SAFETY: as the caller promises.
-        unsafe { arrive(c, pmf, triangles, live) };
-        let at = point(c);
+        unsafe { arrive::<F>(c, pmf, triangles, live) };
+        let at = point::<F>(c);
         light(c, &at, pmf);
         bsdf(c, &at);
     }
@@ -68,26 +66,27 @@ pub(super) unsafe fn run(chunks: &mut [Chunk], n: usize, pmf: f32, triangles: (&
 /// # Safety
 /// As for [`run`].
 #[inline(always)]
-unsafe fn arrive(c: &mut Chunk, pmf: f32, triangles: (&[f32], &[f32]), live: M) {
+unsafe fn arrive<F: Wide>(c: &mut Chunk, pmf: f32, triangles: (&[f32], &[f32]), live: F::Mask) {
     let (zero, one) = (F::splat(0.0), F::splat(1.0));
     let (b1, b2) = (F::load(&c.b[0]), F::load(&c.b[1]));
     // SAFETY: as the caller promises.
-    let (vertex, ng) = unsafe { gather_triangles(I::load(&c.slot), triangles, live) };
-    let p = V::barycentric(vertex, b1, b2);
+    let (vertex, ng) = unsafe { gather_triangles::<F>(F::Int::load(&c.slot), triangles, live) };
+    let p = V3::barycentric(vertex, b1, b2);
     // The shading normal: the vertex normals interpolated, where the mesh has them.
-    let [n0, n1, n2] = [V::load(&c.normals[0]), V::load(&c.normals[1]), V::load(&c.normals[2])];
-    let ns = V::select(M::from_bits(c.smooth), normalize_or(V::barycentric([n0, n1, n2], b1, b2), ng), ng);
+    let [n0, n1, n2] = [V3::load(&c.normals[0]), V3::load(&c.normals[1]), V3::load(&c.normals[2])];
+    let ns = V3::select(F::Mask::from_bits(c.smooth), V3::barycentric([n0, n1, n2], b1, b2).normalize_or(ng), ng);
     let sign = F::load(&c.sign);
-    let (ng, [s, t, n]) = (ng.scale(sign), frame_from_normal(ns.scale(sign)));
-    let wo = V::load(&c.d).neg();
+    let (ng, [s, t, n]) = (ng.scale(sign), frame::from_normal(ns.scale(sign)));
+    let wo = -V3::<F>::load(&c.d);
     // pdf_li from the previous bounce's point: d² / (|cos θ_l| A).
-    let to = p.sub(V::load(&c.prev_p));
+    let to = p - V3::load(&c.prev_p);
     let d2 = to.dot(to);
-    let cos_l = n.dot(to.neg()).abs() / d2.sqrt();
+    let cos_l = n.dot(-to).abs() / d2.sqrt();
     let pdf_li = select(cos_l.eq(zero), zero, d2 / (cos_l * F::load(&c.area)));
-    let w = select(M::from_bits(c.prev_delta), one, power_heuristic(F::load(&c.prev_pdf), F::splat(pmf) * pdf_li));
-    c.emitted = (M::from_bits(c.emits) & n.dot(wo).gt(zero)).bits();
-    V::load(&c.beta).mul(V::load(&c.emitted_radiance)).scale(w).store(&mut c.le);
+    let w =
+        select(F::Mask::from_bits(c.prev_delta), one, power_heuristic(F::load(&c.prev_pdf), F::splat(pmf) * pdf_li));
+    c.emitted = (F::Mask::from_bits(c.emits) & n.dot(wo).gt(zero)).bits();
+    (V3::<F>::load(&c.beta) * V3::load(&c.emitted_radiance)).scale(w).store(&mut c.le);
     p.store(&mut c.p);
     ng.store(&mut c.ngf);
     s.store(&mut c.s);
@@ -98,100 +97,100 @@ unsafe fn arrive(c: &mut Chunk, pmf: f32, triangles: (&[f32], &[f32]), live: M) 
 
 /// `path::light_sample` on an emitting triangle, with the Lambertian side of the BSDF.
 #[inline(always)]
-fn light(c: &mut Chunk, at: &Point, pmf: f32) {
+fn light<F: Wide>(c: &mut Chunk, at: &Point<F>, pmf: f32) {
     let (zero, one) = (F::splat(0.0), F::splat(1.0));
     let Point { p, ng, ref frame, wo_l, back, albedo, .. } = *at;
-    // EmitterTriangle::sample: b = (1 − √(1 − u₁), u₂ √(1 − u₁)).
-    let (u1, u2) = (F::load(&c.u_light[0]), F::load(&c.u_light[1]));
-    let root = (one - u1).sqrt();
-    let (b1, b2) = (one - root, u2 * root);
-    let [p0, p1, p2, tri_n] = [V::load(&c.light[0]), V::load(&c.light[1]), V::load(&c.light[2]), V::load(&c.light[3])];
-    let lp = V::barycentric([p0, p1, p2], b1, b2);
-    let [n0, n1, n2] = [V::load(&c.light_normals[0]), V::load(&c.light_normals[1]), V::load(&c.light_normals[2])];
-    let smooth_n = normalize_or(V::barycentric([n0, n1, n2], b1, b2), V::zero());
-    let ln = V::select(M::from_bits(c.light_smooth), smooth_n, tri_n).scale(F::load(&c.light_sign));
+    // EmitterTriangle::sample.
+    let (b1, b2) = warp::uniform_triangle(F::load(&c.u_light[0]), F::load(&c.u_light[1]));
+    let [p0, p1, p2, tri_n] =
+        [V3::load(&c.light[0]), V3::load(&c.light[1]), V3::load(&c.light[2]), V3::load(&c.light[3])];
+    let lp = V3::barycentric([p0, p1, p2], b1, b2);
+    let [n0, n1, n2] = [V3::load(&c.light_normals[0]), V3::load(&c.light_normals[1]), V3::load(&c.light_normals[2])];
+    let smooth_n = V3::barycentric([n0, n1, n2], b1, b2).normalize_or(V3::zero());
+    let ln = V3::select(F::Mask::from_bits(c.light_smooth), smooth_n, tri_n).scale(F::load(&c.light_sign));
     // area_li: direction, distance and solid-angle density.
-    let to = lp.sub(p);
+    let to = lp - p;
     let d2 = to.dot(to);
     let distance = d2.sqrt();
     let wi = to.scale(one / distance);
-    let cos_l = ln.dot(wi.neg());
+    let cos_l = ln.dot(-wi);
     let mut ok = !(cos_l.le(zero)) & !(distance.eq(zero));
     let pdf_light = F::load(&c.light_pdf) * d2 / cos_l;
     // DiffuseSide::eval and ::pdf in the direction wi.
-    let wi_l = to_local(wi, frame);
+    let wi_l = frame::to_local(frame, wi);
     let (zo, zi) = (select(back, -wo_l.z, wo_l.z), select(back, -wi_l.z, wi_l.z));
-    let lit = !(zo.le(zero)) & !(zi.le(zero));
-    let f = V::select(lit, albedo.scale(F::splat(INV_PI) * zi), V::zero());
-    let bsdf_pdf = select(!(zo.le(zero)) & zi.gt(zero), zi * F::splat(INV_PI), zero);
+    let f = lambert_f_cos(albedo, zo, zi);
+    let bsdf_pdf = lambert_pdf(zo, zi);
     // weigh_light_sample.
-    let radiance = V::load(&c.radiance);
+    let radiance = V3::<F>::load(&c.radiance);
     ok = ok & !f.is_black() & !(pdf_light.le(zero)) & !radiance.is_black();
     // spawn_ray_to(lp, ln), or spawn_ray(wi) where the distance is infinite.
-    let d = lp.sub(p);
-    let o = offset_origin(p, ng, d);
-    let end = offset_origin(lp, ln, d.neg());
-    let span = end.sub(o);
+    let d = lp - p;
+    let o = offset_origins(p, ng, d);
+    let end = offset_origins(lp, ln, -d);
+    let span = end - o;
     let dist = span.dot(span).sqrt();
     let finite = distance.is_finite();
-    let shadow_o = V::select(finite, o, offset_origin(p, ng, wi));
-    let shadow_d = V::select(finite, span.scale(one / dist), wi);
+    let shadow_o = V3::select(finite, o, offset_origins(p, ng, wi));
+    let shadow_d = V3::select(finite, span.scale(one / dist), wi);
     let tmax = select(finite, dist * F::splat(1.0 - 1e-4), F::splat(f32::INFINITY));
     let p_light = F::splat(pmf) * pdf_light;
     let w = power_heuristic(p_light, bsdf_pdf);
-    let l = f.mul(radiance).scale(w / p_light);
+    let l = (f * radiance).scale(w / p_light);
     c.shadow_ok = ok.bits();
     shadow_o.store(&mut c.shadow_o);
     shadow_d.store(&mut c.shadow_d);
     tmax.store(&mut c.shadow_tmax);
-    V::load(&c.beta).mul(l).store(&mut c.shadow_l);
+    (V3::<F>::load(&c.beta) * l).store(&mut c.shadow_l);
 }
 
-/// `DiffuseSide::sample` (the concentric map and Malley's method of `warp`), then the ray.
+/// `DiffuseSide::sample`, then the ray.
 #[inline(always)]
-fn bsdf(c: &mut Chunk, at: &Point) {
-    let zero = F::splat(0.0);
+fn bsdf<F: Wide>(c: &mut Chunk, at: &Point<F>) {
     let Point { p, ng, ref frame, wo_l, back, albedo, .. } = *at;
-    let front_lit = !(select(back, -wo_l.z, wo_l.z).le(zero));
-    let wi = square_to_cosine_hemisphere(F::load(&c.u_bsdf[0]), F::load(&c.u_bsdf[1]));
-    let pdf = cosine_hemisphere_pdf(wi.z);
-    let ok = front_lit & !(pdf.le(zero));
-    let wi = V { z: select(back, -wi.z, wi.z), ..wi };
+    let zo = select(back, -wo_l.z, wo_l.z);
+    let (wi, pdf, ok) = lambert_sample(zo, F::load(&c.u_bsdf[0]), F::load(&c.u_bsdf[1]));
+    let wi = V3 { z: select(back, -wi.z, wi.z), ..wi };
     // Frame::to_world and spawn_ray.
-    let d = to_world(wi, frame);
+    let d = frame::to_world(frame, wi);
     c.next_ok = ok.bits();
-    offset_origin(p, ng, d).store(&mut c.next_o);
+    offset_origins(p, ng, d).store(&mut c.next_o);
     d.store(&mut c.next_d);
-    V::load(&c.beta).mul(albedo).store(&mut c.next_beta);
+    (V3::<F>::load(&c.beta) * albedo).store(&mut c.next_beta);
     pdf.store(&mut c.next_pdf);
 }
 
-/// What `PathIntegrator::lambertian_bounce` draws and picks, for the lanes of the chunks:
-/// the light sample's u (the only light: u_sel = min(u, 1 − ε)), its triangle (the count
-/// of CDF entries ≤ u_sel, at most n − 1), its point's u, the unused lobe choice, and the
-/// BSDF sample's u.
+simd_entry! {
+    /// What `PathIntegrator::lambertian_bounce` draws and picks, for the lanes of the chunks:
+    /// the light sample's u (the only light: u_sel = min(u, 1 − ε)), its triangle (the count
+    /// of CDF entries ≤ u_sel, at most n − 1), its point's u, the unused lobe choice, and the
+    /// BSDF sample's u.
+    pub(super) fn draw(chunks: &mut [Chunk], light: &SmallLight) = draw_lanes;
+}
+
+/// [`draw`] on the lanes of `F`.
 #[inline(always)]
-pub(super) fn draw(chunks: &mut [Chunk], light: &SmallLight) {
+fn draw_lanes<F: Wide>(chunks: &mut [Chunk], light: &SmallLight) {
     for c in chunks {
-        let mut rng = Pcg::load(&c.rng_state, &c.rng_inc);
-        let u_sel = rng.next_1d().min(F::splat(1.0 - f32::EPSILON));
-        let u_light = [rng.next_1d(), rng.next_1d()];
-        let _u_lobe = rng.next_1d();
-        let u_bsdf = [rng.next_1d(), rng.next_1d()];
-        rng.store_state(&mut c.rng_state);
-        let index = bin(&light.cdf[..light.n], u_sel);
+        let mut rng = Sampler::from_lanes(F::Word::load(&c.rng_state), F::Word::load(&c.rng_inc));
+        let u_sel = rng.next_unit().min(F::splat(1.0 - f32::EPSILON));
+        let u_light = [rng.next_unit(), rng.next_unit()];
+        let _u_lobe = rng.next_unit();
+        let u_bsdf = [rng.next_unit(), rng.next_unit()];
+        rng.lanes().0.store(&mut c.rng_state);
+        let index = bin::<F>(&light.cdf[..light.n], u_sel);
         for v in 0..4 {
-            picked(&light.v[3 * v..3 * v + 3], index).store(&mut c.light[v]);
+            picked::<F>(&light.v[3 * v..3 * v + 3], index).store(&mut c.light[v]);
         }
         for v in 0..3 {
-            picked(&light.normals[3 * v..3 * v + 3], index).store(&mut c.light_normals[v]);
+            picked::<F>(&light.normals[3 * v..3 * v + 3], index).store(&mut c.light_normals[v]);
         }
         c.lit = u16::MAX;
         c.light_smooth = if light.smooth { u16::MAX } else { 0 };
         F::splat(light.sign).store(&mut c.light_sign);
         F::splat(light.pdf).store(&mut c.light_pdf);
         let r = light.radiance;
-        V { x: F::splat(r.r), y: F::splat(r.g), z: F::splat(r.b) }.store(&mut c.radiance);
+        V3::<F>::new(F::splat(r.r), F::splat(r.g), F::splat(r.b)).store(&mut c.radiance);
         u_light[0].store(&mut c.u_light[0]);
         u_light[1].store(&mut c.u_light[1]);
         u_bsdf[0].store(&mut c.u_bsdf[0]);

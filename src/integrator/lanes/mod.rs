@@ -14,7 +14,10 @@ use crate::geometry::{EmitterTriangle, Ray};
 pub(super) use crate::light::SmallLight;
 use crate::math::{Rgb, Vec2, Vec3};
 use crate::sampler::Sampler;
-use crate::simd::{V3, can_gather, set_bit};
+use crate::simd::{Soa3, can_gather, set_bit};
+
+#[cfg(target_arch = "x86_64")]
+mod kernels;
 
 /// Lanes per kernel call.
 const W: usize = crate::simd::W;
@@ -71,54 +74,54 @@ pub(super) struct Outcome {
 #[derive(Clone, Copy, Default)]
 struct Chunk {
     // Arrival.
-    d: V3,
+    d: Soa3,
     b: [[f32; W]; 2],
     slot: [u32; W],
     smooth: u16,
-    normals: [V3; 3],
+    normals: [Soa3; 3],
     sign: [f32; W],
-    front: V3,
-    back: V3,
+    front: Soa3,
+    back: Soa3,
     two_sided: u16,
     emits: u16,
-    emitted_radiance: V3,
+    emitted_radiance: Soa3,
     area: [f32; W],
-    beta: V3,
+    beta: Soa3,
     prev_pdf: [f32; W],
     prev_delta: u16,
-    prev_p: V3,
+    prev_p: Soa3,
     // Bounce.
     lit: u16,
-    light: [V3; 4],
+    light: [Soa3; 4],
     light_smooth: u16,
-    light_normals: [V3; 3],
+    light_normals: [Soa3; 3],
     light_sign: [f32; W],
     light_pdf: [f32; W],
-    radiance: V3,
+    radiance: Soa3,
     u_light: [[f32; W]; 2],
     u_bsdf: [[f32; W]; 2],
     // The paths' generators, where the kernels draw (with a `SmallLight`).
     rng_state: [u64; W],
     rng_inc: [u64; W],
     // The surface point, from the arrival kernel to the others.
-    p: V3,
-    ngf: V3,
-    s: V3,
-    t: V3,
-    n: V3,
-    wo: V3,
+    p: Soa3,
+    ngf: Soa3,
+    s: Soa3,
+    t: Soa3,
+    n: Soa3,
+    wo: Soa3,
     // Results.
     emitted: u16,
-    le: V3,
+    le: Soa3,
     shadow_ok: u16,
-    shadow_o: V3,
-    shadow_d: V3,
+    shadow_o: Soa3,
+    shadow_d: Soa3,
     shadow_tmax: [f32; W],
-    shadow_l: V3,
+    shadow_l: Soa3,
     next_ok: u16,
-    next_o: V3,
-    next_d: V3,
-    next_beta: V3,
+    next_o: Soa3,
+    next_d: Soa3,
+    next_beta: Soa3,
     next_pdf: [f32; W],
 }
 
@@ -215,7 +218,7 @@ impl<const N: usize> Lanes<N> {
     pub fn outcome(&self, j: usize) -> Outcome {
         let (c, k) = (&self.chunks[j / W], j % W);
         let on = |mask: u16| mask >> k & 1 != 0;
-        let ray = |o: &V3, d: &V3, tmax| Ray { o: o.get(k), d: d.get(k), tmax };
+        let ray = |o: &Soa3, d: &Soa3, tmax| Ray { o: o.get(k), d: d.get(k), tmax };
         Outcome {
             emitted: on(c.emitted).then(|| c.le.rgb(k)),
             p: c.p.get(k),
@@ -237,86 +240,13 @@ impl<const N: usize> Lanes<N> {
         assert!(can_gather(triangles), "Lanes::run needs AVX2 or AVX-512 and triangles it can index");
         #[cfg(target_arch = "x86_64")]
         {
-            use crate::simd::Level;
             let chunks = &mut self.chunks[..n.div_ceil(W)];
-            let level = crate::simd::level();
-            // SAFETY: the CPU has the features that the kernels are compiled for (`can_gather`);
-            // the first `n` lanes hold slots of `triangles`, which 32-bit indices reach.
-            unsafe {
-                if level == Level::Avx512 {
-                    if let Some(light) = small {
-                        avx512::draw(chunks, light);
-                    }
-                    avx512::run(chunks, n, pmf, triangles);
-                } else {
-                    if let Some(light) = small {
-                        avx2::draw(chunks, light);
-                    }
-                    avx2::run(chunks, n, pmf, triangles);
-                }
+            if let Some(light) = small {
+                kernels::draw(chunks, light);
             }
+            // SAFETY: the first `n` lanes hold slots of `triangles`, which 32-bit indices
+            // reach (`can_gather`).
+            unsafe { kernels::run(chunks, n, pmf, triangles) };
         }
-    }
-}
-
-/// The kernels on AVX-512.
-#[cfg(target_arch = "x86_64")]
-#[path = "."]
-mod avx512 {
-    use super::{Chunk, SmallLight};
-    use crate::simd::avx512 as simd;
-
-    #[allow(clippy::duplicate_mod, reason = "one copy of the kernels per backend, on purpose")]
-    #[path = "kernels.rs"]
-    mod kernels;
-
-    /// [`kernels::run`] compiled for AVX-512.
-    ///
-    /// # Safety
-    /// The CPU has AVX-512 F, and as for [`kernels::run`].
-    #[target_feature(enable = "avx512f")]
-    pub(super) unsafe fn run(chunks: &mut [Chunk], n: usize, pmf: f32, triangles: (&[f32], &[f32])) {
-        // SAFETY: as the caller promises.
-        unsafe { kernels::run(chunks, n, pmf, triangles) }
-    }
-
-    /// [`kernels::draw`] compiled for AVX-512 (F and DQ, for the generators' 64-bit products).
-    ///
-    /// # Safety
-    /// The CPU has AVX-512 F and DQ.
-    #[target_feature(enable = "avx512f,avx512dq")]
-    pub(super) unsafe fn draw(chunks: &mut [Chunk], light: &SmallLight) {
-        kernels::draw(chunks, light);
-    }
-}
-
-/// The kernels on AVX2.
-#[cfg(target_arch = "x86_64")]
-#[path = "."]
-mod avx2 {
-    use super::{Chunk, SmallLight};
-    use crate::simd::avx2 as simd;
-
-    #[allow(clippy::duplicate_mod, reason = "one copy of the kernels per backend, on purpose")]
-    #[path = "kernels.rs"]
-    mod kernels;
-
-    /// [`kernels::run`] compiled for AVX2.
-    ///
-    /// # Safety
-    /// The CPU has AVX2, and as for [`kernels::run`].
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn run(chunks: &mut [Chunk], n: usize, pmf: f32, triangles: (&[f32], &[f32])) {
-        // SAFETY: as the caller promises.
-        unsafe { kernels::run(chunks, n, pmf, triangles) }
-    }
-
-    /// [`kernels::draw`] compiled for AVX2.
-    ///
-    /// # Safety
-    /// The CPU has AVX2.
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn draw(chunks: &mut [Chunk], light: &SmallLight) {
-        kernels::draw(chunks, light);
     }
 }

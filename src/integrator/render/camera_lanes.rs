@@ -1,22 +1,36 @@
-//! [`super::super::camera_sample`] for 16 pixels at once: the jitter, the ray and the sampler in SIMD
-//! lanes with the scalar code's operations, so that every lane is bitwise `camera_sample`.
-//! Written once for the 16-lane types of [`crate::simd`] and compiled per backend (see
-//! `render.rs`); every function is `#[inline(always)]` and has no closures around SIMD
-//! operations, so that all of it is compiled into its backend's `#[target_feature]` entry.
+//! [`super::camera_sample`] for 16 pixels at once: the jitter, the ray ([`Camera::rays`]) and
+//! the sampler ([`Sampler::seeded`]) in SIMD lanes with the scalar code's lane math, so that
+//! every lane is bitwise `camera_sample`. Generic over the 16-lane floats of [`crate::simd`]
+//! and compiled per backend by [`simd_entry`].
 
-use super::super::{RenderOptions, Tile};
-use super::simd::vector::{mix64, sampler_new};
-use super::simd::{F, I, U64};
-use crate::camera::Camera;
+use super::{RenderOptions, Tile};
 use crate::geometry::Ray;
+use crate::lane::{Int, Word};
 use crate::math::{Vec2, Vec3};
-use crate::sampler::{JITTER_KEY, Sampler, sobol};
+use crate::sampler::{JITTER_KEY, Sampler, mix, sobol, unit};
 use crate::scene::Scene;
+use crate::simd::{Wide, WideInt, WideWord, simd_entry};
 
-/// The camera samples of the 16 pixels `xy`, pushed onto the three vectors: bitwise
-/// `camera_sample` of each, for a scene with the `ldsampler` positions.
+simd_entry! {
+    /// The camera samples of the 16 pixels `xy` at `level` (AVX2 or AVX-512), pushed onto the
+    /// three vectors: bitwise `camera_sample` of each, for a scene with the `ldsampler`
+    /// positions.
+    ///
+    /// # Safety
+    /// The CPU has `level`'s features.
+    pub(super) unsafe fn camera_samples_16(
+        level: Level;
+        scene: &Scene,
+        opts: &RenderOptions,
+        tile: &Tile,
+        xy: &[(u32, u32)],
+        out: (&mut Vec<Ray>, &mut Vec<Vec2>, &mut Vec<Sampler>),
+    ) = camera_samples;
+}
+
+/// [`camera_samples_16`] on the lanes of `F`.
 #[inline(always)]
-pub(super) fn camera_samples(
+fn camera_samples<F: Wide>(
     scene: &Scene,
     opts: &RenderOptions,
     tile: &Tile,
@@ -28,24 +42,21 @@ pub(super) fn camera_samples(
     for (k, &(px, py)) in xy.iter().enumerate() {
         (x[k], y[k]) = (px, py);
     }
-    let (xi, yi) = (I::load(&x), I::load(&y));
+    let (xi, yi) = (F::Int::load(&x), F::Int::load(&y));
     // The pixel index y·width + x.
-    let pixel = U64::from_u32(yi).mul(U64::splat(u64::from(scene.film.width))).add(U64::from_u32(xi));
+    let width = F::Word::splat(u64::from(scene.film.width));
+    let pixel = F::Word::from_u32(yi).mul(width).add(F::Word::from_u32(xi));
     // pixel_jitter: the pass's Sobol point XOR the pixel's key.
     let (sx, sy) = sobol(tile.sample);
-    let key = mix64(U64::splat(opts.seed).xor(mix64(pixel.xor(U64::splat(JITTER_KEY)))));
-    let px = xi.to_f32() + to_unit(key.low32(), sx);
-    let py = yi.to_f32() + to_unit(key.shr(32).low32(), sy);
-    let (o, d, tmax) = camera_rays(&scene.camera, px, py);
-    let (state, inc) = sampler_new(opts.seed, pixel, U64::splat(u64::from(tile.sample)));
-    let (o, d, tmax, px, py) = (
-        [o[0].array(), o[1].array(), o[2].array()],
-        [d[0].array(), d[1].array(), d[2].array()],
-        tmax.array(),
-        px.array(),
-        py.array(),
-    );
+    let key = mix(F::Word::splat(opts.seed).xor(mix(pixel.xor(F::Word::splat(JITTER_KEY)))));
+    let px: F = xi.to_f32() + unit(key.low32().xor(F::Int::splat(sx as i32)));
+    let py: F = yi.to_f32() + unit(key.shr(32).low32().xor(F::Int::splat(sy as i32)));
+    let (o, d, tmax) = scene.camera.rays(px, py);
+    let rng = Sampler::seeded(opts.seed, pixel, F::Word::splat(u64::from(tile.sample)));
+    let [o, d] = [[o.x.array(), o.y.array(), o.z.array()], [d.x.array(), d.y.array(), d.z.array()]];
+    let (tmax, px, py) = (tmax.array(), px.array(), py.array());
     let (mut states, mut incs) = ([0u64; 16], [0u64; 16]);
+    let (state, inc) = rng.lanes();
     state.store(&mut states);
     inc.store(&mut incs);
     for k in 0..16 {
@@ -57,37 +68,4 @@ pub(super) fn camera_samples(
         pos.push(Vec2::new(px[k], py[k]));
         samplers.push(Sampler::from_raw((states[k], incs[k])));
     }
-}
-
-/// `to_unit(b ^ s)`: the top 24 bits of b XOR s, in [0, 1).
-#[inline(always)]
-fn to_unit(b: I, s: u32) -> F {
-    b.xor(I::splat(s as i32)).shr::<8>().to_f32() * F::splat(1.0 / 16_777_216.0)
-}
-
-/// [`Camera::ray`] at 16 film positions (x, y per lane), each lane bitwise the scalar ray:
-/// its origin, direction and tmax.
-#[inline(always)]
-fn camera_rays(camera: &Camera, x: F, y: F) -> ([F; 3], [F; 3], F) {
-    let (k, one) = (F::splat, F::splat(1.0));
-    // local = ((1 − 2 ndc) tan_half, 1), normalised: its z is 1/|local|.
-    let lx = (one - k(2.0) * (x * k(camera.inv_size.x))) * k(camera.tan_half.x);
-    let ly = (one - k(2.0) * (y * k(camera.inv_size.y))) * k(camera.tan_half.y);
-    let r = one / (lx * lx + ly * ly + one).sqrt();
-    let (dx, dy, dz) = (lx * r, ly * r, r);
-    // to_world.transform_vector3: x_axis dx + y_axis dy + z_axis dz, then normalised.
-    let m = &camera.to_world;
-    let w = [
-        k(m.x_axis[0]) * dx + k(m.y_axis[0]) * dy + k(m.z_axis[0]) * dz,
-        k(m.x_axis[1]) * dx + k(m.y_axis[1]) * dy + k(m.z_axis[1]) * dz,
-        k(m.x_axis[2]) * dx + k(m.y_axis[2]) * dy + k(m.z_axis[2]) * dz,
-    ];
-    let rw = one / (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
-    let d = [w[0] * rw, w[1] * rw, w[2] * rw];
-    // Clip distances along the optical axis, as `ray`.
-    let inv_z = one / dz;
-    let (near_t, far_t) = (k(camera.near) * inv_z, k(camera.far) * inv_z);
-    let o =
-        [k(camera.origin.x) + d[0] * near_t, k(camera.origin.y) + d[1] * near_t, k(camera.origin.z) + d[2] * near_t];
-    (o, d, far_t - near_t)
 }

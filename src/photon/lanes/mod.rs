@@ -18,7 +18,10 @@ use crate::light::SmallLight;
 use crate::math::{Distribution1D, PI, Rgb};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
-use crate::simd::{V3, can_gather, set_bit};
+use crate::simd::{Soa3, can_gather, set_bit};
+
+#[cfg(target_arch = "x86_64")]
+mod kernels;
 
 /// Lanes per kernel call.
 pub const W: usize = crate::simd::W;
@@ -58,14 +61,14 @@ fn available(accel: &Accel) -> bool {
 #[derive(Clone, Copy, Default)]
 pub struct PhotonLanes {
     // In: the segment's direction, its hit, the surface's BSDF and the photon.
-    d: V3,
+    d: Soa3,
     b: [[f32; W]; 2],
     slot: [u32; W],
     sign: [f32; W],
-    front: V3,
-    back: V3,
+    front: Soa3,
+    back: Soa3,
     two_sided: u16,
-    flux: V3,
+    flux: Soa3,
     /// The path so far is L S+ (this hit makes it a caustic photon).
     caustic: u16,
     /// The photon may take another segment (fewer than the most).
@@ -76,23 +79,23 @@ pub struct PhotonLanes {
     rng_inc: [u64; W],
     // Out: the photon record's position and codes (`Photon::new`) where `stored`, and the
     // next segment and flux where `live`; `rng_state` advanced.
-    p: V3,
+    p: Soa3,
     flux_code: [u32; W],
     wi_code: [u32; W],
     n_code: [u32; W],
     stored: u16,
     live: u16,
-    next_o: V3,
-    next_d: V3,
-    next_flux: V3,
+    next_o: Soa3,
+    next_d: Soa3,
+    next_flux: Soa3,
 }
 
 /// The first segments and generators of 16 photons emitted in the lanes
 /// ([`Emitter::emit`]).
 #[derive(Clone, Copy, Default)]
 pub struct Emitted {
-    o: V3,
-    d: V3,
+    o: Soa3,
+    d: Soa3,
     rng_state: [u64; W],
     rng_inc: [u64; W],
 }
@@ -139,17 +142,7 @@ impl Emitter {
     /// i)`, into `out`.
     pub fn emit(&self, out: &mut Emitted, seed: u64, stream: u64, first: u64) {
         #[cfg(target_arch = "x86_64")]
-        {
-            use crate::simd::Level;
-            // SAFETY: the CPU has the features that the kernels are compiled for (`Emitter::of`).
-            unsafe {
-                if crate::simd::level() == Level::Avx512 {
-                    avx512::emit(out, &self.light, (seed, stream, first), self.width);
-                } else {
-                    avx2::emit(out, &self.light, (seed, stream, first), self.width);
-                }
-            }
-        }
+        kernels::emit(out, &self.light, (seed, stream, first), self.width);
     }
 }
 
@@ -226,81 +219,11 @@ impl PhotonLanes {
     /// Where the lanes cannot run here ([`lane_shapes`] is empty).
     pub fn run(&mut self, n: usize, global: bool, triangles: (&[f32], &[f32])) {
         assert!(can_gather(triangles), "PhotonLanes::run needs AVX2 or AVX-512 and triangles it can index");
+        // SAFETY: the first `n` lanes hold slots of `triangles`, which 32-bit indices reach
+        // (`can_gather`).
         #[cfg(target_arch = "x86_64")]
-        {
-            use crate::simd::Level;
-            // SAFETY: the CPU has the features that the kernels are compiled for (`can_gather`);
-            // the first `n` lanes hold slots of `triangles`, which 32-bit indices reach.
-            unsafe {
-                if crate::simd::level() == Level::Avx512 {
-                    avx512::bounce(self, n, global, triangles);
-                } else {
-                    avx2::bounce(self, n, global, triangles);
-                }
-            }
-        }
-    }
-}
-
-/// The kernel on AVX-512.
-#[cfg(target_arch = "x86_64")]
-#[path = "."]
-mod avx512 {
-    use super::{Emitted, PhotonLanes};
-    use crate::light::SmallLight;
-    use crate::simd::avx512 as simd;
-
-    #[allow(clippy::duplicate_mod, reason = "one copy of the kernels per backend, on purpose")]
-    #[path = "kernels.rs"]
-    mod kernels;
-
-    /// [`kernels::bounce`] compiled for AVX-512 (F and DQ, for the generators' products).
-    ///
-    /// # Safety
-    /// The CPU has AVX-512 F and DQ, and as for [`kernels::bounce`].
-    #[target_feature(enable = "avx512f,avx512dq")]
-    pub(super) unsafe fn bounce(c: &mut PhotonLanes, n: usize, global: bool, triangles: (&[f32], &[f32])) {
-        // SAFETY: as the caller promises.
-        unsafe { kernels::bounce(c, n, global, triangles) }
-    }
-
-    /// [`kernels::emit`] compiled for AVX-512 F and DQ.
-    ///
-    /// # Safety
-    /// The CPU has AVX-512 F and DQ.
-    #[target_feature(enable = "avx512f,avx512dq")]
-    pub(super) unsafe fn emit(out: &mut Emitted, light: &SmallLight, photons: (u64, u64, u64), width: f32) {
-        kernels::emit(out, light, photons, width);
-    }
-}
-
-/// The kernel on AVX2.
-#[cfg(target_arch = "x86_64")]
-#[path = "."]
-mod avx2 {
-    use super::{Emitted, PhotonLanes};
-    use crate::light::SmallLight;
-    use crate::simd::avx2 as simd;
-
-    #[allow(clippy::duplicate_mod, reason = "one copy of the kernels per backend, on purpose")]
-    #[path = "kernels.rs"]
-    mod kernels;
-
-    /// [`kernels::bounce`] compiled for AVX2.
-    ///
-    /// # Safety
-    /// The CPU has AVX2, and as for [`kernels::bounce`].
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn bounce(c: &mut PhotonLanes, n: usize, global: bool, triangles: (&[f32], &[f32])) {
-        // SAFETY: as the caller promises.
-        unsafe { kernels::bounce(c, n, global, triangles) }
-    }
-    /// [`kernels::emit`] compiled for AVX2.
-    ///
-    /// # Safety
-    /// The CPU has AVX2.
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn emit(out: &mut Emitted, light: &SmallLight, photons: (u64, u64, u64), width: f32) {
-        kernels::emit(out, light, photons, width);
+        unsafe {
+            kernels::bounce(self, n, global, triangles)
+        };
     }
 }
