@@ -3,6 +3,7 @@
 use super::bvh::{PADDING, prefetch};
 use super::triangle::{Triangle4, WatertightRay, intersect_triangle4};
 use super::{Aabb, Bvh, Ray, Shape, ShapeKind, SurfaceInteraction};
+use crate::lane::V3;
 use crate::math::{Frame, Mat4, Vec2, Vec3};
 
 /// Marks an analytic primitive in [`PrimRef::shape`].
@@ -273,13 +274,13 @@ impl Accel {
                 let [p0, p1, p2] = self.blocks[slot / PACKET].tris.get(slot % PACKET);
                 let (b1, b2) = (hit.b.x, hit.b.y);
                 let b0 = 1.0 - b1 - b2;
-                let p = p0 * b0 + p1 * b1 + p2 * b2;
+                let p = V3::barycentric([p0, p1, p2].map(V3::from), b1, b2).into();
                 let ng = self.normals[hit.slot as usize];
                 let ns = if m.normals.is_empty() {
                     ng
                 } else {
-                    let [n0, n1, n2] = m.indices[i].map(|k| m.normals[k as usize]);
-                    (n0 * b0 + n1 * b1 + n2 * b2).try_normalize().unwrap_or(ng)
+                    let normals = m.indices[i].map(|k| V3::from(m.normals[k as usize]));
+                    V3::barycentric(normals, b1, b2).normalize_or(ng.into()).into()
                 };
                 let (e1, e2) = (p1 - p0, p2 - p0);
                 let (uv, dp) = if m.uvs.is_empty() {

@@ -1,6 +1,7 @@
 //! The record of a ray hitting a surface.
 
-use super::{Ray, offset_origin};
+use super::{Ray, offset_origin, offset_origins};
+use crate::lane::{Float, V3, select};
 use crate::math::{Frame, Vec2, Vec3};
 
 /// A surface point seen along a ray.
@@ -44,11 +45,42 @@ impl SurfaceInteraction {
     /// (or `None` for a point light); it stops just before the target.
     #[must_use]
     pub fn spawn_ray_to(&self, target: Vec3, n_target: Option<Vec3>) -> Ray {
-        let d = target - self.p;
-        let o = offset_origin(self.p, self.ng, d);
-        let end = n_target.map_or(target, |n| offset_origin(target, n, -d));
-        let to = end - o;
-        let dist = to.length();
-        Ray { o, d: to * (1.0 / dist), tmax: dist * (1.0 - 1e-4) }
+        let (on_surface, n) = n_target.map_or((false, Vec3::ZERO), |n| (true, n));
+        let (o, d, tmax) = segment(self.p.into(), self.ng.into(), target.into(), (on_surface, n.into()));
+        Ray { o: o.into(), d: d.into(), tmax }
     }
+}
+
+/// The shadow ray from `p` (geometric normal `ng`) towards a light sample in the direction
+/// `wi` at `distance`: [`segment`] to its point `target` where the distance is finite, else
+/// the ray along `wi` without end; the origin, direction and tmax, in any lanes.
+#[inline(always)]
+pub(crate) fn shadow_ray<F: Float>(
+    (p, ng): (V3<F>, V3<F>),
+    (wi, distance): (V3<F>, F),
+    target: V3<F>,
+    surface: (F::Mask, V3<F>),
+) -> (V3<F>, V3<F>, F) {
+    let finite = distance.is_finite();
+    let (o, d, tmax) = segment(p, ng, target, surface);
+    let o = V3::select(finite, o, offset_origins(p, ng, wi));
+    (o, V3::select(finite, d, wi), select(finite, tmax, F::splat(f32::INFINITY)))
+}
+
+/// [`SurfaceInteraction::spawn_ray_to`] of the lanes: from `p` (geometric normal `ng`) to
+/// `target`, offset off the target's surface where it has one (normal `n_target`): the
+/// origin, the unit direction and the distance that stops just before the target.
+#[inline(always)]
+pub(crate) fn segment<F: Float>(
+    p: V3<F>,
+    ng: V3<F>,
+    target: V3<F>,
+    (on_surface, n_target): (F::Mask, V3<F>),
+) -> (V3<F>, V3<F>, F) {
+    let d = target - p;
+    let o = offset_origins(p, ng, d);
+    let end = V3::select(on_surface, offset_origins(target, n_target, -d), target);
+    let to = end - o;
+    let dist = to.dot(to).sqrt();
+    (o, to.scale(F::splat(1.0) / dist), dist * F::splat(1.0 - 1e-4))
 }

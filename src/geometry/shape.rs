@@ -17,6 +17,7 @@
 //! ```
 
 use super::Aabb;
+use crate::lane::{Float, V3};
 use crate::math::{Distribution1D, Mat4, Vec2, Vec3, warp};
 
 /// A triangle mesh in world space.
@@ -170,14 +171,30 @@ impl EmitterTriangle {
     #[must_use]
     #[inline(always)]
     pub fn sample(&self, u: Vec2) -> AreaSample {
-        let [p0, p1, p2, n] = self.v;
-        let b = warp::square_to_uniform_triangle(u);
-        let n = match self.normals {
-            Some([a, bi, c]) => (a * (1.0 - b.x - b.y) + bi * b.x + c * b.y).normalize_or_zero(),
-            None => n,
+        let v = self.v.map(V3::from);
+        let (smooth, normals) = match self.normals {
+            Some(n) => (true, n.map(V3::from)),
+            None => (false, [V3::zero(); 3]),
         };
-        AreaSample { p: p0 * (1.0 - b.x - b.y) + p1 * b.x + p2 * b.y, n: n * self.sign, pdf: self.pdf }
+        let (p, n) = triangle_point(v, (smooth, normals), self.sign, u.x, u.y);
+        AreaSample { p: p.into(), n: n.into(), pdf: self.pdf }
     }
+}
+
+/// [`EmitterTriangle::sample`] of the triangles of any lanes: the point and normal at
+/// (u0, u1) on the triangle of vertices and unit normal `v`, the normal interpolated from
+/// `normals` where `smooth`, times `sign`.
+#[inline(always)]
+pub(crate) fn triangle_point<F: Float>(
+    [p0, p1, p2, n]: [V3<F>; 4],
+    (smooth, normals): (F::Mask, [V3<F>; 3]),
+    sign: F,
+    u0: F,
+    u1: F,
+) -> (V3<F>, V3<F>) {
+    let (b1, b2) = warp::uniform_triangle(u0, u1);
+    let smooth_n = V3::barycentric(normals, b1, b2).normalize_or(V3::zero());
+    (V3::barycentric([p0, p1, p2], b1, b2), V3::select(smooth, smooth_n, n).scale(sign))
 }
 
 impl Shape {

@@ -3,7 +3,9 @@
 //! or the environment, and Russian roulette, for camera paths and for light paths.
 
 use crate::bsdf::{Bsdf, TransportMode};
+use crate::geometry::shadow_ray;
 use crate::geometry::{Ray, SurfaceInteraction};
+use crate::lane::{Float, V3, select};
 use crate::light::{Light, LightSample};
 use crate::math::{Rgb, Vec2, Vec3, power_heuristic};
 use crate::sampler::Sampler;
@@ -69,13 +71,37 @@ fn weigh_light_sample(
     bsdf_pdf: f32,
     (n_l, n_b): (f32, f32),
 ) -> Option<(Ray, Rgb)> {
-    if f.is_black() || ls.pdf <= 0.0 || ls.li.is_black() {
+    let (l, ok) = light_weight(pmf, ls.pdf, (f.into(), ls.li.into()), bsdf_pdf, ls.is_delta, (n_l, n_b));
+    if !ok {
         return None;
     }
-    let shadow = if ls.distance.is_finite() { si.spawn_ray_to(ls.p, ls.n) } else { si.spawn_ray(ls.wi) };
-    let p_light = pmf * ls.pdf;
-    let w = if ls.is_delta { 1.0 } else { power_heuristic(n_l * p_light, n_b * bsdf_pdf) };
-    Some((shadow, f * ls.li * (w / p_light)))
+    let surface = ls.n.map_or((false, Vec3::ZERO), |n| (true, n));
+    let (o, d, tmax) = shadow_ray(
+        (si.p.into(), si.ng.into()),
+        (ls.wi.into(), ls.distance),
+        ls.p.into(),
+        (surface.0, surface.1.into()),
+    );
+    Some((Ray { o: o.into(), d: d.into(), tmax }, l.into()))
+}
+
+/// What a light sample of solid-angle density `pdf` (light chosen with probability `pmf`)
+/// adds where unblocked, in any lanes: f L_e / p_light, weighted by the power heuristic
+/// against the BSDF's density `bsdf_pdf` unless the light is a delta light (`n_l`, `n_b`: the
+/// sample counts of the two strategies); and whether it adds anything (f, L_e and the
+/// density not zero).
+#[inline(always)]
+pub(crate) fn light_weight<F: Float>(
+    pmf: F,
+    pdf: F,
+    (f, li): (V3<F>, V3<F>),
+    bsdf_pdf: F,
+    delta: F::Mask,
+    (n_l, n_b): (F, F),
+) -> (V3<F>, F::Mask) {
+    let p_light = pmf * pdf;
+    let w = select(delta, F::splat(1.0), power_heuristic(n_l * p_light, n_b * bsdf_pdf));
+    ((f * li).scale(w / p_light), !f.is_black() & !pdf.le(F::splat(0.0)) & !li.is_black())
 }
 
 /// Radiance emitted by the surface at `si` towards `si.wo` (area lights emit from their front).

@@ -8,6 +8,7 @@
 use super::{EmissionSample, LightModel, LightSample, area_li};
 use crate::geometry::Shape;
 use crate::info::{num, rgb, shape};
+use crate::lane::{Float, V3, select};
 use crate::math::{Frame, INV_PI, PI, Rgb, Vec2, Vec3, warp};
 use crate::props::{Props, SceneResult};
 use crate::spectrum::SpectrumUse;
@@ -67,10 +68,7 @@ impl LightModel for Area {
 
     /// Area density → solid angle: p_ω = d² / (|cos θ_l| A).
     fn pdf_li(&self, shapes: &[Shape], p: Vec3, p_light: Vec3, n_light: Vec3) -> f32 {
-        let to = p_light - p;
-        let d2 = to.length_squared();
-        let cos_l = n_light.dot(-to).abs() / d2.sqrt();
-        if cos_l == 0.0 { 0.0 } else { d2 / (cos_l * shapes[self.shape as usize].area()) }
+        area_pdf_li(p.into(), p_light.into(), n_light.into(), shapes[self.shape as usize].area())
     }
 
     fn emitted(&self, n: Vec3, wo: Vec3) -> Rgb {
@@ -87,4 +85,15 @@ impl LightModel for Area {
             rgb(self.radiance)
         )
     }
+}
+
+/// [`Area::pdf_li`] of the lanes: the solid-angle density at `p` of the points `p_light` with
+/// normals `n_light` on a light of area `area`, d² / (|cos θ_l| A) (0 where cos θ_l = 0).
+#[inline(always)]
+pub(crate) fn area_pdf_li<F: Float>(p: V3<F>, p_light: V3<F>, n_light: V3<F>, area: F) -> F {
+    let zero = F::splat(0.0);
+    let to = p_light - p;
+    let d2 = to.dot(to);
+    let cos_l = n_light.dot(-to).abs() / d2.sqrt();
+    select(cos_l.eq(zero), zero, d2 / (cos_l * area))
 }

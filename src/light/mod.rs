@@ -28,6 +28,7 @@ mod small;
 mod spot;
 
 pub use area::Area;
+pub(crate) use area::area_pdf_li;
 pub use constant::Constant;
 pub use directional::Directional;
 pub use envmap::EnvMap;
@@ -37,6 +38,7 @@ pub use spot::Spot;
 pub(crate) use small::SmallLight;
 
 use crate::geometry::{AreaSample, Shape};
+use crate::lane::{Float, V3};
 use crate::math::{Frame, Rgb, Vec2, Vec3, warp};
 use crate::props::{Props, SceneResult};
 use std::sync::Arc;
@@ -330,17 +332,23 @@ pub(crate) fn facing_disk_point((center, radius): (Vec3, f32), n: Vec3, u: Vec2)
 #[must_use]
 #[inline(always)]
 pub fn area_li(s: AreaSample, p: Vec3, radiance: Rgb) -> Option<LightSample> {
-    let to = s.p - p;
-    let d2 = to.length_squared();
+    let (wi, distance, pdf, ok) = area_li_lanes(s.p.into(), s.n.into(), s.pdf, p.into());
+    ok.then(|| LightSample { wi: wi.into(), p: s.p, n: Some(s.n), distance, li: radiance, pdf, is_delta: false })
+}
+
+/// [`area_li`] of the lanes' points `p` towards the points `p_light` with normals `n_light`
+/// and area densities `pdf_area`: the direction, the distance, the solid-angle density, and
+/// whether the light's front faces `p` at a positive distance.
+#[inline(always)]
+pub(crate) fn area_li_lanes<F: Float>(p_light: V3<F>, n_light: V3<F>, pdf_area: F, p: V3<F>) -> (V3<F>, F, F, F::Mask) {
+    let zero = F::splat(0.0);
+    let to = p_light - p;
+    let d2 = to.dot(to);
     let distance = d2.sqrt();
-    let wi = to * (1.0 / distance);
-    let cos_l = s.n.dot(-wi);
-    if cos_l <= 0.0 || distance == 0.0 {
-        return None;
-    }
+    let wi = to.scale(F::splat(1.0) / distance);
+    let cos_l = n_light.dot(-wi);
     // Area density → solid angle: p_ω = p_A d² / cos θ_l.
-    let pdf = s.pdf * d2 / cos_l;
-    Some(LightSample { wi, p: s.p, n: Some(s.n), distance, li: radiance, pdf, is_delta: false })
+    (wi, distance, pdf_area * d2 / cos_l, !cos_l.le(zero) & !distance.eq(zero))
 }
 
 #[cfg(test)]

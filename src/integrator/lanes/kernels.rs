@@ -5,9 +5,11 @@
 
 use super::{Chunk, SmallLight, W};
 use crate::bsdf::{lambert_f_cos, lambert_pdf, lambert_sample};
-use crate::geometry::offset_origins;
+use crate::geometry::{offset_origins, shadow_ray, triangle_point};
+use crate::integrator::transport::light_weight;
 use crate::lane::{V3, select};
-use crate::math::{frame, power_heuristic, warp};
+use crate::light::{area_li_lanes, area_pdf_li};
+use crate::math::{frame, power_heuristic};
 use crate::sampler::Sampler;
 use crate::simd::vector::{bin, first, gather_triangles, picked};
 use crate::simd::{Wide, WideInt, WideMask, WideWord, simd_entry};
@@ -78,11 +80,8 @@ unsafe fn arrive<F: Wide>(c: &mut Chunk, pmf: f32, triangles: (&[f32], &[f32]), 
     let sign = F::load(&c.sign);
     let (ng, [s, t, n]) = (ng.scale(sign), frame::from_normal(ns.scale(sign)));
     let wo = -V3::<F>::load(&c.d);
-    // pdf_li from the previous bounce's point: d² / (|cos θ_l| A).
-    let to = p - V3::load(&c.prev_p);
-    let d2 = to.dot(to);
-    let cos_l = n.dot(-to).abs() / d2.sqrt();
-    let pdf_li = select(cos_l.eq(zero), zero, d2 / (cos_l * F::load(&c.area)));
+    // Area::pdf_li from the previous bounce's point.
+    let pdf_li = area_pdf_li(V3::load(&c.prev_p), p, n, F::load(&c.area));
     let w =
         select(F::Mask::from_bits(c.prev_delta), one, power_heuristic(F::load(&c.prev_pdf), F::splat(pmf) * pdf_li));
     c.emitted = (F::Mask::from_bits(c.emits) & n.dot(wo).gt(zero)).bits();
@@ -98,45 +97,24 @@ unsafe fn arrive<F: Wide>(c: &mut Chunk, pmf: f32, triangles: (&[f32], &[f32]), 
 /// `path::light_sample` on an emitting triangle, with the Lambertian side of the BSDF.
 #[inline(always)]
 fn light<F: Wide>(c: &mut Chunk, at: &Point<F>, pmf: f32) {
-    let (zero, one) = (F::splat(0.0), F::splat(1.0));
     let Point { p, ng, ref frame, wo_l, back, albedo, .. } = *at;
-    // EmitterTriangle::sample.
-    let (b1, b2) = warp::uniform_triangle(F::load(&c.u_light[0]), F::load(&c.u_light[1]));
-    let [p0, p1, p2, tri_n] =
-        [V3::load(&c.light[0]), V3::load(&c.light[1]), V3::load(&c.light[2]), V3::load(&c.light[3])];
-    let lp = V3::barycentric([p0, p1, p2], b1, b2);
-    let [n0, n1, n2] = [V3::load(&c.light_normals[0]), V3::load(&c.light_normals[1]), V3::load(&c.light_normals[2])];
-    let smooth_n = V3::barycentric([n0, n1, n2], b1, b2).normalize_or(V3::zero());
-    let ln = V3::select(F::Mask::from_bits(c.light_smooth), smooth_n, tri_n).scale(F::load(&c.light_sign));
-    // area_li: direction, distance and solid-angle density.
-    let to = lp - p;
-    let d2 = to.dot(to);
-    let distance = d2.sqrt();
-    let wi = to.scale(one / distance);
-    let cos_l = ln.dot(-wi);
-    let mut ok = !(cos_l.le(zero)) & !(distance.eq(zero));
-    let pdf_light = F::load(&c.light_pdf) * d2 / cos_l;
+    // EmitterTriangle::sample, then area_li.
+    let v = [V3::load(&c.light[0]), V3::load(&c.light[1]), V3::load(&c.light[2]), V3::load(&c.light[3])];
+    let normals = [V3::load(&c.light_normals[0]), V3::load(&c.light_normals[1]), V3::load(&c.light_normals[2])];
+    let smooth = F::Mask::from_bits(c.light_smooth);
+    let (u0, u1) = (F::load(&c.u_light[0]), F::load(&c.u_light[1]));
+    let (lp, ln) = triangle_point(v, (smooth, normals), F::load(&c.light_sign), u0, u1);
+    let (wi, distance, pdf_light, facing) = area_li_lanes(lp, ln, F::load(&c.light_pdf), p);
     // DiffuseSide::eval and ::pdf in the direction wi.
     let wi_l = frame::to_local(frame, wi);
     let (zo, zi) = (select(back, -wo_l.z, wo_l.z), select(back, -wi_l.z, wi_l.z));
     let f = lambert_f_cos(albedo, zo, zi);
-    let bsdf_pdf = lambert_pdf(zo, zi);
     // weigh_light_sample.
-    let radiance = V3::<F>::load(&c.radiance);
-    ok = ok & !f.is_black() & !(pdf_light.le(zero)) & !radiance.is_black();
-    // spawn_ray_to(lp, ln), or spawn_ray(wi) where the distance is infinite.
-    let d = lp - p;
-    let o = offset_origins(p, ng, d);
-    let end = offset_origins(lp, ln, -d);
-    let span = end - o;
-    let dist = span.dot(span).sqrt();
-    let finite = distance.is_finite();
-    let shadow_o = V3::select(finite, o, offset_origins(p, ng, wi));
-    let shadow_d = V3::select(finite, span.scale(one / dist), wi);
-    let tmax = select(finite, dist * F::splat(1.0 - 1e-4), F::splat(f32::INFINITY));
-    let p_light = F::splat(pmf) * pdf_light;
-    let w = power_heuristic(p_light, bsdf_pdf);
-    let l = (f * radiance).scale(w / p_light);
+    let (one, radiance) = (F::splat(1.0), V3::<F>::load(&c.radiance));
+    let (no, yes) = (F::Mask::from_bits(0), F::Mask::from_bits(u16::MAX));
+    let (l, counts) = light_weight(F::splat(pmf), pdf_light, (f, radiance), lambert_pdf(zo, zi), no, (one, one));
+    let (shadow_o, shadow_d, tmax) = shadow_ray((p, ng), (wi, distance), lp, (yes, ln));
+    let ok = facing & counts;
     c.shadow_ok = ok.bits();
     shadow_o.store(&mut c.shadow_o);
     shadow_d.store(&mut c.shadow_d);

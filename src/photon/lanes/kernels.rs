@@ -5,7 +5,7 @@
 
 use super::{Emitted, PhotonLanes, W};
 use crate::bsdf::lambert_sample;
-use crate::geometry::offset_origins;
+use crate::geometry::{offset_origins, triangle_point};
 use crate::lane::{Int, V3, Word, select};
 use crate::light::SmallLight;
 use crate::math::{frame, warp};
@@ -110,17 +110,11 @@ fn emit_lanes<F: Wide>(out: &mut Emitted, light: &SmallLight, (seed, stream, fir
     rng.lanes().0.store(&mut out.rng_state);
     // Shape::emitter_triangle, then EmitterTriangle::sample.
     let tri = bin::<F>(&light.cdf[..light.n], u_sel);
-    let (b1, b2) = warp::uniform_triangle(u_pos[0], u_pos[1]);
-    let vertex = [picked(&light.v[0..3], tri), picked(&light.v[3..6], tri), picked(&light.v[6..9], tri)];
-    let p = V3::barycentric(vertex, b1, b2);
-    let n = if light.smooth {
-        let rows = &light.normals;
-        let normals = [picked(&rows[0..3], tri), picked(&rows[3..6], tri), picked(&rows[6..9], tri)];
-        V3::barycentric(normals, b1, b2).normalize_or(V3::zero())
-    } else {
-        picked(&light.v[9..12], tri)
-    };
-    let n = n.scale(F::splat(light.sign));
+    let (rows, normal_rows) = (&light.v, &light.normals);
+    let v = [picked(&rows[0..3], tri), picked(&rows[3..6], tri), picked(&rows[6..9], tri), picked(&rows[9..12], tri)];
+    let normals = [picked(&normal_rows[0..3], tri), picked(&normal_rows[3..6], tri), picked(&normal_rows[6..9], tri)];
+    let smooth = F::Mask::from_bits(if light.smooth { u16::MAX } else { 0 });
+    let (p, n) = triangle_point(v, (smooth, normals), F::splat(light.sign), u_pos[0], u_pos[1]);
     // Light::sample_emission: a cosine-weighted direction about n; emit: the offset origin.
     let d = frame::to_world(&frame::from_normal(n), warp::cosine_hemisphere(u_dir[0], u_dir[1]));
     offset_origins(p, n, d).store(&mut out.o);
