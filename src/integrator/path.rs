@@ -22,7 +22,7 @@
 //! same side of both. It keeps interpolated normals from leaking light through a surface.
 //! Without it, as in Mitsuba 3, the shading normal alone decides.
 
-use super::lanes::{Arrival, Bounce, Lanes, SmallLight};
+use super::lanes::{Arrival, Bounce, LaneLight, Lanes};
 use super::transport::{light_sample, light_sample_on, radiance_roulette};
 use super::{HideEmitters, Integrator, MonteCarlo, RenderOptions, RenderResult, SampleIntegrator, render_samples};
 use crate::bsdf::DiffuseSides;
@@ -370,8 +370,8 @@ impl PathIntegrator {
         // Lambertian bounces go to `lanes`, whose light samples need a light to pick (and
         // which know one normal only).
         let lanes_on = !scene.lights.is_empty() && super::lanes::available(&scene.accel) && !self.strict_normals;
-        // A small mesh as the only light: the lanes draw and pick the light samples themselves.
-        let small = if lanes_on { SmallLight::of(scene) } else { None };
+        // An emitting mesh as the only light: the lanes draw and pick the light samples themselves.
+        let lane_light = if lanes_on { LaneLight::of(scene) } else { None };
         paths.clear();
         paths.extend(rays.iter().map(PathState::new));
         alive.clear();
@@ -413,7 +413,7 @@ impl PathIntegrator {
                         lanes.arrive(j, &arrival);
                         // As `arrive`: the path scatters if it may have another segment.
                         let goes_on = st.depth + 1 < self.mc.max_depth;
-                        if goes_on && small.is_some() {
+                        if goes_on && lane_light.is_some() {
                             lanes.sampler(j, &samplers[i as usize]);
                         } else if goes_on {
                             let (bounce, shadow) = Self::lambertian_bounce(scene, st, h, &mut samplers[i as usize]);
@@ -434,7 +434,7 @@ impl PathIntegrator {
                     }
                 }
                 if !diffuse.is_empty() {
-                    lanes.run(diffuse.len(), scene.light_pmf(), small.as_ref(), scene.accel.triangle_floats());
+                    lanes.run(diffuse.len(), scene.light_pmf(), lane_light.as_ref(), scene.accel.triangle_floats());
                 }
                 for (j, &(i, goes_on)) in diffuse.iter().enumerate() {
                     let out = lanes.outcome(j);
@@ -445,7 +445,7 @@ impl PathIntegrator {
                     if !goes_on {
                         continue;
                     }
-                    if small.is_some() {
+                    if lane_light.is_some() {
                         *sampler = lanes.sampler_after(j);
                     }
                     if let Some((ray, l)) = out.shadow {

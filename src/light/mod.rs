@@ -23,8 +23,8 @@ mod area;
 mod constant;
 mod directional;
 mod envmap;
+mod lane_light;
 mod point;
-mod small;
 mod spot;
 
 pub use area::Area;
@@ -35,7 +35,7 @@ pub use envmap::EnvMap;
 pub use point::Point;
 pub use spot::Spot;
 
-pub(crate) use small::SmallLight;
+pub(crate) use lane_light::LaneLight;
 
 use crate::geometry::{AreaSample, Shape};
 use crate::lane::{Float, V3};

@@ -9,7 +9,7 @@
 //! from (seed, i) (of pass j: [`pass_photons`]) and the chunks are joined in order, so the maps are the same for any number
 //! of threads. A map is full when it *stores* its target count; the number of photons *emitted*
 //! until then is what its estimates divide by. Within a chunk the photons' rays go through the
-//! BVH 16 at a time, and photons on flat Lambertian meshes (and, from a small emitting mesh,
+//! BVH 16 at a time, and photons on flat Lambertian meshes (and, from an emitting mesh,
 //! at emission) are computed 16 at a time in SIMD lanes (`photon/lanes/`), bitwise as one at
 //! a time.
 
@@ -372,7 +372,7 @@ pub fn walk(
 }
 
 /// The photons `photons` as they leave the light, in order: 16 at a time in SIMD lanes where
-/// `simd` and the scene's only light is a small emitting mesh ([`Emitter`]), else one at a
+/// `simd` and the scene's only light is an emitting mesh ([`Emitter`]), else one at a
 /// time.
 fn emit_all(
     scene: &Scene,

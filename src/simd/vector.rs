@@ -73,25 +73,63 @@ pub(crate) unsafe fn gather_triangles<F: Wide>(
     }
 }
 
-/// Lane k: the vector of column `index[k]` of the three `rows` (x, y, z).
+/// Lane k: the vector of column `index[k]` of the three `rows` (x, y, z), each of n columns
+/// and padded to at least `W`; indices outside [0, n) are clamped to it. Up to `W` columns
+/// are looked up in registers, more are gathered.
 #[inline(always)]
-pub(crate) fn picked<F: Wide>(rows: &[[f32; W]], index: F::Int) -> V3<F> {
-    V3 {
-        x: F::permute(F::load(&rows[0]), index),
-        y: F::permute(F::load(&rows[1]), index),
-        z: F::permute(F::load(&rows[2]), index),
+pub(crate) fn picked<F: Wide>(rows: &[Vec<f32>], n: usize, index: F::Int) -> V3<F> {
+    assert!(rows.len() == 3 && rows.iter().all(|r| r.len() >= n.max(W)) && (1..=i32::MAX as usize).contains(&n));
+    let index = index.max(F::Int::splat(0)).min(F::Int::splat(n as i32 - 1));
+    if n <= W {
+        let (x, y, z) = (table::<F>(&rows[0]), table::<F>(&rows[1]), table::<F>(&rows[2]));
+        return V3 { x: F::permute(x, index), y: F::permute(y, index), z: F::permute(z, index) };
+    }
+    let (all, zero) = (first(W), F::splat(0.0));
+    // SAFETY: every lane's index lies in [0, n), within each row.
+    unsafe {
+        V3 {
+            x: F::gather(rows[0].as_ptr(), index, all, zero),
+            y: F::gather(rows[1].as_ptr(), index, all, zero),
+            z: F::gather(rows[2].as_ptr(), index, all, zero),
+        }
     }
 }
 
-/// `Distribution1D::sample` on the CDF `cdf` (at most 16 bins): the number of entries ≤ u,
-/// at most the last bin.
+/// The first `W` floats of `row`.
+#[inline(always)]
+fn table<F: Wide>(row: &[f32]) -> F {
+    F::load(row[..W].try_into().expect("W floats"))
+}
+
+/// `Distribution1D::sample` on the CDF `cdf` (fewer than 2²⁴ bins): the number of entries
+/// ≤ u, at most the last bin; up to `W` entries counted in registers, more by a binary search
+/// over the bits of the count.
 #[inline(always)]
 pub(crate) fn bin<F: Wide>(cdf: &[f32], u: F) -> F::Int {
-    let mut index = F::Int::splat(0);
-    for &c in cdf {
-        index = F::Int::select(F::splat(c).le(u), index + F::Int::splat(1), index);
+    let n = cdf.len();
+    assert!((1..1 << 24).contains(&n), "a CDF of 1 to 2^24 - 1 bins");
+    if n <= W {
+        let mut count = F::Int::splat(0);
+        for &c in cdf {
+            count = F::Int::select(F::splat(c).le(u), count + F::Int::splat(1), count);
+        }
+        return count.min(F::Int::splat(n as i32 - 1));
     }
-    index.min(F::Int::splat(cdf.len() as i32 - 1))
+    let (all, zero) = (first(W), F::splat(0.0));
+    // count: entries known to be ≤ u (the CDF does not decrease); each step adds `step` where
+    // entry count + step − 1 exists and is ≤ u.
+    let mut count = F::Int::splat(0);
+    let mut step: i32 = 1 << n.ilog2();
+    while step > 0 {
+        let probe = count + F::Int::splat(step);
+        let exists = probe.to_f32().le(F::splat(n as f32));
+        let at = (probe - F::Int::splat(1)).min(F::Int::splat(n as i32 - 1));
+        // SAFETY: every lane's index lies in [0, n).
+        let c = unsafe { F::gather(cdf.as_ptr(), at, all, zero) };
+        count = F::Int::select(exists & c.le(u), probe, count);
+        step >>= 1;
+    }
+    count.min(F::Int::splat(n as i32 - 1))
 }
 
 /// The flags of the first `n` lanes.

@@ -256,14 +256,18 @@ fn every_simd_level_renders_the_same_image() {
     }
     let dir = std::env::temp_dir().join(format!("foton-simd-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let renders: [(&str, &[&str]); 5] = [
+    let big_light = big_light_scene(&dir);
+    let renders: [(&str, &[&str]); 7] = [
         ("cornell-diffuse", &["--spp", "4"]),
         ("cornell-spheres", &["--spp", "1", "--integrator", "photonmapper", "-p", "globalPhotons=50000"]),
         ("shading-normals", &["--spp", "2", "--integrator", "path"]),
         ("furnace-cube", &["--spp", "2"]),
         ("caustic-point-floor", &["--spp", "1", "--integrator", "photonmapper"]),
+        ("big-light", &["--spp", "4", "--integrator", "path"]),
+        ("big-light", &["--spp", "1", "--integrator", "photonmapper", "-p", "globalPhotons=50000"]),
     ];
     for (name, args) in renders {
+        let scene = if name == "big-light" { big_light.clone() } else { test_scene(name).join("scene.xml") };
         let mut images = Vec::new();
         for level in &levels {
             let out = dir.join(format!("{name}-{level}.pfm"));
@@ -272,7 +276,7 @@ fn every_simd_level_renders_the_same_image() {
             let run = std::process::Command::new(env!("CARGO_BIN_EXE_foton"))
                 .arg("render")
                 .args(args)
-                .arg(test_scene(name).join("scene.xml"))
+                .arg(&scene)
                 .arg("-o")
                 .arg(&out)
                 .env("FOTON_SIMD", level)
@@ -288,4 +292,36 @@ fn every_simd_level_renders_the_same_image() {
         }
     }
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// cornell-diffuse with its light made an emitting mesh of 128 triangles of unequal areas
+/// whose vertex normals lean away from the geometric normal (written into `dir`): the light
+/// the lanes sample by a binary search of its CDF and gathers of its triangles.
+fn big_light_scene(dir: &std::path::Path) -> std::path::PathBuf {
+    let (n, mut obj) = (8, String::new());
+    // An 8 × 8 grid over the light's square (y = 1.98, |x|, |z| ≤ 0.25), its columns spaced
+    // unevenly, facing down.
+    let coord = |i: usize| -0.25 + 0.5 * (i as f32 / n as f32).powf(1.3);
+    for j in 0..=n {
+        for i in 0..=n {
+            obj += &format!("v {} 1.98 {}\n", coord(i), coord(j));
+            obj += &format!("vn {} -1 {}\n", 0.3 * coord(i), -0.2 * coord(j));
+        }
+    }
+    for j in 0..n {
+        for i in 0..n {
+            let k = |a: usize, b: usize| 1 + b * (n + 1) + a;
+            let (v0, v1, v2, v3) = (k(i, j), k(i + 1, j), k(i + 1, j + 1), k(i, j + 1));
+            obj += &format!("f {v0}//{v0} {v1}//{v1} {v2}//{v2}\nf {v0}//{v0} {v2}//{v2} {v3}//{v3}\n");
+        }
+    }
+    std::fs::write(dir.join("light.obj"), obj).unwrap();
+    let xml = std::fs::read_to_string(test_scene("cornell-diffuse").join("scene.xml")).unwrap();
+    let start = xml.find(r#"<shape type="rectangle" id="light">"#).expect("the scene's light");
+    let end = start + xml[start..].find("</shape>").unwrap() + "</shape>".len();
+    let light = r#"<shape type="obj"><string name="filename" value="light.obj"/><ref id="black"/>
+        <emitter type="area"><rgb name="radiance" value="20, 20, 20"/></emitter></shape>"#;
+    let path = dir.join("big-light.xml");
+    std::fs::write(&path, format!("{}{light}{}", &xml[..start], &xml[end..])).unwrap();
+    path
 }

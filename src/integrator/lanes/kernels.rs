@@ -3,7 +3,7 @@
 //! ([`crate::lane`]) with the loads and stores of the chunks, so that every lane's result is
 //! bitwise that of the scalar functions named in the comments.
 
-use super::{Chunk, SmallLight, W};
+use super::{Chunk, LaneLight, W};
 use crate::bsdf::{lambert_f_cos, lambert_pdf, lambert_sample};
 use crate::geometry::{offset_origins, shadow_ray, triangle_point};
 use crate::integrator::transport::light_weight;
@@ -143,12 +143,12 @@ simd_entry! {
     /// the light sample's u (the only light: u_sel = min(u, 1 − ε)), its triangle (the count
     /// of CDF entries ≤ u_sel, at most n − 1), its point's u, the unused lobe choice, and the
     /// BSDF sample's u.
-    pub(super) fn draw(chunks: &mut [Chunk], light: &SmallLight) = draw_lanes;
+    pub(super) fn draw(chunks: &mut [Chunk], light: &LaneLight) = draw_lanes;
 }
 
 /// [`draw`] on the lanes of `F`.
 #[inline(always)]
-fn draw_lanes<F: Wide>(chunks: &mut [Chunk], light: &SmallLight) {
+fn draw_lanes<F: Wide>(chunks: &mut [Chunk], light: &LaneLight) {
     for c in chunks {
         let mut rng = Sampler::from_lanes(F::Word::load(&c.rng_state), F::Word::load(&c.rng_inc));
         let u_sel = rng.next_unit().min(F::splat(1.0 - f32::EPSILON));
@@ -156,12 +156,12 @@ fn draw_lanes<F: Wide>(chunks: &mut [Chunk], light: &SmallLight) {
         let _u_lobe = rng.next_unit();
         let u_bsdf = [rng.next_unit(), rng.next_unit()];
         rng.lanes().0.store(&mut c.rng_state);
-        let index = bin::<F>(&light.cdf[..light.n], u_sel);
+        let index = bin::<F>(&light.cdf, u_sel);
         for v in 0..4 {
-            picked::<F>(&light.v[3 * v..3 * v + 3], index).store(&mut c.light[v]);
+            picked::<F>(&light.v[3 * v..3 * v + 3], light.n, index).store(&mut c.light[v]);
         }
         for v in 0..3 {
-            picked::<F>(&light.normals[3 * v..3 * v + 3], index).store(&mut c.light_normals[v]);
+            picked::<F>(&light.normals[3 * v..3 * v + 3], light.n, index).store(&mut c.light_normals[v]);
         }
         c.lit = u16::MAX;
         c.light_smooth = if light.smooth { u16::MAX } else { 0 };

@@ -6,12 +6,12 @@
 //! on AVX-512 or AVX2 ([`crate::simd`], checked at run time). Each kernel is the arithmetic of
 //! the scalar functions named in its comments in the same order, so every lane's result is
 //! bitwise that of the one-path loop; only the branches become selects. Where the scene's only
-//! light is a small mesh ([`SmallLight`]), the kernels also draw the bounce's random numbers
+//! light is an emitting mesh ([`LaneLight`]), the kernels also draw the bounce's random numbers
 //! from the paths' generators and pick the light's triangle.
 
 use crate::bsdf::DiffuseSides;
 use crate::geometry::{EmitterTriangle, Ray};
-pub(super) use crate::light::SmallLight;
+pub(super) use crate::light::LaneLight;
 use crate::math::{Rgb, Vec2, Vec3};
 use crate::sampler::Sampler;
 use crate::simd::{Soa3, can_gather, set_bit};
@@ -100,7 +100,7 @@ struct Chunk {
     radiance: Soa3,
     u_light: [[f32; W]; 2],
     u_bsdf: [[f32; W]; 2],
-    // The paths' generators, where the kernels draw (with a `SmallLight`).
+    // The paths' generators, where the kernels draw (with a `LaneLight`).
     rng_state: [u64; W],
     rng_inc: [u64; W],
     // The surface point, from the arrival kernel to the others.
@@ -196,7 +196,7 @@ impl<const N: usize> Lanes<N> {
     }
 
     /// Puts the generator of lane `j`, from which the kernels draw the bounce's random numbers
-    /// when [`Lanes::run`] gets a [`SmallLight`] (instead of a [`Lanes::bounce`]).
+    /// when [`Lanes::run`] gets a [`LaneLight`] (instead of a [`Lanes::bounce`]).
     #[inline]
     pub fn sampler(&mut self, j: usize, sampler: &Sampler) {
         let (c, k) = (&mut self.chunks[j / W], j % W);
@@ -229,19 +229,19 @@ impl<const N: usize> Lanes<N> {
     }
 
     /// Computes the first `n` lanes: `pmf` is the probability of picking any one light, and
-    /// `triangles` are the scene's `Accel::triangle_floats`. With `small`, the lanes that go
+    /// `triangles` are the scene's `Accel::triangle_floats`. With `light`, the lanes that go
     /// on from their arrival draw their bounces themselves, from the generators given to
     /// [`Lanes::sampler`].
     ///
     /// # Panics
-    /// Where [`available`] would be false, or with `small` where [`SmallLight::of`] would be
+    /// Where [`available`] would be false, or with `light` where [`LaneLight::of`] would be
     /// `None`.
-    pub fn run(&mut self, n: usize, pmf: f32, small: Option<&SmallLight>, triangles: (&[f32], &[f32])) {
+    pub fn run(&mut self, n: usize, pmf: f32, light: Option<&LaneLight>, triangles: (&[f32], &[f32])) {
         assert!(can_gather(triangles), "Lanes::run needs AVX2 or AVX-512 and triangles it can index");
         #[cfg(target_arch = "x86_64")]
         {
             let chunks = &mut self.chunks[..n.div_ceil(W)];
-            if let Some(light) = small {
+            if let Some(light) = light {
                 kernels::draw(chunks, light);
             }
             // SAFETY: the first `n` lanes hold slots of `triangles`, which 32-bit indices

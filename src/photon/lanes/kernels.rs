@@ -7,7 +7,7 @@ use super::{Emitted, PhotonLanes, W};
 use crate::bsdf::lambert_sample;
 use crate::geometry::{offset_origins, triangle_point};
 use crate::lane::{Int, V3, Word, select};
-use crate::light::SmallLight;
+use crate::light::LaneLight;
 use crate::math::{frame, warp};
 use crate::photon::record::{oct_codes, rgbe_code};
 use crate::sampler::Sampler;
@@ -92,12 +92,12 @@ simd_entry! {
     /// `trace::emit` of the photons `first..first + 16` (generators `Sampler::new(seed, stream,
     /// i)`) from the scene's only light, the small emitting mesh `light`, whose bin in the light
     /// distribution is [0, `width`), `width` > 0: their first segments and generators.
-    pub(super) fn emit(out: &mut Emitted, light: &SmallLight, photons: (u64, u64, u64), width: f32) = emit_lanes;
+    pub(super) fn emit(out: &mut Emitted, light: &LaneLight, photons: (u64, u64, u64), width: f32) = emit_lanes;
 }
 
 /// [`emit`] on the lanes of `F`.
 #[inline(always)]
-fn emit_lanes<F: Wide>(out: &mut Emitted, light: &SmallLight, (seed, stream, first): (u64, u64, u64), width: f32) {
+fn emit_lanes<F: Wide>(out: &mut Emitted, light: &LaneLight, (seed, stream, first): (u64, u64, u64), width: f32) {
     let index = F::Word::splat(first).add(F::Word::from_u32(F::Int::iota()));
     let mut rng = Sampler::seeded(seed, F::Word::splat(stream), index);
     rng.lanes().1.store(&mut out.rng_inc);
@@ -109,10 +109,19 @@ fn emit_lanes<F: Wide>(out: &mut Emitted, light: &SmallLight, (seed, stream, fir
     let (u_pos, u_dir) = ([rng.next_unit(), rng.next_unit()], [rng.next_unit(), rng.next_unit()]);
     rng.lanes().0.store(&mut out.rng_state);
     // Shape::emitter_triangle, then EmitterTriangle::sample.
-    let tri = bin::<F>(&light.cdf[..light.n], u_sel);
+    let tri = bin::<F>(&light.cdf, u_sel);
     let (rows, normal_rows) = (&light.v, &light.normals);
-    let v = [picked(&rows[0..3], tri), picked(&rows[3..6], tri), picked(&rows[6..9], tri), picked(&rows[9..12], tri)];
-    let normals = [picked(&normal_rows[0..3], tri), picked(&normal_rows[3..6], tri), picked(&normal_rows[6..9], tri)];
+    let v = [
+        picked(&rows[0..3], light.n, tri),
+        picked(&rows[3..6], light.n, tri),
+        picked(&rows[6..9], light.n, tri),
+        picked(&rows[9..12], light.n, tri),
+    ];
+    let normals = [
+        picked(&normal_rows[0..3], light.n, tri),
+        picked(&normal_rows[3..6], light.n, tri),
+        picked(&normal_rows[6..9], light.n, tri),
+    ];
     let smooth = F::Mask::from_bits(if light.smooth { u16::MAX } else { 0 });
     let (p, n) = triangle_point(v, (smooth, normals), F::splat(light.sign), u_pos[0], u_pos[1]);
     // Light::sample_emission: a cosine-weighted direction about n; emit: the offset origin.

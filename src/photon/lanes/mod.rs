@@ -14,7 +14,7 @@
 use super::Photon;
 use crate::bsdf::DiffuseSides;
 use crate::geometry::{Accel, Hit, Ray, Shape, ShapeKind};
-use crate::light::SmallLight;
+use crate::light::LaneLight;
 use crate::math::{Distribution1D, PI, Rgb};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
@@ -109,11 +109,11 @@ impl Emitted {
     }
 }
 
-/// Photon emission in the lanes: where the scene's only light is a small emitting mesh
-/// ([`SmallLight`]) with a positive density, every photon starts with the same flux and its
+/// Photon emission in the lanes: where the scene's only light is an emitting mesh
+/// ([`LaneLight`]) with a positive density, every photon starts with the same flux and its
 /// ray and generator come from [`Emitter::emit`].
 pub struct Emitter {
-    light: SmallLight,
+    light: LaneLight,
     /// The width of the light's bin in the light distribution (the only bin, from 0).
     width: f32,
     /// The flux every photon starts with (`trace::emit`'s Φ × N).
@@ -122,13 +122,13 @@ pub struct Emitter {
 
 impl Emitter {
     /// The emitter of `scene`, whose light distribution is `dist`, if the lanes can run here
-    /// and the light is a small mesh of positive area.
+    /// and the light is an emitting mesh of positive area.
     #[must_use]
     pub fn of(scene: &Scene, dist: &Distribution1D) -> Option<Emitter> {
         if !available(&scene.accel) {
             return None;
         }
-        let light = SmallLight::of(scene)?;
+        let light = LaneLight::of(scene)?;
         let width = *dist.cdf().first()?;
         if !(light.pdf > 0.0 && width > 0.0 && dist.len() == 1) {
             return None;
