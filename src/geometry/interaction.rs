@@ -1,7 +1,7 @@
 //! The record of a ray hitting a surface.
 
 use super::{Ray, offset_origin, offset_origins};
-use crate::lane::{Float, V3, select};
+use crate::lane::{Float, Mask, V3, select};
 use crate::math::{Frame, Vec2, Vec3};
 
 /// A surface point seen along a ray.
@@ -62,7 +62,11 @@ pub(crate) fn shadow_ray<F: Float>(
     surface: (F::Mask, V3<F>),
 ) -> (V3<F>, V3<F>, F) {
     let finite = distance.is_finite();
-    let (o, d, tmax) = segment(p, ng, target, surface);
+    let to_target = segment(p, ng, target, surface);
+    if !(!finite).any() {
+        return to_target;
+    }
+    let (o, d, tmax) = to_target;
     let o = V3::select(finite, o, offset_origins(p, ng, wi));
     (o, V3::select(finite, d, wi), select(finite, tmax, F::splat(f32::INFINITY)))
 }
@@ -79,7 +83,8 @@ pub(crate) fn segment<F: Float>(
 ) -> (V3<F>, V3<F>, F) {
     let d = target - p;
     let o = offset_origins(p, ng, d);
-    let end = V3::select(on_surface, offset_origins(target, n_target, -d), target);
+    let end =
+        if on_surface.any() { V3::select(on_surface, offset_origins(target, n_target, -d), target) } else { target };
     let to = end - o;
     let dist = to.dot(to).sqrt();
     (o, to.scale(F::splat(1.0) / dist), dist * F::splat(1.0 - 1e-4))

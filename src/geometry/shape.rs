@@ -17,7 +17,7 @@
 //! ```
 
 use super::Aabb;
-use crate::lane::{Float, V3};
+use crate::lane::{Float, Mask, V3};
 use crate::math::{Distribution1D, Mat4, Vec2, Vec3, warp};
 
 /// A triangle mesh in world space.
@@ -193,8 +193,9 @@ pub(crate) fn triangle_point<F: Float>(
     u1: F,
 ) -> (V3<F>, V3<F>) {
     let (b1, b2) = warp::uniform_triangle(u0, u1);
-    let smooth_n = V3::barycentric(normals, b1, b2).normalize_or(V3::zero());
-    (V3::barycentric([p0, p1, p2], b1, b2), V3::select(smooth, smooth_n, n).scale(sign))
+    let n =
+        if smooth.any() { V3::select(smooth, V3::barycentric(normals, b1, b2).normalize_or(V3::zero()), n) } else { n };
+    (V3::barycentric([p0, p1, p2], b1, b2), n.scale(sign))
 }
 
 impl Shape {

@@ -5,7 +5,7 @@
 use crate::bsdf::{Bsdf, TransportMode};
 use crate::geometry::shadow_ray;
 use crate::geometry::{Ray, SurfaceInteraction};
-use crate::lane::{Float, V3, select};
+use crate::lane::{Float, Mask, V3, select};
 use crate::light::{Light, LightSample};
 use crate::math::{Rgb, Vec2, Vec3, power_heuristic};
 use crate::sampler::Sampler;
@@ -99,9 +99,13 @@ pub(crate) fn light_weight<F: Float>(
     delta: F::Mask,
     (n_l, n_b): (F, F),
 ) -> (V3<F>, F::Mask) {
+    let counts = !f.is_black() & !pdf.le(F::splat(0.0)) & !li.is_black();
+    if !counts.any() {
+        return (V3::zero(), counts);
+    }
     let p_light = pmf * pdf;
     let w = select(delta, F::splat(1.0), power_heuristic(n_l * p_light, n_b * bsdf_pdf));
-    ((f * li).scale(w / p_light), !f.is_black() & !pdf.le(F::splat(0.0)) & !li.is_black())
+    ((f * li).scale(w / p_light), counts)
 }
 
 /// Radiance emitted by the surface at `si` towards `si.wo` (area lights emit from their front).

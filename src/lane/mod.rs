@@ -21,9 +21,17 @@ pub use vector::V3;
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
 /// Lane flags: `bool` for one lane.
-pub trait Mask: Copy + BitAnd<Output = Self> + BitOr<Output = Self> + Not<Output = Self> {}
+pub trait Mask: Copy + BitAnd<Output = Self> + BitOr<Output = Self> + Not<Output = Self> {
+    /// Some lane is set: for work that only some lanes need, skipped where none does.
+    fn any(self) -> bool;
+}
 
-impl Mask for bool {}
+impl Mask for bool {
+    #[inline(always)]
+    fn any(self) -> bool {
+        self
+    }
+}
 
 /// `f32` lanes, with their flags and their 32-bit integers.
 pub trait Float:

@@ -82,7 +82,12 @@ impl Not for M {
     }
 }
 
-impl Mask for M {}
+impl Mask for M {
+    #[inline(always)]
+    fn any(self) -> bool {
+        self.bits() != 0
+    }
+}
 
 impl WideMask for M {
     #[inline(always)]

@@ -78,7 +78,12 @@ impl Not for M {
     }
 }
 
-impl Mask for M {}
+impl Mask for M {
+    #[inline(always)]
+    fn any(self) -> bool {
+        self.0 != 0
+    }
+}
 
 impl WideMask for M {
     #[inline(always)]
