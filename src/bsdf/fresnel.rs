@@ -1,57 +1,65 @@
-//! Exact Fresnel reflectance of dielectric and conductor interfaces.
+//! Exact Fresnel reflectance of dielectric and conductor interfaces, for one lane or many.
 
-/// Fresnel reflectance of a dielectric interface and the refracted cosine.
+use crate::lane::{Float, select};
+
+/// Fresnel reflectance of a dielectric interface and the refracted cosine, per lane of `F`.
 #[derive(Clone, Copy, Debug)]
-pub struct DielectricFresnel {
+pub struct DielectricFresnel<F = f32> {
     /// Unpolarised reflectance R.
-    pub r: f32,
+    pub r: F,
     /// cos θ_t of the refracted direction, with the sign of the side it lies on (−sign cos θ_i).
-    pub cos_theta_t: f32,
+    pub cos_theta_t: F,
     /// η_t/η_i for this crossing.
-    pub eta_it: f32,
+    pub eta_it: F,
     /// η_i/η_t for this crossing.
-    pub eta_ti: f32,
+    pub eta_ti: F,
 }
 
 /// Fresnel equations for a dielectric with relative IOR `eta` = η_int/η_ext, light arriving at
-/// cos θ_i (positive on the exterior side). Total internal reflection gives R = 1.
+/// cos θ_i (positive on the exterior side), in any lanes. Total internal reflection gives
+/// R = 1, and η = 1 gives R = 0 and the straight-through direction.
 #[must_use]
-pub fn fresnel_dielectric(cos_theta_i: f32, eta: f32) -> DielectricFresnel {
-    let outside = cos_theta_i >= 0.0;
-    let (eta_it, eta_ti) = if outside { (eta, 1.0 / eta) } else { (1.0 / eta, eta) };
+#[inline(always)]
+pub fn fresnel_dielectric<F: Float>(cos_theta_i: F, eta: F) -> DielectricFresnel<F> {
+    let (zero, one, half) = (F::splat(0.0), F::splat(1.0), F::splat(0.5));
+    let outside = cos_theta_i.ge(zero);
+    let (eta_it, eta_ti) = (select(outside, eta, one / eta), select(outside, one / eta, eta));
     let cos_i = cos_theta_i.abs();
     // Snell: sin²θ_t = (η_i/η_t)² sin²θ_i.
-    let cos_t2 = 1.0 - eta_ti * eta_ti * (1.0 - cos_i * cos_i);
-    if cos_t2 <= 0.0 || eta == 1.0 {
-        let r = if eta == 1.0 { 0.0 } else { 1.0 };
-        let cos_t = if eta == 1.0 { -cos_theta_i } else { 0.0 };
-        return DielectricFresnel { r, cos_theta_t: cos_t, eta_it, eta_ti };
-    }
+    let cos_t2 = one - eta_ti * eta_ti * (one - cos_i * cos_i);
     let cos_t = cos_t2.sqrt();
     // Amplitudes for s- and p-polarised light (Born & Wolf).
     let rs = (cos_i - eta_it * cos_t) / (cos_i + eta_it * cos_t);
     let rp = (eta_it * cos_i - cos_t) / (eta_it * cos_i + cos_t);
-    let r = 0.5 * (rs * rs + rp * rp);
-    DielectricFresnel { r, cos_theta_t: if outside { -cos_t } else { cos_t }, eta_it, eta_ti }
+    let r = half * (rs * rs + rp * rp);
+    let cos_t = select(outside, -cos_t, cos_t);
+    // No refraction (η = 1), or none possible (total internal reflection).
+    let (index_matched, total) = (eta.eq(one), cos_t2.le(zero));
+    let special = index_matched | total;
+    let r = select(special, select(index_matched, zero, one), r);
+    let cos_t = select(special, select(index_matched, -cos_theta_i, zero), cos_t);
+    DielectricFresnel { r, cos_theta_t: cos_t, eta_it, eta_ti }
 }
 
 /// Fresnel reflectance of a conductor with complex IOR η + i k (relative to the exterior),
-/// at cos θ_i ≥ 0 (pbrt-v3 `FrConductor`, the exact unpolarised form).
+/// at cos θ_i ≥ 0 (pbrt-v3 `FrConductor`, the exact unpolarised form), in any lanes.
 #[must_use]
-pub fn fresnel_conductor(cos_theta_i: f32, eta: f32, k: f32) -> f32 {
+#[inline(always)]
+pub fn fresnel_conductor<F: Float>(cos_theta_i: F, eta: F, k: F) -> F {
+    let (one, half, two, four) = (F::splat(1.0), F::splat(0.5), F::splat(2.0), F::splat(4.0));
     let cos2 = cos_theta_i * cos_theta_i;
-    let sin2 = 1.0 - cos2;
+    let sin2 = one - cos2;
     let (eta2, k2) = (eta * eta, k * k);
     let t0 = eta2 - k2 - sin2;
-    let a2b2 = (t0 * t0 + 4.0 * eta2 * k2).sqrt();
+    let a2b2 = (t0 * t0 + four * eta2 * k2).sqrt();
     let t1 = a2b2 + cos2;
-    let a = (0.5 * (a2b2 + t0)).max(0.0).sqrt();
-    let t2 = 2.0 * cos_theta_i * a;
+    let a = (half * (a2b2 + t0)).max_num(F::splat(0.0)).sqrt();
+    let t2 = two * cos_theta_i * a;
     let rs = (t1 - t2) / (t1 + t2);
     let t3 = cos2 * a2b2 + sin2 * sin2;
     let t4 = t2 * sin2;
     let rp = rs * (t3 - t4) / (t3 + t4);
-    0.5 * (rp + rs)
+    half * (rp + rs)
 }
 
 /// The diffuse Fresnel reflectance F_dr(η) = ∫ R(θ) 2 cos θ sin θ dθ, the share of uniform
