@@ -34,9 +34,14 @@ impl Conductor {
     }
 }
 
-/// The conductor Fresnel term per channel.
+/// The conductor Fresnel term per channel: exactly 1 for the perfect mirror η = 0, k = 1
+/// (`material="none"`, where the formula gives 1 at every angle, bitwise: a test in
+/// `fresnel.rs`), without computing it.
 #[inline]
 pub(super) fn fresnel_rgb(cos_theta: f32, eta: Rgb, k: Rgb) -> Rgb {
+    if eta == Rgb::ZERO && k == Rgb::ONE {
+        return Rgb::ONE;
+    }
     Rgb::new(
         fresnel_conductor(cos_theta, eta.r, k.r),
         fresnel_conductor(cos_theta, eta.g, k.g),

@@ -108,6 +108,17 @@ mod tests {
         }
     }
 
+    /// η = 0, k = 1 reflects everything at every angle, to the bit (what lets the conductor
+    /// skip the formula for `material="none"`); copper does not.
+    #[test]
+    fn the_perfect_mirror_reflects_exactly_one() {
+        for i in 0..=100_000 {
+            let cos = i as f32 / 100_000.0;
+            assert_eq!(fresnel_conductor(cos, 0.0, 1.0), 1.0, "cos θ = {cos}");
+        }
+        assert!(fresnel_conductor(0.5, 0.2, 3.6) < 0.99);
+    }
+
     #[test]
     fn dielectric_at_normal_incidence_and_tir() {
         // R(0) = ((η−1)/(η+1))² = 0.04 for η = 1.5, from either side.
