@@ -22,14 +22,13 @@
 //! same side of both. It keeps interpolated normals from leaking light through a surface.
 //! Without it, as in Mitsuba 3, the shading normal alone decides.
 
-use super::lanes::{Arrival, Bounce, LaneLight, Lanes};
+use super::lanes::{Arrival, Bounce, LaneLight, Lanes, Surface};
 use super::transport::{light_sample, light_sample_on, radiance_roulette};
 use super::{HideEmitters, Integrator, MonteCarlo, RenderOptions, RenderResult, SampleIntegrator, render_samples};
-use crate::bsdf::DiffuseSides;
 use crate::bsdf::TransportMode;
 use crate::geometry::SurfaceInteraction;
 use crate::geometry::{Hit, LANES, Ray};
-use crate::math::{Rgb, Vec3, power_heuristic};
+use crate::math::{Rgb, Vec2, Vec3, power_heuristic};
 use crate::props::{Props, SceneResult};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
@@ -204,12 +203,12 @@ impl PathIntegrator {
 }
 
 impl PathIntegrator {
-    /// The path `st` arriving at `hit` on a Lambertian triangle, for [`Lanes`]; `None` where
-    /// the hit is another kind of surface.
-    fn lambertian_arrival(&self, scene: &Scene, st: &PathState, hit: &Hit) -> Option<Arrival> {
+    /// The path `st` arriving at `hit` on a Lambertian or mirror triangle, for [`Lanes`];
+    /// `None` where the hit is another kind of surface.
+    fn lane_arrival(&self, scene: &Scene, st: &PathState, hit: &Hit) -> Option<Arrival> {
         let normals = scene.accel.mesh_vertex_normals(&scene.shapes, hit)?;
         let shape = &scene.shapes[hit.shape as usize];
-        let sides = DiffuseSides::of(&scene.bsdfs[shape.bsdf as usize])?;
+        let surface = Surface::of(&scene.bsdfs[shape.bsdf as usize])?;
         // As `arrive`: the shape's area light, unless hidden from the camera.
         let emitter = shape
             .light
@@ -223,7 +222,7 @@ impl PathIntegrator {
             slot: hit.slot,
             normals,
             sign,
-            sides,
+            surface,
             emitter,
             beta: st.beta,
             prev_pdf: st.prev_pdf,
@@ -407,7 +406,7 @@ impl PathIntegrator {
                     let st = &mut paths[i as usize];
                     if lanes_on
                         && let Some(h) = hit
-                        && let Some(arrival) = self.lambertian_arrival(scene, st, h)
+                        && let Some(arrival) = self.lane_arrival(scene, st, h)
                     {
                         let j = diffuse.len();
                         lanes.arrive(j, &arrival);
@@ -415,6 +414,11 @@ impl PathIntegrator {
                         let goes_on = st.depth + 1 < self.mc.max_depth;
                         if goes_on && lane_light.is_some() {
                             lanes.sampler(j, &samplers[i as usize]);
+                        } else if goes_on && let Surface::Mirror { .. } = arrival.surface {
+                            // `scatter` draws the lobe choice and a 2D sample; a mirror needs neither.
+                            let sampler = &mut samplers[i as usize];
+                            let (_u_lobe, _u) = (sampler.next_1d(), sampler.next_2d());
+                            lanes.bounce(j, &Bounce { light: None, u_light: Vec2::ZERO, u_bsdf: Vec2::ZERO });
                         } else if goes_on {
                             let (bounce, shadow) = Self::lambertian_bounce(scene, st, h, &mut samplers[i as usize]);
                             lanes.bounce(j, &bounce);
@@ -452,11 +456,11 @@ impl PathIntegrator {
                         shadow_rays.push(ray);
                         shadow_l.push((i, l));
                     }
-                    if let Some((ray, beta, pdf)) = out.next {
-                        // As `scatter` does for a Lambertian sample (η = 1, not a delta lobe).
+                    if let Some((ray, beta, pdf, delta)) = out.next {
+                        // As `scatter` does for a Lambertian or mirror sample (η = 1).
                         st.beta = beta;
                         st.prev_pdf = pdf;
-                        st.prev_delta = false;
+                        st.prev_delta = delta;
                         st.prev_p = out.p;
                         st.ray = ray;
                         st.depth += 1;

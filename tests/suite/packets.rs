@@ -215,11 +215,18 @@ fn the_path_tracer_in_packets_gives_the_estimates_of_one_path_at_a_time() {
     // on meshes with vertex normals (shading-normals; mitsuba-cbox, whose light has them too),
     // lit by emitting meshes (with flipped normals in furnace-cube; each the only light, so the
     // lanes draw the random numbers and pick the triangle themselves) and by point lights
-    // (sampled one path at a time beside the lanes), and glass and mirrors (no lanes at all).
-    let mut scenes: Vec<_> =
-        ["cornell-spheres", "cornell-diffuse", "furnace-cube", "caustic-point-floor", "shading-normals"]
-            .map(|name| (name, test_scene(name).join("scene.xml")))
-            .into();
+    // (sampled one path at a time beside the lanes), mirror meshes (in the lanes too, in
+    // mirror-caustic) and glass spheres (one path at a time).
+    let mut scenes: Vec<_> = [
+        "cornell-spheres",
+        "cornell-diffuse",
+        "furnace-cube",
+        "caustic-point-floor",
+        "shading-normals",
+        "mirror-caustic",
+    ]
+    .map(|name| (name, test_scene(name).join("scene.xml")))
+    .into();
     scenes.extend(shared_scene("mitsuba-cbox").map(|dir| ("mitsuba-cbox", dir.join("cbox.xml"))));
     for (name, file) in scenes {
         let loaded = load(&file, &[]);
@@ -257,8 +264,9 @@ fn every_simd_level_renders_the_same_image() {
     let dir = std::env::temp_dir().join(format!("foton-simd-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let big_light = big_light_scene(&dir);
-    let renders: [(&str, &[&str]); 7] = [
+    let renders: [(&str, &[&str]); 8] = [
         ("cornell-diffuse", &["--spp", "4"]),
+        ("mirror-caustic", &["--spp", "4", "--integrator", "path"]),
         ("cornell-spheres", &["--spp", "1", "--integrator", "photonmapper", "-p", "globalPhotons=50000"]),
         ("shading-normals", &["--spp", "2", "--integrator", "path"]),
         ("furnace-cube", &["--spp", "2"]),

@@ -4,6 +4,7 @@
 //! bitwise that of the scalar functions named in the comments.
 
 use super::{Chunk, LaneLight, W};
+use crate::bsdf::fresnel::fresnel_conductor;
 use crate::bsdf::{lambert_f_cos, lambert_pdf, lambert_sample};
 use crate::geometry::{offset_origins, shadow_ray, triangle_point};
 use crate::integrator::transport::light_weight;
@@ -115,27 +116,40 @@ fn light<F: Wide>(c: &mut Chunk, at: &Point<F>, pmf: f32) {
     let (l, counts) = light_weight(F::splat(pmf), pdf_light, (f, radiance), lambert_pdf(zo, zi), no, (one, one));
     let (shadow_o, shadow_d, tmax) = shadow_ray((p, ng), (wi, distance), lp, (yes, ln));
     let ok = facing & counts;
-    c.shadow_ok = ok.bits();
+    // A mirror has no light sample (no smooth lobe).
+    c.shadow_ok = (ok & !F::Mask::from_bits(c.mirror)).bits();
     shadow_o.store(&mut c.shadow_o);
     shadow_d.store(&mut c.shadow_d);
     tmax.store(&mut c.shadow_tmax);
     (V3::<F>::load(&c.beta) * l).store(&mut c.shadow_l);
 }
 
-/// `DiffuseSide::sample`, then the ray.
+/// `DiffuseSide::sample`, or on mirror lanes `Conductor::sample`, then the ray.
 #[inline(always)]
 fn bsdf<F: Wide>(c: &mut Chunk, at: &Point<F>) {
     let Point { p, ng, ref frame, wo_l, back, albedo, .. } = *at;
     let zo = select(back, -wo_l.z, wo_l.z);
     let (wi, pdf, ok) = lambert_sample(zo, F::load(&c.u_bsdf[0]), F::load(&c.u_bsdf[1]));
     let wi = V3 { z: select(back, -wi.z, wi.z), ..wi };
+    // Conductor::sample: the mirror direction, weight F(cos θ) times the specular reflectance.
+    let mirror = F::Mask::from_bits(c.mirror);
+    let (eta, k, cos) = (V3::<F>::load(&c.eta), V3::<F>::load(&c.k), wo_l.z);
+    let fresnel = V3::new(
+        fresnel_conductor(cos, eta.x, k.x),
+        fresnel_conductor(cos, eta.y, k.y),
+        fresnel_conductor(cos, eta.z, k.z),
+    );
+    let reflected = !wo_l.z.le(F::splat(0.0));
+    let wi = V3::select(mirror, V3::new(-wo_l.x, -wo_l.y, wo_l.z), wi);
+    let weight = V3::select(mirror, fresnel * V3::load(&c.specular), albedo);
     // Frame::to_world and spawn_ray.
     let d = frame::to_world(frame, wi);
-    c.next_ok = ok.bits();
+    c.next_ok = ((mirror & reflected) | (!mirror & ok)).bits();
+    c.next_delta = c.mirror;
     offset_origins(p, ng, d).store(&mut c.next_o);
     d.store(&mut c.next_d);
-    (V3::<F>::load(&c.beta) * albedo).store(&mut c.next_beta);
-    pdf.store(&mut c.next_pdf);
+    (V3::<F>::load(&c.beta) * weight).store(&mut c.next_beta);
+    select(mirror, F::splat(1.0), pdf).store(&mut c.next_pdf);
 }
 
 simd_entry! {
@@ -153,9 +167,16 @@ fn draw_lanes<F: Wide>(chunks: &mut [Chunk], light: &LaneLight) {
         let mut rng = Sampler::from_lanes(F::Word::load(&c.rng_state), F::Word::load(&c.rng_inc));
         let u_sel = rng.next_unit().min(F::splat(1.0 - f32::EPSILON));
         let u_light = [rng.next_unit(), rng.next_unit()];
+        // A mirror draws only its lobe choice and its BSDF sample's u (`scatter`): three numbers.
+        let mirror_state = rng.lanes().0;
         let _u_lobe = rng.next_unit();
         let u_bsdf = [rng.next_unit(), rng.next_unit()];
-        rng.lanes().0.store(&mut c.rng_state);
+        let (mut lambertian, mut mirror) = ([0u64; W], [0u64; W]);
+        rng.lanes().0.store(&mut lambertian);
+        mirror_state.store(&mut mirror);
+        for (k, state) in c.rng_state.iter_mut().enumerate() {
+            *state = if c.mirror >> k & 1 != 0 { mirror[k] } else { lambertian[k] };
+        }
         let index = bin::<F>(&light.cdf, u_sel);
         for v in 0..4 {
             picked::<F>(&light.v[3 * v..3 * v + 3], light.n, index).store(&mut c.light[v]);

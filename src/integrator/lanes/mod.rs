@@ -9,7 +9,7 @@
 //! light is an emitting mesh ([`LaneLight`]), the kernels also draw the bounce's random numbers
 //! from the paths' generators and pick the light's triangle.
 
-use crate::bsdf::DiffuseSides;
+use crate::bsdf::{Bsdf, DiffuseSides};
 use crate::geometry::{EmitterTriangle, Ray};
 pub(super) use crate::light::LaneLight;
 use crate::math::{Rgb, Vec2, Vec3};
@@ -37,7 +37,7 @@ pub(super) struct Arrival {
     /// −1 where the shape flips its normals, else 1.
     pub sign: f32,
     /// The shape's BSDF.
-    pub sides: DiffuseSides,
+    pub surface: Surface,
     /// The radiance and area of the shape's area light, where the path is to see it (not for
     /// camera rays with `hide_emitters`).
     pub emitter: Option<(Rgb, f32)>,
@@ -46,6 +46,32 @@ pub(super) struct Arrival {
     pub prev_pdf: f32,
     pub prev_delta: bool,
     pub prev_p: Vec3,
+}
+
+/// The BSDFs the lanes compute: Lambertian sides, or a smooth conductor (a delta reflection,
+/// no light sample) whose specular reflectance is not textured.
+#[derive(Clone, Copy, Debug)]
+pub(super) enum Surface {
+    Diffuse(DiffuseSides),
+    /// The conductor's complex IOR η + i k and its specular reflectance.
+    Mirror {
+        eta: Rgb,
+        k: Rgb,
+        specular: Rgb,
+    },
+}
+
+impl Surface {
+    /// The lanes' BSDF of `bsdf`, if they compute it.
+    #[must_use]
+    pub fn of(bsdf: &Bsdf) -> Option<Surface> {
+        match bsdf {
+            Bsdf::Conductor(c) if !c.specular_reflectance.is_textured() => {
+                Some(Surface::Mirror { eta: c.eta, k: c.k, specular: c.specular_reflectance.value })
+            }
+            _ => DiffuseSides::of(bsdf).map(Surface::Diffuse),
+        }
+    }
 }
 
 /// What a path that goes on from its arrival draws for next-event estimation and BSDF
@@ -67,7 +93,8 @@ pub(super) struct Outcome {
     pub emitted: Option<Rgb>,
     pub p: Vec3,
     pub shadow: Option<(Ray, Rgb)>,
-    pub next: Option<(Ray, Rgb, f32)>,
+    /// The next ray, throughput, pdf and whether the sample was a delta reflection.
+    pub next: Option<(Ray, Rgb, f32, bool)>,
 }
 
 /// `W` lanes in structure-of-arrays form; masks hold lane k in bit k.
@@ -83,6 +110,11 @@ struct Chunk {
     front: Soa3,
     back: Soa3,
     two_sided: u16,
+    // Mirror lanes: the conductor's η, k and specular reflectance.
+    mirror: u16,
+    eta: Soa3,
+    k: Soa3,
+    specular: Soa3,
     emits: u16,
     emitted_radiance: Soa3,
     area: [f32; W],
@@ -123,6 +155,7 @@ struct Chunk {
     next_d: Soa3,
     next_beta: Soa3,
     next_pdf: [f32; W],
+    next_delta: u16,
 }
 
 /// Up to `N` × 16 lanes, computed together.
@@ -160,9 +193,22 @@ impl<const N: usize> Lanes<N> {
             }
         }
         c.sign[k] = a.sign;
-        c.front.set_rgb(k, a.sides.front);
-        c.back.set_rgb(k, a.sides.back);
-        set_bit(&mut c.two_sided, k, a.sides.two_sided);
+        // Lanes keep stale values of the other kind of BSDF, as of the normals above.
+        match a.surface {
+            Surface::Diffuse(sides) => {
+                c.front.set_rgb(k, sides.front);
+                c.back.set_rgb(k, sides.back);
+                set_bit(&mut c.two_sided, k, sides.two_sided);
+                set_bit(&mut c.mirror, k, false);
+            }
+            Surface::Mirror { eta, k: kappa, specular } => {
+                c.eta.set_rgb(k, eta);
+                c.k.set_rgb(k, kappa);
+                c.specular.set_rgb(k, specular);
+                set_bit(&mut c.two_sided, k, false);
+                set_bit(&mut c.mirror, k, true);
+            }
+        }
         set_bit(&mut c.emits, k, a.emitter.is_some());
         if let Some((radiance, area)) = a.emitter {
             c.emitted_radiance.set_rgb(k, radiance);
@@ -224,7 +270,9 @@ impl<const N: usize> Lanes<N> {
             p: c.p.get(k),
             shadow: on(c.shadow_ok & c.lit)
                 .then(|| (ray(&c.shadow_o, &c.shadow_d, c.shadow_tmax[k]), c.shadow_l.rgb(k))),
-            next: on(c.next_ok).then(|| (ray(&c.next_o, &c.next_d, f32::INFINITY), c.next_beta.rgb(k), c.next_pdf[k])),
+            next: on(c.next_ok).then(|| {
+                (ray(&c.next_o, &c.next_d, f32::INFINITY), c.next_beta.rgb(k), c.next_pdf[k], on(c.next_delta))
+            }),
         }
     }
 
