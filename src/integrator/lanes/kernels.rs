@@ -8,7 +8,7 @@ use crate::bsdf::fresnel::fresnel_conductor;
 use crate::bsdf::{lambert_f_cos, lambert_pdf, lambert_sample};
 use crate::geometry::{offset_origins, shadow_ray, triangle_point};
 use crate::integrator::transport::light_weight;
-use crate::lane::{V3, select};
+use crate::lane::{Mask, V3, select};
 use crate::light::{area_li_lanes, area_pdf_li};
 use crate::math::{frame, power_heuristic};
 use crate::sampler::Sampler;
@@ -133,18 +133,22 @@ fn bsdf<F: Wide>(c: &mut Chunk, at: &Point<F>) {
     let wi = V3 { z: select(back, -wi.z, wi.z), ..wi };
     // Conductor::sample: the mirror direction, weight F(cos θ) times the specular reflectance.
     let mirror = F::Mask::from_bits(c.mirror);
-    let (eta, k, cos) = (V3::<F>::load(&c.eta), V3::<F>::load(&c.k), wo_l.z);
-    let fresnel = V3::new(
-        fresnel_conductor(cos, eta.x, k.x),
-        fresnel_conductor(cos, eta.y, k.y),
-        fresnel_conductor(cos, eta.z, k.z),
-    );
-    let reflected = !wo_l.z.le(F::splat(0.0));
-    let wi = V3::select(mirror, V3::new(-wo_l.x, -wo_l.y, wo_l.z), wi);
-    let weight = V3::select(mirror, fresnel * V3::load(&c.specular), albedo);
+    let (wi, weight, ok) = if mirror.any() {
+        let (eta, k, cos) = (V3::<F>::load(&c.eta), V3::<F>::load(&c.k), wo_l.z);
+        let fresnel = V3::new(
+            fresnel_conductor(cos, eta.x, k.x),
+            fresnel_conductor(cos, eta.y, k.y),
+            fresnel_conductor(cos, eta.z, k.z),
+        );
+        let reflected = !wo_l.z.le(F::splat(0.0));
+        let wi = V3::select(mirror, V3::new(-wo_l.x, -wo_l.y, wo_l.z), wi);
+        (wi, V3::select(mirror, fresnel * V3::load(&c.specular), albedo), (mirror & reflected) | (!mirror & ok))
+    } else {
+        (wi, albedo, ok)
+    };
     // Frame::to_world and spawn_ray.
     let d = frame::to_world(frame, wi);
-    c.next_ok = ((mirror & reflected) | (!mirror & ok)).bits();
+    c.next_ok = ok.bits();
     c.next_delta = c.mirror;
     offset_origins(p, ng, d).store(&mut c.next_o);
     d.store(&mut c.next_d);
