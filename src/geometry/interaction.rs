@@ -63,7 +63,7 @@ pub(crate) fn shadow_ray<F: Float>(
 ) -> (V3<F>, V3<F>, F) {
     let finite = distance.is_finite();
     let to_target = segment(p, ng, target, surface);
-    if !(!finite).any() {
+    if finite.all() {
         return to_target;
     }
     let (o, d, tmax) = to_target;

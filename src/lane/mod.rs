@@ -24,6 +24,11 @@ use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 pub trait Mask: Copy + BitAnd<Output = Self> + BitOr<Output = Self> + Not<Output = Self> {
     /// Some lane is set: for work that only some lanes need, skipped where none does.
     fn any(self) -> bool;
+    /// Every lane is set.
+    #[inline(always)]
+    fn all(self) -> bool {
+        !(!self).any()
+    }
 }
 
 impl Mask for bool {

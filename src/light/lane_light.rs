@@ -1,8 +1,10 @@
 //! A scene's only light as the SIMD kernels sample it, 16 paths or photons at a time (the path
 //! tracer's Lambertian bounces, photon emission).
 
+use crate::lane::V3;
 use crate::math::{Rgb, Vec3};
-use crate::simd::W;
+use crate::simd::vector::picked;
+use crate::simd::{W, Wide};
 
 /// A scene's only light when it is an emitting triangle mesh, with its triangles in
 /// structure-of-arrays form, so that the kernels draw the light sample's random numbers and
@@ -52,5 +54,21 @@ impl LaneLight {
             pdf: tris[0].pdf,
             radiance: *radiance,
         })
+    }
+
+    /// The triangles `index` of the lanes (`Shape::emitter_triangle`): their vertices and unit
+    /// normals (as `EmitterTriangle::v`), and their vertex normals (zeros where not `smooth`).
+    #[inline(always)]
+    pub(crate) fn triangles<F: Wide>(&self, index: F::Int) -> ([V3<F>; 4], [V3<F>; 3]) {
+        let (v, normals, n) = (&self.v, &self.normals, self.n);
+        (
+            [
+                picked(&v[0..3], n, index),
+                picked(&v[3..6], n, index),
+                picked(&v[6..9], n, index),
+                picked(&v[9..12], n, index),
+            ],
+            [picked(&normals[0..3], n, index), picked(&normals[3..6], n, index), picked(&normals[6..9], n, index)],
+        )
     }
 }

@@ -1,9 +1,9 @@
 //! The AVX-512 backend: each value in one 512-bit register, flags in a mask register.
 //!
-//! Every function here runs AVX-512 F instructions. They are only used by kernels compiled
-//! for AVX-512 (`#[target_feature(enable = "avx512f")]` entry points) and called where
-//! [`super::level`] is [`super::Level::Avx512`]; that is the safety argument of each
-//! `unsafe` block below.
+//! Every function here runs AVX-512 F (and, for 64-bit products, DQ) instructions. They are
+//! only used by kernels compiled for AVX-512 (`#[target_feature(enable = "avx512f,avx512dq")]`
+//! entry points of `simd_entry!`) and called where [`super::level`] is
+//! [`super::Level::Avx512`]; that is the safety argument of each `unsafe` block below.
 
 use super::{W, Wide, WideInt, WideMask, WideWord};
 use crate::lane::{Float, Int, Mask, Word};

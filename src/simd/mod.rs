@@ -1,6 +1,7 @@
 //! Sixteen lanes on the widest vectors the CPU has, for the kernels that run many rays, paths
-//! or pixels at once (ray packets, the path tracer's Lambertian bounces, camera samples): one
-//! AVX-512 register or two AVX2 registers per value of 32-bit lanes. Both backends implement
+//! or pixels at once (ray packets, the path tracer's Lambertian and mirror bounces, photons,
+//! camera samples): one AVX-512 register or two AVX2 registers per value of 32-bit lanes.
+//! Both backends implement
 //! the lane traits of [`crate::lane`] (`Float`, `Int`, `Word`) and the memory operations of
 //! [`Wide`] here, so that a kernel is one generic function over [`Wide`], compiled for each
 //! backend by [`simd_entry`] into a `#[target_feature]` function. Every function a kernel

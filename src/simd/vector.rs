@@ -1,7 +1,8 @@
 //! What the kernels do with [`V3`]s of [`Wide`] floats beyond the lane math: loads and stores
-//! of [`Soa3`] rows, gathers of triangles, table lookups, and the bin of a small CDF.
+//! of [`Soa3`] rows, gathers of triangles, table lookups, the bin of a CDF, and per-lane
+//! choices between generator states.
 
-use super::{Soa3, W, Wide, WideMask};
+use super::{Soa3, W, Wide, WideMask, WideWord};
 use crate::geometry::BLOCK_FLOATS;
 use crate::lane::{Int, V3};
 
@@ -130,6 +131,18 @@ pub(crate) fn bin<F: Wide>(cdf: &[f32], u: F) -> F::Int {
         step >>= 1;
     }
     count.min(F::Int::splat(n as i32 - 1))
+}
+
+/// The generator states of `a` in the lanes of the bits of `take_a`, of `b` elsewhere, into
+/// `out` (64-bit lanes have no flags of their own).
+#[inline(always)]
+pub(crate) fn choose_states<F: Wide>(take_a: u16, a: F::Word, b: F::Word, out: &mut [u64; W]) {
+    let (mut sa, mut sb) = ([0u64; W], [0u64; W]);
+    a.store(&mut sa);
+    b.store(&mut sb);
+    for (k, state) in out.iter_mut().enumerate() {
+        *state = if take_a >> k & 1 != 0 { sa[k] } else { sb[k] };
+    }
 }
 
 /// The flags of the first `n` lanes.

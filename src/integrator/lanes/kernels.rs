@@ -12,7 +12,7 @@ use crate::lane::{Mask, V3, select};
 use crate::light::{area_li_lanes, area_pdf_li};
 use crate::math::{frame, power_heuristic};
 use crate::sampler::Sampler;
-use crate::simd::vector::{bin, first, gather_triangles, picked};
+use crate::simd::vector::{bin, choose_states, first, gather_triangles};
 use crate::simd::{Wide, WideInt, WideMask, WideWord, simd_entry};
 
 /// The surface point, its frame and the side of the BSDF that `wo` sees, as the arrival
@@ -175,18 +175,14 @@ fn draw_lanes<F: Wide>(chunks: &mut [Chunk], light: &LaneLight) {
         let mirror_state = rng.lanes().0;
         let _u_lobe = rng.next_unit();
         let u_bsdf = [rng.next_unit(), rng.next_unit()];
-        let (mut lambertian, mut mirror) = ([0u64; W], [0u64; W]);
-        rng.lanes().0.store(&mut lambertian);
-        mirror_state.store(&mut mirror);
-        for (k, state) in c.rng_state.iter_mut().enumerate() {
-            *state = if c.mirror >> k & 1 != 0 { mirror[k] } else { lambertian[k] };
-        }
+        choose_states::<F>(c.mirror, mirror_state, rng.lanes().0, &mut c.rng_state);
         let index = bin::<F>(&light.cdf, u_sel);
-        for v in 0..4 {
-            picked::<F>(&light.v[3 * v..3 * v + 3], light.n, index).store(&mut c.light[v]);
+        let (v, normals) = light.triangles::<F>(index);
+        for (row, v) in c.light.iter_mut().zip(v) {
+            v.store(row);
         }
-        for v in 0..3 {
-            picked::<F>(&light.normals[3 * v..3 * v + 3], light.n, index).store(&mut c.light_normals[v]);
+        for (row, n) in c.light_normals.iter_mut().zip(normals) {
+            n.store(row);
         }
         c.lit = u16::MAX;
         c.light_smooth = if light.smooth { u16::MAX } else { 0 };

@@ -3,7 +3,7 @@
 //! code's lane math ([`crate::lane`]) with the loads and stores of the lanes, so that every
 //! lane's result is bitwise that of the scalar functions named in the comments.
 
-use super::{Emitted, PhotonLanes, W};
+use super::{Emitted, PhotonLanes};
 use crate::bsdf::lambert_sample;
 use crate::geometry::{offset_origins, triangle_point};
 use crate::lane::{Int, V3, Word, select};
@@ -11,7 +11,7 @@ use crate::light::LaneLight;
 use crate::math::{frame, warp};
 use crate::photon::record::{oct_codes, rgbe_code};
 use crate::sampler::Sampler;
-use crate::simd::vector::{bin, first, gather_triangles, picked};
+use crate::simd::vector::{bin, choose_states, first, gather_triangles};
 use crate::simd::{Wide, WideInt, WideMask, WideWord, simd_entry};
 
 simd_entry! {
@@ -75,13 +75,7 @@ unsafe fn bounce_lanes<F: Wide>(c: &mut PhotonLanes, n: usize, global: bool, tri
     ok = ok & !(roulette & u.ge(q));
     V3::select(roulette, f_new.scale(F::splat(1.0) / q), f_new).store(&mut c.next_flux);
     // The generators advanced by the roulette's draw only where it was drawn.
-    let (mut drawn_state, mut rolled_state) = ([0u64; W], [0u64; W]);
-    drawn.store(&mut drawn_state);
-    rolled.store(&mut rolled_state);
-    let rolls = roulette.bits();
-    for (k, state) in c.rng_state.iter_mut().enumerate() {
-        *state = if rolls >> k & 1 != 0 { rolled_state[k] } else { drawn_state[k] };
-    }
+    choose_states::<F>(roulette.bits(), rolled, drawn, &mut c.rng_state);
     // SurfaceInteraction::spawn_ray.
     offset_origins(p, ng, wi).store(&mut c.next_o);
     wi.store(&mut c.next_d);
@@ -90,7 +84,7 @@ unsafe fn bounce_lanes<F: Wide>(c: &mut PhotonLanes, n: usize, global: bool, tri
 
 simd_entry! {
     /// `trace::emit` of the photons `first..first + 16` (generators `Sampler::new(seed, stream,
-    /// i)`) from the scene's only light, the small emitting mesh `light`, whose bin in the light
+    /// i)`) from the scene's only light, the emitting mesh `light`, whose bin in the light
     /// distribution is [0, `width`), `width` > 0: their first segments and generators.
     pub(super) fn emit(out: &mut Emitted, light: &LaneLight, photons: (u64, u64, u64), width: f32) = emit_lanes;
 }
@@ -110,18 +104,7 @@ fn emit_lanes<F: Wide>(out: &mut Emitted, light: &LaneLight, (seed, stream, firs
     rng.lanes().0.store(&mut out.rng_state);
     // Shape::emitter_triangle, then EmitterTriangle::sample.
     let tri = bin::<F>(&light.cdf, u_sel);
-    let (rows, normal_rows) = (&light.v, &light.normals);
-    let v = [
-        picked(&rows[0..3], light.n, tri),
-        picked(&rows[3..6], light.n, tri),
-        picked(&rows[6..9], light.n, tri),
-        picked(&rows[9..12], light.n, tri),
-    ];
-    let normals = [
-        picked(&normal_rows[0..3], light.n, tri),
-        picked(&normal_rows[3..6], light.n, tri),
-        picked(&normal_rows[6..9], light.n, tri),
-    ];
+    let (v, normals) = light.triangles::<F>(tri);
     let smooth = F::Mask::from_bits(if light.smooth { u16::MAX } else { 0 });
     let (p, n) = triangle_point(v, (smooth, normals), F::splat(light.sign), u_pos[0], u_pos[1]);
     // Light::sample_emission: a cosine-weighted direction about n; emit: the offset origin.
