@@ -2,13 +2,14 @@
 //!
 //! `cargo run --release --example big_mesh -- 10000000` writes a bumpy sphere of about that many
 //! triangles to a temporary OBJ file, loads it as a scene, and traces 1 M incoherent rays
-//! three times (the best time counts).
+//! three times (the best time counts). `--layout exact` or `--layout quantised` rebuilds the
+//! BVH in that node layout rather than the one the loader chose by size.
 //! With a folder as second argument the files stay there, with the mesh, the rays and foton's
 //! hit distances as raw little-endian arrays for another ray tracer to take the same rays
 //! (`bench/embree_rays.py`): `vertices.f32` (x y z), `triangles.u32` (three indices from 0),
 //! `rays.f32` (origin, direction) and `hits.f32` (t, infinite for a miss).
 
-use foton::geometry::Ray;
+use foton::geometry::{Accel, Layout, Ray};
 use foton::math::{Vec3, warp};
 use foton::sampler::Sampler;
 use std::io::Write;
@@ -26,8 +27,22 @@ fn peak_rss_gib() -> f64 {
 }
 
 fn main() -> anyhow::Result<()> {
-    let n: usize = std::env::args().nth(1).map_or(Ok(10_000_000), |a| a.parse())?;
-    let keep = std::env::args().nth(2).map(std::path::PathBuf::from);
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    // `--layout exact|quantised` rebuilds the BVH in that layout instead of the one chosen by size.
+    let layout = match args.iter().position(|a| a == "--layout") {
+        Some(i) => {
+            let name = args.get(i + 1).cloned().unwrap_or_default();
+            args.drain(i..(i + 2).min(args.len()));
+            match name.as_str() {
+                "exact" => Some(Layout::Exact),
+                "quantised" => Some(Layout::Quantised),
+                _ => anyhow::bail!("--layout takes exact or quantised, not '{name}'"),
+            }
+        }
+        None => None,
+    };
+    let n: usize = args.first().map_or(Ok(10_000_000), |a| a.parse())?;
+    let keep = args.get(1).map(std::path::PathBuf::from);
     let dir = keep.clone().unwrap_or_else(|| std::env::temp_dir().join("foton-big-mesh"));
     std::fs::create_dir_all(&dir)?;
     let obj = dir.join("mesh.obj");
@@ -78,7 +93,10 @@ fn main() -> anyhow::Result<()> {
         r#"<scene version="3.0.0"><shape type="obj"><string name="filename" value="mesh.obj"/><boolean name="face_normals" value="true"/></shape></scene>"#,
     )?;
     let t = Instant::now();
-    let scene = foton::mitsuba::load(&scene_xml, &Default::default())?.scene;
+    let mut scene = foton::mitsuba::load(&scene_xml, &Default::default())?.scene;
+    if let Some(layout) = layout {
+        scene.accel = Accel::build_with(&scene.shapes, layout);
+    }
     println!(
         "loaded and built the BVH in {:.1} s; BVH + primitive arrays {:.2} GiB; peak RSS so far {:.2} GiB",
         t.elapsed().as_secs_f64(),

@@ -2,7 +2,7 @@
 
 use super::bvh::{PADDING, prefetch};
 use super::triangle::{Triangle4, WatertightRay, intersect_triangle4};
-use super::{Aabb, Bvh, Ray, Shape, ShapeKind, SurfaceInteraction};
+use super::{Aabb, Bvh, Layout, Ray, Shape, ShapeKind, SurfaceInteraction};
 use crate::lane::V3;
 use crate::math::{Frame, Mat4, Vec2, Vec3};
 
@@ -71,9 +71,15 @@ pub struct Accel {
 }
 
 impl Accel {
-    /// Builds the BVH over all primitives of `shapes`.
+    /// Builds the BVH over all primitives of `shapes`, in the layout that suits its size.
     #[must_use]
     pub fn build(shapes: &[Shape]) -> Accel {
+        Accel::build_with(shapes, Layout::Auto)
+    }
+
+    /// [`Accel::build`] with the BVH in the given layout.
+    #[must_use]
+    pub fn build_with(shapes: &[Shape], layout: Layout) -> Accel {
         let mut refs = Vec::new();
         let mut bounds = Vec::new();
         for (s, shape) in shapes.iter().enumerate() {
@@ -83,7 +89,7 @@ impl Accel {
                 bounds.push(shape.prim_bounds(i));
             }
         }
-        let mut bvh = Bvh::build(&bounds);
+        let mut bvh = Bvh::build_with(&bounds, layout);
         bvh.pack_leaves(PACKET as u32);
         let mut blocks = vec![Block::EMPTY; bvh.prim_order.len() / PACKET];
         let mut normals = vec![Vec3::ZERO; bvh.prim_order.len()];

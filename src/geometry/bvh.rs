@@ -1,49 +1,51 @@
 //! An 8-wide BVH over primitive bounding boxes: built as a binary tree by binned SAH (Wald
 //! 2007), then collapsed so that each node holds the boxes of up to eight children in SIMD
 //! layout (Dammertz et al. 2008, "Shallow bounding volume hierarchies"); one ray is tested
-//! against four boxes at once. It knows nothing of primitives: traversal calls a closure for
-//! each leaf it reaches, so triangles and analytic shapes share one tree. Leaves can be packed
-//! so that none straddles a multiple of four slots ([`Bvh::pack_leaves`]), and `Accel` stores
-//! and tests their triangles four at a time.
+//! against four boxes at once. Trees too big for the caches store their boxes quantised
+//! ([`node`]). It knows nothing of primitives: traversal calls a closure for each leaf it
+//! reaches, so triangles and analytic shapes share one tree. Leaves can be packed so that none
+//! straddles a multiple of four slots ([`Bvh::pack_leaves`]), and `Accel` stores and tests
+//! their triangles four at a time.
+
+pub(super) mod node;
 
 use super::{Aabb, Ray};
 use glam::{Vec3, Vec4};
 use std::mem::MaybeUninit;
 
-/// Children per node.
-pub(super) const WIDTH: usize = 8;
+use node::{EMPTY, ExactNode, QuantisedNode, WIDTH, WideNode};
 
-/// The boxes of up to [`WIDTH`] children in structure-of-arrays form: `min[axis][i]`,
-/// `max[axis][i]`. Child `i` is a leaf of `count[i] > 0` primitives starting at slot
-/// `child[i]`, an interior node `child[i]` when `count[i] == 0`, or empty when
-/// `child[i] == EMPTY` (its box is inverted, so it is never hit).
-#[derive(Clone, Copy, Debug)]
-#[repr(C, align(64))]
-pub(super) struct Node {
-    pub(super) min: [[f32; WIDTH]; 3],
-    pub(super) max: [[f32; WIDTH]; 3],
-    pub(super) child: [u32; WIDTH],
-    pub(super) count: [u32; WIDTH],
-}
-
-/// The `child` of an empty slot of a [`Node`].
-pub(super) const EMPTY: u32 = u32::MAX;
 /// A slot of `prim_order` that holds no primitive (see [`Bvh::pack_leaves`]).
 pub const PADDING: u32 = u32::MAX;
 
-impl Node {
-    fn child_box(&self, i: usize) -> Aabb {
-        Aabb {
-            min: Vec3::new(self.min[0][i], self.min[1][i], self.min[2][i]),
-            max: Vec3::new(self.max[0][i], self.max[1][i], self.max[2][i]),
-        }
+/// The nodes of a tree, root first, in one of the two layouts of [`node`].
+#[derive(Clone, Debug)]
+pub(super) enum Nodes {
+    Exact(Vec<ExactNode>),
+    Quantised(Vec<QuantisedNode>),
+}
+
+/// Which node layout (with its leaf sizes) a tree is built with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Layout {
+    /// Quantised nodes for trees of at least 2¹⁸ primitives, exact ones below.
+    Auto,
+    /// Exact boxes, leaves of up to 3 primitives (6 where the SAH says so).
+    Exact,
+    /// Quantised boxes, leaves of up to 4 primitives.
+    Quantised,
+}
+
+impl Default for Nodes {
+    fn default() -> Nodes {
+        Nodes::Exact(Vec::new())
     }
 }
 
 /// The tree: nodes and the primitive order that leaves index into.
 #[derive(Clone, Debug, Default)]
 pub struct Bvh {
-    nodes: Vec<Node>,
+    nodes: Nodes,
     /// Bounds of everything.
     bounds: Aabb,
     /// A tree of one leaf (fewer primitives than a node can split): its primitive count.
@@ -53,22 +55,33 @@ pub struct Bvh {
 }
 
 const BINS: usize = 16;
-/// Deepest level of the binary tree (so also of the wide one): deeper nodes become leaves.
+/// Deepest level of the binary tree that the SAH splits: below it, lists are halved down to
+/// leaves, which takes fewer than 32 more levels.
 const MAX_DEPTH: usize = 64;
-/// Traversal stack size: WIDTH − 1 pushes per level plus the root.
-pub(super) const STACK: usize = (WIDTH - 1) * MAX_DEPTH + 2;
-/// Nodes of at most this many primitives become leaves; the SAH may make leaves of up to twice
-/// as many. 3 rather than 2 since leaves are tested four triangles at a time; 4 traces the
-/// 1 M-triangle mesh about 10 % faster and the Cornell box about 10 % slower
-/// (`cargo bench --bench accel`, noisy).
-const MAX_LEAF: usize = 3;
+/// Traversal stack size: WIDTH − 1 pushes per level of the binary tree (so also of the wide
+/// one) plus the root.
+pub(super) const STACK: usize = (WIDTH - 1) * (MAX_DEPTH + 32) + 2;
+/// How leaves are made: at most `max` primitives, or up to `sah_max` where the SAH finds a leaf
+/// cheaper than a split (a traversal step costing one primitive test).
+#[derive(Clone, Copy)]
+struct Leaves {
+    max: usize,
+    sah_max: usize,
+}
+
+/// With [`Layout::Auto`], trees of at least this many primitives are quantised ([`node`]) and
+/// have leaves of [`BIG_LEAVES`]; smaller ones stay in the caches, where exact boxes and smaller leaves cull
+/// more (`BENCHMARKS.md`: the Cornell boxes and the bumpy sphere of 10⁵–10⁷ triangles).
+const COMPACT_FROM: usize = 1 << 18;
+/// Leaves of small trees: up to 3, or 6 where the SAH says so.
+const SMALL_LEAVES: Leaves = Leaves { max: 3, sah_max: 6 };
+/// Leaves of big trees: one block of four triangle tests.
+const BIG_LEAVES: Leaves = Leaves { max: 4, sah_max: 4 };
 /// A box is met when its entry distance is at most its exit distance (or the closest hit)
 /// times this: the slab distances are rounded, so the comparison is widened by pbrt's γ(3).
 pub(super) const WIDEN: f32 = 1.0 + 2.0 * 3.0 * f32::EPSILON;
 /// Subtrees larger than this are built in parallel.
 const PARALLEL_THRESHOLD: usize = 32 * 1024;
-/// SAH cost of one traversal step relative to one primitive test.
-const TRAVERSAL_COST: f32 = 1.0;
 
 enum BuildNode {
     Leaf { bounds: Aabb, start: usize, count: usize },
@@ -78,28 +91,38 @@ enum BuildNode {
 struct PrimInfo<'a> {
     bounds: &'a [Aabb],
     centroids: &'a [Vec3],
+    leaves: Leaves,
 }
 
 impl Bvh {
-    /// Builds the tree over `bounds` (one box per primitive). Empty boxes are kept out of it.
+    /// Builds the tree over `bounds` (one box per primitive) in the layout that suits its size
+    /// (see [`Layout::Auto`]). Empty boxes are kept out of it.
     #[must_use]
     pub fn build(bounds: &[Aabb]) -> Bvh {
+        Bvh::build_with(bounds, Layout::Auto)
+    }
+
+    /// [`Bvh::build`] in the given layout.
+    #[must_use]
+    pub fn build_with(bounds: &[Aabb], layout: Layout) -> Bvh {
         let centroids: Vec<Vec3> = bounds.iter().map(Aabb::center).collect();
         let mut order: Vec<u32> = (0..bounds.len() as u32).filter(|&i| !bounds[i as usize].is_empty()).collect();
         if order.is_empty() {
             return Bvh::default();
         }
-        let info = PrimInfo { bounds, centroids: &centroids };
+        let compact = match layout {
+            Layout::Auto => order.len() >= COMPACT_FROM,
+            Layout::Exact => false,
+            Layout::Quantised => true,
+        };
+        let leaves = if compact { BIG_LEAVES } else { SMALL_LEAVES };
+        let info = PrimInfo { bounds, centroids: &centroids, leaves };
         let root = build_recursive(&info, &mut order, 0, 0);
         let bounds = root.bounds();
-        // Each node has up to WIDTH children, and leaves hold about two primitives or more.
-        let mut nodes = Vec::with_capacity(order.len() / WIDTH + 1);
-        let root_leaf = match &root {
-            BuildNode::Leaf { count, .. } => *count as u32,
-            BuildNode::Interior { .. } => {
-                collapse(&root, &mut nodes);
-                0
-            }
+        let (nodes, root_leaf) = match &root {
+            BuildNode::Leaf { count, .. } => (Nodes::default(), *count as u32),
+            BuildNode::Interior { .. } if compact => (Nodes::Quantised(collapse_all(&root, order.len())), 0),
+            BuildNode::Interior { .. } => (Nodes::Exact(collapse_all(&root, order.len())), 0),
         };
         Bvh { nodes, bounds, root_leaf, prim_order: order }
     }
@@ -112,14 +135,18 @@ impl Bvh {
 
     /// The wide nodes (root first; none for a tree of one leaf) and the primitive count of
     /// a tree of one leaf.
-    pub(super) fn nodes(&self) -> (&[Node], u32) {
+    pub(super) fn nodes(&self) -> (&Nodes, u32) {
         (&self.nodes, self.root_leaf)
     }
 
     /// Bytes used by the nodes and the primitive order.
     #[must_use]
     pub fn memory_bytes(&self) -> usize {
-        self.nodes.len() * std::mem::size_of::<Node>() + self.prim_order.len() * 4
+        let nodes = match &self.nodes {
+            Nodes::Exact(n) => size_of_val(n.as_slice()),
+            Nodes::Quantised(n) => size_of_val(n.as_slice()),
+        };
+        nodes + self.prim_order.len() * 4
     }
 
     /// Visits leaves near to far: `hit(first, count, tmax)` returns the closest distance below
@@ -135,94 +162,17 @@ impl Bvh {
         prefetch_leaf: impl Fn(u32, u32),
         mut hit: impl FnMut(u32, u32, f32) -> Option<f32>,
     ) -> Option<f32> {
-        let mut tmax = ray.tmax;
-        let mut found = None;
-        if self.nodes.is_empty() {
-            return if self.root_leaf > 0 { hit(0, self.root_leaf, tmax) } else { None };
-        }
-        let inv = safe_inverse(ray.d);
-        let neg = [inv.x < 0.0, inv.y < 0.0, inv.z < 0.0];
-        let (ix, iy, iz) = (Vec4::splat(inv.x), Vec4::splat(inv.y), Vec4::splat(inv.z));
-        let (ox, oy, oz) = (Vec4::splat(ray.o.x), Vec4::splat(ray.o.y), Vec4::splat(ray.o.z));
-        // Stack of (interior node, entry distance), left uninitialised: zeroing it cost 5 % of
-        // a render (`cargo bench --bench accel`). The tree is at most MAX_DEPTH deep and each
-        // node pushes at most WIDTH − 1 more than it pops, so STACK entries always suffice.
-        let mut stack = [MaybeUninit::<(u32, f32)>::uninit(); STACK];
-        stack[0].write((0, 0.0));
-        let mut sp = 1usize;
-        while sp > 0 {
-            sp -= 1;
-            // SAFETY: slots 0..sp (before the decrement) were each written (`write` above or
-            // below) before sp grew past them, so slot sp holds an initialised value.
-            let (index, entry) = unsafe { stack[sp].assume_init() };
-            if entry > tmax * WIDEN {
-                continue;
-            }
-            let node = &self.nodes[index as usize];
-            // Slab test of the children's boxes, four at a time: t = (bound − o) / d per axis,
-            // the near plane chosen by the direction's sign (so an inverted, empty box stays
-            // empty); entry = max of nears.
-            let mut near = [0.0f32; WIDTH];
-            let mut mask = 0u32;
-            for q in 0..WIDTH / 4 {
-                let planes = |axis: usize| {
-                    let lo = Vec4::from_slice(&node.min[axis][4 * q..]);
-                    let hi = Vec4::from_slice(&node.max[axis][4 * q..]);
-                    if neg[axis] { (hi, lo) } else { (lo, hi) }
-                };
-                let ((nx, fx), (ny, fy), (nz, fz)) = (planes(0), planes(1), planes(2));
-                // (bound − o) · (1/d), subtracting first: b/d − o/d would cancel catastrophically
-                // where d is small and let rays slip past boxes that touch at shared vertices.
-                let n = ((nx - ox) * ix).max((ny - oy) * iy).max((nz - oz) * iz).max(Vec4::ZERO);
-                let f = ((fx - ox) * ix).min((fy - oy) * iy).min((fz - oz) * iz).min(Vec4::splat(tmax));
-                mask |= n.cmple(f * WIDEN).bitmask() << (4 * q);
-                n.write_to_slice(&mut near[4 * q..]);
-            }
-            // Split the children met into leaves and interior nodes, and ask for the interior
-            // nodes' cache lines now, so that their misses overlap with the leaf tests and
-            // each other.
-            let (mut leaves, mut nl) = ([(0u32, 0u32, 0.0f32); WIDTH], 0);
-            let (mut queued, mut nq) = ([(0u32, 0.0f32); WIDTH], 0);
-            while mask != 0 {
-                let i = mask.trailing_zeros() as usize;
-                mask &= mask - 1;
-                if node.count[i] > 0 {
-                    prefetch_leaf(node.child[i], node.count[i]);
-                    leaves[nl] = (node.child[i], node.count[i], near[i]);
-                    nl += 1;
+        match &self.nodes {
+            Nodes::Exact(nodes) if nodes.is_empty() => {
+                if self.root_leaf > 0 {
+                    hit(0, self.root_leaf, ray.tmax)
                 } else {
-                    prefetch(&self.nodes[node.child[i] as usize]);
-                    queued[nq] = (node.child[i], near[i]);
-                    nq += 1;
+                    None
                 }
             }
-            // Visit the leaves now, nearest first, until one begins beyond the closest hit. Any
-            // hit needs no order: its tmax stays that of the box test until it returns.
-            if !any_hit {
-                insertion_sort(&mut leaves[..nl], |a, b| a.2 > b.2);
-            }
-            for &(first, count, entry) in &leaves[..nl] {
-                if entry > tmax * WIDEN {
-                    break;
-                }
-                if let Some(t) = hit(first, count, tmax) {
-                    tmax = t;
-                    found = Some(t);
-                    if any_hit {
-                        return found;
-                    }
-                }
-            }
-            // Queue the interior children farthest first, so that the nearest is popped first.
-            if !any_hit {
-                insertion_sort(&mut queued[..nq], |a, b| a.1 < b.1);
-            }
-            for q in &queued[..nq] {
-                stack[sp].write(*q);
-                sp += 1;
-            }
+            Nodes::Exact(nodes) => traverse(nodes, ray, any_hit, prefetch_leaf, hit),
+            Nodes::Quantised(nodes) => traverse(nodes, ray, any_hit, prefetch_leaf, hit),
         }
-        found
     }
 
     /// Renumbers the slots so that no leaf of at most `packet` primitives straddles a multiple
@@ -233,12 +183,16 @@ impl Bvh {
     pub fn pack_leaves(&mut self, packet: u32) {
         let packet = packet as usize;
         let mut order = Vec::with_capacity(self.prim_order.len() + self.prim_order.len() / 2);
-        if self.nodes.is_empty() {
+        let links: Vec<&mut node::Links> = match &mut self.nodes {
+            Nodes::Exact(n) => n.iter_mut().map(WideNode::links_mut).collect(),
+            Nodes::Quantised(n) => n.iter_mut().map(WideNode::links_mut).collect(),
+        };
+        if links.is_empty() {
             order.clone_from(&self.prim_order);
         }
-        for node in &mut self.nodes {
+        for node in links {
             for i in 0..WIDTH {
-                let (first, count) = (node.child[i] as usize, node.count[i] as usize);
+                let (first, count) = (node.child[i] as usize, usize::from(node.count[i]));
                 if node.child[i] == EMPTY || count == 0 {
                     continue;
                 }
@@ -254,11 +208,11 @@ impl Bvh {
         self.prim_order = order;
     }
 
-    /// Checks the tree's invariants: every primitive in exactly one leaf, boxes nested.
-    /// For tests.
+    /// Checks the tree's invariants: every primitive in exactly one leaf, and inside every
+    /// box on the way to it from the root. For tests.
     pub fn validate(&self, bounds: &[Aabb]) -> Result<(), String> {
         let mut seen = vec![false; bounds.len()];
-        let leaf = |first: u32, count: u32, b: Aabb, seen: &mut Vec<bool>| -> Result<(), String> {
+        let leaf = |first: u32, count: u32, within: Aabb, seen: &mut Vec<bool>| -> Result<(), String> {
             for s in first..first + count {
                 let p = self.prim_order[s as usize] as usize;
                 if p == PADDING as usize {
@@ -267,29 +221,31 @@ impl Bvh {
                 if std::mem::replace(&mut seen[p], true) {
                     return Err(format!("primitive {p} in two leaves"));
                 }
-                if b.union(bounds[p]) != b {
-                    return Err(format!("primitive {p} outside its leaf"));
+                if within.union(bounds[p]) != within {
+                    return Err(format!("primitive {p} outside a box above it"));
                 }
             }
             Ok(())
         };
-        if self.nodes.is_empty() {
+        // Each node's links and child boxes.
+        let nodes: Vec<(node::Links, [Aabb; WIDTH])> = match &self.nodes {
+            Nodes::Exact(n) => n.iter().map(|n| (*n.links(), std::array::from_fn(|i| n.child_box(i)))).collect(),
+            Nodes::Quantised(n) => n.iter().map(|n| (*n.links(), std::array::from_fn(|i| n.child_box(i)))).collect(),
+        };
+        if nodes.is_empty() {
             leaf(0, self.root_leaf, self.bounds, &mut seen)?;
-        }
-        for (n, node) in self.nodes.iter().enumerate() {
-            for i in 0..WIDTH {
-                let b = node.child_box(i);
-                match (node.child[i], node.count[i]) {
-                    (EMPTY, _) => {}
-                    (c, 0) => {
-                        let sub = &self.nodes[c as usize];
-                        for j in 0..WIDTH {
-                            if sub.child[j] != EMPTY && b.union(sub.child_box(j)) != b {
-                                return Err(format!("node {c} child {j} outside its parent {n}"));
-                            }
-                        }
+        } else {
+            // (node, the intersection of the boxes above it)
+            let mut stack = vec![(0usize, self.bounds)];
+            while let Some((n, above)) = stack.pop() {
+                let (links, boxes) = &nodes[n];
+                for (i, b) in boxes.iter().enumerate() {
+                    let within = Aabb { min: above.min.max(b.min), max: above.max.min(b.max) };
+                    match (links.child[i], u32::from(links.count[i])) {
+                        (EMPTY, _) => {}
+                        (c, 0) => stack.push((c as usize, within)),
+                        (first, count) => leaf(first, count, within, &mut seen)?,
                     }
-                    (first, count) => leaf(first, count, b, &mut seen)?,
                 }
             }
         }
@@ -298,6 +254,95 @@ impl Bvh {
             None => Ok(()),
         }
     }
+}
+
+/// [`Bvh::traverse`] on `nodes` (not empty).
+#[inline(always)]
+fn traverse<N: WideNode>(
+    nodes: &[N],
+    ray: &Ray,
+    any_hit: bool,
+    prefetch_leaf: impl Fn(u32, u32),
+    mut hit: impl FnMut(u32, u32, f32) -> Option<f32>,
+) -> Option<f32> {
+    let mut tmax = ray.tmax;
+    let mut found = None;
+    let inv = safe_inverse(ray.d);
+    let neg = [inv.x < 0.0, inv.y < 0.0, inv.z < 0.0];
+    let (ix, iy, iz) = (Vec4::splat(inv.x), Vec4::splat(inv.y), Vec4::splat(inv.z));
+    let (ox, oy, oz) = (Vec4::splat(ray.o.x), Vec4::splat(ray.o.y), Vec4::splat(ray.o.z));
+    // Stack of (child, primitive count (0 for an interior node), entry distance), left
+    // uninitialised: zeroing it cost 5 % of a render (`cargo bench --bench accel`). The
+    // tree is less than MAX_DEPTH + 32 deep and each node pushes at most WIDTH − 1 more than it
+    // pops, so STACK entries always suffice.
+    let mut stack = [MaybeUninit::<(u32, u32, f32)>::uninit(); STACK];
+    stack[0].write((0, 0, 0.0));
+    let mut sp = 1usize;
+    while sp > 0 {
+        sp -= 1;
+        // SAFETY: slots 0..sp (before the decrement) were each written (`write` above or
+        // below) before sp grew past them, so slot sp holds an initialised value.
+        let (index, count, entry) = unsafe { stack[sp].assume_init() };
+        if entry > tmax * WIDEN {
+            continue;
+        }
+        if count > 0 {
+            if let Some(t) = hit(index, count, tmax) {
+                tmax = t;
+                found = Some(t);
+                if any_hit {
+                    return found;
+                }
+            }
+            continue;
+        }
+        let node = &nodes[index as usize];
+        // Slab test of the children's boxes, four at a time: t = (bound − o) / d per axis,
+        // the near plane chosen by the direction's sign (so an inverted, empty box stays
+        // empty); entry = max of nears.
+        let mut near = [0.0f32; WIDTH];
+        let mut mask = 0u32;
+        for q in 0..WIDTH / 4 {
+            let planes = |axis: usize| {
+                let (lo, hi) = node.planes4(axis, q);
+                if neg[axis] { (hi, lo) } else { (lo, hi) }
+            };
+            let ((nx, fx), (ny, fy), (nz, fz)) = (planes(0), planes(1), planes(2));
+            // (bound − o) · (1/d), subtracting first: b/d − o/d would cancel catastrophically
+            // where d is small and let rays slip past boxes that touch at shared vertices.
+            let n = ((nx - ox) * ix).max((ny - oy) * iy).max((nz - oz) * iz).max(Vec4::ZERO);
+            let f = ((fx - ox) * ix).min((fy - oy) * iy).min((fz - oz) * iz).min(Vec4::splat(tmax));
+            mask |= n.cmple(f * WIDEN).bitmask() << (4 * q);
+            n.write_to_slice(&mut near[4 * q..]);
+        }
+        let links = node.links();
+        mask &= u32::from(links.used);
+        // Gather the children met and ask for their cache lines now, so that their misses
+        // overlap with each other and with the work until they are popped.
+        let (mut met, mut nm) = ([(0u32, 0u32, 0.0f32); WIDTH], 0);
+        while mask != 0 {
+            let i = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            let (child, count) = (links.child[i], u32::from(links.count[i]));
+            if count > 0 {
+                prefetch_leaf(child, count);
+            } else {
+                prefetch(&nodes[child as usize]);
+            }
+            met[nm] = (child, count, near[i]);
+            nm += 1;
+        }
+        // Push them farthest first, so that the nearest is popped first. Any hit needs no
+        // order.
+        if !any_hit {
+            insertion_sort(&mut met[..nm], |a, b| a.2 < b.2);
+        }
+        for m in &met[..nm] {
+            stack[sp].write(*m);
+            sp += 1;
+        }
+    }
+    found
 }
 
 /// Sorts a few elements so that no two neighbours `a, b` are `out_of_order(a, b)`.
@@ -348,16 +393,12 @@ fn build_recursive(info: &PrimInfo, prims: &mut [u32], start: usize, depth: usiz
     let n = prims.len();
     let axis = cbounds.largest_axis();
     let extent = cbounds.extent()[axis];
-    if depth >= MAX_DEPTH {
+    if n <= info.leaves.max {
         return BuildNode::Leaf { bounds, start, count: n };
     }
-    if n <= MAX_LEAF || extent <= 0.0 || !extent.is_finite() {
-        if n <= 8 {
-            return BuildNode::Leaf { bounds, start, count: n };
-        }
-        // Coincident centroids: split in the middle of the list.
-        let mid = n / 2;
-        return interior(info, prims, start, mid, bounds, depth);
+    if depth >= MAX_DEPTH || extent <= 0.0 || !extent.is_finite() {
+        // Too deep, or coincident centroids: split in the middle of the list.
+        return interior(info, prims, start, n / 2, bounds, depth);
     }
     // Binned SAH: histogram of centroids, then sweep both ways for the cheapest plane.
     let lo = cbounds.min[axis];
@@ -391,9 +432,9 @@ fn build_recursive(info: &PrimInfo, prims: &mut [u32], start: usize, depth: usiz
             best = i;
         }
     }
-    let leaf_cost = n as f32;
-    let split_cost = TRAVERSAL_COST + best_cost / bounds.surface_area().max(f32::MIN_POSITIVE);
-    if n <= 2 * MAX_LEAF && leaf_cost <= split_cost {
+    // A leaf costs its primitive tests; a split, one traversal step and its children's tests
+    // weighted by the chance of entering them (the area ratio).
+    if n <= info.leaves.sah_max && n as f32 <= 1.0 + best_cost / bounds.surface_area().max(f32::MIN_POSITIVE) {
         return BuildNode::Leaf { bounds, start, count: n };
     }
     let mid = partition(prims, |p| bin_of(p) < best);
@@ -430,10 +471,18 @@ impl BuildNode {
     }
 }
 
+/// The wide nodes of the binary tree `root` (an interior node over `prims` primitives).
+fn collapse_all<N: WideNode>(root: &BuildNode, prims: usize) -> Vec<N> {
+    // Each node has up to WIDTH children, and leaves hold about two primitives or more.
+    let mut nodes = Vec::with_capacity(prims / WIDTH + 1);
+    collapse(root, &mut nodes);
+    nodes
+}
+
 /// Writes the wide node for the binary subtree `node` (an interior node) and its descendants;
 /// returns its index. Children are gathered by opening the interior child of largest surface
 /// area until there are [`WIDTH`] (the SAH's choice of what to flatten).
-fn collapse(node: &BuildNode, nodes: &mut Vec<Node>) -> u32 {
+fn collapse<N: WideNode>(node: &BuildNode, nodes: &mut Vec<N>) -> u32 {
     let BuildNode::Interior { children, .. } = node else { unreachable!("collapse starts at interior nodes") };
     let mut kids: Vec<&BuildNode> = vec![&children[0], &children[1]];
     while kids.len() < WIDTH {
@@ -448,27 +497,17 @@ fn collapse(node: &BuildNode, nodes: &mut Vec<Node>) -> u32 {
         kids.push(&children[0]);
         kids.push(&children[1]);
     }
+    // The node's place comes before its descendants'; it is written once their indices are known.
     let at = nodes.len();
-    nodes.push(Node {
-        min: [[f32::INFINITY; WIDTH]; 3],
-        max: [[f32::NEG_INFINITY; WIDTH]; 3],
-        child: [EMPTY; WIDTH],
-        count: [0; WIDTH],
-    });
-    for (i, k) in kids.iter().enumerate() {
-        let b = k.bounds();
-        let (child, count) = match k {
-            BuildNode::Leaf { start, count, .. } => (*start as u32, *count as u32),
-            BuildNode::Interior { .. } => (collapse(k, nodes), 0),
-        };
-        let n = &mut nodes[at];
-        for axis in 0..3 {
-            n.min[axis][i] = b.min[axis];
-            n.max[axis][i] = b.max[axis];
-        }
-        n.child[i] = child;
-        n.count[i] = count;
-    }
+    nodes.push(N::new(&[]));
+    let boxes: Vec<(Aabb, u32, u32)> = kids
+        .iter()
+        .map(|k| match k {
+            BuildNode::Leaf { bounds, start, count } => (*bounds, *start as u32, *count as u32),
+            BuildNode::Interior { bounds, .. } => (*bounds, collapse(k, nodes), 0),
+        })
+        .collect();
+    nodes[at] = N::new(&boxes);
     at as u32
 }
 
@@ -497,18 +536,24 @@ mod tests {
             vec![Aabb::EMPTY; 3],
             vec![],
         ] {
-            let mut bvh = Bvh::build(&boxes);
-            bvh.validate(&boxes).unwrap();
-            // Packed for packets of 4: still valid, and no leaf of ≤ 4 straddles a packet.
-            bvh.pack_leaves(4);
-            bvh.validate(&boxes).unwrap();
-            assert_eq!(bvh.prim_order.len() % 4, 0);
-            for node in &bvh.nodes {
-                for i in 0..WIDTH {
-                    let (first, count) = (node.child[i], node.count[i]);
-                    if first != EMPTY && count > 0 {
-                        let straddles = first / 4 != (first + count - 1) / 4;
-                        assert!(!straddles || (count > 4 && first % 4 == 0), "leaf {first}+{count}");
+            for layout in [Layout::Exact, Layout::Quantised] {
+                let mut bvh = Bvh::build_with(&boxes, layout);
+                bvh.validate(&boxes).unwrap();
+                // Packed for packets of 4: still valid, and no leaf of ≤ 4 straddles a packet.
+                bvh.pack_leaves(4);
+                bvh.validate(&boxes).unwrap();
+                assert_eq!(bvh.prim_order.len() % 4, 0);
+                let links: Vec<node::Links> = match &bvh.nodes {
+                    Nodes::Exact(n) => n.iter().map(|n| *n.links()).collect(),
+                    Nodes::Quantised(n) => n.iter().map(|n| *n.links()).collect(),
+                };
+                for node in links {
+                    for i in 0..WIDTH {
+                        let (first, count) = (node.child[i], u32::from(node.count[i]));
+                        if first != EMPTY && count > 0 {
+                            let straddles = first / 4 != (first + count - 1) / 4;
+                            assert!(!straddles || (count > 4 && first % 4 == 0), "leaf {first}+{count}");
+                        }
                     }
                 }
             }
@@ -518,36 +563,38 @@ mod tests {
     #[test]
     fn traversal_finds_the_same_boxes_as_brute_force() {
         let boxes = random_boxes(500, 3);
-        let mut bvh = Bvh::build(&boxes);
-        bvh.pack_leaves(4);
-        let mut s = Sampler::new(9, 0, 0);
-        for _ in 0..200 {
-            let o = Vec3::new(s.next_1d(), s.next_1d(), s.next_1d()) * 12.0 - Vec3::ONE;
-            let d = crate::math::warp::square_to_uniform_sphere(s.next_2d());
-            let ray = Ray::new(o, d);
-            // "Hit" = the box's entry distance; compare the closest with a linear scan.
-            // Scalar slab test: the entry distance of a box, if the ray meets it.
-            let entry = |b: &Aabb| {
-                let (a, c) = ((b.min - o) / d, (b.max - o) / d);
-                let t0 = a.min(c).max_element().max(0.0);
-                let t1 = a.max(c).min_element();
-                (t0 <= t1).then_some(t0)
-            };
-            let brute = boxes.iter().filter_map(entry).fold(f32::INFINITY, f32::min);
-            let got = bvh
-                .traverse(
-                    &ray,
-                    false,
-                    |_, _| {},
-                    |first, count, tmax| {
-                        (first..first + count)
-                            .filter_map(|slot| entry(&boxes[bvh.prim_order[slot as usize] as usize]))
-                            .filter(|&t| t < tmax)
-                            .reduce(f32::min)
-                    },
-                )
-                .unwrap_or(f32::INFINITY);
-            assert_eq!(got, brute);
+        for layout in [Layout::Exact, Layout::Quantised] {
+            let mut bvh = Bvh::build_with(&boxes, layout);
+            bvh.pack_leaves(4);
+            let mut s = Sampler::new(9, 0, 0);
+            for _ in 0..200 {
+                let o = Vec3::new(s.next_1d(), s.next_1d(), s.next_1d()) * 12.0 - Vec3::ONE;
+                let d = crate::math::warp::square_to_uniform_sphere(s.next_2d());
+                let ray = Ray::new(o, d);
+                // "Hit" = the box's entry distance; compare the closest with a linear scan.
+                // Scalar slab test: the entry distance of a box, if the ray meets it.
+                let entry = |b: &Aabb| {
+                    let (a, c) = ((b.min - o) / d, (b.max - o) / d);
+                    let t0 = a.min(c).max_element().max(0.0);
+                    let t1 = a.max(c).min_element();
+                    (t0 <= t1).then_some(t0)
+                };
+                let brute = boxes.iter().filter_map(entry).fold(f32::INFINITY, f32::min);
+                let got = bvh
+                    .traverse(
+                        &ray,
+                        false,
+                        |_, _| {},
+                        |first, count, tmax| {
+                            (first..first + count)
+                                .filter_map(|slot| entry(&boxes[bvh.prim_order[slot as usize] as usize]))
+                                .filter(|&t| t < tmax)
+                                .reduce(f32::min)
+                        },
+                    )
+                    .unwrap_or(f32::INFINITY);
+                assert_eq!(got, brute);
+            }
         }
     }
 }

@@ -11,7 +11,7 @@ mod triangle;
 
 pub use aabb::Aabb;
 pub use accel::{Accel, BLOCK_FLOATS, Hit};
-pub use bvh::Bvh;
+pub use bvh::{Bvh, Layout};
 pub use interaction::SurfaceInteraction;
 pub(crate) use interaction::shadow_ray;
 pub use packet::{LANES, simd_packets};

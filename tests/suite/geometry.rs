@@ -1,6 +1,6 @@
 //! Geometry: the watertight triangle test and the BVH on shared edges, vertices and closed meshes.
 
-use foton::geometry::{Accel, Ray, Shape, ShapeKind, TriangleMesh};
+use foton::geometry::{Accel, Layout, Ray, Shape, ShapeKind, TriangleMesh};
 use foton::math::{Vec3, warp};
 use foton::sampler::Sampler;
 
@@ -29,9 +29,12 @@ fn height_field(n: u32, bump: f32) -> TriangleMesh {
     mesh
 }
 
-fn accel_of(mesh: TriangleMesh) -> (Vec<Shape>, Accel) {
+/// Both node layouts of the BVH (exact and quantised boxes).
+const LAYOUTS: [Layout; 2] = [Layout::Exact, Layout::Quantised];
+
+fn accel_of(mesh: TriangleMesh, layout: Layout) -> (Vec<Shape>, Accel) {
     let shapes = vec![Shape::new(ShapeKind::Mesh(mesh), 0, None, false)];
-    let accel = Accel::build(&shapes);
+    let accel = Accel::build_with(&shapes, layout);
     (shapes, accel)
 }
 
@@ -39,11 +42,13 @@ fn accel_of(mesh: TriangleMesh) -> (Vec<Shape>, Accel) {
 fn rays_through_shared_vertices_and_edges_never_slip_through() {
     // Bumpy (no two neighbours coplanar) and flat (every box has zero thickness in z).
     for bump in [0.05, 0.0] {
-        shared_edges_and_vertices(bump);
+        for layout in LAYOUTS {
+            shared_edges_and_vertices(bump, layout);
+        }
     }
 }
 
-fn shared_edges_and_vertices(bump: f32) {
+fn shared_edges_and_vertices(bump: f32, layout: Layout) {
     let n = 64;
     let mesh = height_field(n, bump);
     let positions = mesh.positions.clone();
@@ -53,7 +58,7 @@ fn shared_edges_and_vertices(bump: f32) {
         .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
         .map(|(a, b)| (positions[a as usize], positions[b as usize]))
         .collect();
-    let (shapes, accel) = accel_of(mesh);
+    let (shapes, accel) = accel_of(mesh, layout);
     let mut s = Sampler::new(42, 0, 0);
     let interior = |p: Vec3| p.x > 1e-3 && p.x < 1.0 - 1e-3 && p.y > 1e-3 && p.y < 1.0 - 1e-3;
     let (mut fired, mut missed) = (0u32, 0u32);
@@ -79,7 +84,7 @@ fn shared_edges_and_vertices(bump: f32) {
             }
         }
     }
-    eprintln!("bump {bump}: {fired} rays at shared vertices and edges, {missed} missed");
+    eprintln!("bump {bump}, {layout:?}: {fired} rays at shared vertices and edges, {missed} missed");
     assert_eq!(missed, 0);
 }
 
@@ -110,19 +115,21 @@ fn a_closed_mesh_holds_every_ray_from_inside() {
             }
         }
     }
-    let (shapes, accel) = accel_of(mesh);
-    let mut s = Sampler::new(7, 0, 0);
-    let mut missed = 0;
-    let n_rays = 200_000;
-    for k in 0..n_rays {
-        // Origins at the centre and at grid-aligned points, where rays graze shared edges.
-        let o = if k % 2 == 0 { Vec3::ZERO } else { Vec3::new(0.5, 0.25, -0.125) };
-        let d = warp::square_to_uniform_sphere(s.next_2d());
-        if accel.intersect(&shapes, &Ray::new(o, d)).is_none() {
-            missed += 1;
+    for layout in LAYOUTS {
+        let (shapes, accel) = accel_of(mesh.clone(), layout);
+        let mut s = Sampler::new(7, 0, 0);
+        let mut missed = 0;
+        let n_rays = 200_000;
+        for k in 0..n_rays {
+            // Origins at the centre and at grid-aligned points, where rays graze shared edges.
+            let o = if k % 2 == 0 { Vec3::ZERO } else { Vec3::new(0.5, 0.25, -0.125) };
+            let d = warp::square_to_uniform_sphere(s.next_2d());
+            if accel.intersect(&shapes, &Ray::new(o, d)).is_none() {
+                missed += 1;
+            }
         }
+        assert_eq!(missed, 0, "{layout:?}: {missed} of {n_rays} rays escaped a closed mesh");
     }
-    assert_eq!(missed, 0, "{missed} of {n_rays} rays escaped a closed mesh");
 }
 
 #[test]
@@ -134,7 +141,7 @@ fn degenerate_triangles_are_harmless() {
         // A zero-area line and a point, then one proper triangle.
         indices: vec![[0, 1, 2], [3, 3, 3], [0, 1, 3]],
     };
-    let (shapes, accel) = accel_of(mesh);
+    let (shapes, accel) = accel_of(mesh, Layout::Auto);
     let hit =
         accel.intersect(&shapes, &Ray::new(Vec3::new(0.2, 0.2, 1.0), Vec3::NEG_Z)).expect("hits the real triangle");
     assert_eq!(hit.prim, 2);

@@ -3,7 +3,7 @@
 
 use crate::common::*;
 use foton::geometry::{
-    Accel, Hit, LANES, Ray, Shape, ShapeKind, TriangleMesh, WatertightRay, intersect_triangle, simd_packets,
+    Accel, Hit, LANES, Layout, Ray, Shape, ShapeKind, TriangleMesh, WatertightRay, intersect_triangle, simd_packets,
 };
 use foton::integrator::{PathIntegrator, SampleIntegrator};
 use foton::math::{Rgb, Vec2, Vec3, warp};
@@ -133,13 +133,15 @@ fn packets_on_a_tree_of_one_leaf_and_on_a_large_mesh() {
     let sphere = meshes::bumpy_sphere(20_000);
     for (mesh, scale) in [(quad, 3.0), (sphere, 1.5)] {
         let shapes = vec![Shape::new(ShapeKind::Mesh(mesh), 0, None, false)];
-        let accel = Accel::build(&shapes);
-        let mut rays = random_rays(&accel, 20_000, 2);
-        for r in &mut rays {
-            r.o *= scale;
+        for layout in [Layout::Exact, Layout::Quantised] {
+            let accel = Accel::build_with(&shapes, layout);
+            let mut rays = random_rays(&accel, 20_000, 2);
+            for r in &mut rays {
+                r.o *= scale;
+            }
+            let ties = check_packets(&shapes, &accel, &rays);
+            assert!(ties < rays.len() / 200, "{layout:?}: {ties} ties");
         }
-        let ties = check_packets(&shapes, &accel, &rays);
-        assert!(ties < rays.len() / 200, "{ties} ties");
     }
 }
 
@@ -161,7 +163,6 @@ fn packets_are_watertight_at_shared_edges() {
         }
     }
     let shapes = vec![Shape::new(ShapeKind::Mesh(mesh), 0, None, false)];
-    let accel = Accel::build(&shapes);
     let mut s = Sampler::new(3, 0, 0);
     let mut rays = Vec::new();
     for j in 1..2 * n {
@@ -171,14 +172,17 @@ fn packets_are_watertight_at_shared_edges() {
             rays.push(Ray::new(target + d * 2.0, -d));
         }
     }
-    let mut missed = 0;
-    for group in rays.chunks(LANES) {
-        let mut hits = vec![None; group.len()];
-        accel.intersect_packet(&shapes, group, &mut hits);
-        missed += hits.iter().filter(|h| h.is_none()).count();
-        missed += (accel.occluded_packet(&shapes, group) ^ ((1u32 << group.len()) - 1)).count_ones() as usize;
+    for layout in [Layout::Exact, Layout::Quantised] {
+        let accel = Accel::build_with(&shapes, layout);
+        let mut missed = 0;
+        for group in rays.chunks(LANES) {
+            let mut hits = vec![None; group.len()];
+            accel.intersect_packet(&shapes, group, &mut hits);
+            missed += hits.iter().filter(|h| h.is_none()).count();
+            missed += (accel.occluded_packet(&shapes, group) ^ ((1u32 << group.len()) - 1)).count_ones() as usize;
+        }
+        assert_eq!(missed, 0, "{layout:?}: {missed} of {} rays slipped through shared edges or vertices", rays.len());
     }
-    assert_eq!(missed, 0, "{missed} of {} rays slipped through shared edges or vertices", rays.len());
 }
 
 /// `li` and `li_batch` on the same camera rays (every 4th pixel) and random numbers: how many

@@ -2,7 +2,8 @@
 //! backend by [`simd_entry`]: every function is `#[inline(always)]`, so that it is compiled
 //! into its backend's `#[target_feature]` entry point.
 
-use super::super::bvh::{EMPTY, STACK, WIDEN, WIDTH};
+use super::super::bvh::node::{EMPTY, WIDTH, WideNode};
+use super::super::bvh::{Nodes, STACK, WIDEN};
 use super::super::triangle::Triangle4;
 use super::super::{Accel, Ray, Shape};
 use super::{ANALYTIC, Hit, LANES, PACKET};
@@ -275,14 +276,31 @@ fn traverse<F: Wide>(
     best: &mut Best,
     any_hit: bool,
 ) -> u16 {
-    let (nodes, root_leaf) = accel.bvh.nodes();
-    let mut live = p.lanes;
-    if nodes.is_empty() {
-        if root_leaf > 0 {
-            return leaf(accel, shapes, rays, p, best, (0, root_leaf), live);
+    match accel.bvh.nodes() {
+        (Nodes::Exact(nodes), root_leaf) if nodes.is_empty() => {
+            if root_leaf > 0 {
+                leaf(accel, shapes, rays, p, best, (0, root_leaf), p.lanes)
+            } else {
+                0
+            }
         }
-        return 0;
+        (Nodes::Exact(nodes), _) => walk(nodes, accel, shapes, rays, p, best, any_hit),
+        (Nodes::Quantised(nodes), _) => walk(nodes, accel, shapes, rays, p, best, any_hit),
     }
+}
+
+/// [`traverse`] on `nodes` (not empty).
+#[inline(always)]
+fn walk<F: Wide, N: WideNode>(
+    nodes: &[N],
+    accel: &Accel,
+    shapes: &[Shape],
+    rays: &[Ray],
+    p: &mut Packet<F>,
+    best: &mut Best,
+    any_hit: bool,
+) -> u16 {
+    let mut live = p.lanes;
     let mut done = 0u16;
     // Left uninitialised, as in `Bvh::traverse`: zeroing its 1.5 KB took a fifth of this
     // function's time.
@@ -299,21 +317,22 @@ fn traverse<F: Wide>(
             continue;
         }
         let node = &nodes[index as usize];
+        let (planes, links) = (node.planes(), node.links());
         let mut queued = [(0u32, 0u16, 0.0f32); WIDTH];
         let mut nq = 0;
         for i in 0..WIDTH {
-            if node.child[i] == EMPTY {
+            if links.child[i] == EMPTY {
                 break;
             }
-            let min = [node.min[0][i], node.min[1][i], node.min[2][i]];
-            let max = [node.max[0][i], node.max[1][i], node.max[2][i]];
+            let min = [planes.0[0][i], planes.0[1][i], planes.0[2][i]];
+            let max = [planes.1[0][i], planes.1[1][i], planes.1[2][i]];
             let (m, near) = box_mask(p, min, max, F::Mask::from_bits(lanes & live));
             let bits = m.bits();
             if bits == 0 {
                 continue;
             }
-            if node.count[i] > 0 {
-                let hit = leaf(accel, shapes, rays, p, best, (node.child[i], node.count[i]), bits);
+            if links.count[i] > 0 {
+                let hit = leaf(accel, shapes, rays, p, best, (links.child[i], u32::from(links.count[i])), bits);
                 if any_hit && hit != 0 {
                     done |= hit;
                     live &= !hit;
@@ -325,7 +344,7 @@ fn traverse<F: Wide>(
                 // The nearest entry among the child's lanes orders the stack (any hit
                 // needs no order).
                 let entry = if any_hit { 0.0 } else { near.reduce_min(m) };
-                queued[nq] = (node.child[i], bits, entry);
+                queued[nq] = (links.child[i], bits, entry);
                 nq += 1;
             }
         }
