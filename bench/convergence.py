@@ -5,7 +5,8 @@ Usage (after bash bench/setup_mitsuba.sh and cargo build --release):
   bench/.venv/bin/python bench/convergence.py run      [--seconds 120] [--every 7.5] [--scenes ...]
   bench/.venv/bin/python bench/convergence.py analyse  [--plot docs/convergence.png]
 
-`run` renders each test scene with each integrator for --seconds of wall time on all cores and
+`run` renders each scene (a test scene, or one of ../shared/scenes at the resolution its
+reference was rendered at) with each integrator for --seconds of wall time on all cores and
 keeps the image as it was every --every seconds:
   - foton: one `foton render --integrator NAME --time-limit T --write-every E` per integrator
     (default settings); each file it writes (whole, by a rename) is copied as it appears, and
@@ -38,8 +39,23 @@ FOTON_INTEGRATORS = ["path", "photonmapper", "ptracer", "sppm", "pmpasses", "bdp
 MITSUBA_INTEGRATORS = ["path", "ptracer"]
 
 
+def scene_dir(scene):
+    """The test scene's folder, or the shared scene's (../shared/scenes, not in the repository)."""
+    own = os.path.join(ROOT, "tests", "scenes", scene)
+    return own if os.path.isdir(own) else os.path.join(os.path.dirname(ROOT), "shared", "scenes", scene)
+
+
+def ref_facts(scene):
+    return json.load(open(os.path.join(scene_dir(scene), "ref.json")))
+
+
 def scene_xml(scene):
-    return os.path.join(ROOT, "tests", "scenes", scene, "scene.xml")
+    return os.path.join(scene_dir(scene), ref_facts(scene).get("scene", "scene.xml"))
+
+
+def defines(scene):
+    """The scene parameters the reference was rendered with (its resolution, integrator)."""
+    return ref_facts(scene).get("defines", {})
 
 
 def run_foton(scene, integrator, seconds, every, out):
@@ -49,6 +65,7 @@ def run_foton(scene, integrator, seconds, every, out):
     target = os.path.join(d, "live.exr")
     cmd = [FOTON, "render", scene_xml(scene), "--integrator", integrator, "--spp", "1000000000",
            "--time-limit", str(seconds), "--write-every", str(every), "-q", "-o", target]
+    cmd += [a for k, v in defines(scene).items() for a in ("-D", f"{k}={v}")]
     t0 = time.time()
     proc = subprocess.Popen(cmd)
     last = None
@@ -79,18 +96,25 @@ def run_mitsuba(scene, integrator, seconds, every, out):
     d = os.path.join(out, f"{scene}-mitsuba_{integrator}")
     shutil.rmtree(d, ignore_errors=True)
     os.makedirs(d)
-    xml = open(scene_xml(scene)).read()
-    block = ('<integrator type="ptracer"><integer name="max_depth" value="16"/>'
-             '<integer name="rr_depth" value="5"/></integrator>')
-    if integrator == "ptracer":
+    params = {k: v for k, v in defines(scene).items() if k != "integrator"}
+    if "integrator" in defines(scene):
+        params["integrator"] = integrator
+    if integrator == "path" or "integrator" in params:
+        sc = mi.load_file(scene_xml(scene), **params)
+    elif not scene_dir(scene).startswith(os.path.join(ROOT, "tests")):
+        sys.exit(f"{scene}: Mitsuba 3 {integrator} needs its integrator in a define (shared scenes stay unedited)")
+    else:
+        xml = open(scene_xml(scene)).read()
+        block = ('<integrator type="ptracer"><integer name="max_depth" value="16"/>'
+                 '<integer name="rr_depth" value="5"/></integrator>')
         xml = re.sub(r"<integrator.*?</integrator>", block, xml, count=1, flags=re.S)
-    # In the scene's folder, so that its relative paths hold.
-    path = os.path.join(os.path.dirname(scene_xml(scene)), f".convergence-{integrator}.xml")
-    open(path, "w").write(xml)
-    try:
-        sc = mi.load_file(path)
-    finally:
-        os.remove(path)
+        # In the scene's folder, so that its relative paths hold.
+        path = os.path.join(os.path.dirname(scene_xml(scene)), f".convergence-{integrator}.xml")
+        open(path, "w").write(xml)
+        try:
+            sc = mi.load_file(path, **params)
+        finally:
+            os.remove(path)
 
     def render(spp, seed):
         t = time.perf_counter()
@@ -123,9 +147,10 @@ def analyse(out, plot):
         d = os.path.join(out, entry)
         if not os.path.isdir(d):
             continue
-        scene = next(s for s in SCENES if entry.startswith(s + "-"))
-        integrator = entry[len(scene) + 1:]
-        ref = os.path.join(ROOT, "tests", "scenes", scene, "ref.exr")
+        integrator = next(i for i in [f"mitsuba_{m}" for m in MITSUBA_INTEGRATORS] + FOTON_INTEGRATORS
+                          if entry.endswith("-" + i))
+        scene = entry[:-len(integrator) - 1]
+        ref = os.path.join(scene_dir(scene), "ref.exr")
         for f in sorted(os.listdir(d)):
             t = float(f[1:-4])
             rows.append((scene, integrator, t, rmse(os.path.join(d, f), ref)))
@@ -142,7 +167,9 @@ def analyse(out, plot):
         return min(later) if later else None
 
     def noise(scene):
-        return json.load(open(os.path.join(ROOT, "tests", "scenes", scene, "ref.json")))["est_rmse_of_ref"]
+        facts = ref_facts(scene)
+        # The mean of two independent halves has half the RMS difference between them.
+        return facts["est_rmse_of_ref"] if "est_rmse_of_ref" in facts else facts["rmse_between_halves"] / 2
 
     def slope(series, floor):
         pts = [(math.log(t), math.log(e * e - floor * floor)) for t, e in series if t >= 15 and e > floor * 1.05]
@@ -154,7 +181,8 @@ def analyse(out, plot):
 
     print("| scene | integrator | RMSE at 30 s (s) | RMSE at 120 s (s) | slope of excess MSE |")
     print("|---|---|---:|---:|---:|")
-    for scene in SCENES:
+    scenes = sorted({scene for scene, _ in by})
+    for scene in scenes:
         for n in names:
             series = sorted(by.get((scene, key[n]), []))
             if not series:
@@ -168,7 +196,7 @@ def analyse(out, plot):
     print()
     print("| scene | best foton at 30 s | best Mitsuba 3 at 30 s | ratio | best foton at 120 s | best Mitsuba 3 at 120 s | ratio |")
     print("|---|---|---|---:|---|---|---:|")
-    for scene in SCENES:
+    for scene in scenes:
         cells = []
         for t in (30, 120):
             best = {}
@@ -187,8 +215,9 @@ def analyse(out, plot):
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
-        fig, axes = plt.subplots(2, 2, figsize=(11, 8.5))
-        for ax, scene in zip(axes.flat, SCENES):
+        rows_ = math.ceil(len(scenes) / 2)
+        fig, axes = plt.subplots(rows_, 2, figsize=(11, 4.25 * rows_), squeeze=False)
+        for ax, scene in zip(axes.flat, scenes):
             for n in names:
                 series = sorted(by.get((scene, key[n]), []))
                 if series:

@@ -70,8 +70,9 @@ struct Leaves {
 }
 
 /// With [`Layout::Auto`], trees of at least this many primitives are quantised ([`node`]) and
-/// have leaves of [`BIG_LEAVES`]; smaller ones stay in the caches, where exact boxes and smaller leaves cull
-/// more (`BENCHMARKS.md`: the Cornell boxes and the bumpy sphere of 10⁵–10⁷ triangles).
+/// have leaves of [`BIG_LEAVES`]; smaller ones stay in the caches, where exact boxes and
+/// smaller leaves cull more (`BENCHMARKS.md`: the Cornell boxes, and the bumpy sphere of
+/// 10⁵–10⁷ triangles).
 const COMPACT_FROM: usize = 1 << 18;
 /// Leaves of small trees: up to 3, or 6 where the SAH says so.
 const SMALL_LEAVES: Leaves = Leaves { max: 3, sah_max: 6 };
