@@ -138,9 +138,13 @@ impl EnvMap {
     pub fn eval(&self, w: Vec3) -> Rgb {
         let (u, v) = self.grid_uv(self.to_local * w);
         let (ix, iy, fx, fy) = self.cell(u, v);
+        self.bilinear(ix, iy, fx, fy)
+    }
+
+    /// Radiance at (`fx`, `fy`) within cell (`ix`, `iy`): bilinear between its four samples.
+    fn bilinear(&self, ix: usize, iy: usize, fx: f32, fy: f32) -> Rgb {
         let s = self.width + 1;
         let at = |x: usize, y: usize| self.data[y * s + x];
-        // Bilinear between the cell's four samples.
         (at(ix, iy) * (1.0 - fx) + at(ix + 1, iy) * fx) * (1.0 - fy)
             + (at(ix, iy + 1) * (1.0 - fx) + at(ix + 1, iy + 1) * fx) * fy
     }
@@ -151,29 +155,35 @@ impl EnvMap {
         let local = self.to_local * w;
         let (u, v) = self.grid_uv(local);
         let (ix, iy, _, _) = self.cell(u, v);
-        let sin = (local.x * local.x + local.z * local.z).sqrt();
+        self.cell_pdf(ix, iy, (local.x * local.x + local.z * local.z).sqrt())
+    }
+
+    /// The solid-angle density of a direction in cell (`ix`, `iy`) at sin θ = `sin`:
+    /// p(u, v) = p_row p_col W (H − 1), and dω = 2π² sin θ du dv.
+    fn cell_pdf(&self, ix: usize, iy: usize, sin: f32) -> f32 {
         if sin <= 0.0 {
             return 0.0;
         }
-        // p(u, v) = p_row p_col W (H − 1); dω = 2π² sin θ du dv.
         let p_uv = self.rows.pmf(iy) * self.columns[iy].pmf(ix) * (self.width * (self.height - 1)) as f32;
         p_uv / (2.0 * PI * PI * sin)
     }
 
     /// A world direction towards the environment, its radiance and density; `None` where the
-    /// density vanishes (a pole).
+    /// density vanishes (a pole). The cell and the position within it are those drawn, so
+    /// neither the mapping nor its inverse is evaluated again.
     #[must_use]
     pub fn sample(&self, u: Vec2) -> Option<(Vec3, Rgb, f32)> {
-        let (iy, su) = self.rows.sample_reuse(u.y);
-        let (ix, sx) = self.columns[iy].sample_reuse(u.x);
-        let gu = (ix as f32 + sx) / self.width as f32 + 0.5 / self.width as f32;
-        let gv = (iy as f32 + su) / (self.height - 1) as f32;
+        let (iy, fy) = self.rows.sample_reuse(u.y);
+        let (ix, fx) = self.columns[iy].sample_reuse(u.x);
+        // Grid coordinates (ix + fx, iy + fy): u shifted back by the half column of `grid_uv`.
+        let gu = (ix as f32 + fx) / self.width as f32 + 0.5 / self.width as f32;
+        let gv = (iy as f32 + fy) / (self.height - 1) as f32;
         let (theta, phi) = (gv * PI, gu * 2.0 * PI);
         let (st, ct) = theta.sin_cos();
         let (sp, cp) = phi.sin_cos();
         let w = (self.to_world * Vec3::new(st * sp, ct, -st * cp)).normalize();
-        let pdf = self.pdf(w);
-        (pdf > 0.0 && pdf.is_finite()).then(|| (w, self.eval(w), pdf))
+        let pdf = self.cell_pdf(ix, iy, st);
+        (pdf > 0.0 && pdf.is_finite()).then(|| (w, self.bilinear(ix, iy, fx, fy), pdf))
     }
 }
 
@@ -305,7 +315,11 @@ mod tests {
         let (mut sum, mut sum2) = (0.0f64, 0.0f64);
         for _ in 0..n {
             let (w, li, pdf) = m.sample(s.next_2d()).unwrap();
-            assert!((pdf / m.pdf(w) - 1.0).abs() < 1e-3 && (li.g / m.eval(w).g - 1.0).abs() < 1e-4);
+            // The sample's own cell and position against the mapping of its direction: the
+            // round trip through sin/cos and atan2/acos moves it by about 10⁻⁶ of a cell,
+            // which the patch's steps of 80 between neighbouring samples make up to ~10⁻⁴.
+            assert!((pdf / m.pdf(w) - 1.0).abs() < 1e-3, "{pdf} against {} at {w:?}", m.pdf(w));
+            assert!((li.g - m.eval(w).g).abs() < 1e-3, "{} against {} at {w:?}", li.g, m.eval(w).g);
             let x = f64::from(li.g / pdf);
             sum += x;
             sum2 += x * x;
