@@ -122,8 +122,9 @@ impl PathIntegrator {
             {
                 let light = &scene.lights[env as usize];
                 let d = st.ray.d.normalize();
-                let w = if st.prev_delta { 1.0 } else { power_heuristic(st.prev_pdf, pmf * light.environment_pdf(d)) };
-                st.l += st.beta * light.environment(d) * w;
+                let (le, pdf) = light.environment_and_pdf(d);
+                let w = if st.prev_delta { 1.0 } else { power_heuristic(st.prev_pdf, pmf * pdf) };
+                st.l += st.beta * le * w;
             }
             return false;
         };

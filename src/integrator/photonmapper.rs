@@ -454,8 +454,9 @@ impl Renderer<'_> {
                     {
                         let d = ray.d.normalize();
                         let light = &scene.lights[env as usize];
-                        let w = power_heuristic(n_b * bs.pdf, n_l * pmf * light.environment_pdf(d));
-                        direct += beta * light.environment(d) * w;
+                        let (le, pdf) = light.environment_and_pdf(d);
+                        let w = power_heuristic(n_b * bs.pdf, n_l * pmf * pdf);
+                        direct += beta * le * w;
                     }
                     break;
                 };

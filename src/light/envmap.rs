@@ -141,6 +141,15 @@ impl EnvMap {
         self.bilinear(ix, iy, fx, fy)
     }
 
+    /// [`EnvMap::eval`] and [`EnvMap::pdf`] of `w`, mapped once.
+    #[must_use]
+    pub fn eval_pdf(&self, w: Vec3) -> (Rgb, f32) {
+        let local = self.to_local * w;
+        let (u, v) = self.grid_uv(local);
+        let (ix, iy, fx, fy) = self.cell(u, v);
+        (self.bilinear(ix, iy, fx, fy), self.cell_pdf(ix, iy, (local.x * local.x + local.z * local.z).sqrt()))
+    }
+
     /// Radiance at (`fx`, `fy`) within cell (`ix`, `iy`): bilinear between its four samples.
     fn bilinear(&self, ix: usize, iy: usize, fx: f32, fy: f32) -> Rgb {
         let s = self.width + 1;
@@ -267,6 +276,10 @@ impl LightModel for EnvMap {
         self.pdf(d)
     }
 
+    fn environment_and_pdf(&self, d: Vec3) -> (Rgb, f32) {
+        self.eval_pdf(d)
+    }
+
     fn describe(&self, _shapes: &[Shape]) -> String {
         format!("envmap    ∫ L dω {} (power through the bounding sphere's disk)", rgb(self.integral()))
     }
@@ -304,6 +317,7 @@ mod tests {
                 let dw = theta.sin() * (std::f64::consts::PI / nt as f64) * (std::f64::consts::TAU / np as f64);
                 l += f64::from(m.eval(w).g) * dw;
                 p += f64::from(m.pdf(w)) * dw;
+                assert_eq!(m.eval_pdf(w), (m.eval(w), m.pdf(w)));
             }
         }
         let exact = f64::from(m.integral().g);

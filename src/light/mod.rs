@@ -99,6 +99,11 @@ pub trait LightModel {
         0.0
     }
 
+    /// [`LightModel::environment`] and [`LightModel::environment_pdf`] of one direction.
+    fn environment_and_pdf(&self, d: Vec3) -> (Rgb, f32) {
+        (self.environment(d), self.environment_pdf(d))
+    }
+
     /// Radiance leaving the light's shape towards `wo` at a point of normal `n` (0 unless the
     /// light lives on a shape).
     fn emitted(&self, _n: Vec3, _wo: Vec3) -> Rgb {
@@ -144,6 +149,9 @@ impl<T: LightModel> LightModel for Arc<T> {
     }
     fn environment_pdf(&self, d: Vec3) -> f32 {
         (**self).environment_pdf(d)
+    }
+    fn environment_and_pdf(&self, d: Vec3) -> (Rgb, f32) {
+        (**self).environment_and_pdf(d)
     }
     fn emitted(&self, n: Vec3, wo: Vec3) -> Rgb {
         (**self).emitted(n, wo)
@@ -227,6 +235,12 @@ macro_rules! light_plugins {
             #[must_use]
             pub fn environment_pdf(&self, d: Vec3) -> f32 {
                 match self { $(Light::$variant(l) => l.environment_pdf(d),)* }
+            }
+
+            /// [`LightModel::environment_and_pdf`].
+            #[must_use]
+            pub fn environment_and_pdf(&self, d: Vec3) -> (Rgb, f32) {
+                match self { $(Light::$variant(l) => l.environment_and_pdf(d),)* }
             }
 
             /// [`LightModel::emitted`].
