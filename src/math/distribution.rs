@@ -6,7 +6,14 @@ pub struct Distribution1D {
     cdf: Vec<f32>,
     weights: Vec<f32>,
     total: f32,
+    /// A guide table (Chen & Asau 1974): `guide[k]` is the bin that `sample` gives at
+    /// u = k / G, for G = `guide.len() − 1` a power of two, so that the search for any
+    /// u ∈ [k/G, (k + 1)/G) only looks between `guide[k]` and `guide[k + 1]`.
+    guide: Vec<u32>,
 }
+
+/// The most guide entries a distribution gets (fewer where it has fewer bins).
+const MAX_GUIDE: usize = 1 << 12;
 
 impl Distribution1D {
     /// A distribution ∝ `weights`. Returns `None` when the weights do not sum to a positive,
@@ -29,7 +36,11 @@ impl Distribution1D {
         for c in &mut cdf {
             *c /= total;
         }
-        Some(Distribution1D { cdf, weights, total })
+        // k / G is exact for a power of two G, and so is u · G, so ⌊u · G⌋ = k exactly for u in
+        // [k/G, (k + 1)/G).
+        let g = cdf.len().next_power_of_two().min(MAX_GUIDE);
+        let guide = (0..=g).map(|k| cdf.partition_point(|&c| c <= k as f32 / g as f32) as u32).collect();
+        Some(Distribution1D { cdf, weights, total, guide })
     }
 
     /// Sum of the weights.
@@ -68,7 +79,11 @@ impl Distribution1D {
     pub fn sample(&self, u: f32) -> usize {
         // The first bin whose CDF exceeds u. A zero-weight bin has the CDF of the bin before
         // it (or 0), so it is never chosen for u ∈ [0, 1); the last CDF is exactly 1.
-        self.cdf.partition_point(|&c| c <= u).min(self.cdf.len() - 1)
+        // The answer is monotone in u, so it lies between the guide's entries on either side.
+        let g = self.guide.len() - 1;
+        let k = ((u * g as f32) as usize).min(g - 1);
+        let (lo, hi) = (self.guide[k] as usize, self.guide[k + 1] as usize);
+        (lo + self.cdf[lo..hi].partition_point(|&c| c <= u)).min(self.cdf.len() - 1)
     }
 
     /// Samples a bin from `u` ∈ [0,1); returns the bin and `u` rescaled to [0,1) within it.
@@ -109,6 +124,33 @@ mod tests {
             let (i, r) = d.sample_reuse(u.min(last));
             assert!(d.pmf(i) > 0.0, "u = {u} chose the zero-weight bin {i}");
             assert!((0.0..1.0).contains(&r), "u = {u}: rescaled {r}");
+        }
+    }
+
+    #[test]
+    fn the_guide_table_finds_the_bins_of_a_full_search() {
+        let mut s = crate::sampler::Sampler::new(11, 0, 0);
+        // Sizes below, at and above the guide's cap; some weights zero, some tiny.
+        for n in [1, 2, 3, 7, 64, 1000, MAX_GUIDE, 3 * MAX_GUIDE + 5] {
+            let weights: Vec<f32> = (0..n)
+                .map(|i| match i % 5 {
+                    0 => 0.0,
+                    1 => s.next_1d() * 1e-6,
+                    _ => s.next_1d(),
+                })
+                .collect();
+            let Some(d) = Distribution1D::new(weights) else { continue };
+            let full = |u: f32| d.cdf.partition_point(|&c| c <= u).min(d.cdf.len() - 1);
+            // Random u, every CDF value and its neighbours, and the guide's own steps.
+            let mut us: Vec<f32> = (0..20_000).map(|_| s.next_1d()).collect();
+            for &c in &d.cdf {
+                us.extend([c, f32::from_bits(c.to_bits().saturating_sub(1)), f32::from_bits(c.to_bits() + 1)]);
+            }
+            let g = d.guide.len() - 1;
+            us.extend((0..=g).map(|k| k as f32 / g as f32));
+            for u in us.into_iter().filter(|u| (0.0..=1.0).contains(u)) {
+                assert_eq!(d.sample(u), full(u), "n = {n}, u = {u}");
+            }
         }
     }
 }
