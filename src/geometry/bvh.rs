@@ -18,11 +18,25 @@ use node::{EMPTY, ExactNode, QuantisedNode, WIDTH, WideNode};
 /// A slot of `prim_order` that holds no primitive (see [`Bvh::pack_leaves`]).
 pub const PADDING: u32 = u32::MAX;
 
-/// The nodes of a tree, root first, in one of the two layouts of [`node`].
+/// The nodes of a tree, root first, in one of the two layouts of [`node`]. A tree of one leaf
+/// has none, as `Exact` (see `Default`).
 #[derive(Clone, Debug)]
 pub(super) enum Nodes {
     Exact(Vec<ExactNode>),
     Quantised(Vec<QuantisedNode>),
+}
+
+impl Nodes {
+    /// Each node's links and child boxes, in node order. For tests.
+    fn children(&self) -> Vec<(node::Links, [Aabb; WIDTH])> {
+        fn of<N: WideNode>(nodes: &[N]) -> Vec<(node::Links, [Aabb; WIDTH])> {
+            nodes.iter().map(|n| (*n.links(), std::array::from_fn(|i| n.child_box(i)))).collect()
+        }
+        match self {
+            Nodes::Exact(n) => of(n),
+            Nodes::Quantised(n) => of(n),
+        }
+    }
 }
 
 /// Which node layout (with its leaf sizes) a tree is built with.
@@ -228,11 +242,7 @@ impl Bvh {
             }
             Ok(())
         };
-        // Each node's links and child boxes.
-        let nodes: Vec<(node::Links, [Aabb; WIDTH])> = match &self.nodes {
-            Nodes::Exact(n) => n.iter().map(|n| (*n.links(), std::array::from_fn(|i| n.child_box(i)))).collect(),
-            Nodes::Quantised(n) => n.iter().map(|n| (*n.links(), std::array::from_fn(|i| n.child_box(i)))).collect(),
-        };
+        let nodes = self.nodes.children();
         if nodes.is_empty() {
             leaf(0, self.root_leaf, self.bounds, &mut seen)?;
         } else {
@@ -544,11 +554,7 @@ mod tests {
                 bvh.pack_leaves(4);
                 bvh.validate(&boxes).unwrap();
                 assert_eq!(bvh.prim_order.len() % 4, 0);
-                let links: Vec<node::Links> = match &bvh.nodes {
-                    Nodes::Exact(n) => n.iter().map(|n| *n.links()).collect(),
-                    Nodes::Quantised(n) => n.iter().map(|n| *n.links()).collect(),
-                };
-                for node in links {
+                for (node, _) in bvh.nodes.children() {
                     for i in 0..WIDTH {
                         let (first, count) = (node.child[i], u32::from(node.count[i]));
                         if first != EMPTY && count > 0 {

@@ -136,18 +136,23 @@ impl EnvMap {
     /// Radiance arriving from the world direction `w` (pointing away from the scene).
     #[must_use]
     pub fn eval(&self, w: Vec3) -> Rgb {
-        let (u, v) = self.grid_uv(self.to_local * w);
-        let (ix, iy, fx, fy) = self.cell(u, v);
+        let (ix, iy, fx, fy, _) = self.locate(w);
         self.bilinear(ix, iy, fx, fy)
     }
 
     /// [`EnvMap::eval`] and [`EnvMap::pdf`] of `w`, mapped once.
     #[must_use]
     pub fn eval_pdf(&self, w: Vec3) -> (Rgb, f32) {
+        let (ix, iy, fx, fy, sin) = self.locate(w);
+        (self.bilinear(ix, iy, fx, fy), self.cell_pdf(ix, iy, sin))
+    }
+
+    /// The cell of the world direction `w`, its position within it (as `cell`) and sin θ.
+    fn locate(&self, w: Vec3) -> (usize, usize, f32, f32, f32) {
         let local = self.to_local * w;
         let (u, v) = self.grid_uv(local);
         let (ix, iy, fx, fy) = self.cell(u, v);
-        (self.bilinear(ix, iy, fx, fy), self.cell_pdf(ix, iy, (local.x * local.x + local.z * local.z).sqrt()))
+        (ix, iy, fx, fy, (local.x * local.x + local.z * local.z).sqrt())
     }
 
     /// Radiance at (`fx`, `fy`) within cell (`ix`, `iy`): bilinear between its four samples.
@@ -161,10 +166,8 @@ impl EnvMap {
     /// Solid-angle density with which [`EnvMap::sample`] picks the world direction `w`.
     #[must_use]
     pub fn pdf(&self, w: Vec3) -> f32 {
-        let local = self.to_local * w;
-        let (u, v) = self.grid_uv(local);
-        let (ix, iy, _, _) = self.cell(u, v);
-        self.cell_pdf(ix, iy, (local.x * local.x + local.z * local.z).sqrt())
+        let (ix, iy, _, _, sin) = self.locate(w);
+        self.cell_pdf(ix, iy, sin)
     }
 
     /// The solid-angle density of a direction in cell (`ix`, `iy`) at sin θ = `sin`:
