@@ -82,14 +82,15 @@ pub fn noise_text(sums: &PassSums) -> String {
 
 /// Renders passes `first`, `first + 1`, … into `sums` until there are `opts.spp` of them (held
 /// in all when resuming, else rendered now), `max_passes` is reached, or the render is
-/// cancelled or reaches its target error. `pass(j, sums)` adds pass j and returns the pixel
-/// values it dropped, or `None` when cancelled (with `sums` unchanged); `message(j, done,
-/// sums)` is the progress bar's text after it.
+/// cancelled or reaches its target error. `pass(j, ahead, sums)` adds pass j and returns the
+/// pixel values it dropped, or `None` when cancelled (with `sums` unchanged); `ahead` says
+/// that pass j + 1 is to follow (unless the render stops first), so that its work may start
+/// beside pass j's. `message(j, done, sums)` is the progress bar's text after it.
 pub fn run(
     opts: &RenderOptions,
     (sums, first): (PassSums, u32),
     max_passes: u32,
-    mut pass: impl FnMut(u32, &mut PassSums) -> Option<u64>,
+    mut pass: impl FnMut(u32, bool, &mut PassSums) -> Option<u64>,
     message: impl Fn(u32, u32, &PassSums) -> String,
 ) -> Run {
     let t0 = Instant::now();
@@ -100,7 +101,7 @@ pub fn run(
     let mut run = Run { sums, first, done: 0, invalid: 0, reached: false };
     while run.done < passes && !opts.cancel.load(Ordering::Relaxed) {
         let j = first + run.done;
-        let Some(bad) = pass(j, &mut run.sums) else { break };
+        let Some(bad) = pass(j, run.done + 1 < passes, &mut run.sums) else { break };
         run.invalid += bad;
         run.done += 1;
         let sums = &run.sums;

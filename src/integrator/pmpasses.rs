@@ -17,7 +17,7 @@
 //! sample (strata need the total number of passes, which a part does not know).
 
 use super::independent;
-use super::sppm::{PassPhotons, Sppm};
+use super::sppm::{PassPhotons, PhotonPasses, Sppm};
 use super::{Integrator, RenderOptions, RenderResult};
 use crate::math::PI;
 use crate::passes::PassSums;
@@ -65,27 +65,45 @@ impl PmPasses {
     }
 
     /// Adds pass `j` (from 1) to `sums`, with `photons` and `rows` (each pixel's sums) as the
-    /// pass's memory; `None` when cancelled (with `sums` unchanged). Returns the number of
-    /// pixel values dropped as not finite.
+    /// pass's memory, and where `ahead`, readies pass j + 1's photons beside the gathering;
+    /// `None` when cancelled (with `sums` unchanged). Returns the number of pixel values dropped as not finite.
     fn pass(
         &self,
         scene: &Scene,
         opts: &RenderOptions,
-        (j, r1): (u32, f32),
-        (photons, rows): (&mut PassPhotons, &mut Vec<[i128; 6]>),
+        (j, r1, ahead): (u32, f32, bool),
+        (photons, rows): (&mut PhotonPasses, &mut Vec<[i128; 6]>),
         sums: &mut PassSums,
     ) -> Option<u64> {
-        if !photons.trace(&self.sppm, scene, opts, j - 1) {
+        if !photons.ready(&self.sppm, scene, opts, j - 1, self.radius(r1, j)) {
             return None;
         }
+        let ahead = ahead.then_some(|| self.radius(r1, j + 1));
+        let (added, _) = photons.gather_beside((&self.sppm, scene, opts), j - 1, ahead, |photons| {
+            self.gather(scene, opts, (j, r1), photons, rows, sums)
+        });
+        added
+    }
+
+    /// Gathers pass `j`'s `photons` at every pixel's visible point into `rows` (each pixel's
+    /// sums), then adds them to `sums`; `None` when cancelled (with `sums` unchanged).
+    fn gather(
+        &self,
+        scene: &Scene,
+        opts: &RenderOptions,
+        (j, r1): (u32, f32),
+        photons: &PassPhotons,
+        rows: &mut Vec<[i128; 6]>,
+        sums: &mut PassSums,
+    ) -> Option<u64> {
         let r = self.radius(r1, j);
-        photons.build(r);
-        let photons = &*photons;
         let w = scene.film.width as usize;
         let norm = 1.0 / (PI * r * r * self.sppm.photon_count as f32);
         let bad = AtomicU64::new(0);
         rows.resize(sums.sums.len(), [0; 6]);
-        let done = rows.par_chunks_mut(w).enumerate().all(|(y, row)| {
+        // A row per work item: the thread that readies the next pass's photons takes rows
+        // left when it is done.
+        let done = rows.par_chunks_mut(w).enumerate().with_max_len(1).all(|(y, row)| {
             if opts.cancel.load(Ordering::Relaxed) {
                 return false;
             }
@@ -127,13 +145,13 @@ impl Integrator for PmPasses {
             Ok(s) => s,
             Err(e) => return RenderResult::refused(scene.film.width, scene.film.height, &e),
         };
-        let (mut photons, mut rows) = (PassPhotons::new(self.sppm.lookup), Vec::new());
+        let (mut photons, mut rows) = (PhotonPasses::new(self.sppm.lookup), Vec::new());
         let photon_count = self.sppm.photon_count as f64;
         let run = independent::run(
             opts,
             start,
             self.sppm.max_passes,
-            |j, sums| self.pass(scene, opts, (j, r1), (&mut photons, &mut rows), sums),
+            |j, ahead, sums| self.pass(scene, opts, (j, r1, ahead), (&mut photons, &mut rows), sums),
             |j, done, sums| {
                 format!(
                     "{:.2} M photons/s, radius {:.4}, noise RMSE {}",

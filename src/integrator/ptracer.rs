@@ -130,12 +130,15 @@ impl Integrator for ParticleTracer {
         while spp_done < opts.spp && !opts.cancel.load(Ordering::Relaxed) {
             let spp = self.samples_per_pass.min(opts.spp - spp_done);
             let (first, n) = (paths, pixels * u64::from(spp));
-            let chunks: Option<Vec<(Vec<Splat>, u64)>> = (0..n.div_ceil(CHUNK))
+            let chunks: Option<Vec<(Vec<Splat>, u64)>> = (0..n.div_ceil(CHUNK) as usize)
                 .into_par_iter()
+                // One chunk per work item, so that a thread that runs out can take any left.
+                .with_max_len(1)
                 .map(|c| {
                     if opts.cancel.load(Ordering::Relaxed) {
                         return None;
                     }
+                    let c = c as u64;
                     let range = first + c * CHUNK..first + ((c + 1) * CHUNK).min(n);
                     let (mut out, mut bad) = (Vec::new(), 0);
                     let mut keep = |splat: Option<Splat>| match splat {

@@ -13,8 +13,8 @@ use crate::sampler::{PixelSampler, Sampler};
 use crate::scene::Scene;
 use rayon::prelude::*;
 use std::io::IsTerminal;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, PoisonError};
 use std::time::Instant;
 
 /// How to render.
@@ -222,13 +222,20 @@ pub fn render_samples(scene: &Scene, opts: &RenderOptions, integrator: &impl Sam
     // The image and then one film per component.
     let mut films: Vec<Film> = (0..=names.len()).map(|_| Film::new(w, h)).collect();
     let mut spp_done = 0;
+    // Each thread's buffers, kept over the passes.
+    let scratch: Vec<Mutex<TileScratch>> = (0..rayon::current_num_threads()).map(|_| Mutex::default()).collect();
     for pass in 0..passes {
         let blocks: Vec<Option<Vec<Block>>> = tiles
             .par_iter()
-            .map_init(TileScratch::default, |scratch, &(x0, y0, tw, th)| {
+            // A work item of one tile: a thread that runs out takes any tile not yet begun
+            // (rayon's own split would leave runs of tiles that a thread cannot share).
+            .with_max_len(1)
+            .map(|&(x0, y0, tw, th)| {
                 if opts.cancel.load(Ordering::Relaxed) {
                     return None;
                 }
+                let thread = rayon::current_thread_index().unwrap_or(0) % scratch.len();
+                let scratch = &mut *scratch[thread].lock().unwrap_or_else(PoisonError::into_inner);
                 let mut blocks: Vec<Block> = films.iter().map(|_| Block::new(x0, y0, tw, th, filter)).collect();
                 let tile = Tile { x0, y0, w: tw, h: th, sample: pass };
                 let bad = if names.is_empty() {

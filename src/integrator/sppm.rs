@@ -206,7 +206,7 @@ pub fn median_footprint(scene: &Scene) -> Option<f32> {
 }
 
 /// The median of the pixels' radii (positive: a radius never reaches 0).
-fn median_radius(stats: &[PixelStats]) -> f32 {
+pub(super) fn median_radius(stats: &[PixelStats]) -> f32 {
     let mut r2: Vec<f32> = stats.iter().map(|s| s.r2).collect();
     if r2.is_empty() {
         return 1.0;
@@ -228,13 +228,11 @@ pub struct PixelStats {
     pub direct: [f64; 3],
 }
 
-/// A pass's photons in the structure chosen for them, kept from pass to pass: each pass
-/// fills the memory of the one before, so that the heap holds one pass's photons however many
-/// passes run.
+/// A pass's photons in the structure chosen for them.
 pub(super) struct PassPhotons {
     lookup: PhotonLookup,
-    /// Each work item's photons, with their numbers.
-    chunks: Vec<Vec<(u64, Photon)>>,
+    /// Each work item's photons.
+    chunks: Vec<Chunk>,
     /// The photons as traced (the grid copies them; the tree takes them).
     traced: Vec<Photon>,
     grid: HashGrid<Photon>,
@@ -259,8 +257,10 @@ impl PassPhotons {
             // The last pass's tree gives back its memory.
             self.traced = std::mem::replace(&mut self.tree, KdTree::build(Vec::new())).into_points();
         }
-        self.traced.clear();
-        let Some(dist) = light_distribution(scene) else { return true };
+        let Some(dist) = light_distribution(scene) else {
+            self.traced.clear();
+            return true;
+        };
         let settings = TraceSettings {
             global: 0,
             caustic: 0,
@@ -270,25 +270,39 @@ impl PassPhotons {
             seed: opts.seed,
         };
         let (count, granularity) = (sppm.photon_count, sppm.granularity);
-        self.chunks.resize_with(count.div_ceil(granularity) as usize, Vec::new);
-        let done = self.chunks.par_iter_mut().enumerate().all(|(c, chunk)| {
+        self.chunks.resize_with(count.div_ceil(granularity) as usize, Chunk::default);
+        // A chunk per work item, so that a thread that runs out can take any chunk left.
+        let done = self.chunks.par_iter_mut().enumerate().with_max_len(1).all(|(c, chunk)| {
             if opts.cancel.load(Ordering::Relaxed) {
                 return false;
             }
             let c = c as u64;
             let range = c * granularity..((c + 1) * granularity).min(count);
-            chunk.clear();
-            walk(scene, &dist, &settings, true, pass_photons(pass, range), true, |stop, i| {
+            chunk.found.clear();
+            walk(scene, &dist, &settings, true, pass_photons(pass, range.clone()), true, |stop, i| {
                 if let Some(photon) = stop.photon().filter(|p| p.segments >= 2) {
-                    chunk.push((i, photon));
+                    chunk.found.push(((i - range.start) as u32, photon));
                 }
             });
-            // In the order of the photons, each one's in the order of its segments.
-            chunk.sort_by_key(|&(i, p)| (i, p.segments));
+            chunk.sort(range.end - range.start);
             true
         });
         if done {
-            self.traced.par_extend(self.chunks.par_iter().flat_map_iter(|c| c.iter().map(|&(_, p)| p)));
+            // The work items' photons one after the other, each item's copied in parallel
+            // into the memory of the last pass's.
+            let total = self.chunks.iter().map(|c| c.photons.len()).sum();
+            self.traced.truncate(total);
+            if let Some(&any) = self.chunks.iter().find_map(|c| c.photons.first()) {
+                self.traced.resize(total, any);
+            }
+            let mut rest = &mut self.traced[..];
+            let mut parts = Vec::with_capacity(self.chunks.len());
+            for c in &self.chunks {
+                let (part, after) = rest.split_at_mut(c.photons.len());
+                parts.push((part, &c.photons));
+                rest = after;
+            }
+            parts.into_par_iter().for_each(|(part, photons)| part.copy_from_slice(photons));
         }
         done
     }
@@ -306,6 +320,125 @@ impl PassPhotons {
             PhotonLookup::Grid => self.grid.within(x, r2, each),
             PhotonLookup::KdTree => self.tree.within(x, r2, each),
         }
+    }
+}
+
+/// One work item's photons: as the walk found them, with their numbers from the item's first,
+/// and in the order of their numbers.
+#[derive(Default)]
+struct Chunk {
+    found: Vec<(u32, Photon)>,
+    starts: Vec<u32>,
+    photons: Vec<Photon>,
+}
+
+impl Chunk {
+    /// Puts the photons found by the walk of `count` photons into `photons` in the order of
+    /// their numbers, each one's in the order of its segments: a counting sort by number,
+    /// stable, since the walk finds each photon's stops in the order of its segments.
+    fn sort(&mut self, count: u64) {
+        let Chunk { found, starts, photons } = self;
+        starts.clear();
+        starts.resize(count as usize + 1, 0);
+        for &(i, _) in found.iter() {
+            starts[i as usize + 1] += 1;
+        }
+        for i in 0..count as usize {
+            starts[i + 1] += starts[i];
+        }
+        photons.clear();
+        let Some(&(_, any)) = found.first() else { return };
+        photons.resize(found.len(), any);
+        for &(i, p) in found.iter() {
+            let at = &mut starts[i as usize];
+            photons[*at as usize] = p;
+            *at += 1;
+        }
+    }
+}
+
+/// The photons of the pass being gathered and of the pass after it, traced and put into their
+/// lookup structure beside that gathering, so that neither thread waits for the other at the
+/// end of a phase. Both are kept from pass to pass, each pass filling the memory of the one
+/// two before it, so the heap holds two passes' photons however many passes run.
+pub(super) struct PhotonPasses {
+    now: PassPhotons,
+    ahead: PassPhotons,
+    /// The pass (from 0) whose photons `ahead` holds, and the cell radius of their lookup
+    /// structure.
+    ahead_of: Option<(u32, f32)>,
+    /// Seconds spent tracing photons and building their lookup structures, beside the
+    /// gathering or not.
+    pub(super) seconds: [f64; 2],
+}
+
+impl PhotonPasses {
+    pub(super) fn new(lookup: PhotonLookup) -> PhotonPasses {
+        PhotonPasses {
+            now: PassPhotons::new(lookup),
+            ahead: PassPhotons::new(lookup),
+            ahead_of: None,
+            seconds: [0.0; 2],
+        }
+    }
+
+    /// Readies pass `pass`'s photons (from 0) in a lookup structure of cells 2 `radius` wide:
+    /// those readied beside the last gathering, or traced now; false when cancelled.
+    pub(super) fn ready(&mut self, sppm: &Sppm, scene: &Scene, opts: &RenderOptions, pass: u32, radius: f32) -> bool {
+        let built = match self.ahead_of.take() {
+            Some((p, built)) if p == pass => {
+                std::mem::swap(&mut self.now, &mut self.ahead);
+                Some(built)
+            }
+            _ => {
+                let t0 = Instant::now();
+                let traced = self.now.trace(sppm, scene, opts, pass);
+                self.seconds[0] += t0.elapsed().as_secs_f64();
+                if !traced {
+                    return false;
+                }
+                None
+            }
+        };
+        if built != Some(radius) {
+            let t0 = Instant::now();
+            self.now.build(radius);
+            self.seconds[1] += t0.elapsed().as_secs_f64();
+        }
+        true
+    }
+
+    /// Runs `gather` on the photons readied and, where `ahead` is given, beside it traces the
+    /// photons of pass `pass + 1` and puts them into a lookup structure of cells 2 r wide,
+    /// r = `ahead()`. Returns what `gather` gave, and r where the next pass's photons were
+    /// readied (not where cancelled).
+    pub(super) fn gather_beside<R: Send>(
+        &mut self,
+        (sppm, scene, opts): (&Sppm, &Scene, &RenderOptions),
+        pass: u32,
+        ahead: Option<impl FnOnce() -> f32 + Send>,
+        gather: impl FnOnce(&PassPhotons) -> R + Send,
+    ) -> (R, Option<f32>) {
+        let PhotonPasses { now, ahead: next, seconds, .. } = self;
+        let (r, readied) = rayon::join(
+            || gather(now),
+            || {
+                let radius = ahead?;
+                let t0 = Instant::now();
+                let traced = next.trace(sppm, scene, opts, pass + 1);
+                let t1 = Instant::now();
+                seconds[0] += (t1 - t0).as_secs_f64();
+                if !traced {
+                    return None;
+                }
+                let r = radius();
+                next.build(r);
+                seconds[1] += t1.elapsed().as_secs_f64();
+                Some(r)
+            },
+        );
+        self.ahead_of = readied.map(|r| (pass + 1, r));
+        (r, readied)
     }
 }
 
@@ -416,26 +549,24 @@ impl Sppm {
     }
 
     /// One pass over the pixels: `next` becomes their statistics after it (in its own memory;
-    /// false when cancelled, with `next` unspecified); adds the seconds spent tracing photons,
-    /// building their lookup structure and gathering to `seconds`.
+    /// `None` when cancelled, with `next` unspecified), with the photons' lookup cells 2 `cell`
+    /// wide. Where `ahead`, the next pass's photons are traced and put into their lookup
+    /// structure beside the gathering, with the median radius of `stats`. Returns that radius,
+    /// the cell of the next pass, and adds the seconds spent on the camera paths and the
+    /// gathering to `seconds`.
     #[allow(clippy::too_many_arguments)]
     fn pass(
         &self,
         scene: &Scene,
         opts: &RenderOptions,
-        pass: u32,
-        photons: &mut PassPhotons,
+        (pass, cell, ahead): (u32, f32, bool),
+        photons: &mut PhotonPasses,
         (stats, next): (&[PixelStats], &mut Vec<PixelStats>),
-        seconds: &mut [f64; 3],
-    ) -> bool {
-        let t0 = Instant::now();
-        if !photons.trace(self, scene, opts, pass) {
-            return false;
+        seconds: &mut f64,
+    ) -> Option<f32> {
+        if !photons.ready(self, scene, opts, pass, cell) {
+            return None;
         }
-        let t1 = Instant::now();
-        photons.build(median_radius(stats));
-        let photons = &*photons;
-        let t2 = Instant::now();
         let w = scene.film.width as usize;
         let alpha = self.alpha;
         // Each row starts from its statistics before the pass, copied in parallel.
@@ -443,37 +574,42 @@ impl Sppm {
             next.clear();
             next.extend_from_slice(stats);
         }
-        let done = next.par_chunks_mut(w).zip(stats.par_chunks(w)).enumerate().all(|(y, (row, before))| {
-            if opts.cancel.load(Ordering::Relaxed) {
-                return false;
-            }
-            row.copy_from_slice(before);
-            for (x, s) in row.iter_mut().enumerate() {
-                let g = self.gather(scene, photons, opts, (x as u32, y as u32), (pass, opts.spp), s.r2);
-                if g.direct.is_finite() {
-                    for (d, c) in s.direct.iter_mut().zip([g.direct.r, g.direct.g, g.direct.b]) {
-                        *d += f64::from(c);
+        let ahead = ahead.then_some(|| median_radius(stats));
+        let (done, next_cell) = photons.gather_beside((self, scene, opts), pass, ahead, |photons| {
+            let t0 = Instant::now();
+            // A row per work item: the thread that readies the next pass's photons takes
+            // rows left when it is done.
+            let rows = next.par_chunks_mut(w).zip(stats.par_chunks(w)).enumerate().with_max_len(1);
+            let done = rows.all(|(y, (row, before))| {
+                if opts.cancel.load(Ordering::Relaxed) {
+                    return false;
+                }
+                row.copy_from_slice(before);
+                for (x, s) in row.iter_mut().enumerate() {
+                    let g = self.gather(scene, photons, opts, (x as u32, y as u32), (pass, opts.spp), s.r2);
+                    if g.direct.is_finite() {
+                        for (d, c) in s.direct.iter_mut().zip([g.direct.r, g.direct.g, g.direct.b]) {
+                            *d += f64::from(c);
+                        }
+                    }
+                    if g.m > 0 && g.phi.is_finite() {
+                        // N ← N + αM, r² ← r² (N + αM)/(N + M), τ ← (τ + Φ) r²_new/r²_old.
+                        let m = g.m as f32;
+                        let n_new = s.n + alpha * m;
+                        let shrink = n_new / (s.n + m);
+                        for (t, c) in s.tau.iter_mut().zip([g.phi.r, g.phi.g, g.phi.b]) {
+                            *t = (*t + f64::from(c)) * f64::from(shrink);
+                        }
+                        s.n = n_new;
+                        s.r2 *= shrink;
                     }
                 }
-                if g.m > 0 && g.phi.is_finite() {
-                    // N ← N + αM, r² ← r² (N + αM)/(N + M), τ ← (τ + Φ) r²_new/r²_old.
-                    let m = g.m as f32;
-                    let n_new = s.n + alpha * m;
-                    let shrink = n_new / (s.n + m);
-                    for (t, c) in s.tau.iter_mut().zip([g.phi.r, g.phi.g, g.phi.b]) {
-                        *t = (*t + f64::from(c)) * f64::from(shrink);
-                    }
-                    s.n = n_new;
-                    s.r2 *= shrink;
-                }
-            }
-            true
+                true
+            });
+            *seconds += t0.elapsed().as_secs_f64();
+            done
         });
-        let t3 = Instant::now();
-        for (s, (a, b)) in seconds.iter_mut().zip([(t0, t1), (t1, t2), (t2, t3)]) {
-            *s += (b - a).as_secs_f64();
-        }
-        done
+        done.then(|| next_cell.unwrap_or_else(|| median_radius(stats)))
     }
 
     /// The image after `passes` passes with these statistics.
@@ -529,14 +665,18 @@ impl Sppm {
         let settings = self.settings(scene, r0, opts.spp);
         let fresh = PixelStats { n: 0.0, r2: r0 * r0, tau: [0.0; 3], direct: [0.0; 3] };
         match &opts.resume {
-            None => Ok(SppmState {
-                width,
-                height,
-                passes: 0,
-                seed: opts.seed,
-                stats: vec![fresh; width as usize * height as usize],
-                settings,
-            }),
+            None => {
+                let stats = vec![fresh; width as usize * height as usize];
+                Ok(SppmState {
+                    width,
+                    height,
+                    passes: 0,
+                    seed: opts.seed,
+                    cell: median_radius(&stats),
+                    stats,
+                    settings,
+                })
+            }
             Some(Resume::Sppm(prev)) => {
                 if (prev.width, prev.height, prev.seed, &prev.settings) != (width, height, opts.seed, &settings) {
                     return Err(format!(
@@ -562,12 +702,15 @@ impl Integrator for Sppm {
         let first = state.passes;
         let passes = opts.spp.min(self.max_passes).saturating_sub(first);
         let bar = super::render::progress_bar(opts.progress, u64::from(passes));
-        let (mut done, mut seconds) = (0, [0.0; 3]);
-        let (mut photons, mut next) = (PassPhotons::new(self.lookup), Vec::new());
+        let (mut done, mut gathering) = (0, 0.0);
+        let (mut photons, mut next) = (PhotonPasses::new(self.lookup), Vec::new());
         while done < passes && !opts.cancel.load(Ordering::Relaxed) {
-            if !self.pass(scene, opts, first + done, &mut photons, (&state.stats, &mut next), &mut seconds) {
+            let pass = (first + done, state.cell, done + 1 < passes);
+            let Some(cell) = self.pass(scene, opts, pass, &mut photons, (&state.stats, &mut next), &mut gathering)
+            else {
                 break;
-            }
+            };
+            state.cell = cell;
             std::mem::swap(&mut state.stats, &mut next);
             state.passes += 1;
             done += 1;
@@ -591,13 +734,13 @@ impl Integrator for Sppm {
         let pixels = state.stats.len();
         let mean_r = state.stats.iter().map(|s| f64::from(s.r2.sqrt())).sum::<f64>() / pixels.max(1) as f64;
         let log = vec![format!(
-            "sppm: {} passes of {} photons ({done} now, in {:.2} s: photons {:.2}, lookup structure {:.2}, camera paths and gathering {:.2}); radius {r0:.4} → mean {mean_r:.4}",
+            "sppm: {} passes of {} photons ({done} now, in {:.2} s: photons {:.2} and their lookup structures {:.2}, mostly beside the camera paths and gathering {:.2}); radius {r0:.4} → mean {mean_r:.4}",
             state.passes,
             self.photon_count,
             t0.elapsed().as_secs_f64(),
-            seconds[0],
-            seconds[1],
-            seconds[2],
+            photons.seconds[0],
+            photons.seconds[1],
+            gathering,
         )];
         RenderResult {
             image: self.develop(scene, &state.stats, state.passes),

@@ -5,13 +5,15 @@
 //!
 //! Channels: R, G, B the image; `foton.sppm.N` and `foton.sppm.r2` (f32, the statistics' own
 //! type); `foton.sppm.tau.C.W` and `foton.sppm.direct.C.W` (u32: C one of R, G, B, W = 0, 1 the
-//! f64's low and high words). Attributes: `foton.sppm.passes` (the number done), `foton.seed`
-//! and `foton.settings` (a render resumes only with the same seed and settings).
+//! f64's low and high words). Attributes: `foton.sppm.passes` (the number done),
+//! `foton.sppm.cell` (the radius by which the next pass's photons are put into their lookup
+//! structure: the order in which a pixel adds up its photons depends on it), `foton.seed` and
+//! `foton.settings` (a render resumes only with the same seed and settings).
 
 use super::sppm::PixelStats;
 use crate::image::Image;
 use crate::state_exr::StateExr;
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use std::path::Path;
 
 /// What an `sppm` render holds after some passes.
@@ -23,6 +25,9 @@ pub struct SppmState {
     pub height: u32,
     /// Passes done.
     pub passes: u32,
+    /// The cell radius of the next pass's photon lookup structure: the median radius of the
+    /// pixels before the last pass (so that it could be built beside that pass's gathering).
+    pub cell: f32,
     /// The seed of the render's random numbers.
     pub seed: u64,
     /// The integrator's settings, as text.
@@ -52,6 +57,7 @@ impl SppmState {
         }
         let attributes = vec![
             ("foton.sppm.passes".to_string(), self.passes.to_string()),
+            ("foton.sppm.cell".to_string(), self.cell.to_string()),
             ("foton.seed".to_string(), self.seed.to_string()),
             ("foton.settings".to_string(), self.settings.clone()),
         ];
@@ -85,10 +91,18 @@ impl SppmState {
                 }
             }
         }
+        let cell = match file.attribute("foton.sppm.cell") {
+            Some(text) => match text.parse::<f32>() {
+                Ok(r) if r > 0.0 && r.is_finite() => r,
+                _ => bail!("{}: foton.sppm.cell is '{text}', not a positive radius", path.display()),
+            },
+            None => super::sppm::median_radius(&stats),
+        };
         Ok(SppmState {
             width: file.width,
             height: file.height,
             passes,
+            cell,
             seed: attr("foton.seed")?.parse().with_context(not_state)?,
             settings: attr("foton.settings")?,
             stats,

@@ -943,8 +943,9 @@ impl Vcm {
         let f = PassWeights::new(self.mode, r, lights.paths);
         let cancelled = || opts.cancel.load(Ordering::Relaxed);
         let t0 = Instant::now();
-        // The light subpaths, one per pixel.
-        let traced = mem.rows.par_iter_mut().enumerate().all(|(y, row)| {
+        // The light subpaths, one per pixel; a row per work item, so that a thread that runs
+        // out can take any row left.
+        let traced = mem.rows.par_iter_mut().enumerate().with_max_len(1).all(|(y, row)| {
             if cancelled() {
                 return false;
             }
@@ -973,27 +974,29 @@ impl Vcm {
         // The camera subpaths.
         let (rows, merging) = (&mem.rows, &mem.merging);
         let bad = AtomicU64::new(rows.iter().map(|r| r.dropped).sum());
-        let done = mem.pixels.par_chunks_mut(w).zip(rows.par_iter()).enumerate().all(|(y, (pixels, row))| {
-            if cancelled() {
-                return false;
-            }
-            let (mut dropped, mut shadows) = (0, Shadows::default());
-            for (x, out) in pixels.iter_mut().enumerate() {
-                let start = if x == 0 { 0 } else { row.ends[x - 1] as usize };
-                let vertices = &row.vertices[start..row.ends[x] as usize];
-                let at = (x as u32, y as u32);
-                let l = self.camera_path(scene, lights, (&f, merging), opts, at, pass, (vertices, &mut shadows));
-                // Samples that are not finite are dropped (and counted).
-                *out = if l.is_finite() {
-                    l
-                } else {
-                    dropped += 1;
-                    Rgb::ZERO
-                };
-            }
-            bad.fetch_add(dropped, Ordering::Relaxed);
-            true
-        });
+        // A row per work item, so that a thread that runs out can take any row left.
+        let done =
+            mem.pixels.par_chunks_mut(w).zip(rows.par_iter()).enumerate().with_max_len(1).all(|(y, (pixels, row))| {
+                if cancelled() {
+                    return false;
+                }
+                let (mut dropped, mut shadows) = (0, Shadows::default());
+                for (x, out) in pixels.iter_mut().enumerate() {
+                    let start = if x == 0 { 0 } else { row.ends[x - 1] as usize };
+                    let vertices = &row.vertices[start..row.ends[x] as usize];
+                    let at = (x as u32, y as u32);
+                    let l = self.camera_path(scene, lights, (&f, merging), opts, at, pass, (vertices, &mut shadows));
+                    // Samples that are not finite are dropped (and counted).
+                    *out = if l.is_finite() {
+                        l
+                    } else {
+                        dropped += 1;
+                        Rgb::ZERO
+                    };
+                }
+                bad.fetch_add(dropped, Ordering::Relaxed);
+                true
+            });
         if !done {
             return None;
         }
@@ -1078,7 +1081,7 @@ impl Integrator for Vcm {
             opts,
             start,
             u32::MAX,
-            |j, sums| match &lights {
+            |j, _, sums| match &lights {
                 Some(lights) => self.pass(scene, (lights, r1), opts, j, &mut mem, sums),
                 // Without a light that emits, every pass is black.
                 None => {

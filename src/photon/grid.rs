@@ -25,6 +25,9 @@ pub struct HashGrid<T> {
     items: Vec<T>,
 }
 
+/// Buckets whose starts one work item finds.
+const STARTS_RUN: usize = 1 << 14;
+
 /// The cell of coordinate `x` along one axis (saturating far from the origin).
 #[inline]
 fn cell_of(x: f32, inv_cell: f32) -> i32 {
@@ -103,15 +106,21 @@ impl<T: KdPoint> HashGrid<T> {
         }));
         self.keys.par_sort_unstable();
         self.keys.truncate(kept);
-        // Bucket b starts after the points of the buckets before it.
+        // Bucket b starts after the points of the buckets before it: at the first key of a
+        // bucket ≥ b, found by bisection for each run of buckets and then by walking on.
         self.starts.clear();
         self.starts.resize(buckets + 1, 0);
-        for &k in &self.keys {
-            self.starts[(k >> 32) as usize + 1] += 1;
-        }
-        for b in 0..buckets {
-            self.starts[b + 1] += self.starts[b];
-        }
+        let keys = &self.keys;
+        self.starts.par_chunks_mut(STARTS_RUN).enumerate().for_each(|(run, starts)| {
+            let first = (run * STARTS_RUN) as u64;
+            let mut i = keys.partition_point(|&k| k >> 32 < first);
+            for (b, start) in (first..).zip(starts) {
+                while i < keys.len() && keys[i] >> 32 < b {
+                    i += 1;
+                }
+                *start = i as u32;
+            }
+        });
         self.items.clear();
         self.items.par_extend(self.keys.par_iter().map(|&k| points[(k & 0xffff_ffff) as usize]));
     }

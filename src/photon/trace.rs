@@ -115,9 +115,11 @@ pub fn trace(scene: &Scene, settings: &TraceSettings) -> Traced {
     let mut batch = 16 * CHUNK;
     while !(full[0] && full[1]) && out.emitted < hard_cap {
         let start = out.emitted;
-        let chunks: Vec<ChunkPhotons> = (0..batch / CHUNK)
+        let chunks: Vec<ChunkPhotons> = (0..(batch / CHUNK) as usize)
             .into_par_iter()
-            .map(|c| trace_chunk(scene, &dist, settings, start + c * CHUNK, !full[0]))
+            // One chunk per work item, so that a thread that runs out can take any left.
+            .with_max_len(1)
+            .map(|c| trace_chunk(scene, &dist, settings, start + c as u64 * CHUNK, !full[0]))
             .collect();
         for (c, chunk) in chunks.into_iter().enumerate() {
             let base = start + c as u64 * CHUNK;

@@ -485,6 +485,37 @@ fn the_hashed_grid_finds_every_point_within_the_radius_once() {
     empty.within(Vec3::ZERO, 1.0, |_, _| panic!("an empty grid has no points"));
 }
 
+/// A grid of many buckets (their starts are found by several work items): every point is
+/// found by a query at its own position, and queries between points find what brute force
+/// finds.
+#[test]
+fn a_hashed_grid_of_many_buckets_finds_every_point() {
+    let mut s = Sampler::new(13, 0, 0);
+    let pts = points((0..70_000).map(|_| uniform(&mut s)));
+    let cell = 0.02;
+    let grid = HashGrid::build(&pts, cell);
+    assert_eq!(grid.len(), pts.len());
+    let tiny = (0.1 * cell).powi(2);
+    for p in pts.iter().step_by(7) {
+        let mut found = Vec::new();
+        grid.within(Vec3::from_array(p.p), tiny, |q, _| found.push(q.id));
+        assert!(found.contains(&p.id), "point {} at {:?} is not found at its own position", p.id, p.p);
+    }
+    let mut seen = 0;
+    for _ in 0..300 {
+        let x = uniform(&mut s);
+        let r2 = (1.5 * cell).powi(2);
+        let mut got: Vec<u32> = Vec::new();
+        grid.within(Vec3::from_array(x), r2, |p, _| got.push(p.id));
+        let mut sorted = got.clone();
+        sorted.sort_unstable();
+        let want: Vec<u32> = pts.iter().filter(|p| d2(p.p, x) < r2).map(|p| p.id).collect();
+        assert_eq!(sorted, want, "x = {x:?}");
+        seen += got.len();
+    }
+    assert!(seen > 1000, "the queries must find points ({seen})");
+}
+
 #[test]
 fn a_rebuilt_hashed_grid_is_the_grid_built_afresh() {
     let mut s = Sampler::new(12, 0, 0);
