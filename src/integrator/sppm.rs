@@ -231,8 +231,6 @@ pub struct PixelStats {
 /// A pass's photons in the structure chosen for them.
 pub(super) struct PassPhotons {
     lookup: PhotonLookup,
-    /// Each work item's photons.
-    chunks: Vec<Chunk>,
     /// The photons as traced (the grid copies them; the tree takes them).
     traced: Vec<Photon>,
     grid: HashGrid<Photon>,
@@ -241,18 +239,17 @@ pub(super) struct PassPhotons {
 
 impl PassPhotons {
     pub(super) fn new(lookup: PhotonLookup) -> PassPhotons {
-        PassPhotons {
-            lookup,
-            chunks: Vec::new(),
-            traced: Vec::new(),
-            grid: HashGrid::default(),
-            tree: KdTree::build(Vec::new()),
-        }
+        PassPhotons { lookup, traced: Vec::new(), grid: HashGrid::default(), tree: KdTree::build(Vec::new()) }
     }
 
     /// Traces the photons of pass `pass` that have more than one segment, in photon order, in
     /// work items of `granularity` photons; false when the render was cancelled meanwhile.
-    pub(super) fn trace(&mut self, sppm: &Sppm, scene: &Scene, opts: &RenderOptions, pass: u32) -> bool {
+    pub(super) fn trace(
+        &mut self,
+        chunks: &mut Vec<Chunk>,
+        (sppm, scene, opts): (&Sppm, &Scene, &RenderOptions),
+        pass: u32,
+    ) -> bool {
         if self.lookup == PhotonLookup::KdTree {
             // The last pass's tree gives back its memory.
             self.traced = std::mem::replace(&mut self.tree, KdTree::build(Vec::new())).into_points();
@@ -270,9 +267,9 @@ impl PassPhotons {
             seed: opts.seed,
         };
         let (count, granularity) = (sppm.photon_count, sppm.granularity);
-        self.chunks.resize_with(count.div_ceil(granularity) as usize, Chunk::default);
+        chunks.resize_with(count.div_ceil(granularity) as usize, Chunk::default);
         // A chunk per work item, so that a thread that runs out can take any chunk left.
-        let done = self.chunks.par_iter_mut().enumerate().with_max_len(1).all(|(c, chunk)| {
+        let done = chunks.par_iter_mut().enumerate().with_max_len(1).all(|(c, chunk)| {
             if opts.cancel.load(Ordering::Relaxed) {
                 return false;
             }
@@ -290,14 +287,14 @@ impl PassPhotons {
         if done {
             // The work items' photons one after the other, each item's copied in parallel
             // into the memory of the last pass's.
-            let total = self.chunks.iter().map(|c| c.photons.len()).sum();
+            let total = chunks.iter().map(|c| c.photons.len()).sum();
             self.traced.truncate(total);
-            if let Some(&any) = self.chunks.iter().find_map(|c| c.photons.first()) {
+            if let Some(&any) = chunks.iter().find_map(|c| c.photons.first()) {
                 self.traced.resize(total, any);
             }
             let mut rest = &mut self.traced[..];
-            let mut parts = Vec::with_capacity(self.chunks.len());
-            for c in &self.chunks {
+            let mut parts = Vec::with_capacity(chunks.len());
+            for c in chunks.iter() {
                 let (part, after) = rest.split_at_mut(c.photons.len());
                 parts.push((part, &c.photons));
                 rest = after;
@@ -326,7 +323,7 @@ impl PassPhotons {
 /// One work item's photons: as the walk found them, with their numbers from the item's first,
 /// and in the order of their numbers.
 #[derive(Default)]
-struct Chunk {
+pub(super) struct Chunk {
     found: Vec<(u32, Photon)>,
     starts: Vec<u32>,
     photons: Vec<Photon>,
@@ -360,10 +357,12 @@ impl Chunk {
 /// The photons of the pass being gathered and of the pass after it, traced and put into their
 /// lookup structure beside that gathering, so that neither thread waits for the other at the
 /// end of a phase. Both are kept from pass to pass, each pass filling the memory of the one
-/// two before it, so the heap holds two passes' photons however many passes run.
+/// two before it, so the heap holds two passes' photons however many passes run; the two
+/// take turns with the work items' buffers, since one pass's photons are traced at a time.
 pub(super) struct PhotonPasses {
     now: PassPhotons,
     ahead: PassPhotons,
+    chunks: Vec<Chunk>,
     /// The pass (from 0) whose photons `ahead` holds, and the cell radius of their lookup
     /// structure.
     ahead_of: Option<(u32, f32)>,
@@ -377,6 +376,7 @@ impl PhotonPasses {
         PhotonPasses {
             now: PassPhotons::new(lookup),
             ahead: PassPhotons::new(lookup),
+            chunks: Vec::new(),
             ahead_of: None,
             seconds: [0.0; 2],
         }
@@ -392,7 +392,7 @@ impl PhotonPasses {
             }
             _ => {
                 let t0 = Instant::now();
-                let traced = self.now.trace(sppm, scene, opts, pass);
+                let traced = self.now.trace(&mut self.chunks, (sppm, scene, opts), pass);
                 self.seconds[0] += t0.elapsed().as_secs_f64();
                 if !traced {
                     return false;
@@ -419,13 +419,13 @@ impl PhotonPasses {
         ahead: Option<impl FnOnce() -> f32 + Send>,
         gather: impl FnOnce(&PassPhotons) -> R + Send,
     ) -> (R, Option<f32>) {
-        let PhotonPasses { now, ahead: next, seconds, .. } = self;
+        let PhotonPasses { now, ahead: next, chunks, seconds, .. } = self;
         let (r, readied) = rayon::join(
             || gather(now),
             || {
                 let radius = ahead?;
                 let t0 = Instant::now();
-                let traced = next.trace(sppm, scene, opts, pass + 1);
+                let traced = next.trace(chunks, (sppm, scene, opts), pass + 1);
                 let t1 = Instant::now();
                 seconds[0] += (t1 - t0).as_secs_f64();
                 if !traced {

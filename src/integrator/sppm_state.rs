@@ -64,7 +64,8 @@ impl SppmState {
         StateExr { width: self.width, height: self.height, attributes, f32s, u32s }.write(image, path)
     }
 
-    /// Reads the state from an EXR that [`SppmState::write_exr`] wrote.
+    /// Reads the state from an EXR that [`SppmState::write_exr`] wrote (one without
+    /// `foton.sppm.cell` takes the median radius of its statistics).
     pub fn read_exr(path: &Path) -> Result<SppmState> {
         let file = StateExr::read(path)?;
         let not_state = || format!("{} holds no state of foton's sppm (no foton.sppm.passes in it)", path.display());
