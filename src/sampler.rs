@@ -279,8 +279,8 @@ impl Sampler {
 impl<U: Word> Sampler<U> {
     /// The generators of the (seed, stream, index) triples of the lanes.
     #[inline(always)]
-    pub(crate) fn seeded(seed: u64, stream: U, index: U) -> Sampler<U> {
-        let h1 = mix(U::splat(seed).xor(mix(stream.add(U::splat(0x9e37_79b9_7f4a_7c15)))));
+    pub(crate) fn seeded(seed: U, stream: U, index: U) -> Sampler<U> {
+        let h1 = mix(seed.xor(mix(stream.add(U::splat(0x9e37_79b9_7f4a_7c15)))));
         let h2 = mix(h1.xor(mix(index.mul(U::splat(0xd1b5_4a32_d192_ed03)).add(U::splat(1)))));
         let mut s =
             Sampler { state: U::splat(0), inc: mix(h2.xor(U::splat(0x5851_f42d_4c95_7f2d))).shl(1).or(U::splat(1)) };

@@ -315,7 +315,7 @@ fn batch_tile(
     let mut rest = &order[..];
     #[cfg(target_arch = "x86_64")]
     if let level @ (crate::simd::Level::Avx2 | crate::simd::Level::Avx512) = crate::simd::level()
-        && scene.pixel_sampler == PixelSampler::LowDiscrepancy
+        && matches!(scene.pixel_sampler, PixelSampler::LowDiscrepancy | PixelSampler::Independent)
     {
         let mut blocks = order.chunks_exact(16);
         for xy in blocks.by_ref() {
@@ -398,13 +398,16 @@ pub(super) fn progress_bar(wanted: bool, len: u64) -> Option<indicatif::Progress
 mod tests {
     use super::*;
 
-    /// The 16-lane camera samples are bitwise those of `camera_sample`, for several passes,
-    /// seeds and an image whose width is not a multiple of 16 or of the tile, at each SIMD
-    /// level this CPU has.
+    /// The 16-lane camera samples are bitwise those of `camera_sample`, for both pixel
+    /// samplers the lanes take, several passes, seeds and an image whose width is not a
+    /// multiple of 16 or of the tile, at each SIMD level this CPU has.
     #[test]
     fn camera_samples_in_lanes_are_bitwise_the_scalar_ones() {
         #[cfg(target_arch = "x86_64")]
-        for level in [crate::simd::Level::Avx2, crate::simd::Level::Avx512] {
+        for (level, sampler) in [crate::simd::Level::Avx2, crate::simd::Level::Avx512]
+            .into_iter()
+            .flat_map(|level| ["ldsampler", "independent"].map(|sampler| (level, sampler)))
+        {
             if level > crate::simd::detected() {
                 eprintln!("skipped at {level:?}: not on this CPU");
                 continue;
@@ -413,8 +416,10 @@ mod tests {
             let xml = std::fs::read_to_string(&path).expect("the test scene is there");
             let xml = xml.replace(r#"name="width" value="256""#, r#"name="width" value="250""#);
             let xml = xml.replace(r#"name="height" value="256""#, r#"name="height" value="190""#);
+            let xml = xml.replace(r#"<sampler type="ldsampler">"#, &format!(r#"<sampler type="{sampler}">"#));
             let scene = crate::mitsuba::load_str(&xml, "cornell-spheres", &Default::default()).expect("it loads").scene;
             assert_eq!((scene.film.width, scene.film.height), (250, 190));
+            assert_eq!(scene.pixel_sampler.name(), sampler);
             let xy: Vec<(u32, u32)> =
                 (0..48).map(|k| ((k * 37) % scene.film.width, (k * 11) % scene.film.height)).collect();
             for (seed, sample) in [(0, 0), (0, 1), (7, 63), (u64::MAX, 1000)] {

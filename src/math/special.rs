@@ -12,8 +12,9 @@ pub fn erf(x: f32) -> f32 {
 }
 
 /// erf⁻¹(x) for x in (−1, 1): Giles' single-precision approximation ("Approximating the erfinv
-/// function", GPU Computing Gems, 2011; relative error ≲ 4 · 10⁻⁷), then one Newton step on
-/// [`erf`]. ±1 give ±∞.
+/// function", GPU Computing Gems, 2011; relative error ≲ 4 · 10⁻⁷). A Newton step on [`erf`]
+/// would pull it towards that function's absolute error of 1.5 · 10⁻⁷ (a relative 10⁻³ at
+/// x = 10⁻⁶). ±1 give ±∞.
 #[must_use]
 pub fn erfinv(x: f32) -> f32 {
     if x.abs() >= 1.0 {
@@ -54,10 +55,7 @@ pub fn erfinv(x: f32) -> f32 {
         }
         p
     };
-    let y = p * x;
-    // Newton on erf(y) = x: y ← y − (erf(y) − x) / (2/√π e^{−y²}).
-    let d = std::f32::consts::FRAC_2_SQRT_PI * (-y * y).exp();
-    if d > 1e-30 { y - (erf(y) - x) / d } else { y }
+    p * x
 }
 
 #[cfg(test)]
@@ -81,5 +79,35 @@ mod tests {
         }
         assert_eq!(erfinv(1.0), f32::INFINITY);
         assert!(erfinv(1.5).is_nan());
+    }
+
+    /// Giles' bound on the relative error of his single-precision erfinv.
+    const ERFINV_REL: f64 = 4e-7;
+
+    /// Against the exact inverse (bisection on f64's erf) at f32 arguments from 10⁻⁶ to
+    /// 1 − 1.2 · 10⁻⁷, and odd.
+    #[test]
+    fn erfinv_matches_the_exact_inverse() {
+        for (x, y) in [
+            (9.999_999_974_752_427e-7, 8.862_269_232_154_82e-7),
+            (0.001_000_000_047_497_451_3, 0.000_886_227_199_560_105_3),
+            (0.100_000_001_490_116_12, 0.088_855_991_825_306_49),
+            (0.25, 0.225_312_055_012_178_1),
+            (0.5, 0.476_936_276_204_469_9),
+            (0.75, 0.813_419_847_597_618_4),
+            (0.899_999_976_158_142_1, 1.163_087_071_945_772),
+            (0.990_000_009_536_743_2, 1.821_386_600_900_276_6),
+            (0.999_000_012_874_603_3, 2.326_756_326_796_143_5),
+            (0.999_899_983_406_066_9, 2.751_035_437_903_192),
+            (0.999_989_986_419_677_7, 3.123_205_771_164_222_7),
+            (0.999_998_986_721_038_8, 3.457_074_726_028_323),
+            (0.999_999_880_790_710_4, 3.743_921_162_716_626_2),
+        ] {
+            let (x, y): (f32, f64) = (x as f32, y);
+            for (x, y) in [(x, y), (-x, -y)] {
+                let rel = (f64::from(erfinv(x)) - y).abs() / y.abs();
+                assert!(rel < ERFINV_REL, "erfinv({x}) = {}, not {y} (relative error {rel:e})", erfinv(x));
+            }
+        }
     }
 }

@@ -7,14 +7,17 @@ use super::{RenderOptions, Tile};
 use crate::geometry::Ray;
 use crate::lane::{Int, Word};
 use crate::math::{Vec2, Vec3};
-use crate::sampler::{JITTER_KEY, Sampler, mix, sobol, unit};
+use crate::sampler::{JITTER_KEY, PixelSampler, Sampler, mix, sobol, unit};
 use crate::scene::Scene;
 use crate::simd::{Wide, WideInt, WideWord, simd_entry};
 
 simd_entry! {
     /// The camera samples of the 16 pixels `xy` at `level` (AVX2 or AVX-512), pushed onto the
-    /// three vectors: bitwise `camera_sample` of each, for a scene with the `ldsampler`
-    /// positions.
+    /// three vectors: bitwise `camera_sample` of each, for a scene with the `ldsampler` or the
+    /// `independent` positions.
+    ///
+    /// # Panics
+    /// With other positions (their samples take the scalar `camera_sample`).
     ///
     /// # Safety
     /// The CPU has `level`'s features.
@@ -46,13 +49,26 @@ fn camera_samples<F: Wide>(
     // The pixel index y·width + x.
     let width = F::Word::splat(u64::from(scene.film.width));
     let pixel = F::Word::from_u32(yi).mul(width).add(F::Word::from_u32(xi));
-    // pixel_jitter: the pass's Sobol point XOR the pixel's key.
-    let (sx, sy) = sobol(tile.sample);
-    let key = mix(F::Word::splat(opts.seed).xor(mix(pixel.xor(F::Word::splat(JITTER_KEY)))));
-    let px: F = xi.to_f32() + unit(key.low32().xor(F::Int::splat(sx as i32)));
-    let py: F = yi.to_f32() + unit(key.shr(32).low32().xor(F::Int::splat(sy as i32)));
+    // PixelSampler::position: the pixel's key, then the pass's Sobol point XOR the key, or the
+    // first two numbers of the key's own generator.
+    let seed = F::Word::splat(opts.seed);
+    let sample = F::Word::splat(u64::from(tile.sample));
+    let key = mix(seed.xor(mix(pixel.xor(F::Word::splat(JITTER_KEY)))));
+    let (ux, uy): (F, F) = match scene.pixel_sampler {
+        PixelSampler::LowDiscrepancy => {
+            let (sx, sy) = sobol(tile.sample);
+            (unit(key.low32().xor(F::Int::splat(sx as i32))), unit(key.shr(32).low32().xor(F::Int::splat(sy as i32))))
+        }
+        PixelSampler::Independent => {
+            let mut jitter = Sampler::seeded(key, pixel, sample);
+            let ux = jitter.next_unit();
+            (ux, jitter.next_unit())
+        }
+        other => panic!("no lanes for the {} positions", other.name()),
+    };
+    let (px, py) = (xi.to_f32() + ux, yi.to_f32() + uy);
     let (o, d, tmax) = scene.camera.rays(px, py);
-    let rng = Sampler::seeded(opts.seed, pixel, F::Word::splat(u64::from(tile.sample)));
+    let rng = Sampler::seeded(seed, pixel, sample);
     let [o, d] = [[o.x.array(), o.y.array(), o.z.array()], [d.x.array(), d.y.array(), d.z.array()]];
     let (tmax, px, py) = (tmax.array(), px.array(), py.array());
     let (mut states, mut incs) = ([0u64; 16], [0u64; 16]);

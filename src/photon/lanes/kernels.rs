@@ -93,7 +93,7 @@ simd_entry! {
 #[inline(always)]
 fn emit_lanes<F: Wide>(out: &mut Emitted, light: &LaneLight, (seed, stream, first): (u64, u64, u64), width: f32) {
     let index = F::Word::splat(first).add(F::Word::from_u32(F::Int::iota()));
-    let mut rng = Sampler::seeded(seed, F::Word::splat(stream), index);
+    let mut rng = Sampler::seeded(F::Word::splat(seed), F::Word::splat(stream), index);
     rng.lanes().1.store(&mut out.rng_inc);
     // Distribution1D::sample_reuse: u rescaled within the light's bin, clamped to [0, 1 − ε]
     // (its u − 0 is u).
