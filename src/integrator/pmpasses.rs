@@ -66,7 +66,8 @@ impl PmPasses {
 
     /// Adds pass `j` (from 1) to `sums`, with `photons` and `rows` (each pixel's sums) as the
     /// pass's memory, and where `ahead`, readies pass j + 1's photons beside the gathering;
-    /// `None` when cancelled (with `sums` unchanged). Returns the number of pixel values dropped as not finite.
+    /// `None` when cancelled (with `sums` unchanged). Returns the number of pixel values
+    /// dropped as not finite.
     fn pass(
         &self,
         scene: &Scene,
@@ -75,28 +76,29 @@ impl PmPasses {
         (photons, rows): (&mut PhotonPasses, &mut Vec<[i128; 6]>),
         sums: &mut PassSums,
     ) -> Option<u64> {
-        if !photons.ready(&self.sppm, scene, opts, j - 1, self.radius(r1, j)) {
+        let r = self.radius(r1, j);
+        if !photons.ready(&self.sppm, scene, opts, j - 1, r) {
             return None;
         }
         let ahead = ahead.then_some(|| self.radius(r1, j + 1));
         let (added, _) = photons.gather_beside((&self.sppm, scene, opts), j - 1, ahead, |photons| {
-            self.gather(scene, opts, (j, r1), photons, rows, sums)
+            self.gather(scene, opts, (j, r), photons, rows, sums)
         });
         added
     }
 
-    /// Gathers pass `j`'s `photons` at every pixel's visible point into `rows` (each pixel's
-    /// sums), then adds them to `sums`; `None` when cancelled (with `sums` unchanged).
+    /// Gathers pass `j`'s `photons` within its radius `r` at every pixel's visible point into
+    /// `rows` (each pixel's sums), then adds them to `sums`; `None` when cancelled (with `sums`
+    /// unchanged).
     fn gather(
         &self,
         scene: &Scene,
         opts: &RenderOptions,
-        (j, r1): (u32, f32),
+        (j, r): (u32, f32),
         photons: &PassPhotons,
         rows: &mut Vec<[i128; 6]>,
         sums: &mut PassSums,
     ) -> Option<u64> {
-        let r = self.radius(r1, j);
         let w = scene.film.width as usize;
         let norm = 1.0 / (PI * r * r * self.sppm.photon_count as f32);
         let bad = AtomicU64::new(0);
