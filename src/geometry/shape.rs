@@ -140,6 +140,11 @@ pub struct Shape {
     inv_area: f32,
 }
 
+/// 1 − cos θ for sin² θ = `sin2` (θ ≤ π/2), as sin² θ / (1 + cos θ), exact where θ is small.
+fn one_minus_cos(sin2: f32) -> f32 {
+    sin2 / (1.0 + (1.0 - sin2).max(0.0).sqrt())
+}
+
 /// A point sampled on a shape's surface.
 #[derive(Clone, Copy, Debug)]
 pub struct AreaSample {
@@ -321,6 +326,44 @@ impl Shape {
             }
         };
         AreaSample { p, n: n * flip, pdf }
+    }
+
+    /// For a sphere seen from `p` outside it: a point of the cap that `p` sees, drawn uniformly
+    /// over the cone of directions the sphere subtends at `p` (as pbrt-v4's sphere does), with
+    /// its normal and its density per steradian 1 / (2π (1 − cos θ_max)) ([`Shape::cone_pdf`]);
+    /// `None` for other shapes and from inside or on the sphere.
+    #[must_use]
+    pub fn sample_cone(&self, p: Vec3, u: Vec2) -> Option<(Vec3, Vec3, f32)> {
+        let ShapeKind::Sphere { center, radius } = self.kind else { return None };
+        let (to, pdf) = (center - p, self.cone_pdf(p)?);
+        let dc = to.length();
+        // 1 − cos θ = u (1 − cos θ_max), and sin² θ = (1 − cos θ)(1 + cos θ): no digits lost
+        // where the cone is narrow.
+        let sin2_max = (radius / dc).powi(2);
+        let t = u.x * one_minus_cos(sin2_max);
+        let (sin2, cos) = (t * (2.0 - t), 1.0 - t);
+        // The angle α at the centre between −to and the point the direction θ meets first:
+        // cos α = sin² θ / sin θ_max + cos θ √(1 − sin² θ / sin² θ_max).
+        let cos_alpha = sin2 / sin2_max.sqrt() + cos * (1.0 - sin2 / sin2_max).max(0.0).sqrt();
+        let sin_alpha = (1.0 - cos_alpha * cos_alpha).max(0.0).sqrt();
+        let (sin_phi, cos_phi) = (2.0 * crate::math::PI * u.y).sin_cos();
+        let frame = crate::math::Frame::from_normal(to / dc);
+        let n = frame.to_world(-Vec3::new(sin_alpha * cos_phi, sin_alpha * sin_phi, cos_alpha));
+        let flip = if self.flip_normals { -1.0 } else { 1.0 };
+        Some((center + n * radius, n * flip, pdf))
+    }
+
+    /// The density per steradian of [`Shape::sample_cone`] at `p`, 1 / (2π (1 − cos θ_max)),
+    /// for a sphere and `p` outside it.
+    #[must_use]
+    pub fn cone_pdf(&self, p: Vec3) -> Option<f32> {
+        let ShapeKind::Sphere { center, radius } = self.kind else { return None };
+        let d2 = (center - p).length_squared();
+        // (Also None where d² is NaN.)
+        if d2.partial_cmp(&(radius * radius)) != Some(std::cmp::Ordering::Greater) {
+            return None;
+        }
+        Some(1.0 / (2.0 * crate::math::PI * one_minus_cos(radius * radius / d2)))
     }
 
     /// An emitting mesh's triangles, as [`Shape::emitter_triangle`] chooses among them: each

@@ -62,13 +62,33 @@ impl LightModel for Area {
         (1.0 / shapes[self.shape as usize].area(), d.dot(n).max(0.0) * INV_PI)
     }
 
+    /// A sphere seen from outside: a direction in the cone it subtends ([`Shape::sample_cone`]);
+    /// any other shape: a point by area.
     fn sample_li(&self, shapes: &[Shape], p: Vec3, u_sel: f32, u: Vec2) -> Option<LightSample> {
-        area_li(shapes[self.shape as usize].sample_area(u_sel, u), p, self.radiance)
+        let sh = &shapes[self.shape as usize];
+        let Some((p_light, n, pdf)) = sh.sample_cone(p, u) else {
+            return area_li(sh.sample_area(u_sel, u), p, self.radiance);
+        };
+        let to = p_light - p;
+        let distance = to.length();
+        let wi = to / distance;
+        // Only the front emits (a sphere with flipped normals faces inwards).
+        (n.dot(wi) < 0.0 && distance > 0.0).then_some(LightSample {
+            wi,
+            p: p_light,
+            n: Some(n),
+            distance,
+            li: self.radiance,
+            pdf,
+            is_delta: false,
+        })
     }
 
-    /// Area density → solid angle: p_ω = d² / (|cos θ_l| A).
+    /// A sphere seen from outside: the cone's 1 / (2π (1 − cos θ_max)); any other shape: the
+    /// area density in solid angle, p_ω = d² / (|cos θ_l| A).
     fn pdf_li(&self, shapes: &[Shape], p: Vec3, p_light: Vec3, n_light: Vec3) -> f32 {
-        area_pdf_li(p.into(), p_light.into(), n_light.into(), shapes[self.shape as usize].area())
+        let sh = &shapes[self.shape as usize];
+        sh.cone_pdf(p).unwrap_or_else(|| area_pdf_li(p.into(), p_light.into(), n_light.into(), sh.area()))
     }
 
     fn emitted(&self, n: Vec3, wo: Vec3) -> Rgb {
@@ -96,4 +116,46 @@ pub(crate) fn area_pdf_li<F: Float>(p: V3<F>, p_light: V3<F>, n_light: V3<F>, ar
     let d2 = to.dot(to);
     let cos_l = n_light.dot(-to).abs() / d2.sqrt();
     select(cos_l.eq(zero), zero, d2 / (cos_l * area))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::ShapeKind;
+    use crate::sampler::Sampler;
+
+    /// A sphere light seen from outside, from near, far and where its cone is narrow: every
+    /// sample lies on the cap that the point sees, with the density `pdf_li` gives it, and the
+    /// samples' estimate of the irradiance on a plane facing the sphere, π L sin² θ_max, is
+    /// within four standard errors.
+    #[test]
+    fn a_sphere_light_is_sampled_over_the_cone_it_subtends() {
+        let (center, radius) = (Vec3::new(0.3, -0.2, 1.0), 0.5);
+        let shapes = [Shape::new(ShapeKind::Sphere { center, radius }, 0, Some(0), false)];
+        let light = Area { shape: 0, radiance: Rgb::splat(2.0) };
+        let mut s = Sampler::new(5, 0, 0);
+        for dist in [0.55, 1.0, 3.0, 40.0] {
+            let dir = Vec3::new(0.6, 0.0, -0.8);
+            let p = center + dir * dist;
+            let sin2_max = (radius / dist).powi(2);
+            let n_p = -dir;
+            let (n, mut sum, mut sum2) = (20_000, 0.0f64, 0.0f64);
+            for _ in 0..n {
+                let ls = light.sample_li(&shapes, p, s.next_1d(), s.next_2d()).expect("a sample from outside");
+                assert!(((ls.p - center).length() - radius).abs() < 1e-4 * dist, "off the sphere: {:?}", ls.p);
+                let n_l = ls.n.unwrap();
+                assert!(n_l.dot(ls.wi) < 0.0, "a point on the far side");
+                let pdf = light.pdf_li(&shapes, p, ls.p, n_l);
+                assert!((pdf - ls.pdf).abs() <= 1e-5 * pdf, "pdf {} against pdf_li {pdf}", ls.pdf);
+                let e = f64::from(ls.li.r * ls.wi.dot(n_p).max(0.0) / ls.pdf);
+                (sum, sum2) = (sum + e, sum2 + e * e);
+            }
+            let mean = sum / f64::from(n);
+            let se = ((sum2 / f64::from(n) - mean * mean).max(0.0) / f64::from(n)).sqrt();
+            let want = f64::from(PI * 2.0 * sin2_max);
+            assert!((mean - want).abs() <= 4.0 * se + 1e-5 * want, "d = {dist}: {mean} against {want} (se {se})");
+        }
+        // From inside, the sphere is sampled by area.
+        assert!(shapes[0].cone_pdf(center).is_none());
+    }
 }
