@@ -331,7 +331,7 @@ impl Shape {
     /// For a sphere seen from `p` outside it: a point of the cap that `p` sees, drawn uniformly
     /// over the cone of directions the sphere subtends at `p` (as pbrt-v4's sphere does), with
     /// its normal and its density per steradian 1 / (2π (1 − cos θ_max)) ([`Shape::cone_pdf`]);
-    /// `None` for other shapes and from inside or on the sphere.
+    /// `None` for other shapes, spheres with flipped normals and points inside or on the sphere.
     #[must_use]
     pub fn sample_cone(&self, p: Vec3, u: Vec2) -> Option<(Vec3, Vec3, f32)> {
         let ShapeKind::Sphere { center, radius } = self.kind else { return None };
@@ -349,18 +349,21 @@ impl Shape {
         let (sin_phi, cos_phi) = (2.0 * crate::math::PI * u.y).sin_cos();
         let frame = crate::math::Frame::from_normal(to / dc);
         let n = frame.to_world(-Vec3::new(sin_alpha * cos_phi, sin_alpha * sin_phi, cos_alpha));
-        let flip = if self.flip_normals { -1.0 } else { 1.0 };
-        Some((center + n * radius, n * flip, pdf))
+        Some((center + n * radius, n, pdf))
     }
 
     /// The density per steradian of [`Shape::sample_cone`] at `p`, 1 / (2π (1 − cos θ_max)),
-    /// for a sphere and `p` outside it.
+    /// for a sphere whose normals face outwards and `p` clearly outside it: farther from the
+    /// centre than r (1 + 5·10⁻⁴), so that points on the sphere itself, which rounding puts on
+    /// either side, are never taken for outside ones. (A sphere with flipped normals emits only
+    /// inwards, where the cone does not apply.)
     #[must_use]
     pub fn cone_pdf(&self, p: Vec3) -> Option<f32> {
         let ShapeKind::Sphere { center, radius } = self.kind else { return None };
         let d2 = (center - p).length_squared();
         // (Also None where d² is NaN.)
-        if d2.partial_cmp(&(radius * radius)) != Some(std::cmp::Ordering::Greater) {
+        let outside = radius * radius * (1.0 + 1e-3);
+        if self.flip_normals || d2.partial_cmp(&outside) != Some(std::cmp::Ordering::Greater) {
             return None;
         }
         Some(1.0 / (2.0 * crate::math::PI * one_minus_cos(radius * radius / d2)))

@@ -72,7 +72,7 @@ impl LightModel for Area {
         let to = p_light - p;
         let distance = to.length();
         let wi = to / distance;
-        // Only the front emits (a sphere with flipped normals faces inwards).
+        // Only the front emits; rounding at the cap's rim may give a point turned away.
         (n.dot(wi) < 0.0 && distance > 0.0).then_some(LightSample {
             wi,
             p: p_light,
@@ -155,7 +155,10 @@ mod tests {
             let want = f64::from(PI * 2.0 * sin2_max);
             assert!((mean - want).abs() <= 4.0 * se + 1e-5 * want, "d = {dist}: {mean} against {want} (se {se})");
         }
-        // From inside, the sphere is sampled by area.
+        // From inside, from on the sphere and for a sphere facing inwards: sampled by area.
         assert!(shapes[0].cone_pdf(center).is_none());
+        assert!(shapes[0].cone_pdf(center + Vec3::new(0.0, radius * 1.0001, 0.0)).is_none());
+        let inward = Shape::new(ShapeKind::Sphere { center, radius }, 0, Some(0), true);
+        assert!(inward.cone_pdf(center + Vec3::new(0.0, 2.0, 0.0)).is_none());
     }
 }
