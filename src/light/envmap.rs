@@ -14,12 +14,14 @@
 //! columns at φ = 2π (x + ½)/W; radiance between them is bilinear, wrapping around in φ.
 //! Directions are importance sampled from a two-level distribution over the image's cells
 //! (rows, then columns within the row), each weighted by its corners' mean luminance times the
-//! mean sin θ of its two rows, and uniform within the cell.
+//! mean sin θ of its two rows, and uniform within the cell. A cell's CDF entry and probability
+//! sit beside the radiance of its first corner ([`Texel`]), so that drawing a direction and
+//! reading its density and radiance touch one row's guide table and two rows of texels.
 
 use super::{EmissionSample, LightModel, LightSample, facing_disk_point};
 use crate::geometry::Shape;
 use crate::info::rgb;
-use crate::math::{Distribution1D, Mat3, PI, Rgb, Vec2, Vec3};
+use crate::math::{Cdf, Distribution1D, Mat3, PI, Rgb, Vec2, Vec3, guide_of, guided_search, rescale};
 use crate::props::{Props, SceneResult};
 use std::path::Path;
 
@@ -34,14 +36,38 @@ pub struct EnvMap {
     width: usize,
     /// Rows (H ≥ 3).
     height: usize,
-    /// (W + 1) × H radiance samples, scaled, row by row.
-    data: Vec<Rgb>,
+    /// (W + 1) × H radiance samples, scaled, row by row, with their cells' distribution.
+    texels: Vec<Texel>,
     /// The cells' rows (H − 1 of them).
     rows: Distribution1D,
-    /// Each row's W cells.
-    columns: Vec<Distribution1D>,
+    /// Each row's guide table to its CDF ([`guide_of`]), G + 1 entries a row.
+    guides: Vec<u32>,
     /// ∫ L dω over the sphere.
     integral: Rgb,
+}
+
+/// A radiance sample of the map and, for the cell of which it is the corner of least x and y
+/// (none in the last row and column), the cell's CDF entry within its row and its probability
+/// among all cells.
+#[derive(Clone, Copy, Debug, Default)]
+struct Texel {
+    l: Rgb,
+    cdf: f32,
+    p: f32,
+}
+
+/// One row of texels read as its cells' CDF.
+struct RowCdf<'a>(&'a [Texel]);
+
+impl Cdf for RowCdf<'_> {
+    fn bins(&self) -> usize {
+        self.0.len()
+    }
+
+    #[inline]
+    fn at(&self, i: usize) -> f32 {
+        self.0[i].cdf
+    }
 }
 
 impl EnvMap {
@@ -65,21 +91,34 @@ impl EnvMap {
         }
         let sin_row = |y: usize| (PI * y as f32 / (height - 1) as f32).sin().max(0.0);
         let lum = |x: usize, y: usize| data[y * stride + x].luminance().max(0.0);
-        let mut row_weights = Vec::with_capacity(height - 1);
-        let mut columns = Vec::with_capacity(height - 1);
+        // Each cell's weight, row by row.
+        let mut cells = Vec::with_capacity(width * (height - 1));
         for y in 0..height - 1 {
             let sin = 0.5 * (sin_row(y) + sin_row(y + 1));
-            let w: Vec<f32> = (0..width)
-                .map(|x| 0.25 * (lum(x, y) + lum(x + 1, y) + lum(x, y + 1) + lum(x + 1, y + 1)) * sin)
-                .collect();
-            let total: f64 = w.iter().map(|&v| f64::from(v)).sum();
-            row_weights.push(total as f32);
-            // A black row is never chosen; any distribution stands in for it.
-            columns.push(Distribution1D::new(w).unwrap_or_else(|| Distribution1D::new(vec![1.0; width]).unwrap()));
+            cells.extend(
+                (0..width).map(|x| 0.25 * (lum(x, y) + lum(x + 1, y) + lum(x, y + 1) + lum(x + 1, y + 1)) * sin),
+            );
         }
-        let rows = Distribution1D::new(row_weights).ok_or("the environment map is black")?;
+        let row_totals: Vec<f64> = cells.chunks(width).map(|w| w.iter().map(|&v| f64::from(v)).sum()).collect();
+        let rows = Distribution1D::new(row_totals.iter().map(|&t| t as f32).collect())
+            .ok_or("the environment map is black")?;
         let integral = Self::integral_of(&data, width, height);
-        Ok(EnvMap { to_world, to_local: to_world.transpose(), width, height, data, rows, columns, integral })
+        let mut texels: Vec<Texel> = data.iter().map(|&l| Texel { l, ..Texel::default() }).collect();
+        let mut guides = Vec::new();
+        let total: f64 = row_totals.iter().sum();
+        for (y, (row, &row_total)) in cells.chunks(width).zip(&row_totals).enumerate() {
+            let texels = &mut texels[y * stride..y * stride + width];
+            // A black row is never chosen; a uniform CDF stands in for it.
+            let mut acc = 0.0f64;
+            for (x, (t, &w)) in texels.iter_mut().zip(row).enumerate() {
+                acc += f64::from(w);
+                t.cdf = if row_total > 0.0 { (acc / row_total) as f32 } else { (x + 1) as f32 / width as f32 };
+                t.p = (f64::from(w) / total) as f32;
+            }
+            texels[width - 1].cdf = 1.0;
+            guides.extend(guide_of(&RowCdf(texels)));
+        }
+        Ok(EnvMap { to_world, to_local: to_world.transpose(), width, height, texels, rows, guides, integral })
     }
 
     /// ∫ L dω of the bilinear radiance, exactly: dω = 2π² sin(πv) du dv; over u each row
@@ -158,7 +197,7 @@ impl EnvMap {
     /// Radiance at (`fx`, `fy`) within cell (`ix`, `iy`): bilinear between its four samples.
     fn bilinear(&self, ix: usize, iy: usize, fx: f32, fy: f32) -> Rgb {
         let s = self.width + 1;
-        let at = |x: usize, y: usize| self.data[y * s + x];
+        let at = |x: usize, y: usize| self.texels[y * s + x].l;
         (at(ix, iy) * (1.0 - fx) + at(ix + 1, iy) * fx) * (1.0 - fy)
             + (at(ix, iy + 1) * (1.0 - fx) + at(ix + 1, iy + 1) * fx) * fy
     }
@@ -171,12 +210,13 @@ impl EnvMap {
     }
 
     /// The solid-angle density of a direction in cell (`ix`, `iy`) at sin θ = `sin`:
-    /// p(u, v) = p_row p_col W (H − 1), and dω = 2π² sin θ du dv.
+    /// p(u, v) = p_cell W (H − 1), and dω = 2π² sin θ du dv.
     fn cell_pdf(&self, ix: usize, iy: usize, sin: f32) -> f32 {
         if sin <= 0.0 {
             return 0.0;
         }
-        let p_uv = self.rows.pmf(iy) * self.columns[iy].pmf(ix) * (self.width * (self.height - 1)) as f32;
+        let p_cell = self.texels[iy * (self.width + 1) + ix].p;
+        let p_uv = p_cell * (self.width * (self.height - 1)) as f32;
         p_uv / (2.0 * PI * PI * sin)
     }
 
@@ -186,7 +226,10 @@ impl EnvMap {
     #[must_use]
     pub fn sample(&self, u: Vec2) -> Option<(Vec3, Rgb, f32)> {
         let (iy, fy) = self.rows.sample_reuse(u.y);
-        let (ix, fx) = self.columns[iy].sample_reuse(u.x);
+        let row = RowCdf(&self.texels[iy * (self.width + 1)..][..self.width]);
+        let g = self.guides.len() / (self.height - 1);
+        let ix = guided_search(&row, &self.guides[iy * g..][..g], u.x);
+        let fx = rescale(&row, ix, u.x);
         // Grid coordinates (ix + fx, iy + fy): u shifted back by the half column of `grid_uv`.
         let gu = (ix as f32 + fx) / self.width as f32 + 0.5 / self.width as f32;
         let gv = (iy as f32 + fy) / (self.height - 1) as f32;
@@ -357,6 +400,14 @@ mod tests {
         let d = Vec3::new(phi.sin(), 0.0, -phi.cos());
         assert!((m.eval(d).g - 1.0).abs() < 1e-5, "{:?}", m.eval(d));
         assert_eq!(m.eval(Vec3::Y).g, 0.0);
+        // Rows 0 and 3 of the cells are black: samples fall only where the pixel lights the
+        // map, with the density that `pdf` gives them.
+        let mut s = crate::sampler::Sampler::new(3, 0, 0);
+        for _ in 0..10_000 {
+            let (d, l, pdf) = m.sample(s.next_2d()).unwrap();
+            assert!(l.g > 0.0 && d.y.abs() < 0.71, "{d:?} with radiance {l:?}");
+            assert!((pdf / m.pdf(d) - 1.0).abs() < 1e-3, "{pdf} against {}", m.pdf(d));
+        }
         assert!(EnvMap::new(1, 5, &[Rgb::ONE; 5], 1.0, Mat3::IDENTITY).is_err());
         assert!(EnvMap::new(2, 3, &[Rgb::ZERO; 6], 1.0, Mat3::IDENTITY).is_err());
     }

@@ -13,7 +13,7 @@ pub struct Distribution1D {
 }
 
 /// The most guide entries a distribution gets (fewer where it has fewer bins).
-const MAX_GUIDE: usize = 1 << 12;
+pub const MAX_GUIDE: usize = 1 << 12;
 
 impl Distribution1D {
     /// A distribution ∝ `weights`. Returns `None` when the weights do not sum to a positive,
@@ -36,10 +36,7 @@ impl Distribution1D {
         for c in &mut cdf {
             *c /= total;
         }
-        // k / G is exact for a power of two G, and so is u · G, so ⌊u · G⌋ = k exactly for u in
-        // [k/G, (k + 1)/G).
-        let g = cdf.len().next_power_of_two().min(MAX_GUIDE);
-        let guide = (0..=g).map(|k| cdf.partition_point(|&c| c <= k as f32 / g as f32) as u32).collect();
+        let guide = guide_of(&cdf[..]);
         Some(Distribution1D { cdf, weights, total, guide })
     }
 
@@ -77,24 +74,82 @@ impl Distribution1D {
     #[must_use]
     #[inline]
     pub fn sample(&self, u: f32) -> usize {
-        // The first bin whose CDF exceeds u. A zero-weight bin has the CDF of the bin before
-        // it (or 0), so it is never chosen for u ∈ [0, 1); the last CDF is exactly 1.
-        // The answer is monotone in u, so it lies between the guide's entries on either side.
-        let g = self.guide.len() - 1;
-        let k = ((u * g as f32) as usize).min(g - 1);
-        let (lo, hi) = (self.guide[k] as usize, self.guide[k + 1] as usize);
-        (lo + self.cdf[lo..hi].partition_point(|&c| c <= u)).min(self.cdf.len() - 1)
+        guided_search(&self.cdf[..], &self.guide, u)
     }
 
     /// Samples a bin from `u` ∈ [0,1); returns the bin and `u` rescaled to [0,1) within it.
     #[must_use]
     pub fn sample_reuse(&self, u: f32) -> (usize, f32) {
         let i = self.sample(u);
-        let lo = if i == 0 { 0.0 } else { self.cdf[i - 1] };
-        let width = self.cdf[i] - lo;
-        let rescaled = if width > 0.0 { ((u - lo) / width).clamp(0.0, 1.0 - f32::EPSILON) } else { 0.5 };
-        (i, rescaled)
+        (i, rescale(&self.cdf[..], i, u))
     }
+}
+
+/// A normalised CDF (entry i the probability of bins 0..=i, the last 1), read through [`Cdf::at`]
+/// so that its entries may sit in larger records.
+pub trait Cdf {
+    /// Number of bins.
+    fn bins(&self) -> usize;
+    /// Entry `i`.
+    fn at(&self, i: usize) -> f32;
+}
+
+impl Cdf for [f32] {
+    fn bins(&self) -> usize {
+        <[f32]>::len(self)
+    }
+
+    #[inline]
+    fn at(&self, i: usize) -> f32 {
+        self[i]
+    }
+}
+
+/// The guide table of `cdf` (Chen & Asau 1974): entry k is the bin that [`guided_search`] gives
+/// at u = k / G, for G a power of two (at most [`MAX_GUIDE`]).
+#[must_use]
+pub fn guide_of<C: Cdf + ?Sized>(cdf: &C) -> Vec<u32> {
+    // k / G is exact for a power of two G, and so is u · G, so ⌊u · G⌋ = k exactly for u in
+    // [k/G, (k + 1)/G).
+    let g = cdf.bins().next_power_of_two().min(MAX_GUIDE);
+    (0..=g).map(|k| first_above(cdf, (0, cdf.bins()), k as f32 / g as f32) as u32).collect()
+}
+
+/// The bin of `u` ∈ [0, 1) in `cdf`, found with its `guide` ([`guide_of`]): the first whose CDF
+/// exceeds u. A zero-weight bin has the CDF of the bin before it (or 0), so it is never chosen;
+/// the last CDF is exactly 1.
+#[must_use]
+#[inline]
+pub fn guided_search<C: Cdf + ?Sized>(cdf: &C, guide: &[u32], u: f32) -> usize {
+    // The answer is monotone in u, so it lies between the guide's entries on either side.
+    let g = guide.len() - 1;
+    let k = ((u * g as f32) as usize).min(g - 1);
+    first_above(cdf, (guide[k] as usize, guide[k + 1] as usize), u).min(cdf.bins() - 1)
+}
+
+/// The first index in `lo..hi` whose CDF entry exceeds `u` (`hi` if none), by bisection.
+#[inline]
+fn first_above<C: Cdf + ?Sized>(cdf: &C, (mut lo, hi): (usize, usize), u: f32) -> usize {
+    let mut size = hi - lo;
+    while size > 0 {
+        let half = size / 2;
+        if cdf.at(lo + half) <= u {
+            lo += half + 1;
+            size -= half + 1;
+        } else {
+            size = half;
+        }
+    }
+    lo
+}
+
+/// `u` rescaled to [0, 1) within bin `i` of `cdf` (½ for a bin of zero width).
+#[must_use]
+#[inline]
+pub fn rescale<C: Cdf + ?Sized>(cdf: &C, i: usize, u: f32) -> f32 {
+    let lo = if i == 0 { 0.0 } else { cdf.at(i - 1) };
+    let width = cdf.at(i) - lo;
+    if width > 0.0 { ((u - lo) / width).clamp(0.0, 1.0 - f32::EPSILON) } else { 0.5 }
 }
 
 #[cfg(test)]
