@@ -327,16 +327,28 @@ pub struct DiffuseSides {
 }
 
 impl DiffuseSides {
-    /// The Lambertian sides of `bsdf`, if it has no other lobes.
+    /// The Lambertian sides of `bsdf`, if it has no other lobes and no texture.
     #[must_use]
     pub fn of(bsdf: &Bsdf) -> Option<DiffuseSides> {
+        let mut textured = false;
+        let sides = Self::at(bsdf, || {
+            textured = true;
+            Vec2::ZERO
+        });
+        sides.filter(|_| !textured)
+    }
+
+    /// The Lambertian sides of `bsdf` at a point, if it has no other lobes: a textured albedo
+    /// is looked up at the point's texture coordinates `uv()` (asked for only then), as
+    /// [`Diffuse`]'s `at` does.
+    #[must_use]
+    pub fn at(bsdf: &Bsdf, mut uv: impl FnMut() -> Vec2) -> Option<DiffuseSides> {
+        let mut albedo = |d: &Diffuse| d.texture.as_ref().map_or(d.reflectance, |t| t.eval(uv()));
         match bsdf {
-            Bsdf::Diffuse(d) if d.texture.is_none() => {
-                Some(DiffuseSides { front: d.reflectance, back: Rgb::ZERO, two_sided: false })
-            }
+            Bsdf::Diffuse(d) => Some(DiffuseSides { front: albedo(d), back: Rgb::ZERO, two_sided: false }),
             Bsdf::TwoSided(b) => match &*b.sides {
-                [Bsdf::Diffuse(f), Bsdf::Diffuse(k)] if f.texture.is_none() && k.texture.is_none() => {
-                    Some(DiffuseSides { front: f.reflectance, back: k.reflectance, two_sided: true })
+                [Bsdf::Diffuse(f), Bsdf::Diffuse(k)] => {
+                    Some(DiffuseSides { front: albedo(f), back: albedo(k), two_sided: true })
                 }
                 _ => None,
             },

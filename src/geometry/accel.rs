@@ -279,7 +279,6 @@ impl Accel {
                 let slot = hit.slot as usize;
                 let [p0, p1, p2] = self.blocks[slot / PACKET].tris.get(slot % PACKET);
                 let (b1, b2) = (hit.b.x, hit.b.y);
-                let b0 = 1.0 - b1 - b2;
                 let p = V3::barycentric([p0, p1, p2].map(V3::from), b1, b2).into();
                 let ng = self.normals[hit.slot as usize];
                 let ns = if m.normals.is_empty() {
@@ -303,7 +302,7 @@ impl Accel {
                         let f = Frame::from_normal(ng);
                         (f.s, f.t)
                     };
-                    (t0 * b0 + t1 * b1 + t2 * b2, dp)
+                    (m.uv_at(i, b1, b2), dp)
                 };
                 (p, ng, ns, uv, dp)
             }

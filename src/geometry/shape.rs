@@ -42,6 +42,18 @@ impl TriangleMesh {
         [self.positions[a as usize], self.positions[b as usize], self.positions[c as usize]]
     }
 
+    /// The texture coordinates at barycentrics (`b1`, `b2`) of triangle `i`: its vertices'
+    /// interpolated, or (b1, b2) where the mesh has none (as Mitsuba).
+    #[must_use]
+    #[inline]
+    pub fn uv_at(&self, i: usize, b1: f32, b2: f32) -> Vec2 {
+        if self.uvs.is_empty() {
+            return Vec2::new(b1, b2);
+        }
+        let [t0, t1, t2] = self.indices[i].map(|k| self.uvs[k as usize]);
+        t0 * (1.0 - b1 - b2) + t1 * b1 + t2 * b2
+    }
+
     /// Area of triangle `i`.
     #[must_use]
     pub fn triangle_area(&self, i: usize) -> f32 {

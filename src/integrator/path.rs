@@ -27,7 +27,7 @@ use super::transport::{light_sample, light_sample_on, radiance_roulette};
 use super::{HideEmitters, Integrator, MonteCarlo, RenderOptions, RenderResult, SampleIntegrator, render_samples};
 use crate::bsdf::TransportMode;
 use crate::geometry::SurfaceInteraction;
-use crate::geometry::{Hit, LANES, Ray};
+use crate::geometry::{Hit, LANES, Ray, ShapeKind};
 use crate::math::{Rgb, Vec2, Vec3, power_heuristic};
 use crate::props::{Props, SceneResult};
 use crate::sampler::Sampler;
@@ -204,12 +204,14 @@ impl PathIntegrator {
 }
 
 impl PathIntegrator {
-    /// The path `st` arriving at `hit` on a Lambertian or mirror triangle, for [`Lanes`];
-    /// `None` where the hit is another kind of surface.
+    /// The path `st` arriving at `hit` on a Lambertian (also textured) or mirror triangle, for
+    /// [`Lanes`]; `None` where the hit is another kind of surface.
     fn lane_arrival(&self, scene: &Scene, st: &PathState, hit: &Hit) -> Option<Arrival> {
         let normals = scene.accel.mesh_vertex_normals(&scene.shapes, hit)?;
         let shape = &scene.shapes[hit.shape as usize];
-        let surface = Surface::of(&scene.bsdfs[shape.bsdf as usize])?;
+        let ShapeKind::Mesh(mesh) = &shape.kind else { return None };
+        let uv = || mesh.uv_at(hit.prim as usize, hit.b.x, hit.b.y);
+        let surface = Surface::at(&scene.bsdfs[shape.bsdf as usize], uv)?;
         // As `arrive`: the shape's area light, unless hidden from the camera.
         let emitter = shape
             .light

@@ -185,6 +185,30 @@ fn packets_are_watertight_at_shared_edges() {
     }
 }
 
+/// cornell-diffuse with textured walls written to `dir`: the white BSDF a checkerboard, the
+/// green one two-sided with a 4 × 2 bitmap on its front, so that the lanes look textures up.
+fn textured_box_scene(dir: &std::path::Path) -> std::path::PathBuf {
+    let img = image::RgbImage::from_fn(4, 2, |x, y| image::Rgb([40 + 50 * x as u8, 200 - 90 * y as u8, 120]));
+    img.save(dir.join("wall.png")).unwrap();
+    let xml = std::fs::read_to_string(test_scene("cornell-diffuse").join("scene.xml")).unwrap();
+    let white = r#"<bsdf type="diffuse" id="white">
+        <rgb name="reflectance" value="0.75, 0.75, 0.75"/>
+    </bsdf>"#;
+    let green = r#"<bsdf type="diffuse" id="green">
+        <rgb name="reflectance" value="0.15, 0.75, 0.15"/>
+    </bsdf>"#;
+    assert!(xml.contains(white) && xml.contains(green), "cornell-diffuse's BSDFs");
+    let checker = r#"<bsdf type="diffuse" id="white"><texture type="checkerboard" name="reflectance">
+        <rgb name="color0" value="0.8, 0.7, 0.6"/><rgb name="color1" value="0.1, 0.2, 0.3"/>
+        <transform name="to_uv"><scale x="5" y="3"/></transform></texture></bsdf>"#;
+    let bitmap = r#"<bsdf type="twosided" id="green"><bsdf type="diffuse">
+        <texture type="bitmap" name="reflectance"><string name="filename" value="wall.png"/></texture>
+        </bsdf><bsdf type="diffuse"><rgb name="reflectance" value="0.15, 0.75, 0.15"/></bsdf></bsdf>"#;
+    let path = dir.join("textured-box.xml");
+    std::fs::write(&path, xml.replace(white, checker).replace(green, bitmap)).unwrap();
+    path
+}
+
 /// `li` and `li_batch` on the same camera rays (every 4th pixel) and random numbers: how many
 /// estimates differ in any bit, how many of those differ without a tie at the camera ray's
 /// first hit, and the sums of both.
@@ -217,7 +241,8 @@ fn the_path_tracer_in_packets_gives_the_estimates_of_one_path_at_a_time() {
     // primitives at the same distance (see above) shades the other one. Between them the
     // scenes have Lambertian bounces (in the lanes of `integrator::lanes`) on flat meshes and
     // on meshes with vertex normals (shading-normals; mitsuba-cbox, whose light has them too),
-    // lit by emitting meshes (with flipped normals in furnace-cube; each the only light, so the
+    // textured Lambertian walls (textured-box: a checkerboard, and a bitmap on the front of a
+    // two-sided BSDF) lit by emitting meshes (with flipped normals in furnace-cube; each the only light, so the
     // lanes draw the random numbers and pick the triangle themselves) and by point lights
     // (sampled one path at a time beside the lanes), mirror meshes (in the lanes too, in
     // mirror-caustic) and glass spheres (one path at a time).
@@ -232,6 +257,9 @@ fn the_path_tracer_in_packets_gives_the_estimates_of_one_path_at_a_time() {
     .map(|name| (name, test_scene(name).join("scene.xml")))
     .into();
     scenes.extend(shared_scene("mitsuba-cbox").map(|dir| ("mitsuba-cbox", dir.join("cbox.xml"))));
+    let dir = std::env::temp_dir().join(format!("foton-batch-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    scenes.push(("textured-box", textured_box_scene(&dir)));
     for (name, file) in scenes {
         let loaded = load(&file, &[]);
         // shading-normals is a photonmapper scene: the path tracer with its defaults there.
@@ -268,7 +296,8 @@ fn every_simd_level_renders_the_same_image() {
     let dir = std::env::temp_dir().join(format!("foton-simd-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let big_light = big_light_scene(&dir);
-    let renders: [(&str, &[&str]); 8] = [
+    let textured = textured_box_scene(&dir);
+    let renders: [(&str, &[&str]); 9] = [
         ("cornell-diffuse", &["--spp", "4"]),
         ("mirror-caustic", &["--spp", "4", "--integrator", "path"]),
         ("cornell-spheres", &["--spp", "1", "--integrator", "photonmapper", "-p", "globalPhotons=50000"]),
@@ -277,9 +306,14 @@ fn every_simd_level_renders_the_same_image() {
         ("caustic-point-floor", &["--spp", "1", "--integrator", "photonmapper"]),
         ("big-light", &["--spp", "4", "--integrator", "path"]),
         ("big-light", &["--spp", "1", "--integrator", "photonmapper", "-p", "globalPhotons=50000"]),
+        ("textured-box", &["--spp", "4", "--integrator", "path"]),
     ];
     for (name, args) in renders {
-        let scene = if name == "big-light" { big_light.clone() } else { test_scene(name).join("scene.xml") };
+        let scene = match name {
+            "big-light" => big_light.clone(),
+            "textured-box" => textured.clone(),
+            _ => test_scene(name).join("scene.xml"),
+        };
         let mut images = Vec::new();
         for level in &levels {
             let out = dir.join(format!("{name}-{level}.pfm"));

@@ -325,10 +325,12 @@ fn bitterli_veach_mis_matches_mitsuba() {
     // Four rough conductors (Beckmann, α 0.01 to 0.25) lit by spheres of very different size
     // and radiance: each glossy highlight is found by light sampling or BSDF sampling, combined
     // by MIS. The scene's default integrator is one foton does not have: `path`, as in the
-    // reference. A tent filter: κ ≈ 3.4. At 32 spp the block χ² is 4.7: the highlights of the
-    // smallest sphere come from rare samples; at 256 spp it is 0.75.
+    // reference. A tent filter: κ ≈ 3.4. The highlights of the smallest sphere, and the light
+    // they throw on the walls, come from rare samples, so a block that caught none of them reads
+    // low by a few per cent against a spread that the light samples over the spheres' cones keep
+    // small: the block χ² is 4.7 at 32 spp, 1.8 at 256 and 0.88 at 512.
     let defines = [("integrator", "path"), ("resx", "320"), ("resy", "180")];
-    let spp = 256;
+    let spp = 512;
     let judge = judge(&dir, "scene.xml", &defines, spp, Allowance::default(), &STANDARD_FAULTS);
     // Faults in the BSDF itself: GGX for Beckmann, and every roughness 30 % higher.
     let xml = std::fs::read_to_string(dir.join("scene.xml")).unwrap();

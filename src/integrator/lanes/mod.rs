@@ -62,14 +62,15 @@ pub(super) enum Surface {
 }
 
 impl Surface {
-    /// The lanes' BSDF of `bsdf`, if they compute it.
+    /// The lanes' BSDF of `bsdf` at a point of texture coordinates `uv()` (asked for only
+    /// where a texture needs them), if they compute it.
     #[must_use]
-    pub fn of(bsdf: &Bsdf) -> Option<Surface> {
+    pub fn at(bsdf: &Bsdf, uv: impl FnMut() -> Vec2) -> Option<Surface> {
         match bsdf {
             Bsdf::Conductor(c) if !c.specular_reflectance.is_textured() => {
                 Some(Surface::Mirror { eta: c.eta, k: c.k, specular: c.specular_reflectance.value })
             }
-            _ => DiffuseSides::of(bsdf).map(Surface::Diffuse),
+            _ => DiffuseSides::at(bsdf, uv).map(Surface::Diffuse),
         }
     }
 }
