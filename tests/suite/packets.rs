@@ -122,6 +122,32 @@ fn every_lane_finds_the_hit_of_its_ray_alone() {
 }
 
 #[test]
+fn packets_find_the_hits_of_grazing_rays_on_spheres() {
+    // Rays that pass a sphere's centre at distances just inside and just outside its radius
+    // (within 10⁻⁷ to 10⁻² of it), from near and far, on spheres small, unit and large: the
+    // packets (which drop, in f32, lanes that certainly miss a sphere) hit and miss exactly
+    // where one ray at a time does (its test in f64).
+    let mut s = Sampler::new(17, 0, 0);
+    for (center, radius) in [(Vec3::new(0.3, -0.2, 0.1), 1e-3), (Vec3::ZERO, 1.0), (Vec3::new(5e3, 0.0, -2e3), 3e4)] {
+        let shapes = vec![Shape::new(ShapeKind::Sphere { center, radius }, 0, None, false)];
+        let accel = Accel::build(&shapes);
+        let mut rays = Vec::new();
+        for k in 0..4096 {
+            let d = warp::square_to_uniform_sphere(s.next_2d());
+            // A unit vector across d, and the ray's closest approach to the centre along it.
+            let across = d.cross(warp::square_to_uniform_sphere(s.next_2d())).normalize();
+            let offset = [1e-7, 1e-6, 1e-5, 1e-3, 1e-2][k % 5] * if k % 2 == 0 { 1.0 } else { -1.0 };
+            let closest = center + across * (radius * (1.0 + offset));
+            let back = radius * [1.5, 4.0, 50.0][k % 3];
+            rays.push(Ray::new(closest - d * back, d));
+        }
+        check_packets(&shapes, &accel, &rays);
+        let hits = rays.iter().filter(|r| accel.intersect(&shapes, r).is_some()).count();
+        assert!(hits > 0 && hits < rays.len(), "radius {radius}: {hits} of {} grazing rays hit", rays.len());
+    }
+}
+
+#[test]
 fn packets_on_a_tree_of_one_leaf_and_on_a_large_mesh() {
     // Two triangles: the tree is a single leaf.
     let quad = TriangleMesh {

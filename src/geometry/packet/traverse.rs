@@ -5,7 +5,7 @@
 use super::super::bvh::node::{EMPTY, WIDTH, WideNode};
 use super::super::bvh::{Nodes, STACK, WIDEN};
 use super::super::triangle::Triangle4;
-use super::super::{Accel, Ray, Shape};
+use super::super::{Accel, Ray, Shape, ShapeKind};
 use super::{ANALYTIC, Hit, LANES, PACKET};
 use crate::lane::{Int, select};
 use crate::math::{Vec2, Vec3, Vec4};
@@ -17,6 +17,7 @@ use std::mem::MaybeUninit;
 /// of the watertight triangle test (see `triangle.rs`) per lane.
 struct Packet<F: Wide> {
     o: [F; 3],
+    d: [F; 3],
     /// 1/d, with zero components made tiny as in `Bvh::traverse`.
     inv: [F; 3],
     /// The permutation kx, ky, kz: the lanes where it is 1, and where it is 2 (else 0).
@@ -77,7 +78,7 @@ fn packet<F: Wide>(rays: &[Ray]) -> Packet<F> {
     let sz = one / dz;
     let s = [select3(d, kx1, kx2) * sz, select3(d, ky1, ky2) * sz, sz];
     let (k1, k2) = ([kx1, ky1, kz1], [kx2, ky2, kz2]);
-    Packet { o, inv, k1, k2, uniform: uniform(k1, k2, lanes), s, tmax: field(rays, t, index, live), lanes }
+    Packet { o, d, inv, k1, k2, uniform: uniform(k1, k2, lanes), s, tmax: field(rays, t, index, live), lanes }
 }
 
 /// The float at `offset` bytes into each ray of `rays` (lane l: ray l, at `index` floats
@@ -246,10 +247,15 @@ fn leaf<F: Wide>(
             hits |= triangle(p, best, vertices(&block.tris, lane), slot, lanes);
             continue;
         }
-        // Analytic shapes, lane by lane.
+        // Analytic shapes, lane by lane; of a sphere, only the lanes that may meet it.
         let mut tmax = [0.0f32; LANES];
         p.tmax.store(&mut tmax);
         let mut m = mask;
+        if let ShapeKind::Sphere { center, radius } =
+            shapes[(accel.prim(slot as usize).shape & !ANALYTIC) as usize].kind
+        {
+            m &= may_meet_sphere(p, center, radius).bits();
+        }
         while m != 0 {
             let l = m.trailing_zeros() as usize;
             m &= m - 1;
@@ -261,6 +267,21 @@ fn leaf<F: Wide>(
         p.tmax = F::load(&tmax);
     }
     hits
+}
+
+/// The lanes of `p` whose ray's line may come within `radius` of `center`: all those for which
+/// the sphere test (`intersect_sphere`, in f64 on the same o − c and d) finds a discriminant of
+/// at least 0. The same discriminant r² − |o − c − b d|², b = (o − c)·d, in f32 is within about
+/// 20 ε (|o − c|² + r²) of it (ε = 2⁻²⁴, for unit d); a lane is dropped only where it is below
+/// −10⁻⁴ (|o − c|² + r²), some 80 times that, so that the f64 test would have missed too.
+#[inline(always)]
+fn may_meet_sphere<F: Wide>(p: &Packet<F>, center: Vec3, radius: f32) -> F::Mask {
+    let o = [p.o[0] - F::splat(center.x), p.o[1] - F::splat(center.y), p.o[2] - F::splat(center.z)];
+    let b = o[0] * p.d[0] + o[1] * p.d[1] + o[2] * p.d[2];
+    let f = [o[0] - p.d[0] * b, o[1] - p.d[1] * b, o[2] - p.d[2] * b];
+    let (f2, o2, r2) =
+        (f[0] * f[0] + f[1] * f[1] + f[2] * f[2], o[0] * o[0] + o[1] * o[1] + o[2] * o[2], F::splat(radius * radius));
+    (r2 - f2).ge(F::splat(-1e-4) * (o2 + r2))
 }
 
 /// Packet traversal: a stack of (node, lanes that entered it); each popped node tests its
