@@ -217,9 +217,15 @@ impl Accel {
         best
     }
 
+    /// The index of the analytic shape in `slot`.
+    #[inline]
+    pub(super) fn analytic_shape(&self, slot: usize) -> usize {
+        (self.prim(slot).shape & !ANALYTIC) as usize
+    }
+
     /// The hit below `tmax` on the analytic shape in `slot`.
     pub(super) fn intersect_analytic(&self, shapes: &[Shape], ray: &Ray, slot: usize, tmax: f32) -> Option<Hit> {
-        let shape = (self.prim(slot).shape & !ANALYTIC) as usize;
+        let shape = self.analytic_shape(slot);
         let t = match &shapes[shape].kind {
             ShapeKind::Sphere { center, radius } => intersect_sphere(ray, *center, *radius, tmax)?,
             ShapeKind::Disk { to_local, .. } => {

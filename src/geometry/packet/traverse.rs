@@ -251,9 +251,7 @@ fn leaf<F: Wide>(
         let mut tmax = [0.0f32; LANES];
         p.tmax.store(&mut tmax);
         let mut m = mask;
-        if let ShapeKind::Sphere { center, radius } =
-            shapes[(accel.prim(slot as usize).shape & !ANALYTIC) as usize].kind
-        {
+        if let ShapeKind::Sphere { center, radius } = shapes[accel.analytic_shape(slot as usize)].kind {
             m &= may_meet_sphere(p, center, radius).bits();
         }
         while m != 0 {
