@@ -13,9 +13,12 @@ keeps the image as it was every --every seconds:
     its time is the file's modification time from the process's start (loading included).
   - Mitsuba 3 (llvm_ad_rgb): the scene with its integrator replaced (path: the scene's own,
     max_depth 16 and rr_depth 5; ptracer: the same depths), rendered in chunks of the power of
-    4 samples per pixel nearest (in log) to E seconds, with seeds 1, 2, ...; the image after k
-    chunks is their mean, its time the sum of the chunks' render times (scene loading and the
-    first, compiling render left out).
+    4 samples per pixel nearest (in log) to E seconds, with seeds SEED_BASE + 1, + 2, ...; the
+    image after k chunks is their mean, its time the sum of the chunks' render times (scene
+    loading and the first, compiling render left out). The references were rendered by Mitsuba 3
+    in chunks seeded 0, 1, ... and 1000000, 1000001, ...; a chunk with one of those seeds and
+    the same sample count is that chunk of the reference, and its error against the reference
+    is smaller than its error against the truth, so these seeds stay far from them.
 `analyse` computes each image's RMSE against the scene's reference (`foton compare`), prints
 the Markdown tables (RMSE at the first image at or after 30 s and 120 s; the slope of the
 excess MSE, MSE - the reference's own, against time, fitted over the images from 15 s on) and
@@ -37,6 +40,7 @@ FOTON = os.path.join(ROOT, "target", "release", "foton")
 SCENES = ["cornell-diffuse", "cornell-spheres", "mirror-caustic", "caustic-point-floor"]
 FOTON_INTEGRATORS = ["path", "photonmapper", "ptracer", "sppm", "pmpasses", "bdpt", "vcm"]
 MITSUBA_INTEGRATORS = ["path", "ptracer"]
+SEED_BASE = 2_000_000_000
 
 
 def scene_dir(scene):
@@ -128,7 +132,7 @@ def run_mitsuba(scene, integrator, seconds, every, out):
     total, spent, k = None, 0.0, 0
     while spent < seconds:
         k += 1
-        img, t = render(spp, k)
+        img, t = render(spp, SEED_BASE + k)
         total = img if total is None else total + img
         spent += t
         mean = (total / k).astype(np.float32)
