@@ -372,11 +372,15 @@ pub(super) fn sample_delta(bsdf: &Bsdf, wo: Vec3, sampler: &mut Sampler) -> Opti
     bsdf.sample(wo, u_lobe, sampler.next_2d(), TransportMode::Radiance)
 }
 
-/// f_r(ω_o, ω_p) without the cosine, for a photon direction `wp` (world).
+/// f_r(ω_o, ω_p) without the cosine, for a photon direction `wp` (world): 0 within
+/// `F_R_MIN_COS` of the tangent plane, where dividing by the cosine would not be safe.
 pub(super) fn f_r(bsdf: &Bsdf, si: &SurfaceInteraction, wo: Vec3, wp: Vec3) -> Rgb {
     let wi = si.frame.to_local(wp);
-    if wi.z.abs() < 1e-6 { Rgb::ZERO } else { bsdf.eval(wo, wi, TransportMode::Radiance) * (1.0 / wi.z.abs()) }
+    if wi.z.abs() < F_R_MIN_COS { Rgb::ZERO } else { bsdf.eval(wo, wi, TransportMode::Radiance) * (1.0 / wi.z.abs()) }
 }
+
+/// The least |cos θ| of a photon direction that [`f_r`] weighs.
+pub(super) const F_R_MIN_COS: f32 = 1e-6;
 
 impl Renderer<'_> {
     /// [direct, 0, caustic, indirect] at a smooth surface reached after `segments` segments.

@@ -52,9 +52,10 @@
 //! foton's left-balanced kd-tree and descends it with a fixed radius. BENCHMARKS.md compares
 //! the two.
 
-use super::photonmapper::{f_r, sample_delta, split_lobes};
+use super::photonmapper::{F_R_MIN_COS, f_r, sample_delta, split_lobes};
 use super::transport::{direct_light, emitted, environment, radiance_roulette};
 use super::{Integrator, MonteCarlo, PassHook, RenderOptions, RenderResult, Resume, Snapshot, SppmState, pass_message};
+use crate::bsdf::DiffuseSides;
 use crate::geometry::SurfaceInteraction;
 use crate::image::Image;
 use crate::math::{PI, Rgb, Vec2, Vec3};
@@ -534,7 +535,11 @@ impl Sppm {
     ) -> (u32, Rgb) {
         let n = si.facing_normal();
         let (mut m, mut phi) = (0u32, Rgb::ZERO);
-        photons.within(si.p, r2, |p, _| {
+        // A Lambertian side has the same f_r = ρ/π towards every direction it reflects: the
+        // sum is ρ/π Σ Φ_p over the photons on that side (of the shading normal), as
+        // `f_r` would weigh them.
+        let lambert = DiffuseSides::of(bsdf).map(|sides| sides.side(wo));
+        let mut photon = |p: &Photon, _: f32| {
             if u32::from(p.segments) > max_segments || p.normal().dot(n) < NORMAL_COS_MIN {
                 return;
             }
@@ -543,9 +548,21 @@ impl Sppm {
                 return;
             }
             m += 1;
-            phi += f_r(bsdf, si, wo, wp) * p.flux();
-        });
-        (m, phi)
+            match lambert {
+                Some(side) => {
+                    let flip = |z: f32| if side.back { -z } else { z };
+                    if flip(wo.z) > 0.0 && flip(wp.dot(si.frame.n)) >= F_R_MIN_COS {
+                        phi += p.flux();
+                    }
+                }
+                None => phi += f_r(bsdf, si, wo, wp) * p.flux(),
+            }
+        };
+        photons.within(si.p, r2, &mut photon);
+        match lambert {
+            Some(side) => (m, side.reflectance * (1.0 / PI) * phi),
+            None => (m, phi),
+        }
     }
 
     /// One pass over the pixels: `next` becomes their statistics after it (in its own memory;

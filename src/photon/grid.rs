@@ -20,18 +20,22 @@ pub struct HashGrid<T> {
     mask: u32,
     /// Bucket b holds `items[starts[b]..starts[b + 1]]`.
     starts: Vec<u32>,
-    /// The sorted (bucket, index) keys the grid was built from, kept for the next build.
-    keys: Vec<u64>,
+    /// Each input point's bucket (`LEFT_OUT` for points with a non-finite coordinate), kept
+    /// for the next build.
+    bucket: Vec<u32>,
     items: Vec<T>,
 }
 
-/// Buckets whose starts one work item finds.
-const STARTS_RUN: usize = 1 << 14;
+/// The bucket of a point that the grid leaves out (no mask of at most 2³¹ buckets gives it).
+const LEFT_OUT: u32 = u32::MAX;
 
-/// The cell of coordinate `x` along one axis (saturating far from the origin).
+/// The cell of coordinate `x` along one axis, ⌊x / cell⌋ (saturating far from the origin; 0
+/// for NaN): truncated towards zero, then one less where that rounded up.
 #[inline]
 fn cell_of(x: f32, inv_cell: f32) -> i32 {
-    (x * inv_cell).floor() as i32
+    let t = x * inv_cell;
+    let i = t as i32;
+    if i as f32 > t { i.saturating_sub(1) } else { i }
 }
 
 /// Teschner et al.'s hash of a cell, with their three primes.
@@ -54,7 +58,7 @@ fn scan<T: KdPoint>(items: &[T], x: [f32; 3], r2: f32, each: &mut impl FnMut(&T,
 
 impl<T> Default for HashGrid<T> {
     fn default() -> HashGrid<T> {
-        HashGrid { inv_cell: 1.0, mask: 0, starts: vec![0, 0], keys: Vec::new(), items: Vec::new() }
+        HashGrid { inv_cell: 1.0, mask: 0, starts: vec![0, 0], bucket: Vec::new(), items: Vec::new() }
     }
 }
 
@@ -75,9 +79,8 @@ impl<T: KdPoint> HashGrid<T> {
 
     /// Makes this the grid of cubes of side `cell` (> 0) over `points`, in the memory of the
     /// grid it was, so that a grid rebuilt over as many points allocates nothing; points with
-    /// a non-finite coordinate are left out. Built in parallel: the points' (bucket, index)
-    /// keys are sorted, which gives each bucket its points in input order whatever the thread
-    /// count.
+    /// a non-finite coordinate are left out. The points' buckets are hashed in parallel, then
+    /// a counting sort gives each bucket its points in input order.
     ///
     /// # Panics
     /// With 2³² points or more, or a cell that is not positive and finite.
@@ -87,42 +90,48 @@ impl<T: KdPoint> HashGrid<T> {
     {
         assert!(cell > 0.0 && cell.is_finite(), "a grid cell must have a positive size, not {cell}");
         assert!(u32::try_from(points.len()).is_ok(), "too many points for a hashed grid: {}", points.len());
-        let finite = |p: &T| p.pos().iter().all(|x| x.is_finite());
         self.inv_cell = 1.0 / cell;
         let inv_cell = self.inv_cell;
+        let finite = |p: &T| p.pos().iter().all(|x| x.is_finite());
         let kept = points.par_iter().filter(|p| finite(p)).count();
-        let buckets = kept.max(1).next_power_of_two();
+        // At most 2³¹ buckets, so that no bucket is LEFT_OUT.
+        let buckets = kept.max(1).next_power_of_two().min(1 << 31);
         self.mask = (buckets - 1) as u32;
         let mask = self.mask;
-        // (bucket << 32 | index) of each finite point, sorted: bucket after bucket, each in
-        // input order; a point left out sorts last as u64::MAX (no index reaches 2³² − 1).
-        self.keys.clear();
-        self.keys.par_extend(points.par_iter().enumerate().map(|(i, p)| {
-            if finite(p) {
-                u64::from(hash(p.pos().map(|x| cell_of(x, inv_cell))) & mask) << 32 | i as u64
-            } else {
-                u64::MAX
-            }
-        }));
-        self.keys.par_sort_unstable();
-        self.keys.truncate(kept);
-        // Bucket b starts after the points of the buckets before it: at the first key of a
-        // bucket ≥ b, found by bisection for each run of buckets and then by walking on.
+        self.bucket.clear();
+        self.bucket.par_extend(
+            points
+                .par_iter()
+                .map(|p| if finite(p) { hash(p.pos().map(|x| cell_of(x, inv_cell))) & mask } else { LEFT_OUT }),
+        );
+        // Counting sort: starts[b] counts bucket b's points, then (exclusive prefix sums)
+        // says where they begin; each point goes there in turn, which leaves starts[b] at the
+        // end of bucket b, the start of b + 1.
         self.starts.clear();
         self.starts.resize(buckets + 1, 0);
-        let keys = &self.keys;
-        self.starts.par_chunks_mut(STARTS_RUN).enumerate().for_each(|(run, starts)| {
-            let first = (run * STARTS_RUN) as u64;
-            let mut i = keys.partition_point(|&k| k >> 32 < first);
-            for (b, start) in (first..).zip(starts) {
-                while i < keys.len() && keys[i] >> 32 < b {
-                    i += 1;
-                }
-                *start = i as u32;
+        for &b in &self.bucket {
+            if b != LEFT_OUT {
+                self.starts[b as usize] += 1;
             }
-        });
+        }
+        let mut sum = 0u32;
+        for start in &mut self.starts[..buckets] {
+            (*start, sum) = (sum, sum + *start);
+        }
         self.items.clear();
-        self.items.par_extend(self.keys.par_iter().map(|&k| points[(k & 0xffff_ffff) as usize]));
+        let Some(first) = points.iter().zip(&self.bucket).find(|&(_, &b)| b != LEFT_OUT) else {
+            return;
+        };
+        self.items.resize(kept, *first.0);
+        for (p, &b) in points.iter().zip(&self.bucket) {
+            if b != LEFT_OUT {
+                let start = &mut self.starts[b as usize];
+                self.items[*start as usize] = *p;
+                *start += 1;
+            }
+        }
+        self.starts.copy_within(0..buckets, 1);
+        self.starts[0] = 0;
     }
 
     /// Points held.
@@ -178,6 +187,29 @@ impl<T: KdPoint> HashGrid<T> {
             }
             let run = self.starts[b as usize] as usize..self.starts[b as usize + 1] as usize;
             scan(&self.items[run], x, r2, &mut each);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::cell_of;
+
+    #[test]
+    fn cell_of_is_the_floor_of_x_over_the_cell() {
+        let xs = [0.0f32, -0.0, 0.5, -0.5, 1.0, -1.0, 2.999_999_8, -2.999_999_8, 1e-30, -1e-30];
+        let far =
+            [8_388_607.5f32, -8_388_607.5, 2.1e9, -2.1e9, 3e9, -3e9, 1e30, -1e30, f32::INFINITY, f32::NEG_INFINITY];
+        for &x in xs.iter().chain(&far) {
+            for inv_cell in [1.0f32, 3.0, 0.1, 1e7] {
+                assert_eq!(cell_of(x, inv_cell), (x * inv_cell).floor() as i32, "x {x}, 1/cell {inv_cell}");
+            }
+        }
+        assert_eq!(cell_of(f32::NAN, 1.0), 0);
+        let mut s = crate::sampler::Sampler::new(7, 0, 0);
+        for _ in 0..100_000 {
+            let x = (s.next_1d() - 0.5) * 10f32.powf(s.next_1d() * 12.0 - 4.0);
+            assert_eq!(cell_of(x, 7.3), (x * 7.3).floor() as i32, "x {x}");
         }
     }
 }

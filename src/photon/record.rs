@@ -132,9 +132,17 @@ pub fn rgbe_decode(v: [u8; 4]) -> Rgb {
         return Rgb::ZERO;
     }
     // Mantissa m stands for m · 2^(e − 8).
-    let scale = ((i32::from(v[3]) - 128 - 8) as f32).exp2();
+    let scale = pow2(i32::from(v[3]) - 128 - 8);
     let d = |m: u8| if m == 0 { 0.0 } else { (f32::from(m) + 0.5) * scale };
     Rgb::new(d(v[0]), d(v[1]), d(v[2]))
+}
+
+/// 2^k for −149 ≤ k ≤ 127, built from its bits (normal or subnormal): `exp2` exactly, without
+/// its library call.
+#[inline]
+fn pow2(k: i32) -> f32 {
+    debug_assert!((-149..=127).contains(&k), "2^{k} is not a finite f32 above 0");
+    if k >= -126 { f32::from_bits(((k + 127) as u32) << 23) } else { f32::from_bits(1 << (k + 149)) }
 }
 
 /// An unsigned integer type an octahedral coordinate is quantised to.
@@ -244,6 +252,15 @@ mod tests {
     #[test]
     fn a_photon_takes_24_bytes() {
         assert_eq!(std::mem::size_of::<Photon>(), 24);
+    }
+
+    #[test]
+    fn pow2_is_exp2_over_the_exponents_of_rgbe() {
+        for k in -149..=127 {
+            assert_eq!(pow2(k).to_bits(), (k as f32).exp2().to_bits(), "2^{k}");
+        }
+        // Every code's scale: e − 136 for e in 1..=255.
+        assert_eq!(pow2(1 - 136), 2f32.powi(-135));
     }
 
     #[test]
