@@ -60,7 +60,7 @@ use crate::geometry::SurfaceInteraction;
 use crate::image::Image;
 use crate::math::{PI, Rgb, Vec2, Vec3};
 use crate::photon::trace::{CHUNK, MAX_SEGMENTS, PASS_PHOTONS, TraceSettings, light_distribution, pass_photons, walk};
-use crate::photon::{HashGrid, KdTree, NORMAL_COS_MIN, Photon};
+use crate::photon::{HashGrid, KdTree, Photon};
 use crate::props::{Props, SceneResult};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
@@ -540,22 +540,18 @@ impl Sppm {
         // `f_r` would weigh them.
         let lambert = DiffuseSides::of(bsdf).map(|sides| sides.side(wo));
         let mut photon = |p: &Photon, _: f32| {
-            if u32::from(p.segments) > max_segments || p.normal().dot(n) < NORMAL_COS_MIN {
-                return;
-            }
-            let wp = p.wi();
-            if wp.dot(n) <= 0.0 {
+            if !p.counts_at(n, max_segments) {
                 return;
             }
             m += 1;
             match lambert {
                 Some(side) => {
                     let flip = |z: f32| if side.back { -z } else { z };
-                    if flip(wo.z) > 0.0 && flip(wp.dot(si.frame.n)) >= F_R_MIN_COS {
+                    if flip(wo.z) > 0.0 && flip(p.wi().dot(si.frame.n)) >= F_R_MIN_COS {
                         phi += p.flux();
                     }
                 }
-                None => phi += f_r(bsdf, si, wo, wp) * p.flux(),
+                None => phi += f_r(bsdf, si, wo, p.wi()) * p.flux(),
             }
         };
         photons.within(si.p, r2, &mut photon);

@@ -102,9 +102,7 @@ impl PhotonMap {
     /// of leading entries to leave out of the sum (1 when the k-th photon, at the heap's root,
     /// set the radius), or `None` below `min_photons`.
     pub fn locate(&self, x: Vec3, n: Vec3, q: &Lookup, nb: &mut Neighbours) -> Option<(f32, usize)> {
-        let accept = |p: &Photon| {
-            u32::from(p.segments) <= q.max_segments && p.normal().dot(n) >= NORMAL_COS_MIN && p.wi().dot(n) > 0.0
-        };
+        let accept = |p: &Photon| p.counts_at(n, q.max_segments);
         let r2_max = q.r_max * q.r_max;
         let r2 = self.tree.knn(x, q.k, r2_max, accept, &mut nb.found);
         if nb.found.len() < q.min_photons.max(1) {

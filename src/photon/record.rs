@@ -13,6 +13,7 @@
 //! 10 M records take 229 MiB. A balanced map adds one byte per split node of its kd-tree (a
 //! sixteenth of the photons) for the split axes: 230 MiB for 10 M photons.
 
+use super::NORMAL_COS_MIN;
 use crate::lane::{Float, Int, V3, select};
 use crate::math::{Rgb, Vec3, Vec4};
 
@@ -86,6 +87,15 @@ impl Photon {
     #[inline]
     pub fn normal(&self) -> Vec3 {
         oct_decode(self.n)
+    }
+
+    /// True where the photon counts in an estimate on a surface of unit normal `n` (on the side
+    /// the estimate looks from): of at most `max_segments` segments, stored on a surface whose
+    /// normal is within acos([`NORMAL_COS_MIN`]) of `n`, and arriving from `n`'s side.
+    #[must_use]
+    #[inline]
+    pub fn counts_at(&self, n: Vec3, max_segments: u32) -> bool {
+        u32::from(self.segments) <= max_segments && self.normal().dot(n) >= NORMAL_COS_MIN && self.wi().dot(n) > 0.0
     }
 }
 
