@@ -1,6 +1,7 @@
 //! The scene's acceleration structure: one BVH over every triangle and analytic shape.
 
 use super::bvh::{PADDING, prefetch};
+use super::pages::HugeArray;
 use super::triangle::{Triangle4, WatertightRay, intersect_triangle4};
 use super::{Aabb, Bvh, Layout, Ray, Shape, ShapeKind, SurfaceInteraction};
 use crate::lane::V3;
@@ -65,7 +66,7 @@ impl Block {
 pub struct Accel {
     pub(super) bvh: Bvh,
     /// The leaf slots in blocks of [`PACKET`].
-    pub(super) blocks: Vec<Block>,
+    pub(super) blocks: HugeArray<Block>,
     /// Unit geometric normals (p1 − p0) × (p2 − p0) by leaf slot, before `flip_normals`.
     normals: Vec<Vec3>,
 }
@@ -106,7 +107,7 @@ impl Accel {
                 _ => block.analytic |= 1 << lane,
             }
         }
-        Accel { bvh, blocks, normals }
+        Accel { bvh, blocks: HugeArray::new(blocks), normals }
     }
 
     /// The primitive in leaf slot `slot`.

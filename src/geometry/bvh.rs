@@ -9,6 +9,7 @@
 
 pub(super) mod node;
 
+use super::pages::HugeArray;
 use super::{Aabb, Ray};
 use glam::{Vec3, Vec4};
 use std::mem::MaybeUninit;
@@ -22,8 +23,8 @@ pub const PADDING: u32 = u32::MAX;
 /// has none, as `Exact` (see `Default`).
 #[derive(Clone, Debug)]
 pub(super) enum Nodes {
-    Exact(Vec<ExactNode>),
-    Quantised(Vec<QuantisedNode>),
+    Exact(HugeArray<ExactNode>),
+    Quantised(HugeArray<QuantisedNode>),
 }
 
 impl Nodes {
@@ -52,7 +53,7 @@ pub enum Layout {
 
 impl Default for Nodes {
     fn default() -> Nodes {
-        Nodes::Exact(Vec::new())
+        Nodes::Exact(HugeArray::default())
     }
 }
 
@@ -136,8 +137,10 @@ impl Bvh {
         let bounds = root.bounds();
         let (nodes, root_leaf) = match &root {
             BuildNode::Leaf { count, .. } => (Nodes::default(), *count as u32),
-            BuildNode::Interior { .. } if compact => (Nodes::Quantised(collapse_all(&root, order.len())), 0),
-            BuildNode::Interior { .. } => (Nodes::Exact(collapse_all(&root, order.len())), 0),
+            BuildNode::Interior { .. } if compact => {
+                (Nodes::Quantised(HugeArray::new(collapse_all(&root, order.len()))), 0)
+            }
+            BuildNode::Interior { .. } => (Nodes::Exact(HugeArray::new(collapse_all(&root, order.len()))), 0),
         };
         Bvh { nodes, bounds, root_leaf, prim_order: order }
     }
@@ -158,8 +161,8 @@ impl Bvh {
     #[must_use]
     pub fn memory_bytes(&self) -> usize {
         let nodes = match &self.nodes {
-            Nodes::Exact(n) => size_of_val(n.as_slice()),
-            Nodes::Quantised(n) => size_of_val(n.as_slice()),
+            Nodes::Exact(n) => size_of_val(&**n),
+            Nodes::Quantised(n) => size_of_val(&**n),
         };
         nodes + self.prim_order.len() * 4
     }

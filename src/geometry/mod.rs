@@ -5,6 +5,7 @@ mod accel;
 mod bvh;
 mod interaction;
 mod packet;
+mod pages;
 mod ray;
 mod shape;
 mod triangle;
