@@ -1,6 +1,8 @@
 //! The scene's acceleration structure: one BVH over every triangle and analytic shape.
 
-use super::bvh::{PADDING, prefetch};
+#[cfg(target_arch = "x86_64")]
+use super::bvh::EightWide;
+use super::bvh::{BoxTest, FourWide, PADDING, prefetch};
 use super::pages::HugeArray;
 use super::triangle::{Triangle4, WatertightRay, intersect_triangle4};
 use super::{Aabb, Bvh, Layout, Ray, Shape, ShapeKind, SurfaceInteraction};
@@ -131,11 +133,48 @@ impl Accel {
     /// The closest hit along `ray` within (0, ray.tmax).
     #[must_use]
     pub fn intersect(&self, shapes: &[Shape], ray: &Ray) -> Option<Hit> {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(eight) = EightWide::new() {
+            // SAFETY: an `EightWide` exists only where the CPU has AVX2.
+            return unsafe { self.intersect_avx2(shapes, ray, eight) };
+        }
+        self.intersect_with(shapes, ray, FourWide)
+    }
+
+    /// True when anything blocks `ray` within (0, ray.tmax).
+    #[must_use]
+    pub fn occluded(&self, shapes: &[Shape], ray: &Ray) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(eight) = EightWide::new() {
+            // SAFETY: as in `intersect`.
+            return unsafe { self.occluded_avx2(shapes, ray, eight) };
+        }
+        self.occluded_with(shapes, ray, FourWide)
+    }
+
+    /// [`Accel::intersect`] compiled for AVX2, so that the traversal and its box test inline.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn intersect_avx2(&self, shapes: &[Shape], ray: &Ray, eight: EightWide) -> Option<Hit> {
+        self.intersect_with(shapes, ray, eight)
+    }
+
+    /// [`Accel::occluded`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn occluded_avx2(&self, shapes: &[Shape], ray: &Ray, eight: EightWide) -> bool {
+        self.occluded_with(shapes, ray, eight)
+    }
+
+    /// [`Accel::intersect`], the nodes' boxes met by `boxes`.
+    #[inline(always)]
+    fn intersect_with(&self, shapes: &[Shape], ray: &Ray, boxes: impl BoxTest) -> Option<Hit> {
         let wr = WatertightRay::new(ray);
         let mut best: Option<Hit> = None;
         self.bvh.traverse(
             ray,
             false,
+            boxes,
             |first, _| prefetch(&self.blocks[first as usize / PACKET]),
             |first, count, tmax| {
                 let h = self.intersect_leaf(shapes, ray, &wr, (first, count), tmax, false)?;
@@ -146,14 +185,15 @@ impl Accel {
         best
     }
 
-    /// True when anything blocks `ray` within (0, ray.tmax).
-    #[must_use]
-    pub fn occluded(&self, shapes: &[Shape], ray: &Ray) -> bool {
+    /// [`Accel::occluded`], the nodes' boxes met by `boxes`.
+    #[inline(always)]
+    fn occluded_with(&self, shapes: &[Shape], ray: &Ray, boxes: impl BoxTest) -> bool {
         let wr = WatertightRay::new(ray);
         self.bvh
             .traverse(
                 ray,
                 true,
+                boxes,
                 |first, _| prefetch(&self.blocks[first as usize / PACKET]),
                 |first, count, tmax| self.intersect_leaf(shapes, ray, &wr, (first, count), tmax, true).map(|h| h.t),
             )

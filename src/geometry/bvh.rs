@@ -11,6 +11,7 @@ pub(super) mod node;
 
 use super::pages::HugeArray;
 use super::{Aabb, Ray};
+use crate::simd;
 use glam::{Vec3, Vec4};
 use std::mem::MaybeUninit;
 
@@ -171,12 +172,14 @@ impl Bvh {
     /// `tmax` at which one of the primitives in slots `first..first + count` (indices into
     /// `prim_order`) is hit. With `any_hit`, stops at the first hit. Returns the closest
     /// distance found below `ray.tmax`. `prefetch_leaf(first, count)` may ask the cache for
-    /// a leaf's primitives a little before `hit` reads them.
-    #[inline]
-    pub fn traverse(
+    /// a leaf's primitives a little before `hit` reads them. `boxes` meets the nodes' boxes
+    /// (every [`BoxTest`] finds the same boxes).
+    #[inline(always)]
+    pub(super) fn traverse(
         &self,
         ray: &Ray,
         any_hit: bool,
+        boxes: impl BoxTest,
         prefetch_leaf: impl Fn(u32, u32),
         mut hit: impl FnMut(u32, u32, f32) -> Option<f32>,
     ) -> Option<f32> {
@@ -188,8 +191,8 @@ impl Bvh {
                     None
                 }
             }
-            Nodes::Exact(nodes) => traverse(nodes, ray, any_hit, prefetch_leaf, hit),
-            Nodes::Quantised(nodes) => traverse(nodes, ray, any_hit, prefetch_leaf, hit),
+            Nodes::Exact(nodes) => traverse(nodes, ray, any_hit, boxes, prefetch_leaf, hit),
+            Nodes::Quantised(nodes) => traverse(nodes, ray, any_hit, boxes, prefetch_leaf, hit),
         }
     }
 
@@ -270,21 +273,135 @@ impl Bvh {
     }
 }
 
+/// A ray's constants for the slab test of a node's boxes.
+pub(super) struct Slabs {
+    o: Vec3,
+    /// 1 / d ([`safe_inverse`]).
+    inv: Vec3,
+    /// Per axis, whether d points down it (so the near plane is the upper one).
+    neg: [bool; 3],
+}
+
+impl Slabs {
+    fn new(ray: &Ray) -> Slabs {
+        let inv = safe_inverse(ray.d);
+        Slabs { o: ray.o, inv, neg: [inv.x < 0.0, inv.y < 0.0, inv.z < 0.0] }
+    }
+}
+
+/// How a ray meets the boxes of a node: [`FourWide`] anywhere, [`EightWide`] where the CPU has
+/// AVX2. Both compute every box's distances with the same operations, so they meet the same
+/// boxes at the same entry distances and a render does not depend on which one ran.
+pub(super) trait BoxTest: Copy {
+    /// The mask of `node`'s children whose boxes the ray meets before `tmax` (bit i for
+    /// child i), each child's entry distance written to `near`: the slab test, t = (bound −
+    /// o) / d per axis with the near plane chosen by the direction's sign (so an inverted,
+    /// empty box stays empty), entry = max of nears and 0, exit = min of fars and `tmax`.
+    fn meet<N: WideNode>(self, node: &N, ray: &Slabs, tmax: f32, near: &mut [f32; WIDTH]) -> u32;
+}
+
+/// Four boxes at a time, in 128-bit vectors.
+#[derive(Clone, Copy)]
+pub(super) struct FourWide;
+
+impl BoxTest for FourWide {
+    #[inline(always)]
+    fn meet<N: WideNode>(self, node: &N, ray: &Slabs, tmax: f32, near: &mut [f32; WIDTH]) -> u32 {
+        let (ix, iy, iz) = (Vec4::splat(ray.inv.x), Vec4::splat(ray.inv.y), Vec4::splat(ray.inv.z));
+        let (ox, oy, oz) = (Vec4::splat(ray.o.x), Vec4::splat(ray.o.y), Vec4::splat(ray.o.z));
+        let mut mask = 0;
+        for q in 0..WIDTH / 4 {
+            let planes = |axis: usize| {
+                let (lo, hi) = node.planes4(axis, q);
+                if ray.neg[axis] { (hi, lo) } else { (lo, hi) }
+            };
+            let ((nx, fx), (ny, fy), (nz, fz)) = (planes(0), planes(1), planes(2));
+            // (bound − o) · (1/d), subtracting first: b/d − o/d would cancel catastrophically
+            // where d is small and let rays slip past boxes that touch at shared vertices.
+            let n = ((nx - ox) * ix).max((ny - oy) * iy).max((nz - oz) * iz).max(Vec4::ZERO);
+            let f = ((fx - ox) * ix).min((fy - oy) * iy).min((fz - oz) * iz).min(Vec4::splat(tmax));
+            mask |= n.cmple(f * WIDEN).bitmask() << (4 * q);
+            n.write_to_slice(&mut near[4 * q..]);
+        }
+        mask
+    }
+}
+
+/// All eight boxes at once, in 256-bit vectors: the operations of [`FourWide`], in the same
+/// order. Only made where the CPU has AVX2.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+pub(super) struct EightWide(());
+
+#[cfg(target_arch = "x86_64")]
+impl EightWide {
+    /// The test, where this CPU has AVX2 and `FOTON_SIMD` allows it ([`simd::level`]).
+    #[inline]
+    pub(super) fn new() -> Option<EightWide> {
+        (simd::level() >= simd::Level::Avx2 && is_x86_feature_detected!("avx2")).then_some(EightWide(()))
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+impl BoxTest for EightWide {
+    #[inline(always)]
+    fn meet<N: WideNode>(self, node: &N, ray: &Slabs, tmax: f32, near: &mut [f32; WIDTH]) -> u32 {
+        // SAFETY: an `EightWide` exists only where the CPU has AVX2.
+        unsafe { meet8(node, ray, tmax, near) }
+    }
+}
+
+/// [`EightWide::meet`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn meet8<N: WideNode>(node: &N, ray: &Slabs, tmax: f32, near: &mut [f32; WIDTH]) -> u32 {
+    use std::arch::x86_64::{
+        __m256, _CMP_LE_OS, _mm_loadl_epi64, _mm256_add_ps, _mm256_cmp_ps, _mm256_cvtepi32_ps, _mm256_cvtepu8_epi32,
+        _mm256_loadu_ps, _mm256_max_ps, _mm256_min_ps, _mm256_movemask_ps, _mm256_mul_ps, _mm256_set1_ps,
+        _mm256_setzero_ps, _mm256_storeu_ps, _mm256_sub_ps,
+    };
+    let planes = |axis: usize| -> (__m256, __m256) {
+        let (lo, hi) = match node.planes_of(axis) {
+            // SAFETY (both loads): each reads the eight values of one array of eight.
+            node::Planes::Exact(lo, hi) => unsafe { (_mm256_loadu_ps(lo.as_ptr()), _mm256_loadu_ps(hi.as_ptr())) },
+            node::Planes::Quantised { origin, step, lo, hi } => {
+                // origin + q · step, as `node::dequantise`.
+                let plane = |q: &[u8; WIDTH]| {
+                    // SAFETY: reads the eight bytes of `q`.
+                    let q = unsafe { _mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(_mm_loadl_epi64(q.as_ptr().cast()))) };
+                    _mm256_add_ps(_mm256_set1_ps(origin), _mm256_mul_ps(q, _mm256_set1_ps(step)))
+                };
+                (plane(lo), plane(hi))
+            }
+        };
+        if ray.neg[axis] { (hi, lo) } else { (lo, hi) }
+    };
+    let t = |plane: __m256, axis: usize| {
+        _mm256_mul_ps(_mm256_sub_ps(plane, _mm256_set1_ps(ray.o[axis])), _mm256_set1_ps(ray.inv[axis]))
+    };
+    let ((nx, fx), (ny, fy), (nz, fz)) = (planes(0), planes(1), planes(2));
+    let n = _mm256_max_ps(_mm256_max_ps(_mm256_max_ps(t(nx, 0), t(ny, 1)), t(nz, 2)), _mm256_setzero_ps());
+    let f = _mm256_min_ps(_mm256_min_ps(_mm256_min_ps(t(fx, 0), t(fy, 1)), t(fz, 2)), _mm256_set1_ps(tmax));
+    let met = _mm256_cmp_ps::<_CMP_LE_OS>(n, _mm256_mul_ps(f, _mm256_set1_ps(WIDEN)));
+    // SAFETY: writes the eight values of `near`.
+    unsafe { _mm256_storeu_ps(near.as_mut_ptr(), n) };
+    _mm256_movemask_ps(met) as u32
+}
+
 /// [`Bvh::traverse`] on `nodes` (not empty).
 #[inline(always)]
 fn traverse<N: WideNode>(
     nodes: &[N],
     ray: &Ray,
     any_hit: bool,
+    boxes: impl BoxTest,
     prefetch_leaf: impl Fn(u32, u32),
     mut hit: impl FnMut(u32, u32, f32) -> Option<f32>,
 ) -> Option<f32> {
     let mut tmax = ray.tmax;
     let mut found = None;
-    let inv = safe_inverse(ray.d);
-    let neg = [inv.x < 0.0, inv.y < 0.0, inv.z < 0.0];
-    let (ix, iy, iz) = (Vec4::splat(inv.x), Vec4::splat(inv.y), Vec4::splat(inv.z));
-    let (ox, oy, oz) = (Vec4::splat(ray.o.x), Vec4::splat(ray.o.y), Vec4::splat(ray.o.z));
+    let slabs = Slabs::new(ray);
     // Stack of (child, primitive count (0 for an interior node), entry distance), left
     // uninitialised: zeroing it cost 5 % of a render (`cargo bench --bench accel`). The
     // tree is less than MAX_DEPTH + 32 deep and each node pushes at most WIDTH − 1 more than it
@@ -311,26 +428,9 @@ fn traverse<N: WideNode>(
             continue;
         }
         let node = &nodes[index as usize];
-        // Slab test of the children's boxes, four at a time: t = (bound − o) / d per axis,
-        // the near plane chosen by the direction's sign (so an inverted, empty box stays
-        // empty); entry = max of nears.
         let mut near = [0.0f32; WIDTH];
-        let mut mask = 0u32;
-        for q in 0..WIDTH / 4 {
-            let planes = |axis: usize| {
-                let (lo, hi) = node.planes4(axis, q);
-                if neg[axis] { (hi, lo) } else { (lo, hi) }
-            };
-            let ((nx, fx), (ny, fy), (nz, fz)) = (planes(0), planes(1), planes(2));
-            // (bound − o) · (1/d), subtracting first: b/d − o/d would cancel catastrophically
-            // where d is small and let rays slip past boxes that touch at shared vertices.
-            let n = ((nx - ox) * ix).max((ny - oy) * iy).max((nz - oz) * iz).max(Vec4::ZERO);
-            let f = ((fx - ox) * ix).min((fy - oy) * iy).min((fz - oz) * iz).min(Vec4::splat(tmax));
-            mask |= n.cmple(f * WIDEN).bitmask() << (4 * q);
-            n.write_to_slice(&mut near[4 * q..]);
-        }
         let links = node.links();
-        mask &= u32::from(links.used);
+        let mut mask = boxes.meet(node, &slabs, tmax, &mut near) & u32::from(links.used);
         // Gather the children met and ask for their cache lines now, so that their misses
         // overlap with each other and with the work until they are popped.
         let (mut met, mut nm) = ([(0u32, 0u32, 0.0f32); WIDTH], 0);
@@ -570,6 +670,17 @@ mod tests {
         }
     }
 
+    /// The closest `entry` of the primitives in the leaves that `ray` reaches, by `test`.
+    fn closest(bvh: &Bvh, ray: &Ray, test: impl BoxTest, entry: &dyn Fn(u32) -> Option<f32>) -> f32 {
+        let leaf = |first: u32, count: u32, tmax: f32| {
+            (first..first + count)
+                .filter_map(|slot| entry(bvh.prim_order[slot as usize]))
+                .filter(|&t| t < tmax)
+                .reduce(f32::min)
+        };
+        bvh.traverse(ray, false, test, |_, _| {}, leaf).unwrap_or(f32::INFINITY)
+    }
+
     #[test]
     fn traversal_finds_the_same_boxes_as_brute_force() {
         let boxes = random_boxes(500, 3);
@@ -590,21 +701,73 @@ mod tests {
                     (t0 <= t1).then_some(t0)
                 };
                 let brute = boxes.iter().filter_map(entry).fold(f32::INFINITY, f32::min);
-                let got = bvh
-                    .traverse(
-                        &ray,
-                        false,
-                        |_, _| {},
-                        |first, count, tmax| {
-                            (first..first + count)
-                                .filter_map(|slot| entry(&boxes[bvh.prim_order[slot as usize] as usize]))
-                                .filter(|&t| t < tmax)
-                                .reduce(f32::min)
-                        },
-                    )
-                    .unwrap_or(f32::INFINITY);
-                assert_eq!(got, brute);
+                assert_eq!(closest(&bvh, &ray, FourWide, &|slot| entry(&boxes[slot as usize])), brute);
+                #[cfg(target_arch = "x86_64")]
+                if let Some(eight) = EightWide::new() {
+                    assert_eq!(closest(&bvh, &ray, eight, &|slot| entry(&boxes[slot as usize])), brute);
+                }
             }
         }
+    }
+
+    /// Both box tests give the same mask and the same entry distances, bit for bit, on nodes
+    /// of both layouts with empty, flat and tiny children, for rays along and off the axes.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn eight_boxes_at_once_meet_as_four_at_a_time() {
+        let Some(eight) = EightWide::new() else {
+            eprintln!("skipped: this CPU has no AVX2");
+            return;
+        };
+        let mut s = Sampler::new(11, 0, 0);
+        let mut met = 0;
+        for case in 0..4000 {
+            let scale = [1e-3f32, 1.0, 1e3][case % 3];
+            let n = 1 + case % WIDTH;
+            let boxes: Vec<(Aabb, u32, u32)> = (0..n)
+                .map(|i| {
+                    let c = Vec3::new(s.next_1d(), s.next_1d(), s.next_1d()) * scale;
+                    let e = Vec3::new(s.next_1d(), s.next_1d(), s.next_1d()) * 0.3 * scale;
+                    let e = if i % 3 == 0 { e * Vec3::new(1.0, 0.0, 1.0) } else { e };
+                    (Aabb { min: c - e, max: c + e }, i as u32, 0)
+                })
+                .collect();
+            let o = (Vec3::new(s.next_1d(), s.next_1d(), s.next_1d()) * 3.0 - Vec3::ONE) * scale;
+            // Towards one of the boxes or a corner of one (where rounding can put the entry
+            // past the exit), or along an axis or in an axis plane.
+            let aim = &boxes[case % n].0;
+            let mut d = if case % 2 == 0 { aim.center() } else { aim.max } - o;
+            if case % 5 == 0 {
+                d[case % 3] = 0.0;
+            }
+            if case % 7 == 0 {
+                d = Vec3::ZERO;
+                d[case % 3] = if case % 2 == 0 { 1.0 } else { -1.0 };
+            }
+            let ray = Ray::new(o, d.normalize());
+            let slabs = Slabs::new(&ray);
+            let tmax = if case % 4 == 0 { f32::INFINITY } else { s.next_1d() * 2.0 * scale };
+            let check = |name: &str, node: &dyn Fn(&mut [f32; WIDTH], bool) -> u32| {
+                let (mut n4, mut n8) = ([0.0f32; WIDTH], [0.0f32; WIDTH]);
+                let (m4, m8) = (node(&mut n4, false), node(&mut n8, true));
+                assert_eq!(m4, m8, "{name} node, case {case}: masks");
+                assert_eq!(n4.map(f32::to_bits), n8.map(f32::to_bits), "{name} node, case {case}: entries");
+                m4.count_ones()
+            };
+            let exact = ExactNode::new(&boxes);
+            met += check("exact", &|near, wide| {
+                if wide { eight.meet(&exact, &slabs, tmax, near) } else { FourWide.meet(&exact, &slabs, tmax, near) }
+            });
+            let quantised = QuantisedNode::new(&boxes);
+            met += check("quantised", &|near, wide| {
+                if wide {
+                    eight.meet(&quantised, &slabs, tmax, near)
+                } else {
+                    FourWide.meet(&quantised, &slabs, tmax, near)
+                }
+            });
+        }
+        // Boxes met and missed are both common (of 2 · Σ n = 36 000 children).
+        assert!(met > 1800 && met < 18_000, "{met} boxes met");
     }
 }

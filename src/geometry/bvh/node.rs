@@ -36,6 +36,15 @@ impl Links {
     }
 }
 
+/// A node's planes along one axis as it stores them, for a box test that reads all
+/// [`WIDTH`] children at once.
+pub(in crate::geometry) enum Planes<'a> {
+    /// Lower and upper planes.
+    Exact(&'a [f32; WIDTH], &'a [f32; WIDTH]),
+    /// Planes `origin + q · step`, by `q` of the lower and upper planes.
+    Quantised { origin: f32, step: f32, lo: &'a [u8; WIDTH], hi: &'a [u8; WIDTH] },
+}
+
 /// A node of up to [`WIDTH`] children's boxes.
 pub(in crate::geometry) trait WideNode: Copy {
     /// The node over `boxes` (at most [`WIDTH`]), each with its child and primitive count as
@@ -47,6 +56,8 @@ pub(in crate::geometry) trait WideNode: Copy {
     fn planes4(&self, axis: usize, q: usize) -> (Vec4, Vec4);
     /// Every child's lower and upper planes, by axis and child.
     fn planes(&self) -> ([[f32; WIDTH]; 3], [[f32; WIDTH]; 3]);
+    /// The children's lower and upper planes along `axis`, as stored.
+    fn planes_of(&self, axis: usize) -> Planes<'_>;
 
     /// Child `i`'s box.
     fn child_box(&self, i: usize) -> Aabb {
@@ -98,6 +109,11 @@ impl WideNode for ExactNode {
     #[inline(always)]
     fn planes(&self) -> ([[f32; WIDTH]; 3], [[f32; WIDTH]; 3]) {
         (self.min, self.max)
+    }
+
+    #[inline(always)]
+    fn planes_of(&self, axis: usize) -> Planes<'_> {
+        Planes::Exact(&self.min[axis], &self.max[axis])
     }
 }
 
@@ -207,6 +223,16 @@ impl WideNode for QuantisedNode {
             }
         }
         planes
+    }
+
+    #[inline(always)]
+    fn planes_of(&self, axis: usize) -> Planes<'_> {
+        Planes::Quantised {
+            origin: self.origin[axis],
+            step: self.step[axis],
+            lo: &self.qmin[axis],
+            hi: &self.qmax[axis],
+        }
     }
 }
 
