@@ -94,7 +94,7 @@ impl Accel {
         }
         let mut bvh = Bvh::build_with(&bounds, layout);
         bvh.pack_leaves(PACKET as u32);
-        let mut blocks = vec![Block::EMPTY; bvh.prim_order.len() / PACKET];
+        let mut blocks = HugeArray::filled(Block::EMPTY, bvh.prim_order.len() / PACKET);
         let mut normals = vec![Vec3::ZERO; bvh.prim_order.len()];
         for (slot, &i) in bvh.prim_order.iter().enumerate().filter(|(_, i)| **i != PADDING) {
             let (block, lane) = (&mut blocks[slot / PACKET], slot % PACKET);
@@ -109,7 +109,7 @@ impl Accel {
                 _ => block.analytic |= 1 << lane,
             }
         }
-        Accel { bvh, blocks: HugeArray::new(blocks), normals }
+        Accel { bvh, blocks, normals }
     }
 
     /// The primitive in leaf slot `slot`.

@@ -1,7 +1,7 @@
 //! An 8-wide BVH over primitive bounding boxes: built as a binary tree by binned SAH (Wald
 //! 2007), then collapsed so that each node holds the boxes of up to eight children in SIMD
 //! layout (Dammertz et al. 2008, "Shallow bounding volume hierarchies"); one ray is tested
-//! against four boxes at once. Trees too big for the caches store their boxes quantised
+//! against all eight boxes at once with AVX2, four at a time without ([`BoxTest`]). Trees too big for the caches store their boxes quantised
 //! ([`node`]). It knows nothing of primitives: traversal calls a closure for each leaf it
 //! reaches, so triangles and analytic shapes share one tree. Leaves can be packed so that none
 //! straddles a multiple of four slots ([`Bvh::pack_leaves`]), and `Accel` stores and tests
@@ -407,16 +407,11 @@ fn traverse<N: WideNode>(
     // tree is less than MAX_DEPTH + 32 deep and each node pushes at most WIDTH − 1 more than it
     // pops, so STACK entries always suffice.
     let mut stack = [MaybeUninit::<(u32, u32, f32)>::uninit(); STACK];
-    stack[0].write((0, 0, 0.0));
-    let mut sp = 1usize;
-    while sp > 0 {
-        sp -= 1;
-        // SAFETY: slots 0..sp (before the decrement) were each written (`write` above or
-        // below) before sp grew past them, so slot sp holds an initialised value.
-        let (index, count, entry) = unsafe { stack[sp].assume_init() };
-        if entry > tmax * WIDEN {
-            continue;
-        }
+    let mut sp = 0usize;
+    // The node or leaf being visited: the root first, then the nearest child met, then what
+    // the stack gives.
+    let (mut index, mut count) = (0u32, 0u32);
+    loop {
         if count > 0 {
             if let Some(t) = hit(index, count, tmax) {
                 tmax = t;
@@ -425,38 +420,56 @@ fn traverse<N: WideNode>(
                     return found;
                 }
             }
-            continue;
-        }
-        let node = &nodes[index as usize];
-        let mut near = [0.0f32; WIDTH];
-        let links = node.links();
-        let mut mask = boxes.meet(node, &slabs, tmax, &mut near) & u32::from(links.used);
-        // Gather the children met and ask for their cache lines now, so that their misses
-        // overlap with each other and with the work until they are popped.
-        let (mut met, mut nm) = ([(0u32, 0u32, 0.0f32); WIDTH], 0);
-        while mask != 0 {
-            let i = mask.trailing_zeros() as usize;
-            mask &= mask - 1;
-            let (child, count) = (links.child[i], u32::from(links.count[i]));
-            if count > 0 {
-                prefetch_leaf(child, count);
-            } else {
-                prefetch(&nodes[child as usize]);
+        } else {
+            let node = &nodes[index as usize];
+            let mut near = [0.0f32; WIDTH];
+            let links = node.links();
+            let mut mask = boxes.meet(node, &slabs, tmax, &mut near) & u32::from(links.used);
+            // Gather the children met and ask for their cache lines now, so that their misses
+            // overlap with each other and with the work until they are visited.
+            let (mut met, mut nm) = ([(0u32, 0u32, 0.0f32); WIDTH], 0);
+            while mask != 0 {
+                let i = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                let (child, count) = (links.child[i], u32::from(links.count[i]));
+                if count > 0 {
+                    prefetch_leaf(child, count);
+                } else {
+                    prefetch(&nodes[child as usize]);
+                }
+                met[nm] = (child, count, near[i]);
+                nm += 1;
             }
-            met[nm] = (child, count, near[i]);
-            nm += 1;
+            if nm > 0 {
+                // Farthest first, so that the nearest is visited now and the others are
+                // popped nearest first. Any hit needs no order.
+                if !any_hit {
+                    insertion_sort(&mut met[..nm], |a, b| a.2 < b.2);
+                }
+                for m in &met[..nm - 1] {
+                    stack[sp].write(*m);
+                    sp += 1;
+                }
+                // Its entry is below tmax · WIDEN: the box test compared it with tmax.
+                (index, count, _) = met[nm - 1];
+                continue;
+            }
         }
-        // Push them farthest first, so that the nearest is popped first. Any hit needs no
-        // order.
-        if !any_hit {
-            insertion_sort(&mut met[..nm], |a, b| a.2 < b.2);
-        }
-        for m in &met[..nm] {
-            stack[sp].write(*m);
-            sp += 1;
+        // The next child on the stack that is not beyond the closest hit.
+        loop {
+            if sp == 0 {
+                return found;
+            }
+            sp -= 1;
+            // SAFETY: slots 0..sp (before the decrement) were each written before sp grew
+            // past them, so slot sp holds an initialised value.
+            let (i, c, entry) = unsafe { stack[sp].assume_init() };
+            if entry <= tmax * WIDEN {
+                (index, count) = (i, c);
+                break;
+            }
         }
     }
-    found
 }
 
 /// Sorts a few elements so that no two neighbours `a, b` are `out_of_order(a, b)`.

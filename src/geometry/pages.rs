@@ -30,22 +30,44 @@ unsafe impl<T: Copy + Sync> Sync for HugeArray<T> {}
 impl<T: Copy> HugeArray<T> {
     /// The items of `items`, moved into huge pages if they are large.
     pub(super) fn new(items: Vec<T>) -> HugeArray<T> {
-        let bytes = size_of_val(items.as_slice());
-        if bytes >= HUGE
-            && let Some(map) = HugeArray::<T>::mapped(&items)
+        if size_of_val(items.as_slice()) >= HUGE
+            && let Some(array) = HugeArray::<T>::mapped(items.len())
         {
-            return map;
+            // SAFETY: the mapping holds room for `items.len()` values of T, aligned, apart
+            // from `items`.
+            unsafe { std::ptr::copy_nonoverlapping(items.as_ptr(), array.ptr.as_ptr(), items.len()) };
+            return array;
         }
+        HugeArray::boxed(items)
+    }
+
+    /// `len` copies of `value`, in huge pages if they are large (written there, so that a big
+    /// array is never held twice).
+    pub(super) fn filled(value: T, len: usize) -> HugeArray<T> {
+        if size_of::<T>().saturating_mul(len) >= HUGE
+            && let Some(array) = HugeArray::<T>::mapped(len)
+        {
+            for i in 0..len {
+                // SAFETY: the mapping holds room for `len` values of T, aligned.
+                unsafe { array.ptr.as_ptr().add(i).write(value) };
+            }
+            return array;
+        }
+        HugeArray::boxed(vec![value; len])
+    }
+
+    fn boxed(items: Vec<T>) -> HugeArray<T> {
         let len = items.len();
         let ptr = NonNull::from(Box::leak(items.into_boxed_slice())).cast::<T>();
         HugeArray { ptr, len, map: std::ptr::null_mut(), map_len: 0 }
     }
 
-    /// A copy of `items` in a mapping of its own, its pages advised huge before they are
-    /// first touched (so the kernel can back them with huge pages from the first fault).
+    /// Room for `len` items in a mapping of their own, its pages advised huge before they are
+    /// first touched (so the kernel can back them with huge pages from the first fault). The
+    /// caller writes all `len` items before the array is read.
     #[cfg(target_os = "linux")]
-    fn mapped(items: &[T]) -> Option<HugeArray<T>> {
-        let bytes = size_of_val(items).next_multiple_of(HUGE);
+    fn mapped(len: usize) -> Option<HugeArray<T>> {
+        let bytes = size_of::<T>().checked_mul(len)?.next_multiple_of(HUGE);
         // One huge page more than needed, so that an aligned run of `bytes` fits.
         let map_len = bytes + HUGE;
         // SAFETY: a new private anonymous mapping; nothing else refers to its memory.
@@ -64,18 +86,14 @@ impl<T: Copy> HugeArray<T> {
         }
         let start = map.cast::<u8>().wrapping_add(map.cast::<u8>().align_offset(HUGE));
         // SAFETY: `start..start + bytes` lies within the mapping; the advice only asks (an
-        // error leaves ordinary pages, which is no error for us). The copy writes `items.len()`
-        // values of T into it, aligned (to 2 MiB, more than any T here needs) and not
-        // overlapping `items`.
-        unsafe {
-            libc::madvise(start.cast(), bytes, libc::MADV_HUGEPAGE);
-            std::ptr::copy_nonoverlapping(items.as_ptr(), start.cast::<T>(), items.len());
-        }
-        Some(HugeArray { ptr: NonNull::new(start.cast::<T>())?, len: items.len(), map, map_len })
+        // error leaves ordinary pages, which is no error for us).
+        unsafe { libc::madvise(start.cast(), bytes, libc::MADV_HUGEPAGE) };
+        // `start` is aligned to 2 MiB, more than any T here needs.
+        Some(HugeArray { ptr: NonNull::new(start.cast::<T>())?, len, map, map_len })
     }
 
     #[cfg(not(target_os = "linux"))]
-    fn mapped(_: &[T]) -> Option<HugeArray<T>> {
+    fn mapped(_: usize) -> Option<HugeArray<T>> {
         None
     }
 }
@@ -135,6 +153,7 @@ mod tests {
             let items: Vec<u32> = (0..len as u32).map(|i| i.wrapping_mul(2_654_435_761)).collect();
             let mut a = HugeArray::new(items.clone());
             assert_eq!(&*a, items.as_slice(), "{len} items");
+            assert!(HugeArray::filled(7u32, len).iter().all(|&x| x == 7) && HugeArray::filled(7u32, len).len() == len);
             assert_eq!(a.as_ptr().align_offset(align_of::<u32>()), 0);
             if let Some(x) = a.last_mut() {
                 *x = 5;
