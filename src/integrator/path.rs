@@ -382,6 +382,8 @@ impl PathIntegrator {
         }
         let mut packet = [Ray::new(Vec3::ZERO, Vec3::Z); LANES];
         let mut hits = [None; GROUP];
+        // The first round traces the camera rays, and its shadow rays start where they hit.
+        let mut camera_rays = true;
         while !alive.is_empty() {
             next.clear();
             keys.clear();
@@ -391,7 +393,7 @@ impl PathIntegrator {
                         *r = paths[i as usize].ray;
                     }
                     let n = part.len();
-                    scene.accel.intersect_packet(&scene.shapes, &packet[..n], &mut hits[..n]);
+                    scene.accel.intersect_rays(&scene.shapes, &packet[..n], &mut hits[..n], camera_rays);
                 }
                 if self.mc.hide_emitters == HideEmitters::Shape {
                     for (&i, hit) in group.iter().zip(hits.iter_mut()) {
@@ -488,7 +490,7 @@ impl PathIntegrator {
                     }
                 }
                 for (rays, part) in shadow_rays.chunks(LANES).zip(shadow_l.chunks(LANES)) {
-                    let blocked = scene.accel.occluded_packet(&scene.shapes, rays);
+                    let blocked = scene.accel.occluded_rays(&scene.shapes, rays, camera_rays);
                     for (k, (i, l)) in part.iter().enumerate() {
                         if blocked & (1 << k) == 0 {
                             paths[*i as usize].l += *l;
@@ -497,6 +499,7 @@ impl PathIntegrator {
                 }
             }
             sort_by_key(next, keys, alive);
+            camera_rays = false;
         }
         for (o, p) in out.iter_mut().zip(paths.iter()) {
             *o = p.l;

@@ -528,7 +528,7 @@ impl<T: Copy> Shadows<T> {
         if self.rays.is_empty() {
             return;
         }
-        let blocked = scene.accel.occluded_packet(&scene.shapes, &self.rays);
+        let blocked = scene.accel.occluded_rays(&scene.shapes, &self.rays, false);
         for (i, &v) in self.values.iter().enumerate() {
             if blocked & (1 << i) == 0 {
                 each(v);

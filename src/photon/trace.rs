@@ -324,7 +324,7 @@ pub fn walk(
             for (r, (_, p, _)) in packet.iter_mut().zip(&alive[part..part + n]) {
                 *r = p.ray;
             }
-            scene.accel.intersect_packet(&scene.shapes, &packet[..n], &mut hits[..n]);
+            scene.accel.intersect_rays(&scene.shapes, &packet[..n], &mut hits[..n], false);
             rays += n as u64;
             let mut m = 0;
             for (k, hit) in hits[..n].iter().enumerate() {

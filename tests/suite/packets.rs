@@ -397,3 +397,44 @@ fn big_light_scene(dir: &std::path::Path) -> std::path::PathBuf {
     std::fs::write(&path, format!("{}{light}{}", &xml[..start], &xml[end..])).unwrap();
     path
 }
+
+#[test]
+fn integrators_trace_incoherent_rays_of_big_trees_one_at_a_time() {
+    // A 20 000-triangle sphere (beyond the packets' size for incoherent rays) and two
+    // triangles (within it): incoherent rays give the hits of one ray at a time in the first,
+    // of packets in the second; coherent rays those of packets in both. The rays aim at
+    // vertices, where several triangles meet the ray at the same distance and packets, which
+    // visit leaves in another order, report some of them on other triangles than single rays.
+    let quad = TriangleMesh {
+        positions: vec![Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y],
+        indices: vec![[0, 1, 2], [0, 2, 3]],
+        ..Default::default()
+    };
+    for (mesh, big) in [(meshes::bumpy_sphere(20_000), true), (quad, false)] {
+        let shapes = vec![Shape::new(ShapeKind::Mesh(mesh), 0, None, false)];
+        let accel = Accel::build(&shapes);
+        let ShapeKind::Mesh(mesh) = &shapes[0].kind else { unreachable!() };
+        let mut s = Sampler::new(5, 0, 0);
+        let rays: Vec<Ray> = (0..4096)
+            .map(|k| {
+                let o = (Vec3::new(s.next_1d(), s.next_1d(), s.next_1d()) - 0.5) * 0.8;
+                Ray::new(o, (mesh.positions[k % mesh.positions.len()] - o).normalize())
+            })
+            .collect();
+        let mut differ = 0;
+        for group in rays.chunks(LANES) {
+            let (mut packet, mut chosen) = (vec![None::<Hit>; group.len()], vec![None::<Hit>; group.len()]);
+            accel.intersect_packet(&shapes, group, &mut packet);
+            let alone: Vec<Option<Hit>> = group.iter().map(|r| accel.intersect(&shapes, r)).collect();
+            let key = |h: &Option<Hit>| h.map(|h| (h.t.to_bits(), h.slot));
+            differ += packet.iter().zip(&alone).filter(|(p, a)| key(p) != key(a)).count();
+            for coherent in [false, true] {
+                accel.intersect_rays(&shapes, group, &mut chosen, coherent);
+                let expected = if big && !coherent { &alone } else { &packet };
+                assert_eq!(chosen.iter().map(key).collect::<Vec<_>>(), expected.iter().map(key).collect::<Vec<_>>());
+                assert_eq!(accel.occluded_rays(&shapes, group, coherent), accel.occluded_packet(&shapes, group));
+            }
+        }
+        assert!(!big || differ > 0, "no ray's packet hit differs from its single one: the test cannot tell them apart");
+    }
+}

@@ -4,8 +4,8 @@
 //! node loads, the branches) is shared among them: this is the packet traversal of Wald et al.
 //! 2001 ("Interactive rendering with coherent ray tracing"). It pays most for coherent rays
 //! (camera rays, shadow rays towards a small light), and even for incoherent ones when the
-//! tree is small enough that they visit the same nodes; on a large mesh incoherent packets
-//! are a few per cent slower than single rays (`BENCHMARKS.md`).
+//! tree is small enough that they visit the same nodes; in bigger trees incoherent rays go
+//! faster one at a time ([`Accel::intersect_rays`] chooses; `BENCHMARKS.md`).
 //!
 //! Each lane gives the closest hit of its ray: the same distance as [`Accel::intersect`], with
 //! the same watertight triangle test lane for lane. Only where a ray meets two primitives at
@@ -24,7 +24,38 @@ mod traverse;
 /// Rays per packet.
 pub const LANES: usize = 16;
 
+/// Trees of at most this many leaf slots trace incoherent rays in packets (whose rays then
+/// meet nearly the same nodes); bigger ones trace them one at a time. Path tracing, one
+/// thread: packets 1.5× as fast on the Cornell boxes (≤ 64 slots), 1.2× on bitterli-veach-mis,
+/// 1.05× on a bumpy sphere of 450 triangles seen from inside; one at a time 1.1–1.5× as fast
+/// on that sphere at 4 000 triangles and 1.2–1.7× at 20 000 to 1 M (`BENCHMARKS.md`).
+const INCOHERENT_PACKETS_UP_TO: usize = 1024;
+
 impl Accel {
+    /// The closest hit of each of `rays` (at most [`LANES`]) into `hits`, as
+    /// [`Accel::intersect_packet`] where packets pay: always for `coherent` rays (from the
+    /// camera), otherwise in small trees only; one at a time elsewhere.
+    pub fn intersect_rays(&self, shapes: &[Shape], rays: &[Ray], hits: &mut [Option<Hit>], coherent: bool) {
+        if coherent || self.bvh.prim_order.len() <= INCOHERENT_PACKETS_UP_TO {
+            self.intersect_packet(shapes, rays, hits);
+        } else {
+            for (ray, hit) in rays.iter().zip(hits) {
+                *hit = self.intersect(shapes, ray);
+            }
+        }
+    }
+
+    /// Which of `rays` (at most [`LANES`]) are blocked, as [`Accel::occluded_packet`] where
+    /// packets pay (see [`Accel::intersect_rays`]).
+    #[must_use]
+    pub fn occluded_rays(&self, shapes: &[Shape], rays: &[Ray], coherent: bool) -> u32 {
+        if coherent || self.bvh.prim_order.len() <= INCOHERENT_PACKETS_UP_TO {
+            self.occluded_packet(shapes, rays)
+        } else {
+            self.occluded_one_at_a_time(shapes, rays)
+        }
+    }
+
     /// The closest hit of each of `rays` (at most [`LANES`]) within (0, tmax), into `hits`.
     pub fn intersect_packet(&self, shapes: &[Shape], rays: &[Ray], hits: &mut [Option<Hit>]) {
         assert!(rays.len() <= LANES && hits.len() == rays.len(), "a packet holds at most {LANES} rays");
