@@ -268,7 +268,8 @@ impl Stop<'_> {
 }
 
 /// Photons `photons` (indices of their random-number streams): their rays advance together,
-/// 16 at a time through the BVH ([`crate::geometry::Accel::intersect_packet`]), each photon
+/// 16 at a time through the BVH (in packets where that pays,
+/// [`crate::geometry::Accel::intersect_rays`]), each photon
 /// bouncing with its own random numbers, so each traces the path it traces alone.
 /// `store(photon, is_caustic, i)` is called at each smooth hit of photon i, in the order in
 /// which the paths advance. Returns the number of rays cast.
