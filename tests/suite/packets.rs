@@ -147,14 +147,19 @@ fn packets_find_the_hits_of_grazing_rays_on_spheres() {
     }
 }
 
-#[test]
-fn packets_on_a_tree_of_one_leaf_and_on_a_large_mesh() {
-    // Two triangles: the tree is a single leaf.
-    let quad = TriangleMesh {
+/// Two triangles over the unit square at z = 0.
+fn unit_quad() -> TriangleMesh {
+    TriangleMesh {
         positions: vec![Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y],
         indices: vec![[0, 1, 2], [0, 2, 3]],
         ..Default::default()
-    };
+    }
+}
+
+#[test]
+fn packets_on_a_tree_of_one_leaf_and_on_a_large_mesh() {
+    // Two triangles: the tree is a single leaf.
+    let quad = unit_quad();
     // A bumpy sphere of 20 000 triangles, whose rays start inside and outside.
     let sphere = meshes::bumpy_sphere(20_000);
     for (mesh, scale) in [(quad, 3.0), (sphere, 1.5)] {
@@ -405,11 +410,7 @@ fn integrators_trace_incoherent_rays_of_big_trees_one_at_a_time() {
     // of packets in the second; coherent rays those of packets in both. The rays aim at
     // vertices, where several triangles meet the ray at the same distance and packets, which
     // visit leaves in another order, report some of them on other triangles than single rays.
-    let quad = TriangleMesh {
-        positions: vec![Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y],
-        indices: vec![[0, 1, 2], [0, 2, 3]],
-        ..Default::default()
-    };
+    let quad = unit_quad();
     for (mesh, big) in [(meshes::bumpy_sphere(20_000), true), (quad, false)] {
         let shapes = vec![Shape::new(ShapeKind::Mesh(mesh), 0, None, false)];
         let accel = Accel::build(&shapes);
