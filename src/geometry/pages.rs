@@ -119,8 +119,12 @@ impl<T: Copy> Drop for HugeArray<T> {
             // SAFETY: `ptr` and `len` are those of the leaked box, which nothing else holds.
             drop(unsafe { Box::from_raw(std::ptr::slice_from_raw_parts_mut(self.ptr.as_ptr(), self.len)) });
         } else {
-            // SAFETY: the mapping `mapped` made; its items are Copy, so need no drop.
-            unsafe { libc::munmap(self.map, self.map_len) };
+            // SAFETY: the mapping `mapped` made (only on Linux); its items are Copy, so need
+            // no drop.
+            #[cfg(target_os = "linux")]
+            unsafe {
+                libc::munmap(self.map, self.map_len)
+            };
         }
     }
 }
