@@ -723,6 +723,17 @@ mod tests {
         }
     }
 
+    /// How many of `node`'s boxes the ray meets, checking that both tests find the same mask
+    /// and entry distances, bit for bit.
+    #[cfg(target_arch = "x86_64")]
+    fn same_boxes<N: WideNode>(name: &str, case: usize, node: &N, eight: EightWide, ray: &Slabs, tmax: f32) -> u32 {
+        let (mut n4, mut n8) = ([0.0f32; WIDTH], [0.0f32; WIDTH]);
+        let (m4, m8) = (FourWide.meet(node, ray, tmax, &mut n4), eight.meet(node, ray, tmax, &mut n8));
+        assert_eq!(m4, m8, "{name} node, case {case}: masks");
+        assert_eq!(n4.map(f32::to_bits), n8.map(f32::to_bits), "{name} node, case {case}: entries");
+        m4.count_ones()
+    }
+
     /// Both box tests give the same mask and the same entry distances, bit for bit, on nodes
     /// of both layouts with empty, flat and tiny children, for rays along and off the axes.
     #[cfg(target_arch = "x86_64")]
@@ -760,25 +771,8 @@ mod tests {
             let ray = Ray::new(o, d.normalize());
             let slabs = Slabs::new(&ray);
             let tmax = if case % 4 == 0 { f32::INFINITY } else { s.next_1d() * 2.0 * scale };
-            let check = |name: &str, node: &dyn Fn(&mut [f32; WIDTH], bool) -> u32| {
-                let (mut n4, mut n8) = ([0.0f32; WIDTH], [0.0f32; WIDTH]);
-                let (m4, m8) = (node(&mut n4, false), node(&mut n8, true));
-                assert_eq!(m4, m8, "{name} node, case {case}: masks");
-                assert_eq!(n4.map(f32::to_bits), n8.map(f32::to_bits), "{name} node, case {case}: entries");
-                m4.count_ones()
-            };
-            let exact = ExactNode::new(&boxes);
-            met += check("exact", &|near, wide| {
-                if wide { eight.meet(&exact, &slabs, tmax, near) } else { FourWide.meet(&exact, &slabs, tmax, near) }
-            });
-            let quantised = QuantisedNode::new(&boxes);
-            met += check("quantised", &|near, wide| {
-                if wide {
-                    eight.meet(&quantised, &slabs, tmax, near)
-                } else {
-                    FourWide.meet(&quantised, &slabs, tmax, near)
-                }
-            });
+            met += same_boxes("exact", case, &ExactNode::new(&boxes), eight, &slabs, tmax);
+            met += same_boxes("quantised", case, &QuantisedNode::new(&boxes), eight, &slabs, tmax);
         }
         // Boxes met and missed are both common (of 2 · Σ n = 36 000 children).
         assert!(met > 1800 && met < 18_000, "{met} boxes met");

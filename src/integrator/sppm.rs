@@ -538,16 +538,20 @@ impl Sppm {
         // A Lambertian side has the same f_r = ρ/π towards every direction it reflects: the
         // sum is ρ/π Σ Φ_p over the photons on that side (of the shading normal), as
         // `f_r` would weigh them.
-        let lambert = DiffuseSides::of(bsdf).map(|sides| sides.side(wo));
+        // (ρ, the side's sign along the shading normal, whether wo is on that side).
+        let lambert = DiffuseSides::of(bsdf).map(|sides| {
+            let side = sides.side(wo);
+            let sign = if side.back { -1.0 } else { 1.0 };
+            (side.reflectance, sign, sign * wo.z > 0.0)
+        });
         let mut photon = |p: &Photon, _: f32| {
             if !p.counts_at(n, max_segments) {
                 return;
             }
             m += 1;
             match lambert {
-                Some(side) => {
-                    let flip = |z: f32| if side.back { -z } else { z };
-                    if flip(wo.z) > 0.0 && flip(p.wi().dot(si.frame.n)) >= F_R_MIN_COS {
+                Some((_, sign, lit)) => {
+                    if lit && sign * p.wi().dot(si.frame.n) >= F_R_MIN_COS {
                         phi += p.flux();
                     }
                 }
@@ -556,7 +560,7 @@ impl Sppm {
         };
         photons.within(si.p, r2, &mut photon);
         match lambert {
-            Some(side) => (m, side.reflectance * (1.0 / PI) * phi),
+            Some((rho, _, _)) => (m, rho * (1.0 / PI) * phi),
             None => (m, phi),
         }
     }

@@ -36,7 +36,7 @@ impl Accel {
     /// [`Accel::intersect_packet`] where packets pay: always for `coherent` rays (from the
     /// camera), otherwise in small trees only; one at a time elsewhere.
     pub fn intersect_rays(&self, shapes: &[Shape], rays: &[Ray], hits: &mut [Option<Hit>], coherent: bool) {
-        if coherent || self.bvh.prim_order.len() <= INCOHERENT_PACKETS_UP_TO {
+        if coherent || self.packs_incoherent_rays() {
             self.intersect_packet(shapes, rays, hits);
         } else {
             for (ray, hit) in rays.iter().zip(hits) {
@@ -49,11 +49,16 @@ impl Accel {
     /// packets pay (see [`Accel::intersect_rays`]).
     #[must_use]
     pub fn occluded_rays(&self, shapes: &[Shape], rays: &[Ray], coherent: bool) -> u32 {
-        if coherent || self.bvh.prim_order.len() <= INCOHERENT_PACKETS_UP_TO {
+        if coherent || self.packs_incoherent_rays() {
             self.occluded_packet(shapes, rays)
         } else {
             self.occluded_one_at_a_time(shapes, rays)
         }
+    }
+
+    /// True where the tree is small enough for incoherent rays to pay in packets.
+    fn packs_incoherent_rays(&self) -> bool {
+        self.bvh.prim_order.len() <= INCOHERENT_PACKETS_UP_TO
     }
 
     /// The closest hit of each of `rays` (at most [`LANES`]) within (0, tmax), into `hits`.
