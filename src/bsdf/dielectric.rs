@@ -10,8 +10,9 @@
 //! </bsdf>
 //! ```
 
-use super::fresnel::fresnel_dielectric;
+use super::fresnel::{DielectricFresnel, fresnel_dielectric};
 use super::{BsdfModel, BsdfSample, Lobe, SurfacePoint, TransportMode, factor, ior, reflect};
+use crate::lane::{Float, V3};
 use crate::math::{Rgb, Vec2, Vec3};
 use crate::props::{Props, SceneResult};
 use crate::spectrum::SpectrumUse;
@@ -86,26 +87,42 @@ impl BsdfModel for Dielectric {
     }
 
     fn sample(&self, wo: Vec3, u_lobe: f32, _u: Vec2, mode: TransportMode) -> Option<BsdfSample> {
-        let f = fresnel_dielectric(wo.z, self.eta);
-        // Choose reflection with probability R, transmission with 1 − R: weights are then 1.
-        if u_lobe < f.r {
+        let (reflected, wi, f) = dielectric_lobe(wo.into(), self.eta, u_lobe);
+        if reflected {
             return Some(BsdfSample {
-                wi: reflect(wo),
+                wi: wi.into(),
                 weight: self.factors.r.value,
                 pdf: f.r,
                 lobe: Lobe::SpecularReflection,
                 eta: 1.0,
             });
         }
-        // Refracted direction: wt = −(η_i/η_t) wo⊥ + cos θ_t n.
-        let wi = Vec3::new(-f.eta_ti * wo.x, -f.eta_ti * wo.y, f.cos_theta_t).normalize();
         let mut weight = self.factors.t.value;
         if mode == TransportMode::Radiance {
-            // Radiance is compressed into the denser medium: L_t = (η_i/η_t)² L_i (Veach 1997, eq. 5.12).
-            weight *= f.eta_ti * f.eta_ti;
+            weight *= radiance_compression(f);
         }
-        Some(BsdfSample { wi, weight, pdf: 1.0 - f.r, lobe: Lobe::SpecularTransmission, eta: f.eta_it })
+        Some(BsdfSample { wi: wi.into(), weight, pdf: 1.0 - f.r, lobe: Lobe::SpecularTransmission, eta: f.eta_it })
     }
+}
+
+/// [`Dielectric::sample`]'s lobe in any lanes: reflection with probability R (where
+/// `u_lobe` < R), else transmission, so that the weights are the factors alone. Returns
+/// whether it reflected, the direction and the Fresnel terms.
+#[inline(always)]
+pub(crate) fn dielectric_lobe<F: Float>(wo: V3<F>, eta: F, u_lobe: F) -> (F::Mask, V3<F>, DielectricFresnel<F>) {
+    let f = fresnel_dielectric(wo.z, eta);
+    let reflected = u_lobe.lt(f.r);
+    // Refracted direction: wt = −(η_i/η_t) wo⊥ + cos θ_t n.
+    let wt = V3::new(-f.eta_ti * wo.x, -f.eta_ti * wo.y, f.cos_theta_t);
+    let wt = wt.normalize_or(wt);
+    (reflected, V3::select(reflected, V3::new(-wo.x, -wo.y, wo.z), wt), f)
+}
+
+/// The factor on radiance carried through the interface: it is compressed into the denser
+/// medium, L_t = (η_i/η_t)² L_i (Veach 1997, eq. 5.12).
+#[inline(always)]
+pub(crate) fn radiance_compression<F: Float>(f: DielectricFresnel<F>) -> F {
+    f.eta_ti * f.eta_ti
 }
 
 /// Thin dielectric sheet: inter-reflections inside the sheet summed in closed form.

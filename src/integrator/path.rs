@@ -28,7 +28,7 @@ use super::{HideEmitters, Integrator, MonteCarlo, RenderOptions, RenderResult, S
 use crate::bsdf::TransportMode;
 use crate::geometry::SurfaceInteraction;
 use crate::geometry::{Hit, LANES, Ray, ShapeKind};
-use crate::math::{Rgb, Vec2, Vec3, power_heuristic};
+use crate::math::{Rgb, Vec3, power_heuristic};
 use crate::props::{Props, SceneResult};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
@@ -204,7 +204,7 @@ impl PathIntegrator {
 }
 
 impl PathIntegrator {
-    /// The path `st` arriving at `hit` on a Lambertian (also textured) or mirror triangle, for
+    /// The path `st` arriving at `hit` on a Lambertian (also textured), mirror or glass triangle, for
     /// [`Lanes`]; `None` where the hit is another kind of surface.
     fn lane_arrival(&self, scene: &Scene, st: &PathState, hit: &Hit) -> Option<Arrival> {
         let normals = scene.accel.mesh_vertex_normals(&scene.shapes, hit)?;
@@ -253,7 +253,7 @@ impl PathIntegrator {
         } else {
             None
         };
-        (Bounce { light: tri, u_light, u_bsdf }, shadow)
+        (Bounce { light: tri, u_light, u_lobe: 0.0, u_bsdf }, shadow)
     }
 }
 
@@ -419,11 +419,11 @@ impl PathIntegrator {
                         let goes_on = st.depth + 1 < self.mc.max_depth;
                         if goes_on && lane_light.is_some() {
                             lanes.sampler(j, &samplers[i as usize]);
-                        } else if goes_on && let Surface::Mirror { .. } = arrival.surface {
-                            // `scatter` draws the lobe choice and a 2D sample; a mirror needs neither.
+                        } else if goes_on && arrival.surface.is_delta() {
+                            // `scatter` draws the lobe choice (which glass reads) and a 2D sample.
                             let sampler = &mut samplers[i as usize];
-                            let (_u_lobe, _u) = (sampler.next_1d(), sampler.next_2d());
-                            lanes.bounce(j, &Bounce { light: None, u_light: Vec2::ZERO, u_bsdf: Vec2::ZERO });
+                            let (u_lobe, _u) = (sampler.next_1d(), sampler.next_2d());
+                            lanes.bounce(j, &Bounce::delta(u_lobe));
                         } else if goes_on {
                             let (bounce, shadow) = Self::lambertian_bounce(scene, st, h, &mut samplers[i as usize]);
                             lanes.bounce(j, &bounce);
@@ -461,13 +461,14 @@ impl PathIntegrator {
                         shadow_rays.push(ray);
                         shadow_l.push((i, l));
                     }
-                    if let Some((ray, beta, pdf, delta)) = out.next {
-                        // As `scatter` does for a Lambertian or mirror sample (η = 1).
-                        st.beta = beta;
-                        st.prev_pdf = pdf;
-                        st.prev_delta = delta;
+                    if let Some(bs) = out.next {
+                        // As `scatter` does.
+                        st.beta = bs.beta;
+                        st.eta *= bs.eta;
+                        st.prev_pdf = bs.pdf;
+                        st.prev_delta = bs.delta;
                         st.prev_p = out.p;
-                        st.ray = ray;
+                        st.ray = bs.ray;
                         st.depth += 1;
                         if self.roulette(st, sampler) {
                             next.push(i);

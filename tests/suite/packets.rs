@@ -240,6 +240,32 @@ fn textured_box_scene(dir: &std::path::Path) -> std::path::PathBuf {
     path
 }
 
+/// A test scene with its glass sphere turned into a tilted glass cube (a mesh, so that its
+/// bounces run in the lanes) whose transmission is tinted, written to `dir`: cornell-spheres
+/// (lit by one emitting mesh, the lanes draw) or caustic-point-floor (a point light, sampled
+/// beside the lanes; the camera sees the cube only through the floor's bounces).
+fn glass_cube_scene(dir: &std::path::Path, name: &str) -> std::path::PathBuf {
+    let xml = std::fs::read_to_string(test_scene(name).join("scene.xml")).unwrap();
+    let (start, end) = (xml.find(r#"<shape type="sphere" id="glasssphere">"#).unwrap(), "</shape>");
+    let sphere = &xml[start..start + xml[start..].find(end).unwrap() + end.len()];
+    let center = if name == "cornell-spheres" { r#"x="0.42" y="0.4" z="0.3""# } else { r#"x="0" y="1" z="0""# };
+    let cube = format!(
+        r#"<shape type="cube" id="glasscube">
+        <transform name="to_world">
+            <scale value="0.3"/><rotate y="1" angle="35"/><rotate x="1" angle="20"/>
+            <translate {center}/>
+        </transform>
+        <bsdf type="dielectric">
+            <float name="int_ior" value="1.5"/>
+            <rgb name="specular_transmittance" value="0.9, 0.95, 1"/>
+        </bsdf>
+    </shape>"#
+    );
+    let path = dir.join(format!("glass-cube-{name}.xml"));
+    std::fs::write(&path, xml.replace(sphere, &cube)).unwrap();
+    path
+}
+
 /// `li` and `li_batch` on the same camera rays (every 4th pixel) and random numbers: how many
 /// estimates differ in any bit, how many of those differ without a tie at the camera ray's
 /// first hit, and the sums of both.
@@ -276,7 +302,9 @@ fn the_path_tracer_in_packets_gives_the_estimates_of_one_path_at_a_time() {
     // two-sided BSDF) lit by emitting meshes (with flipped normals in furnace-cube; each the only light, so the
     // lanes draw the random numbers and pick the triangle themselves) and by point lights
     // (sampled one path at a time beside the lanes), mirror meshes (in the lanes too, in
-    // mirror-caustic) and glass spheres (one path at a time).
+    // mirror-caustic), glass meshes (in the lanes, glass-cube lit by an emitting mesh and
+    // glass-cube-point by a point light: reflected and refracted, inside and out, with a
+    // tinted transmission) and glass spheres (one path at a time).
     let mut scenes: Vec<_> = [
         "cornell-spheres",
         "cornell-diffuse",
@@ -291,6 +319,8 @@ fn the_path_tracer_in_packets_gives_the_estimates_of_one_path_at_a_time() {
     let dir = std::env::temp_dir().join(format!("foton-batch-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     scenes.push(("textured-box", textured_box_scene(&dir)));
+    scenes.push(("glass-cube", glass_cube_scene(&dir, "cornell-spheres")));
+    scenes.push(("glass-cube-point", glass_cube_scene(&dir, "caustic-point-floor")));
     for (name, file) in scenes {
         let loaded = load(&file, &[]);
         // shading-normals is a photonmapper scene: the path tracer with its defaults there.
@@ -328,7 +358,8 @@ fn every_simd_level_renders_the_same_image() {
     std::fs::create_dir_all(&dir).unwrap();
     let big_light = big_light_scene(&dir);
     let textured = textured_box_scene(&dir);
-    let renders: [(&str, &[&str]); 9] = [
+    let glass = glass_cube_scene(&dir, "cornell-spheres");
+    let renders: [(&str, &[&str]); 10] = [
         ("cornell-diffuse", &["--spp", "4"]),
         ("mirror-caustic", &["--spp", "4", "--integrator", "path"]),
         ("cornell-spheres", &["--spp", "1", "--integrator", "photonmapper", "-p", "globalPhotons=50000"]),
@@ -338,11 +369,13 @@ fn every_simd_level_renders_the_same_image() {
         ("big-light", &["--spp", "4", "--integrator", "path"]),
         ("big-light", &["--spp", "1", "--integrator", "photonmapper", "-p", "globalPhotons=50000"]),
         ("textured-box", &["--spp", "4", "--integrator", "path"]),
+        ("glass-cube", &["--spp", "4", "--integrator", "path"]),
     ];
     for (name, args) in renders {
         let scene = match name {
             "big-light" => big_light.clone(),
             "textured-box" => textured.clone(),
+            "glass-cube" => glass.clone(),
             _ => test_scene(name).join("scene.xml"),
         };
         let mut images = Vec::new();

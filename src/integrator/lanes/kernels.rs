@@ -5,7 +5,7 @@
 
 use super::{Chunk, LaneLight, W};
 use crate::bsdf::fresnel::fresnel_conductor;
-use crate::bsdf::{lambert_f_cos, lambert_pdf, lambert_sample};
+use crate::bsdf::{dielectric_lobe, lambert_f_cos, lambert_pdf, lambert_sample, radiance_compression};
 use crate::geometry::{offset_origins, shadow_ray, triangle_point};
 use crate::integrator::transport::light_weight;
 use crate::lane::{Mask, V3, select};
@@ -116,24 +116,27 @@ fn light<F: Wide>(c: &mut Chunk, at: &Point<F>, pmf: f32) {
     let (l, counts) = light_weight(F::splat(pmf), pdf_light, (f, radiance), lambert_pdf(zo, zi), no, (one, one));
     let (shadow_o, shadow_d, tmax) = shadow_ray((p, ng), (wi, distance), lp, (yes, ln));
     let ok = facing & counts;
-    // A mirror has no light sample (no smooth lobe).
-    c.shadow_ok = (ok & !F::Mask::from_bits(c.mirror)).bits();
+    // Mirrors and glass have no light sample (no smooth lobe).
+    c.shadow_ok = (ok & !F::Mask::from_bits(c.mirror | c.glass)).bits();
     shadow_o.store(&mut c.shadow_o);
     shadow_d.store(&mut c.shadow_d);
     tmax.store(&mut c.shadow_tmax);
     (V3::<F>::load(&c.beta) * l).store(&mut c.shadow_l);
 }
 
-/// `DiffuseSide::sample`, or on mirror lanes `Conductor::sample`, then the ray.
+/// `DiffuseSide::sample`, or on mirror lanes `Conductor::sample` and on glass lanes
+/// `Dielectric::sample`, then the ray.
 #[inline(always)]
 fn bsdf<F: Wide>(c: &mut Chunk, at: &Point<F>) {
     let Point { p, ng, ref frame, wo_l, back, albedo, .. } = *at;
+    let one = F::splat(1.0);
     let zo = select(back, -wo_l.z, wo_l.z);
     let (wi, pdf, ok) = lambert_sample(zo, F::load(&c.u_bsdf[0]), F::load(&c.u_bsdf[1]));
     let wi = V3 { z: select(back, -wi.z, wi.z), ..wi };
+    let (mut wi, mut weight, mut pdf, mut ok, mut eta) = (wi, albedo, pdf, ok, one);
     // Conductor::sample: the mirror direction, weight F(cos θ) times the specular reflectance.
     let mirror = F::Mask::from_bits(c.mirror);
-    let (wi, weight, ok) = if mirror.any() {
+    if mirror.any() {
         let (eta, k, cos) = (V3::<F>::load(&c.eta), V3::<F>::load(&c.k), wo_l.z);
         let fresnel = V3::new(
             fresnel_conductor(cos, eta.x, k.x),
@@ -141,26 +144,39 @@ fn bsdf<F: Wide>(c: &mut Chunk, at: &Point<F>) {
             fresnel_conductor(cos, eta.z, k.z),
         );
         let reflected = !wo_l.z.le(F::splat(0.0));
-        let wi = V3::select(mirror, V3::new(-wo_l.x, -wo_l.y, wo_l.z), wi);
-        (wi, V3::select(mirror, fresnel * V3::load(&c.specular), albedo), (mirror & reflected) | (!mirror & ok))
-    } else {
-        (wi, albedo, ok)
-    };
+        wi = V3::select(mirror, V3::new(-wo_l.x, -wo_l.y, wo_l.z), wi);
+        weight = V3::select(mirror, fresnel * V3::load(&c.specular), weight);
+        pdf = select(mirror, one, pdf);
+        ok = (mirror & reflected) | (!mirror & ok);
+    }
+    // Dielectric::sample: reflection with probability R, else refraction, weight the factor
+    // (times (η_i/η_t)² on refraction), always a sample.
+    let glass = F::Mask::from_bits(c.glass);
+    if glass.any() {
+        let (reflected, wg, f) = dielectric_lobe(wo_l, F::load(&c.ior), F::load(&c.u_lobe));
+        let transmitted = V3::<F>::load(&c.transmittance).scale(radiance_compression(f));
+        wi = V3::select(glass, wg, wi);
+        weight = V3::select(glass, V3::select(reflected, V3::load(&c.reflectance), transmitted), weight);
+        pdf = select(glass, select(reflected, f.r, one - f.r), pdf);
+        eta = select(glass & !reflected, f.eta_it, one);
+        ok = ok | glass;
+    }
     // Frame::to_world and spawn_ray.
     let d = frame::to_world(frame, wi);
     c.next_ok = ok.bits();
-    c.next_delta = c.mirror;
+    c.next_delta = c.mirror | c.glass;
     offset_origins(p, ng, d).store(&mut c.next_o);
     d.store(&mut c.next_d);
     (V3::<F>::load(&c.beta) * weight).store(&mut c.next_beta);
-    select(mirror, F::splat(1.0), pdf).store(&mut c.next_pdf);
+    pdf.store(&mut c.next_pdf);
+    eta.store(&mut c.next_eta);
 }
 
 simd_entry! {
     /// What `PathIntegrator::lambertian_bounce` draws and picks, for the lanes of the chunks:
     /// the light sample's u (the only light: u_sel = min(u, 1 − ε)), its triangle (the count
     /// of CDF entries ≤ u_sel, at most n − 1), its point's u, the unused lobe choice, and the
-    /// BSDF sample's u.
+    /// BSDF sample's u; on mirror and glass lanes what `scatter` draws for them.
     pub(super) fn draw(chunks: &mut [Chunk], light: &LaneLight) = draw_lanes;
 }
 
@@ -169,13 +185,16 @@ simd_entry! {
 fn draw_lanes<F: Wide>(chunks: &mut [Chunk], light: &LaneLight) {
     for c in chunks {
         let mut rng = Sampler::from_lanes(F::Word::load(&c.rng_state), F::Word::load(&c.rng_inc));
-        let u_sel = rng.next_unit().min(F::splat(1.0 - f32::EPSILON));
+        let first = rng.next_unit();
+        let u_sel = first.min(F::splat(1.0 - f32::EPSILON));
         let u_light = [rng.next_unit(), rng.next_unit()];
-        // A mirror draws only its lobe choice and its BSDF sample's u (`scatter`): three numbers.
-        let mirror_state = rng.lanes().0;
+        // Mirrors and glass draw only their lobe choice (the first number; glass reads it) and
+        // their BSDF sample's u (`scatter`): three numbers.
+        let delta_state = rng.lanes().0;
         let _u_lobe = rng.next_unit();
         let u_bsdf = [rng.next_unit(), rng.next_unit()];
-        choose_states::<F>(c.mirror, mirror_state, rng.lanes().0, &mut c.rng_state);
+        choose_states::<F>(c.mirror | c.glass, delta_state, rng.lanes().0, &mut c.rng_state);
+        first.store(&mut c.u_lobe);
         let index = bin::<F>(&light.cdf, u_sel);
         let (v, normals) = light.triangles::<F>(index);
         for (row, v) in c.light.iter_mut().zip(v) {

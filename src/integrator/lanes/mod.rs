@@ -1,8 +1,8 @@
-//! Lambertian and mirror bounces of many paths at once. Where a batched path ([`super::path`])
-//! hits a Lambertian or smooth-conductor triangle, its arrival (the emission seen there,
-//! weighted by MIS), its next-event estimation when the light sample falls on an emitting mesh
-//! (Lambertian only), and its BSDF sample are the same few dozen multiplications, square roots
-//! and comparisons for every path: this module runs them over a group's paths in
+//! Lambertian, mirror and glass bounces of many paths at once. Where a batched path
+//! ([`super::path`]) hits a Lambertian, smooth-conductor or smooth-dielectric triangle, its
+//! arrival (the emission seen there, weighted by MIS), its next-event estimation when the light
+//! sample falls on an emitting mesh (Lambertian only), and its BSDF sample are the same few
+//! dozen multiplications, square roots and comparisons for every path: this module runs them over a group's paths in
 //! structure-of-arrays form, 16 lanes at a time on AVX-512 or AVX2 ([`crate::simd`], checked at
 //! run time). The kernels call the scalar code's lane functions ([`crate::lane`]), so every
 //! lane's result is bitwise that of the one-path loop. Where the scene's only
@@ -48,8 +48,8 @@ pub(super) struct Arrival {
     pub prev_p: Vec3,
 }
 
-/// The BSDFs the lanes compute: Lambertian sides, or a smooth conductor (a delta reflection,
-/// no light sample) whose specular reflectance is not textured.
+/// The BSDFs the lanes compute: Lambertian sides, or a smooth conductor or dielectric (delta
+/// lobes, no light sample) whose factors are not textured.
 #[derive(Clone, Copy, Debug)]
 pub(super) enum Surface {
     Diffuse(DiffuseSides),
@@ -58,6 +58,12 @@ pub(super) enum Surface {
         eta: Rgb,
         k: Rgb,
         specular: Rgb,
+    },
+    /// The dielectric's relative IOR η and its factors on reflection and transmission.
+    Glass {
+        eta: f32,
+        reflectance: Rgb,
+        transmittance: Rgb,
     },
 }
 
@@ -70,8 +76,18 @@ impl Surface {
             Bsdf::Conductor(c) if !c.specular_reflectance.is_textured() => {
                 Some(Surface::Mirror { eta: c.eta, k: c.k, specular: c.specular_reflectance.value })
             }
+            Bsdf::Dielectric(d) if !d.factors.is_textured() => {
+                Some(Surface::Glass { eta: d.eta, reflectance: d.factors.r.value, transmittance: d.factors.t.value })
+            }
             _ => DiffuseSides::at(bsdf, uv).map(Surface::Diffuse),
         }
+    }
+
+    /// True for the delta lobes, which draw a lobe choice and a 2D sample in `scatter` and
+    /// nothing for a light sample.
+    #[must_use]
+    pub fn is_delta(&self) -> bool {
+        !matches!(self, Surface::Diffuse(_))
     }
 }
 
@@ -82,7 +98,17 @@ impl Surface {
 pub(super) struct Bounce {
     pub light: Option<(EmitterTriangle, Rgb)>,
     pub u_light: Vec2,
+    /// The lobe choice (glass only) and the BSDF sample's u (Lambertian only).
+    pub u_lobe: f32,
     pub u_bsdf: Vec2,
+}
+
+impl Bounce {
+    /// The bounce of a delta lobe: no light, and `u_lobe` the lobe choice.
+    #[must_use]
+    pub fn delta(u_lobe: f32) -> Bounce {
+        Bounce { light: None, u_light: Vec2::ZERO, u_lobe, u_bsdf: Vec2::ZERO }
+    }
 }
 
 /// What a lane gives: the emission it adds to L (MIS-weighted, times β) if it saw any, the
@@ -94,8 +120,20 @@ pub(super) struct Outcome {
     pub emitted: Option<Rgb>,
     pub p: Vec3,
     pub shadow: Option<(Ray, Rgb)>,
-    /// The next ray, throughput, pdf and whether the sample was a delta reflection.
-    pub next: Option<(Ray, Rgb, f32, bool)>,
+    pub next: Option<Next>,
+}
+
+/// The BSDF sample of a lane that goes on, as `scatter` keeps it.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Next {
+    pub ray: Ray,
+    /// The throughput β after the bounce.
+    pub beta: Rgb,
+    pub pdf: f32,
+    /// Whether the sample was a delta lobe.
+    pub delta: bool,
+    /// The relative IOR crossed (1 unless refracted).
+    pub eta: f32,
 }
 
 /// `W` lanes in structure-of-arrays form; masks hold lane k in bit k.
@@ -116,6 +154,11 @@ struct Chunk {
     eta: Soa3,
     k: Soa3,
     specular: Soa3,
+    // Glass lanes: the dielectric's η and its factors on reflection and transmission.
+    glass: u16,
+    ior: [f32; W],
+    reflectance: Soa3,
+    transmittance: Soa3,
     emits: u16,
     emitted_radiance: Soa3,
     area: [f32; W],
@@ -132,6 +175,7 @@ struct Chunk {
     light_pdf: [f32; W],
     radiance: Soa3,
     u_light: [[f32; W]; 2],
+    u_lobe: [f32; W],
     u_bsdf: [[f32; W]; 2],
     // The paths' generators, where the kernels draw (with a `LaneLight`).
     rng_state: [u64; W],
@@ -157,6 +201,7 @@ struct Chunk {
     next_beta: Soa3,
     next_pdf: [f32; W],
     next_delta: u16,
+    next_eta: [f32; W],
 }
 
 /// Up to `N` × 16 lanes, computed together.
@@ -200,16 +245,22 @@ impl<const N: usize> Lanes<N> {
                 c.front.set_rgb(k, sides.front);
                 c.back.set_rgb(k, sides.back);
                 set_bit(&mut c.two_sided, k, sides.two_sided);
-                set_bit(&mut c.mirror, k, false);
             }
             Surface::Mirror { eta, k: kappa, specular } => {
                 c.eta.set_rgb(k, eta);
                 c.k.set_rgb(k, kappa);
                 c.specular.set_rgb(k, specular);
                 set_bit(&mut c.two_sided, k, false);
-                set_bit(&mut c.mirror, k, true);
+            }
+            Surface::Glass { eta, reflectance, transmittance } => {
+                c.ior[k] = eta;
+                c.reflectance.set_rgb(k, reflectance);
+                c.transmittance.set_rgb(k, transmittance);
+                set_bit(&mut c.two_sided, k, false);
             }
         }
+        set_bit(&mut c.mirror, k, matches!(a.surface, Surface::Mirror { .. }));
+        set_bit(&mut c.glass, k, matches!(a.surface, Surface::Glass { .. }));
         set_bit(&mut c.emits, k, a.emitter.is_some());
         if let Some((radiance, area)) = a.emitter {
             c.emitted_radiance.set_rgb(k, radiance);
@@ -239,6 +290,7 @@ impl<const N: usize> Lanes<N> {
         c.light_pdf[k] = tri.pdf;
         c.radiance.set_rgb(k, radiance);
         [c.u_light[0][k], c.u_light[1][k]] = b.u_light.to_array();
+        c.u_lobe[k] = b.u_lobe;
         [c.u_bsdf[0][k], c.u_bsdf[1][k]] = b.u_bsdf.to_array();
     }
 
@@ -271,8 +323,12 @@ impl<const N: usize> Lanes<N> {
             p: c.p.get(k),
             shadow: on(c.shadow_ok & c.lit)
                 .then(|| (ray(&c.shadow_o, &c.shadow_d, c.shadow_tmax[k]), c.shadow_l.rgb(k))),
-            next: on(c.next_ok).then(|| {
-                (ray(&c.next_o, &c.next_d, f32::INFINITY), c.next_beta.rgb(k), c.next_pdf[k], on(c.next_delta))
+            next: on(c.next_ok).then(|| Next {
+                ray: ray(&c.next_o, &c.next_d, f32::INFINITY),
+                beta: c.next_beta.rgb(k),
+                pdf: c.next_pdf[k],
+                delta: on(c.next_delta),
+                eta: c.next_eta[k],
             }),
         }
     }
