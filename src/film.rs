@@ -460,11 +460,13 @@ impl SplatFilm {
 
     /// Adds the splats (film position, value) of `lists` in their order, bands of rows in
     /// parallel: each pixel gets its splats in the order of the lists and within each list,
-    /// so the result is bitwise that of adding them one after the other on one thread.
+    /// so the result is bitwise that of adding them one after the other on one thread. The
+    /// splats are first put in order by the bands their filter reaches (a stable counting
+    /// sort), so that each band reads its own.
     pub fn add_all<L: AsRef<[(Vec2, Rgb)]> + Sync>(&mut self, lists: &[L]) {
         use rayon::prelude::*;
         let (w, h) = (self.width as usize, self.height as i32);
-        if w == 0 {
+        if w == 0 || h == 0 {
             return;
         }
         let weights = Weights::of(self.filter);
@@ -474,11 +476,38 @@ impl SplatFilm {
         let span = |p: f32| (floor(-(p - r - 0.5)).saturating_neg(), floor(p + r - 0.5));
         let total =
             |(lo, hi): (i32, i32), p: f32| (lo..=hi).map(|i| f64::from(weights.eval(i as f32 + 0.5 - p))).sum::<f64>();
+        // The bands of rows that a splat's filter reaches, first to last (none: an empty range).
+        let band = SPLAT_BAND as i32;
+        let bands_of = |y: f32| {
+            let (lo, hi) = span(y);
+            let (lo, hi) = (lo.max(0), hi.min(h - 1));
+            if lo > hi { (1, 0) } else { ((lo / band) as usize, (hi / band) as usize) }
+        };
+        let all = || lists.iter().flat_map(|l| l.as_ref());
+        let mut start = vec![0usize; (h as usize).div_ceil(SPLAT_BAND as usize) + 1];
+        for &(pos, _) in all() {
+            let (b0, b1) = bands_of(pos.y);
+            for b in b0..=b1 {
+                start[b + 1] += 1;
+            }
+        }
+        for b in 1..start.len() {
+            start[b] += start[b - 1];
+        }
+        let mut sorted = vec![(Vec2::ZERO, Rgb::ZERO); start[start.len() - 1]];
+        let mut next = start.clone();
+        for &splat in all() {
+            let (b0, b1) = bands_of(splat.0.y);
+            for b in b0..=b1 {
+                sorted[next[b]] = splat;
+                next[b] += 1;
+            }
+        }
         let band_len = SPLAT_BAND as usize * w;
         self.sums.par_chunks_mut(band_len).enumerate().for_each(|(band, sums)| {
             let y0 = band as i32 * SPLAT_BAND as i32;
             let y1 = (y0 + SPLAT_BAND as i32).min(h);
-            for &(pos, v) in lists.iter().flat_map(|l| l.as_ref()) {
+            for &(pos, v) in &sorted[start[band]..start[band + 1]] {
                 let (sy, sx) = (span(pos.y), span(pos.x));
                 let (lo_y, hi_y) = (sy.0.max(y0), sy.1.min(y1 - 1));
                 if lo_y > hi_y {
@@ -546,6 +575,16 @@ mod tests {
             let mut parts = SplatFilm::new(32, 40, f);
             parts.add_all(&[splats[..70].to_vec(), splats[70..].to_vec()]);
             assert_eq!(one.sums, parts.sums, "{f:?}");
+            // Splats over several bands, of values far apart in magnitude so that the order
+            // of their sums shows in the bits: as if added one at a time.
+            let many: Vec<(Vec2, Rgb)> =
+                (0..600).map(|i| (s.next_2d() * Vec2::new(32.0, 40.0), Rgb::splat(10f32.powi(i % 17 - 8)))).collect();
+            let (mut whole, mut alone) = (SplatFilm::new(32, 40, f), SplatFilm::new(32, 40, f));
+            whole.add_all(&[many[..250].to_vec(), many[250..].to_vec()]);
+            for &splat in &many {
+                alone.add_all(&[[splat]]);
+            }
+            assert!(whole.sums == alone.sums, "{f:?}: splats added out of order");
             let mut edge = SplatFilm::new(32, 40, f);
             edge.add_all(&[vec![(Vec2::new(0.3, 20.3), Rgb::splat(1.0))]]);
             let kept: f64 = edge.develop(1.0).data.iter().map(|p| f64::from(p.g)).sum();

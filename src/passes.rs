@@ -29,6 +29,21 @@ use std::path::Path;
 /// The sums' fixed point: 2^40 units per 1.
 const UNITS: f64 = (1u64 << 40) as f64;
 
+/// `x.round() as i128` (half away from zero; the cast saturates), without libm's `round` and
+/// the software conversion to i128 where |x| < 2⁶²: there the hardware's truncation t is
+/// exact, and so is x − t (Sterbenz's lemma for |x| ≥ 1; t = 0 below), which decides the
+/// half step.
+#[inline]
+fn round_to_i128(x: f64) -> i128 {
+    if x.abs() < (1u64 << 62) as f64 {
+        let t = x as i64;
+        let frac = x - t as f64;
+        i128::from(t + i64::from(frac >= 0.5) - i64::from(frac <= -0.5))
+    } else {
+        x.round() as i128
+    }
+}
+
 /// The exact sums of some passes of one render setup.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct PassSums {
@@ -72,8 +87,7 @@ impl PassSums {
         }
         let c = [l.r, l.g, l.b].map(f64::from);
         for (s, v) in sum.iter_mut().zip([c[0], c[1], c[2], c[0] * c[0], c[1] * c[1], c[2] * c[2]]) {
-            // (A float-to-integer cast saturates.)
-            *s = s.saturating_add((v * UNITS).round() as i128);
+            *s = s.saturating_add(round_to_i128(v * UNITS));
         }
         true
     }
@@ -238,5 +252,39 @@ impl PassSums {
             }
         }
         Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::round_to_i128;
+
+    /// The fast rounding is `f64::round` then the cast, bit for bit: at halves and next to
+    /// them, across the binades up to and beyond 2⁶², at ±0, subnormals and ±∞, and at a
+    /// million values of every magnitude a render's sums meet.
+    #[test]
+    fn rounding_to_i128_is_rounding_half_away_from_zero() {
+        let mut xs = vec![0.0, -0.0, f64::MIN_POSITIVE, 5e-324, f64::INFINITY, f64::NEG_INFINITY, f64::MAX];
+        for k in 0..64 {
+            let p = (1u64 << k) as f64;
+            for base in [p, p + 0.5, p - 0.5, p + 1.5, 0.5, 1.5, 2.5] {
+                for x in [base, base.next_up(), base.next_down()] {
+                    xs.extend([x, -x]);
+                }
+            }
+        }
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        for _ in 0..1_000_000 {
+            // xorshift64*: a mantissa and an exponent from 2⁻⁴⁰ to 2⁹⁰.
+            state ^= state >> 12;
+            state ^= state << 25;
+            state ^= state >> 27;
+            let r = state.wrapping_mul(0x2545_f491_4f6c_dd1d);
+            let x = (r >> 11) as f64 / (1u64 << 53) as f64 * 2f64.powi((r & 127) as i32 - 40);
+            xs.extend([x, -x]);
+        }
+        for x in xs {
+            assert_eq!(round_to_i128(x), x.round() as i128, "{x:e}");
+        }
     }
 }
