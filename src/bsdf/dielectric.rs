@@ -12,7 +12,7 @@
 
 use super::fresnel::{DielectricFresnel, fresnel_dielectric};
 use super::{BsdfModel, BsdfSample, Lobe, SurfacePoint, TransportMode, factor, ior, reflect};
-use crate::lane::{Float, V3};
+use crate::lane::{Float, V3, select};
 use crate::math::{Rgb, Vec2, Vec3};
 use crate::props::{Props, SceneResult};
 use crate::spectrum::SpectrumUse;
@@ -134,13 +134,13 @@ pub struct ThinDielectric {
     pub factors: Factors,
 }
 
-impl ThinDielectric {
-    /// Total reflectance of the sheet at cos θ: R' = R + (1−R)² R / (1 − R²) = 2R / (1 + R).
-    #[must_use]
-    pub fn reflectance(&self, cos_theta: f32) -> f32 {
-        let r = fresnel_dielectric(cos_theta.abs(), self.eta).r;
-        if r < 1.0 { r + (1.0 - r) * (1.0 - r) * r / (1.0 - r * r) } else { 1.0 }
-    }
+/// Total reflectance of a thin sheet of relative IOR `eta` at cos θ, in any lanes:
+/// R' = R + (1−R)² R / (1 − R²) = 2R / (1 + R).
+#[inline(always)]
+pub(crate) fn thin_reflectance<F: Float>(cos_theta: F, eta: F) -> F {
+    let one = F::splat(1.0);
+    let r = fresnel_dielectric(cos_theta.abs(), eta).r;
+    select(r.lt(one), r + (one - r) * (one - r) * r / (one - r * r), one)
 }
 
 impl BsdfModel for ThinDielectric {
@@ -159,7 +159,7 @@ impl BsdfModel for ThinDielectric {
     }
 
     fn sample(&self, wo: Vec3, u_lobe: f32, _u: Vec2, _mode: TransportMode) -> Option<BsdfSample> {
-        let r = self.reflectance(wo.z);
+        let r = thin_reflectance(wo.z, self.eta);
         if u_lobe < r {
             return Some(BsdfSample {
                 wi: reflect(wo),

@@ -34,7 +34,7 @@ pub use blend::Blend;
 pub use bumpmap::BumpMap;
 pub use conductor::Conductor;
 pub use dielectric::{Dielectric, Factors, ThinDielectric};
-pub(crate) use dielectric::{dielectric_lobe, radiance_compression};
+pub(crate) use dielectric::{dielectric_lobe, radiance_compression, thin_reflectance};
 pub use diffuse::Diffuse;
 pub(crate) use diffuse::{lambert_f_cos, lambert_pdf, lambert_sample};
 pub use mask::Mask;

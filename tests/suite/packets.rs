@@ -241,7 +241,8 @@ fn textured_box_scene(dir: &std::path::Path) -> std::path::PathBuf {
 }
 
 /// A test scene with its glass sphere turned into a tilted glass cube (a mesh, so that its
-/// bounces run in the lanes) whose transmission is tinted, written to `dir`: cornell-spheres
+/// bounces run in the lanes) whose transmission is tinted, and a thin glass pane with a tinted
+/// reflection beside it, written to `dir`: cornell-spheres
 /// (lit by one emitting mesh, the lanes draw) or caustic-point-floor (a point light, sampled
 /// beside the lanes; the camera sees the cube only through the floor's bounces).
 fn glass_cube_scene(dir: &std::path::Path, name: &str) -> std::path::PathBuf {
@@ -258,6 +259,15 @@ fn glass_cube_scene(dir: &std::path::Path, name: &str) -> std::path::PathBuf {
         <bsdf type="dielectric">
             <float name="int_ior" value="1.5"/>
             <rgb name="specular_transmittance" value="0.9, 0.95, 1"/>
+        </bsdf>
+    </shape>
+    <shape type="rectangle" id="pane">
+        <transform name="to_world">
+            <scale value="0.3"/><rotate y="1" angle="-30"/><translate x="-0.4" y="0.5" z="0.3"/>
+        </transform>
+        <bsdf type="thindielectric">
+            <float name="int_ior" value="1.6"/>
+            <rgb name="specular_reflectance" value="1, 0.8, 0.6"/>
         </bsdf>
     </shape>"#
     );
@@ -304,7 +314,7 @@ fn the_path_tracer_in_packets_gives_the_estimates_of_one_path_at_a_time() {
     // (sampled one path at a time beside the lanes), mirror meshes (in the lanes too, in
     // mirror-caustic), glass meshes (in the lanes, glass-cube lit by an emitting mesh and
     // glass-cube-point by a point light: reflected and refracted, inside and out, with a
-    // tinted transmission) and glass spheres (one path at a time).
+    // tinted transmission; a thin pane beside it) and glass spheres (one path at a time).
     let mut scenes: Vec<_> = [
         "cornell-spheres",
         "cornell-diffuse",

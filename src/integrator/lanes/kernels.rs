@@ -5,7 +5,9 @@
 
 use super::{Chunk, LaneLight, W};
 use crate::bsdf::fresnel::fresnel_conductor;
-use crate::bsdf::{dielectric_lobe, lambert_f_cos, lambert_pdf, lambert_sample, radiance_compression};
+use crate::bsdf::{
+    dielectric_lobe, lambert_f_cos, lambert_pdf, lambert_sample, radiance_compression, thin_reflectance,
+};
 use crate::geometry::{offset_origins, shadow_ray, triangle_point};
 use crate::integrator::transport::light_weight;
 use crate::lane::{Mask, V3, select};
@@ -125,7 +127,7 @@ fn light<F: Wide>(c: &mut Chunk, at: &Point<F>, pmf: f32) {
 }
 
 /// `DiffuseSide::sample`, or on mirror lanes `Conductor::sample` and on glass lanes
-/// `Dielectric::sample`, then the ray.
+/// `Dielectric::sample` (`ThinDielectric::sample` on thin ones), then the ray.
 #[inline(always)]
 fn bsdf<F: Wide>(c: &mut Chunk, at: &Point<F>) {
     let Point { p, ng, ref frame, wo_l, back, albedo, .. } = *at;
@@ -150,15 +152,23 @@ fn bsdf<F: Wide>(c: &mut Chunk, at: &Point<F>) {
         ok = (mirror & reflected) | (!mirror & ok);
     }
     // Dielectric::sample: reflection with probability R, else refraction, weight the factor
-    // (times (η_i/η_t)² on refraction), always a sample.
+    // (times (η_i/η_t)² on refraction), always a sample. ThinDielectric::sample: reflection
+    // with the sheet's probability R', else straight through, weight the factor.
     let glass = F::Mask::from_bits(c.glass);
     if glass.any() {
-        let (reflected, wg, f) = dielectric_lobe(wo_l, F::load(&c.ior), F::load(&c.u_lobe));
-        let transmitted = V3::<F>::load(&c.transmittance).scale(radiance_compression(f));
+        let (ior, u_lobe, thin) = (F::load(&c.ior), F::load(&c.u_lobe), F::Mask::from_bits(c.thin));
+        let (refl, wg, f) = dielectric_lobe(wo_l, ior, u_lobe);
+        let r_thin = thin_reflectance(wo_l.z, ior);
+        let refl_thin = u_lobe.lt(r_thin);
+        let reflected = (thin & refl_thin) | (!thin & refl);
+        let wg = V3::select(thin, V3::select(refl_thin, V3::new(-wo_l.x, -wo_l.y, wo_l.z), -wo_l), wg);
+        let compression = select(thin, one, radiance_compression(f));
+        let transmitted = V3::<F>::load(&c.transmittance).scale(compression);
+        let r = select(thin, r_thin, f.r);
         wi = V3::select(glass, wg, wi);
         weight = V3::select(glass, V3::select(reflected, V3::load(&c.reflectance), transmitted), weight);
-        pdf = select(glass, select(reflected, f.r, one - f.r), pdf);
-        eta = select(glass & !reflected, f.eta_it, one);
+        pdf = select(glass, select(reflected, r, one - r), pdf);
+        eta = select(glass & !reflected & !thin, f.eta_it, one);
         ok = ok | glass;
     }
     // Frame::to_world and spawn_ray.

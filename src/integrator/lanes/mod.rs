@@ -1,5 +1,6 @@
 //! Lambertian, mirror and glass bounces of many paths at once. Where a batched path
-//! ([`super::path`]) hits a Lambertian, smooth-conductor or smooth-dielectric triangle, its
+//! ([`super::path`]) hits a Lambertian, smooth-conductor or smooth-dielectric (also thin)
+//! triangle, its
 //! arrival (the emission seen there, weighted by MIS), its next-event estimation when the light
 //! sample falls on an emitting mesh (Lambertian only), and its BSDF sample are the same few
 //! dozen multiplications, square roots and comparisons for every path: this module runs them over a group's paths in
@@ -9,7 +10,7 @@
 //! light is an emitting mesh ([`LaneLight`]), the kernels also draw the bounce's random numbers
 //! from the paths' generators and pick the light's triangle.
 
-use crate::bsdf::{Bsdf, DiffuseSides};
+use crate::bsdf::{Bsdf, DiffuseSides, Factors};
 use crate::geometry::{EmitterTriangle, Ray};
 pub(super) use crate::light::LaneLight;
 use crate::math::{Rgb, Vec2, Vec3};
@@ -59,11 +60,13 @@ pub(super) enum Surface {
         k: Rgb,
         specular: Rgb,
     },
-    /// The dielectric's relative IOR η and its factors on reflection and transmission.
+    /// The dielectric's relative IOR η and its factors on reflection and transmission; `thin`
+    /// for a thin sheet (`thindielectric`: reflection, or straight through).
     Glass {
         eta: f32,
         reflectance: Rgb,
         transmittance: Rgb,
+        thin: bool,
     },
 }
 
@@ -76,11 +79,15 @@ impl Surface {
             Bsdf::Conductor(c) if !c.specular_reflectance.is_textured() => {
                 Some(Surface::Mirror { eta: c.eta, k: c.k, specular: c.specular_reflectance.value })
             }
-            Bsdf::Dielectric(d) if !d.factors.is_textured() => {
-                Some(Surface::Glass { eta: d.eta, reflectance: d.factors.r.value, transmittance: d.factors.t.value })
-            }
+            Bsdf::Dielectric(d) if !d.factors.is_textured() => Some(Surface::glass(d.eta, &d.factors, false)),
+            Bsdf::ThinDielectric(d) if !d.factors.is_textured() => Some(Surface::glass(d.eta, &d.factors, true)),
             _ => DiffuseSides::at(bsdf, uv).map(Surface::Diffuse),
         }
+    }
+
+    /// Glass of relative IOR `eta` with untextured `factors`, thin or not.
+    fn glass(eta: f32, factors: &Factors, thin: bool) -> Surface {
+        Surface::Glass { eta, reflectance: factors.r.value, transmittance: factors.t.value, thin }
     }
 
     /// True for the delta lobes, which draw a lobe choice and a 2D sample in `scatter` and
@@ -154,8 +161,10 @@ struct Chunk {
     eta: Soa3,
     k: Soa3,
     specular: Soa3,
-    // Glass lanes: the dielectric's η and its factors on reflection and transmission.
+    // Glass lanes (thin sheets among them): the dielectric's η and its factors on reflection
+    // and transmission.
     glass: u16,
+    thin: u16,
     ior: [f32; W],
     reflectance: Soa3,
     transmittance: Soa3,
@@ -252,11 +261,12 @@ impl<const N: usize> Lanes<N> {
                 c.specular.set_rgb(k, specular);
                 set_bit(&mut c.two_sided, k, false);
             }
-            Surface::Glass { eta, reflectance, transmittance } => {
+            Surface::Glass { eta, reflectance, transmittance, thin } => {
                 c.ior[k] = eta;
                 c.reflectance.set_rgb(k, reflectance);
                 c.transmittance.set_rgb(k, transmittance);
                 set_bit(&mut c.two_sided, k, false);
+                set_bit(&mut c.thin, k, thin);
             }
         }
         set_bit(&mut c.mirror, k, matches!(a.surface, Surface::Mirror { .. }));
