@@ -204,8 +204,8 @@ impl PathIntegrator {
 }
 
 impl PathIntegrator {
-    /// The path `st` arriving at `hit` on a Lambertian (also textured), mirror or glass triangle, for
-    /// [`Lanes`]; `None` where the hit is another kind of surface.
+    /// The path `st` arriving at `hit` on a Lambertian (also textured), mirror or glass
+    /// triangle, for [`Lanes`]; `None` where the hit is another kind of surface.
     fn lane_arrival(&self, scene: &Scene, st: &PathState, hit: &Hit) -> Option<Arrival> {
         let normals = scene.accel.mesh_vertex_normals(&scene.shapes, hit)?;
         let shape = &scene.shapes[hit.shape as usize];
