@@ -315,6 +315,14 @@ impl Accel {
         }
     }
 
+    /// The point of a hit on a triangle mesh, as [`Accel::interaction`] finds it.
+    #[must_use]
+    pub fn mesh_hit_point(&self, hit: &Hit) -> Vec3 {
+        let slot = hit.slot as usize;
+        let [p0, p1, p2] = self.blocks[slot / PACKET].tris.get(slot % PACKET);
+        V3::barycentric([p0, p1, p2].map(V3::from), hit.b.x, hit.b.y).into()
+    }
+
     /// The surface interaction of `hit` (position, normals, shading frame).
     #[must_use]
     pub fn interaction(&self, shapes: &[Shape], ray: &Ray, hit: &Hit) -> SurfaceInteraction {
@@ -326,7 +334,7 @@ impl Accel {
                 let slot = hit.slot as usize;
                 let [p0, p1, p2] = self.blocks[slot / PACKET].tris.get(slot % PACKET);
                 let (b1, b2) = (hit.b.x, hit.b.y);
-                let p = V3::barycentric([p0, p1, p2].map(V3::from), b1, b2).into();
+                let p = self.mesh_hit_point(hit);
                 let ng = self.normals[hit.slot as usize];
                 let ns = if m.normals.is_empty() {
                     ng

@@ -17,6 +17,6 @@ pub use interaction::SurfaceInteraction;
 pub(crate) use interaction::shadow_ray;
 pub use packet::{LANES, simd_packets};
 pub use ray::{RAY_EPSILON, Ray, offset_origin, offset_origins};
-pub(crate) use shape::triangle_point;
 pub use shape::{AreaSample, EmitterTriangle, Shape, ShapeKind, TriangleMesh};
+pub(crate) use shape::{cone_density, cone_point, triangle_point};
 pub use triangle::{WatertightRay, intersect_triangle};

@@ -153,8 +153,44 @@ pub struct Shape {
 }
 
 /// 1 − cos θ for sin² θ = `sin2` (θ ≤ π/2), as sin² θ / (1 + cos θ), exact where θ is small.
-fn one_minus_cos(sin2: f32) -> f32 {
-    sin2 / (1.0 + (1.0 - sin2).max(0.0).sqrt())
+#[inline(always)]
+fn one_minus_cos<F: Float>(sin2: F) -> F {
+    let one = F::splat(1.0);
+    sin2 / (one + (one - sin2).max_num(F::splat(0.0)).sqrt())
+}
+
+/// The sphere (`center`, `radius`) seen from `p`, in any lanes: whether `p` lies clearly
+/// outside it (d² > r² (1 + 10⁻³); false where d² is NaN) and the density per steradian of the
+/// cone it subtends there, 1 / (2π (1 − cos θ_max)).
+#[inline(always)]
+pub(crate) fn cone_density<F: Float>(center: V3<F>, radius: F, p: V3<F>) -> (F::Mask, F) {
+    let to = center - p;
+    let (d2, r2) = (to.dot(to), radius * radius);
+    let outside = d2.gt(r2 * F::splat(1.0 + 1e-3));
+    (outside, F::splat(1.0) / (F::splat(2.0 * crate::math::PI) * one_minus_cos(r2 / d2)))
+}
+
+/// The point of the sphere (`center`, `radius`) that the direction drawn from (u0, u1)
+/// uniformly in its cone at `p` meets first, and its normal, in any lanes ([`Shape::sample_cone`]).
+#[inline(always)]
+pub(crate) fn cone_point<F: Float>(center: V3<F>, radius: F, p: V3<F>, u0: F, u1: F) -> (V3<F>, V3<F>) {
+    let (zero, one) = (F::splat(0.0), F::splat(1.0));
+    let to = center - p;
+    let dc = to.dot(to).sqrt();
+    // 1 − cos θ = u (1 − cos θ_max), and sin² θ = (1 − cos θ)(1 + cos θ): no digits lost
+    // where the cone is narrow.
+    let ratio = radius / dc;
+    let sin2_max = ratio * ratio;
+    let t = u0 * one_minus_cos(sin2_max);
+    let (sin2, cos) = (t * (F::splat(2.0) - t), one - t);
+    // The angle α at the centre between −to and the point the direction θ meets first:
+    // cos α = sin² θ / sin θ_max + cos θ √(1 − sin² θ / sin² θ_max).
+    let cos_alpha = sin2 / sin2_max.sqrt() + cos * (one - sin2 / sin2_max).max_num(zero).sqrt();
+    let sin_alpha = (one - cos_alpha * cos_alpha).max_num(zero).sqrt();
+    let (sin_phi, cos_phi) = warp::sin_cos_turns(u1);
+    let frame = crate::math::frame::from_normal(V3::new(to.x / dc, to.y / dc, to.z / dc));
+    let n = crate::math::frame::to_world(&frame, -V3::new(sin_alpha * cos_phi, sin_alpha * sin_phi, cos_alpha));
+    (center + n.scale(radius), n)
 }
 
 /// A point sampled on a shape's surface.
@@ -347,21 +383,9 @@ impl Shape {
     #[must_use]
     pub fn sample_cone(&self, p: Vec3, u: Vec2) -> Option<(Vec3, Vec3, f32)> {
         let ShapeKind::Sphere { center, radius } = self.kind else { return None };
-        let (to, pdf) = (center - p, self.cone_pdf(p)?);
-        let dc = to.length();
-        // 1 − cos θ = u (1 − cos θ_max), and sin² θ = (1 − cos θ)(1 + cos θ): no digits lost
-        // where the cone is narrow.
-        let sin2_max = (radius / dc).powi(2);
-        let t = u.x * one_minus_cos(sin2_max);
-        let (sin2, cos) = (t * (2.0 - t), 1.0 - t);
-        // The angle α at the centre between −to and the point the direction θ meets first:
-        // cos α = sin² θ / sin θ_max + cos θ √(1 − sin² θ / sin² θ_max).
-        let cos_alpha = sin2 / sin2_max.sqrt() + cos * (1.0 - sin2 / sin2_max).max(0.0).sqrt();
-        let sin_alpha = (1.0 - cos_alpha * cos_alpha).max(0.0).sqrt();
-        let (sin_phi, cos_phi) = (2.0 * crate::math::PI * u.y).sin_cos();
-        let frame = crate::math::Frame::from_normal(to / dc);
-        let n = frame.to_world(-Vec3::new(sin_alpha * cos_phi, sin_alpha * sin_phi, cos_alpha));
-        Some((center + n * radius, n, pdf))
+        let pdf = self.cone_pdf(p)?;
+        let (p_light, n) = cone_point(center.into(), radius, p.into(), u.x, u.y);
+        Some((p_light.into(), n.into(), pdf))
     }
 
     /// The density per steradian of [`Shape::sample_cone`] at `p`, 1 / (2π (1 − cos θ_max)),
@@ -372,13 +396,8 @@ impl Shape {
     #[must_use]
     pub fn cone_pdf(&self, p: Vec3) -> Option<f32> {
         let ShapeKind::Sphere { center, radius } = self.kind else { return None };
-        let d2 = (center - p).length_squared();
-        // (Also None where d² is NaN.)
-        let outside = radius * radius * (1.0 + 1e-3);
-        if self.flip_normals || d2.partial_cmp(&outside) != Some(std::cmp::Ordering::Greater) {
-            return None;
-        }
-        Some(1.0 / (2.0 * crate::math::PI * one_minus_cos(radius * radius / d2)))
+        let (outside, pdf) = cone_density(center.into(), radius, p.into());
+        (outside && !self.flip_normals).then_some(pdf)
     }
 
     /// An emitting mesh's triangles, as [`Shape::emitter_triangle`] chooses among them: each

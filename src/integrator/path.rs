@@ -22,7 +22,7 @@
 //! same side of both. It keeps interpolated normals from leaking light through a surface.
 //! Without it, as in Mitsuba 3, the shading normal alone decides.
 
-use super::lanes::{Arrival, Bounce, LaneLight, Lanes, Surface};
+use super::lanes::{Arrival, Bounce, BounceLight, LaneLight, Lanes, Surface};
 use super::transport::{light_sample, light_sample_on, radiance_roulette};
 use super::{HideEmitters, Integrator, MonteCarlo, RenderOptions, RenderResult, SampleIntegrator, render_samples};
 use crate::bsdf::TransportMode;
@@ -236,16 +236,28 @@ impl PathIntegrator {
 
     /// The random numbers of a Lambertian bounce at `hit` for [`Lanes`], drawn in the order
     /// in which `next_event` and `scatter` draw them, and its light. Where the light sample
-    /// does not land on an emitting mesh, next-event estimation is done here, one path at
-    /// a time, and its shadow ray (if any) is the second result.
+    /// lands on neither an emitting mesh nor a sphere light seen from outside, next-event
+    /// estimation is done here, one path at a time, and its shadow ray (if any) is the second
+    /// result.
     fn lambertian_bounce(scene: &Scene, st: &PathState, hit: &Hit, sampler: &mut Sampler) -> (Bounce, Option<Shadow>) {
         let Some((light, u_sel)) = scene.pick_light(sampler.next_1d()) else { unreachable!("lanes need a light") };
         let u_light = sampler.next_2d();
         let _u_lobe = sampler.next_1d(); // a Lambertian BSDF has one lobe to choose
         let u_bsdf = sampler.next_2d();
-        let tri =
-            light.area().and_then(|a| scene.shapes[a.shape as usize].emitter_triangle(u_sel).map(|t| (t, a.radiance)));
-        let shadow = if tri.is_none() {
+        let lane_light = light.area().map_or(BounceLight::None, |a| {
+            let shape = &scene.shapes[a.shape as usize];
+            if let Some(tri) = shape.emitter_triangle(u_sel) {
+                return BounceLight::Triangle(tri, a.radiance);
+            }
+            // As `Area::sample_li`: over the cone where the hit point is outside the sphere.
+            match shape.kind {
+                ShapeKind::Sphere { center, radius } if shape.cone_pdf(scene.accel.mesh_hit_point(hit)).is_some() => {
+                    BounceLight::Sphere { center, radius, radiance: a.radiance }
+                }
+                _ => BounceLight::None,
+            }
+        });
+        let shadow = if let BounceLight::None = lane_light {
             let si = scene.accel.interaction(&scene.shapes, &st.ray, hit);
             let wo = si.frame.to_local(si.wo);
             let sample = light_sample_on(scene, &si, &scene.bsdf(&si), wo, light, (u_sel, u_light), (1.0, 1.0));
@@ -253,7 +265,7 @@ impl PathIntegrator {
         } else {
             None
         };
-        (Bounce { light: tri, u_light, u_lobe: 0.0, u_bsdf }, shadow)
+        (Bounce { light: lane_light, u_light, u_lobe: 0.0, u_bsdf }, shadow)
     }
 }
 

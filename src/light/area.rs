@@ -22,6 +22,17 @@ pub struct Area {
     pub radiance: Rgb,
 }
 
+/// The direction and distance from `p` to the point `p_light` (normal `n`) of a sphere light's
+/// cone sample, in any lanes, and whether the light's front faces `p` at a positive distance:
+/// only the front emits, and rounding at the cap's rim may give a point turned away.
+#[inline(always)]
+pub(crate) fn cone_li_lanes<F: Float>(p_light: V3<F>, n: V3<F>, p: V3<F>) -> (V3<F>, F, F::Mask) {
+    let to = p_light - p;
+    let distance = to.dot(to).sqrt();
+    let wi = V3::new(to.x / distance, to.y / distance, to.z / distance);
+    (wi, distance, n.dot(wi).lt(F::splat(0.0)) & distance.gt(F::splat(0.0)))
+}
+
 impl LightModel for Area {
     /// The light alone; the loader sets `shape` when it attaches it.
     fn from_props(props: &Props) -> SceneResult<Area> {
@@ -69,12 +80,9 @@ impl LightModel for Area {
         let Some((p_light, n, pdf)) = sh.sample_cone(p, u) else {
             return area_li(sh.sample_area(u_sel, u), p, self.radiance);
         };
-        let to = p_light - p;
-        let distance = to.length();
-        let wi = to / distance;
-        // Only the front emits; rounding at the cap's rim may give a point turned away.
-        (n.dot(wi) < 0.0 && distance > 0.0).then_some(LightSample {
-            wi,
+        let (wi, distance, facing) = cone_li_lanes(p_light.into(), n.into(), p.into());
+        facing.then_some(LightSample {
+            wi: wi.into(),
             p: p_light,
             n: Some(n),
             distance,

@@ -28,7 +28,7 @@ mod point;
 mod spot;
 
 pub use area::Area;
-pub(crate) use area::area_pdf_li;
+pub(crate) use area::{area_pdf_li, cone_li_lanes};
 pub use constant::Constant;
 pub use directional::Directional;
 pub use envmap::EnvMap;

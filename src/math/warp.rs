@@ -57,6 +57,23 @@ fn sin_cos_quarter<F: Float>(theta: F) -> (F, F) {
     (sin, cos)
 }
 
+/// (sin 2πu, cos 2πu) for u in [0, 1], in any lanes: 4u is split exactly into the nearest
+/// quarter turn q and a rest f in [−½, ½] (4u − q is exact), [`sin_cos_quarter`] takes the
+/// angle πf/2, and the q quarter turns rotate its result. Within 3 · 10⁻⁷ of the true values.
+#[must_use]
+#[inline(always)]
+pub fn sin_cos_turns<F: Float>(u: F) -> (F, F) {
+    use crate::lane::Int;
+    let (half, one) = (F::splat(0.5), F::Int::splat(1));
+    let t = F::splat(4.0) * u;
+    let q = (t + half).to_i32();
+    let (s, c) = sin_cos_quarter(F::splat(PI / 2.0) * (t - q.to_f32()));
+    // A quarter turn takes (s, c) to (c, −s), a half turn to (−s, −c).
+    let (quarter, half_turn) = ((q & one).to_f32().gt(half), (q.shr::<1>() & one).to_f32().gt(half));
+    let (s, c) = (select(quarter, c, s), select(quarter, -s, c));
+    (select(half_turn, -s, s), select(half_turn, -c, c))
+}
+
 /// The coefficients of θ³, θ⁵, θ⁷ in [`sin_cos_quarter`]'s sine, and of θ⁴, θ⁶, θ⁸ in its cosine.
 const SIN_QUARTER: [f32; 3] = [-1.666_665_1e-1, 8.331_979e-3, -1.949_563_6e-4];
 const COS_QUARTER: [f32; 3] = [4.166_664_7e-2, -1.388_736_8e-3, 2.443_845_1e-5];
@@ -121,6 +138,21 @@ pub fn uniform_cone_pdf(cos_max: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Against f64's sine and cosine of 2πu: at every quarter and eighth turn, next to them,
+    /// and at 200 000 points of [0, 1].
+    #[test]
+    fn sines_and_cosines_of_turns_are_within_3e_7() {
+        let mut us: Vec<f32> = (0..=8).map(|k| k as f32 / 8.0).collect();
+        us.extend(us.clone().iter().flat_map(|&u| [u.next_up(), u.next_down()]).filter(|u| (0.0..=1.0).contains(u)));
+        us.extend((0..200_000).map(|i| (i as f32 + 0.37) / 200_000.0));
+        for u in us {
+            let (s, c) = sin_cos_turns(u);
+            let (ts, tc) = (std::f64::consts::TAU * f64::from(u)).sin_cos();
+            let err = (f64::from(s) - ts).abs().max((f64::from(c) - tc).abs());
+            assert!(err < 3e-7, "u = {u}: ({s}, {c}) against ({ts}, {tc})");
+        }
+    }
 
     #[test]
     fn warps_land_on_their_domains() {

@@ -276,6 +276,25 @@ fn glass_cube_scene(dir: &std::path::Path, name: &str) -> std::path::PathBuf {
     path
 }
 
+/// cornell-diffuse lit by two sphere lights instead of its square one, written to `dir`: a
+/// small one near the ceiling and a larger one that the floor and walls see from near.
+fn sphere_lights_scene(dir: &std::path::Path) -> std::path::PathBuf {
+    let xml = std::fs::read_to_string(test_scene("cornell-diffuse").join("scene.xml")).unwrap();
+    let (start, end) = (xml.find(r#"<shape type="rectangle" id="light">"#).unwrap(), "</shape>");
+    let square = &xml[start..start + xml[start..].find(end).unwrap() + end.len()];
+    let spheres = r#"<shape type="sphere" id="small">
+        <point name="center" x="-0.3" y="1.8" z="0"/><float name="radius" value="0.08"/>
+        <ref id="black"/><emitter type="area"><rgb name="radiance" value="40, 35, 30"/></emitter>
+    </shape>
+    <shape type="sphere" id="large">
+        <point name="center" x="0.5" y="0.5" z="-0.4"/><float name="radius" value="0.3"/>
+        <ref id="black"/><emitter type="area"><rgb name="radiance" value="2, 3, 4"/></emitter>
+    </shape>"#;
+    let path = dir.join("sphere-lights.xml");
+    std::fs::write(&path, xml.replace(square, spheres)).unwrap();
+    path
+}
+
 /// `li` and `li_batch` on the same camera rays (every 4th pixel) and random numbers: how many
 /// estimates differ in any bit, how many of those differ without a tie at the camera ray's
 /// first hit, and the sums of both.
@@ -314,7 +333,8 @@ fn the_path_tracer_in_packets_gives_the_estimates_of_one_path_at_a_time() {
     // (sampled one path at a time beside the lanes), mirror meshes (in the lanes too, in
     // mirror-caustic), glass meshes (in the lanes, glass-cube lit by an emitting mesh and
     // glass-cube-point by a point light: reflected and refracted, inside and out, with a
-    // tinted transmission; a thin pane beside it) and glass spheres (one path at a time).
+    // tinted transmission; a thin pane beside it), glass spheres (one path at a time), and
+    // sphere lights (sphere-lights, bitterli-veach-mis: drawn over their cones in the lanes).
     let mut scenes: Vec<_> = [
         "cornell-spheres",
         "cornell-diffuse",
@@ -331,6 +351,8 @@ fn the_path_tracer_in_packets_gives_the_estimates_of_one_path_at_a_time() {
     scenes.push(("textured-box", textured_box_scene(&dir)));
     scenes.push(("glass-cube", glass_cube_scene(&dir, "cornell-spheres")));
     scenes.push(("glass-cube-point", glass_cube_scene(&dir, "caustic-point-floor")));
+    scenes.push(("sphere-lights", sphere_lights_scene(&dir)));
+    scenes.extend(shared_scene("bitterli-veach-mis").map(|dir| ("bitterli-veach-mis", dir.join("scene.xml"))));
     for (name, file) in scenes {
         let loaded = load(&file, &[]);
         // shading-normals is a photonmapper scene: the path tracer with its defaults there.

@@ -8,10 +8,10 @@ use crate::bsdf::fresnel::fresnel_conductor;
 use crate::bsdf::{
     dielectric_lobe, lambert_f_cos, lambert_pdf, lambert_sample, radiance_compression, thin_reflectance,
 };
-use crate::geometry::{offset_origins, shadow_ray, triangle_point};
+use crate::geometry::{cone_density, cone_point, offset_origins, shadow_ray, triangle_point};
 use crate::integrator::transport::light_weight;
 use crate::lane::{Mask, V3, select};
-use crate::light::{area_li_lanes, area_pdf_li};
+use crate::light::{area_li_lanes, area_pdf_li, cone_li_lanes};
 use crate::math::{frame, power_heuristic};
 use crate::sampler::Sampler;
 use crate::simd::vector::{bin, choose_states, first, gather_triangles};
@@ -97,7 +97,8 @@ unsafe fn arrive<F: Wide>(c: &mut Chunk, pmf: f32, triangles: (&[f32], &[f32]), 
     wo.store(&mut c.wo);
 }
 
-/// `path::light_sample` on an emitting triangle, with the Lambertian side of the BSDF.
+/// `path::light_sample` on an emitting triangle or a sphere light, with the Lambertian side
+/// of the BSDF.
 #[inline(always)]
 fn light<F: Wide>(c: &mut Chunk, at: &Point<F>, pmf: f32) {
     let Point { p, ng, ref frame, wo_l, back, albedo, .. } = *at;
@@ -108,6 +109,24 @@ fn light<F: Wide>(c: &mut Chunk, at: &Point<F>, pmf: f32) {
     let (u0, u1) = (F::load(&c.u_light[0]), F::load(&c.u_light[1]));
     let (lp, ln) = triangle_point(v, (smooth, normals), F::load(&c.light_sign), u0, u1);
     let (wi, distance, pdf_light, facing) = area_li_lanes(lp, ln, F::load(&c.light_pdf), p);
+    // On sphere lanes Shape::sample_cone, then Area::sample_li's direction to the point.
+    let sphere = F::Mask::from_bits(c.sphere);
+    let (lp, ln, wi, distance, pdf_light, facing) = if sphere.any() {
+        let (center, radius) = (V3::load(&c.sphere_c), F::load(&c.sphere_r));
+        let (_, pdf_cone) = cone_density(center, radius, p);
+        let (lp_s, ln_s) = cone_point(center, radius, p, u0, u1);
+        let (wi_s, distance_s, facing_s) = cone_li_lanes(lp_s, ln_s, p);
+        (
+            V3::select(sphere, lp_s, lp),
+            V3::select(sphere, ln_s, ln),
+            V3::select(sphere, wi_s, wi),
+            select(sphere, distance_s, distance),
+            select(sphere, pdf_cone, pdf_light),
+            (sphere & facing_s) | (!sphere & facing),
+        )
+    } else {
+        (lp, ln, wi, distance, pdf_light, facing)
+    };
     // DiffuseSide::eval and ::pdf in the direction wi.
     let wi_l = frame::to_local(frame, wi);
     let (zo, zi) = (select(back, -wo_l.z, wo_l.z), select(back, -wi_l.z, wi_l.z));

@@ -1,9 +1,9 @@
 //! Lambertian, mirror and glass bounces of many paths at once. Where a batched path
 //! ([`super::path`]) hits a Lambertian, smooth-conductor or smooth-dielectric (also thin)
 //! triangle, its arrival (the emission seen there, weighted by MIS), its next-event estimation
-//! when the light sample falls on an emitting mesh (Lambertian only), and its BSDF sample are
-//! the same few dozen multiplications, square roots and comparisons for every path: this
-//! module runs them over a group's paths in structure-of-arrays form, 16 lanes at a time on
+//! when the light sample falls on an emitting mesh or on a sphere light seen from outside
+//! (Lambertian only), and its BSDF sample are the same few dozen multiplications, square roots
+//! and comparisons for every path: this module runs them over a group's paths in structure-of-arrays form, 16 lanes at a time on
 //! AVX-512 or AVX2 ([`crate::simd`], checked at run time). The kernels call the scalar code's
 //! lane functions ([`crate::lane`]), so every lane's result is bitwise that of the one-path
 //! loop. Where the scene's only light is an emitting mesh ([`LaneLight`]), the kernels also
@@ -102,7 +102,7 @@ impl Surface {
 /// the lanes).
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Bounce {
-    pub light: Option<(EmitterTriangle, Rgb)>,
+    pub light: BounceLight,
     pub u_light: Vec2,
     /// The lobe choice (glass only) and the BSDF sample's u (Lambertian only).
     pub u_lobe: f32,
@@ -113,8 +113,18 @@ impl Bounce {
     /// The bounce of a delta lobe: no light, and `u_lobe` the lobe choice.
     #[must_use]
     pub fn delta(u_lobe: f32) -> Bounce {
-        Bounce { light: None, u_light: Vec2::ZERO, u_lobe, u_bsdf: Vec2::ZERO }
+        Bounce { light: BounceLight::None, u_light: Vec2::ZERO, u_lobe, u_bsdf: Vec2::ZERO }
     }
+}
+
+/// Where a lane's light sample falls: an emitting triangle, or a sphere light seen from
+/// outside (drawn over its cone), with the light's radiance; `None` where the lanes take no
+/// light sample.
+#[derive(Clone, Copy, Debug)]
+pub(super) enum BounceLight {
+    None,
+    Triangle(EmitterTriangle, Rgb),
+    Sphere { center: Vec3, radius: f32, radiance: Rgb },
 }
 
 /// What a lane gives: the emission it adds to L (MIS-weighted, times β) if it saw any, the
@@ -181,6 +191,10 @@ struct Chunk {
     light_normals: [Soa3; 3],
     light_sign: [f32; W],
     light_pdf: [f32; W],
+    // Lanes whose light is a sphere: its centre and radius.
+    sphere: u16,
+    sphere_c: Soa3,
+    sphere_r: [f32; W],
     radiance: Soa3,
     u_light: [[f32; W]; 2],
     u_lobe: [f32; W],
@@ -285,9 +299,19 @@ impl<const N: usize> Lanes<N> {
     #[inline]
     pub fn bounce(&mut self, j: usize, b: &Bounce) {
         let (c, k) = (&mut self.chunks[j / W], j % W);
-        set_bit(&mut c.lit, k, b.light.is_some());
+        set_bit(&mut c.lit, k, !matches!(b.light, BounceLight::None));
+        set_bit(&mut c.sphere, k, matches!(b.light, BounceLight::Sphere { .. }));
+        // Lanes keep stale values of the other kind of light, as of the normals above.
         let unlit = EmitterTriangle { v: [Vec3::ZERO; 4], normals: None, sign: 1.0, pdf: 0.0 };
-        let (tri, radiance) = b.light.unwrap_or((unlit, Rgb::ZERO));
+        let (tri, radiance) = match b.light {
+            BounceLight::None => (unlit, Rgb::ZERO),
+            BounceLight::Triangle(tri, radiance) => (tri, radiance),
+            BounceLight::Sphere { center, radius, radiance } => {
+                c.sphere_c.set(k, center);
+                c.sphere_r[k] = radius;
+                (unlit, radiance)
+            }
+        };
         for (light, v) in c.light.iter_mut().zip(tri.v) {
             light.set(k, v);
         }
