@@ -391,7 +391,8 @@ fn every_simd_level_renders_the_same_image() {
     let big_light = big_light_scene(&dir);
     let textured = textured_box_scene(&dir);
     let glass = glass_cube_scene(&dir, "cornell-spheres");
-    let renders: [(&str, &[&str]); 10] = [
+    let spheres = sphere_lights_scene(&dir);
+    let renders: [(&str, &[&str]); 11] = [
         ("cornell-diffuse", &["--spp", "4"]),
         ("mirror-caustic", &["--spp", "4", "--integrator", "path"]),
         ("cornell-spheres", &["--spp", "1", "--integrator", "photonmapper", "-p", "globalPhotons=50000"]),
@@ -402,12 +403,14 @@ fn every_simd_level_renders_the_same_image() {
         ("big-light", &["--spp", "1", "--integrator", "photonmapper", "-p", "globalPhotons=50000"]),
         ("textured-box", &["--spp", "4", "--integrator", "path"]),
         ("glass-cube", &["--spp", "4", "--integrator", "path"]),
+        ("sphere-lights", &["--spp", "4", "--integrator", "path"]),
     ];
     for (name, args) in renders {
         let scene = match name {
             "big-light" => big_light.clone(),
             "textured-box" => textured.clone(),
             "glass-cube" => glass.clone(),
+            "sphere-lights" => spheres.clone(),
             _ => test_scene(name).join("scene.xml"),
         };
         let mut images = Vec::new();
