@@ -171,7 +171,8 @@ pub(crate) fn cone_density<F: Float>(center: V3<F>, radius: F, p: V3<F>) -> (F::
 }
 
 /// The point of the sphere (`center`, `radius`) that the direction drawn from (u0, u1)
-/// uniformly in its cone at `p` meets first, and its normal, in any lanes ([`Shape::sample_cone`]).
+/// uniformly in its cone at `p` meets first, and its normal, in any lanes
+/// ([`Shape::sample_cone`]).
 #[inline(always)]
 pub(crate) fn cone_point<F: Float>(center: V3<F>, radius: F, p: V3<F>, u0: F, u1: F) -> (V3<F>, V3<F>) {
     let (zero, one) = (F::splat(0.0), F::splat(1.0));

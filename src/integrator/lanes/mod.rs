@@ -3,11 +3,12 @@
 //! triangle, its arrival (the emission seen there, weighted by MIS), its next-event estimation
 //! when the light sample falls on an emitting mesh or on a sphere light seen from outside
 //! (Lambertian only), and its BSDF sample are the same few dozen multiplications, square roots
-//! and comparisons for every path: this module runs them over a group's paths in structure-of-arrays form, 16 lanes at a time on
-//! AVX-512 or AVX2 ([`crate::simd`], checked at run time). The kernels call the scalar code's
-//! lane functions ([`crate::lane`]), so every lane's result is bitwise that of the one-path
-//! loop. Where the scene's only light is an emitting mesh ([`LaneLight`]), the kernels also
-//! draw the bounce's random numbers from the paths' generators and pick the light's triangle.
+//! and comparisons for every path: this module runs them over a group's paths in
+//! structure-of-arrays form, 16 lanes at a time on AVX-512 or AVX2 ([`crate::simd`], checked
+//! at run time). The kernels call the scalar code's lane functions ([`crate::lane`]), so every
+//! lane's result is bitwise that of the one-path loop. Where the scene's only light is an
+//! emitting mesh ([`LaneLight`]), the kernels also draw the bounce's random numbers from the
+//! paths' generators and pick the light's triangle.
 
 use crate::bsdf::{Bsdf, DiffuseSides, Factors};
 use crate::geometry::{EmitterTriangle, Ray};
