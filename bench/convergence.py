@@ -9,8 +9,11 @@ Usage (after bash bench/setup_mitsuba.sh and cargo build --release):
 reference was rendered at) with each integrator for --seconds of wall time on all cores and
 keeps the image as it was every --every seconds:
   - foton: one `foton render --integrator NAME --time-limit T --write-every E` per integrator
-    (default settings); each file it writes (whole, by a rename) is copied as it appears, and
-    its time is the file's modification time from the process's start (loading included).
+    (default settings), except that `path` on a scene whose own integrator is `path` renders
+    with the scene's own settings (its max_depth, as Mitsuba 3's path and the reference do:
+    bitterli-veach-mis's is 3); each file it writes (whole, by a rename) is copied as it
+    appears, and its time is the file's modification time from the process's start (loading
+    included).
   - Mitsuba 3 (llvm_ad_rgb): the scene with its integrator replaced (path: the scene's own,
     max_depth 16 and rr_depth 5; ptracer: the same depths), rendered in chunks of the power of
     4 samples per pixel nearest (in log) to E seconds, with seeds SEED_BASE + 1, + 2, ...; the
@@ -62,13 +65,23 @@ def defines(scene):
     return ref_facts(scene).get("defines", {})
 
 
+def own_integrator(scene):
+    """The type of the scene's own integrator as its reference was rendered: the `integrator`
+    define where it has one, else the first <integrator> of its file."""
+    if "integrator" in defines(scene):
+        return defines(scene)["integrator"]
+    m = re.search(r'<integrator\s+type="([^"]+)"', open(scene_xml(scene)).read())
+    return m.group(1) if m else None
+
+
 def run_foton(scene, integrator, seconds, every, out):
     d = os.path.join(out, f"{scene}-{integrator}")
     shutil.rmtree(d, ignore_errors=True)
     os.makedirs(d)
     target = os.path.join(d, "live.exr")
-    cmd = [FOTON, "render", scene_xml(scene), "--integrator", integrator, "--spp", "1000000000",
-           "--time-limit", str(seconds), "--write-every", str(every), "-q", "-o", target]
+    own = integrator == "path" and own_integrator(scene) == "path"
+    cmd = [FOTON, "render", scene_xml(scene)] + ([] if own else ["--integrator", integrator])
+    cmd += ["--spp", "1000000000", "--time-limit", str(seconds), "--write-every", str(every), "-q", "-o", target]
     cmd += [a for k, v in defines(scene).items() for a in ("-D", f"{k}={v}")]
     t0 = time.time()
     proc = subprocess.Popen(cmd)
