@@ -353,6 +353,9 @@ fn the_path_tracer_in_packets_gives_the_estimates_of_one_path_at_a_time() {
     scenes.push(("glass-cube-point", glass_cube_scene(&dir, "caustic-point-floor")));
     scenes.push(("sphere-lights", sphere_lights_scene(&dir)));
     scenes.extend(shared_scene("bitterli-veach-mis").map(|dir| ("bitterli-veach-mis", dir.join("scene.xml"))));
+    // Once more after the others: the lanes' buffers live on in the thread, and nothing the
+    // scenes before left in them may leak into one whose light the kernels draw themselves.
+    scenes.push(("cornell-diffuse again", test_scene("cornell-diffuse").join("scene.xml")));
     for (name, file) in scenes {
         let loaded = load(&file, &[]);
         // shading-normals is a photonmapper scene: the path tracer with its defaults there.

@@ -232,7 +232,8 @@ fn draw_lanes<F: Wide>(chunks: &mut [Chunk], light: &LaneLight) {
         for (row, n) in c.light_normals.iter_mut().zip(normals) {
             n.store(row);
         }
-        c.lit = u16::MAX;
+        // Every lane's light is the mesh's: none keeps a sphere from earlier bounces.
+        (c.lit, c.sphere) = (u16::MAX, 0);
         c.light_smooth = if light.smooth { u16::MAX } else { 0 };
         F::splat(light.sign).store(&mut c.light_sign);
         F::splat(light.pdf).store(&mut c.light_pdf);
