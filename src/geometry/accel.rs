@@ -334,7 +334,7 @@ impl Accel {
                 let slot = hit.slot as usize;
                 let [p0, p1, p2] = self.blocks[slot / PACKET].tris.get(slot % PACKET);
                 let (b1, b2) = (hit.b.x, hit.b.y);
-                let p = self.mesh_hit_point(hit);
+                let p = V3::barycentric([p0, p1, p2].map(V3::from), b1, b2).into();
                 let ng = self.normals[hit.slot as usize];
                 let ns = if m.normals.is_empty() {
                     ng

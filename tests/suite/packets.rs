@@ -240,6 +240,13 @@ fn textured_box_scene(dir: &std::path::Path) -> std::path::PathBuf {
     path
 }
 
+/// The `<shape>` element of `xml` that starts with `opening`, through its `</shape>`.
+fn shape_block<'a>(xml: &'a str, opening: &str) -> &'a str {
+    let start = xml.find(opening).unwrap_or_else(|| panic!("no {opening}"));
+    let end = "</shape>";
+    &xml[start..start + xml[start..].find(end).unwrap() + end.len()]
+}
+
 /// A test scene with its glass sphere turned into a tilted glass cube (a mesh, so that its
 /// bounces run in the lanes) whose transmission is tinted, and a thin glass pane with a tinted
 /// reflection beside it, written to `dir`: cornell-spheres
@@ -247,8 +254,7 @@ fn textured_box_scene(dir: &std::path::Path) -> std::path::PathBuf {
 /// beside the lanes; the camera sees the cube only through the floor's bounces).
 fn glass_cube_scene(dir: &std::path::Path, name: &str) -> std::path::PathBuf {
     let xml = std::fs::read_to_string(test_scene(name).join("scene.xml")).unwrap();
-    let (start, end) = (xml.find(r#"<shape type="sphere" id="glasssphere">"#).unwrap(), "</shape>");
-    let sphere = &xml[start..start + xml[start..].find(end).unwrap() + end.len()];
+    let sphere = shape_block(&xml, r#"<shape type="sphere" id="glasssphere">"#);
     let center = if name == "cornell-spheres" { r#"x="0.42" y="0.4" z="0.3""# } else { r#"x="0" y="1" z="0""# };
     let cube = format!(
         r#"<shape type="cube" id="glasscube">
@@ -280,8 +286,7 @@ fn glass_cube_scene(dir: &std::path::Path, name: &str) -> std::path::PathBuf {
 /// small one near the ceiling and a larger one that the floor and walls see from near.
 fn sphere_lights_scene(dir: &std::path::Path) -> std::path::PathBuf {
     let xml = std::fs::read_to_string(test_scene("cornell-diffuse").join("scene.xml")).unwrap();
-    let (start, end) = (xml.find(r#"<shape type="rectangle" id="light">"#).unwrap(), "</shape>");
-    let square = &xml[start..start + xml[start..].find(end).unwrap() + end.len()];
+    let square = shape_block(&xml, r#"<shape type="rectangle" id="light">"#);
     let spheres = r#"<shape type="sphere" id="small">
         <point name="center" x="-0.3" y="1.8" z="0"/><float name="radius" value="0.08"/>
         <ref id="black"/><emitter type="area"><rgb name="radiance" value="40, 35, 30"/></emitter>

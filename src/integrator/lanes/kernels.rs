@@ -113,6 +113,7 @@ fn light<F: Wide>(c: &mut Chunk, at: &Point<F>, pmf: f32) {
     let sphere = F::Mask::from_bits(c.sphere);
     let (lp, ln, wi, distance, pdf_light, facing) = if sphere.any() {
         let (center, radius) = (V3::load(&c.sphere_c), F::load(&c.sphere_r));
+        // (Only points outside the sphere get here: `lambertian_bounce` chose them.)
         let (_, pdf_cone) = cone_density(center, radius, p);
         let (lp_s, ln_s) = cone_point(center, radius, p, u0, u1);
         let (wi_s, distance_s, facing_s) = cone_li_lanes(lp_s, ln_s, p);

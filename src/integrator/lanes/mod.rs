@@ -302,7 +302,8 @@ impl<const N: usize> Lanes<N> {
         let (c, k) = (&mut self.chunks[j / W], j % W);
         set_bit(&mut c.lit, k, !matches!(b.light, BounceLight::None));
         set_bit(&mut c.sphere, k, matches!(b.light, BounceLight::Sphere { .. }));
-        // Lanes keep stale values of the other kind of light, as of the normals above.
+        // Lanes keep stale values of the other kind of light, which the kernels compute with
+        // and then discard (`select` by `sphere`), as stale normals in `arrive`.
         let unlit = EmitterTriangle { v: [Vec3::ZERO; 4], normals: None, sign: 1.0, pdf: 0.0 };
         let (tri, radiance) = match b.light {
             BounceLight::None => (unlit, Rgb::ZERO),
