@@ -1,6 +1,6 @@
 //! Exact Fresnel reflectance of dielectric and conductor interfaces, for one lane or many.
 
-use crate::lane::{Float, select};
+use crate::lane::{Float, V3, select};
 
 /// Fresnel reflectance of a dielectric interface and the refracted cosine, per lane of `F`.
 #[derive(Clone, Copy, Debug)]
@@ -60,6 +60,17 @@ pub fn fresnel_conductor<F: Float>(cos_theta_i: F, eta: F, k: F) -> F {
     let t4 = t2 * sin2;
     let rp = rs * (t3 - t4) / (t3 + t4);
     half * (rp + rs)
+}
+
+/// [`fresnel_conductor`] of each colour channel's η and k.
+#[must_use]
+#[inline(always)]
+pub fn fresnel_conductor_rgb<F: Float>(cos_theta_i: F, eta: V3<F>, k: V3<F>) -> V3<F> {
+    V3::new(
+        fresnel_conductor(cos_theta_i, eta.x, k.x),
+        fresnel_conductor(cos_theta_i, eta.y, k.y),
+        fresnel_conductor(cos_theta_i, eta.z, k.z),
+    )
 }
 
 /// The diffuse Fresnel reflectance F_dr(η) = ∫ R(θ) 2 cos θ sin θ dθ, the share of uniform

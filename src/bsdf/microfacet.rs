@@ -18,7 +18,9 @@
 //! Beckmann's, within 0.35 % of it); G = G₁(wo) G₁(wi), the separable form Mitsuba uses.
 
 use super::SurfacePoint;
-use crate::math::special::{erf, erfinv};
+use crate::lane::{Float, Mask, V3, select};
+use crate::math::special::{erf, erfinv, exp, ln};
+use crate::math::warp::sin_cos_turns;
 use crate::math::{PI, Vec2, Vec3};
 use crate::props::{Props, SceneResult};
 use crate::texture::Texture;
@@ -109,7 +111,7 @@ impl Microfacet {
 
     /// `v` (local) in the distribution's own frame, whose x axis is the tangent.
     #[inline]
-    fn turn_in(&self, v: Vec3) -> Vec3 {
+    pub(super) fn turn_in(&self, v: Vec3) -> Vec3 {
         let Vec2 { x: c, y: s } = self.tangent;
         if s == 0.0 && c == 1.0 {
             return v;
@@ -119,7 +121,7 @@ impl Microfacet {
 
     /// `v` from the distribution's own frame back to the local one.
     #[inline]
-    fn turn_out(&self, v: Vec3) -> Vec3 {
+    pub(super) fn turn_out(&self, v: Vec3) -> Vec3 {
         let Vec2 { x: c, y: s } = self.tangent;
         if s == 0.0 && c == 1.0 {
             return v;
@@ -191,57 +193,28 @@ impl Microfacet {
         }
     }
 
+    /// The distribution in its own frame, for the functions written once for any lanes.
+    #[must_use]
+    #[inline]
+    pub fn facets(&self) -> Facets<f32> {
+        Facets {
+            ggx: self.kind == MicrofacetKind::Ggx,
+            alpha_u: self.alpha_u,
+            alpha_v: self.alpha_v,
+            visible: self.sample_visible,
+        }
+    }
+
     /// D(m).
     #[must_use]
     pub fn d(&self, m: Vec3) -> f32 {
-        let m = self.turn_in(m);
-        let cos2 = m.z * m.z;
-        if m.z <= 0.0 {
-            return 0.0;
-        }
-        // Squared slope in roughness units: tan²θ_m (cos²φ/α_u² + sin²φ/α_v²).
-        let e = ((m.x / self.alpha_u).powi(2) + (m.y / self.alpha_v).powi(2)) / cos2;
-        let norm = PI * self.alpha_u * self.alpha_v * cos2 * cos2;
-        let d = match self.kind {
-            // Beckmann: e^{−e} / (π α_u α_v cos⁴θ_m).
-            MicrofacetKind::Beckmann => (-e).exp() / norm,
-            // GGX: 1 / (π α_u α_v cos⁴θ_m (1 + e)²).
-            MicrofacetKind::Ggx => 1.0 / (norm * (1.0 + e) * (1.0 + e)),
-        };
-        // Far in the tail the product underflows; Mitsuba also flushes it to zero.
-        if d * m.z > 1e-20 { d } else { 0.0 }
-    }
-
-    /// Smith's Λ(v): the masked share of microfacet area seen from v.
-    fn lambda(&self, v: Vec3) -> f32 {
-        let v = self.turn_in(v);
-        // α² tan²θ along v's azimuth.
-        let xy = (self.alpha_u * v.x).powi(2) + (self.alpha_v * v.y).powi(2);
-        if xy <= 0.0 {
-            return 0.0;
-        }
-        let a2_tan2 = xy / (v.z * v.z);
-        match self.kind {
-            // GGX: (√(1 + α² tan²θ) − 1) / 2.
-            MicrofacetKind::Ggx => 0.5 * ((1.0 + a2_tan2).sqrt() - 1.0),
-            // Beckmann, a = 1/(α tan θ): ((erf(a) − 1) + e^{−a²} / (a √π)) / 2.
-            MicrofacetKind::Beckmann => {
-                let a = 1.0 / a2_tan2.sqrt();
-                if a > 8.0 {
-                    return 0.0;
-                }
-                0.5 * (erf(a) - 1.0 + (-a * a).exp() / (a * PI.sqrt()))
-            }
-        }
+        self.facets().d(self.turn_in(m).into())
     }
 
     /// Smith's G₁(v, m) = χ⁺(v·m / v·n) / (1 + Λ(v)).
     #[must_use]
     pub fn g1(&self, v: Vec3, m: Vec3) -> f32 {
-        if v.dot(m) * v.z <= 0.0 {
-            return 0.0;
-        }
-        1.0 / (1.0 + self.lambda(v))
+        self.facets().g1(self.turn_in(v).into(), self.turn_in(m).into())
     }
 
     /// G(wo, wi, m) = G₁(wo, m) G₁(wi, m).
@@ -256,10 +229,7 @@ impl Microfacet {
     pub fn sample(&self, wo: Vec3, u: Vec2) -> Vec3 {
         let wo = self.turn_in(wo);
         let m = if self.sample_visible {
-            match self.kind {
-                MicrofacetKind::Ggx => self.sample_visible_ggx(wo, u),
-                MicrofacetKind::Beckmann => self.sample_visible_beckmann(wo, u),
-            }
+            self.facets().sample_visible(wo.into(), u.x, u.y).into()
         } else {
             self.sample_all(u)
         };
@@ -269,14 +239,7 @@ impl Microfacet {
     /// The density of [`Microfacet::sample`]'s normal `m` for `wo`.
     #[must_use]
     pub fn pdf(&self, wo: Vec3, m: Vec3) -> f32 {
-        if self.sample_visible {
-            if wo.z <= 0.0 {
-                return 0.0;
-            }
-            self.g1(wo, m) * wo.dot(m).max(0.0) * self.d(m) / wo.z
-        } else {
-            self.d(m) * m.z.max(0.0)
-        }
+        self.facets().pdf(self.turn_in(wo).into(), self.turn_in(m).into())
     }
 
     /// The rough dielectric interface's directional reflectance and transmittance at
@@ -333,82 +296,184 @@ impl Microfacet {
         let (sp, cp) = phi.sin_cos();
         Vec3::new(sin * cp, sin * sp, cos)
     }
+}
+
+/// A distribution in any lanes, in its own frame (α_u along x): GGX where `ggx`, else
+/// Beckmann; `visible` where it samples the visible normals. [`Microfacet`] turns its
+/// directions into this frame and calls these functions, as the SIMD kernels do.
+#[derive(Clone, Copy, Debug)]
+pub struct Facets<F: Float> {
+    /// GGX, else Beckmann.
+    pub ggx: F::Mask,
+    /// Roughness along x.
+    pub alpha_u: F,
+    /// Roughness along y.
+    pub alpha_v: F,
+    /// Visible normals sampled, else all normals.
+    pub visible: F::Mask,
+}
+
+impl<F: Float> Facets<F> {
+    /// D(m).
+    #[inline(always)]
+    pub fn d(&self, m: V3<F>) -> F {
+        let (zero, one) = (F::splat(0.0), F::splat(1.0));
+        let cos2 = m.z * m.z;
+        // Squared slope in roughness units: tan²θ_m (cos²φ/α_u² + sin²φ/α_v²).
+        let (sx, sy) = (m.x / self.alpha_u, m.y / self.alpha_v);
+        let e = (sx * sx + sy * sy) / cos2;
+        let norm = F::splat(PI) * self.alpha_u * self.alpha_v * cos2 * cos2;
+        // Beckmann: e^{−e} / (π α_u α_v cos⁴θ_m); GGX: 1 / (π α_u α_v cos⁴θ_m (1 + e)²).
+        let beckmann = if (!self.ggx).any() { exp(-e) / norm } else { zero };
+        let ggx = if self.ggx.any() { one / (norm * (one + e) * (one + e)) } else { zero };
+        let d = select(self.ggx, ggx, beckmann);
+        // Far in the tail the product underflows; Mitsuba also flushes it to zero.
+        select(m.z.gt(zero) & (d * m.z).gt(F::splat(1e-20)), d, zero)
+    }
+
+    /// Smith's Λ(v): the masked share of microfacet area seen from v.
+    #[inline(always)]
+    fn lambda(&self, v: V3<F>) -> F {
+        let (zero, one, half) = (F::splat(0.0), F::splat(1.0), F::splat(0.5));
+        // α² tan²θ along v's azimuth.
+        let (ax, ay) = (self.alpha_u * v.x, self.alpha_v * v.y);
+        let xy = ax * ax + ay * ay;
+        let a2_tan2 = xy / (v.z * v.z);
+        // GGX: (√(1 + α² tan²θ) − 1) / 2.
+        let ggx = if self.ggx.any() { half * ((one + a2_tan2).sqrt() - one) } else { zero };
+        // Beckmann, a = 1/(α tan θ): ((erf(a) − 1) + e^{−a²} / (a √π)) / 2, 0 beyond a = 8.
+        let beckmann = if (!self.ggx).any() {
+            let a = one / a2_tan2.sqrt();
+            let l = half * (erf(a) - one + exp(-(a * a)) / (a * F::splat(PI.sqrt())));
+            select(a.gt(F::splat(8.0)), zero, l)
+        } else {
+            zero
+        };
+        select(xy.le(zero), zero, select(self.ggx, ggx, beckmann))
+    }
+
+    /// Smith's G₁(v, m) = χ⁺(v·m / v·n) / (1 + Λ(v)).
+    #[inline(always)]
+    pub fn g1(&self, v: V3<F>, m: V3<F>) -> F {
+        let (zero, one) = (F::splat(0.0), F::splat(1.0));
+        select((v.dot(m) * v.z).le(zero), zero, one / (one + self.lambda(v)))
+    }
+
+    /// The density of the sampled normal `m` for `wo`: D_wo(m) where `visible`, else
+    /// D(m) cos θ_m.
+    #[inline(always)]
+    pub fn pdf(&self, wo: V3<F>, m: V3<F>) -> F {
+        let zero = F::splat(0.0);
+        let visible = if self.visible.any() {
+            select(wo.z.le(zero), zero, self.g1(wo, m) * wo.dot(m).max_num(zero) * self.d(m) / wo.z)
+        } else {
+            zero
+        };
+        let all = if (!self.visible).any() { self.d(m) * m.z.max_num(zero) } else { zero };
+        select(self.visible, visible, all)
+    }
+
+    /// A normal from D_wo(m), for `wo` above the surface.
+    #[inline(always)]
+    pub fn sample_visible(&self, wo: V3<F>, u0: F, u1: F) -> V3<F> {
+        let ggx = if self.ggx.any() { self.visible_ggx(wo, u0, u1) } else { V3::zero() };
+        let beckmann = if (!self.ggx).any() { self.visible_beckmann(wo, u0, u1) } else { V3::zero() };
+        V3::select(self.ggx, ggx, beckmann)
+    }
 
     /// GGX visible normals: a point on the projected hemisphere of the stretched
     /// configuration (Heitz 2018, "Sampling the GGX distribution of visible normals").
-    fn sample_visible_ggx(&self, wo: Vec3, u: Vec2) -> Vec3 {
-        let vh = Vec3::new(self.alpha_u * wo.x, self.alpha_v * wo.y, wo.z).normalize();
+    #[inline(always)]
+    fn visible_ggx(&self, wo: V3<F>, u0: F, u1: F) -> V3<F> {
+        let (zero, one, half) = (F::splat(0.0), F::splat(1.0), F::splat(0.5));
+        let vh = V3::new(self.alpha_u * wo.x, self.alpha_v * wo.y, wo.z).normalize();
         let len2 = vh.x * vh.x + vh.y * vh.y;
-        let t1 = if len2 > 0.0 { Vec3::new(-vh.y, vh.x, 0.0) / len2.sqrt() } else { Vec3::X };
+        let len = len2.sqrt();
+        let t1 = V3::select(len2.gt(zero), V3::new(-vh.y / len, vh.x / len, zero), V3::new(one, zero, zero));
         let t2 = vh.cross(t1);
         // A uniform disk point, squeezed onto the part of it the half-sphere projects to.
-        let r = u.x.sqrt();
-        let (s, c) = (2.0 * PI * u.y).sin_cos();
+        let r = u0.sqrt();
+        let (s, c) = sin_cos_turns(u1);
         let (p1, p2) = (r * c, r * s);
-        let h = 0.5 * (1.0 + vh.z);
-        let p2 = (1.0 - h) * (1.0 - p1 * p1).max(0.0).sqrt() + h * p2;
-        let nh = p1 * t1 + p2 * t2 + (1.0 - p1 * p1 - p2 * p2).max(0.0).sqrt() * vh;
+        let h = half * (one + vh.z);
+        let p2 = (one - h) * (one - p1 * p1).max_num(zero).sqrt() + h * p2;
+        let nh = t1.scale(p1) + t2.scale(p2) + vh.scale((one - p1 * p1 - p2 * p2).max_num(zero).sqrt());
         // Unstretch.
-        Vec3::new(self.alpha_u * nh.x, self.alpha_v * nh.y, nh.z.max(1e-6)).normalize()
+        V3::new(self.alpha_u * nh.x, self.alpha_v * nh.y, nh.z.max_num(F::splat(1e-6))).normalize()
     }
 
     /// Beckmann visible normals: the slopes of the stretched configuration (α = 1) with wo
     /// in the x–z plane, sampled by inverting their marginal and conditional CDFs (Heitz &
     /// d'Eon 2014; the x slope's CDF inverted by safeguarded Newton steps in the erf domain
     /// from Jakob's initial fit), then rotated and unstretched.
-    fn sample_visible_beckmann(&self, wo: Vec3, u: Vec2) -> Vec3 {
-        let w = Vec3::new(self.alpha_u * wo.x, self.alpha_v * wo.y, wo.z).normalize();
-        let sin_t = (1.0 - w.z * w.z).max(0.0).sqrt();
-        let (cos_p, sin_p) = if sin_t > 1e-7 { (w.x / sin_t, w.y / sin_t) } else { (1.0, 0.0) };
-        let (sx, sy) = beckmann_slopes(w.z, u);
+    #[inline(always)]
+    fn visible_beckmann(&self, wo: V3<F>, u0: F, u1: F) -> V3<F> {
+        let (zero, one) = (F::splat(0.0), F::splat(1.0));
+        let w = V3::new(self.alpha_u * wo.x, self.alpha_v * wo.y, wo.z).normalize();
+        let sin_t = (one - w.z * w.z).max_num(zero).sqrt();
+        let tilted = sin_t.gt(F::splat(1e-7));
+        let (cos_p, sin_p) = (select(tilted, w.x / sin_t, one), select(tilted, w.y / sin_t, zero));
+        let (sx, sy) = beckmann_slopes(w.z, u0, u1);
         // Rotate to wo's azimuth and stretch back by the roughness.
         let (x, y) = (cos_p * sx - sin_p * sy, sin_p * sx + cos_p * sy);
         let (x, y) = (self.alpha_u * x, self.alpha_v * y);
-        Vec3::new(-x, -y, 1.0).normalize()
+        V3::new(-x, -y, one).normalize()
     }
 }
 
 /// The slopes (x, y) of the visible normals of the α = 1 Beckmann surface seen at cos θ,
 /// with the viewer in the x–z plane: x from its marginal, y from the Gaussian conditional.
-fn beckmann_slopes(cos_theta: f32, u: Vec2) -> (f32, f32) {
+#[inline(always)]
+fn beckmann_slopes<F: Float>(cos_theta: F, u0: F, u1: F) -> (F, F) {
+    let (zero, one, two, half) = (F::splat(0.0), F::splat(1.0), F::splat(2.0), F::splat(0.5));
+    let clamp = |b: F, e: f32| b.max(F::splat(-e)).min(F::splat(e));
     // y | x: a standard Gaussian slope, erf⁻¹(2u − 1) (slopes have variance 1/2).
-    let y = erfinv((2.0 * u.y - 1.0).clamp(-0.999_999, 0.999_999));
-    if cos_theta > 0.9999 {
-        // Seen from above, every normal is visible: radial slope √(−ln(1 − u)).
-        let r = (-(1.0 - u.x).max(1e-12).ln()).sqrt();
-        let (s, c) = (2.0 * PI * u.y).sin_cos();
-        return (r * c, r * s);
-    }
-    let sin_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt();
+    let y = erfinv(clamp(two * u1 - one, 0.999_999));
+    // Seen from above, every normal is visible: radial slope √(−ln(1 − u)).
+    let above = cos_theta.gt(F::splat(0.9999));
+    let radial = if above.any() {
+        let r = (-ln((one - u0).max_num(F::splat(1e-12)))).sqrt();
+        let (s, c) = sin_cos_turns(u1);
+        (r * c, r * s)
+    } else {
+        (zero, zero)
+    };
+    let sin_theta = (one - cos_theta * cos_theta).max_num(zero).sqrt();
     let tan_theta = sin_theta / cos_theta;
-    let cot_theta = 1.0 / tan_theta;
-    let theta = cos_theta.acos();
-    let inv_sqrt_pi = 1.0 / PI.sqrt();
+    let cot_theta = one / tan_theta;
+    let inv_sqrt_pi = F::splat(1.0 / PI.sqrt());
     // In b = erf(x): the marginal CDF is (1 + b + tan θ e^{−x²}/√π) / (1 + erf(cot θ) + tan θ e^{−cot²θ}/√π),
     // for b in [−1, erf(cot θ)].
-    let (mut lo, mut hi) = (-1.0f32, erf(cot_theta));
-    let norm = 1.0 / (1.0 + hi + inv_sqrt_pi * tan_theta * (-cot_theta * cot_theta).exp());
-    // Jakob's fit of the inverse as the starting point.
-    let fit = 1.0 + theta * (-0.876 + theta * (0.4265 - 0.0594 * theta));
-    let mut b = hi - (1.0 + hi) * (1.0 - u.x).powf(fit);
+    let (mut lo, mut hi) = (F::splat(-1.0), erf(cot_theta));
+    let norm = one / (one + hi + inv_sqrt_pi * tan_theta * exp(-(cot_theta * cot_theta)));
+    // Jakob's fit of the inverse as the starting point, in θ (Abramowitz & Stegun 4.4.45's
+    // arccosine, within 10⁻⁴: a starting point needs no more).
+    let theta = (one - cos_theta).max_num(zero).sqrt()
+        * (F::splat(1.570_728_8)
+            + cos_theta
+                * (F::splat(-0.212_114_4) + cos_theta * (F::splat(0.074_261) - F::splat(0.018_729_3) * cos_theta)));
+    let fit = one + theta * (F::splat(-0.876) + theta * (F::splat(0.4265) - F::splat(0.0594) * theta));
+    // (1 − u)^fit.
+    let mut b = hi - (one + hi) * exp(fit * ln(one - u0));
+    // Newton steps, each lane until its CDF is within 10⁻⁶ of u (or after ten).
+    let mut active = !above;
     for _ in 0..10 {
-        if !(b >= lo && b <= hi) {
-            b = 0.5 * (lo + hi);
-        }
-        let x = erfinv(b.clamp(-0.999_999_9, 0.999_999_9));
-        let value = norm * (1.0 + b + inv_sqrt_pi * tan_theta * (-x * x).exp()) - u.x;
-        if value.abs() < 1e-6 {
+        let outside = !(b.ge(lo) & b.le(hi));
+        b = select(active & outside, half * (lo + hi), b);
+        let x = erfinv(clamp(b, 0.999_999_9));
+        let value = norm * (one + b + inv_sqrt_pi * tan_theta * exp(-(x * x))) - u0;
+        active = active & !value.abs().lt(F::splat(1e-6));
+        if !active.any() {
             break;
         }
-        if value > 0.0 {
-            hi = b;
-        } else {
-            lo = b;
-        }
-        let derivative = norm * (1.0 - x * tan_theta);
-        b -= value / derivative;
+        let positive = value.gt(zero);
+        hi = select(active & positive, b, hi);
+        lo = select(active & !positive, b, lo);
+        let derivative = norm * (one - x * tan_theta);
+        b = select(active, b - value / derivative, b);
     }
-    (erfinv(b.clamp(-0.999_999_9, 0.999_999_9)), y)
+    let x = erfinv(clamp(b, 0.999_999_9));
+    (select(above, radial.0, x), select(above, radial.1, y))
 }
 
 #[cfg(test)]

@@ -42,6 +42,7 @@ pub use normalmap::NormalMap;
 pub use phong::Phong;
 pub use plastic::Plastic;
 pub use roughconductor::RoughConductor;
+pub(crate) use roughconductor::{Metal, rough_conductor_f_cos, rough_conductor_pdf, rough_conductor_sample};
 pub use roughdielectric::RoughDielectric;
 pub use roughplastic::RoughPlastic;
 pub use twosided::TwoSided;

@@ -64,6 +64,16 @@ impl<F: Float> V3<F> {
     pub fn barycentric([a, b, c]: [V3<F>; 3], b1: F, b2: F) -> V3<F> {
         a.scale(F::splat(1.0) - b1 - b2) + b.scale(b1) + c.scale(b2)
     }
+    /// v/|v| (`glam::Vec3::normalize`: v times 1/|v|).
+    #[inline(always)]
+    pub fn normalize(self) -> V3<F> {
+        self.scale(F::splat(1.0) / self.dot(self).sqrt())
+    }
+    /// self × o.
+    #[inline(always)]
+    pub fn cross(self, o: V3<F>) -> V3<F> {
+        V3 { x: self.y * o.z - o.y * self.z, y: self.z * o.x - o.z * self.x, z: self.x * o.y - o.x * self.y }
+    }
     /// v/|v|, or `fallback` where 1/|v| is not a positive number (`Vec3::normalize_or`).
     #[inline(always)]
     pub fn normalize_or(self, fallback: V3<F>) -> V3<F> {

@@ -300,6 +300,47 @@ fn sphere_lights_scene(dir: &std::path::Path) -> std::path::PathBuf {
     path
 }
 
+/// cornell-diffuse with rough metals, written to `dir`: the tall box a two-sided Beckmann
+/// gold, the short box a one-sided GGX conductor of given η and k (black from inside), the
+/// back wall a nearly smooth two-sided GGX mirror whose normal is flipped (the room sees its
+/// back side).
+fn rough_metal_scene(dir: &std::path::Path) -> std::path::PathBuf {
+    let xml = std::fs::read_to_string(test_scene("cornell-diffuse").join("scene.xml")).unwrap();
+    let mut out = xml.clone();
+    for (id, bsdf) in [
+        (
+            "tallbox",
+            r#"<bsdf type="twosided"><bsdf type="roughconductor">
+            <float name="alpha" value="0.15"/><string name="material" value="Au"/>
+        </bsdf></bsdf>"#,
+        ),
+        (
+            "shortbox",
+            r#"<bsdf type="roughconductor">
+            <string name="distribution" value="ggx"/><float name="alpha" value="0.3"/>
+            <rgb name="eta" value="0.2, 0.9, 1.1"/><rgb name="k" value="3.9, 2.4, 2.1"/>
+            <rgb name="specular_reflectance" value="0.9, 0.8, 0.7"/>
+        </bsdf>"#,
+        ),
+        (
+            "back",
+            r#"<bsdf type="twosided"><bsdf type="roughconductor">
+            <string name="distribution" value="ggx"/><float name="alpha" value="0.02"/>
+        </bsdf></bsdf>"#,
+        ),
+    ] {
+        let block = shape_block(
+            &xml,
+            &format!(r#"<shape type="{}" id="{id}">"#, if id == "back" { "rectangle" } else { "cube" }),
+        );
+        let flip = if id == "back" { r#"<boolean name="flip_normals" value="true"/>"# } else { "" };
+        out = out.replace(block, &block.replace(r#"<ref id="white"/>"#, &format!("{bsdf}{flip}")));
+    }
+    let path = dir.join("rough-metal.xml");
+    std::fs::write(&path, out).unwrap();
+    path
+}
+
 /// `li` and `li_batch` on the same camera rays (every 4th pixel) and random numbers: how many
 /// estimates differ in any bit, how many of those differ without a tie at the camera ray's
 /// first hit, and the sums of both.
@@ -338,8 +379,10 @@ fn the_path_tracer_in_packets_gives_the_estimates_of_one_path_at_a_time() {
     // (sampled one path at a time beside the lanes), mirror meshes (in the lanes too, in
     // mirror-caustic), glass meshes (in the lanes, glass-cube lit by an emitting mesh and
     // glass-cube-point by a point light: reflected and refracted, inside and out, with a
-    // tinted transmission; a thin pane beside it), glass spheres (one path at a time), and
-    // sphere lights (sphere-lights, bitterli-veach-mis: drawn over their cones in the lanes).
+    // tinted transmission; a thin pane beside it), glass spheres (one path at a time), rough
+    // conductors (in the lanes: rough-metal, Beckmann and GGX, one- and two-sided; the plates
+    // of bitterli-veach-mis), and sphere lights (sphere-lights, bitterli-veach-mis: drawn over
+    // their cones in the lanes).
     let mut scenes: Vec<_> = [
         "cornell-spheres",
         "cornell-diffuse",
@@ -357,6 +400,7 @@ fn the_path_tracer_in_packets_gives_the_estimates_of_one_path_at_a_time() {
     scenes.push(("glass-cube", glass_cube_scene(&dir, "cornell-spheres")));
     scenes.push(("glass-cube-point", glass_cube_scene(&dir, "caustic-point-floor")));
     scenes.push(("sphere-lights", sphere_lights_scene(&dir)));
+    scenes.push(("rough-metal", rough_metal_scene(&dir)));
     scenes.extend(shared_scene("bitterli-veach-mis").map(|dir| ("bitterli-veach-mis", dir.join("scene.xml"))));
     // Once more after the others: the lanes' buffers live on in the thread, and nothing the
     // scenes before left in them may leak into one whose light the kernels draw themselves.
@@ -400,7 +444,8 @@ fn every_simd_level_renders_the_same_image() {
     let textured = textured_box_scene(&dir);
     let glass = glass_cube_scene(&dir, "cornell-spheres");
     let spheres = sphere_lights_scene(&dir);
-    let renders: [(&str, &[&str]); 11] = [
+    let rough = rough_metal_scene(&dir);
+    let renders: [(&str, &[&str]); 12] = [
         ("cornell-diffuse", &["--spp", "4"]),
         ("mirror-caustic", &["--spp", "4", "--integrator", "path"]),
         ("cornell-spheres", &["--spp", "1", "--integrator", "photonmapper", "-p", "globalPhotons=50000"]),
@@ -412,6 +457,7 @@ fn every_simd_level_renders_the_same_image() {
         ("textured-box", &["--spp", "4", "--integrator", "path"]),
         ("glass-cube", &["--spp", "4", "--integrator", "path"]),
         ("sphere-lights", &["--spp", "4", "--integrator", "path"]),
+        ("rough-metal", &["--spp", "4"]),
     ];
     for (name, args) in renders {
         let scene = match name {
@@ -419,6 +465,7 @@ fn every_simd_level_renders_the_same_image() {
             "textured-box" => textured.clone(),
             "glass-cube" => glass.clone(),
             "sphere-lights" => spheres.clone(),
+            "rough-metal" => rough.clone(),
             _ => test_scene(name).join("scene.xml"),
         };
         let mut images = Vec::new();

@@ -4,9 +4,11 @@
 //! bitwise that of the scalar functions named in the comments.
 
 use super::{Chunk, LaneLight, W};
-use crate::bsdf::fresnel::fresnel_conductor;
+use crate::bsdf::fresnel::fresnel_conductor_rgb;
+use crate::bsdf::microfacet::Facets;
 use crate::bsdf::{
-    dielectric_lobe, lambert_f_cos, lambert_pdf, lambert_sample, radiance_compression, thin_reflectance,
+    Metal, dielectric_lobe, lambert_f_cos, lambert_pdf, lambert_sample, radiance_compression, rough_conductor_f_cos,
+    rough_conductor_pdf, rough_conductor_sample, thin_reflectance,
 };
 use crate::geometry::{cone_density, cone_point, offset_origins, shadow_ray, triangle_point};
 use crate::integrator::transport::light_weight;
@@ -28,7 +30,22 @@ struct Point<F: Wide> {
     albedo: V3<F>,
 }
 
-/// The point of the chunk's lanes; `DiffuseSides::side` for `wo`.
+/// The rough lanes' distribution and metal.
+#[inline(always)]
+fn rough<F: Wide>(c: &Chunk) -> (Facets<F>, Metal<F>) {
+    let alpha = F::load(&c.alpha);
+    let yes = F::Mask::from_bits(u16::MAX);
+    let md = Facets { ggx: F::Mask::from_bits(c.ggx), alpha_u: alpha, alpha_v: alpha, visible: yes };
+    (md, Metal { eta: V3::load(&c.eta), k: V3::load(&c.k), specular: V3::load(&c.specular) })
+}
+
+/// `v` seen from the back side where `back` (`TwoSided`'s flip).
+#[inline(always)]
+fn flip<F: Wide>(back: F::Mask, v: V3<F>) -> V3<F> {
+    V3 { z: select(back, -v.z, v.z), ..v }
+}
+
+/// The point of the chunk's lanes; `DiffuseSides::side` (`TwoSided::side`) for `wo`.
 #[inline(always)]
 fn point<F: Wide>(c: &Chunk) -> Point<F> {
     let (p, ng, wo) = (V3::load(&c.p), V3::load(&c.ngf), V3::<F>::load(&c.wo));
@@ -98,7 +115,7 @@ unsafe fn arrive<F: Wide>(c: &mut Chunk, pmf: f32, triangles: (&[f32], &[f32]), 
 }
 
 /// `path::light_sample` on an emitting triangle or a sphere light, with the Lambertian side
-/// of the BSDF.
+/// of the BSDF or the rough conductor.
 #[inline(always)]
 fn light<F: Wide>(c: &mut Chunk, at: &Point<F>, pmf: f32) {
     let Point { p, ng, ref frame, wo_l, back, albedo, .. } = *at;
@@ -131,11 +148,19 @@ fn light<F: Wide>(c: &mut Chunk, at: &Point<F>, pmf: f32) {
     // DiffuseSide::eval and ::pdf in the direction wi.
     let wi_l = frame::to_local(frame, wi);
     let (zo, zi) = (select(back, -wo_l.z, wo_l.z), select(back, -wi_l.z, wi_l.z));
-    let f = lambert_f_cos(albedo, zo, zi);
+    let (mut f, mut bsdf_pdf) = (lambert_f_cos(albedo, zo, zi), lambert_pdf(zo, zi));
+    // RoughConductor::eval and ::pdf, through TwoSided's flip where two-sided.
+    let rough_lanes = F::Mask::from_bits(c.rough);
+    if rough_lanes.any() {
+        let (md, metal) = rough::<F>(c);
+        let (wo_r, wi_r) = (flip(back, wo_l), flip(back, wi_l));
+        f = V3::select(rough_lanes, rough_conductor_f_cos(&md, &metal, wo_r, wi_r), f);
+        bsdf_pdf = select(rough_lanes, rough_conductor_pdf(&md, wo_r, wi_r), bsdf_pdf);
+    }
     // weigh_light_sample.
     let (one, radiance) = (F::splat(1.0), V3::<F>::load(&c.radiance));
     let (no, yes) = (F::Mask::from_bits(0), F::Mask::from_bits(u16::MAX));
-    let (l, counts) = light_weight(F::splat(pmf), pdf_light, (f, radiance), lambert_pdf(zo, zi), no, (one, one));
+    let (l, counts) = light_weight(F::splat(pmf), pdf_light, (f, radiance), bsdf_pdf, no, (one, one));
     let (shadow_o, shadow_d, tmax) = shadow_ray((p, ng), (wi, distance), lp, (yes, ln));
     let ok = facing & counts;
     // Mirrors and glass have no light sample (no smooth lobe).
@@ -146,8 +171,9 @@ fn light<F: Wide>(c: &mut Chunk, at: &Point<F>, pmf: f32) {
     (V3::<F>::load(&c.beta) * l).store(&mut c.shadow_l);
 }
 
-/// `DiffuseSide::sample`, or on mirror lanes `Conductor::sample` and on glass lanes
-/// `Dielectric::sample` (`ThinDielectric::sample` on thin ones), then the ray.
+/// `DiffuseSide::sample`, or on rough lanes `RoughConductor::sample` (through `TwoSided`),
+/// on mirror lanes `Conductor::sample` and on glass lanes `Dielectric::sample`
+/// (`ThinDielectric::sample` on thin ones), then the ray.
 #[inline(always)]
 fn bsdf<F: Wide>(c: &mut Chunk, at: &Point<F>) {
     let Point { p, ng, ref frame, wo_l, back, albedo, .. } = *at;
@@ -156,15 +182,20 @@ fn bsdf<F: Wide>(c: &mut Chunk, at: &Point<F>) {
     let (wi, pdf, ok) = lambert_sample(zo, F::load(&c.u_bsdf[0]), F::load(&c.u_bsdf[1]));
     let wi = V3 { z: select(back, -wi.z, wi.z), ..wi };
     let (mut wi, mut weight, mut pdf, mut ok, mut eta) = (wi, albedo, pdf, ok, one);
+    let rough_lanes = F::Mask::from_bits(c.rough);
+    if rough_lanes.any() {
+        let (md, metal) = rough::<F>(c);
+        let (u0, u1) = (F::load(&c.u_bsdf[0]), F::load(&c.u_bsdf[1]));
+        let (wi_r, weight_r, pdf_r, ok_r) = rough_conductor_sample(&md, &metal, flip(back, wo_l), u0, u1);
+        wi = V3::select(rough_lanes, flip(back, wi_r), wi);
+        weight = V3::select(rough_lanes, weight_r, weight);
+        pdf = select(rough_lanes, pdf_r, pdf);
+        ok = (rough_lanes & ok_r) | (!rough_lanes & ok);
+    }
     // Conductor::sample: the mirror direction, weight F(cos θ) times the specular reflectance.
     let mirror = F::Mask::from_bits(c.mirror);
     if mirror.any() {
-        let (eta, k, cos) = (V3::<F>::load(&c.eta), V3::<F>::load(&c.k), wo_l.z);
-        let fresnel = V3::new(
-            fresnel_conductor(cos, eta.x, k.x),
-            fresnel_conductor(cos, eta.y, k.y),
-            fresnel_conductor(cos, eta.z, k.z),
-        );
+        let fresnel = fresnel_conductor_rgb(wo_l.z, V3::load(&c.eta), V3::load(&c.k));
         let reflected = !wo_l.z.le(F::splat(0.0));
         wi = V3::select(mirror, V3::new(-wo_l.x, -wo_l.y, wo_l.z), wi);
         weight = V3::select(mirror, fresnel * V3::load(&c.specular), weight);

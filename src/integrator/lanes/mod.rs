@@ -1,8 +1,8 @@
-//! Lambertian, mirror and glass bounces of many paths at once. Where a batched path
-//! ([`super::path`]) hits a Lambertian, smooth-conductor or smooth-dielectric (also thin)
-//! triangle, its arrival (the emission seen there, weighted by MIS), its next-event estimation
-//! when the light sample falls on an emitting mesh or on a sphere light seen from outside
-//! (Lambertian only), and its BSDF sample are the same few dozen multiplications, square roots
+//! Lambertian, rough-metal, mirror and glass bounces of many paths at once. Where a batched
+//! path ([`super::path`]) hits a Lambertian, rough-conductor, smooth-conductor or
+//! smooth-dielectric (also thin) triangle, its arrival (the emission seen there, weighted by
+//! MIS), its next-event estimation when the light sample falls on an emitting mesh or on a
+//! sphere light seen from outside (Lambertian and rough conductors), and its BSDF sample are the same few dozen multiplications, square roots
 //! and comparisons for every path: this module runs them over a group's paths in
 //! structure-of-arrays form, 16 lanes at a time on AVX-512 or AVX2 ([`crate::simd`], checked
 //! at run time). The kernels call the scalar code's lane functions ([`crate::lane`]), so every
@@ -10,7 +10,8 @@
 //! emitting mesh ([`LaneLight`]), the kernels also draw the bounce's random numbers from the
 //! paths' generators and pick the light's triangle.
 
-use crate::bsdf::{Bsdf, DiffuseSides, Factors};
+use crate::bsdf::microfacet::MicrofacetKind;
+use crate::bsdf::{Bsdf, DiffuseSides, Factors, RoughConductor};
 use crate::geometry::{EmitterTriangle, Ray};
 pub(super) use crate::light::LaneLight;
 use crate::math::{Rgb, Vec2, Vec3};
@@ -49,11 +50,22 @@ pub(super) struct Arrival {
     pub prev_p: Vec3,
 }
 
-/// The BSDFs the lanes compute: Lambertian sides, or a smooth conductor or dielectric (delta
-/// lobes, no light sample) whose factors are not textured.
+/// The BSDFs the lanes compute: Lambertian sides; a rough conductor of constant, isotropic
+/// roughness that samples its visible normals, one-sided or the same on both sides; or a
+/// smooth conductor or dielectric (delta lobes, no light sample); none with textured factors.
 #[derive(Clone, Copy, Debug)]
 pub(super) enum Surface {
     Diffuse(DiffuseSides),
+    /// The rough conductor: GGX or Beckmann, its roughness α, its complex IOR η + i k and its
+    /// specular reflectance; `two_sided` where a `twosided` holds it on both sides.
+    Rough {
+        ggx: bool,
+        alpha: f32,
+        eta: Rgb,
+        k: Rgb,
+        specular: Rgb,
+        two_sided: bool,
+    },
     /// The conductor's complex IOR η + i k and its specular reflectance.
     Mirror {
         eta: Rgb,
@@ -81,7 +93,40 @@ impl Surface {
             }
             Bsdf::Dielectric(d) if !d.factors.is_textured() => Some(Surface::glass(d.eta, &d.factors, false)),
             Bsdf::ThinDielectric(d) if !d.factors.is_textured() => Some(Surface::glass(d.eta, &d.factors, true)),
+            Bsdf::RoughConductor(r) => Surface::rough(r, false),
+            Bsdf::TwoSided(b) => match &*b.sides {
+                [Bsdf::RoughConductor(f), Bsdf::RoughConductor(k)] => {
+                    let (front, back) = (Surface::rough(f, true), Surface::rough(k, true));
+                    front.filter(|f| back.is_some_and(|b| f.same_as(&b)))
+                }
+                _ => DiffuseSides::at(bsdf, uv).map(Surface::Diffuse),
+            },
             _ => DiffuseSides::at(bsdf, uv).map(Surface::Diffuse),
+        }
+    }
+
+    /// The lanes' form of the rough conductor `r`, where they compute it.
+    fn rough(r: &RoughConductor, two_sided: bool) -> Option<Surface> {
+        let md = &r.distribution;
+        let constant = !r.specular_reflectance.is_textured() && !r.roughness.varies(md);
+        (constant && md.sample_visible).then_some(Surface::Rough {
+            ggx: md.kind == MicrofacetKind::Ggx,
+            alpha: md.alpha_u,
+            eta: r.eta,
+            k: r.k,
+            specular: r.specular_reflectance.value,
+            two_sided,
+        })
+    }
+
+    /// True where both are rough conductors with the same parameters.
+    fn same_as(&self, o: &Surface) -> bool {
+        match (self, o) {
+            (
+                Surface::Rough { ggx, alpha, eta, k, specular, .. },
+                Surface::Rough { ggx: g, alpha: a, eta: e, k: kk, specular: sp, .. },
+            ) => ggx == g && alpha == a && eta == e && k == kk && specular == sp,
+            _ => false,
         }
     }
 
@@ -94,7 +139,7 @@ impl Surface {
     /// nothing for a light sample.
     #[must_use]
     pub fn is_delta(&self) -> bool {
-        !matches!(self, Surface::Diffuse(_))
+        matches!(self, Surface::Mirror { .. } | Surface::Glass { .. })
     }
 }
 
@@ -166,8 +211,12 @@ struct Chunk {
     front: Soa3,
     back: Soa3,
     two_sided: u16,
-    // Mirror lanes: the conductor's η, k and specular reflectance.
+    // Mirror and rough-metal lanes: the conductor's η, k and specular reflectance; rough ones'
+    // distribution (GGX or Beckmann) and roughness.
     mirror: u16,
+    rough: u16,
+    ggx: u16,
+    alpha: [f32; W],
     eta: Soa3,
     k: Soa3,
     specular: Soa3,
@@ -275,6 +324,14 @@ impl<const N: usize> Lanes<N> {
                 c.specular.set_rgb(k, specular);
                 set_bit(&mut c.two_sided, k, false);
             }
+            Surface::Rough { ggx, alpha, eta, k: kappa, specular, two_sided } => {
+                c.eta.set_rgb(k, eta);
+                c.k.set_rgb(k, kappa);
+                c.specular.set_rgb(k, specular);
+                set_bit(&mut c.ggx, k, ggx);
+                c.alpha[k] = alpha;
+                set_bit(&mut c.two_sided, k, two_sided);
+            }
             Surface::Glass { eta, reflectance, transmittance, thin } => {
                 c.ior[k] = eta;
                 c.reflectance.set_rgb(k, reflectance);
@@ -284,6 +341,7 @@ impl<const N: usize> Lanes<N> {
             }
         }
         set_bit(&mut c.mirror, k, matches!(a.surface, Surface::Mirror { .. }));
+        set_bit(&mut c.rough, k, matches!(a.surface, Surface::Rough { .. }));
         set_bit(&mut c.glass, k, matches!(a.surface, Surface::Glass { .. }));
         set_bit(&mut c.emits, k, a.emitter.is_some());
         if let Some((radiance, area)) = a.emitter {
