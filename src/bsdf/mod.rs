@@ -41,6 +41,7 @@ pub use mask::Mask;
 pub use normalmap::NormalMap;
 pub use phong::Phong;
 pub use plastic::Plastic;
+pub(crate) use plastic::{Coating, plastic_f_cos, plastic_pdf, plastic_sample};
 pub use roughconductor::RoughConductor;
 pub(crate) use roughconductor::{Metal, rough_conductor_f_cos, rough_conductor_pdf, rough_conductor_sample};
 pub use roughdielectric::RoughDielectric;

@@ -18,8 +18,10 @@
 //! ```
 
 use super::fresnel::{fresnel_dielectric, fresnel_diffuse_reflectance};
-use super::{BsdfModel, BsdfSample, Lobe, SurfacePoint, TransportMode, factor, ior, reflect};
-use crate::math::{INV_PI, Rgb, Vec2, Vec3, warp};
+use super::{BsdfModel, BsdfSample, Lobe, SurfacePoint, TransportMode, factor, ior};
+use crate::lane::{Float, V3, select};
+use crate::math::warp::{cosine_hemisphere, cosine_pdf};
+use crate::math::{INV_PI, Rgb, Vec2, Vec3};
 use crate::props::{Props, SceneResult};
 use crate::spectrum::SpectrumUse;
 use crate::texture::Param;
@@ -61,12 +63,90 @@ impl Plastic {
         Plastic { diffuse_reflectance: diffuse, specular_reflectance: specular, ..self }
     }
 
-    /// The probability of the coating's reflection at `wo` (cos θ_o > 0).
-    fn specular_probability(&self, cos_o: f32) -> f32 {
-        let f = fresnel_dielectric(cos_o, self.eta).r;
-        let (s, d) = (f * self.specular_weight, (1.0 - f) * (1.0 - self.specular_weight));
-        if s + d > 0.0 { s / (s + d) } else { 0.0 }
+    /// The coating and base in the form of [`plastic_f_cos`] and its kin.
+    #[must_use]
+    pub fn coating(&self) -> Coating<f32> {
+        let rho = self.diffuse_reflectance.value;
+        // ρ' = ρ_d / (1 − F_dr,int), or ρ_d / (1 − ρ_d F_dr,int) with `nonlinear`.
+        let rho = if self.nonlinear { rho.map(|c| c / (1.0 - c * self.fdr_int)) } else { rho / (1.0 - self.fdr_int) };
+        Coating {
+            eta: self.eta,
+            rho: rho.into(),
+            specular: self.specular_reflectance.value.into(),
+            specular_weight: self.specular_weight,
+        }
     }
+}
+
+/// A plastic in any lanes: the coating's η, the base's ρ', the coating's ρ_s, and the share
+/// of samples given to the coating's reflection before the Fresnel weighting.
+#[derive(Clone, Copy, Debug)]
+pub struct Coating<F> {
+    /// η = int_ior / ext_ior.
+    pub eta: F,
+    /// ρ'.
+    pub rho: V3<F>,
+    /// ρ_s.
+    pub specular: V3<F>,
+    /// The coating's share of the samples, before the Fresnel weighting.
+    pub specular_weight: F,
+}
+
+/// The probability of the coating's reflection at cos θ_o > 0: ∝ F ρ̄_s against (1 − F) ρ̄_d.
+#[inline(always)]
+fn specular_probability<F: Float>(c: &Coating<F>, cos_o: F) -> F {
+    let one = F::splat(1.0);
+    let f = fresnel_dielectric(cos_o, c.eta).r;
+    let (s, d) = (f * c.specular_weight, (one - f) * (one - c.specular_weight));
+    select((s + d).gt(F::splat(0.0)), s / (s + d), F::splat(0.0))
+}
+
+/// [`Plastic`]'s f cos θ_i = ρ'/(π η²) (1 − F_o)(1 − F_i) cos θ_i in any lanes (zero unless
+/// both directions are above the surface).
+#[must_use]
+#[inline(always)]
+pub fn plastic_f_cos<F: Float>(c: &Coating<F>, wo: V3<F>, wi: V3<F>) -> V3<F> {
+    let (zero, one) = (F::splat(0.0), F::splat(1.0));
+    let (f_o, f_i) = (fresnel_dielectric(wo.z, c.eta).r, fresnel_dielectric(wi.z, c.eta).r);
+    let value = c.rho.scale(F::splat(INV_PI) * wi.z * (one - f_o) * (one - f_i) / (c.eta * c.eta));
+    V3::select(wo.z.gt(zero) & wi.z.gt(zero), value, V3::zero())
+}
+
+/// [`Plastic`]'s density of `wi` in any lanes: the diffuse lobe's share times the cosine
+/// density (the coating's delta lobe has none).
+#[must_use]
+#[inline(always)]
+pub fn plastic_pdf<F: Float>(c: &Coating<F>, wo: V3<F>, wi: V3<F>) -> F {
+    let zero = F::splat(0.0);
+    let pdf = (F::splat(1.0) - specular_probability(c, wo.z)) * cosine_pdf(wi.z);
+    select(wo.z.gt(zero) & wi.z.gt(zero), pdf, zero)
+}
+
+/// [`Plastic::sample`] in any lanes: the coating's mirror reflection where `u_lobe` falls
+/// below its probability p (weight F ρ_s / p, density p), else a cosine-weighted direction
+/// (weight f cos / p); wi, the weight, the density, where the coating reflected, and where it
+/// is a sample.
+#[must_use]
+#[inline(always)]
+pub fn plastic_sample<F: Float>(
+    c: &Coating<F>,
+    wo: V3<F>,
+    u_lobe: F,
+    u0: F,
+    u1: F,
+) -> (V3<F>, V3<F>, F, F::Mask, F::Mask) {
+    let (zero, one) = (F::splat(0.0), F::splat(1.0));
+    let p = specular_probability(c, wo.z);
+    let specular = u_lobe.lt(p);
+    let f = fresnel_dielectric(wo.z, c.eta).r;
+    let wi_d = cosine_hemisphere(u0, u1);
+    let pdf_d = plastic_pdf(c, wo, wi_d);
+    // f cos / p as `Rgb / f32` computes it: times 1/p.
+    let weight_d = plastic_f_cos(c, wo, wi_d).scale(one / pdf_d);
+    let wi = V3::select(specular, V3::new(-wo.x, -wo.y, wo.z), wi_d);
+    let weight = V3::select(specular, c.specular.scale(f / p), weight_d);
+    let ok = wo.z.gt(zero) & (specular | pdf_d.gt(zero));
+    (wi, weight, select(specular, p, pdf_d), specular, ok)
 }
 
 impl BsdfModel for Plastic {
@@ -89,40 +169,17 @@ impl BsdfModel for Plastic {
     }
 
     fn eval(&self, wo: Vec3, wi: Vec3, _mode: TransportMode) -> Rgb {
-        if wo.z <= 0.0 || wi.z <= 0.0 {
-            return Rgb::ZERO;
-        }
-        let (f_o, f_i) = (fresnel_dielectric(wo.z, self.eta).r, fresnel_dielectric(wi.z, self.eta).r);
-        let rho = self.diffuse_reflectance.value;
-        let rho = if self.nonlinear { rho.map(|c| c / (1.0 - c * self.fdr_int)) } else { rho / (1.0 - self.fdr_int) };
-        // ρ'/(π η²) (1 − F_o)(1 − F_i) cos θ_i.
-        rho * (INV_PI * wi.z * (1.0 - f_o) * (1.0 - f_i) / (self.eta * self.eta))
+        plastic_f_cos(&self.coating(), wo.into(), wi.into()).into()
     }
 
     fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
-        if wo.z <= 0.0 || wi.z <= 0.0 {
-            return 0.0;
-        }
-        (1.0 - self.specular_probability(wo.z)) * warp::cosine_hemisphere_pdf(wi)
+        plastic_pdf(&self.coating(), wo.into(), wi.into())
     }
 
-    fn sample(&self, wo: Vec3, u_lobe: f32, u: Vec2, mode: TransportMode) -> Option<BsdfSample> {
-        if wo.z <= 0.0 {
-            return None;
-        }
-        let p = self.specular_probability(wo.z);
-        if u_lobe < p {
-            // The coating's mirror reflection: weight F ρ_s / p.
-            let f = fresnel_dielectric(wo.z, self.eta).r;
-            let weight = self.specular_reflectance.value * (f / p);
-            return Some(BsdfSample { wi: reflect(wo), weight, pdf: p, lobe: Lobe::SpecularReflection, eta: 1.0 });
-        }
-        let wi = warp::square_to_cosine_hemisphere(u);
-        let pdf = self.pdf(wo, wi);
-        if pdf.is_nan() || pdf <= 0.0 {
-            return None;
-        }
-        Some(BsdfSample { wi, weight: self.eval(wo, wi, mode) / pdf, pdf, lobe: Lobe::DiffuseReflection, eta: 1.0 })
+    fn sample(&self, wo: Vec3, u_lobe: f32, u: Vec2, _mode: TransportMode) -> Option<BsdfSample> {
+        let (wi, weight, pdf, specular, ok) = plastic_sample(&self.coating(), wo.into(), u_lobe, u.x, u.y);
+        let lobe = if specular { Lobe::SpecularReflection } else { Lobe::DiffuseReflection };
+        ok.then(|| BsdfSample { wi: wi.into(), weight: weight.into(), pdf, lobe, eta: 1.0 })
     }
 
     fn has_smooth_lobe(&self) -> bool {
@@ -130,7 +187,7 @@ impl BsdfModel for Plastic {
     }
 
     fn smooth_probability(&self, wo: Vec3) -> f32 {
-        if wo.z > 0.0 { 1.0 - self.specular_probability(wo.z) } else { 0.0 }
+        if wo.z > 0.0 { 1.0 - specular_probability(&self.coating(), wo.z) } else { 0.0 }
     }
 
     fn describe(&self) -> String {

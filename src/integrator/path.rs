@@ -242,7 +242,7 @@ impl PathIntegrator {
     fn lambertian_bounce(scene: &Scene, st: &PathState, hit: &Hit, sampler: &mut Sampler) -> (Bounce, Option<Shadow>) {
         let Some((light, u_sel)) = scene.pick_light(sampler.next_1d()) else { unreachable!("lanes need a light") };
         let u_light = sampler.next_2d();
-        let _u_lobe = sampler.next_1d(); // a Lambertian BSDF has one lobe to choose
+        let u_lobe = sampler.next_1d(); // plastic's lobe choice (the others have one lobe)
         let u_bsdf = sampler.next_2d();
         let lane_light = light.area().map_or(BounceLight::None, |a| {
             let shape = &scene.shapes[a.shape as usize];
@@ -265,7 +265,7 @@ impl PathIntegrator {
         } else {
             None
         };
-        (Bounce { light: lane_light, u_light, u_lobe: 0.0, u_bsdf }, shadow)
+        (Bounce { light: lane_light, u_light, u_lobe, u_bsdf }, shadow)
     }
 }
 

@@ -300,11 +300,12 @@ fn sphere_lights_scene(dir: &std::path::Path) -> std::path::PathBuf {
     path
 }
 
-/// cornell-diffuse with rough metals, written to `dir`: the tall box a two-sided Beckmann
-/// gold, the short box a one-sided GGX conductor of given η and k (black from inside), the
-/// back wall a nearly smooth two-sided GGX mirror whose normal is flipped (the room sees its
-/// back side).
-fn rough_metal_scene(dir: &std::path::Path) -> std::path::PathBuf {
+/// cornell-diffuse with rough metals and plastics, written to `dir`: the tall box a two-sided
+/// Beckmann gold, the short box a one-sided GGX conductor of given η and k (black from
+/// inside), the back wall a nearly smooth two-sided GGX mirror whose normal is flipped (the
+/// room sees its back side), the floor a white plastic and the left wall a red one; with
+/// `point`, lit by a point light instead of the square (sampled beside the lanes).
+fn rough_metal_scene(dir: &std::path::Path, point: bool) -> std::path::PathBuf {
     let xml = std::fs::read_to_string(test_scene("cornell-diffuse").join("scene.xml")).unwrap();
     let mut out = xml.clone();
     for (id, bsdf) in [
@@ -328,15 +329,30 @@ fn rough_metal_scene(dir: &std::path::Path) -> std::path::PathBuf {
             <string name="distribution" value="ggx"/><float name="alpha" value="0.02"/>
         </bsdf></bsdf>"#,
         ),
+        ("floor", r#"<bsdf type="plastic"><rgb name="diffuse_reflectance" value="0.7, 0.7, 0.65"/></bsdf>"#),
+        (
+            "left",
+            r#"<bsdf type="plastic">
+            <rgb name="diffuse_reflectance" value="0.8, 0.1, 0.1"/><float name="int_ior" value="1.9"/>
+            <boolean name="nonlinear" value="true"/>
+        </bsdf>"#,
+        ),
     ] {
-        let block = shape_block(
-            &xml,
-            &format!(r#"<shape type="{}" id="{id}">"#, if id == "back" { "rectangle" } else { "cube" }),
-        );
+        let kind = if ["tallbox", "shortbox"].contains(&id) { "cube" } else { "rectangle" };
+        let block = shape_block(&xml, &format!(r#"<shape type="{kind}" id="{id}">"#));
         let flip = if id == "back" { r#"<boolean name="flip_normals" value="true"/>"# } else { "" };
-        out = out.replace(block, &block.replace(r#"<ref id="white"/>"#, &format!("{bsdf}{flip}")));
+        let bsdf = format!("{bsdf}{flip}");
+        let replaced = block.replace(r#"<ref id="white"/>"#, &bsdf).replace(r#"<ref id="red"/>"#, &bsdf);
+        assert_ne!(replaced, block, "{id}'s BSDF");
+        out = out.replace(block, &replaced);
     }
-    let path = dir.join("rough-metal.xml");
+    if point {
+        let light = r#"<emitter type="point">
+        <point name="position" x="0.1" y="1.8" z="0.2"/><rgb name="intensity" value="4, 4, 3.5"/>
+    </emitter>"#;
+        out = out.replace(shape_block(&xml, r#"<shape type="rectangle" id="light">"#), light);
+    }
+    let path = dir.join(if point { "rough-metal-point.xml" } else { "rough-metal.xml" });
     std::fs::write(&path, out).unwrap();
     path
 }
@@ -380,8 +396,10 @@ fn the_path_tracer_in_packets_gives_the_estimates_of_one_path_at_a_time() {
     // mirror-caustic), glass meshes (in the lanes, glass-cube lit by an emitting mesh and
     // glass-cube-point by a point light: reflected and refracted, inside and out, with a
     // tinted transmission; a thin pane beside it), glass spheres (one path at a time), rough
-    // conductors (in the lanes: rough-metal, Beckmann and GGX, one- and two-sided; the plates
-    // of bitterli-veach-mis), and sphere lights (sphere-lights, bitterli-veach-mis: drawn over
+    // conductors and plastics (in the lanes: rough-metal, Beckmann and GGX, one- and two-sided,
+    // lit by an emitting mesh or, in rough-metal-point, by a point light;
+    // the plates of bitterli-veach-mis; mitsuba-matpreview's plastic under an environment
+    // map, sampled beside the lanes), and sphere lights (sphere-lights, bitterli-veach-mis: drawn over
     // their cones in the lanes).
     let mut scenes: Vec<_> = [
         "cornell-spheres",
@@ -400,8 +418,10 @@ fn the_path_tracer_in_packets_gives_the_estimates_of_one_path_at_a_time() {
     scenes.push(("glass-cube", glass_cube_scene(&dir, "cornell-spheres")));
     scenes.push(("glass-cube-point", glass_cube_scene(&dir, "caustic-point-floor")));
     scenes.push(("sphere-lights", sphere_lights_scene(&dir)));
-    scenes.push(("rough-metal", rough_metal_scene(&dir)));
+    scenes.push(("rough-metal", rough_metal_scene(&dir, false)));
+    scenes.push(("rough-metal-point", rough_metal_scene(&dir, true)));
     scenes.extend(shared_scene("bitterli-veach-mis").map(|dir| ("bitterli-veach-mis", dir.join("scene.xml"))));
+    scenes.extend(shared_scene("mitsuba-matpreview").map(|dir| ("mitsuba-matpreview", dir.join("matpreview.xml"))));
     // Once more after the others: the lanes' buffers live on in the thread, and nothing the
     // scenes before left in them may leak into one whose light the kernels draw themselves.
     scenes.push(("cornell-diffuse again", test_scene("cornell-diffuse").join("scene.xml")));
@@ -444,7 +464,7 @@ fn every_simd_level_renders_the_same_image() {
     let textured = textured_box_scene(&dir);
     let glass = glass_cube_scene(&dir, "cornell-spheres");
     let spheres = sphere_lights_scene(&dir);
-    let rough = rough_metal_scene(&dir);
+    let rough = rough_metal_scene(&dir, false);
     let renders: [(&str, &[&str]); 12] = [
         ("cornell-diffuse", &["--spp", "4"]),
         ("mirror-caustic", &["--spp", "4", "--integrator", "path"]),

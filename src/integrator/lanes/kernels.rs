@@ -7,8 +7,9 @@ use super::{Chunk, LaneLight, W};
 use crate::bsdf::fresnel::fresnel_conductor_rgb;
 use crate::bsdf::microfacet::Facets;
 use crate::bsdf::{
-    Metal, dielectric_lobe, lambert_f_cos, lambert_pdf, lambert_sample, radiance_compression, rough_conductor_f_cos,
-    rough_conductor_pdf, rough_conductor_sample, thin_reflectance,
+    Coating, Metal, dielectric_lobe, lambert_f_cos, lambert_pdf, lambert_sample, plastic_f_cos, plastic_pdf,
+    plastic_sample, radiance_compression, rough_conductor_f_cos, rough_conductor_pdf, rough_conductor_sample,
+    thin_reflectance,
 };
 use crate::geometry::{cone_density, cone_point, offset_origins, shadow_ray, triangle_point};
 use crate::integrator::transport::light_weight;
@@ -37,6 +38,17 @@ fn rough<F: Wide>(c: &Chunk) -> (Facets<F>, Metal<F>) {
     let yes = F::Mask::from_bits(u16::MAX);
     let md = Facets { ggx: F::Mask::from_bits(c.ggx), alpha_u: alpha, alpha_v: alpha, visible: yes };
     (md, Metal { eta: V3::load(&c.eta), k: V3::load(&c.k), specular: V3::load(&c.specular) })
+}
+
+/// The plastic lanes' coating and base.
+#[inline(always)]
+fn coating<F: Wide>(c: &Chunk) -> Coating<F> {
+    Coating {
+        eta: F::load(&c.ior),
+        rho: V3::load(&c.rho),
+        specular: V3::load(&c.specular),
+        specular_weight: F::load(&c.specular_weight),
+    }
 }
 
 /// `v` seen from the back side where `back` (`TwoSided`'s flip).
@@ -115,7 +127,7 @@ unsafe fn arrive<F: Wide>(c: &mut Chunk, pmf: f32, triangles: (&[f32], &[f32]), 
 }
 
 /// `path::light_sample` on an emitting triangle or a sphere light, with the Lambertian side
-/// of the BSDF or the rough conductor.
+/// of the BSDF, the plastic or the rough conductor.
 #[inline(always)]
 fn light<F: Wide>(c: &mut Chunk, at: &Point<F>, pmf: f32) {
     let Point { p, ng, ref frame, wo_l, back, albedo, .. } = *at;
@@ -157,6 +169,13 @@ fn light<F: Wide>(c: &mut Chunk, at: &Point<F>, pmf: f32) {
         f = V3::select(rough_lanes, rough_conductor_f_cos(&md, &metal, wo_r, wi_r), f);
         bsdf_pdf = select(rough_lanes, rough_conductor_pdf(&md, wo_r, wi_r), bsdf_pdf);
     }
+    // Plastic::eval and ::pdf.
+    let plastic = F::Mask::from_bits(c.plastic);
+    if plastic.any() {
+        let coat = coating::<F>(c);
+        f = V3::select(plastic, plastic_f_cos(&coat, wo_l, wi_l), f);
+        bsdf_pdf = select(plastic, plastic_pdf(&coat, wo_l, wi_l), bsdf_pdf);
+    }
     // weigh_light_sample.
     let (one, radiance) = (F::splat(1.0), V3::<F>::load(&c.radiance));
     let (no, yes) = (F::Mask::from_bits(0), F::Mask::from_bits(u16::MAX));
@@ -171,7 +190,8 @@ fn light<F: Wide>(c: &mut Chunk, at: &Point<F>, pmf: f32) {
     (V3::<F>::load(&c.beta) * l).store(&mut c.shadow_l);
 }
 
-/// `DiffuseSide::sample`, or on rough lanes `RoughConductor::sample` (through `TwoSided`),
+/// `DiffuseSide::sample`, or on plastic lanes `Plastic::sample`, on rough lanes
+/// `RoughConductor::sample` (through `TwoSided`),
 /// on mirror lanes `Conductor::sample` and on glass lanes `Dielectric::sample`
 /// (`ThinDielectric::sample` on thin ones), then the ray.
 #[inline(always)]
@@ -191,6 +211,17 @@ fn bsdf<F: Wide>(c: &mut Chunk, at: &Point<F>) {
         weight = V3::select(rough_lanes, weight_r, weight);
         pdf = select(rough_lanes, pdf_r, pdf);
         ok = (rough_lanes & ok_r) | (!rough_lanes & ok);
+    }
+    let plastic = F::Mask::from_bits(c.plastic);
+    let mut coated = F::Mask::from_bits(0);
+    if plastic.any() {
+        let (u_lobe, u0, u1) = (F::load(&c.u_lobe), F::load(&c.u_bsdf[0]), F::load(&c.u_bsdf[1]));
+        let (wi_p, weight_p, pdf_p, specular, ok_p) = plastic_sample(&coating::<F>(c), wo_l, u_lobe, u0, u1);
+        wi = V3::select(plastic, wi_p, wi);
+        weight = V3::select(plastic, weight_p, weight);
+        pdf = select(plastic, pdf_p, pdf);
+        ok = (plastic & ok_p) | (!plastic & ok);
+        coated = plastic & specular;
     }
     // Conductor::sample: the mirror direction, weight F(cos θ) times the specular reflectance.
     let mirror = F::Mask::from_bits(c.mirror);
@@ -225,7 +256,7 @@ fn bsdf<F: Wide>(c: &mut Chunk, at: &Point<F>) {
     // Frame::to_world and spawn_ray.
     let d = frame::to_world(frame, wi);
     c.next_ok = ok.bits();
-    c.next_delta = c.mirror | c.glass;
+    c.next_delta = c.mirror | c.glass | coated.bits();
     offset_origins(p, ng, d).store(&mut c.next_o);
     d.store(&mut c.next_d);
     (V3::<F>::load(&c.beta) * weight).store(&mut c.next_beta);
@@ -236,7 +267,7 @@ fn bsdf<F: Wide>(c: &mut Chunk, at: &Point<F>) {
 simd_entry! {
     /// What `PathIntegrator::lambertian_bounce` draws and picks, for the lanes of the chunks:
     /// the light sample's u (the only light: u_sel = min(u, 1 − ε)), its triangle (the count
-    /// of CDF entries ≤ u_sel, at most n − 1), its point's u, the unused lobe choice, and the
+    /// of CDF entries ≤ u_sel, at most n − 1), its point's u, the lobe choice (which plastic reads), and the
     /// BSDF sample's u; on mirror and glass lanes what `scatter` draws for them.
     pub(super) fn draw(chunks: &mut [Chunk], light: &LaneLight) = draw_lanes;
 }
@@ -252,10 +283,11 @@ fn draw_lanes<F: Wide>(chunks: &mut [Chunk], light: &LaneLight) {
         // Mirrors and glass draw only their lobe choice (the first number; glass reads it) and
         // their BSDF sample's u (`scatter`): three numbers.
         let delta_state = rng.lanes().0;
-        let _u_lobe = rng.next_unit();
+        let u_lobe = rng.next_unit();
         let u_bsdf = [rng.next_unit(), rng.next_unit()];
-        choose_states::<F>(c.mirror | c.glass, delta_state, rng.lanes().0, &mut c.rng_state);
-        first.store(&mut c.u_lobe);
+        let delta = c.mirror | c.glass;
+        choose_states::<F>(delta, delta_state, rng.lanes().0, &mut c.rng_state);
+        select(F::Mask::from_bits(delta), first, u_lobe).store(&mut c.u_lobe);
         let index = bin::<F>(&light.cdf, u_sel);
         let (v, normals) = light.triangles::<F>(index);
         for (row, v) in c.light.iter_mut().zip(v) {

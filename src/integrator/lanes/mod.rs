@@ -1,8 +1,9 @@
-//! Lambertian, rough-metal, mirror and glass bounces of many paths at once. Where a batched
-//! path ([`super::path`]) hits a Lambertian, rough-conductor, smooth-conductor or
-//! smooth-dielectric (also thin) triangle, its arrival (the emission seen there, weighted by
-//! MIS), its next-event estimation when the light sample falls on an emitting mesh or on a
-//! sphere light seen from outside (Lambertian and rough conductors), and its BSDF sample are the same few dozen multiplications, square roots
+//! Lambertian, plastic, rough-metal, mirror and glass bounces of many paths at once. Where a
+//! batched path ([`super::path`]) hits a Lambertian, plastic, rough-conductor,
+//! smooth-conductor or smooth-dielectric (also thin) triangle, its arrival (the emission seen
+//! there, weighted by MIS), its next-event estimation when the light sample falls on an
+//! emitting mesh or on a sphere light seen from outside (all but the delta lobes), and its
+//! BSDF sample are the same few dozen multiplications, square roots
 //! and comparisons for every path: this module runs them over a group's paths in
 //! structure-of-arrays form, 16 lanes at a time on AVX-512 or AVX2 ([`crate::simd`], checked
 //! at run time). The kernels call the scalar code's lane functions ([`crate::lane`]), so every
@@ -11,7 +12,7 @@
 //! paths' generators and pick the light's triangle.
 
 use crate::bsdf::microfacet::MicrofacetKind;
-use crate::bsdf::{Bsdf, DiffuseSides, Factors, RoughConductor};
+use crate::bsdf::{Bsdf, DiffuseSides, Factors, Plastic, RoughConductor};
 use crate::geometry::{EmitterTriangle, Ray};
 pub(super) use crate::light::LaneLight;
 use crate::math::{Rgb, Vec2, Vec3};
@@ -50,12 +51,21 @@ pub(super) struct Arrival {
     pub prev_p: Vec3,
 }
 
-/// The BSDFs the lanes compute: Lambertian sides; a rough conductor of constant, isotropic
-/// roughness that samples its visible normals, one-sided or the same on both sides; or a
-/// smooth conductor or dielectric (delta lobes, no light sample); none with textured factors.
+/// The BSDFs the lanes compute: Lambertian sides; a one-sided plastic; a rough conductor of
+/// constant, isotropic roughness that samples its visible normals, one-sided or the same on
+/// both sides; or a smooth conductor or dielectric (delta lobes, no light sample); none with
+/// textured factors.
 #[derive(Clone, Copy, Debug)]
 pub(super) enum Surface {
     Diffuse(DiffuseSides),
+    /// The plastic's η, its base's ρ' and its coating's ρ_s, and the coating's share of the
+    /// samples before the Fresnel weighting.
+    Plastic {
+        eta: f32,
+        rho: Rgb,
+        specular: Rgb,
+        specular_weight: f32,
+    },
     /// The rough conductor: GGX or Beckmann, its roughness α, its complex IOR η + i k and its
     /// specular reflectance; `two_sided` where a `twosided` holds it on both sides.
     Rough {
@@ -94,6 +104,7 @@ impl Surface {
             Bsdf::Dielectric(d) if !d.factors.is_textured() => Some(Surface::glass(d.eta, &d.factors, false)),
             Bsdf::ThinDielectric(d) if !d.factors.is_textured() => Some(Surface::glass(d.eta, &d.factors, true)),
             Bsdf::RoughConductor(r) => Surface::rough(r, false),
+            Bsdf::Plastic(p) => Surface::plastic(p),
             Bsdf::TwoSided(b) => match &*b.sides {
                 [Bsdf::RoughConductor(f), Bsdf::RoughConductor(k)] => {
                     let (front, back) = (Surface::rough(f, true), Surface::rough(k, true));
@@ -103,6 +114,18 @@ impl Surface {
             },
             _ => DiffuseSides::at(bsdf, uv).map(Surface::Diffuse),
         }
+    }
+
+    /// The lanes' form of the plastic `p`, where its factors are not textured.
+    fn plastic(p: &Plastic) -> Option<Surface> {
+        let textured = p.diffuse_reflectance.is_textured() || p.specular_reflectance.is_textured();
+        let c = p.coating();
+        (!textured).then(|| Surface::Plastic {
+            eta: c.eta,
+            rho: c.rho.into(),
+            specular: c.specular.into(),
+            specular_weight: c.specular_weight,
+        })
     }
 
     /// The lanes' form of the rough conductor `r`, where they compute it.
@@ -150,7 +173,7 @@ impl Surface {
 pub(super) struct Bounce {
     pub light: BounceLight,
     pub u_light: Vec2,
-    /// The lobe choice (glass only) and the BSDF sample's u (Lambertian only).
+    /// The lobe choice (glass and plastic) and the BSDF sample's u (not for delta lobes).
     pub u_lobe: f32,
     pub u_bsdf: Vec2,
 }
@@ -220,6 +243,10 @@ struct Chunk {
     eta: Soa3,
     k: Soa3,
     specular: Soa3,
+    // Plastic lanes: ρ' (η in `ior`, ρ_s in `specular`) and the coating's share of samples.
+    plastic: u16,
+    rho: Soa3,
+    specular_weight: [f32; W],
     // Glass lanes (thin sheets among them): the dielectric's η and its factors on reflection
     // and transmission.
     glass: u16,
@@ -324,6 +351,13 @@ impl<const N: usize> Lanes<N> {
                 c.specular.set_rgb(k, specular);
                 set_bit(&mut c.two_sided, k, false);
             }
+            Surface::Plastic { eta, rho, specular, specular_weight } => {
+                c.ior[k] = eta;
+                c.rho.set_rgb(k, rho);
+                c.specular.set_rgb(k, specular);
+                c.specular_weight[k] = specular_weight;
+                set_bit(&mut c.two_sided, k, false);
+            }
             Surface::Rough { ggx, alpha, eta, k: kappa, specular, two_sided } => {
                 c.eta.set_rgb(k, eta);
                 c.k.set_rgb(k, kappa);
@@ -342,6 +376,7 @@ impl<const N: usize> Lanes<N> {
         }
         set_bit(&mut c.mirror, k, matches!(a.surface, Surface::Mirror { .. }));
         set_bit(&mut c.rough, k, matches!(a.surface, Surface::Rough { .. }));
+        set_bit(&mut c.plastic, k, matches!(a.surface, Surface::Plastic { .. }));
         set_bit(&mut c.glass, k, matches!(a.surface, Surface::Glass { .. }));
         set_bit(&mut c.emits, k, a.emitter.is_some());
         if let Some((radiance, area)) = a.emitter {
