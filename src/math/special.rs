@@ -4,6 +4,11 @@
 
 use crate::lane::{Float, Int, select};
 
+/// ln 2 in two parts: 355/512, whose nine significant bits make n · it exact for the n of
+/// [`exp`] and the exponents of [`ln`], and the rest.
+const LN_2_HIGH: f32 = 0.693_359_4;
+const LN_2_LOW: f32 = -2.121_944_4e-4;
+
 /// e^x, within 2 ulp of the exact value for x in [−87.3, 88.7]; 0 below (where e^x is
 /// subnormal), ∞ above, NaN for NaN. e^x = 2ⁿ e^r with n = round(x / ln 2) and
 /// r = x − n ln 2 (ln 2 in two parts, Cody & Waite 1980), e^r by its Taylor series to r⁷
@@ -15,8 +20,7 @@ pub fn exp<F: Float>(x: F) -> F {
     let xc = x.max(F::splat(-88.0)).min(F::splat(89.0));
     let n = (xc * F::splat(std::f32::consts::LOG2_E) + half.copysign(xc)).to_i32();
     let nf = n.to_f32();
-    // 0.693359375 has nine significant bits: n · it is exact.
-    let r = (xc - nf * F::splat(0.693_359_375)) - nf * F::splat(-2.121_944_4e-4);
+    let r = (xc - nf * F::splat(LN_2_HIGH)) - nf * F::splat(LN_2_LOW);
     let mut p = F::splat(1.0 / 5040.0);
     for c in [1.0 / 720.0, 1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0] {
         p = p * r + F::splat(c);
@@ -54,7 +58,7 @@ pub fn ln<F: Float>(x: F) -> F {
         p = p * z + F::splat(c);
     }
     // e ln 2 + ln m, ln 2 in two parts.
-    let y = e * F::splat(0.693_359_375) + (s * (two + z * p) + e * F::splat(-2.121_944_4e-4));
+    let y = e * F::splat(LN_2_HIGH) + (s * (two + z * p) + e * F::splat(LN_2_LOW));
     let y = select(x.eq(zero), F::splat(f32::NEG_INFINITY), y);
     let y = select(x.lt(zero) | x.is_nan(), F::splat(f32::NAN), y);
     select(x.eq(F::splat(f32::INFINITY)), x, y)
@@ -75,8 +79,8 @@ pub fn erf<F: Float>(x: F) -> F {
         series = series * x2 + F::splat(*c);
     }
     let t = one / (one + F::splat(0.327_591_1) * a);
-    let mut poly = F::splat(1.061_405_429);
-    for c in [-1.453_152_027, 1.421_413_741, -0.284_496_736, 0.254_829_592] {
+    let mut poly = F::splat(1.061_405_4);
+    for c in [-1.453_152_1, 1.421_413_8, -0.284_496_72, 0.254_829_6] {
         poly = poly * t + F::splat(c);
     }
     let tail = (one - t * poly * exp(-(a * a))).copysign(x);
@@ -85,16 +89,16 @@ pub fn erf<F: Float>(x: F) -> F {
 
 /// 2/√π (−1)ⁿ / (n! (2n + 1)) for n = 0 to 9.
 const ERF_SERIES: [f32; 10] = [
-    1.128_379_2,
+    std::f32::consts::FRAC_2_SQRT_PI,
     -0.376_126_4,
     0.112_837_92,
-    -0.026_866_171,
-    0.005_223_977_6,
+    -0.026_866_172,
+    0.005_223_977_4,
     -8.548_327e-4,
     1.205_533_3e-4,
     -1.492_565e-5,
     1.646_211_4e-6,
-    -1.636_584_5e-7,
+    -1.636_584_6e-7,
 ];
 
 /// erf⁻¹(x) for x in (−1, 1): Giles' single-precision approximation ("Approximating the erfinv
