@@ -204,8 +204,9 @@ impl PathIntegrator {
 }
 
 impl PathIntegrator {
-    /// The path `st` arriving at `hit` on a Lambertian (also textured), mirror or glass
-    /// triangle, for [`Lanes`]; `None` where the hit is another kind of surface.
+    /// The path `st` arriving at `hit` on a triangle whose BSDF the lanes compute ([`Surface`]:
+    /// Lambertian, also textured, plastic, rough metal, mirror or glass), for [`Lanes`]; `None`
+    /// where the hit is another kind of surface.
     fn lane_arrival(&self, scene: &Scene, st: &PathState, hit: &Hit) -> Option<Arrival> {
         let normals = scene.accel.mesh_vertex_normals(&scene.shapes, hit)?;
         let shape = &scene.shapes[hit.shape as usize];
@@ -234,12 +235,13 @@ impl PathIntegrator {
         })
     }
 
-    /// The random numbers of a Lambertian bounce at `hit` for [`Lanes`], drawn in the order
+    /// The random numbers of a bounce off a smooth lobe (Lambertian, plastic or rough metal)
+    /// at `hit` for [`Lanes`], drawn in the order
     /// in which `next_event` and `scatter` draw them, and its light. Where the light sample
     /// lands on neither an emitting mesh nor a sphere light seen from outside, next-event
     /// estimation is done here, one path at a time, and its shadow ray (if any) is the second
     /// result.
-    fn lambertian_bounce(scene: &Scene, st: &PathState, hit: &Hit, sampler: &mut Sampler) -> (Bounce, Option<Shadow>) {
+    fn smooth_bounce(scene: &Scene, st: &PathState, hit: &Hit, sampler: &mut Sampler) -> (Bounce, Option<Shadow>) {
         let Some((light, u_sel)) = scene.pick_light(sampler.next_1d()) else { unreachable!("lanes need a light") };
         let u_light = sampler.next_2d();
         let u_lobe = sampler.next_1d(); // plastic's lobe choice (the others have one lobe)
@@ -381,7 +383,7 @@ impl PathIntegrator {
     ) {
         let Scratch { paths, alive, next, keys, scattering, diffuse, lanes, shadow_rays, shadow_l } = scratch;
         let centre = scene.accel.bounds().center();
-        // Lambertian bounces go to `lanes`, whose light samples need a light to pick (and
+        // Bounces off the lanes' BSDFs go to `lanes`, whose light samples need a light to pick (and
         // which know one normal only).
         let lanes_on = !scene.lights.is_empty() && super::lanes::available(&scene.accel) && !self.strict_normals;
         // An emitting mesh as the only light: the lanes draw and pick the light samples themselves.
@@ -437,7 +439,7 @@ impl PathIntegrator {
                             let (u_lobe, _u) = (sampler.next_1d(), sampler.next_2d());
                             lanes.bounce(j, &Bounce::delta(u_lobe));
                         } else if goes_on {
-                            let (bounce, shadow) = Self::lambertian_bounce(scene, st, h, &mut samplers[i as usize]);
+                            let (bounce, shadow) = Self::smooth_bounce(scene, st, h, &mut samplers[i as usize]);
                             lanes.bounce(j, &bounce);
                             if let Some(s) = shadow {
                                 shadow_rays.push(s.ray);

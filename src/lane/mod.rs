@@ -1,5 +1,6 @@
 //! One body of math for one lane and for sixteen: the shading math (warps, frames, ray
-//! origins, the Lambertian lobe, PCG32, the photon record's encodings) is written once against
+//! origins, the Lambertian, plastic and rough-conductor lobes and the microfacet distributions,
+//! Fresnel terms, exp, ln and erf, PCG32, the photon record's encodings) is written once against
 //! the traits here and called with `f32` by the scalar code and with the 16-lane floats of
 //! [`crate::simd`] by the SIMD kernels, as Mitsuba 3 writes one templated body for
 //! `Float = float` and for its vector types.

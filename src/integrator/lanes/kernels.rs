@@ -142,7 +142,7 @@ fn light<F: Wide>(c: &mut Chunk, at: &Point<F>, pmf: f32) {
     let sphere = F::Mask::from_bits(c.sphere);
     let (lp, ln, wi, distance, pdf_light, facing) = if sphere.any() {
         let (center, radius) = (V3::load(&c.sphere_c), F::load(&c.sphere_r));
-        // (Only points outside the sphere get here: `lambertian_bounce` chose them.)
+        // (Only points outside the sphere get here: `smooth_bounce` chose them.)
         let (_, pdf_cone) = cone_density(center, radius, p);
         let (lp_s, ln_s) = cone_point(center, radius, p, u0, u1);
         let (wi_s, distance_s, facing_s) = cone_li_lanes(lp_s, ln_s, p);
@@ -191,9 +191,8 @@ fn light<F: Wide>(c: &mut Chunk, at: &Point<F>, pmf: f32) {
 }
 
 /// `DiffuseSide::sample`, or on plastic lanes `Plastic::sample`, on rough lanes
-/// `RoughConductor::sample` (through `TwoSided`),
-/// on mirror lanes `Conductor::sample` and on glass lanes `Dielectric::sample`
-/// (`ThinDielectric::sample` on thin ones), then the ray.
+/// `RoughConductor::sample` (through `TwoSided`), on mirror lanes `Conductor::sample` and on
+/// glass lanes `Dielectric::sample` (`ThinDielectric::sample` on thin ones), then the ray.
 #[inline(always)]
 fn bsdf<F: Wide>(c: &mut Chunk, at: &Point<F>) {
     let Point { p, ng, ref frame, wo_l, back, albedo, .. } = *at;
@@ -265,10 +264,10 @@ fn bsdf<F: Wide>(c: &mut Chunk, at: &Point<F>) {
 }
 
 simd_entry! {
-    /// What `PathIntegrator::lambertian_bounce` draws and picks, for the lanes of the chunks:
+    /// What `PathIntegrator::smooth_bounce` draws and picks, for the lanes of the chunks:
     /// the light sample's u (the only light: u_sel = min(u, 1 − ε)), its triangle (the count
-    /// of CDF entries ≤ u_sel, at most n − 1), its point's u, the lobe choice (which plastic reads), and the
-    /// BSDF sample's u; on mirror and glass lanes what `scatter` draws for them.
+    /// of CDF entries ≤ u_sel, at most n − 1), its point's u, the lobe choice (which plastic
+    /// reads), and the BSDF sample's u; on mirror and glass lanes what `scatter` draws for them.
     pub(super) fn draw(chunks: &mut [Chunk], light: &LaneLight) = draw_lanes;
 }
 

@@ -25,7 +25,7 @@ mod kernels;
 /// Lanes per kernel call.
 const W: usize = crate::simd::W;
 
-/// A path's arrival on a Lambertian triangle: what `Accel::interaction` and
+/// A path's arrival on a triangle of a [`Surface`]: what `Accel::interaction` and
 /// `PathIntegrator::arrive` read.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Arrival {
