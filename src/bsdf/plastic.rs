@@ -66,15 +66,15 @@ impl Plastic {
     /// The coating and base in the form of [`plastic_f_cos`] and its kin.
     #[must_use]
     pub fn coating(&self) -> Coating<f32> {
-        let rho = self.diffuse_reflectance.value;
+        self.coating_with(self.diffuse_reflectance.value, self.specular_reflectance.value)
+    }
+
+    /// [`Plastic::coating`] with the reflectances ρ_d and ρ_s (a texture's values at a point).
+    #[must_use]
+    pub fn coating_with(&self, rho: Rgb, specular: Rgb) -> Coating<f32> {
         // ρ' = ρ_d / (1 − F_dr,int), or ρ_d / (1 − ρ_d F_dr,int) with `nonlinear`.
         let rho = if self.nonlinear { rho.map(|c| c / (1.0 - c * self.fdr_int)) } else { rho / (1.0 - self.fdr_int) };
-        Coating {
-            eta: self.eta,
-            rho: rho.into(),
-            specular: self.specular_reflectance.value.into(),
-            specular_weight: self.specular_weight,
-        }
+        Coating { eta: self.eta, rho: rho.into(), specular: specular.into(), specular_weight: self.specular_weight }
     }
 }
 

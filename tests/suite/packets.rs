@@ -303,7 +303,8 @@ fn sphere_lights_scene(dir: &std::path::Path) -> std::path::PathBuf {
 /// cornell-diffuse with rough metals and plastics, written to `dir`: the tall box a two-sided
 /// Beckmann gold, the short box a one-sided GGX conductor of given η and k (black from
 /// inside), the back wall a nearly smooth two-sided GGX mirror whose normal is flipped (the
-/// room sees its back side), the floor a white plastic and the left wall a red one; with
+/// room sees its back side), the floor a checkered two-sided plastic, flipped as well, and the
+/// left wall a red one-sided one; with
 /// `point`, lit by a point light instead of the square (sampled beside the lanes).
 fn rough_metal_scene(dir: &std::path::Path, point: bool) -> std::path::PathBuf {
     let xml = std::fs::read_to_string(test_scene("cornell-diffuse").join("scene.xml")).unwrap();
@@ -329,7 +330,14 @@ fn rough_metal_scene(dir: &std::path::Path, point: bool) -> std::path::PathBuf {
             <string name="distribution" value="ggx"/><float name="alpha" value="0.02"/>
         </bsdf></bsdf>"#,
         ),
-        ("floor", r#"<bsdf type="plastic"><rgb name="diffuse_reflectance" value="0.7, 0.7, 0.65"/></bsdf>"#),
+        (
+            "floor",
+            r#"<bsdf type="twosided"><bsdf type="plastic">
+            <texture type="checkerboard" name="diffuse_reflectance">
+                <rgb name="color0" value="0.7, 0.7, 0.65"/><rgb name="color1" value="0.2, 0.3, 0.4"/>
+            </texture>
+        </bsdf></bsdf>"#,
+        ),
         (
             "left",
             r#"<bsdf type="plastic">
@@ -340,7 +348,7 @@ fn rough_metal_scene(dir: &std::path::Path, point: bool) -> std::path::PathBuf {
     ] {
         let kind = if ["tallbox", "shortbox"].contains(&id) { "cube" } else { "rectangle" };
         let block = shape_block(&xml, &format!(r#"<shape type="{kind}" id="{id}">"#));
-        let flip = if id == "back" { r#"<boolean name="flip_normals" value="true"/>"# } else { "" };
+        let flip = if ["back", "floor"].contains(&id) { r#"<boolean name="flip_normals" value="true"/>"# } else { "" };
         let bsdf = format!("{bsdf}{flip}");
         let replaced = block.replace(r#"<ref id="white"/>"#, &bsdf).replace(r#"<ref id="red"/>"#, &bsdf);
         assert_ne!(replaced, block, "{id}'s BSDF");

@@ -169,12 +169,13 @@ fn light<F: Wide>(c: &mut Chunk, at: &Point<F>, pmf: f32) {
         f = V3::select(rough_lanes, rough_conductor_f_cos(&md, &metal, wo_r, wi_r), f);
         bsdf_pdf = select(rough_lanes, rough_conductor_pdf(&md, wo_r, wi_r), bsdf_pdf);
     }
-    // Plastic::eval and ::pdf.
+    // Plastic::eval and ::pdf, through TwoSided's flip where two-sided.
     let plastic = F::Mask::from_bits(c.plastic);
     if plastic.any() {
         let coat = coating::<F>(c);
-        f = V3::select(plastic, plastic_f_cos(&coat, wo_l, wi_l), f);
-        bsdf_pdf = select(plastic, plastic_pdf(&coat, wo_l, wi_l), bsdf_pdf);
+        let (wo_p, wi_p) = (flip(back, wo_l), flip(back, wi_l));
+        f = V3::select(plastic, plastic_f_cos(&coat, wo_p, wi_p), f);
+        bsdf_pdf = select(plastic, plastic_pdf(&coat, wo_p, wi_p), bsdf_pdf);
     }
     // weigh_light_sample.
     let (one, radiance) = (F::splat(1.0), V3::<F>::load(&c.radiance));
@@ -190,9 +191,10 @@ fn light<F: Wide>(c: &mut Chunk, at: &Point<F>, pmf: f32) {
     (V3::<F>::load(&c.beta) * l).store(&mut c.shadow_l);
 }
 
-/// `DiffuseSide::sample`, or on plastic lanes `Plastic::sample`, on rough lanes
-/// `RoughConductor::sample` (through `TwoSided`), on mirror lanes `Conductor::sample` and on
-/// glass lanes `Dielectric::sample` (`ThinDielectric::sample` on thin ones), then the ray.
+/// `DiffuseSide::sample`, or on plastic lanes `Plastic::sample` and on rough lanes
+/// `RoughConductor::sample` (both through `TwoSided` where two-sided), on mirror lanes
+/// `Conductor::sample` and on glass lanes `Dielectric::sample` (`ThinDielectric::sample` on
+/// thin ones), then the ray.
 #[inline(always)]
 fn bsdf<F: Wide>(c: &mut Chunk, at: &Point<F>) {
     let Point { p, ng, ref frame, wo_l, back, albedo, .. } = *at;
@@ -215,8 +217,9 @@ fn bsdf<F: Wide>(c: &mut Chunk, at: &Point<F>) {
     let mut coated = F::Mask::from_bits(0);
     if plastic.any() {
         let (u_lobe, u0, u1) = (F::load(&c.u_lobe), F::load(&c.u_bsdf[0]), F::load(&c.u_bsdf[1]));
-        let (wi_p, weight_p, pdf_p, specular, ok_p) = plastic_sample(&coating::<F>(c), wo_l, u_lobe, u0, u1);
-        wi = V3::select(plastic, wi_p, wi);
+        let (wi_p, weight_p, pdf_p, specular, ok_p) =
+            plastic_sample(&coating::<F>(c), flip(back, wo_l), u_lobe, u0, u1);
+        wi = V3::select(plastic, flip(back, wi_p), wi);
         weight = V3::select(plastic, weight_p, weight);
         pdf = select(plastic, pdf_p, pdf);
         ok = (plastic & ok_p) | (!plastic & ok);

@@ -51,20 +51,22 @@ pub(super) struct Arrival {
     pub prev_p: Vec3,
 }
 
-/// The BSDFs the lanes compute: Lambertian sides; a one-sided plastic; a rough conductor of
-/// constant, isotropic roughness that samples its visible normals, one-sided or the same on
-/// both sides; or a smooth conductor or dielectric (delta lobes, no light sample); none with
-/// textured factors.
+/// The BSDFs the lanes compute: Lambertian sides; a plastic; a rough conductor of constant,
+/// isotropic roughness that samples its visible normals; each one-sided or the same on both
+/// sides; or a smooth conductor or dielectric (delta lobes, no light sample). Their factors
+/// may be textures where the lanes' form holds the values at the hit (Lambertian and plastic
+/// reflectances), not elsewhere.
 #[derive(Clone, Copy, Debug)]
 pub(super) enum Surface {
     Diffuse(DiffuseSides),
-    /// The plastic's η, its base's ρ' and its coating's ρ_s, and the coating's share of the
-    /// samples before the Fresnel weighting.
+    /// The plastic's η, its base's ρ' and its coating's ρ_s (at the hit), and the coating's
+    /// share of the samples before the Fresnel weighting; `two_sided` as for `Rough`.
     Plastic {
         eta: f32,
         rho: Rgb,
         specular: Rgb,
         specular_weight: f32,
+        two_sided: bool,
     },
     /// The rough conductor: GGX or Beckmann, its roughness α, its complex IOR η + i k and its
     /// specular reflectance; `two_sided` where a `twosided` holds it on both sides.
@@ -96,7 +98,7 @@ impl Surface {
     /// The lanes' BSDF of `bsdf` at a point of texture coordinates `uv()` (asked for only
     /// where a texture needs them), if they compute it.
     #[must_use]
-    pub fn at(bsdf: &Bsdf, uv: impl FnMut() -> Vec2) -> Option<Surface> {
+    pub fn at(bsdf: &Bsdf, mut uv: impl FnMut() -> Vec2) -> Option<Surface> {
         match bsdf {
             Bsdf::Conductor(c) if !c.specular_reflectance.is_textured() => {
                 Some(Surface::Mirror { eta: c.eta, k: c.k, specular: c.specular_reflectance.value })
@@ -104,11 +106,15 @@ impl Surface {
             Bsdf::Dielectric(d) if !d.factors.is_textured() => Some(Surface::glass(d.eta, &d.factors, false)),
             Bsdf::ThinDielectric(d) if !d.factors.is_textured() => Some(Surface::glass(d.eta, &d.factors, true)),
             Bsdf::RoughConductor(r) => Surface::rough(r, false),
-            Bsdf::Plastic(p) => Surface::plastic(p),
+            Bsdf::Plastic(p) => Some(Surface::plastic(p, &mut uv, false)),
             Bsdf::TwoSided(b) => match &*b.sides {
                 [Bsdf::RoughConductor(f), Bsdf::RoughConductor(k)] => {
                     let (front, back) = (Surface::rough(f, true), Surface::rough(k, true));
                     front.filter(|f| back.is_some_and(|b| f.same_as(&b)))
+                }
+                [Bsdf::Plastic(f), Bsdf::Plastic(k)] => {
+                    let (front, back) = (Surface::plastic(f, &mut uv, true), Surface::plastic(k, &mut uv, true));
+                    front.same_as(&back).then_some(front)
                 }
                 _ => DiffuseSides::at(bsdf, uv).map(Surface::Diffuse),
             },
@@ -116,16 +122,19 @@ impl Surface {
         }
     }
 
-    /// The lanes' form of the plastic `p`, where its factors are not textured.
-    fn plastic(p: &Plastic) -> Option<Surface> {
-        let textured = p.diffuse_reflectance.is_textured() || p.specular_reflectance.is_textured();
-        let c = p.coating();
-        (!textured).then(|| Surface::Plastic {
+    /// The lanes' form of the plastic `p` at a point of texture coordinates `uv()` (asked for
+    /// only where a texture needs them), as `Plastic::at` looks its textures up.
+    fn plastic(p: &Plastic, uv: &mut impl FnMut() -> Vec2, two_sided: bool) -> Surface {
+        let (d, s) = (&p.diffuse_reflectance, &p.specular_reflectance);
+        let mut at = |f: &crate::texture::Param| if f.is_textured() { f.eval(uv()) } else { f.value };
+        let c = p.coating_with(at(d), at(s));
+        Surface::Plastic {
             eta: c.eta,
             rho: c.rho.into(),
             specular: c.specular.into(),
             specular_weight: c.specular_weight,
-        })
+            two_sided,
+        }
     }
 
     /// The lanes' form of the rough conductor `r`, where they compute it.
@@ -142,9 +151,13 @@ impl Surface {
         })
     }
 
-    /// True where both are rough conductors with the same parameters.
+    /// True where both are rough conductors, or both plastics, with the same parameters.
     fn same_as(&self, o: &Surface) -> bool {
         match (self, o) {
+            (
+                Surface::Plastic { eta, rho, specular, specular_weight, .. },
+                Surface::Plastic { eta: e, rho: r, specular: s, specular_weight: w, .. },
+            ) => eta == e && rho == r && specular == s && specular_weight == w,
             (
                 Surface::Rough { ggx, alpha, eta, k, specular, .. },
                 Surface::Rough { ggx: g, alpha: a, eta: e, k: kk, specular: sp, .. },
@@ -351,12 +364,12 @@ impl<const N: usize> Lanes<N> {
                 c.specular.set_rgb(k, specular);
                 set_bit(&mut c.two_sided, k, false);
             }
-            Surface::Plastic { eta, rho, specular, specular_weight } => {
+            Surface::Plastic { eta, rho, specular, specular_weight, two_sided } => {
                 c.ior[k] = eta;
                 c.rho.set_rgb(k, rho);
                 c.specular.set_rgb(k, specular);
                 c.specular_weight[k] = specular_weight;
-                set_bit(&mut c.two_sided, k, false);
+                set_bit(&mut c.two_sided, k, two_sided);
             }
             Surface::Rough { ggx, alpha, eta, k: kappa, specular, two_sided } => {
                 c.eta.set_rgb(k, eta);
