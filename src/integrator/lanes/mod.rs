@@ -54,8 +54,8 @@ pub(super) struct Arrival {
 /// The BSDFs the lanes compute: Lambertian sides; a plastic; a rough conductor of constant,
 /// isotropic roughness that samples its visible normals; each one-sided or the same on both
 /// sides; or a smooth conductor or dielectric (delta lobes, no light sample). Their factors
-/// may be textures where the lanes' form holds the values at the hit (Lambertian and plastic
-/// reflectances), not elsewhere.
+/// may be textures where the lanes' form holds the values at the hit (the reflectances of the
+/// first three), not elsewhere.
 #[derive(Clone, Copy, Debug)]
 pub(super) enum Surface {
     Diffuse(DiffuseSides),
@@ -105,11 +105,11 @@ impl Surface {
             }
             Bsdf::Dielectric(d) if !d.factors.is_textured() => Some(Surface::glass(d.eta, &d.factors, false)),
             Bsdf::ThinDielectric(d) if !d.factors.is_textured() => Some(Surface::glass(d.eta, &d.factors, true)),
-            Bsdf::RoughConductor(r) => Surface::rough(r, false),
+            Bsdf::RoughConductor(r) => Surface::rough(r, &mut uv, false),
             Bsdf::Plastic(p) => Some(Surface::plastic(p, &mut uv, false)),
             Bsdf::TwoSided(b) => match &*b.sides {
                 [Bsdf::RoughConductor(f), Bsdf::RoughConductor(k)] => {
-                    let (front, back) = (Surface::rough(f, true), Surface::rough(k, true));
+                    let (front, back) = (Surface::rough(f, &mut uv, true), Surface::rough(k, &mut uv, true));
                     front.filter(|f| back.is_some_and(|b| f.same_as(&b)))
                 }
                 [Bsdf::Plastic(f), Bsdf::Plastic(k)] => {
@@ -137,16 +137,17 @@ impl Surface {
         }
     }
 
-    /// The lanes' form of the rough conductor `r`, where they compute it.
-    fn rough(r: &RoughConductor, two_sided: bool) -> Option<Surface> {
-        let md = &r.distribution;
-        let constant = !r.specular_reflectance.is_textured() && !r.roughness.varies(md);
-        (constant && md.sample_visible).then_some(Surface::Rough {
+    /// The lanes' form of the rough conductor `r` at a point of texture coordinates `uv()`
+    /// (asked for only where its specular reflectance is a texture), where they compute it:
+    /// its roughness neither textured nor anisotropic.
+    fn rough(r: &RoughConductor, uv: &mut impl FnMut() -> Vec2, two_sided: bool) -> Option<Surface> {
+        let (md, s) = (&r.distribution, &r.specular_reflectance);
+        (!r.roughness.varies(md) && md.sample_visible).then(|| Surface::Rough {
             ggx: md.kind == MicrofacetKind::Ggx,
             alpha: md.alpha_u,
             eta: r.eta,
             k: r.k,
-            specular: r.specular_reflectance.value,
+            specular: if s.is_textured() { s.eval(uv()) } else { s.value },
             two_sided,
         })
     }
