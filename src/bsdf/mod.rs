@@ -319,7 +319,7 @@ bsdf_plugins! {
 /// A BSDF that is Lambertian on each side that reflects: `diffuse`, or `twosided` with a
 /// `diffuse` on both sides. The batched path tracer evaluates it for many paths at once, in
 /// branch-free form but with the arithmetic of [`Bsdf`], so the results are bitwise the same.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DiffuseSides {
     /// Albedo seen from the front (z > 0).
     pub front: Rgb,

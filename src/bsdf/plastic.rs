@@ -80,7 +80,7 @@ impl Plastic {
 
 /// A plastic in any lanes: the coating's η, the base's ρ', the coating's ρ_s, and the share
 /// of samples given to the coating's reflection before the Fresnel weighting.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Coating<F> {
     /// η = int_ior / ext_ior.
     pub eta: F,

@@ -39,12 +39,18 @@ pub struct RoughConductor {
 impl RoughConductor {
     /// η, k and the specular reflectance (not textured, or looked up by `at`).
     fn metal(&self) -> Metal<f32> {
-        Metal { eta: self.eta.into(), k: self.k.into(), specular: self.specular_reflectance.value.into() }
+        self.metal_with(self.specular_reflectance.value)
+    }
+
+    /// η, k and the specular reflectance `specular` (a texture's value at a point).
+    #[must_use]
+    pub fn metal_with(&self, specular: Rgb) -> Metal<f32> {
+        Metal { eta: self.eta.into(), k: self.k.into(), specular: specular.into() }
     }
 }
 
 /// A conductor's η, k and specular reflectance, in any lanes.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Metal<F> {
     /// Real part of the IOR.
     pub eta: V3<F>,

@@ -236,11 +236,10 @@ impl PathIntegrator {
     }
 
     /// The random numbers of a bounce off a smooth lobe (Lambertian, plastic or rough metal)
-    /// at `hit` for [`Lanes`], drawn in the order
-    /// in which `next_event` and `scatter` draw them, and its light. Where the light sample
-    /// lands on neither an emitting mesh nor a sphere light seen from outside, next-event
-    /// estimation is done here, one path at a time, and its shadow ray (if any) is the second
-    /// result.
+    /// at `hit` for [`Lanes`], drawn in the order in which `next_event` and `scatter` draw
+    /// them, and its light. Where the light sample lands on neither an emitting mesh nor a
+    /// sphere light seen from outside, next-event estimation is done here, one path at a time,
+    /// and its shadow ray (if any) is the second result.
     fn smooth_bounce(scene: &Scene, st: &PathState, hit: &Hit, sampler: &mut Sampler) -> (Bounce, Option<Shadow>) {
         let Some((light, u_sel)) = scene.pick_light(sampler.next_1d()) else { unreachable!("lanes need a light") };
         let u_light = sampler.next_2d();
@@ -383,8 +382,8 @@ impl PathIntegrator {
     ) {
         let Scratch { paths, alive, next, keys, scattering, diffuse, lanes, shadow_rays, shadow_l } = scratch;
         let centre = scene.accel.bounds().center();
-        // Bounces off the lanes' BSDFs go to `lanes`, whose light samples need a light to pick (and
-        // which know one normal only).
+        // Bounces off the lanes' BSDFs go to `lanes`, whose light samples need a light to pick
+        // (and which know one normal only).
         let lanes_on = !scene.lights.is_empty() && super::lanes::available(&scene.accel) && !self.strict_normals;
         // An emitting mesh as the only light: the lanes draw and pick the light samples themselves.
         let lane_light = if lanes_on { LaneLight::of(scene) } else { None };

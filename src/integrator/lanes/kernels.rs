@@ -157,25 +157,21 @@ fn light<F: Wide>(c: &mut Chunk, at: &Point<F>, pmf: f32) {
     } else {
         (lp, ln, wi, distance, pdf_light, facing)
     };
-    // DiffuseSide::eval and ::pdf in the direction wi.
-    let wi_l = frame::to_local(frame, wi);
-    let (zo, zi) = (select(back, -wo_l.z, wo_l.z), select(back, -wi_l.z, wi_l.z));
-    let (mut f, mut bsdf_pdf) = (lambert_f_cos(albedo, zo, zi), lambert_pdf(zo, zi));
-    // RoughConductor::eval and ::pdf, through TwoSided's flip where two-sided.
+    // The side's BSDF in the direction wi, both directions through TwoSided's flip where
+    // two-sided: DiffuseSide::eval and ::pdf, or RoughConductor's, or Plastic's.
+    let (wo_s, wi_s) = (flip(back, wo_l), flip(back, frame::to_local(frame, wi)));
+    let (mut f, mut bsdf_pdf) = (lambert_f_cos(albedo, wo_s.z, wi_s.z), lambert_pdf(wo_s.z, wi_s.z));
     let rough_lanes = F::Mask::from_bits(c.rough);
     if rough_lanes.any() {
         let (md, metal) = rough::<F>(c);
-        let (wo_r, wi_r) = (flip(back, wo_l), flip(back, wi_l));
-        f = V3::select(rough_lanes, rough_conductor_f_cos(&md, &metal, wo_r, wi_r), f);
-        bsdf_pdf = select(rough_lanes, rough_conductor_pdf(&md, wo_r, wi_r), bsdf_pdf);
+        f = V3::select(rough_lanes, rough_conductor_f_cos(&md, &metal, wo_s, wi_s), f);
+        bsdf_pdf = select(rough_lanes, rough_conductor_pdf(&md, wo_s, wi_s), bsdf_pdf);
     }
-    // Plastic::eval and ::pdf, through TwoSided's flip where two-sided.
     let plastic = F::Mask::from_bits(c.plastic);
     if plastic.any() {
         let coat = coating::<F>(c);
-        let (wo_p, wi_p) = (flip(back, wo_l), flip(back, wi_l));
-        f = V3::select(plastic, plastic_f_cos(&coat, wo_p, wi_p), f);
-        bsdf_pdf = select(plastic, plastic_pdf(&coat, wo_p, wi_p), bsdf_pdf);
+        f = V3::select(plastic, plastic_f_cos(&coat, wo_s, wi_s), f);
+        bsdf_pdf = select(plastic, plastic_pdf(&coat, wo_s, wi_s), bsdf_pdf);
     }
     // weigh_light_sample.
     let (one, radiance) = (F::splat(1.0), V3::<F>::load(&c.radiance));
@@ -199,15 +195,14 @@ fn light<F: Wide>(c: &mut Chunk, at: &Point<F>, pmf: f32) {
 fn bsdf<F: Wide>(c: &mut Chunk, at: &Point<F>) {
     let Point { p, ng, ref frame, wo_l, back, albedo, .. } = *at;
     let one = F::splat(1.0);
-    let zo = select(back, -wo_l.z, wo_l.z);
-    let (wi, pdf, ok) = lambert_sample(zo, F::load(&c.u_bsdf[0]), F::load(&c.u_bsdf[1]));
-    let wi = V3 { z: select(back, -wi.z, wi.z), ..wi };
-    let (mut wi, mut weight, mut pdf, mut ok, mut eta) = (wi, albedo, pdf, ok, one);
+    // The sides' BSDFs see wo (and give wi) through TwoSided's flip where two-sided.
+    let (wo_s, u0, u1) = (flip(back, wo_l), F::load(&c.u_bsdf[0]), F::load(&c.u_bsdf[1]));
+    let (wi, pdf, ok) = lambert_sample(wo_s.z, u0, u1);
+    let (mut wi, mut weight, mut pdf, mut ok, mut eta) = (flip(back, wi), albedo, pdf, ok, one);
     let rough_lanes = F::Mask::from_bits(c.rough);
     if rough_lanes.any() {
         let (md, metal) = rough::<F>(c);
-        let (u0, u1) = (F::load(&c.u_bsdf[0]), F::load(&c.u_bsdf[1]));
-        let (wi_r, weight_r, pdf_r, ok_r) = rough_conductor_sample(&md, &metal, flip(back, wo_l), u0, u1);
+        let (wi_r, weight_r, pdf_r, ok_r) = rough_conductor_sample(&md, &metal, wo_s, u0, u1);
         wi = V3::select(rough_lanes, flip(back, wi_r), wi);
         weight = V3::select(rough_lanes, weight_r, weight);
         pdf = select(rough_lanes, pdf_r, pdf);
@@ -216,9 +211,8 @@ fn bsdf<F: Wide>(c: &mut Chunk, at: &Point<F>) {
     let plastic = F::Mask::from_bits(c.plastic);
     let mut coated = F::Mask::from_bits(0);
     if plastic.any() {
-        let (u_lobe, u0, u1) = (F::load(&c.u_lobe), F::load(&c.u_bsdf[0]), F::load(&c.u_bsdf[1]));
         let (wi_p, weight_p, pdf_p, specular, ok_p) =
-            plastic_sample(&coating::<F>(c), flip(back, wo_l), u_lobe, u0, u1);
+            plastic_sample(&coating::<F>(c), wo_s, F::load(&c.u_lobe), u0, u1);
         wi = V3::select(plastic, flip(back, wi_p), wi);
         weight = V3::select(plastic, weight_p, weight);
         pdf = select(plastic, pdf_p, pdf);

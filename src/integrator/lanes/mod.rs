@@ -3,16 +3,15 @@
 //! smooth-conductor or smooth-dielectric (also thin) triangle, its arrival (the emission seen
 //! there, weighted by MIS), its next-event estimation when the light sample falls on an
 //! emitting mesh or on a sphere light seen from outside (all but the delta lobes), and its
-//! BSDF sample are the same few dozen multiplications, square roots
-//! and comparisons for every path: this module runs them over a group's paths in
-//! structure-of-arrays form, 16 lanes at a time on AVX-512 or AVX2 ([`crate::simd`], checked
-//! at run time). The kernels call the scalar code's lane functions ([`crate::lane`]), so every
+//! BSDF sample are the same few dozen multiplications, square roots and comparisons for every
+//! path: this module runs them over a group's paths in structure-of-arrays form, 16 lanes at a
+//! time on AVX-512 or AVX2 ([`crate::simd`], checked at run time). The kernels call the scalar code's lane functions ([`crate::lane`]), so every
 //! lane's result is bitwise that of the one-path loop. Where the scene's only light is an
 //! emitting mesh ([`LaneLight`]), the kernels also draw the bounce's random numbers from the
 //! paths' generators and pick the light's triangle.
 
 use crate::bsdf::microfacet::MicrofacetKind;
-use crate::bsdf::{Bsdf, DiffuseSides, Factors, Plastic, RoughConductor};
+use crate::bsdf::{Bsdf, Coating, DiffuseSides, Factors, Metal, Plastic, RoughConductor};
 use crate::geometry::{EmitterTriangle, Ray};
 pub(super) use crate::light::LaneLight;
 use crate::math::{Rgb, Vec2, Vec3};
@@ -56,26 +55,21 @@ pub(super) struct Arrival {
 /// sides; or a smooth conductor or dielectric (delta lobes, no light sample). Their factors
 /// may be textures where the lanes' form holds the values at the hit (the reflectances of the
 /// first three), not elsewhere.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) enum Surface {
     Diffuse(DiffuseSides),
-    /// The plastic's η, its base's ρ' and its coating's ρ_s (at the hit), and the coating's
-    /// share of the samples before the Fresnel weighting; `two_sided` as for `Rough`.
+    /// The plastic's coating and base (its reflectances at the hit); `two_sided` as for
+    /// `Rough`.
     Plastic {
-        eta: f32,
-        rho: Rgb,
-        specular: Rgb,
-        specular_weight: f32,
+        coating: Coating<f32>,
         two_sided: bool,
     },
-    /// The rough conductor: GGX or Beckmann, its roughness α, its complex IOR η + i k and its
-    /// specular reflectance; `two_sided` where a `twosided` holds it on both sides.
+    /// The rough conductor: GGX or Beckmann, its roughness α, and its η, k and specular
+    /// reflectance (at the hit); `two_sided` where a `twosided` holds it on both sides.
     Rough {
         ggx: bool,
         alpha: f32,
-        eta: Rgb,
-        k: Rgb,
-        specular: Rgb,
+        metal: Metal<f32>,
         two_sided: bool,
     },
     /// The conductor's complex IOR η + i k and its specular reflectance.
@@ -108,13 +102,14 @@ impl Surface {
             Bsdf::RoughConductor(r) => Surface::rough(r, &mut uv, false),
             Bsdf::Plastic(p) => Some(Surface::plastic(p, &mut uv, false)),
             Bsdf::TwoSided(b) => match &*b.sides {
+                // The same parameters on both sides.
                 [Bsdf::RoughConductor(f), Bsdf::RoughConductor(k)] => {
                     let (front, back) = (Surface::rough(f, &mut uv, true), Surface::rough(k, &mut uv, true));
-                    front.filter(|f| back.is_some_and(|b| f.same_as(&b)))
+                    front.filter(|_| front == back)
                 }
                 [Bsdf::Plastic(f), Bsdf::Plastic(k)] => {
                     let (front, back) = (Surface::plastic(f, &mut uv, true), Surface::plastic(k, &mut uv, true));
-                    front.same_as(&back).then_some(front)
+                    (front == back).then_some(front)
                 }
                 _ => DiffuseSides::at(bsdf, uv).map(Surface::Diffuse),
             },
@@ -127,14 +122,7 @@ impl Surface {
     fn plastic(p: &Plastic, uv: &mut impl FnMut() -> Vec2, two_sided: bool) -> Surface {
         let (d, s) = (&p.diffuse_reflectance, &p.specular_reflectance);
         let mut at = |f: &crate::texture::Param| if f.is_textured() { f.eval(uv()) } else { f.value };
-        let c = p.coating_with(at(d), at(s));
-        Surface::Plastic {
-            eta: c.eta,
-            rho: c.rho.into(),
-            specular: c.specular.into(),
-            specular_weight: c.specular_weight,
-            two_sided,
-        }
+        Surface::Plastic { coating: p.coating_with(at(d), at(s)), two_sided }
     }
 
     /// The lanes' form of the rough conductor `r` at a point of texture coordinates `uv()`
@@ -145,26 +133,9 @@ impl Surface {
         (!r.roughness.varies(md) && md.sample_visible).then(|| Surface::Rough {
             ggx: md.kind == MicrofacetKind::Ggx,
             alpha: md.alpha_u,
-            eta: r.eta,
-            k: r.k,
-            specular: if s.is_textured() { s.eval(uv()) } else { s.value },
+            metal: r.metal_with(if s.is_textured() { s.eval(uv()) } else { s.value }),
             two_sided,
         })
-    }
-
-    /// True where both are rough conductors, or both plastics, with the same parameters.
-    fn same_as(&self, o: &Surface) -> bool {
-        match (self, o) {
-            (
-                Surface::Plastic { eta, rho, specular, specular_weight, .. },
-                Surface::Plastic { eta: e, rho: r, specular: s, specular_weight: w, .. },
-            ) => eta == e && rho == r && specular == s && specular_weight == w,
-            (
-                Surface::Rough { ggx, alpha, eta, k, specular, .. },
-                Surface::Rough { ggx: g, alpha: a, eta: e, k: kk, specular: sp, .. },
-            ) => ggx == g && alpha == a && eta == e && k == kk && specular == sp,
-            _ => false,
-        }
     }
 
     /// Glass of relative IOR `eta` with untextured `factors`, thin or not.
@@ -365,17 +336,17 @@ impl<const N: usize> Lanes<N> {
                 c.specular.set_rgb(k, specular);
                 set_bit(&mut c.two_sided, k, false);
             }
-            Surface::Plastic { eta, rho, specular, specular_weight, two_sided } => {
-                c.ior[k] = eta;
-                c.rho.set_rgb(k, rho);
-                c.specular.set_rgb(k, specular);
-                c.specular_weight[k] = specular_weight;
+            Surface::Plastic { coating, two_sided } => {
+                c.ior[k] = coating.eta;
+                c.rho.set(k, coating.rho.into());
+                c.specular.set(k, coating.specular.into());
+                c.specular_weight[k] = coating.specular_weight;
                 set_bit(&mut c.two_sided, k, two_sided);
             }
-            Surface::Rough { ggx, alpha, eta, k: kappa, specular, two_sided } => {
-                c.eta.set_rgb(k, eta);
-                c.k.set_rgb(k, kappa);
-                c.specular.set_rgb(k, specular);
+            Surface::Rough { ggx, alpha, metal, two_sided } => {
+                c.eta.set(k, metal.eta.into());
+                c.k.set(k, metal.k.into());
+                c.specular.set(k, metal.specular.into());
                 set_bit(&mut c.ggx, k, ggx);
                 c.alpha[k] = alpha;
                 set_bit(&mut c.two_sided, k, two_sided);
