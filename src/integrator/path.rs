@@ -23,7 +23,7 @@
 //! Without it, as in Mitsuba 3, the shading normal alone decides.
 
 use super::lanes::{Arrival, Bounce, BounceLight, LaneLight, Lanes, Surface};
-use super::transport::{light_sample, light_sample_on, radiance_roulette};
+use super::transport::{light_sample, radiance_roulette};
 use super::{HideEmitters, Integrator, MonteCarlo, RenderOptions, RenderResult, SampleIntegrator, render_samples};
 use crate::bsdf::TransportMode;
 use crate::geometry::SurfaceInteraction;
@@ -237,36 +237,32 @@ impl PathIntegrator {
 
     /// The random numbers of a bounce off a smooth lobe (Lambertian, plastic or rough metal)
     /// at `hit` for [`Lanes`], drawn in the order in which `next_event` and `scatter` draw
-    /// them, and its light. Where the light sample lands on neither an emitting mesh nor a
-    /// sphere light seen from outside, next-event estimation is done here, one path at a time,
-    /// and its shadow ray (if any) is the second result.
-    fn smooth_bounce(scene: &Scene, st: &PathState, hit: &Hit, sampler: &mut Sampler) -> (Bounce, Option<Shadow>) {
+    /// them, and its light: a triangle of an emitting mesh or a sphere light seen from outside
+    /// for the lanes to sample, else the light sample itself (`Light::sample_li` at the hit
+    /// point), which the lanes weigh and aim their shadow ray at.
+    fn smooth_bounce(scene: &Scene, hit: &Hit, sampler: &mut Sampler) -> Bounce {
         let Some((light, u_sel)) = scene.pick_light(sampler.next_1d()) else { unreachable!("lanes need a light") };
         let u_light = sampler.next_2d();
         let u_lobe = sampler.next_1d(); // plastic's lobe choice (the others have one lobe)
         let u_bsdf = sampler.next_2d();
-        let lane_light = light.area().map_or(BounceLight::None, |a| {
+        let p = scene.accel.mesh_hit_point(hit);
+        let in_lanes = light.area().and_then(|a| {
             let shape = &scene.shapes[a.shape as usize];
             if let Some(tri) = shape.emitter_triangle(u_sel) {
-                return BounceLight::Triangle(tri, a.radiance);
+                return Some(BounceLight::Triangle(tri, a.radiance));
             }
             // As `Area::sample_li`: over the cone where the hit point is outside the sphere.
             match shape.kind {
-                ShapeKind::Sphere { center, radius } if shape.cone_pdf(scene.accel.mesh_hit_point(hit)).is_some() => {
-                    BounceLight::Sphere { center, radius, radiance: a.radiance }
+                ShapeKind::Sphere { center, radius } if shape.cone_pdf(p).is_some() => {
+                    Some(BounceLight::Sphere { center, radius, radiance: a.radiance })
                 }
-                _ => BounceLight::None,
+                _ => None,
             }
         });
-        let shadow = if let BounceLight::None = lane_light {
-            let si = scene.accel.interaction(&scene.shapes, &st.ray, hit);
-            let wo = si.frame.to_local(si.wo);
-            let sample = light_sample_on(scene, &si, &scene.bsdf(&si), wo, light, (u_sel, u_light), (1.0, 1.0));
-            sample.map(|(ray, l)| Shadow { ray, l: st.beta * l })
-        } else {
-            None
-        };
-        (Bounce { light: lane_light, u_light, u_lobe, u_bsdf }, shadow)
+        let light = in_lanes.unwrap_or_else(|| {
+            light.sample_li(&scene.shapes, p, u_sel, u_light).map_or(BounceLight::None, BounceLight::Drawn)
+        });
+        Bounce { light, u_light, u_lobe, u_bsdf }
     }
 }
 
@@ -438,12 +434,7 @@ impl PathIntegrator {
                             let (u_lobe, _u) = (sampler.next_1d(), sampler.next_2d());
                             lanes.bounce(j, &Bounce::delta(u_lobe));
                         } else if goes_on {
-                            let (bounce, shadow) = Self::smooth_bounce(scene, st, h, &mut samplers[i as usize]);
-                            lanes.bounce(j, &bounce);
-                            if let Some(s) = shadow {
-                                shadow_rays.push(s.ray);
-                                shadow_l.push((i, s.l));
-                            }
+                            lanes.bounce(j, &Self::smooth_bounce(scene, h, &mut samplers[i as usize]));
                         }
                         diffuse.push((i, goes_on));
                         continue;

@@ -157,6 +157,22 @@ fn light<F: Wide>(c: &mut Chunk, at: &Point<F>, pmf: f32) {
     } else {
         (lp, ln, wi, distance, pdf_light, facing)
     };
+    // Drawn lanes: the light sample as `Light::sample_li` gave it (its light faces the point).
+    let yes = F::Mask::from_bits(u16::MAX);
+    let drawn = F::Mask::from_bits(c.drawn);
+    let (lp, ln, wi, distance, pdf_light, facing, on_surface) = if drawn.any() {
+        (
+            V3::select(drawn, V3::load(&c.drawn_p), lp),
+            V3::select(drawn, V3::load(&c.drawn_n), ln),
+            V3::select(drawn, V3::load(&c.drawn_wi), wi),
+            select(drawn, F::load(&c.drawn_distance), distance),
+            select(drawn, F::load(&c.drawn_pdf), pdf_light),
+            drawn | facing,
+            !drawn | F::Mask::from_bits(c.drawn_surface),
+        )
+    } else {
+        (lp, ln, wi, distance, pdf_light, facing, yes)
+    };
     // The side's BSDF in the direction wi, both directions through TwoSided's flip where
     // two-sided: DiffuseSide::eval and ::pdf, or RoughConductor's, or Plastic's.
     let (wo_s, wi_s) = (flip(back, wo_l), flip(back, frame::to_local(frame, wi)));
@@ -175,9 +191,9 @@ fn light<F: Wide>(c: &mut Chunk, at: &Point<F>, pmf: f32) {
     }
     // weigh_light_sample.
     let (one, radiance) = (F::splat(1.0), V3::<F>::load(&c.radiance));
-    let (no, yes) = (F::Mask::from_bits(0), F::Mask::from_bits(u16::MAX));
-    let (l, counts) = light_weight(F::splat(pmf), pdf_light, (f, radiance), bsdf_pdf, no, (one, one));
-    let (shadow_o, shadow_d, tmax) = shadow_ray((p, ng), (wi, distance), lp, (yes, ln));
+    let delta = F::Mask::from_bits(c.drawn & c.drawn_delta);
+    let (l, counts) = light_weight(F::splat(pmf), pdf_light, (f, radiance), bsdf_pdf, delta, (one, one));
+    let (shadow_o, shadow_d, tmax) = shadow_ray((p, ng), (wi, distance), lp, (on_surface, ln));
     let ok = facing & counts;
     // Mirrors and glass have no light sample (no smooth lobe).
     c.shadow_ok = (ok & !F::Mask::from_bits(c.mirror | c.glass)).bits();
@@ -292,8 +308,9 @@ fn draw_lanes<F: Wide>(chunks: &mut [Chunk], light: &LaneLight) {
         for (row, n) in c.light_normals.iter_mut().zip(normals) {
             n.store(row);
         }
-        // Every lane's light is the mesh's: none keeps a sphere from earlier bounces.
-        (c.lit, c.sphere) = (u16::MAX, 0);
+        // Every lane's light is the mesh's: none keeps a sphere or a drawn sample from
+        // earlier bounces.
+        (c.lit, c.sphere, c.drawn) = (u16::MAX, 0, 0);
         c.light_smooth = if light.smooth { u16::MAX } else { 0 };
         F::splat(light.sign).store(&mut c.light_sign);
         F::splat(light.pdf).store(&mut c.light_pdf);

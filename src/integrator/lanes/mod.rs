@@ -1,9 +1,9 @@
 //! Lambertian, plastic, rough-metal, mirror and glass bounces of many paths at once. Where a
 //! batched path ([`super::path`]) hits a Lambertian, plastic, rough-conductor,
 //! smooth-conductor or smooth-dielectric (also thin) triangle, its arrival (the emission seen
-//! there, weighted by MIS), its next-event estimation when the light sample falls on an
-//! emitting mesh or on a sphere light seen from outside (all but the delta lobes), and its
-//! BSDF sample are the same few dozen multiplications, square roots and comparisons for every
+//! there, weighted by MIS), its next-event estimation (all but the delta lobes: the light
+//! sample drawn here where it falls on an emitting mesh or on a sphere light seen from outside,
+//! else drawn one path at a time and weighed here), and its BSDF sample are the same few dozen multiplications, square roots and comparisons for every
 //! path: this module runs them over a group's paths in structure-of-arrays form, 16 lanes at a
 //! time on AVX-512 or AVX2 ([`crate::simd`], checked at run time). The kernels call the scalar code's lane functions ([`crate::lane`]), so every
 //! lane's result is bitwise that of the one-path loop. Where the scene's only light is an
@@ -14,6 +14,7 @@ use crate::bsdf::microfacet::MicrofacetKind;
 use crate::bsdf::{Bsdf, Coating, DiffuseSides, Factors, Metal, Plastic, RoughConductor};
 use crate::geometry::{EmitterTriangle, Ray};
 pub(super) use crate::light::LaneLight;
+use crate::light::LightSample;
 use crate::math::{Rgb, Vec2, Vec3};
 use crate::sampler::Sampler;
 use crate::simd::{Soa3, can_gather, set_bit};
@@ -172,13 +173,15 @@ impl Bounce {
 }
 
 /// Where a lane's light sample falls: an emitting triangle, or a sphere light seen from
-/// outside (drawn over its cone), with the light's radiance; `None` where the lanes take no
-/// light sample.
+/// outside (drawn over its cone), with the light's radiance; or the sample of any other light,
+/// drawn one path at a time (`Light::sample_li`), which the lanes weigh; `None` where there
+/// is no light sample.
 #[derive(Clone, Copy, Debug)]
 pub(super) enum BounceLight {
     None,
     Triangle(EmitterTriangle, Rgb),
     Sphere { center: Vec3, radius: f32, radiance: Rgb },
+    Drawn(LightSample),
 }
 
 /// What a lane gives: the emission it adds to L (MIS-weighted, times β) if it saw any, the
@@ -257,6 +260,16 @@ struct Chunk {
     sphere: u16,
     sphere_c: Soa3,
     sphere_r: [f32; W],
+    // Lanes whose light sample was drawn for them: its direction, point (and normal, on
+    // `drawn_surface` lanes), distance and density; `drawn_delta` for delta lights.
+    drawn: u16,
+    drawn_wi: Soa3,
+    drawn_p: Soa3,
+    drawn_n: Soa3,
+    drawn_surface: u16,
+    drawn_delta: u16,
+    drawn_distance: [f32; W],
+    drawn_pdf: [f32; W],
     radiance: Soa3,
     u_light: [[f32; W]; 2],
     u_lobe: [f32; W],
@@ -380,6 +393,7 @@ impl<const N: usize> Lanes<N> {
         let (c, k) = (&mut self.chunks[j / W], j % W);
         set_bit(&mut c.lit, k, !matches!(b.light, BounceLight::None));
         set_bit(&mut c.sphere, k, matches!(b.light, BounceLight::Sphere { .. }));
+        set_bit(&mut c.drawn, k, matches!(b.light, BounceLight::Drawn(_)));
         // Lanes keep stale values of the other kind of light, which the kernels compute with
         // and then discard (`select` by `sphere`), as stale normals in `arrive`.
         let unlit = EmitterTriangle { v: [Vec3::ZERO; 4], normals: None, sign: 1.0, pdf: 0.0 };
@@ -390,6 +404,16 @@ impl<const N: usize> Lanes<N> {
                 c.sphere_c.set(k, center);
                 c.sphere_r[k] = radius;
                 (unlit, radiance)
+            }
+            BounceLight::Drawn(ls) => {
+                c.drawn_wi.set(k, ls.wi);
+                c.drawn_p.set(k, ls.p);
+                c.drawn_n.set(k, ls.n.unwrap_or(Vec3::ZERO));
+                set_bit(&mut c.drawn_surface, k, ls.n.is_some());
+                set_bit(&mut c.drawn_delta, k, ls.is_delta);
+                c.drawn_distance[k] = ls.distance;
+                c.drawn_pdf[k] = ls.pdf;
+                (unlit, ls.li)
             }
         };
         for (light, v) in c.light.iter_mut().zip(tri.v) {
