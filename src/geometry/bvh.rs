@@ -12,6 +12,7 @@ pub(super) mod node;
 use super::pages::HugeArray;
 use super::{Aabb, Ray};
 use crate::simd;
+pub(super) use crate::simd::prefetch;
 use glam::{Vec3, Vec4};
 use std::mem::MaybeUninit;
 
@@ -480,20 +481,6 @@ fn insertion_sort<T: Copy>(v: &mut [T], out_of_order: impl Fn(&T, &T) -> bool) {
         while b > 0 && out_of_order(&v[b - 1], &v[b]) {
             v.swap(b - 1, b);
             b -= 1;
-        }
-    }
-}
-
-/// Asks the cache for the lines of `value` without waiting for them.
-#[inline(always)]
-pub(super) fn prefetch<T>(value: &T) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
-        let p = std::ptr::from_ref(value).cast::<i8>();
-        for line in (0..size_of::<T>()).step_by(64) {
-            // SAFETY: prefetching reads nothing; every line lies within `value`.
-            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.add(line)) };
         }
     }
 }

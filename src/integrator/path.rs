@@ -28,7 +28,8 @@ use super::{HideEmitters, Integrator, MonteCarlo, RenderOptions, RenderResult, S
 use crate::bsdf::TransportMode;
 use crate::geometry::SurfaceInteraction;
 use crate::geometry::{Hit, LANES, Ray, ShapeKind};
-use crate::math::{Rgb, Vec3, power_heuristic};
+use crate::light::Light;
+use crate::math::{Rgb, Vec2, Vec3, power_heuristic};
 use crate::props::{Props, SceneResult};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
@@ -238,10 +239,11 @@ impl PathIntegrator {
     /// The random numbers of a bounce off a smooth lobe (Lambertian, plastic or rough metal)
     /// at `hit` for [`Lanes`], drawn in the order in which `next_event` and `scatter` draw
     /// them, and its light: a triangle of an emitting mesh or a sphere light seen from outside
-    /// for the lanes to sample, else the light sample itself (`Light::sample_li` at the hit
-    /// point), which the lanes weigh and aim their shadow ray at.
-    fn smooth_bounce(scene: &Scene, hit: &Hit, sampler: &mut Sampler) -> Bounce {
-        let Some((light, u_sel)) = scene.pick_light(sampler.next_1d()) else { unreachable!("lanes need a light") };
+    /// for the lanes to sample; for other lights the light sample is left to [`Deferred`],
+    /// which the lanes weigh and aim their shadow ray at.
+    fn smooth_bounce(scene: &Scene, hit: &Hit, sampler: &mut Sampler) -> (Bounce, Option<Deferred>) {
+        let Some((index, u_sel)) = scene.pick_light_index(sampler.next_1d()) else { unreachable!("lanes need a light") };
+        let light = &scene.lights[index];
         let u_light = sampler.next_2d();
         let u_lobe = sampler.next_1d(); // plastic's lobe choice (the others have one lobe)
         let u_bsdf = sampler.next_2d();
@@ -259,10 +261,40 @@ impl PathIntegrator {
                 _ => None,
             }
         });
-        let light = in_lanes.unwrap_or_else(|| {
-            light.sample_li(&scene.shapes, p, u_sel, u_light).map_or(BounceLight::None, BounceLight::Drawn)
+        let deferred = in_lanes.is_none().then(|| {
+            if let Light::EnvMap(env) = light {
+                env.prefetch_guide(u_light);
+            }
+            Deferred { light: index, u_sel, u: u_light, p }
         });
-        Bounce { light, u_light, u_lobe, u_bsdf }
+        (Bounce { light: in_lanes.unwrap_or(BounceLight::None), u_light, u_lobe, u_bsdf }, deferred)
+    }
+}
+
+/// A light sample of a lane's bounce that `smooth_bounce` leaves for after the group's
+/// arrivals: the light, its u and the hit point. Drawn then, the environment map's samples
+/// find the rows they need in the cache, asked for in stages ([`Deferred::prefetch`]) so that
+/// the loads of the group's samples overlap.
+#[derive(Clone, Copy, Debug)]
+struct Deferred {
+    light: usize,
+    u_sel: f32,
+    u: Vec2,
+    p: Vec3,
+}
+
+impl Deferred {
+    /// The second of the environment map's stages (`smooth_bounce` asks for the first).
+    fn prefetch(&self, scene: &Scene) {
+        if let Light::EnvMap(env) = &scene.lights[self.light] {
+            env.prefetch_texels(self.u);
+        }
+    }
+
+    /// The light sample (`Light::sample_li` at the hit point).
+    fn draw(&self, scene: &Scene) -> BounceLight {
+        let light = &scene.lights[self.light];
+        light.sample_li(&scene.shapes, self.p, self.u_sel, self.u).map_or(BounceLight::None, BounceLight::Drawn)
     }
 }
 
@@ -359,6 +391,8 @@ struct Scratch {
     scattering: Vec<(u32, SurfaceInteraction)>,
     /// The paths in `lanes`, and whether each goes on after its arrival.
     diffuse: Vec<(u32, bool)>,
+    /// The light samples left to draw after the group's arrivals, and the lane of each.
+    deferred_lights: Vec<(usize, Deferred)>,
     lanes: Lanes<{ GROUP / 16 }>,
     /// The group's shadow rays, traced straight from here in packets, and for each its path
     /// and what it adds to L when unblocked.
@@ -376,7 +410,8 @@ impl PathIntegrator {
         out: &mut [Rgb],
         scratch: &mut Scratch,
     ) {
-        let Scratch { paths, alive, next, keys, scattering, diffuse, lanes, shadow_rays, shadow_l } = scratch;
+        let Scratch { paths, alive, next, keys, scattering, diffuse, deferred_lights, lanes, shadow_rays, shadow_l } =
+            scratch;
         let centre = scene.accel.bounds().center();
         // Bounces off the lanes' BSDFs go to `lanes`, whose light samples need a light to pick
         // (and which know one normal only).
@@ -414,6 +449,7 @@ impl PathIntegrator {
                 }
                 scattering.clear();
                 diffuse.clear();
+                deferred_lights.clear();
                 shadow_rays.clear();
                 shadow_l.clear();
                 for (&i, hit) in group.iter().zip(&hits) {
@@ -434,7 +470,11 @@ impl PathIntegrator {
                             let (u_lobe, _u) = (sampler.next_1d(), sampler.next_2d());
                             lanes.bounce(j, &Bounce::delta(u_lobe));
                         } else if goes_on {
-                            lanes.bounce(j, &Self::smooth_bounce(scene, h, &mut samplers[i as usize]));
+                            let (bounce, deferred) = Self::smooth_bounce(scene, h, &mut samplers[i as usize]);
+                            lanes.bounce(j, &bounce);
+                            if let Some(d) = deferred {
+                                deferred_lights.push((j, d));
+                            }
                         }
                         diffuse.push((i, goes_on));
                         continue;
@@ -445,6 +485,12 @@ impl PathIntegrator {
                     {
                         scattering.push((i, si));
                     }
+                }
+                for (_, d) in deferred_lights.iter() {
+                    d.prefetch(scene);
+                }
+                for (j, d) in deferred_lights.iter() {
+                    lanes.light(*j, &d.draw(scene));
                 }
                 if !diffuse.is_empty() {
                     lanes.run(diffuse.len(), scene.light_pmf(), lane_light.as_ref(), scene.accel.triangle_floats());

@@ -21,7 +21,8 @@
 use super::{EmissionSample, LightModel, LightSample, facing_disk_point};
 use crate::geometry::Shape;
 use crate::info::rgb;
-use crate::math::{Cdf, Distribution1D, Mat3, PI, Rgb, Vec2, Vec3, guide_of, guided_search, rescale};
+use crate::math::{Cdf, Distribution1D, Mat3, PI, Rgb, Vec2, Vec3, guide_entry, guide_of, guided_search, rescale};
+use crate::simd::prefetch;
 use crate::props::{Props, SceneResult};
 use std::path::Path;
 
@@ -218,6 +219,30 @@ impl EnvMap {
         let p_cell = self.texels[iy * (self.width + 1) + ix].p;
         let p_uv = p_cell * (self.width * (self.height - 1)) as f32;
         p_uv / (2.0 * PI * PI * sin)
+    }
+
+    /// The row that [`EnvMap::sample`] draws from `u` and its guide table.
+    fn row_guide(&self, u: Vec2) -> (usize, &[u32]) {
+        let iy = self.rows.sample(u.y);
+        let g = self.guides.len() / (self.height - 1);
+        (iy, &self.guides[iy * g..][..g])
+    }
+
+    /// Asks the cache for the first thing [`EnvMap::sample`] reads for `u` that may miss it,
+    /// the guide entry of its row, without waiting; [`EnvMap::prefetch_texels`] asks for the
+    /// next. Drawing many samples in these stages lets their loads overlap.
+    pub fn prefetch_guide(&self, u: Vec2) {
+        let (_, guide) = self.row_guide(u);
+        prefetch(&guide[guide_entry(guide, u.x)]);
+    }
+
+    /// Asks the cache for the texels of the two rows of the cell that [`EnvMap::sample`]
+    /// finds for `u`, where its search starts (after [`EnvMap::prefetch_guide`]).
+    pub fn prefetch_texels(&self, u: Vec2) {
+        let (iy, guide) = self.row_guide(u);
+        let at = iy * (self.width + 1) + guide[guide_entry(guide, u.x)] as usize;
+        prefetch(&self.texels[at]);
+        prefetch(&self.texels[at + self.width + 1]);
     }
 
     /// A world direction towards the environment, its radiance and density; `None` where the

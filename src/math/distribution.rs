@@ -122,9 +122,16 @@ pub fn guide_of<C: Cdf + ?Sized>(cdf: &C) -> Vec<u32> {
 #[inline]
 pub fn guided_search<C: Cdf + ?Sized>(cdf: &C, guide: &[u32], u: f32) -> usize {
     // The answer is monotone in u, so it lies between the guide's entries on either side.
-    let g = guide.len() - 1;
-    let k = ((u * g as f32) as usize).min(g - 1);
+    let k = guide_entry(guide, u);
     first_above(cdf, (guide[k] as usize, guide[k + 1] as usize), u).min(cdf.bins() - 1)
+}
+
+/// The entry k of `guide` (of G + 1 entries) below `u` ∈ [0, 1): ⌊u G⌋, at most G − 1.
+#[must_use]
+#[inline]
+pub fn guide_entry(guide: &[u32], u: f32) -> usize {
+    let g = guide.len() - 1;
+    ((u * g as f32) as usize).min(g - 1)
 }
 
 /// The first index in `lo..hi` whose CDF entry exceeds `u` (`hi` if none), by bisection.

@@ -13,7 +13,7 @@ mod rgb;
 pub mod special;
 pub mod warp;
 
-pub use distribution::{Cdf, Distribution1D, guide_of, guided_search, rescale};
+pub use distribution::{Cdf, Distribution1D, guide_entry, guide_of, guided_search, rescale};
 pub use frame::Frame;
 pub use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
 pub use rgb::Rgb;

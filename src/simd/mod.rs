@@ -248,6 +248,20 @@ pub(crate) mod avx2;
 pub(crate) mod avx512;
 pub(crate) mod vector;
 
+/// Asks the cache for the lines of `value` without waiting for them.
+#[inline(always)]
+pub(crate) fn prefetch<T>(value: &T) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        let p = std::ptr::from_ref(value).cast::<i8>();
+        for line in (0..size_of::<T>()).step_by(64) {
+            // SAFETY: prefetching reads nothing; every line lies within `value`.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.add(line)) };
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

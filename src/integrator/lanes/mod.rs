@@ -390,14 +390,26 @@ impl<const N: usize> Lanes<N> {
     /// Puts the bounce `b` into lane `j` (after its arrival).
     #[inline]
     pub fn bounce(&mut self, j: usize, b: &Bounce) {
+        self.light(j, &b.light);
+        let c = &mut self.chunks[j / W];
+        let k = j % W;
+        [c.u_light[0][k], c.u_light[1][k]] = b.u_light.to_array();
+        c.u_lobe[k] = b.u_lobe;
+        [c.u_bsdf[0][k], c.u_bsdf[1][k]] = b.u_bsdf.to_array();
+    }
+
+    /// Puts the light of lane `j`'s bounce (after [`Lanes::bounce`], where that left it to be
+    /// drawn later).
+    #[inline]
+    pub fn light(&mut self, j: usize, light: &BounceLight) {
         let (c, k) = (&mut self.chunks[j / W], j % W);
-        set_bit(&mut c.lit, k, !matches!(b.light, BounceLight::None));
-        set_bit(&mut c.sphere, k, matches!(b.light, BounceLight::Sphere { .. }));
-        set_bit(&mut c.drawn, k, matches!(b.light, BounceLight::Drawn(_)));
+        set_bit(&mut c.lit, k, !matches!(light, BounceLight::None));
+        set_bit(&mut c.sphere, k, matches!(light, BounceLight::Sphere { .. }));
+        set_bit(&mut c.drawn, k, matches!(light, BounceLight::Drawn(_)));
         // Lanes keep stale values of the other kind of light, which the kernels compute with
         // and then discard (`select` by `sphere`), as stale normals in `arrive`.
         let unlit = EmitterTriangle { v: [Vec3::ZERO; 4], normals: None, sign: 1.0, pdf: 0.0 };
-        let (tri, radiance) = match b.light {
+        let (tri, radiance) = match *light {
             BounceLight::None => (unlit, Rgb::ZERO),
             BounceLight::Triangle(tri, radiance) => (tri, radiance),
             BounceLight::Sphere { center, radius, radiance } => {
@@ -426,9 +438,6 @@ impl<const N: usize> Lanes<N> {
         c.light_sign[k] = tri.sign;
         c.light_pdf[k] = tri.pdf;
         c.radiance.set_rgb(k, radiance);
-        [c.u_light[0][k], c.u_light[1][k]] = b.u_light.to_array();
-        c.u_lobe[k] = b.u_lobe;
-        [c.u_bsdf[0][k], c.u_bsdf[1][k]] = b.u_bsdf.to_array();
     }
 
     /// Puts the generator of lane `j`, from which the kernels draw the bounce's random numbers
