@@ -45,6 +45,7 @@ pub(crate) use plastic::{Coating, plastic_f_cos, plastic_pdf, plastic_sample};
 pub use roughconductor::RoughConductor;
 pub(crate) use roughconductor::{Metal, rough_conductor_f_cos, rough_conductor_pdf, rough_conductor_sample};
 pub use roughdielectric::RoughDielectric;
+pub(crate) use roughdielectric::{Glass, rough_dielectric_f_cos, rough_dielectric_pdf, rough_dielectric_sample};
 pub use roughplastic::RoughPlastic;
 pub use twosided::TwoSided;
 

@@ -27,8 +27,9 @@
 
 use super::dielectric::{Factors, interface};
 use super::fresnel::fresnel_dielectric;
-use super::microfacet::{Microfacet, Roughness};
+use super::microfacet::{Facets, Microfacet, Roughness};
 use super::{BsdfModel, BsdfSample, Lobe, SurfacePoint, TransportMode};
+use crate::lane::{Float, V3, select};
 use crate::math::{Rgb, Vec2, Vec3};
 use crate::props::{Props, SceneResult};
 
@@ -45,47 +46,121 @@ pub struct RoughDielectric {
     pub roughness: Roughness,
 }
 
-/// The microfacet normal of a pair and what it takes to evaluate them.
-struct Pair {
-    /// The generalized half vector, m·n > 0.
-    m: Vec3,
-    /// Reflection (both on one side) or transmission.
-    reflect: bool,
-    /// IOR of `wi`'s side over that of `wo`'s side (1 for reflection).
-    eta: f32,
+/// A dielectric interface in any lanes: its relative IOR η = η_int/η_ext and its factors on
+/// reflection and transmission.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Glass<F: Float> {
+    pub eta: F,
+    pub reflectance: V3<F>,
+    pub transmittance: V3<F>,
 }
 
 impl RoughDielectric {
-    fn pair(&self, wo: Vec3, wi: Vec3) -> Option<Pair> {
-        if wo.z == 0.0 || wi.z == 0.0 {
-            return None;
-        }
-        let reflect = wo.z * wi.z > 0.0;
-        let eta = if reflect {
-            1.0
-        } else if wo.z > 0.0 {
-            self.eta
-        } else {
-            1.0 / self.eta
-        };
-        let h = wo + eta * wi;
-        let len = h.length();
-        if !(len > 0.0 && len.is_finite()) {
-            return None;
-        }
-        let m = h * (h.z.signum() / len);
-        // Each direction must see the side of the microfacet that faces its own side of the
-        // surface (for transmission: they lie on opposite sides of the facet too).
-        if wo.dot(m) * wo.z <= 0.0 || wi.dot(m) * wi.z <= 0.0 {
-            return None;
-        }
-        Some(Pair { m, reflect, eta })
+    /// The lanes' form of the interface (its factors' constant values).
+    #[must_use]
+    pub fn glass(&self) -> Glass<f32> {
+        Glass { eta: self.eta, reflectance: self.factors.r.value.into(), transmittance: self.factors.t.value.into() }
     }
+}
 
-    /// The visible-normal density of m from `wo`'s side.
-    fn pdf_m(&self, wo: Vec3, m: Vec3) -> f32 {
-        self.distribution.pdf(wo * wo.z.signum(), m)
-    }
+/// The generalized half vector m (m.z > 0) of the pair wo, wi for the interface of relative
+/// IOR `eta_int`, whether the pair is a reflection, its η (the IOR of `wi`'s side over that of
+/// `wo`'s side; 1 for reflection), and where it has one: each direction must see the side of
+/// the microfacet that faces its own side of the surface (for transmission they lie on
+/// opposite sides of the facet too).
+#[inline(always)]
+fn pair<F: Float>(eta_int: F, wo: V3<F>, wi: V3<F>) -> (V3<F>, F::Mask, F, F::Mask) {
+    let (zero, one) = (F::splat(0.0), F::splat(1.0));
+    let reflect = (wo.z * wi.z).gt(zero);
+    let eta = select(reflect, one, select(wo.z.gt(zero), eta_int, one / eta_int));
+    let h = wo + wi.scale(eta);
+    let len = h.dot(h).sqrt();
+    let m = h.scale(one.copysign(h.z) / len);
+    let facing = !(wo.dot(m) * wo.z).le(zero) & !(wi.dot(m) * wi.z).le(zero);
+    (m, reflect, eta, !wo.z.eq(zero) & !wi.z.eq(zero) & len.gt(zero) & len.is_finite() & facing)
+}
+
+/// [`RoughDielectric`]'s f cos θ_i in any lanes, the directions in the distribution's frame;
+/// `importance` for photons (no division by η² on transmission):
+/// reflection F D G / (4 |cos θ_o|), transmission
+/// (1 − F) D G |wo·m| |wi·m| / (|cos θ_o| (wo·m + η wi·m)²) (Walter et al. 2007, eq. 21).
+#[must_use]
+#[inline(always)]
+pub fn rough_dielectric_f_cos<F: Float>(
+    md: &Facets<F>,
+    glass: &Glass<F>,
+    wo: V3<F>,
+    wi: V3<F>,
+    importance: bool,
+) -> V3<F> {
+    let (zero, one) = (F::splat(0.0), F::splat(1.0));
+    let (m, reflect, eta, ok) = pair(glass.eta, wo, wi);
+    let (d, g) = (md.d(m), md.g1(wo, m) * md.g1(wi, m));
+    let f = fresnel_dielectric(wo.dot(m), glass.eta).r;
+    let reflected = f * d * g / (F::splat(4.0) * wo.z.abs());
+    let denom = wo.dot(m) + eta * wi.dot(m);
+    let transmitted = (one - f) * d * g;
+    let transmitted = if importance { transmitted * (eta * eta) } else { transmitted };
+    let transmitted = transmitted * (wo.dot(m) * wi.dot(m)).abs() / (wo.z.abs() * denom * denom);
+    let value = select(reflect, reflected, transmitted);
+    let factor = V3::select(reflect, glass.reflectance, glass.transmittance);
+    V3::select(ok & value.gt(zero) & value.is_finite(), factor.scale(value), V3::zero())
+}
+
+/// [`RoughDielectric`]'s density of `wi` in any lanes: F p(m) times the Jacobian of
+/// reflection, 1 / (4 |wo·m|) (Walter et al. 2007, eq. 14), or (1 − F) p(m) times that of
+/// refraction, η² |wi·m| / (wo·m + η wi·m)² (eq. 17); p(m) the visible-normal density from
+/// `wo`'s side.
+#[must_use]
+#[inline(always)]
+pub fn rough_dielectric_pdf<F: Float>(md: &Facets<F>, eta_int: F, wo: V3<F>, wi: V3<F>) -> F {
+    let (zero, one) = (F::splat(0.0), F::splat(1.0));
+    let (m, reflect, eta, ok) = pair(eta_int, wo, wi);
+    let f = fresnel_dielectric(wo.dot(m), eta_int).r;
+    let p_m = md.pdf(wo.scale(one.copysign(wo.z)), m);
+    let reflected = f * p_m / (F::splat(4.0) * wo.dot(m).abs());
+    let denom = wo.dot(m) + eta * wi.dot(m);
+    let transmitted = (one - f) * p_m * eta * eta * wi.dot(m).abs() / (denom * denom);
+    let p = select(reflect, reflected, transmitted);
+    select(ok & p.is_finite(), p, zero)
+}
+
+/// [`RoughDielectric::sample`] with visible normals in any lanes: a visible normal of the side
+/// `wo` lies on, then reflection with probability F (`u_lobe` < F), else refraction. Returns
+/// wi, the weight (the factor times G₁(wi, m): F or 1 − F and D_wo cancel against the density;
+/// times (η_i/η_t)² on radiance through the interface unless `importance`), the density, the
+/// relative IOR crossed (1 on reflection), whether it reflected, and where it is a sample.
+#[must_use]
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn rough_dielectric_sample<F: Float>(
+    md: &Facets<F>,
+    glass: &Glass<F>,
+    wo: V3<F>,
+    u_lobe: F,
+    u0: F,
+    u1: F,
+    importance: bool,
+) -> (V3<F>, V3<F>, F, F, F::Mask, F::Mask) {
+    let (zero, one) = (F::splat(0.0), F::splat(1.0));
+    let side = one.copysign(wo.z);
+    let m = md.sample_visible(wo.scale(side), u0, u1);
+    let c = wo.dot(m);
+    let f = fresnel_dielectric(c, glass.eta);
+    let reflect = u_lobe.lt(f.r);
+    // Reflection about m, or Snell's law about m: wt = −(η_i/η_t) wo + ((η_i/η_t)(wo·m) + cos θ_t) m.
+    let wr = m.scale(F::splat(2.0) * c) - wo;
+    let wt = (wo.scale(-f.eta_ti) + m.scale(f.eta_ti * c + f.cos_theta_t)).normalize();
+    let wi = V3::select(reflect, wr, wt);
+    // The direction must lie on the side its lobe says.
+    let same_side = (wi.z * wo.z).gt(zero);
+    let on_its_side = (same_side & reflect) | (!same_side & !reflect);
+    let pdf = rough_dielectric_pdf(md, glass.eta, wo, wi);
+    let ok = !wo.z.eq(zero) & !(c * side).le(zero) & on_its_side & !wi.z.eq(zero) & pdf.gt(zero) & pdf.is_finite();
+    let compression = if importance { one } else { select(reflect, one, f.eta_ti * f.eta_ti) };
+    let factor = V3::select(reflect, glass.reflectance, glass.transmittance);
+    let weight = factor.scale(md.g1(wi, m) * compression);
+    (wi, weight, pdf, select(reflect, one, f.eta_it), reflect, ok)
 }
 
 impl BsdfModel for RoughDielectric {
@@ -107,45 +182,37 @@ impl BsdfModel for RoughDielectric {
     }
 
     fn eval(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> Rgb {
-        let Some(Pair { m, reflect, eta }) = self.pair(wo, wi) else { return Rgb::ZERO };
         let md = &self.distribution;
-        let (d, g) = (md.d(m), md.g(wo, wi, m));
-        let f = fresnel_dielectric(wo.dot(m), self.eta).r;
-        let value = if reflect {
-            // f cos θ_i = F D G / (4 |cos θ_o|).
-            f * d * g / (4.0 * wo.z.abs())
-        } else {
-            // f cos θ_i = (1 − F) D G η² |wo·m| |wi·m| / (|cos θ_o| (wo·m + η wi·m)²), / η² for radiance.
-            let denom = wo.dot(m) + eta * wi.dot(m);
-            let scale = if mode == TransportMode::Radiance { 1.0 } else { eta * eta };
-            (1.0 - f) * d * g * scale * (wo.dot(m) * wi.dot(m)).abs() / (wo.z.abs() * denom * denom)
-        };
-        if !(value > 0.0 && value.is_finite()) {
-            return Rgb::ZERO;
-        }
-        value * if reflect { self.factors.r.value } else { self.factors.t.value }
+        let (wo, wi) = (md.turn_in(wo).into(), md.turn_in(wi).into());
+        rough_dielectric_f_cos(&md.facets(), &self.glass(), wo, wi, mode == TransportMode::Importance).into()
     }
 
     fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
-        let Some(Pair { m, reflect, eta }) = self.pair(wo, wi) else { return 0.0 };
-        let f = fresnel_dielectric(wo.dot(m), self.eta).r;
-        let p_m = self.pdf_m(wo, m);
-        let p = if reflect {
-            // The Jacobian of reflection, 1 / (4 |wo·m|) (Walter et al. 2007, eq. 14).
-            f * p_m / (4.0 * wo.dot(m).abs())
-        } else {
-            // The Jacobian of refraction, η² |wi·m| / (wo·m + η wi·m)² (eq. 17).
-            let denom = wo.dot(m) + eta * wi.dot(m);
-            (1.0 - f) * p_m * eta * eta * wi.dot(m).abs() / (denom * denom)
-        };
-        if p.is_finite() { p } else { 0.0 }
+        let md = &self.distribution;
+        rough_dielectric_pdf(&md.facets(), self.eta, md.turn_in(wo).into(), md.turn_in(wi).into())
     }
 
     fn sample(&self, wo: Vec3, u_lobe: f32, u: Vec2, mode: TransportMode) -> Option<BsdfSample> {
+        let md = &self.distribution;
+        let lobe = |reflect| if reflect { Lobe::GlossyReflection } else { Lobe::GlossyTransmission };
+        if md.sample_visible {
+            let importance = mode == TransportMode::Importance;
+            let (wi, weight, pdf, eta, reflect, ok) = rough_dielectric_sample(
+                &md.facets(),
+                &self.glass(),
+                md.turn_in(wo).into(),
+                u_lobe,
+                u.x,
+                u.y,
+                importance,
+            );
+            let wi = md.turn_out(wi.into());
+            return ok.then(|| BsdfSample { wi, weight: weight.into(), pdf, lobe: lobe(reflect), eta });
+        }
+        // All normals: the weight f cos / p.
         if wo.z == 0.0 {
             return None;
         }
-        let md = &self.distribution;
         let side = wo.z.signum();
         let m = md.sample(wo * side, u);
         let c = wo.dot(m);
@@ -153,14 +220,13 @@ impl BsdfModel for RoughDielectric {
             return None;
         }
         let f = fresnel_dielectric(c, self.eta);
-        let (wi, lobe, factor) = if u_lobe < f.r {
-            (2.0 * c * m - wo, Lobe::GlossyReflection, self.factors.r.value)
+        let reflect = u_lobe < f.r;
+        let wi = if reflect {
+            2.0 * c * m - wo
         } else {
-            // Snell's law about m: wt = −(η_i/η_t) wo + ((η_i/η_t)(wo·m) + cos θ_t) m.
-            let wt = (-f.eta_ti * wo + (f.eta_ti * c + f.cos_theta_t) * m).normalize();
-            (wt, Lobe::GlossyTransmission, self.factors.t.value)
+            // Snell's law about m, as in `rough_dielectric_sample`.
+            (-f.eta_ti * wo + (f.eta_ti * c + f.cos_theta_t) * m).normalize()
         };
-        let reflect = lobe == Lobe::GlossyReflection;
         if (wi.z * wo.z > 0.0) != reflect || wi.z == 0.0 {
             return None;
         }
@@ -168,16 +234,9 @@ impl BsdfModel for RoughDielectric {
         if !(pdf > 0.0 && pdf.is_finite()) {
             return None;
         }
-        let weight = if md.sample_visible {
-            // F (or 1 − F) and D_wo cancel against the pdf: G₁(wi, m), and (η_i/η_t)² on
-            // radiance through the interface.
-            let scale = if !reflect && mode == TransportMode::Radiance { f.eta_ti * f.eta_ti } else { 1.0 };
-            factor * (md.g1(wi, m) * scale)
-        } else {
-            self.eval(wo, wi, mode) * (1.0 / pdf)
-        };
+        let weight = self.eval(wo, wi, mode) * (1.0 / pdf);
         let eta = if reflect { 1.0 } else { f.eta_it };
-        Some(BsdfSample { wi, weight, pdf, lobe, eta })
+        Some(BsdfSample { wi, weight, pdf, lobe: lobe(reflect), eta })
     }
 
     fn has_smooth_lobe(&self) -> bool {

@@ -242,7 +242,9 @@ impl PathIntegrator {
     /// for the lanes to sample; for other lights the light sample is left to [`Deferred`],
     /// which the lanes weigh and aim their shadow ray at.
     fn smooth_bounce(scene: &Scene, hit: &Hit, sampler: &mut Sampler) -> (Bounce, Option<Deferred>) {
-        let Some((index, u_sel)) = scene.pick_light_index(sampler.next_1d()) else { unreachable!("lanes need a light") };
+        let Some((index, u_sel)) = scene.pick_light_index(sampler.next_1d()) else {
+            unreachable!("lanes need a light")
+        };
         let light = &scene.lights[index];
         let u_light = sampler.next_2d();
         let u_lobe = sampler.next_1d(); // plastic's lobe choice (the others have one lobe)

@@ -22,8 +22,8 @@ use super::{EmissionSample, LightModel, LightSample, facing_disk_point};
 use crate::geometry::Shape;
 use crate::info::rgb;
 use crate::math::{Cdf, Distribution1D, Mat3, PI, Rgb, Vec2, Vec3, guide_entry, guide_of, guided_search, rescale};
-use crate::simd::prefetch;
 use crate::props::{Props, SceneResult};
+use crate::simd::prefetch;
 use std::path::Path;
 
 /// A latitude-longitude environment.

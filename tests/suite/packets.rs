@@ -251,21 +251,32 @@ fn shape_block<'a>(xml: &'a str, opening: &str) -> &'a str {
 /// bounces run in the lanes) whose transmission is tinted, and a thin glass pane with a tinted
 /// reflection beside it, written to `dir`: cornell-spheres
 /// (lit by one emitting mesh, the lanes draw) or caustic-point-floor (a point light, sampled
-/// beside the lanes; the camera sees the cube only through the floor's bounces).
-fn glass_cube_scene(dir: &std::path::Path, name: &str) -> std::path::PathBuf {
+/// beside the lanes; the camera sees the cube only through the floor's bounces). With `rough`
+/// the cube is rough glass (GGX, α 0.2) with a tinted reflection too.
+fn glass_cube_scene(dir: &std::path::Path, name: &str, rough: bool) -> std::path::PathBuf {
     let xml = std::fs::read_to_string(test_scene(name).join("scene.xml")).unwrap();
     let sphere = shape_block(&xml, r#"<shape type="sphere" id="glasssphere">"#);
     let center = if name == "cornell-spheres" { r#"x="0.42" y="0.4" z="0.3""# } else { r#"x="0" y="1" z="0""# };
+    let glass = if rough {
+        r#"<bsdf type="roughdielectric">
+            <string name="distribution" value="ggx"/><float name="alpha" value="0.2"/>
+            <float name="int_ior" value="1.5"/>
+            <rgb name="specular_reflectance" value="1, 0.9, 0.8"/>
+            <rgb name="specular_transmittance" value="0.9, 0.95, 1"/>
+        </bsdf>"#
+    } else {
+        r#"<bsdf type="dielectric">
+            <float name="int_ior" value="1.5"/>
+            <rgb name="specular_transmittance" value="0.9, 0.95, 1"/>
+        </bsdf>"#
+    };
     let cube = format!(
         r#"<shape type="cube" id="glasscube">
         <transform name="to_world">
             <scale value="0.3"/><rotate y="1" angle="35"/><rotate x="1" angle="20"/>
             <translate {center}/>
         </transform>
-        <bsdf type="dielectric">
-            <float name="int_ior" value="1.5"/>
-            <rgb name="specular_transmittance" value="0.9, 0.95, 1"/>
-        </bsdf>
+        {glass}
     </shape>
     <shape type="rectangle" id="pane">
         <transform name="to_world">
@@ -277,7 +288,7 @@ fn glass_cube_scene(dir: &std::path::Path, name: &str) -> std::path::PathBuf {
         </bsdf>
     </shape>"#
     );
-    let path = dir.join(format!("glass-cube-{name}.xml"));
+    let path = dir.join(format!("{}-cube-{name}.xml", if rough { "rough-glass" } else { "glass" }));
     std::fs::write(&path, xml.replace(sphere, &cube)).unwrap();
     path
 }
@@ -425,8 +436,8 @@ fn the_path_tracer_in_packets_gives_the_estimates_of_one_path_at_a_time() {
     let dir = std::env::temp_dir().join(format!("foton-batch-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     scenes.push(("textured-box", textured_box_scene(&dir)));
-    scenes.push(("glass-cube", glass_cube_scene(&dir, "cornell-spheres")));
-    scenes.push(("glass-cube-point", glass_cube_scene(&dir, "caustic-point-floor")));
+    scenes.push(("glass-cube", glass_cube_scene(&dir, "cornell-spheres", false)));
+    scenes.push(("glass-cube-point", glass_cube_scene(&dir, "caustic-point-floor", false)));
     scenes.push(("sphere-lights", sphere_lights_scene(&dir)));
     scenes.push(("rough-metal", rough_metal_scene(&dir, false)));
     scenes.push(("rough-metal-point", rough_metal_scene(&dir, true)));
@@ -472,7 +483,7 @@ fn every_simd_level_renders_the_same_image() {
     std::fs::create_dir_all(&dir).unwrap();
     let big_light = big_light_scene(&dir);
     let textured = textured_box_scene(&dir);
-    let glass = glass_cube_scene(&dir, "cornell-spheres");
+    let glass = glass_cube_scene(&dir, "cornell-spheres", false);
     let spheres = sphere_lights_scene(&dir);
     let rough = rough_metal_scene(&dir, false);
     let renders: [(&str, &[&str]); 12] = [
