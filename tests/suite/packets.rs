@@ -416,7 +416,8 @@ fn the_path_tracer_in_packets_gives_the_estimates_of_one_path_at_a_time() {
     // (sampled one path at a time beside the lanes), mirror meshes (in the lanes too, in
     // mirror-caustic), glass meshes (in the lanes, glass-cube lit by an emitting mesh and
     // glass-cube-point by a point light: reflected and refracted, inside and out, with a
-    // tinted transmission; a thin pane beside it), glass spheres (one path at a time), rough
+    // tinted transmission; a thin pane beside it; rough in rough-glass and rough-glass-point),
+    // glass spheres (one path at a time), rough
     // conductors and plastics (in the lanes: rough-metal, Beckmann and GGX, one- and two-sided,
     // lit by an emitting mesh or, in rough-metal-point, by a point light;
     // the plates of bitterli-veach-mis; mitsuba-matpreview's plastic under an environment
@@ -438,6 +439,8 @@ fn the_path_tracer_in_packets_gives_the_estimates_of_one_path_at_a_time() {
     scenes.push(("textured-box", textured_box_scene(&dir)));
     scenes.push(("glass-cube", glass_cube_scene(&dir, "cornell-spheres", false)));
     scenes.push(("glass-cube-point", glass_cube_scene(&dir, "caustic-point-floor", false)));
+    scenes.push(("rough-glass", glass_cube_scene(&dir, "cornell-spheres", true)));
+    scenes.push(("rough-glass-point", glass_cube_scene(&dir, "caustic-point-floor", true)));
     scenes.push(("sphere-lights", sphere_lights_scene(&dir)));
     scenes.push(("rough-metal", rough_metal_scene(&dir, false)));
     scenes.push(("rough-metal-point", rough_metal_scene(&dir, true)));
@@ -484,9 +487,10 @@ fn every_simd_level_renders_the_same_image() {
     let big_light = big_light_scene(&dir);
     let textured = textured_box_scene(&dir);
     let glass = glass_cube_scene(&dir, "cornell-spheres", false);
+    let rough_glass = glass_cube_scene(&dir, "cornell-spheres", true);
     let spheres = sphere_lights_scene(&dir);
     let rough = rough_metal_scene(&dir, false);
-    let renders: [(&str, &[&str]); 12] = [
+    let renders: [(&str, &[&str]); 13] = [
         ("cornell-diffuse", &["--spp", "4"]),
         ("mirror-caustic", &["--spp", "4", "--integrator", "path"]),
         ("cornell-spheres", &["--spp", "1", "--integrator", "photonmapper", "-p", "globalPhotons=50000"]),
@@ -497,6 +501,7 @@ fn every_simd_level_renders_the_same_image() {
         ("big-light", &["--spp", "1", "--integrator", "photonmapper", "-p", "globalPhotons=50000"]),
         ("textured-box", &["--spp", "4", "--integrator", "path"]),
         ("glass-cube", &["--spp", "4", "--integrator", "path"]),
+        ("rough-glass", &["--spp", "4", "--integrator", "path"]),
         ("sphere-lights", &["--spp", "4", "--integrator", "path"]),
         ("rough-metal", &["--spp", "4"]),
     ];
@@ -505,6 +510,7 @@ fn every_simd_level_renders_the_same_image() {
             "big-light" => big_light.clone(),
             "textured-box" => textured.clone(),
             "glass-cube" => glass.clone(),
+            "rough-glass" => rough_glass.clone(),
             "sphere-lights" => spheres.clone(),
             "rough-metal" => rough.clone(),
             _ => test_scene(name).join("scene.xml"),

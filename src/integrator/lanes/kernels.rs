@@ -7,9 +7,9 @@ use super::{Chunk, LaneLight, W};
 use crate::bsdf::fresnel::fresnel_conductor_rgb;
 use crate::bsdf::microfacet::Facets;
 use crate::bsdf::{
-    Coating, Metal, dielectric_lobe, lambert_f_cos, lambert_pdf, lambert_sample, plastic_f_cos, plastic_pdf,
+    Coating, Glass, Metal, dielectric_lobe, lambert_f_cos, lambert_pdf, lambert_sample, plastic_f_cos, plastic_pdf,
     plastic_sample, radiance_compression, rough_conductor_f_cos, rough_conductor_pdf, rough_conductor_sample,
-    thin_reflectance,
+    rough_dielectric_f_cos, rough_dielectric_pdf, rough_dielectric_sample, thin_reflectance,
 };
 use crate::geometry::{cone_density, cone_point, offset_origins, shadow_ray, triangle_point};
 use crate::integrator::transport::light_weight;
@@ -31,13 +31,29 @@ struct Point<F: Wide> {
     albedo: V3<F>,
 }
 
-/// The rough lanes' distribution and metal.
+/// The rough lanes' (metal or glass) distribution.
 #[inline(always)]
-fn rough<F: Wide>(c: &Chunk) -> (Facets<F>, Metal<F>) {
+fn facets<F: Wide>(c: &Chunk) -> Facets<F> {
     let alpha = F::load(&c.alpha);
     let yes = F::Mask::from_bits(u16::MAX);
-    let md = Facets { ggx: F::Mask::from_bits(c.ggx), alpha_u: alpha, alpha_v: alpha, visible: yes };
-    (md, Metal { eta: V3::load(&c.eta), k: V3::load(&c.k), specular: V3::load(&c.specular) })
+    Facets { ggx: F::Mask::from_bits(c.ggx), alpha_u: alpha, alpha_v: alpha, visible: yes }
+}
+
+/// The rough-metal lanes' distribution and metal.
+#[inline(always)]
+fn rough<F: Wide>(c: &Chunk) -> (Facets<F>, Metal<F>) {
+    (facets(c), Metal { eta: V3::load(&c.eta), k: V3::load(&c.k), specular: V3::load(&c.specular) })
+}
+
+/// The rough-glass lanes' distribution and interface.
+#[inline(always)]
+fn rough_glass<F: Wide>(c: &Chunk) -> (Facets<F>, Glass<F>) {
+    let glass = Glass {
+        eta: F::load(&c.ior),
+        reflectance: V3::load(&c.reflectance),
+        transmittance: V3::load(&c.transmittance),
+    };
+    (facets(c), glass)
 }
 
 /// The plastic lanes' coating and base.
@@ -174,7 +190,8 @@ fn light<F: Wide>(c: &mut Chunk, at: &Point<F>, pmf: f32) {
         (lp, ln, wi, distance, pdf_light, facing, yes)
     };
     // The side's BSDF in the direction wi, both directions through TwoSided's flip where
-    // two-sided: DiffuseSide::eval and ::pdf, or RoughConductor's, or Plastic's.
+    // two-sided: DiffuseSide::eval and ::pdf, or RoughConductor's, Plastic's or
+    // RoughDielectric's.
     let (wo_s, wi_s) = (flip(back, wo_l), flip(back, frame::to_local(frame, wi)));
     let (mut f, mut bsdf_pdf) = (lambert_f_cos(albedo, wo_s.z, wi_s.z), lambert_pdf(wo_s.z, wi_s.z));
     let rough_lanes = F::Mask::from_bits(c.rough);
@@ -188,6 +205,12 @@ fn light<F: Wide>(c: &mut Chunk, at: &Point<F>, pmf: f32) {
         let coat = coating::<F>(c);
         f = V3::select(plastic, plastic_f_cos(&coat, wo_s, wi_s), f);
         bsdf_pdf = select(plastic, plastic_pdf(&coat, wo_s, wi_s), bsdf_pdf);
+    }
+    let rough_glass_lanes = F::Mask::from_bits(c.rough_glass);
+    if rough_glass_lanes.any() {
+        let (md, glass) = rough_glass::<F>(c);
+        f = V3::select(rough_glass_lanes, rough_dielectric_f_cos(&md, &glass, wo_s, wi_s, false), f);
+        bsdf_pdf = select(rough_glass_lanes, rough_dielectric_pdf(&md, glass.eta, wo_s, wi_s), bsdf_pdf);
     }
     // weigh_light_sample.
     let (one, radiance) = (F::splat(1.0), V3::<F>::load(&c.radiance));
@@ -204,7 +227,8 @@ fn light<F: Wide>(c: &mut Chunk, at: &Point<F>, pmf: f32) {
 }
 
 /// `DiffuseSide::sample`, or on plastic lanes `Plastic::sample` and on rough lanes
-/// `RoughConductor::sample` (both through `TwoSided` where two-sided), on mirror lanes
+/// `RoughConductor::sample` (both through `TwoSided` where two-sided), on rough-glass lanes
+/// `RoughDielectric::sample`, on mirror lanes
 /// `Conductor::sample` and on glass lanes `Dielectric::sample` (`ThinDielectric::sample` on
 /// thin ones), then the ray.
 #[inline(always)]
@@ -235,6 +259,17 @@ fn bsdf<F: Wide>(c: &mut Chunk, at: &Point<F>) {
         ok = (plastic & ok_p) | (!plastic & ok);
         coated = plastic & specular;
     }
+    let rough_glass_lanes = F::Mask::from_bits(c.rough_glass);
+    if rough_glass_lanes.any() {
+        let (md, glass) = rough_glass::<F>(c);
+        let (wi_g, weight_g, pdf_g, eta_g, _, ok_g) =
+            rough_dielectric_sample(&md, &glass, wo_s, F::load(&c.u_lobe), u0, u1, false);
+        wi = V3::select(rough_glass_lanes, wi_g, wi);
+        weight = V3::select(rough_glass_lanes, weight_g, weight);
+        pdf = select(rough_glass_lanes, pdf_g, pdf);
+        eta = select(rough_glass_lanes, eta_g, eta);
+        ok = (rough_glass_lanes & ok_g) | (!rough_glass_lanes & ok);
+    }
     // Conductor::sample: the mirror direction, weight F(cos θ) times the specular reflectance.
     let mirror = F::Mask::from_bits(c.mirror);
     if mirror.any() {
@@ -262,7 +297,7 @@ fn bsdf<F: Wide>(c: &mut Chunk, at: &Point<F>) {
         wi = V3::select(glass, wg, wi);
         weight = V3::select(glass, V3::select(reflected, V3::load(&c.reflectance), transmitted), weight);
         pdf = select(glass, select(reflected, r, one - r), pdf);
-        eta = select(glass & !reflected & !thin, f.eta_it, one);
+        eta = select(glass & !reflected & !thin, f.eta_it, eta);
         ok = ok | glass;
     }
     // Frame::to_world and spawn_ray.

@@ -1,6 +1,6 @@
-//! Lambertian, plastic, rough-metal, mirror and glass bounces of many paths at once. Where a
-//! batched path ([`super::path`]) hits a Lambertian, plastic, rough-conductor,
-//! smooth-conductor or smooth-dielectric (also thin) triangle, its arrival (the emission seen
+//! Lambertian, plastic, rough-metal, rough-glass, mirror and glass bounces of many paths at
+//! once. Where a batched path ([`super::path`]) hits a Lambertian, plastic, rough-conductor,
+//! rough-dielectric, smooth-conductor or smooth-dielectric (also thin) triangle, its arrival (the emission seen
 //! there, weighted by MIS), its next-event estimation (all but the delta lobes: the light
 //! sample drawn here where it falls on an emitting mesh or on a sphere light seen from outside,
 //! else drawn one path at a time and weighed here), and its BSDF sample are the same few dozen multiplications, square roots and comparisons for every
@@ -11,7 +11,7 @@
 //! paths' generators and pick the light's triangle.
 
 use crate::bsdf::microfacet::MicrofacetKind;
-use crate::bsdf::{Bsdf, Coating, DiffuseSides, Factors, Metal, Plastic, RoughConductor};
+use crate::bsdf::{Bsdf, Coating, DiffuseSides, Factors, Glass, Metal, Plastic, RoughConductor, RoughDielectric};
 use crate::geometry::{EmitterTriangle, Ray};
 pub(super) use crate::light::LaneLight;
 use crate::light::LightSample;
@@ -53,9 +53,9 @@ pub(super) struct Arrival {
 
 /// The BSDFs the lanes compute: Lambertian sides; a plastic; a rough conductor of constant,
 /// isotropic roughness that samples its visible normals; each one-sided or the same on both
-/// sides; or a smooth conductor or dielectric (delta lobes, no light sample). Their factors
-/// may be textures where the lanes' form holds the values at the hit (the reflectances of the
-/// first three), not elsewhere.
+/// sides; a rough dielectric of such a roughness; or a smooth conductor or dielectric (delta
+/// lobes, no light sample). Their factors may be textures where the lanes' form holds the
+/// values at the hit (the reflectances of the first three), not elsewhere.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) enum Surface {
     Diffuse(DiffuseSides),
@@ -72,6 +72,12 @@ pub(super) enum Surface {
         alpha: f32,
         metal: Metal<f32>,
         two_sided: bool,
+    },
+    /// The rough dielectric: GGX or Beckmann, its roughness α, and its η and factors.
+    RoughGlass {
+        ggx: bool,
+        alpha: f32,
+        glass: Glass<f32>,
     },
     /// The conductor's complex IOR η + i k and its specular reflectance.
     Mirror {
@@ -101,6 +107,7 @@ impl Surface {
             Bsdf::Dielectric(d) if !d.factors.is_textured() => Some(Surface::glass(d.eta, &d.factors, false)),
             Bsdf::ThinDielectric(d) if !d.factors.is_textured() => Some(Surface::glass(d.eta, &d.factors, true)),
             Bsdf::RoughConductor(r) => Surface::rough(r, &mut uv, false),
+            Bsdf::RoughDielectric(r) => Surface::rough_glass(r),
             Bsdf::Plastic(p) => Some(Surface::plastic(p, &mut uv, false)),
             Bsdf::TwoSided(b) => match &*b.sides {
                 // The same parameters on both sides.
@@ -139,6 +146,17 @@ impl Surface {
         })
     }
 
+    /// The lanes' form of the rough dielectric `r`, where they compute it: its roughness
+    /// neither textured nor anisotropic, its factors not textured.
+    fn rough_glass(r: &RoughDielectric) -> Option<Surface> {
+        let md = &r.distribution;
+        (!r.roughness.varies(md) && md.sample_visible && !r.factors.is_textured()).then(|| Surface::RoughGlass {
+            ggx: md.kind == MicrofacetKind::Ggx,
+            alpha: md.alpha_u,
+            glass: r.glass(),
+        })
+    }
+
     /// Glass of relative IOR `eta` with untextured `factors`, thin or not.
     fn glass(eta: f32, factors: &Factors, thin: bool) -> Surface {
         Surface::Glass { eta, reflectance: factors.r.value, transmittance: factors.t.value, thin }
@@ -159,7 +177,8 @@ impl Surface {
 pub(super) struct Bounce {
     pub light: BounceLight,
     pub u_light: Vec2,
-    /// The lobe choice (glass and plastic) and the BSDF sample's u (not for delta lobes).
+    /// The lobe choice (glass, rough glass and plastic) and the BSDF sample's u (not for
+    /// delta lobes).
     pub u_lobe: f32,
     pub u_bsdf: Vec2,
 }
@@ -223,9 +242,10 @@ struct Chunk {
     back: Soa3,
     two_sided: u16,
     // Mirror and rough-metal lanes: the conductor's η, k and specular reflectance; rough ones'
-    // distribution (GGX or Beckmann) and roughness.
+    // (rough glass too) distribution (GGX or Beckmann) and roughness.
     mirror: u16,
     rough: u16,
+    rough_glass: u16,
     ggx: u16,
     alpha: [f32; W],
     eta: Soa3,
@@ -235,8 +255,8 @@ struct Chunk {
     plastic: u16,
     rho: Soa3,
     specular_weight: [f32; W],
-    // Glass lanes (thin sheets among them): the dielectric's η and its factors on reflection
-    // and transmission.
+    // Glass and rough-glass lanes (thin sheets among the first): the dielectric's η and its
+    // factors on reflection and transmission.
     glass: u16,
     thin: u16,
     ior: [f32; W],
@@ -364,6 +384,14 @@ impl<const N: usize> Lanes<N> {
                 c.alpha[k] = alpha;
                 set_bit(&mut c.two_sided, k, two_sided);
             }
+            Surface::RoughGlass { ggx, alpha, glass } => {
+                c.ior[k] = glass.eta;
+                c.reflectance.set(k, glass.reflectance.into());
+                c.transmittance.set(k, glass.transmittance.into());
+                set_bit(&mut c.ggx, k, ggx);
+                c.alpha[k] = alpha;
+                set_bit(&mut c.two_sided, k, false);
+            }
             Surface::Glass { eta, reflectance, transmittance, thin } => {
                 c.ior[k] = eta;
                 c.reflectance.set_rgb(k, reflectance);
@@ -374,6 +402,7 @@ impl<const N: usize> Lanes<N> {
         }
         set_bit(&mut c.mirror, k, matches!(a.surface, Surface::Mirror { .. }));
         set_bit(&mut c.rough, k, matches!(a.surface, Surface::Rough { .. }));
+        set_bit(&mut c.rough_glass, k, matches!(a.surface, Surface::RoughGlass { .. }));
         set_bit(&mut c.plastic, k, matches!(a.surface, Surface::Plastic { .. }));
         set_bit(&mut c.glass, k, matches!(a.surface, Surface::Glass { .. }));
         set_bit(&mut c.emits, k, a.emitter.is_some());
