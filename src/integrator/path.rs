@@ -206,7 +206,7 @@ impl PathIntegrator {
 
 impl PathIntegrator {
     /// The path `st` arriving at `hit` on a triangle whose BSDF the lanes compute ([`Surface`]:
-    /// Lambertian, also textured, plastic, rough metal, mirror or glass), for [`Lanes`]; `None`
+    /// Lambertian, also textured, plastic, rough metal, rough glass, mirror or glass), for [`Lanes`]; `None`
     /// where the hit is another kind of surface.
     fn lane_arrival(&self, scene: &Scene, st: &PathState, hit: &Hit) -> Option<Arrival> {
         let normals = scene.accel.mesh_vertex_normals(&scene.shapes, hit)?;
@@ -236,7 +236,7 @@ impl PathIntegrator {
         })
     }
 
-    /// The random numbers of a bounce off a smooth lobe (Lambertian, plastic or rough metal)
+    /// The random numbers of a bounce off a smooth lobe (Lambertian, plastic, rough metal or rough glass)
     /// at `hit` for [`Lanes`], drawn in the order in which `next_event` and `scatter` draw
     /// them, and its light: a triangle of an emitting mesh or a sphere light seen from outside
     /// for the lanes to sample; for other lights the light sample is left to [`Deferred`],
