@@ -206,8 +206,8 @@ impl PathIntegrator {
 
 impl PathIntegrator {
     /// The path `st` arriving at `hit` on a triangle whose BSDF the lanes compute ([`Surface`]:
-    /// Lambertian, also textured, plastic, rough metal, rough glass, mirror or glass), for [`Lanes`]; `None`
-    /// where the hit is another kind of surface.
+    /// Lambertian, also textured, plastic, rough metal, rough glass, mirror or glass), for
+    /// [`Lanes`]; `None` where the hit is another kind of surface.
     fn lane_arrival(&self, scene: &Scene, st: &PathState, hit: &Hit) -> Option<Arrival> {
         let normals = scene.accel.mesh_vertex_normals(&scene.shapes, hit)?;
         let shape = &scene.shapes[hit.shape as usize];
@@ -236,9 +236,9 @@ impl PathIntegrator {
         })
     }
 
-    /// The random numbers of a bounce off a smooth lobe (Lambertian, plastic, rough metal or rough glass)
-    /// at `hit` for [`Lanes`], drawn in the order in which `next_event` and `scatter` draw
-    /// them, and its light: a triangle of an emitting mesh or a sphere light seen from outside
+    /// The random numbers of a bounce off a smooth lobe (Lambertian, plastic, rough metal or
+    /// rough glass) at `hit` for [`Lanes`], drawn in the order in which `next_event` and
+    /// `scatter` draw them, and its light: a triangle of an emitting mesh or a sphere light seen from outside
     /// for the lanes to sample; for other lights the light sample is left to [`Deferred`],
     /// which the lanes weigh and aim their shadow ray at.
     fn smooth_bounce(scene: &Scene, hit: &Hit, sampler: &mut Sampler) -> (Bounce, Option<Deferred>) {
