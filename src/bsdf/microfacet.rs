@@ -88,13 +88,31 @@ impl Roughness {
     /// along its ∂p/∂u where the two differ.
     #[must_use]
     pub fn at(&self, md: &Microfacet, p: &SurfacePoint) -> Microfacet {
-        let alpha = |t: &Option<Arc<Texture>>, a: f32| t.as_ref().map_or(a, |t| t.eval(p.uv).luminance());
-        let at = Microfacet::new(md.kind, alpha(&self.u, md.alpha_u), alpha(&self.v, md.alpha_v), md.sample_visible);
+        let (alpha_u, alpha_v) = self.alphas_at(md, p.uv);
+        let at = Microfacet::new(md.kind, alpha_u, alpha_v, md.sample_visible);
         if at.alpha_u == at.alpha_v {
             return at;
         }
         let s = super::perturbed::tangent(p);
         Microfacet { tangent: Vec2::new(s.x, s.y), ..at }
+    }
+
+    /// α_u and α_v of `md` at texture coordinates `uv`: the textures' luminance there (or
+    /// `md`'s own), clamped as [`Microfacet::new`] clamps them.
+    #[must_use]
+    pub fn alphas_at(&self, md: &Microfacet, uv: Vec2) -> (f32, f32) {
+        let alpha = |t: &Option<Arc<Texture>>, a: f32| t.as_ref().map_or(a, |t| t.eval(uv).luminance());
+        let at = Microfacet::new(md.kind, alpha(&self.u, md.alpha_u), alpha(&self.v, md.alpha_v), md.sample_visible);
+        (at.alpha_u, at.alpha_v)
+    }
+
+    /// The roughness α of `md` at a point of texture coordinates `uv()` (asked for only where
+    /// a texture gives it), where the distribution is isotropic there and samples its visible
+    /// normals: the form the SIMD lanes take.
+    #[must_use]
+    pub fn isotropic_at(&self, md: &Microfacet, uv: impl FnOnce() -> Vec2) -> Option<f32> {
+        let (alpha_u, alpha_v) = if self.is_textured() { self.alphas_at(md, uv()) } else { (md.alpha_u, md.alpha_v) };
+        (md.sample_visible && alpha_u == alpha_v).then_some(alpha_u)
     }
 }
 

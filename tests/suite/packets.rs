@@ -313,7 +313,7 @@ fn sphere_lights_scene(dir: &std::path::Path) -> std::path::PathBuf {
 
 /// cornell-diffuse with rough metals and plastics, written to `dir`: the tall box a two-sided
 /// Beckmann gold, the short box a one-sided GGX conductor of given η and k with a checkered
-/// specular reflectance (black from inside), the back wall a nearly smooth two-sided GGX mirror whose normal is flipped (the
+/// specular reflectance and a checkered roughness (black from inside), the back wall a nearly smooth two-sided GGX mirror whose normal is flipped (the
 /// room sees its back side), the floor a checkered two-sided plastic, flipped as well, and the
 /// left wall a red one-sided one; with
 /// `point`, lit by a point light instead of the square (sampled beside the lanes).
@@ -330,7 +330,10 @@ fn rough_metal_scene(dir: &std::path::Path, point: bool) -> std::path::PathBuf {
         (
             "shortbox",
             r#"<bsdf type="roughconductor">
-            <string name="distribution" value="ggx"/><float name="alpha" value="0.3"/>
+            <string name="distribution" value="ggx"/>
+            <texture type="checkerboard" name="alpha">
+                <rgb name="color0" value="0.3"/><rgb name="color1" value="0.08"/>
+            </texture>
             <rgb name="eta" value="0.2, 0.9, 1.1"/><rgb name="k" value="3.9, 2.4, 2.1"/>
             <texture type="checkerboard" name="specular_reflectance">
                 <rgb name="color0" value="0.9, 0.8, 0.7"/><rgb name="color1" value="0.5, 0.6, 0.9"/>

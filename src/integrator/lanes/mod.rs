@@ -107,7 +107,7 @@ impl Surface {
             Bsdf::Dielectric(d) if !d.factors.is_textured() => Some(Surface::glass(d.eta, &d.factors, false)),
             Bsdf::ThinDielectric(d) if !d.factors.is_textured() => Some(Surface::glass(d.eta, &d.factors, true)),
             Bsdf::RoughConductor(r) => Surface::rough(r, &mut uv, false),
-            Bsdf::RoughDielectric(r) => Surface::rough_glass(r),
+            Bsdf::RoughDielectric(r) => Surface::rough_glass(r, &mut uv),
             Bsdf::Plastic(p) => Some(Surface::plastic(p, &mut uv, false)),
             Bsdf::TwoSided(b) => match &*b.sides {
                 // The same parameters on both sides.
@@ -134,27 +134,26 @@ impl Surface {
     }
 
     /// The lanes' form of the rough conductor `r` at a point of texture coordinates `uv()`
-    /// (asked for only where its specular reflectance is a texture), where they compute it:
-    /// its roughness neither textured nor anisotropic.
+    /// (asked for only where a texture needs them), where they compute it: its roughness
+    /// isotropic there, its visible normals sampled.
     fn rough(r: &RoughConductor, uv: &mut impl FnMut() -> Vec2, two_sided: bool) -> Option<Surface> {
         let (md, s) = (&r.distribution, &r.specular_reflectance);
-        (!r.roughness.varies(md) && md.sample_visible).then(|| Surface::Rough {
+        let alpha = r.roughness.isotropic_at(md, &mut *uv)?;
+        Some(Surface::Rough {
             ggx: md.kind == MicrofacetKind::Ggx,
-            alpha: md.alpha_u,
+            alpha,
             metal: r.metal_with(if s.is_textured() { s.eval(uv()) } else { s.value }),
             two_sided,
         })
     }
 
-    /// The lanes' form of the rough dielectric `r`, where they compute it: its roughness
-    /// neither textured nor anisotropic, its factors not textured.
-    fn rough_glass(r: &RoughDielectric) -> Option<Surface> {
+    /// The lanes' form of the rough dielectric `r` at a point of texture coordinates `uv()`
+    /// (asked for only where its roughness is a texture), where they compute it: its
+    /// roughness isotropic there, its visible normals sampled, its factors not textured.
+    fn rough_glass(r: &RoughDielectric, uv: &mut impl FnMut() -> Vec2) -> Option<Surface> {
         let md = &r.distribution;
-        (!r.roughness.varies(md) && md.sample_visible && !r.factors.is_textured()).then(|| Surface::RoughGlass {
-            ggx: md.kind == MicrofacetKind::Ggx,
-            alpha: md.alpha_u,
-            glass: r.glass(),
-        })
+        let alpha = r.roughness.isotropic_at(md, uv).filter(|_| !r.factors.is_textured())?;
+        Some(Surface::RoughGlass { ggx: md.kind == MicrofacetKind::Ggx, alpha, glass: r.glass() })
     }
 
     /// Glass of relative IOR `eta` with untextured `factors`, thin or not.
