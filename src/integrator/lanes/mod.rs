@@ -51,11 +51,12 @@ pub(super) struct Arrival {
     pub prev_p: Vec3,
 }
 
-/// The BSDFs the lanes compute: Lambertian sides; a plastic; a rough conductor of constant,
-/// isotropic roughness that samples its visible normals; each one-sided or the same on both
-/// sides; a rough dielectric of such a roughness; or a smooth conductor or dielectric (delta
-/// lobes, no light sample). Their factors may be textures where the lanes' form holds the
-/// values at the hit (the reflectances of the first three), not elsewhere.
+/// The BSDFs the lanes compute: Lambertian sides; a plastic; a rough conductor whose
+/// roughness is isotropic at the hit and that samples its visible normals; each one-sided or
+/// the same on both sides; a rough dielectric of such a roughness; or a smooth conductor or
+/// dielectric (delta lobes, no light sample). Their factors and roughness may be textures
+/// where the lanes' form holds the values at the hit (the reflectances of the first three,
+/// the roughness of the rough ones), not elsewhere.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) enum Surface {
     Diffuse(DiffuseSides),
