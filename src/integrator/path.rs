@@ -238,16 +238,16 @@ impl PathIntegrator {
 
     /// The random numbers of a bounce off a smooth lobe (Lambertian, plastic, rough metal or
     /// rough glass) at `hit` for [`Lanes`], drawn in the order in which `next_event` and
-    /// `scatter` draw them, and its light: a triangle of an emitting mesh or a sphere light seen from outside
-    /// for the lanes to sample; for other lights the light sample is left to [`Deferred`],
-    /// which the lanes weigh and aim their shadow ray at.
+    /// `scatter` draw them, and its light: a triangle of an emitting mesh or a sphere light
+    /// seen from outside for the lanes to sample; for other lights the light sample is left
+    /// to [`Deferred`], which the lanes weigh and aim their shadow ray at.
     fn smooth_bounce(scene: &Scene, hit: &Hit, sampler: &mut Sampler) -> (Bounce, Option<Deferred>) {
         let Some((index, u_sel)) = scene.pick_light_index(sampler.next_1d()) else {
             unreachable!("lanes need a light")
         };
         let light = &scene.lights[index];
         let u_light = sampler.next_2d();
-        let u_lobe = sampler.next_1d(); // plastic's lobe choice (the others have one lobe)
+        let u_lobe = sampler.next_1d(); // plastic's or rough glass's lobe choice (the others have one)
         let u_bsdf = sampler.next_2d();
         let p = scene.accel.mesh_hit_point(hit);
         let in_lanes = light.area().and_then(|a| {
