@@ -1,14 +1,15 @@
 //! Lambertian, plastic, rough-metal, rough-glass, mirror and glass bounces of many paths at
 //! once. Where a batched path ([`super::path`]) hits a Lambertian, plastic, rough-conductor,
-//! rough-dielectric, smooth-conductor or smooth-dielectric (also thin) triangle, its arrival (the emission seen
-//! there, weighted by MIS), its next-event estimation (all but the delta lobes: the light
-//! sample drawn here where it falls on an emitting mesh or on a sphere light seen from outside,
-//! else drawn one path at a time and weighed here), and its BSDF sample are the same few dozen multiplications, square roots and comparisons for every
-//! path: this module runs them over a group's paths in structure-of-arrays form, 16 lanes at a
-//! time on AVX-512 or AVX2 ([`crate::simd`], checked at run time). The kernels call the scalar code's lane functions ([`crate::lane`]), so every
-//! lane's result is bitwise that of the one-path loop. Where the scene's only light is an
-//! emitting mesh ([`LaneLight`]), the kernels also draw the bounce's random numbers from the
-//! paths' generators and pick the light's triangle.
+//! rough-dielectric, smooth-conductor or smooth-dielectric (also thin) triangle, its arrival
+//! (the emission seen there, weighted by MIS), its next-event estimation (all but the delta
+//! lobes: the light sample drawn here where it falls on an emitting mesh or on a sphere light
+//! seen from outside, else drawn one path at a time and weighed here), and its BSDF sample
+//! are the same few dozen multiplications, square roots and comparisons for every path: this
+//! module runs them over a group's paths in structure-of-arrays form, 16 lanes at a time on
+//! AVX-512 or AVX2 ([`crate::simd`], checked at run time). The kernels call the scalar code's
+//! lane functions ([`crate::lane`]), so every lane's result is bitwise that of the one-path
+//! loop. Where the scene's only light is an emitting mesh ([`LaneLight`]), the kernels also
+//! draw the bounce's random numbers from the paths' generators and pick the light's triangle.
 
 use crate::bsdf::microfacet::MicrofacetKind;
 use crate::bsdf::{Bsdf, Coating, DiffuseSides, Factors, Glass, Metal, Plastic, RoughConductor, RoughDielectric};
