@@ -22,16 +22,18 @@
 //! ```
 
 use super::fresnel::fresnel_dielectric;
-use super::microfacet::Microfacet;
-use super::{BsdfModel, BsdfSample, Lobe, SurfacePoint, TransportMode, factor, ior, reflect_about};
-use crate::math::{INV_PI, Rgb, Vec2, Vec3, warp};
+use super::microfacet::{Facets, Microfacet};
+use super::{BsdfModel, BsdfSample, Lobe, SurfacePoint, TransportMode, factor, ior};
+use crate::lane::{Float, Int, V3, select};
+use crate::math::warp::{cosine_hemisphere, cosine_pdf};
+use crate::math::{INV_PI, Rgb, Vec2, Vec3};
 use crate::props::{Props, SceneResult};
 use crate::spectrum::SpectrumUse;
 use crate::texture::Param;
 use std::sync::Arc;
 
 /// Points of the transmittance table over cos θ ∈ [0, 1].
-const TABLE: usize = 64;
+pub(crate) const TABLE: usize = 64;
 
 /// Diffuse base under a rough dielectric coating.
 #[derive(Clone, Debug)]
@@ -84,27 +86,137 @@ impl RoughPlastic {
         RoughPlastic { diffuse_reflectance: diffuse, specular_reflectance: specular, ..self }
     }
 
-    /// T(cos θ), interpolated linearly in the table.
-    fn t(&self, cos_theta: f32) -> f32 {
-        let x = cos_theta.clamp(0.0, 1.0) * (TABLE - 1) as f32;
-        let i = (x as usize).min(TABLE - 2);
-        let w = x - i as f32;
-        (1.0 - w) * self.transmittance[i] + w * self.transmittance[i + 1]
+    /// T(cos θ) at cos θ = i / 63, i < 64.
+    #[must_use]
+    pub fn transmittance_table(&self) -> &[f32; TABLE] {
+        &self.transmittance
     }
 
-    /// The probability of sampling the glossy lobe at `wo`: its Fresnel share, weighted.
-    fn specular_probability(&self, wo: Vec3) -> f32 {
-        let t = self.t(wo.z);
-        let (s, d) = ((1.0 - t) * self.specular_weight, t * (1.0 - self.specular_weight));
-        if s + d > 0.0 { s / (s + d) } else { 0.0 }
-    }
-
-    /// ρ' of the diffuse lobe.
-    fn diffuse_albedo(&self) -> Rgb {
+    /// The lanes' form of the model (its reflectances' constant values).
+    #[must_use]
+    pub fn coating(&self) -> RoughCoating<f32> {
         let rho = self.diffuse_reflectance.value;
         let f = self.internal_reflectance;
-        if self.nonlinear { rho.map(|c| c / (1.0 - c * f)) } else { rho * (1.0 / (1.0 - f)) }
+        // ρ' = ρ_d / (1 − F_int), or ρ_d / (1 − ρ_d F_int) with `nonlinear`.
+        let rho = if self.nonlinear { rho.map(|c| c / (1.0 - c * f)) } else { rho * (1.0 / (1.0 - f)) };
+        RoughCoating {
+            md: self.distribution.facets(),
+            eta: self.eta,
+            rho: rho.into(),
+            specular: self.specular_reflectance.value.into(),
+            specular_weight: self.specular_weight,
+        }
     }
+}
+
+/// The coating's transmittance table T(cos θ) (64 values at cos θ = i / 63) as the lanes read
+/// it.
+pub trait Transmittance<F: Float> {
+    /// Entries i and i + 1 of each lane's table (0 ≤ i ≤ 62).
+    fn pair(&self, i: F::Int) -> (F, F);
+}
+
+impl Transmittance<f32> for [f32; TABLE] {
+    #[inline(always)]
+    fn pair(&self, i: i32) -> (f32, f32) {
+        (self[i as usize], self[i as usize + 1])
+    }
+}
+
+/// T(cos θ), interpolated linearly in the table (cos θ clamped to [0, 1]).
+#[inline(always)]
+fn t<F: Float>(table: &impl Transmittance<F>, cos_theta: F) -> F {
+    let (zero, one) = (F::splat(0.0), F::splat(1.0));
+    let c = select(cos_theta.lt(zero), zero, select(cos_theta.gt(one), one, cos_theta));
+    let x = c * F::splat((TABLE - 1) as f32);
+    // (A NaN's index is 0, as `as usize` makes it.)
+    let i = select(x.is_nan(), zero, x).to_i32().min(F::Int::splat(TABLE as i32 - 2));
+    let w = x - i.to_f32();
+    let (a, b) = table.pair(i);
+    (one - w) * a + w * b
+}
+
+/// A rough plastic in any lanes: the coating's distribution (isotropic, in its own frame) and
+/// η, the base's ρ', the coating's ρ_s, and the share of samples given to the glossy lobe
+/// before the Fresnel weighting.
+#[derive(Clone, Copy)]
+pub struct RoughCoating<F: Float> {
+    pub md: Facets<F>,
+    pub eta: F,
+    pub rho: V3<F>,
+    pub specular: V3<F>,
+    pub specular_weight: F,
+}
+
+/// The probability of sampling the glossy lobe at cos θ_o: its share (1 − T(θ_o)) weighted
+/// against the diffuse one's T(θ_o).
+#[inline(always)]
+fn specular_probability<F: Float>(c: &RoughCoating<F>, table: &impl Transmittance<F>, cos_o: F) -> F {
+    let one = F::splat(1.0);
+    let t = t(table, cos_o);
+    let (s, d) = ((one - t) * c.specular_weight, t * (one - c.specular_weight));
+    select((s + d).gt(F::splat(0.0)), s / (s + d), F::splat(0.0))
+}
+
+/// [`RoughPlastic`]'s f cos θ_i in any lanes (zero unless both directions are above the
+/// surface): F D G / (4 cos θ_o) ρ_s + ρ' / (π η²) T(θ_o) T(θ_i) cos θ_i.
+#[must_use]
+#[inline(always)]
+pub fn rough_plastic_f_cos<F: Float>(
+    c: &RoughCoating<F>,
+    table: &impl Transmittance<F>,
+    wo: V3<F>,
+    wi: V3<F>,
+) -> V3<F> {
+    let zero = F::splat(0.0);
+    let m = (wo + wi).normalize();
+    let md = &c.md;
+    let glossy =
+        fresnel_dielectric(wo.dot(m), c.eta).r * md.d(m) * (md.g1(wo, m) * md.g1(wi, m)) / (F::splat(4.0) * wo.z);
+    let diffuse = F::splat(INV_PI) / (c.eta * c.eta) * t(table, wo.z) * t(table, wi.z) * wi.z;
+    let glossy = select(glossy.is_finite(), glossy.max_num(zero), zero);
+    let value = c.specular.scale(glossy) + c.rho.scale(diffuse);
+    V3::select(wo.z.gt(zero) & wi.z.gt(zero), value, V3::zero())
+}
+
+/// [`RoughPlastic`]'s density of `wi` in any lanes: the glossy lobe's visible-normal density
+/// times the Jacobian of reflection, 1 / (4 wo·m), and the cosine density, mixed by the
+/// glossy lobe's probability.
+#[must_use]
+#[inline(always)]
+pub fn rough_plastic_pdf<F: Float>(c: &RoughCoating<F>, table: &impl Transmittance<F>, wo: V3<F>, wi: V3<F>) -> F {
+    let (zero, one) = (F::splat(0.0), F::splat(1.0));
+    let m = (wo + wi).normalize();
+    let dot = wo.dot(m);
+    let glossy = select(dot.gt(zero), c.md.pdf(wo, m) / (F::splat(4.0) * dot), zero);
+    let p = specular_probability(c, table, wo.z);
+    let pdf = p * glossy + (one - p) * cosine_pdf(wi.z);
+    select(wo.z.gt(zero) & wi.z.gt(zero), pdf, zero)
+}
+
+/// [`RoughPlastic::sample`] with visible normals in any lanes: the glossy lobe where `u_lobe`
+/// falls below its probability (a visible normal, reflected about), else a cosine-weighted
+/// direction; the weight is the mixture's f cos / p (both lobes reach wi). Returns wi, the
+/// weight, the density, whether the glossy lobe drew it, and where it is a sample.
+#[must_use]
+#[inline(always)]
+pub fn rough_plastic_sample<F: Float>(
+    c: &RoughCoating<F>,
+    table: &impl Transmittance<F>,
+    wo: V3<F>,
+    u_lobe: F,
+    u0: F,
+    u1: F,
+) -> (V3<F>, V3<F>, F, F::Mask, F::Mask) {
+    let (zero, one) = (F::splat(0.0), F::splat(1.0));
+    let glossy = u_lobe.lt(specular_probability(c, table, wo.z));
+    let m = c.md.sample_visible(wo, u0, u1);
+    // reflect_about: 2 (wo·m) m − wo.
+    let wi = V3::select(glossy, m.scale(F::splat(2.0) * wo.dot(m)) - wo, cosine_hemisphere(u0, u1));
+    let pdf = rough_plastic_pdf(c, table, wo, wi);
+    // f cos / p as `Rgb / f32` computes it: times 1/p.
+    let weight = rough_plastic_f_cos(c, table, wo, wi).scale(one / pdf);
+    (wi, weight, pdf, glossy, wo.z.gt(zero) & pdf.gt(zero) & pdf.is_finite())
 }
 
 impl BsdfModel for RoughPlastic {
@@ -134,38 +246,29 @@ impl BsdfModel for RoughPlastic {
     }
 
     fn eval(&self, wo: Vec3, wi: Vec3, _mode: TransportMode) -> Rgb {
-        if wo.z <= 0.0 || wi.z <= 0.0 {
-            return Rgb::ZERO;
-        }
-        let m = (wo + wi).normalize();
-        let md = &self.distribution;
-        // Glossy: F D G / (4 cos θ_o) ρ_s.
-        let glossy = fresnel_dielectric(wo.dot(m), self.eta).r * md.d(m) * md.g(wo, wi, m) / (4.0 * wo.z);
-        // Diffuse: ρ' / (π η²) T(θ_o) T(θ_i) cos θ_i.
-        let diffuse = INV_PI / (self.eta * self.eta) * self.t(wo.z) * self.t(wi.z) * wi.z;
-        let glossy = if glossy.is_finite() { glossy.max(0.0) } else { 0.0 };
-        self.specular_reflectance.value * glossy + self.diffuse_albedo() * diffuse
+        rough_plastic_f_cos(&self.coating(), self.transmittance_table(), wo.into(), wi.into()).into()
     }
 
     fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
-        if wo.z <= 0.0 || wi.z <= 0.0 {
-            return 0.0;
-        }
-        let m = (wo + wi).normalize();
-        let dot = wo.dot(m);
-        let glossy = if dot > 0.0 { self.distribution.pdf(wo, m) / (4.0 * dot) } else { 0.0 };
-        let p = self.specular_probability(wo);
-        p * glossy + (1.0 - p) * warp::cosine_hemisphere_pdf(wi)
+        rough_plastic_pdf(&self.coating(), self.transmittance_table(), wo.into(), wi.into())
     }
 
     fn sample(&self, wo: Vec3, u_lobe: f32, u: Vec2, mode: TransportMode) -> Option<BsdfSample> {
+        let lobe = |glossy| if glossy { Lobe::GlossyReflection } else { Lobe::DiffuseReflection };
+        if self.distribution.sample_visible {
+            let (wi, weight, pdf, glossy, ok) =
+                rough_plastic_sample(&self.coating(), self.transmittance_table(), wo.into(), u_lobe, u.x, u.y);
+            return ok.then(|| BsdfSample { wi: wi.into(), weight: weight.into(), pdf, lobe: lobe(glossy), eta: 1.0 });
+        }
+        // All normals.
         if wo.z <= 0.0 {
             return None;
         }
-        let (wi, lobe) = if u_lobe < self.specular_probability(wo) {
-            (reflect_about(wo, self.distribution.sample(wo, u)), Lobe::GlossyReflection)
+        let glossy = u_lobe < specular_probability(&self.coating(), self.transmittance_table(), wo.z);
+        let wi = if glossy {
+            super::reflect_about(wo, self.distribution.sample(wo, u))
         } else {
-            (warp::square_to_cosine_hemisphere(u), Lobe::DiffuseReflection)
+            crate::math::warp::square_to_cosine_hemisphere(u)
         };
         // The mixture's density and value (both lobes can reach wi).
         let pdf = self.pdf(wo, wi);
@@ -173,7 +276,7 @@ impl BsdfModel for RoughPlastic {
             return None;
         }
         let weight = self.eval(wo, wi, mode) / pdf;
-        Some(BsdfSample { wi, weight, pdf, lobe, eta: 1.0 })
+        Some(BsdfSample { wi, weight, pdf, lobe: lobe(glossy), eta: 1.0 })
     }
 
     fn has_smooth_lobe(&self) -> bool {

@@ -314,8 +314,9 @@ fn sphere_lights_scene(dir: &std::path::Path) -> std::path::PathBuf {
 /// cornell-diffuse with rough metals and plastics, written to `dir`: the tall box a two-sided
 /// Beckmann gold, the short box a one-sided GGX conductor of given η and k with a checkered
 /// specular reflectance and a checkered roughness (black from inside), the back wall a nearly smooth two-sided GGX mirror whose normal is flipped (the
-/// room sees its back side), the floor a checkered two-sided plastic, flipped as well, and the
-/// left wall a red one-sided one; with
+/// room sees its back side), the floor a checkered two-sided plastic, flipped as well, the
+/// left wall a red one-sided one, the right wall a checkered Beckmann rough plastic and the
+/// ceiling a two-sided GGX one; with
 /// `point`, lit by a point light instead of the square (sampled beside the lanes).
 fn rough_metal_scene(dir: &std::path::Path, point: bool) -> std::path::PathBuf {
     let xml = std::fs::read_to_string(test_scene("cornell-diffuse").join("scene.xml")).unwrap();
@@ -355,6 +356,22 @@ fn rough_metal_scene(dir: &std::path::Path, point: bool) -> std::path::PathBuf {
         </bsdf></bsdf>"#,
         ),
         (
+            "right",
+            r#"<bsdf type="roughplastic">
+            <float name="alpha" value="0.2"/>
+            <texture type="checkerboard" name="diffuse_reflectance">
+                <rgb name="color0" value="0.1, 0.6, 0.1"/><rgb name="color1" value="0.6, 0.6, 0.5"/>
+            </texture>
+        </bsdf>"#,
+        ),
+        (
+            "ceiling",
+            r#"<bsdf type="twosided"><bsdf type="roughplastic">
+            <string name="distribution" value="ggx"/><float name="alpha" value="0.1"/>
+            <rgb name="diffuse_reflectance" value="0.7"/><float name="int_ior" value="1.6"/>
+        </bsdf></bsdf>"#,
+        ),
+        (
             "left",
             r#"<bsdf type="plastic">
             <rgb name="diffuse_reflectance" value="0.8, 0.1, 0.1"/><float name="int_ior" value="1.9"/>
@@ -366,7 +383,10 @@ fn rough_metal_scene(dir: &std::path::Path, point: bool) -> std::path::PathBuf {
         let block = shape_block(&xml, &format!(r#"<shape type="{kind}" id="{id}">"#));
         let flip = if ["back", "floor"].contains(&id) { r#"<boolean name="flip_normals" value="true"/>"# } else { "" };
         let bsdf = format!("{bsdf}{flip}");
-        let replaced = block.replace(r#"<ref id="white"/>"#, &bsdf).replace(r#"<ref id="red"/>"#, &bsdf);
+        let replaced = block
+            .replace(r#"<ref id="white"/>"#, &bsdf)
+            .replace(r#"<ref id="red"/>"#, &bsdf)
+            .replace(r#"<ref id="green"/>"#, &bsdf);
         assert_ne!(replaced, block, "{id}'s BSDF");
         out = out.replace(block, &replaced);
     }
