@@ -47,6 +47,9 @@ pub(crate) use roughconductor::{Metal, rough_conductor_f_cos, rough_conductor_pd
 pub use roughdielectric::RoughDielectric;
 pub(crate) use roughdielectric::{Glass, rough_dielectric_f_cos, rough_dielectric_pdf, rough_dielectric_sample};
 pub use roughplastic::RoughPlastic;
+pub(crate) use roughplastic::{
+    RoughCoating, TABLE, Transmittance, rough_plastic_f_cos, rough_plastic_pdf, rough_plastic_sample,
+};
 pub use twosided::TwoSided;
 
 use crate::math::{Rgb, Vec2, Vec3};

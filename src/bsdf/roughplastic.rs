@@ -95,7 +95,12 @@ impl RoughPlastic {
     /// The lanes' form of the model (its reflectances' constant values).
     #[must_use]
     pub fn coating(&self) -> RoughCoating<f32> {
-        let rho = self.diffuse_reflectance.value;
+        self.coating_with(self.diffuse_reflectance.value, self.specular_reflectance.value)
+    }
+
+    /// The lanes' form of the model with the reflectances ρ_d = `rho` and ρ_s = `specular`.
+    #[must_use]
+    pub fn coating_with(&self, rho: Rgb, specular: Rgb) -> RoughCoating<f32> {
         let f = self.internal_reflectance;
         // ρ' = ρ_d / (1 − F_int), or ρ_d / (1 − ρ_d F_int) with `nonlinear`.
         let rho = if self.nonlinear { rho.map(|c| c / (1.0 - c * f)) } else { rho * (1.0 / (1.0 - f)) };
@@ -103,7 +108,7 @@ impl RoughPlastic {
             md: self.distribution.facets(),
             eta: self.eta,
             rho: rho.into(),
-            specular: self.specular_reflectance.value.into(),
+            specular: specular.into(),
             specular_weight: self.specular_weight,
         }
     }

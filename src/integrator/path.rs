@@ -208,7 +208,7 @@ impl PathIntegrator {
     /// The path `st` arriving at `hit` on a triangle whose BSDF the lanes compute ([`Surface`]:
     /// Lambertian, also textured, plastic, rough metal, rough glass, mirror or glass), for
     /// [`Lanes`]; `None` where the hit is another kind of surface.
-    fn lane_arrival(&self, scene: &Scene, st: &PathState, hit: &Hit) -> Option<Arrival> {
+    fn lane_arrival<'s>(&self, scene: &'s Scene, st: &PathState, hit: &Hit) -> Option<Arrival<'s>> {
         let normals = scene.accel.mesh_vertex_normals(&scene.shapes, hit)?;
         let shape = &scene.shapes[hit.shape as usize];
         let ShapeKind::Mesh(mesh) = &shape.kind else { return None };

@@ -316,7 +316,7 @@ fn sphere_lights_scene(dir: &std::path::Path) -> std::path::PathBuf {
 /// specular reflectance and a checkered roughness (black from inside), the back wall a nearly smooth two-sided GGX mirror whose normal is flipped (the
 /// room sees its back side), the floor a checkered two-sided plastic, flipped as well, the
 /// left wall a red one-sided one, the right wall a checkered Beckmann rough plastic and the
-/// ceiling a two-sided GGX one; with
+/// ceiling a two-sided GGX one, flipped; with
 /// `point`, lit by a point light instead of the square (sampled beside the lanes).
 fn rough_metal_scene(dir: &std::path::Path, point: bool) -> std::path::PathBuf {
     let xml = std::fs::read_to_string(test_scene("cornell-diffuse").join("scene.xml")).unwrap();
@@ -381,7 +381,11 @@ fn rough_metal_scene(dir: &std::path::Path, point: bool) -> std::path::PathBuf {
     ] {
         let kind = if ["tallbox", "shortbox"].contains(&id) { "cube" } else { "rectangle" };
         let block = shape_block(&xml, &format!(r#"<shape type="{kind}" id="{id}">"#));
-        let flip = if ["back", "floor"].contains(&id) { r#"<boolean name="flip_normals" value="true"/>"# } else { "" };
+        let flip = if ["back", "floor", "ceiling"].contains(&id) {
+            r#"<boolean name="flip_normals" value="true"/>"#
+        } else {
+            ""
+        };
         let bsdf = format!("{bsdf}{flip}");
         let replaced = block
             .replace(r#"<ref id="white"/>"#, &bsdf)

@@ -3,17 +3,18 @@
 //! ([`crate::lane`]) with the loads and stores of the chunks, so that every lane's result is
 //! bitwise that of the scalar functions named in the comments.
 
-use super::{Chunk, LaneLight, W};
+use super::{Chunk, LaneLight, TableRows, W};
 use crate::bsdf::fresnel::fresnel_conductor_rgb;
 use crate::bsdf::microfacet::Facets;
 use crate::bsdf::{
-    Coating, Glass, Metal, dielectric_lobe, lambert_f_cos, lambert_pdf, lambert_sample, plastic_f_cos, plastic_pdf,
-    plastic_sample, radiance_compression, rough_conductor_f_cos, rough_conductor_pdf, rough_conductor_sample,
-    rough_dielectric_f_cos, rough_dielectric_pdf, rough_dielectric_sample, thin_reflectance,
+    Coating, Glass, Metal, RoughCoating, Transmittance, dielectric_lobe, lambert_f_cos, lambert_pdf, lambert_sample,
+    plastic_f_cos, plastic_pdf, plastic_sample, radiance_compression, rough_conductor_f_cos, rough_conductor_pdf,
+    rough_conductor_sample, rough_dielectric_f_cos, rough_dielectric_pdf, rough_dielectric_sample, rough_plastic_f_cos,
+    rough_plastic_pdf, rough_plastic_sample, thin_reflectance,
 };
 use crate::geometry::{cone_density, cone_point, offset_origins, shadow_ray, triangle_point};
 use crate::integrator::transport::light_weight;
-use crate::lane::{Mask, V3, select};
+use crate::lane::{Int, Mask, V3, select};
 use crate::light::{area_li_lanes, area_pdf_li, cone_li_lanes};
 use crate::math::{frame, power_heuristic};
 use crate::sampler::Sampler;
@@ -64,6 +65,33 @@ fn coating<F: Wide>(c: &Chunk) -> Coating<F> {
         rho: V3::load(&c.rho),
         specular: V3::load(&c.specular),
         specular_weight: F::load(&c.specular_weight),
+    }
+}
+
+/// The rough-plastic lanes' coating.
+#[inline(always)]
+fn rough_coating<F: Wide>(c: &Chunk) -> RoughCoating<F> {
+    let coat = coating::<F>(c);
+    RoughCoating {
+        md: facets(c),
+        eta: coat.eta,
+        rho: coat.rho,
+        specular: coat.specular,
+        specular_weight: coat.specular_weight,
+    }
+}
+
+impl<F: Wide> Transmittance<F> for TableRows {
+    /// Row i of lane k is at i W + k.
+    #[inline(always)]
+    fn pair(&self, i: F::Int) -> (F, F) {
+        let (base, all) = (self.0.as_ptr().cast::<f32>(), F::Mask::from_bits(u16::MAX));
+        let at = i.shl::<4>() + F::Int::iota();
+        // SAFETY: i ≤ TABLE − 2 (`roughplastic::t` clamps it), so i W + k and (i + 1) W + k
+        // lie within the TABLE × W floats.
+        unsafe {
+            (F::gather(base, at, all, F::splat(0.0)), F::gather(base, at + F::Int::splat(W as i32), all, F::splat(0.0)))
+        }
     }
 }
 
@@ -206,6 +234,12 @@ fn light<F: Wide>(c: &mut Chunk, at: &Point<F>, pmf: f32) {
         f = V3::select(plastic, plastic_f_cos(&coat, wo_s, wi_s), f);
         bsdf_pdf = select(plastic, plastic_pdf(&coat, wo_s, wi_s), bsdf_pdf);
     }
+    let rough_plastic = F::Mask::from_bits(c.rough_plastic);
+    if rough_plastic.any() {
+        let coat = rough_coating::<F>(c);
+        f = V3::select(rough_plastic, rough_plastic_f_cos(&coat, &c.t_table, wo_s, wi_s), f);
+        bsdf_pdf = select(rough_plastic, rough_plastic_pdf(&coat, &c.t_table, wo_s, wi_s), bsdf_pdf);
+    }
     let rough_glass_lanes = F::Mask::from_bits(c.rough_glass);
     if rough_glass_lanes.any() {
         let (md, glass) = rough_glass::<F>(c);
@@ -258,6 +292,15 @@ fn bsdf<F: Wide>(c: &mut Chunk, at: &Point<F>) {
         pdf = select(plastic, pdf_p, pdf);
         ok = (plastic & ok_p) | (!plastic & ok);
         coated = plastic & specular;
+    }
+    let rough_plastic = F::Mask::from_bits(c.rough_plastic);
+    if rough_plastic.any() {
+        let (wi_p, weight_p, pdf_p, _, ok_p) =
+            rough_plastic_sample(&rough_coating::<F>(c), &c.t_table, wo_s, F::load(&c.u_lobe), u0, u1);
+        wi = V3::select(rough_plastic, flip(back, wi_p), wi);
+        weight = V3::select(rough_plastic, weight_p, weight);
+        pdf = select(rough_plastic, pdf_p, pdf);
+        ok = (rough_plastic & ok_p) | (!rough_plastic & ok);
     }
     let rough_glass_lanes = F::Mask::from_bits(c.rough_glass);
     if rough_glass_lanes.any() {

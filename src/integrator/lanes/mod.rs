@@ -12,7 +12,9 @@
 //! draw the bounce's random numbers from the paths' generators and pick the light's triangle.
 
 use crate::bsdf::microfacet::MicrofacetKind;
-use crate::bsdf::{Bsdf, Coating, DiffuseSides, Factors, Glass, Metal, Plastic, RoughConductor, RoughDielectric};
+use crate::bsdf::{
+    Bsdf, Coating, DiffuseSides, Factors, Glass, Metal, Plastic, RoughConductor, RoughDielectric, RoughPlastic, TABLE,
+};
 use crate::geometry::{EmitterTriangle, Ray};
 pub(super) use crate::light::LaneLight;
 use crate::light::LightSample;
@@ -29,7 +31,7 @@ const W: usize = crate::simd::W;
 /// A path's arrival on a triangle of a [`Surface`]: what `Accel::interaction` and
 /// `PathIntegrator::arrive` read.
 #[derive(Clone, Copy, Debug)]
-pub(super) struct Arrival {
+pub(super) struct Arrival<'a> {
     /// The ray's direction.
     pub d: Vec3,
     /// The hit's barycentrics of vertices 1 and 2.
@@ -41,7 +43,7 @@ pub(super) struct Arrival {
     /// −1 where the shape flips its normals, else 1.
     pub sign: f32,
     /// The shape's BSDF.
-    pub surface: Surface,
+    pub surface: Surface<'a>,
     /// The radiance and area of the shape's area light, where the path is to see it (not for
     /// camera rays with `hide_emitters`).
     pub emitter: Option<(Rgb, f32)>,
@@ -59,7 +61,7 @@ pub(super) struct Arrival {
 /// where the lanes' form holds the values at the hit (the reflectances of the first three,
 /// the roughness of the rough ones), not elsewhere.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub(super) enum Surface {
+pub(super) enum Surface<'a> {
     Diffuse(DiffuseSides),
     /// The plastic's coating and base (its reflectances at the hit); `two_sided` as for
     /// `Rough`.
@@ -73,6 +75,19 @@ pub(super) enum Surface {
         ggx: bool,
         alpha: f32,
         metal: Metal<f32>,
+        two_sided: bool,
+    },
+    /// The rough plastic: GGX or Beckmann, its roughness α, η, ρ' and ρ_s (at the hit), the
+    /// glossy lobe's share of samples and the coating's transmittance table; `two_sided` as
+    /// for `Rough`.
+    RoughPlastic {
+        ggx: bool,
+        alpha: f32,
+        eta: f32,
+        rho: Rgb,
+        specular: Rgb,
+        specular_weight: f32,
+        table: &'a [f32; TABLE],
         two_sided: bool,
     },
     /// The rough dielectric: GGX or Beckmann, its roughness α, and its η and factors.
@@ -97,11 +112,11 @@ pub(super) enum Surface {
     },
 }
 
-impl Surface {
+impl<'a> Surface<'a> {
     /// The lanes' BSDF of `bsdf` at a point of texture coordinates `uv()` (asked for only
     /// where a texture needs them), if they compute it.
     #[must_use]
-    pub fn at(bsdf: &Bsdf, mut uv: impl FnMut() -> Vec2) -> Option<Surface> {
+    pub fn at(bsdf: &'a Bsdf, mut uv: impl FnMut() -> Vec2) -> Option<Surface<'a>> {
         match bsdf {
             Bsdf::Conductor(c) if !c.specular_reflectance.is_textured() => {
                 Some(Surface::Mirror { eta: c.eta, k: c.k, specular: c.specular_reflectance.value })
@@ -111,11 +126,16 @@ impl Surface {
             Bsdf::RoughConductor(r) => Surface::rough(r, &mut uv, false),
             Bsdf::RoughDielectric(r) => Surface::rough_glass(r, &mut uv),
             Bsdf::Plastic(p) => Some(Surface::plastic(p, &mut uv, false)),
+            Bsdf::RoughPlastic(p) => Surface::rough_plastic(p, &mut uv, false),
             Bsdf::TwoSided(b) => match &*b.sides {
                 // The same parameters on both sides.
                 [Bsdf::RoughConductor(f), Bsdf::RoughConductor(k)] => {
                     let (front, back) = (Surface::rough(f, &mut uv, true), Surface::rough(k, &mut uv, true));
                     front.filter(|_| front == back)
+                }
+                [Bsdf::RoughPlastic(f), Bsdf::RoughPlastic(k)] => {
+                    let front = Surface::rough_plastic(f, &mut uv, true);
+                    front.filter(|_| front == Surface::rough_plastic(k, &mut uv, true))
                 }
                 [Bsdf::Plastic(f), Bsdf::Plastic(k)] => {
                     let (front, back) = (Surface::plastic(f, &mut uv, true), Surface::plastic(k, &mut uv, true));
@@ -129,7 +149,7 @@ impl Surface {
 
     /// The lanes' form of the plastic `p` at a point of texture coordinates `uv()` (asked for
     /// only where a texture needs them), as `Plastic::at` looks its textures up.
-    fn plastic(p: &Plastic, uv: &mut impl FnMut() -> Vec2, two_sided: bool) -> Surface {
+    fn plastic(p: &Plastic, uv: &mut impl FnMut() -> Vec2, two_sided: bool) -> Surface<'a> {
         let (d, s) = (&p.diffuse_reflectance, &p.specular_reflectance);
         let mut at = |f: &crate::texture::Param| if f.is_textured() { f.eval(uv()) } else { f.value };
         Surface::Plastic { coating: p.coating_with(at(d), at(s)), two_sided }
@@ -138,7 +158,7 @@ impl Surface {
     /// The lanes' form of the rough conductor `r` at a point of texture coordinates `uv()`
     /// (asked for only where a texture needs them), where they compute it: its roughness
     /// isotropic there, its visible normals sampled.
-    fn rough(r: &RoughConductor, uv: &mut impl FnMut() -> Vec2, two_sided: bool) -> Option<Surface> {
+    fn rough(r: &RoughConductor, uv: &mut impl FnMut() -> Vec2, two_sided: bool) -> Option<Surface<'a>> {
         let (md, s) = (&r.distribution, &r.specular_reflectance);
         let alpha = r.roughness.isotropic_at(md, &mut *uv)?;
         Some(Surface::Rough {
@@ -152,14 +172,34 @@ impl Surface {
     /// The lanes' form of the rough dielectric `r` at a point of texture coordinates `uv()`
     /// (asked for only where its roughness is a texture), where they compute it: its
     /// roughness isotropic there, its visible normals sampled, its factors not textured.
-    fn rough_glass(r: &RoughDielectric, uv: &mut impl FnMut() -> Vec2) -> Option<Surface> {
+    fn rough_glass(r: &RoughDielectric, uv: &mut impl FnMut() -> Vec2) -> Option<Surface<'a>> {
         let md = &r.distribution;
         let alpha = r.roughness.isotropic_at(md, uv).filter(|_| !r.factors.is_textured())?;
         Some(Surface::RoughGlass { ggx: md.kind == MicrofacetKind::Ggx, alpha, glass: r.glass() })
     }
 
+    /// The lanes' form of the rough plastic `p` at a point of texture coordinates `uv()`
+    /// (asked for only where a texture needs them), as `RoughPlastic::at` looks its textures
+    /// up, where they compute it: its visible normals sampled.
+    fn rough_plastic(p: &'a RoughPlastic, uv: &mut impl FnMut() -> Vec2, two_sided: bool) -> Option<Surface<'a>> {
+        let (d, s) = (&p.diffuse_reflectance, &p.specular_reflectance);
+        let mut at = |f: &crate::texture::Param| if f.is_textured() { f.eval(uv()) } else { f.value };
+        let coating = p.coating_with(at(d), at(s));
+        let md = &p.distribution;
+        md.sample_visible.then(|| Surface::RoughPlastic {
+            ggx: md.kind == MicrofacetKind::Ggx,
+            alpha: md.alpha_u,
+            eta: coating.eta,
+            rho: coating.rho.into(),
+            specular: coating.specular.into(),
+            specular_weight: coating.specular_weight,
+            table: p.transmittance_table(),
+            two_sided,
+        })
+    }
+
     /// Glass of relative IOR `eta` with untextured `factors`, thin or not.
-    fn glass(eta: f32, factors: &Factors, thin: bool) -> Surface {
+    fn glass(eta: f32, factors: &Factors, thin: bool) -> Surface<'a> {
         Surface::Glass { eta, reflectance: factors.r.value, transmittance: factors.t.value, thin }
     }
 
@@ -252,8 +292,12 @@ struct Chunk {
     eta: Soa3,
     k: Soa3,
     specular: Soa3,
-    // Plastic lanes: ρ' (η in `ior`, ρ_s in `specular`) and the coating's share of samples.
+    // Plastic and rough-plastic lanes: ρ' (η in `ior`, ρ_s in `specular`) and the coating's
+    // share of samples; rough ones' distribution as the rough metal's, and their coating's
+    // transmittance table, row i holding entry i of each lane's.
     plastic: u16,
+    rough_plastic: u16,
+    t_table: TableRows,
     rho: Soa3,
     specular_weight: [f32; W],
     // Glass and rough-glass lanes (thin sheets among the first): the dielectric's η and its
@@ -322,6 +366,16 @@ struct Chunk {
     next_eta: [f32; W],
 }
 
+/// The rough-plastic lanes' transmittance tables: row i holds entry i of each lane's.
+#[derive(Clone, Copy)]
+struct TableRows([[f32; W]; TABLE]);
+
+impl Default for TableRows {
+    fn default() -> Self {
+        TableRows([[0.0; W]; TABLE])
+    }
+}
+
 /// Up to `N` × 16 lanes, computed together.
 pub(super) struct Lanes<const N: usize> {
     chunks: Box<[Chunk; N]>,
@@ -385,6 +439,18 @@ impl<const N: usize> Lanes<N> {
                 c.alpha[k] = alpha;
                 set_bit(&mut c.two_sided, k, two_sided);
             }
+            Surface::RoughPlastic { ggx, alpha, eta, rho, specular, specular_weight, table, two_sided } => {
+                set_bit(&mut c.ggx, k, ggx);
+                c.alpha[k] = alpha;
+                c.ior[k] = eta;
+                c.rho.set_rgb(k, rho);
+                c.specular.set_rgb(k, specular);
+                c.specular_weight[k] = specular_weight;
+                for (row, &t) in c.t_table.0.iter_mut().zip(table) {
+                    row[k] = t;
+                }
+                set_bit(&mut c.two_sided, k, two_sided);
+            }
             Surface::RoughGlass { ggx, alpha, glass } => {
                 c.ior[k] = glass.eta;
                 c.reflectance.set(k, glass.reflectance.into());
@@ -405,6 +471,7 @@ impl<const N: usize> Lanes<N> {
         set_bit(&mut c.rough, k, matches!(a.surface, Surface::Rough { .. }));
         set_bit(&mut c.rough_glass, k, matches!(a.surface, Surface::RoughGlass { .. }));
         set_bit(&mut c.plastic, k, matches!(a.surface, Surface::Plastic { .. }));
+        set_bit(&mut c.rough_plastic, k, matches!(a.surface, Surface::RoughPlastic { .. }));
         set_bit(&mut c.glass, k, matches!(a.surface, Surface::Glass { .. }));
         set_bit(&mut c.emits, k, a.emitter.is_some());
         if let Some((radiance, area)) = a.emitter {
