@@ -24,7 +24,7 @@
 use super::fresnel::fresnel_dielectric;
 use super::microfacet::{Facets, Microfacet};
 use super::{BsdfModel, BsdfSample, Lobe, SurfacePoint, TransportMode, factor, ior};
-use crate::lane::{Float, Int, V3, select};
+use crate::lane::{Float, Int, Mask, V3, select};
 use crate::math::warp::{cosine_hemisphere, cosine_pdf};
 use crate::math::{INV_PI, Rgb, Vec2, Vec3};
 use crate::props::{Props, SceneResult};
@@ -215,9 +215,16 @@ pub fn rough_plastic_sample<F: Float>(
 ) -> (V3<F>, V3<F>, F, F::Mask, F::Mask) {
     let (zero, one) = (F::splat(0.0), F::splat(1.0));
     let glossy = u_lobe.lt(specular_probability(c, table, wo.z));
-    let m = c.md.sample_visible(wo, u0, u1);
-    // reflect_about: 2 (wo·m) m − wo.
-    let wi = V3::select(glossy, m.scale(F::splat(2.0) * wo.dot(m)) - wo, cosine_hemisphere(u0, u1));
+    // reflect_about: 2 (wo·m) m − wo, for a visible normal m (each lobe drawn only where a
+    // lane takes it).
+    let reflected = if glossy.any() {
+        let m = c.md.sample_visible(wo, u0, u1);
+        m.scale(F::splat(2.0) * wo.dot(m)) - wo
+    } else {
+        V3::zero()
+    };
+    let diffuse = if (!glossy).any() { cosine_hemisphere(u0, u1) } else { V3::zero() };
+    let wi = V3::select(glossy, reflected, diffuse);
     let pdf = rough_plastic_pdf(c, table, wo, wi);
     // f cos / p as `Rgb / f32` computes it: times 1/p.
     let weight = rough_plastic_f_cos(c, table, wo, wi).scale(one / pdf);
