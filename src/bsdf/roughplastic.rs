@@ -184,9 +184,9 @@ pub fn rough_plastic_f_cos<F: Float>(
     V3::select(wo.z.gt(zero) & wi.z.gt(zero), value, V3::zero())
 }
 
-/// [`RoughPlastic`]'s density of `wi` in any lanes: the glossy lobe's visible-normal density
-/// times the Jacobian of reflection, 1 / (4 wo·m), and the cosine density, mixed by the
-/// glossy lobe's probability.
+/// [`RoughPlastic`]'s density of `wi` in any lanes: the density of the glossy lobe's normal
+/// m (of the visible normals where it samples them) times the Jacobian of reflection,
+/// 1 / (4 wo·m), and the cosine density, mixed by the glossy lobe's probability.
 #[must_use]
 #[inline(always)]
 pub fn rough_plastic_pdf<F: Float>(c: &RoughCoating<F>, table: &impl Transmittance<F>, wo: V3<F>, wi: V3<F>) -> F {
