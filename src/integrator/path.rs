@@ -206,8 +206,8 @@ impl PathIntegrator {
 
 impl PathIntegrator {
     /// The path `st` arriving at `hit` on a triangle whose BSDF the lanes compute ([`Surface`]:
-    /// Lambertian, also textured, plastic, rough metal, rough glass, mirror or glass), for
-    /// [`Lanes`]; `None` where the hit is another kind of surface.
+    /// Lambertian, also textured, plastic, rough plastic, rough metal, rough glass, mirror or
+    /// glass), for [`Lanes`]; `None` where the hit is another kind of surface.
     fn lane_arrival<'s>(&self, scene: &'s Scene, st: &PathState, hit: &Hit) -> Option<Arrival<'s>> {
         let normals = scene.accel.mesh_vertex_normals(&scene.shapes, hit)?;
         let shape = &scene.shapes[hit.shape as usize];
@@ -236,8 +236,8 @@ impl PathIntegrator {
         })
     }
 
-    /// The random numbers of a bounce off a smooth lobe (Lambertian, plastic, rough metal or
-    /// rough glass) at `hit` for [`Lanes`], drawn in the order in which `next_event` and
+    /// The random numbers of a bounce off a smooth lobe (Lambertian, plastic, rough plastic,
+    /// rough metal or rough glass) at `hit` for [`Lanes`], drawn in the order in which `next_event` and
     /// `scatter` draw them, and its light: a triangle of an emitting mesh or a sphere light
     /// seen from outside for the lanes to sample; for other lights the light sample is left
     /// to [`Deferred`], which the lanes weigh and aim their shadow ray at.
@@ -247,7 +247,7 @@ impl PathIntegrator {
         };
         let light = &scene.lights[index];
         let u_light = sampler.next_2d();
-        let u_lobe = sampler.next_1d(); // plastic's or rough glass's lobe choice (the others have one)
+        let u_lobe = sampler.next_1d(); // the plastics' and rough glass's lobe choice
         let u_bsdf = sampler.next_2d();
         let p = scene.accel.mesh_hit_point(hit);
         let in_lanes = light.area().and_then(|a| {

@@ -1,9 +1,9 @@
 //! One body of math for one lane and for sixteen: the shading math (warps, frames, ray
-//! origins, the Lambertian, plastic and rough-conductor lobes and the microfacet distributions,
-//! Fresnel terms, exp, ln and erf, PCG32, the photon record's encodings) is written once against
-//! the traits here and called with `f32` by the scalar code and with the 16-lane floats of
-//! [`crate::simd`] by the SIMD kernels, as Mitsuba 3 writes one templated body for
-//! `Float = float` and for its vector types.
+//! origins, the Lambertian, plastic, rough-plastic, rough-conductor and rough-dielectric lobes
+//! and the microfacet distributions, Fresnel terms, exp, ln and erf, PCG32, the photon
+//! record's encodings) is written once against the traits here and called with `f32` by the
+//! scalar code and with the 16-lane floats of [`crate::simd`] by the SIMD kernels, as
+//! Mitsuba 3 writes one templated body for `Float = float` and for its vector types.
 //!
 //! A lane's result is bitwise the same in both: every trait operation is the IEEE operation on
 //! `f32` (no fused multiply-add), the comparisons are ordered (false where a lane is NaN), and

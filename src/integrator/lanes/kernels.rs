@@ -218,8 +218,8 @@ fn light<F: Wide>(c: &mut Chunk, at: &Point<F>, pmf: f32) {
         (lp, ln, wi, distance, pdf_light, facing, yes)
     };
     // The side's BSDF in the direction wi, both directions through TwoSided's flip where
-    // two-sided: DiffuseSide::eval and ::pdf, or RoughConductor's, Plastic's or
-    // RoughDielectric's.
+    // two-sided: DiffuseSide::eval and ::pdf, or RoughConductor's, Plastic's, RoughPlastic's
+    // or RoughDielectric's.
     let (wo_s, wi_s) = (flip(back, wo_l), flip(back, frame::to_local(frame, wi)));
     let (mut f, mut bsdf_pdf) = (lambert_f_cos(albedo, wo_s.z, wi_s.z), lambert_pdf(wo_s.z, wi_s.z));
     let rough_lanes = F::Mask::from_bits(c.rough);
@@ -260,8 +260,9 @@ fn light<F: Wide>(c: &mut Chunk, at: &Point<F>, pmf: f32) {
     (V3::<F>::load(&c.beta) * l).store(&mut c.shadow_l);
 }
 
-/// `DiffuseSide::sample`, or on plastic lanes `Plastic::sample` and on rough lanes
-/// `RoughConductor::sample` (both through `TwoSided` where two-sided), on rough-glass lanes
+/// `DiffuseSide::sample`, or on plastic lanes `Plastic::sample`, on rough-plastic lanes
+/// `RoughPlastic::sample` and on rough lanes `RoughConductor::sample` (each through
+/// `TwoSided` where two-sided), on rough-glass lanes
 /// `RoughDielectric::sample`, on mirror lanes
 /// `Conductor::sample` and on glass lanes `Dielectric::sample` (`ThinDielectric::sample` on
 /// thin ones), then the ray.
@@ -357,8 +358,9 @@ fn bsdf<F: Wide>(c: &mut Chunk, at: &Point<F>) {
 simd_entry! {
     /// What `PathIntegrator::smooth_bounce` draws and picks, for the lanes of the chunks:
     /// the light sample's u (the only light: u_sel = min(u, 1 − ε)), its triangle (the count
-    /// of CDF entries ≤ u_sel, at most n − 1), its point's u, the lobe choice (which plastic
-    /// reads), and the BSDF sample's u; on mirror and glass lanes what `scatter` draws for them.
+    /// of CDF entries ≤ u_sel, at most n − 1), its point's u, the lobe choice (which the
+    /// plastics and rough glass read), and the BSDF sample's u; on mirror and glass lanes what
+    /// `scatter` draws for them.
     pub(super) fn draw(chunks: &mut [Chunk], light: &LaneLight) = draw_lanes;
 }
 

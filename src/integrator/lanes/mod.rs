@@ -1,6 +1,7 @@
-//! Lambertian, plastic, rough-metal, rough-glass, mirror and glass bounces of many paths at
-//! once. Where a batched path ([`super::path`]) hits a Lambertian, plastic, rough-conductor,
-//! rough-dielectric, smooth-conductor or smooth-dielectric (also thin) triangle, its arrival
+//! Lambertian, plastic, rough-plastic, rough-metal, rough-glass, mirror and glass bounces of
+//! many paths at once. Where a batched path ([`super::path`]) hits a Lambertian, plastic,
+//! rough-plastic, rough-conductor, rough-dielectric, smooth-conductor or smooth-dielectric
+//! (also thin) triangle, its arrival
 //! (the emission seen there, weighted by MIS), its next-event estimation (all but the delta
 //! lobes: the light sample drawn here where it falls on an emitting mesh or on a sphere light
 //! seen from outside, else drawn one path at a time and weighed here), and its BSDF sample
@@ -54,12 +55,13 @@ pub(super) struct Arrival<'a> {
     pub prev_p: Vec3,
 }
 
-/// The BSDFs the lanes compute: Lambertian sides; a plastic; a rough conductor whose
-/// roughness is isotropic at the hit and that samples its visible normals; each one-sided or
-/// the same on both sides; a rough dielectric of such a roughness; or a smooth conductor or
-/// dielectric (delta lobes, no light sample). Their factors and roughness may be textures
-/// where the lanes' form holds the values at the hit (the reflectances of the first three,
-/// the roughness of the rough ones), not elsewhere.
+/// The BSDFs the lanes compute: Lambertian sides; a plastic; a rough plastic that samples its
+/// visible normals; a rough conductor whose roughness is isotropic at the hit and that samples
+/// its visible normals; each one-sided or the same on both sides; a rough dielectric of such a
+/// roughness; or a smooth conductor or dielectric (delta lobes, no light sample). Their
+/// factors and roughness may be textures where the lanes' form holds the values at the hit
+/// (the reflectances of the first four, the roughness of the rough conductor and dielectric),
+/// not elsewhere.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) enum Surface<'a> {
     Diffuse(DiffuseSides),
@@ -218,8 +220,8 @@ impl<'a> Surface<'a> {
 pub(super) struct Bounce {
     pub light: BounceLight,
     pub u_light: Vec2,
-    /// The lobe choice (glass, rough glass and plastic) and the BSDF sample's u (not for
-    /// delta lobes).
+    /// The lobe choice (glass, rough glass, plastic and rough plastic) and the BSDF sample's u
+    /// (not for delta lobes).
     pub u_lobe: f32,
     pub u_bsdf: Vec2,
 }
